@@ -1,0 +1,43 @@
+"""Exceptions raised by arm_plan.
+
+Every error a user can cause derives from :class:`ArmPlanError`. Errors caused by a bad value also
+derive from :class:`ValueError`, so ``except ValueError`` keeps working for callers who do not know
+this package. The command line turns any :class:`ArmPlanError` into one line ``error: ...`` on
+stderr and exit code 2; anything else is a bug (exit code 1).
+"""
+
+from __future__ import annotations
+
+
+class ArmPlanError(Exception):
+    """Base class of every error arm_plan raises on purpose."""
+
+
+class TrajectoryError(ArmPlanError, ValueError):
+    """Bad input to the polynomial trajectory generator (shapes, orders, durations)."""
+
+
+class ScenarioError(ArmPlanError, ValueError):
+    """A scenario file that is missing, malformed or inconsistent. The message names the field."""
+
+
+class RobotError(ArmPlanError, ValueError):
+    """A URDF that is missing, malformed or not a planar two-revolute-joint arm."""
+
+
+class UnreachableError(ArmPlanError, ValueError):
+    """A point the arm cannot reach, or reaches only through a singularity or past a joint limit.
+
+    Attributes:
+        time: Trajectory time in seconds at which the problem occurs, or None for a lone point.
+        point: The offending tip position ``(x, y)`` in metres.
+    """
+
+    def __init__(self, message: str, time: float | None = None, point: tuple[float, float] | None = None):
+        super().__init__(message)
+        self.time = time
+        self.point = point
+
+
+class PlanningError(ArmPlanError):
+    """No feasible plan exists for the scenario; the message says which check failed and where."""

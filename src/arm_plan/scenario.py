@@ -1,0 +1,317 @@
+"""Scenario files: TOML in, validated frozen dataclasses out (design.md section 4.1).
+
+A scenario holds the waypoints (A, B, C, ...), the segment durations, the polynomial order, the
+velocity mode, the clearance margin, an optional robot (a bundled URDF name or a path) and the
+circular obstacles. Positions are metres, velocities metres per second, durations seconds.
+
+Unknown keys are errors, with a did-you-mean hint: a typo must never be silently ignored.
+Bundled scenarios are read through :mod:`importlib.resources`, so they work from a wheel.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal, Mapping
+
+from .errors import ScenarioError
+
+__all__ = [
+    "Mode",
+    "Vec2",
+    "Waypoint",
+    "Obstacle",
+    "Scenario",
+    "DERIVATIVE_NAMES",
+    "load_scenario",
+    "parse_scenario",
+    "bundled_scenarios",
+    "DEFAULT_SCENARIO",
+]
+
+Mode = Literal["straight", "smooth"]
+Vec2 = tuple[float, float]
+MODES: tuple[str, ...] = ("straight", "smooth")
+DEFAULT_SCENARIO = "report-task3"
+
+#: Names of the derivatives a waypoint may prescribe, by order (1 = velocity). Order ``k`` is used
+#: when the polynomial order P satisfies ``(P+1)/2 > k``.
+DERIVATIVE_NAMES: tuple[str, ...] = ("velocity", "acceleration", "jerk", "snap")
+
+_TOP_KEYS = ("name", "description", "order", "mode", "margin", "robot", "durations", "waypoints", "obstacles")
+_WAYPOINT_KEYS = ("position",) + DERIVATIVE_NAMES
+_OBSTACLE_KEYS = ("center", "radius")
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A knot the trajectory passes through.
+
+    Attributes:
+        position: ``(x, y)`` in metres.
+        derivatives: prescribed derivatives by order starting at velocity (m/s, m/s², ...); ``None``
+            for one that is not given. A ``None`` velocity on an interior waypoint is adjustable:
+            the velocity mode sets it. Missing higher derivatives are zero.
+    """
+
+    position: Vec2
+    derivatives: tuple[Vec2 | None, ...] = ()
+
+    @property
+    def velocity(self) -> Vec2 | None:
+        """The prescribed velocity in m/s, or None when it is adjustable."""
+        return self.derivatives[0] if self.derivatives else None
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A circle in the plane (a vertical cylinder in 3D).
+
+    Attributes:
+        center: ``(x, y)`` in metres.
+        radius: metres, > 0.
+    """
+
+    center: Vec2
+    radius: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.radius) and self.radius > 0):
+            raise ScenarioError(f"obstacle radius must be finite and > 0, got {self.radius!r}")
+        if not all(math.isfinite(c) for c in self.center):
+            raise ScenarioError(f"obstacle center must be finite, got {self.center!r}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. Build one with :func:`load_scenario` or directly.
+
+    Attributes:
+        waypoints: at least two knots, in time order.
+        durations: seconds per segment, one fewer than the waypoints, each finite and > 0.
+        obstacles: zero or more circles.
+        order: odd polynomial order P >= 1.
+        mode: how adjustable velocities are set, ``"straight"`` or ``"smooth"``.
+        margin: clearance in metres a plan must exceed (>= 0).
+        robot: a bundled URDF name or a resolved path, or None for a point end-effector.
+        name: a short title.
+        description: one line for ``arm-plan scenarios``.
+        source: the file it was read from, if any.
+    """
+
+    waypoints: tuple[Waypoint, ...]
+    durations: tuple[float, ...]
+    obstacles: tuple[Obstacle, ...] = ()
+    order: int = 3
+    mode: Mode = "straight"
+    margin: float = 0.0
+    robot: str | None = None
+    name: str = ""
+    description: str = ""
+    source: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.order, int) or isinstance(self.order, bool) or self.order < 1 or self.order % 2 == 0:
+            raise ScenarioError(f"order must be an odd integer >= 1, got {self.order!r}")
+        if self.mode not in MODES:
+            raise ScenarioError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
+        if not (math.isfinite(self.margin) and self.margin >= 0):
+            raise ScenarioError(f"margin must be finite and >= 0, got {self.margin!r}")
+        if len(self.waypoints) < 2:
+            raise ScenarioError(f"waypoints: need at least 2, got {len(self.waypoints)}")
+        if len(self.durations) != len(self.waypoints) - 1:
+            raise ScenarioError(
+                f"durations: {len(self.waypoints)} waypoints make {len(self.waypoints) - 1} segments, "
+                f"but {len(self.durations)} durations are given"
+            )
+        for k, duration in enumerate(self.durations):
+            if not (math.isfinite(duration) and duration > 0):
+                raise ScenarioError(f"durations[{k}] = {duration!r}: every duration must be finite and > 0 seconds")
+        for k, waypoint in enumerate(self.waypoints):
+            for value in (waypoint.position, *[d for d in waypoint.derivatives if d is not None]):
+                if not all(math.isfinite(c) for c in value):
+                    raise ScenarioError(f"waypoints[{k}] has a NaN or infinite value: {value!r}")
+            if len(waypoint.derivatives) > self.matched_derivatives - 1:
+                name = DERIVATIVE_NAMES[self.matched_derivatives - 1]
+                raise ScenarioError(f"waypoints[{k}].{name} is only used when order >= {2 * self.matched_derivatives + 1}")
+
+    @property
+    def matched_derivatives(self) -> int:
+        """Derivatives matched at each knot, position included: ``(P + 1) / 2``."""
+        return (self.order + 1) // 2
+
+    @property
+    def positions(self) -> tuple[Vec2, ...]:
+        """Waypoint positions in metres."""
+        return tuple(w.position for w in self.waypoints)
+
+
+def _suggest(key: str, allowed: tuple[str, ...]) -> str:
+    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return f"{hint} (allowed: {', '.join(allowed)})"
+
+
+def _check_keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ScenarioError(f"unknown key {where}{key!r}{_suggest(key, allowed)}")
+
+
+def _number(value: Any, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{field} must be a number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ScenarioError(f"{field} must be finite, got {value!r}")
+    return number
+
+
+def _vec2(value: Any, field: str) -> Vec2:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ScenarioError(f"{field} must be a list of two numbers [x, y], got {value!r}")
+    return (_number(value[0], f"{field}[0]"), _number(value[1], f"{field}[1]"))
+
+
+def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source: str | None = None) -> Scenario:
+    """Validate a parsed TOML table and build a :class:`Scenario`.
+
+    Args:
+        data: the TOML document as a mapping.
+        base_dir: folder a relative ``robot`` path is resolved against.
+        source: where the data came from, kept for messages.
+    """
+    _check_keys(data, _TOP_KEYS, "")
+    for key in ("waypoints", "durations"):
+        if key not in data:
+            raise ScenarioError(f"missing required key {key!r}")
+    raw_waypoints = data["waypoints"]
+    if not isinstance(raw_waypoints, list):
+        raise ScenarioError("waypoints must be an array of tables ([[waypoints]])")
+    waypoints = []
+    for k, raw in enumerate(raw_waypoints):
+        if not isinstance(raw, dict):
+            raise ScenarioError(f"waypoints[{k}] must be a table with a position")
+        _check_keys(raw, _WAYPOINT_KEYS, f"in waypoints[{k}]: ")
+        if "position" not in raw:
+            raise ScenarioError(f"waypoints[{k}].position is required")
+        derivatives: list[Vec2 | None] = [
+            _vec2(raw[name], f"waypoints[{k}].{name}") if name in raw else None for name in DERIVATIVE_NAMES
+        ]
+        while derivatives and derivatives[-1] is None:
+            derivatives.pop()
+        waypoints.append(Waypoint(_vec2(raw["position"], f"waypoints[{k}].position"), tuple(derivatives)))
+
+    raw_durations = data["durations"]
+    if not isinstance(raw_durations, list):
+        raise ScenarioError(f"durations must be an array of seconds, got {raw_durations!r}")
+    durations = tuple(_number(d, f"durations[{k}]") for k, d in enumerate(raw_durations))
+
+    obstacles = []
+    raw_obstacles = data.get("obstacles", [])
+    if not isinstance(raw_obstacles, list):
+        raise ScenarioError("obstacles must be an array of tables ([[obstacles]])")
+    for k, raw in enumerate(raw_obstacles):
+        if not isinstance(raw, dict):
+            raise ScenarioError(f"obstacles[{k}] must be a table with center and radius")
+        _check_keys(raw, _OBSTACLE_KEYS, f"in obstacles[{k}]: ")
+        for key in _OBSTACLE_KEYS:
+            if key not in raw:
+                raise ScenarioError(f"obstacles[{k}].{key} is required")
+        radius = _number(raw["radius"], f"obstacles[{k}].radius")
+        if radius <= 0:
+            raise ScenarioError(f"obstacles[{k}].radius must be > 0 metres, got {radius!r}")
+        obstacles.append(Obstacle(_vec2(raw["center"], f"obstacles[{k}].center"), radius))
+
+    robot = data.get("robot")
+    if robot is not None:
+        if not isinstance(robot, str) or not robot:
+            raise ScenarioError(f"robot must be a bundled URDF name or a path, got {robot!r}")
+        robot = resolve_robot_reference(robot, base_dir)
+
+    order = data.get("order", 3)
+    if isinstance(order, float) and order.is_integer():
+        order = int(order)
+    mode = data.get("mode", "straight")
+    margin = _number(data.get("margin", 0.0), "margin")
+    name = data.get("name", "")
+    description = data.get("description", "")
+    for field, value in (("name", name), ("description", description)):
+        if not isinstance(value, str):
+            raise ScenarioError(f"{field} must be a string, got {value!r}")
+    return Scenario(
+        waypoints=tuple(waypoints),
+        durations=durations,
+        obstacles=tuple(obstacles),
+        order=order,
+        mode=mode,
+        margin=margin,
+        robot=robot,
+        name=name,
+        description=description,
+        source=source,
+    )
+
+
+def resolve_robot_reference(robot: str, base_dir: Path | None) -> str:
+    """A bundled URDF name stays as it is; a path becomes absolute, relative to ``base_dir``."""
+    from .robot import bundled_urdfs  # local import keeps scenario free of Pinocchio at import time
+
+    if robot in bundled_urdfs():
+        return robot
+    path = Path(robot).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    return str(path)
+
+
+def _bundled_dir() -> Any:
+    return resources.files("arm_plan") / "data" / "scenarios"
+
+
+def bundled_scenarios() -> dict[str, Scenario]:
+    """The scenarios shipped with the package, by name (file stem), sorted."""
+    out = {}
+    for entry in sorted(_bundled_dir().iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            name = entry.name[: -len(".toml")]
+            out[name] = _parse_text(entry.read_text(encoding="utf-8"), None, f"bundled scenario {name}")
+    return out
+
+
+def _parse_text(text: str, base_dir: Path | None, source: str) -> Scenario:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: TOML syntax error: {exc}") from None
+    try:
+        return parse_scenario(data, base_dir=base_dir, source=source)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def load_scenario(reference: str | Path | None = None) -> Scenario:
+    """Load a scenario from a path or a bundled scenario's name; ``None`` gives the report's Task 3.
+
+    Raises:
+        ScenarioError: the file is missing (the message lists the bundled names), is not valid TOML
+            (the message has the line number) or breaks a rule of the contract (it names the field).
+    """
+    reference = DEFAULT_SCENARIO if reference is None else reference
+    text_reference = str(reference)
+    bundled = _bundled_dir() / f"{text_reference}.toml"
+    path = Path(text_reference).expanduser()
+    if path.is_file():
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"cannot read scenario {text_reference}: {exc}") from None
+        return _parse_text(text, path.resolve().parent, text_reference)
+    if "/" not in text_reference and bundled.is_file():
+        return _parse_text(bundled.read_text(encoding="utf-8"), None, f"bundled scenario {text_reference}")
+    names = ", ".join(sorted(e.name[:-5] for e in _bundled_dir().iterdir() if e.name.endswith(".toml")))
+    raise ScenarioError(f"scenario {text_reference!r} not found: not a file, nor a bundled scenario ({names})")
