@@ -1,0 +1,128 @@
+"""Write planar two-link URDFs with yourdfpy (``arm-plan make-urdf``).
+
+The arm lies along +x at q = 0: ``base_link`` at the world origin, ``joint1`` about +z at the
+origin, ``link1`` of length L1, ``joint2`` about +z at ``(L1, 0, 0)``, ``link2`` of length L2 and a
+fixed ``tip`` frame at its end. Each link's collision is a ``<cylinder>`` of the link's length,
+named in ``<collision_checking><capsule name="..."/>`` so that Pinocchio loads it as a
+``coal.Capsule`` (a segment swept by a sphere of the given radius, metres). The visual geometry is a
+cylinder plus a sphere at each joint, at least 0.1 m thick so that meshcat shows it even when the
+collision radius is 0 (the report's line skeleton).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import RobotError
+
+__all__ = ["make_two_link_urdf", "two_link_urdf_xml"]
+
+_LINK_COLOURS = ((0.20, 0.40, 0.80, 1.0), (0.95, 0.55, 0.10, 1.0))
+
+
+def _origin(x: float = 0.0, pitch: float = 0.0) -> np.ndarray:
+    """Homogeneous transform: translation along x, then a rotation about y."""
+    c, s = math.cos(pitch), math.sin(pitch)
+    return np.array([[c, 0.0, s, x], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def two_link_urdf_xml(
+    l1: float,
+    l2: float,
+    radius: float = 0.0,
+    name: str = "two_link",
+    joint_limits: tuple[float, float] = (2 * math.pi, math.pi),
+) -> bytes:
+    """The URDF document of a planar two-link arm, as bytes.
+
+    Args:
+        l1: first link length in metres, > 0.
+        l2: second link length in metres, > 0.
+        radius: collision capsule radius in metres, >= 0 (0 = a line segment).
+        name: the robot's name.
+        joint_limits: joint k turns within ``[-joint_limits[k], joint_limits[k]]`` radians. The
+            default lets the shoulder pass through pi (a path may cross the -x axis) and the
+            elbow take either sign.
+    """
+    import yourdfpy
+    from lxml import etree
+
+    for label, value, low in (("l1", l1, 0.0), ("l2", l2, 0.0)):
+        if not (math.isfinite(value) and value > low):
+            raise RobotError(f"--{label} must be a finite length > 0 metres, got {value!r}")
+    if not (math.isfinite(radius) and radius >= 0):
+        raise RobotError(f"--radius must be finite and >= 0 metres, got {radius!r}")
+    if not all(math.isfinite(v) and v > 0 for v in joint_limits):
+        raise RobotError(f"joint limits must be finite and > 0 radians, got {joint_limits!r}")
+
+    visual_radius = max(radius, 0.1)
+    links = [yourdfpy.Link(name="base_link", visuals=[yourdfpy.Visual(
+        name="base_visual",
+        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=round(3 * visual_radius, 9), length=round(2 * visual_radius, 9))),
+        material=yourdfpy.Material(name="base_grey", color=yourdfpy.Color(rgba=np.array([0.3, 0.3, 0.3, 1.0]))),
+    )])]
+    joints = []
+    for k, (length, colour) in enumerate(zip((l1, l2), _LINK_COLOURS), start=1):
+        link = f"link{k}"
+        material = yourdfpy.Material(name=f"{link}_colour", color=yourdfpy.Color(rgba=np.array(colour)))
+        links.append(yourdfpy.Link(
+            name=link,
+            visuals=[
+                yourdfpy.Visual(name=f"{link}_visual", origin=_origin(length / 2, math.pi / 2), material=material,
+                                geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=visual_radius, length=length))),
+                yourdfpy.Visual(name=f"{link}_joint_visual", material=material,
+                                geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=round(1.5 * visual_radius, 9)))),
+            ],
+            collisions=[yourdfpy.Collision(name=f"{link}_capsule", origin=_origin(length / 2, math.pi / 2),
+                                           geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=radius, length=length)))],
+        ))
+        joints.append(yourdfpy.Joint(
+            name=f"joint{k}", type="revolute", parent="base_link" if k == 1 else "link1", child=link,
+            origin=_origin(0.0 if k == 1 else l1), axis=np.array([0.0, 0.0, 1.0]),
+            limit=yourdfpy.Limit(effort=100.0, velocity=10.0, lower=-joint_limits[k - 1], upper=joint_limits[k - 1]),
+        ))
+    links.append(yourdfpy.Link(name="tip"))
+    joints.append(yourdfpy.Joint(name="tip_joint", type="fixed", parent="link2", child="tip", origin=_origin(l2)))
+    urdf = yourdfpy.URDF(robot=yourdfpy.Robot(name=name, links=links, joints=joints), build_scene_graph=False, load_meshes=False)
+
+    tree = urdf.write_xml()
+    for element in tree.getroot().iter("link"):
+        if element.get("name") in ("link1", "link2"):
+            checking = etree.SubElement(element, "collision_checking")
+            etree.SubElement(checking, "capsule", attrib={"name": f"{element.get('name')}_capsule"})
+    return etree.tostring(tree, xml_declaration=True, encoding="utf-8", pretty_print=True)
+
+
+def make_two_link_urdf(path: str | Path, l1: float, l2: float, radius: float = 0.0, name: str | None = None) -> Path:
+    """Write a two-link URDF to ``path`` and check that Pinocchio loads it with capsules.
+
+    The file is written to a temporary neighbour, loaded back with :class:`arm_plan.Arm` (which
+    checks two revolute joints, the tip frame and capsule collisions) and only then renamed into
+    place: ``path`` is either the complete, verified URDF or untouched.
+
+    Returns:
+        The path written.
+    """
+    from .robot import Arm
+
+    target = Path(path)
+    if target.parent and not target.parent.is_dir():
+        raise RobotError(f"cannot write {target}: folder {target.parent} does not exist")
+    xml = two_link_urdf_xml(l1, l2, radius, name=name or target.stem.replace("-", "_") or "two_link")
+    fd, temporary = tempfile.mkstemp(suffix=".urdf", dir=target.parent or ".", prefix=f".{target.name}.")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(xml)
+        arm = Arm(temporary)
+        if not np.allclose(arm.link_lengths, (l1, l2), rtol=0, atol=1e-12) or not np.allclose(arm.link_radii, (radius, radius)):
+            raise RobotError(f"the written URDF loads with lengths {arm.link_lengths} and radii {arm.link_radii}")
+        os.replace(temporary, target)
+    finally:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+    return target
