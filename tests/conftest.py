@@ -1,0 +1,95 @@
+"""Shared test helpers: independent oracles that do not use coal or arm_plan's geometry."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arm_plan.cli import main
+
+
+def oracle_point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p (n, 2) to segments a->b (n, 2), written independently of the package."""
+    ab = b - a
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    closest = a + t[:, None] * ab
+    return np.sqrt(np.einsum("ij,ij->i", p - closest, p - closest))
+
+
+def oracle_ik(points: np.ndarray, l1: float, l2: float, elbow: int) -> tuple[np.ndarray, np.ndarray]:
+    """Elbow and tip of a planar arm based at the origin (law of cosines, no arm_plan code)."""
+    x, y = points[:, 0], points[:, 1]
+    c2 = (x**2 + y**2 - l1**2 - l2**2) / (2 * l1 * l2)
+    assert np.all(np.abs(c2) <= 1.0), "oracle: point out of reach"
+    q2 = elbow * np.arccos(c2)
+    q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+    elbow_point = np.stack([l1 * np.cos(q1), l1 * np.sin(q1)], axis=1)
+    return elbow_point, points
+
+
+def oracle_arm_clearance(points, obstacles, l1, l2, elbow, radius=0.0) -> np.ndarray:
+    """Smallest planar clearance of link1, link2 and the tip to every obstacle, per point."""
+    points = np.asarray(points, dtype=float)
+    base = np.zeros_like(points)
+    elbow_point, tip = oracle_ik(points, l1, l2, elbow)
+    out = np.full(points.shape[0], np.inf)
+    for o in obstacles:
+        c = np.broadcast_to(np.asarray(o.center, dtype=float), points.shape)
+        d1 = oracle_point_segment(c, base, elbow_point) - o.radius - radius
+        d2 = oracle_point_segment(c, elbow_point, tip) - o.radius - radius
+        d3 = np.hypot(*(tip - c).T) - o.radius
+        out = np.minimum(out, np.minimum(np.minimum(d1, d2), d3))
+    return out
+
+
+def oracle_point_clearance(points, obstacles) -> np.ndarray:
+    points = np.asarray(points, dtype=float)
+    out = np.full(points.shape[0], np.inf)
+    for o in obstacles:
+        out = np.minimum(out, np.hypot(points[:, 0] - o.center[0], points[:, 1] - o.center[1]) - o.radius)
+    return out
+
+
+def dense_times(trajectory, dt: float = 1e-4) -> np.ndarray:
+    return np.linspace(0.0, trajectory.duration, int(math.ceil(trajectory.duration / dt)) + 1)
+
+
+class CliResult:
+    def __init__(self, code: int, out: str, err: str):
+        self.code, self.out, self.err = code, out, err
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run arm-plan in-process: returns CliResult(code, stdout, stderr)."""
+
+    def run(*args: str) -> CliResult:
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse --help / usage errors
+            code = int(exc.code or 0)
+        captured = capsys.readouterr()
+        return CliResult(code, captured.out, captured.err)
+
+    return run
+
+
+def run_process(*args: str, cwd: str | Path | None = None) -> subprocess.CompletedProcess:
+    """Run arm-plan as a separate process (as a user would)."""
+    return subprocess.run([sys.executable, "-m", "arm_plan.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def assert_one_line_error(result, *fragments: str) -> None:
+    assert result.code == 2, (result.code, result.out, result.err)
+    lines = result.err.strip().splitlines()
+    assert len(lines) == 1, result.err
+    assert lines[0].startswith("error: "), lines[0]
+    assert "Traceback" not in result.err
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])

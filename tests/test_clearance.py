@@ -1,0 +1,140 @@
+"""coal clearances against an analytic planar oracle; profiles, CSV and the clearance command."""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+
+import coal
+import numpy as np
+import pytest
+
+from arm_plan import Arm, ClearanceEngine, Obstacle, assert_clear, load_scenario, make_two_link_urdf
+from arm_plan.planner import given_trajectory
+
+from conftest import assert_one_line_error, oracle_point_segment
+
+
+@pytest.fixture(scope="module")
+def fat_arm(tmp_path_factory):
+    return Arm(make_two_link_urdf(tmp_path_factory.mktemp("fat") / "fat.urdf", 7.0, 5.0, radius=0.3))
+
+
+@pytest.mark.parametrize("which", ["two_link", "fat"])
+def test_coal_matches_the_analytic_distance(which, fat_arm):
+    arm = Arm("two_link") if which == "two_link" else fat_arm
+    l1, l2 = arm.link_lengths
+    radius = arm.link_radii[0]
+    rng = np.random.default_rng(42)
+    obstacles = [Obstacle((float(x), float(y)), float(r)) for x, y, r in
+                 zip(rng.uniform(-10, 10, 4), rng.uniform(-10, 10, 4), rng.uniform(0.5, 3, 4))]
+    engine = ClearanceEngine(obstacles, arm)
+    q = rng.uniform(-np.pi, np.pi, size=(5000, 2))
+    got = engine.distances(q)  # (n, bodies, obstacles)
+    elbow = np.stack([l1 * np.cos(q[:, 0]), l1 * np.sin(q[:, 0])], axis=1)
+    tip = elbow + np.stack([l2 * np.cos(q[:, 0] + q[:, 1]), l2 * np.sin(q[:, 0] + q[:, 1])], axis=1)
+    base = np.zeros_like(tip)
+    worst = 0.0
+    penetrating = 0
+    for k, o in enumerate(obstacles):
+        c = np.broadcast_to(np.array(o.center), tip.shape)
+        expected = np.stack([
+            oracle_point_segment(c, base, elbow) - o.radius - radius,
+            oracle_point_segment(c, elbow, tip) - o.radius - radius,
+            np.hypot(*(tip - c).T) - o.radius,
+        ], axis=1)
+        worst = max(worst, float(np.max(np.abs(got[:, :, k] - expected))))
+        penetrating += int(np.sum(expected < 0))
+    assert penetrating > 500  # the sample really includes overlapping configurations
+    assert worst <= 1e-8, worst
+
+
+def test_point_end_effector_goes_through_the_same_engine():
+    rng = np.random.default_rng(5)
+    obstacles = [Obstacle((1.0, 2.0), 1.5), Obstacle((-3.0, 0.5), 0.7)]
+    engine = ClearanceEngine(obstacles)
+    assert engine.bodies == ("tip",)
+    points = rng.uniform(-6, 6, size=(2000, 2))
+    got = engine.distances(points)[:, 0, :]
+    for k, o in enumerate(obstacles):
+        np.testing.assert_allclose(got[:, k], np.hypot(*(points - o.center).T) - o.radius, atol=1e-12)
+
+
+def test_cylinder_epa_is_not_exact():
+    """Why obstacles are coal spheres in the arm's plane: a tall Cylinder's penetration depth comes
+    from EPA, which is off by more than 1e-6 m at its default tolerance (the sphere is exact)."""
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = 1e-10
+    result = coal.DistanceResult()
+    capsule = coal.Capsule(0.0, 9.0)
+    along_x = coal.Transform3s(np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]]), np.array([4.5, 0.0, 0.0]))
+    errors = {"cylinder": [], "sphere": []}
+    for y in np.linspace(-1.4, 1.4, 57):
+        centre = coal.Transform3s(np.eye(3), np.array([4.0, y, 0.0]))
+        expected = abs(y) - 1.5
+        for name, shape in (("cylinder", coal.Cylinder(1.5, 100.0)), ("sphere", coal.Sphere(1.5))):
+            result.clear()
+            errors[name].append(abs(coal.distance(capsule, along_x, shape, centre, request, result) - expected))
+    assert max(errors["sphere"]) < 1e-12
+    assert max(errors["cylinder"]) > 1e-6
+
+
+@pytest.fixture(scope="module")
+def task3_profiles():
+    scenario = load_scenario("report-task3")
+    trajectory, _ = given_trajectory(scenario)
+    engine = ClearanceEngine(scenario.obstacles, Arm("two_link"))
+    return {e: engine.profile(trajectory, 1e-3, e) for e in (1, -1)}
+
+
+def test_profile_and_assert_clear(task3_profiles):
+    profile = task3_profiles[1]
+    assert profile.times.size == 8001 and profile.bodies == ("link1", "link2", "tip")
+    worst = profile.worst
+    assert worst.clearance == profile.min_clearance < 0
+    assert profile.clearances[np.searchsorted(profile.times, worst.time), profile.bodies.index(worst.body), worst.obstacle] == worst.clearance
+    per_body = profile.worst_per_body()
+    assert min(w.clearance for w in per_body.values()) == worst.clearance
+    with pytest.raises(AssertionError) as info:
+        assert_clear(profile, margin=0.05)
+    message = str(info.value)
+    assert worst.body in message and f"t = {worst.time:.6g} s" in message and "obstacle 0" in message
+    assert not profile.is_clear()
+
+
+def test_clearance_command_reports_collisions_for_both_elbows(cli, tmp_path):
+    out = tmp_path / "c.csv"
+    result = cli("clearance", "report-task3", "--csv", str(out))
+    assert result.code == 0, result.err
+    assert "elbow +1" in result.out and "elbow -1" in result.out
+    assert result.out.count("NOT clear") == 2
+    rows = list(csv.reader(io.StringIO(out.read_text())))
+    assert rows[0] == ["t", "x", "y", "q1", "q2", "clearance_link1_0", "clearance_link2_0", "clearance_tip_0", "min_clearance"]
+    assert len(rows) == 8002
+    values = np.array(rows[1:], dtype=float)
+    np.testing.assert_allclose(values[:, -1], values[:, 5:8].min(axis=1))
+    assert values[:, -1].min() < 0
+
+
+def test_clearance_csv_for_a_point_has_empty_joint_columns(cli, tmp_path):
+    out = tmp_path / "p.csv"
+    assert cli("clearance", "report-task2", "--csv", str(out)).code == 0
+    rows = list(csv.reader(io.StringIO(out.read_text())))
+    assert rows[0] == ["t", "x", "y", "q1", "q2", "clearance_tip_0", "min_clearance"]
+    assert rows[1][3] == "" and rows[1][4] == ""
+
+
+def test_clearance_out_of_reach_and_bad_obstacle(cli, tmp_path):
+    small = make_two_link_urdf(tmp_path / "small.urdf", 4.0, 3.0)
+    result = cli("clearance", "report-task3", "--robot", str(small))
+    assert_one_line_error(result, "out of reach")
+    match = re.search(r"tip point \(([-0-9.e]+), ([-0-9.e]+)\) m at t = ([0-9.e]+) s", result.err)
+    x, y, t = (float(v) for v in match.groups())
+    trajectory, _ = given_trajectory(load_scenario("report-task3"))
+    np.testing.assert_allclose(trajectory.position(t), [x, y], atol=1e-4)  # the named point is at the named time
+    assert np.hypot(x, y) > 7.0 and np.hypot(*trajectory.position(t - 1e-3)) <= 7.0  # the first sample out of reach
+    scenario = tmp_path / "bad.toml"
+    scenario.write_text('durations = [1.0]\n[[waypoints]]\nposition = [1.0, 1.0]\n[[waypoints]]\nposition = [2.0, 1.0]\n'
+                        '[[obstacles]]\ncenter = [5.0, 5.0]\nradius = -0.5\n')
+    assert_one_line_error(cli("clearance", str(scenario)), "obstacles[0].radius")

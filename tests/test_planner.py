@@ -1,0 +1,253 @@
+"""The planner: tangent candidates, Tasks 2 and 3, the extra cases, properties and bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from arm_plan import Arm, Obstacle, PlanningError, Scenario, UnreachableError, Waypoint, load_scenario, plan
+from arm_plan.geometry import tangent_points, via_candidates
+from arm_plan.planner import SEED_FRACTION, PlanOptions
+
+from conftest import (assert_one_line_error, dense_times, oracle_arm_clearance, oracle_point_clearance)
+
+# design.md section 3, computed independently of this package.
+TASK2_UPPER = (10.218088, 8.529859)
+TASK2_LOWER = (9.907536, 5.344517)
+B, C, O, R = np.array([5.0, 8.0]), np.array([14.0, 7.0]), np.array([10.0, 7.0]), 1.5
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return Arm("two_link")
+
+
+def test_task2_exact_tangent_candidates():
+    candidates = via_candidates(B, C, O, R)
+    np.testing.assert_allclose(candidates[1], TASK2_UPPER, atol=1e-6)
+    np.testing.assert_allclose(candidates[-1], TASK2_LOWER, atol=1e-6)
+    for d, total in ((candidates[1], 9.324544), (candidates[-1], 9.994541)):
+        assert np.linalg.norm(d - B) + np.linalg.norm(d - C) == pytest.approx(total, abs=1e-6)
+
+
+def test_tangent_points_are_tangent():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        o, r = rng.normal(size=2), rng.uniform(0.1, 2)
+        p = o + (r + rng.uniform(0.01, 5)) * np.array([math.cos(a := rng.uniform(0, 7)), math.sin(a)])
+        for t in tangent_points(p, o, r):
+            assert np.hypot(*(t - o)) == pytest.approx(r, rel=1e-12)
+            assert np.dot(t - o, t - p) == pytest.approx(0.0, abs=1e-9)
+
+
+def _arm_clear_dense(result, dt=1e-4):
+    t = dense_times(result.trajectory, dt)
+    points = result.trajectory.position(t)
+    l1, l2 = result.arm.link_lengths
+    return oracle_arm_clearance(points, result.scenario.obstacles, l1, l2, result.elbow, result.arm.link_radii[0])
+
+
+def test_task2_straight_bisect():
+    result = plan(load_scenario("report-task2"), None, PlanOptions(mode="straight", shift="bisect"))
+    assert len(result.via_points) == 1
+    d = np.array(result.via_points[0].position)
+    assert d[1] > O[1]  # above the obstacle
+    t_b = result.trajectory.knots[1]
+    assert result.trajectory.arc_length(t_b) <= 9.3246 + 1e-4
+    t = dense_times(result.trajectory, 1e-5)
+    dense = oracle_point_clearance(result.trajectory.position(t), result.scenario.obstacles)
+    assert dense.min() > 0  # strictly clear
+    assert result.min_clearance > 0 and 0 < result.shift <= SEED_FRACTION * R
+    # B's velocity is free and straight mode sets it to zero: B -> D -> C are straight lines.
+    np.testing.assert_allclose(result.velocities, 0.0)
+
+
+def test_task2_seed_shift_is_a_multiple_of_r_over_50():
+    result = plan(load_scenario("report-task2"), None, PlanOptions(mode="straight", shift="seed"))
+    steps = result.shift / (R * SEED_FRACTION)
+    assert steps >= 1 and abs(steps - round(steps)) < 1e-9
+    d, tangent = np.array(result.via_points[0].position), np.array(result.via_points[0].tangent)
+    assert np.hypot(*(d - O)) - np.hypot(*(tangent - O)) == pytest.approx(result.shift, abs=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["straight", "smooth"])
+def test_task3_both_modes(mode, two_link):
+    result = plan(load_scenario("report-task3"), two_link, PlanOptions(mode=mode))
+    assert result.elbow == 1
+    assert len(result.via_points) == 1 and result.via_points[0].position[1] < O[1]  # below the obstacle
+    assert result.profile.times[1] - result.profile.times[0] == pytest.approx(1e-3)
+    assert result.profile.min_clearance > 0  # coal, every 1 ms
+    assert _arm_clear_dense(result).min() > 0  # analytic, no coal, every 0.1 ms
+    assert np.all(result.profile.q[:, 1] > 0)
+
+
+def test_task3_smooth_velocities_use_each_segments_own_duration(two_link):
+    result = plan(load_scenario("report-task3"), two_link, PlanOptions(mode="smooth"))
+    k, t = result.knots, result.trajectory.durations
+    for i in (1, 2):
+        expected = ((k[i] - k[i - 1]) / t[i - 1] + (k[i + 1] - k[i]) / t[i]) / 2
+        np.testing.assert_allclose(result.velocities[i], expected, atol=1e-12)
+    np.testing.assert_allclose(result.velocities[[0, -1]], 0.0)
+
+
+@pytest.mark.parametrize("name", ["report-case2", "report-case3"])
+def test_extra_cases_plan_and_are_clear(name, two_link):
+    result = plan(load_scenario(name), two_link)
+    assert result.is_clear and _arm_clear_dense(result).min() > 0
+
+
+def test_case3_candidates_are_mirror_images():
+    s = load_scenario("report-case3")
+    candidates = via_candidates(s.positions[1], s.positions[2], s.obstacles[0].center, s.obstacles[0].radius)
+    left, right = candidates[1], candidates[-1]
+    assert left[0] - 6.0 == pytest.approx(-(right[0] - 6.0), abs=1e-12) and left[1] == pytest.approx(right[1], abs=1e-12)
+
+
+def test_plan_json_contract(cli, tmp_path):
+    out, csv = tmp_path / "plan.json", tmp_path / "c.csv"
+    result = cli("plan", "--out", str(out), "--csv", str(csv))
+    assert result.code == 0, result.err
+    data = json.loads(out.read_text())
+    for key in ("order", "mode", "margin", "waypoints", "via_points", "velocities", "durations", "coefficients",
+                "robot", "elbow", "min_clearance", "min_clearance_time", "shift_iterations"):
+        assert key in data
+    assert len(data["waypoints"]) == 4 and len(data["via_points"]) == 1 and data["elbow"] == 1
+    assert data["robot"]["link_lengths"] == [9.0, 9.0] and data["robot"]["urdf"] == "urdf/two_link.urdf"
+    assert len(data["coefficients"]["x"]) == 3 and len(data["coefficients"]["x"][0]) == 4
+    assert sum(data["durations"]) == pytest.approx(8.0)
+    # The coefficients reproduce the knots.
+    for k, (cx, cy) in enumerate(zip(data["coefficients"]["x"], data["coefficients"]["y"])):
+        assert cx[0] == pytest.approx(data["waypoints"][k][0]) and cy[0] == pytest.approx(data["waypoints"][k][1])
+    assert csv.read_text().count("\n") == 8002
+
+
+def test_plan_point_with_robot_none(cli, tmp_path):
+    out = tmp_path / "p.json"
+    assert cli("plan", "report-task3", "--robot", "none", "--out", str(out)).code == 0
+    data = json.loads(out.read_text())
+    assert data["robot"] is None and data["elbow"] is None
+
+
+def test_traj_json_shape(cli, tmp_path):
+    out = tmp_path / "t.json"
+    result = cli("traj", "report-task1", "--out", str(out))
+    assert result.code == 0
+    assert "0.0260" in result.out and "-0.0260" not in result.out
+    data = json.loads(out.read_text())
+    assert data["via_points"] == [] and data["robot"] is None and data["min_clearance"] is None
+    np.testing.assert_allclose(np.array(data["coefficients"]["y"])[1], [8.0, 0.25, -0.22, 0.026], atol=5e-5)
+
+
+# ----- bad input --------------------------------------------------------------------------------
+
+def _scenario_file(tmp_path, waypoints, obstacles, robot=None, durations=None):
+    lines = []
+    if robot:
+        lines.append(f'robot = "{robot}"')
+    lines.append(f"durations = {durations or [3.0] * (len(waypoints) - 1)}")
+    for p in waypoints:
+        lines.append(f"[[waypoints]]\nposition = [{p[0]}, {p[1]}]")
+    for c, r in obstacles:
+        lines.append(f"[[obstacles]]\ncenter = [{c[0]}, {c[1]}]\nradius = {r}")
+    path = tmp_path / "s.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return str(path)
+
+
+def test_waypoint_inside_an_obstacle(cli, tmp_path):
+    path = _scenario_file(tmp_path, [(2, 5), (5, 8), (10.5, 7)], [((10, 7), 1.5)])
+    assert_one_line_error(cli("plan", path, "--robot", "none"), "waypoint C", "inside or on obstacle 0")
+
+
+def test_waypoint_out_of_reach(cli, tmp_path):
+    path = _scenario_file(tmp_path, [(2, 5), (19, 1)], [], robot="two_link")
+    assert_one_line_error(cli("plan", path), "waypoint B", "out of reach", "(19, 1)")
+
+
+def test_obstacle_covering_the_base(cli, tmp_path):
+    path = _scenario_file(tmp_path, [(2, 5), (5, 8)], [((0.5, 0.0), 1.0)], robot="two_link")
+    assert_one_line_error(cli("plan", path), "covers the arm's base")
+
+
+def test_no_elbow_clear_at_a_waypoint(cli, tmp_path):
+    # Obstacles on both possible elbow positions of the tip at (9, 9): (9, 0) and (0, 9).
+    path = _scenario_file(tmp_path, [(2, 5), (9, 9)], [((9, 0), 1.0), ((0, 9), 1.0)], robot="two_link")
+    assert_one_line_error(cli("plan", path), "no elbow is clear at waypoint B")
+
+
+def test_obstacles_without_a_gap(cli, tmp_path):
+    # A wall of overlapping circles across the path, wider than any detour the routing may take.
+    wall = [((5.0, y), 1.2) for y in np.arange(-12.0, 12.1, 2.0)]
+    path = _scenario_file(tmp_path, [(0, 0), (10, 0)], wall)
+    assert_one_line_error(cli("plan", path, "--robot", "none"), "no gap")
+
+
+def test_plan_rejects_bad_options(cli):
+    assert_one_line_error(cli("plan", "--mode", "wiggly"), "--mode")
+    assert_one_line_error(cli("plan", "--margin", "-1"), "margin")
+    assert_one_line_error(cli("plan", "--dt", "0"), "--dt")
+
+
+# ----- properties -------------------------------------------------------------------------------
+
+@st.composite
+def scenarios(draw):
+    arm = draw(st.booleans())
+    n_obstacles = draw(st.integers(1, 3))
+    mode = draw(st.sampled_from(["straight", "smooth"]))
+    def point():
+        r = draw(st.floats(4.0, 16.0))
+        a = draw(st.floats(-1.2, 2.6))
+        return (round(r * math.cos(a), 3), round(r * math.sin(a), 3))
+    waypoints = [point() for _ in range(draw(st.integers(2, 4)))]
+    obstacles = []
+    for _ in range(n_obstacles):
+        k = draw(st.integers(0, len(waypoints) - 2))
+        s = draw(st.floats(0.2, 0.8))
+        a, b = np.array(waypoints[k]), np.array(waypoints[k + 1])
+        c = a + s * (b - a) + np.array([draw(st.floats(-1, 1)), draw(st.floats(-1, 1))])
+        obstacles.append(Obstacle((float(c[0]), float(c[1])), draw(st.floats(0.3, 1.5))))
+    velocities = [None] * len(waypoints)
+    if len(waypoints) > 2 and draw(st.booleans()):
+        velocities[1] = (draw(st.floats(-1, 1)), draw(st.floats(-1, 1)))
+    return Scenario(
+        waypoints=tuple(Waypoint(p, () if v is None else (v,)) for p, v in zip(waypoints, velocities)),
+        durations=tuple(draw(st.floats(1.0, 6.0)) for _ in range(len(waypoints) - 1)),
+        obstacles=tuple(obstacles), mode=mode, robot="two_link" if arm else None,
+    )
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenario=scenarios())
+def test_every_returned_plan_is_clear_and_meets_its_constraints(scenario, two_link):
+    arm = two_link if scenario.robot else None
+    try:
+        result = plan(scenario, arm, PlanOptions(dt=2e-3))
+    except (PlanningError, UnreachableError) as exc:
+        assert str(exc)
+        return
+    trajectory = result.trajectory
+    t = dense_times(trajectory, 2e-4)
+    points = trajectory.position(t)
+    if arm is None:
+        assert oracle_point_clearance(points, scenario.obstacles).min() > 0
+    else:
+        assert _arm_clear_dense(result, 2e-4).min() > 0
+    np.testing.assert_allclose(trajectory.position(trajectory.knots), result.knots, atol=1e-9)
+    np.testing.assert_allclose(trajectory.velocity(trajectory.knots), result.velocities, atol=1e-9)
+    for i, w in zip(np.flatnonzero(~result.knot_is_via), scenario.waypoints):
+        np.testing.assert_allclose(result.knots[i], w.position, atol=0)
+        if w.velocity is not None:
+            np.testing.assert_allclose(result.velocities[i], w.velocity, atol=1e-12)
+    # Time split: each scenario segment keeps its duration, split in proportion to straight lengths.
+    originals = np.flatnonzero(~result.knot_is_via)
+    for k, (i, j) in enumerate(zip(originals[:-1], originals[1:])):
+        pieces = trajectory.durations[i:j]
+        assert pieces.sum() == pytest.approx(scenario.durations[k], rel=1e-12)
+        lengths = np.hypot(*np.diff(result.knots[i : j + 1], axis=0).T)
+        np.testing.assert_allclose(pieces, scenario.durations[k] * lengths / lengths.sum(), rtol=1e-12)

@@ -1,0 +1,178 @@
+"""The arm: URDF loading checks, Pinocchio Jacobian and FK, analytic IK, make-urdf."""
+
+from __future__ import annotations
+
+import math
+
+import coal
+import numpy as np
+import pytest
+
+from arm_plan import Arm, RobotError, UnreachableError, make_two_link_urdf
+from arm_plan.robot import bundled_urdfs
+
+from conftest import assert_one_line_error
+
+TWO_LINK_TEXT = None
+
+
+def two_link_text() -> str:
+    from arm_plan.robot import resolve_urdf
+
+    return resolve_urdf("two_link").read_text()
+
+
+@pytest.fixture(scope="module")
+def arms(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("arms")
+    return {
+        (l1, l2): Arm(make_two_link_urdf(folder / f"arm_{l1}_{l2}.urdf", l1, l2))
+        for l1, l2 in ((9.0, 9.0), (7.0, 5.0), (12.0, 4.0))
+    }
+
+
+def test_bundled_two_link_loads_with_capsules():
+    assert "two_link" in bundled_urdfs()
+    arm = Arm("two_link")
+    assert arm.link_lengths == (9.0, 9.0)
+    assert arm.link_radii == (0.0, 0.0)
+    assert arm.reach == 18.0 and arm.min_reach == 0.0
+    np.testing.assert_allclose(arm.base, [0.0, 0.0])
+    geometries = [g for g in arm.collision_model.geometryObjects]
+    assert len(geometries) == 2
+    for g in geometries:
+        assert isinstance(g.geometry, coal.Capsule), type(g.geometry)  # not a flat-ended Cylinder
+        assert 2 * g.geometry.halfLength == pytest.approx(9.0)
+    assert len(arm.visual_model.geometryObjects) >= 2  # something for meshcat to show
+
+
+def test_wrong_capsule_name_is_caught(tmp_path):
+    bad = tmp_path / "flat.urdf"
+    bad.write_text(two_link_text().replace('capsule name="link1_capsule"', 'capsule name="link1_typo"'))
+    with pytest.raises(RobotError, match="flat-ended Cylinder"):
+        Arm(bad)
+
+
+def test_missing_collision_is_caught(tmp_path):
+    text = two_link_text()
+    start = text.index('<collision name="link2_capsule">')
+    end = text.index("</collision>", start) + len("</collision>")
+    bad = tmp_path / "none.urdf"
+    bad.write_text(text[:start] + text[end:])
+    with pytest.raises(RobotError, match="0 collision geometries"):
+        Arm(bad)
+
+
+def test_bare_capsule_tag_is_caught(tmp_path, cli):
+    text = two_link_text()
+    text = text.replace('<cylinder radius="0.0" length="9.0"/>', '<capsule radius="0.0" length="9.0"/>', 1)
+    bad = tmp_path / "bare.urdf"
+    bad.write_text(text)
+    with pytest.raises(RobotError, match="<capsule> inside <geometry>"):
+        Arm(bad)
+    assert_one_line_error(cli("plan", "--robot", str(bad)), "<capsule>")
+
+
+def test_missing_and_not_xml(tmp_path, cli):
+    with pytest.raises(RobotError, match="not found"):
+        Arm(tmp_path / "missing.urdf")
+    assert_one_line_error(cli("plan", "--robot", str(tmp_path / "missing.urdf")), "not found", "two_link")
+    junk = tmp_path / "junk.urdf"
+    junk.write_text("this is not <xml")
+    with pytest.raises(RobotError, match="not XML"):
+        Arm(junk)
+    assert_one_line_error(cli("plan", "--robot", str(junk)), "not XML")
+
+
+def test_one_revolute_joint_is_rejected(tmp_path, cli):
+    text = two_link_text()
+    start = text.index('<joint name="joint2"')
+    end = text.index("</joint>", start) + len("</joint>")
+    text = text[:start] + text[end:]
+    text = text.replace('<parent link="link2"/>', '<parent link="link1"/>')
+    start = text.index('<link name="link2">')
+    end = text.index("</link>", start) + len("</link>")
+    bad = tmp_path / "one.urdf"
+    bad.write_text(text[:start] + text[end:])
+    with pytest.raises(RobotError, match="exactly two revolute joints"):
+        Arm(bad)
+    assert_one_line_error(cli("plan", "--robot", str(bad)), "two revolute joints")
+
+
+def test_missing_tip_frame_lists_the_frames():
+    with pytest.raises(RobotError, match="the frames are .*link2"):
+        Arm("two_link", tip_frame="hand")
+
+
+def test_jacobian_matches_finite_differences_of_pinocchio_fk(arms):
+    rng = np.random.default_rng(0)
+    h = 1e-6
+    for arm in arms.values():
+        for q in rng.uniform(-3, 3, size=(50, 2)):
+            jacobian = arm.jacobian(q)
+            fd = np.column_stack([
+                (arm.forward_kinematics(q + h * e)[1] - arm.forward_kinematics(q - h * e)[1]) / (2 * h) for e in np.eye(2)
+            ])
+            np.testing.assert_allclose(jacobian, fd, atol=1e-6)
+            np.testing.assert_allclose(arm.jacobians(q), jacobian, atol=1e-12)
+
+
+@pytest.mark.parametrize("elbow", [1, -1])
+def test_ik_then_pinocchio_fk_residual(arms, elbow):
+    rng = np.random.default_rng(1 if elbow > 0 else 2)
+    for (l1, l2), arm in arms.items():
+        r = rng.uniform(abs(l1 - l2) + 1e-3, l1 + l2 - 1e-3, 500)
+        angle = rng.uniform(-math.pi, math.pi, 500)
+        points = np.stack([r * np.cos(angle), r * np.sin(angle)], axis=1)
+        q = np.vstack([arm.inverse_kinematics(p, elbow) for p in points])
+        residual = max(np.linalg.norm(arm.forward_kinematics(qi)[1] - p) for qi, p in zip(q, points))
+        assert residual <= 1e-9
+        assert np.all(np.sign(q[:, 1]) == elbow)
+        np.testing.assert_allclose(arm.positions(q)[1], points, atol=1e-9)
+
+
+def test_joint_velocities_follow_the_trajectory():
+    from arm_plan.polynomial import Trajectory
+
+    arm = Arm("two_link")
+    trajectory = Trajectory.through([[2, 5], [5, 8], [14, 7]], [3, 5])
+    t = np.linspace(0.1, 7.9, 200)
+    q = arm.inverse_kinematics(trajectory.position(t), 1, t)
+    qdot = arm.joint_velocities(q, trajectory.velocity(t))
+    h = 1e-6
+    fd = (arm.inverse_kinematics(trajectory.position(t + h), 1) - arm.inverse_kinematics(trajectory.position(t - h), 1)) / (2 * h)
+    np.testing.assert_allclose(qdot, fd, atol=1e-6)
+
+
+def test_unreachable_names_time_and_point():
+    arm = Arm("two_link")
+    with pytest.raises(UnreachableError) as info:
+        arm.inverse_kinematics(np.array([[1.0, 1.0], [20.0, 0.0]]), 1, times=np.array([0.0, 0.5]))
+    assert "t = 0.5 s" in str(info.value) and "(20, 0)" in str(info.value)
+    assert info.value.time == 0.5 and info.value.point == (20.0, 0.0)
+    with pytest.raises(UnreachableError, match="singular"):
+        arm.inverse_kinematics(np.array([18.0, 0.0]), 1)
+    with pytest.raises(UnreachableError, match="singular"):
+        arm.inverse_kinematics(np.array([0.0, 0.0]), 1)
+
+
+def test_joint_limits_are_honoured(tmp_path):
+    from arm_plan.urdf_builder import two_link_urdf_xml
+
+    path = tmp_path / "tight.urdf"
+    path.write_bytes(two_link_urdf_xml(9, 9, joint_limits=(1.0, math.pi)))
+    arm = Arm(path)
+    assert arm.upper[0] == pytest.approx(1.0)
+    with pytest.raises(UnreachableError, match="outside its limits"):
+        arm.inverse_kinematics(np.array([-5.0, 1.0]), 1)
+
+
+def test_make_urdf_cli(tmp_path, cli):
+    out = tmp_path / "arm_7_5.urdf"
+    result = cli("make-urdf", "--l1", "7", "--l2", "5", "--radius", "0.05", "--out", str(out))
+    assert result.code == 0, result.err
+    arm = Arm(out)
+    assert arm.link_lengths == pytest.approx((7.0, 5.0)) and arm.link_radii == pytest.approx((0.05, 0.05))
+    assert_one_line_error(cli("make-urdf", "--l1", "-1", "--l2", "5", "--out", str(tmp_path / "x.urdf")), "--l1")
+    assert not (tmp_path / "x.urdf").exists()
+    assert_one_line_error(cli("make-urdf", "--l1", "7", "--l2", "5", "--out", str(tmp_path / "no" / "x.urdf")), "does not exist")
