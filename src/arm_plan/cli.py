@@ -124,6 +124,43 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan_for_view(args: argparse.Namespace):  # noqa: ANN202 - internal
+    from .planner import PlanOptions, plan
+
+    scenario = _load(args)
+    return plan(scenario, _arm_for(scenario, args.robot), PlanOptions(mode=args.mode))
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .viz.plots import plot_plan
+
+    for path in plot_plan(_plan_for_view(args), args.out_dir):
+        print(f"wrote {path}")
+    return 0
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .viz.animation import animate_plan
+
+    print(f"wrote {animate_plan(_plan_for_view(args), args.out, fps=args.fps)}")
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from .viz.meshcat_view import show_plan
+
+    written = show_plan(_plan_for_view(args), html=args.html, out=sys.stdout)
+    if written is not None:
+        print(f"wrote {written}")
+    return 0
+
+
+def _view_options(parser: argparse.ArgumentParser) -> None:
+    _scenario_argument(parser)
+    parser.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode (default: the scenario's)")
+    _robot_option(parser, none_allowed=True)
+
+
 def _cmd_make_urdf(args: argparse.Namespace) -> int:
     from .robot import Arm
     from .urdf_builder import make_two_link_urdf
@@ -170,6 +207,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=1e-3, help="sampling period in seconds (default 0.001)")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance CSV (with both elbows, the clearer one)")
     p.set_defaults(run=_cmd_clearance)
+
+    p = sub.add_parser("plot", help="PNG figures of the plan", description="Plan, then write PNG figures: positions, "
+                       "velocities, the x-y path with obstacles, tangents and the arm, clearance, joints.")
+    _view_options(p)
+    p.add_argument("--out-dir", default="figures", help="folder for the PNG files (default: figures)")
+    p.set_defaults(run=_cmd_plot)
+
+    p = sub.add_parser("animate", help="a GIF of the arm following the plan",
+                       description="Plan, then write a GIF of the arm with its trail and a clearance readout.")
+    _view_options(p)
+    p.add_argument("--out", default="arm.gif", help="the GIF to write (default: arm.gif)")
+    p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
+    p.set_defaults(run=_cmd_animate)
+
+    p = sub.add_parser("show", help="the plan in meshcat, live or as a self-contained HTML page",
+                       description="Plan, then show it in meshcat: live until Ctrl-C, or with --html write a page and exit.")
+    _view_options(p)
+    p.add_argument("--html", metavar="SCENE.html", help="write a self-contained page instead of serving live")
+    p.set_defaults(run=_cmd_show)
 
     p = sub.add_parser("make-urdf", help="write a two-link URDF with capsule collisions",
                        description="Write a planar two-link URDF (yourdfpy) and check it loads in Pinocchio with capsules.")

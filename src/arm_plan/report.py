@@ -9,40 +9,20 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
 
 from .clearance import ClearanceProfile
-from .errors import ArmPlanError
+from .files import atomic_write
 from .planner import Plan
 from .polynomial import Trajectory
 from .robot import Arm
 from .scenario import Scenario
 
 __all__ = ["plan_to_dict", "trajectory_to_dict", "write_json", "write_csv", "profile_csv", "plan_summary",
-           "coefficient_table", "profile_summary", "atomic_write"]
-
-
-def atomic_write(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file and a rename (complete or absent)."""
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise ArmPlanError(f"cannot write {target}: folder {folder} does not exist")
-    fd, temporary = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        os.replace(temporary, target)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return target
+           "coefficient_table", "profile_summary"]
 
 
 def _number(value: float | None, digits: int = 12) -> float | None:

@@ -12,13 +12,12 @@ collision radius is 0 (the report's line skeleton).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .errors import RobotError
+from .files import atomic_path
 
 __all__ = ["make_two_link_urdf", "two_link_urdf_xml"]
 
@@ -111,18 +110,10 @@ def make_two_link_urdf(path: str | Path, l1: float, l2: float, radius: float = 0
     from .robot import Arm
 
     target = Path(path)
-    if target.parent and not target.parent.is_dir():
-        raise RobotError(f"cannot write {target}: folder {target.parent} does not exist")
     xml = two_link_urdf_xml(l1, l2, radius, name=name or target.stem.replace("-", "_") or "two_link")
-    fd, temporary = tempfile.mkstemp(suffix=".urdf", dir=target.parent or ".", prefix=f".{target.name}.")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(xml)
+    with atomic_path(target) as temporary:
+        temporary.write_bytes(xml)
         arm = Arm(temporary)
         if not np.allclose(arm.link_lengths, (l1, l2), rtol=0, atol=1e-12) or not np.allclose(arm.link_radii, (radius, radius)):
             raise RobotError(f"the written URDF loads with lengths {arm.link_lengths} and radii {arm.link_radii}")
-        os.replace(temporary, target)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
     return target

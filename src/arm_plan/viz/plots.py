@@ -1,0 +1,153 @@
+"""PNG figures of a plan with matplotlib (no window: figures render through the Agg canvas).
+
+``plot_plan(plan, out_dir)`` writes positions.png, velocities.png, path.png, clearance.png and,
+for an arm, joints.png. Axes are in metres, seconds and radians; obstacles are drawn to scale
+on equal axes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..geometry import tangent_points
+from ..planner import Plan
+
+__all__ = ["plot_plan", "save_figure", "draw_scene"]
+
+OBSTACLE_COLOUR = "#d62728"
+LINK_COLOURS = ("#1f77b4", "#ff7f0e")
+
+
+def _figure(width: float = 7.0, height: float = 4.5) -> Any:
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), dpi=100, layout="constrained")
+
+
+def save_figure(figure: Any, path: Path) -> Path:
+    """Render a Figure to PNG through a temporary file and a rename (complete or absent)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from ..files import atomic_path
+
+    FigureCanvasAgg(figure)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png")
+    return path
+
+
+def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
+    """Obstacles, waypoints, via points, tangent lines and the tip path on one axes (metres)."""
+    from matplotlib.patches import Circle
+
+    for k, o in enumerate(plan.scenario.obstacles):
+        ax.add_patch(Circle(o.center, o.radius, color=OBSTACLE_COLOUR, alpha=0.35, label="obstacle" if k == 0 else None))
+        if plan.margin > 0:
+            ax.add_patch(Circle(o.center, o.radius + plan.margin, fill=False, ls=":", color=OBSTACLE_COLOUR))
+    t = plan.trajectory.sample_times(min(0.01, plan.trajectory.duration / 200))
+    path = plan.trajectory.position(t)
+    ax.plot(path[:, 0], path[:, 1], color="black", lw=1.5, label="tip path")
+    waypoints = np.array(plan.scenario.positions)
+    ax.plot(waypoints[:, 0], waypoints[:, 1], "o", color="black", ms=6, label="waypoints")
+    for name, (x, y) in zip("ABCDEFGHIJKLMNOPQRSTUVWXYZ", waypoints):
+        ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, 5))
+    if plan.via_points:
+        via = np.array([v.position for v in plan.via_points])
+        ax.plot(via[:, 0], via[:, 1], "s", color="tab:green", ms=7, label="via points")
+        if tangents:
+            for v in plan.via_points:
+                o = plan.scenario.obstacles[v.obstacle]
+                i = int(np.flatnonzero(np.all(np.isclose(plan.knots, v.position), axis=1))[0])
+                for end in (plan.knots[i - 1], plan.knots[i + 1]):
+                    for tp in tangent_points(end, o.center, o.radius + plan.margin):
+                        ax.plot([end[0], tp[0]], [end[1], tp[1]], color="tab:gray", lw=0.6, ls="--")
+                ax.plot(*v.tangent, "x", color="tab:green", ms=8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+
+
+def _draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
+    if plan.arm is None or plan.profile.q is None:
+        return
+    elbows, tips = plan.arm.positions(plan.profile.q[indices])
+    base = plan.arm.base
+    for n, (e, p) in enumerate(zip(elbows, tips)):
+        alpha = 0.25 + 0.75 * n / max(len(indices) - 1, 1)
+        ax.plot([base[0], e[0]], [base[1], e[1]], color=LINK_COLOURS[0], lw=2, alpha=alpha, label="link 1" if n == 0 else None)
+        ax.plot([e[0], p[0]], [e[1], p[1]], color=LINK_COLOURS[1], lw=2, alpha=alpha, label="link 2" if n == 0 else None)
+    ax.plot(*base, "k^", ms=8)
+
+
+def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
+    """Write the figures of a plan into ``out_dir`` (created if needed); returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    trajectory = plan.trajectory
+    t = trajectory.sample_times(min(0.01, trajectory.duration / 200))
+    knots = trajectory.knots
+    written = []
+
+    for name, derivative, unit, title in (("positions", 0, "m", "Displacement"), ("velocities", 1, "m/s", "Velocity")):
+        figure = _figure()
+        ax = figure.subplots()
+        values = trajectory.evaluate(t, derivative)
+        at_knots = trajectory.evaluate(knots, derivative)
+        for axis, label in enumerate(("x", "y")):
+            symbol = label if derivative == 0 else f"d{label}/dt"
+            ax.plot(t, values[:, axis], label=f"{symbol}(t)")
+            ax.plot(knots, at_knots[:, axis], "o", color=ax.lines[-1].get_color())
+        for k in knots:
+            ax.axvline(k, color="gray", lw=0.5, ls=":")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(f"[{unit}]")
+        ax.set_title(f"{title} against time (knots marked)")
+        ax.legend()
+        ax.grid(True, alpha=0.3)
+        written.append(save_figure(figure, out / f"{name}.png"))
+
+    figure = _figure(7, 6)
+    ax = figure.subplots()
+    draw_scene(ax, plan)
+    indices = np.linspace(0, plan.profile.times.size - 1, instants).astype(int)
+    _draw_arm(ax, plan, indices)
+    ax.set_title(f"x-y path, {plan.mode} mode" + ("" if plan.elbow is None else f", elbow {plan.elbow:+d}"))
+    ax.legend(loc="best", fontsize=8)
+    written.append(save_figure(figure, out / "path.png"))
+
+    figure = _figure()
+    ax = figure.subplots()
+    profile = plan.profile
+    if profile.clearances.shape[2]:
+        for b, body in enumerate(profile.bodies):
+            ax.plot(profile.times, profile.clearances[:, b, :].min(axis=1), label=body)
+        ax.axhline(plan.margin, color=OBSTACLE_COLOUR, ls="--", label=f"margin {plan.margin:g} m")
+        if plan.min_clearance_time is not None:
+            ax.plot(plan.min_clearance_time, plan.min_clearance, "kv", label=f"min {plan.min_clearance:.4g} m")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("clearance [m]")
+    ax.set_title("Clearance to the nearest obstacle, per body")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    written.append(save_figure(figure, out / "clearance.png"))
+
+    if plan.arm is not None and profile.q is not None:
+        figure = _figure(7, 6)
+        top, bottom = figure.subplots(2, 1, sharex=True)
+        qdot = plan.arm.joint_velocities(profile.q, trajectory.velocity(profile.times))
+        for j in range(2):
+            top.plot(profile.times, profile.q[:, j], label=f"q{j + 1}")
+            bottom.plot(profile.times, qdot[:, j], label=f"dq{j + 1}/dt")
+        top.set_ylabel("angle [rad]")
+        bottom.set_ylabel("speed [rad/s]")
+        bottom.set_xlabel("t [s]")
+        top.set_title("Joint angles and speeds")
+        for ax in (top, bottom):
+            ax.legend()
+            ax.grid(True, alpha=0.3)
+        written.append(save_figure(figure, out / "joints.png"))
+    return written
