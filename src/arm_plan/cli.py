@@ -81,7 +81,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     scenario = _load(args)
     arm = _arm_for(scenario, args.robot)
-    result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, dt=args.dt))
+    result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt))
     print(plan_summary(result))
     if args.out:
         write_json(args.out, plan_to_dict(result))
@@ -188,6 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--margin", type=float, help="clearance to exceed in metres (default: the scenario's)")
     p.add_argument("--shift", choices=("seed", "bisect"), default="bisect",
                    help="seed: shift via points in steps of R/50 (the report); bisect: smallest shift to 1e-6 m (default)")
+    p.add_argument("--check", choices=("certified", "sampled"), default="certified",
+                   help="certified: clear means a lower bound valid between samples exceeds the margin (default); "
+                        "sampled: samples every --dt, local minima refined")
     p.add_argument("--dt", type=float, default=1e-3, help="clearance sampling period in seconds (default 0.001)")
     p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV")

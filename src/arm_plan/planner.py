@@ -19,9 +19,12 @@ Given a scenario, :func:`plan` returns the shortest clear trajectory it finds:
 5. **Choice.** Of all clear candidates (both sides, both elbows when both are possible) the one
    whose tip path is shortest wins.
 
-Clearance is sampled every ``dt`` seconds (1 ms by default) and every local minimum of the sampled
-clearance is refined by a golden-section search between its neighbouring samples, so a tangent
-that merely touches an obstacle between two samples is still seen as touching.
+"Clear" is decided by certification by default (:mod:`arm_plan.certify`: a lower bound on the
+clearance valid for the whole continuous trajectory, not only at samples). With
+``check="sampled"``, clearance is sampled every ``dt`` seconds (1 ms by default) and every local
+minimum that could be the worst is refined by a golden-section search between its neighbouring
+samples, so a tangent that merely touches an obstacle between two samples is still seen as
+touching. Either way the plan carries the profile sampled every ``dt`` for reports and plots.
 """
 
 from __future__ import annotations
@@ -29,11 +32,12 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from typing import Callable, Literal, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .certify import certify
 from .clearance import ClearanceEngine, ClearanceProfile
 from .errors import PlanningError, ScenarioError, UnreachableError
 from .geometry import point_segment_distance, segment_blocked, via_candidates
@@ -46,11 +50,15 @@ __all__ = ["plan", "Plan", "PlanOptions", "ViaPoint", "knot_derivatives", "traje
 FloatArray = NDArray[np.float64]
 Shift = Literal["seed", "bisect"]
 SHIFTS: tuple[str, ...] = ("seed", "bisect")
+Check = Literal["certified", "sampled"]
+CHECKS: tuple[str, ...] = ("certified", "sampled")
 
 #: Seed strategy step, as a fraction of the obstacle radius (the report's R/50).
 SEED_FRACTION = 1.0 / 50.0
 #: Bisection stops when the bracket is this narrow, metres.
 BISECT_TOLERANCE = 1e-6
+#: The reported certified bound comes within about this of the sampled minimum, metres.
+CERTIFIED_TIGHTNESS = 1e-4
 #: The shift search samples this many times more coarsely than the final check.
 COARSE_FACTOR = 10
 
@@ -63,7 +71,9 @@ class PlanOptions:
         mode: velocity mode for adjustable velocities; None keeps the scenario's.
         margin: clearance to exceed in metres; None keeps the scenario's.
         shift: ``"bisect"`` (smallest shift to 1e-6 m) or ``"seed"`` (multiples of R/50).
-        dt: sampling period of the clearance check in seconds.
+        check: ``"certified"`` (default) decides "clear" with a lower bound valid between samples;
+            ``"sampled"`` with samples every ``dt`` and their local minima refined.
+        dt: sampling period in seconds of the sampled check and of the plan's clearance profile.
         max_depth: how many via points one segment may receive, nested.
         max_shift: largest shift tried, in obstacle radii.
         alternatives: most route alternatives kept per plan (shortest polylines first).
@@ -72,6 +82,7 @@ class PlanOptions:
     mode: Mode | None = None
     margin: float | None = None
     shift: Shift = "bisect"
+    check: Check = "certified"
     dt: float = 1e-3
     max_depth: int = 4
     max_shift: float = 2.0
@@ -84,6 +95,8 @@ class PlanOptions:
             raise ScenarioError(f"margin must be finite and >= 0 metres, got {self.margin!r}")
         if self.shift not in SHIFTS:
             raise ScenarioError(f"shift must be one of {', '.join(SHIFTS)}, got {self.shift!r}")
+        if self.check not in CHECKS:
+            raise ScenarioError(f"check must be one of {', '.join(CHECKS)}, got {self.check!r}")
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ScenarioError(f"dt must be finite and > 0 seconds, got {self.dt!r}")
 
@@ -125,6 +138,9 @@ class Plan:
         min_clearance: the refined minimum clearance in metres (<= the sampled minimum).
         min_clearance_time: when it occurs, seconds.
         min_clearance_body: which body, and ``min_clearance_obstacle`` which obstacle.
+        check: how "clear" was decided, ``"certified"`` or ``"sampled"``.
+        certified_min_clearance: with ``check="certified"``, a lower bound in metres on the
+            clearance over the whole continuous trajectory (:mod:`arm_plan.certify`); else None.
         shift: the common outward shift of the via points, metres.
         shift_iterations: shifts tried before the chosen one (seed steps plus bisections).
         evaluations: trajectories checked in total, all candidates included.
@@ -148,6 +164,8 @@ class Plan:
     min_clearance_time: float | None
     min_clearance_body: str | None
     min_clearance_obstacle: int | None
+    check: Check
+    certified_min_clearance: float | None
     shift: float
     shift_iterations: int
     evaluations: int
@@ -166,8 +184,9 @@ class Plan:
 
     @property
     def is_clear(self) -> bool:
-        """True when the minimum clearance exceeds the margin."""
-        return self.min_clearance > self.margin
+        """True when the clearance that decided the plan exceeds the margin (certified or sampled)."""
+        deciding = self.min_clearance if self.certified_min_clearance is None else self.certified_min_clearance
+        return deciding > self.margin
 
 
 # ---------------------------------------------------------------------------------------------
@@ -543,6 +562,41 @@ class _Search:
     evaluations: int = 0
 
 
+@dataclass(frozen=True)
+class _Verdict:
+    """Whether a trajectory is clear, and the clearance that decided it (metres), with where."""
+
+    clear: bool
+    minimum: float
+    time: float | None
+    body: str | None
+    obstacle: int | None
+
+    def reason(self) -> str:
+        return f"{self.body} is {self.minimum:.6g} m from obstacle {self.obstacle} at t = {self.time:.6g} s"
+
+
+Judge = Callable[[Trajectory], _Verdict]
+
+
+def _sampled_judge(engine: ClearanceEngine, elbow: int | None, dt: float, margin: float) -> Judge:
+    def judge(trajectory: Trajectory) -> _Verdict:
+        check = check_trajectory(engine, trajectory, elbow, dt)
+        return _Verdict(check.minimum > margin, check.minimum, check.time, check.body, check.obstacle)
+
+    return judge
+
+
+def _certified_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
+    def judge(trajectory: Trajectory) -> _Verdict:
+        result = certify(engine, trajectory, elbow, margin)
+        if result.is_clear:
+            return _Verdict(True, result.lower_bound, result.worst_interval[0], None, None)
+        return _Verdict(False, result.sampled_min, result.sampled_min_time, result.sampled_min_body, result.sampled_min_obstacle)
+
+    return judge
+
+
 def _search_shift(
     scenario: Scenario,
     route: _Route,
@@ -552,72 +606,72 @@ def _search_shift(
     mode: Mode,
     margin: float,
     counter: _Search,
-) -> tuple[float, int, _Candidate, _Check] | str:
+) -> tuple[float, int, _Candidate] | str:
     """Smallest clear shift for one candidate route; a string says why there is none.
 
-    The search samples every ``COARSE_FACTOR * dt`` seconds (local minima refined, so grazing
-    contacts are still found); the shift it returns is then checked at ``dt``. Only if that check
-    fails is the search repeated at ``dt``.
+    ``check="certified"``: each shift is judged by :func:`arm_plan.certify.certify`.
+    ``check="sampled"``: the search samples every ``COARSE_FACTOR * dt`` seconds (local minima
+    refined, so grazing contacts are still found) and the shift it returns is checked again at
+    ``dt``; only if that fails is the search repeated at ``dt``.
     """
-    coarse = _search_shift_at(scenario, route, engine, elbow, options, mode, margin, counter, COARSE_FACTOR * options.dt)
+    if options.check == "certified":
+        return _search_shift_with(scenario, route, options, mode, counter, _certified_judge(engine, elbow, margin))
+    coarse = _search_shift_with(
+        scenario, route, options, mode, counter, _sampled_judge(engine, elbow, COARSE_FACTOR * options.dt, margin)
+    )
     if isinstance(coarse, str):
         return coarse
-    shift, iterations, candidate, _ = coarse
+    fine = _sampled_judge(engine, elbow, options.dt, margin)
     counter.evaluations += 1
     try:
-        fine = check_trajectory(engine, candidate.trajectory, elbow, options.dt)
+        if fine(coarse[2].trajectory).clear:
+            return coarse
     except UnreachableError as exc:
         return str(exc)
-    if fine.minimum > margin:
-        return shift, iterations, candidate, fine
-    return _search_shift_at(scenario, route, engine, elbow, options, mode, margin, counter, options.dt)
+    return _search_shift_with(scenario, route, options, mode, counter, fine)
 
 
-def _search_shift_at(
+def _search_shift_with(
     scenario: Scenario,
     route: _Route,
-    engine: ClearanceEngine,
-    elbow: int | None,
     options: PlanOptions,
     mode: Mode,
-    margin: float,
     counter: _Search,
-    dt: float,
-) -> tuple[float, int, _Candidate, _Check] | str:
+    judge: Judge,
+) -> tuple[float, int, _Candidate] | str:
     radii = [scenario.obstacles[v[1]].radius for v in route.vias]
     step = SEED_FRACTION * min(radii) if radii else 0.0
     max_steps = int(round(options.max_shift / SEED_FRACTION)) if radii else 0
 
-    def attempt(shift: float) -> tuple[_Candidate, _Check] | str:
+    def attempt(shift: float) -> tuple[_Candidate, _Verdict] | str:
         counter.evaluations += 1
         candidate = _build(scenario, route, shift, mode)
         try:
-            check = check_trajectory(engine, candidate.trajectory, elbow, dt)
+            return candidate, judge(candidate.trajectory)
         except UnreachableError as exc:
             return str(exc)
-        return candidate, check
 
     last_reason = ""
     for n in range(max_steps + 1):
         result = attempt(n * step)
         if isinstance(result, str):
             return f"after a shift of {n * step:.6g} m: {result}"
-        candidate, check = result
-        if check.minimum > margin:
+        candidate, verdict = result
+        if verdict.clear:
             iterations = n
             if options.shift == "bisect" and n > 0:
-                lo, hi, best = (n - 1) * step, n * step, (candidate, check)
+                lo, hi, best = (n - 1) * step, n * step, candidate
                 while hi - lo > BISECT_TOLERANCE:
                     mid = (lo + hi) / 2
                     iterations += 1
                     trial = attempt(mid)
-                    if not isinstance(trial, str) and trial[1].minimum > margin:
-                        hi, best = mid, trial
+                    if not isinstance(trial, str) and trial[1].clear:
+                        hi, best = mid, trial[0]
                     else:
                         lo = mid
-                return hi, iterations, best[0], best[1]
-            return n * step, iterations, candidate, check
-        last_reason = f"{check.body} is {check.minimum:.6g} m from obstacle {check.obstacle} at t = {check.time:.6g} s"
+                return hi, iterations, best
+            return n * step, iterations, candidate
+        last_reason = verdict.reason()
         if not radii:
             break
     if not radii:
@@ -676,7 +730,10 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             if isinstance(outcome, str):
                 rejected.append(f"{label}: {outcome}")
                 continue
-            shift, iterations, candidate, check = outcome
+            shift, iterations, candidate = outcome
+            check = check_trajectory(engine, candidate.trajectory, elbow, options.dt)
+            certified = (certify(engine, candidate.trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
+                         if options.check == "certified" else None)
             result = Plan(
                 scenario=scenario,
                 mode=mode,
@@ -694,6 +751,8 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                 min_clearance_time=check.time,
                 min_clearance_body=check.body,
                 min_clearance_obstacle=check.obstacle,
+                check=options.check,
+                certified_min_clearance=None if certified is None else certified.lower_bound,
                 shift=shift,
                 shift_iterations=iterations,
                 evaluations=0,

@@ -101,6 +101,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "min_clearance_body": plan.min_clearance_body,
         "min_clearance_obstacle": plan.min_clearance_obstacle,
         "sampled_min_clearance": _number(plan.profile.min_clearance),
+        "check": plan.check,
+        "certified_min_clearance": _number(plan.certified_min_clearance),
         "sample_dt": _number(float(plan.profile.times[1] - plan.profile.times[0]) if plan.profile.times.size > 1 else None),
         "shift": _number(plan.shift),
         "shift_strategy": plan.shift_strategy,
@@ -180,6 +182,8 @@ def plan_summary(plan: Plan) -> str:
         lines.append(f"  clearance  min {plan.min_clearance:.9f} m at t = {plan.min_clearance_time:.6f} s, "
                      f"{plan.min_clearance_body} vs obstacle {plan.min_clearance_obstacle}: "
                      f"{'clear' if plan.is_clear else 'NOT clear'}")
+        if plan.certified_min_clearance is not None:
+            lines.append(f"  certified  clearance >= {plan.certified_min_clearance:.9f} m over the whole continuous trajectory")
     else:
         lines.append("  clearance  no obstacles")
     lines.append(f"  path       {plan.path_length:.6f} m over {plan.trajectory.duration:g} s")
