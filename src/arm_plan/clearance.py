@@ -200,12 +200,18 @@ class ClearanceEngine:
 
         configurations = np.atleast_2d(np.asarray(q, dtype=float))
         n = configurations.shape[0]
-        pairs = np.empty((n, len(self._results)))
         model, data, geometry, geometry_data, results = self.model, self.data, self.geometry_model, self.geometry_data, self._results
         if results:
-            for i in range(n):
-                pin.computeDistances(model, data, geometry, geometry_data, configurations[i])
-                pairs[i] = [r.min_distance for r in results]
+            # Reading a DistanceResult through the bindings costs more than a sphere-capsule query:
+            # keep the loop as lean as Python allows (bound names, one list per row, one array).
+            compute, read, rows = pin.computeDistances, type(results[0]).min_distance.fget, []
+            append = rows.append
+            for configuration in configurations:
+                compute(model, data, geometry, geometry_data, configuration)
+                append(list(map(read, results)))
+            pairs = np.array(rows, dtype=float)
+        else:
+            pairs = np.empty((n, 0))
         self.queries += n * len(results)
         out = np.full((n, len(self.bodies), len(self.obstacles)), np.inf)
         if self._one_per_body:

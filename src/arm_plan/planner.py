@@ -37,7 +37,7 @@ from typing import Callable, Literal, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .certify import certify
+from .certify import Certification, certify
 from .clearance import ClearanceEngine, ClearanceProfile
 from .errors import PlanningError, ScenarioError, UnreachableError
 from .geometry import point_segment_distance, segment_blocked, via_candidates
@@ -57,6 +57,8 @@ CHECKS: tuple[str, ...] = ("certified", "sampled")
 SEED_FRACTION = 1.0 / 50.0
 #: Bisection stops when the bracket is this narrow, metres.
 BISECT_TOLERANCE = 1e-6
+#: The certified shift search stops splitting intervals shorter than this, seconds.
+SEARCH_MIN_INTERVAL = 1e-7
 #: The reported certified bound comes within about this of the sampled minimum, metres.
 CERTIFIED_TIGHTNESS = 1e-4
 #: The shift search samples this many times more coarsely than the final check.
@@ -589,7 +591,7 @@ def _sampled_judge(engine: ClearanceEngine, elbow: int | None, dt: float, margin
 
 def _certified_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
     def judge(trajectory: Trajectory) -> _Verdict:
-        result = certify(engine, trajectory, elbow, margin)
+        result = certify(engine, trajectory, elbow, margin, min_interval=SEARCH_MIN_INTERVAL)
         if result.is_clear:
             return _Verdict(True, result.lower_bound, result.worst_interval[0], None, None)
         return _Verdict(False, result.sampled_min, result.sampled_min_time, result.sampled_min_body, result.sampled_min_obstacle)
@@ -609,7 +611,9 @@ def _search_shift(
 ) -> tuple[float, int, _Candidate] | str:
     """Smallest clear shift for one candidate route; a string says why there is none.
 
-    ``check="certified"``: each shift is judged by :func:`arm_plan.certify.certify`.
+    ``check="certified"``: each shift is judged by :func:`arm_plan.certify.certify`, splitting
+    intervals down to ``SEARCH_MIN_INTERVAL`` (an interval still undecided then counts as not
+    clear, so the search errs outward).
     ``check="sampled"``: the search samples every ``COARSE_FACTOR * dt`` seconds (local minima
     refined, so grazing contacts are still found) and the shift it returns is checked again at
     ``dt``; only if that fails is the search repeated at ``dt``.
@@ -679,6 +683,27 @@ def _search_shift_with(
     return f"still not clear after shifting {max_steps * step:.6g} m ({options.max_shift:g} radii): {last_reason}"
 
 
+def _final_check(
+    engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, options: PlanOptions, margin: float
+) -> tuple[_Check, Certification | None]:
+    """The plan's profile at ``dt`` and its smallest clearance; with certification, the tight bound.
+
+    With ``check="certified"`` the certification's own samples, dense where the clearance is
+    smallest, stand in for the golden-section refinement of the sampled minimum.
+    """
+    if options.check == "sampled":
+        return check_trajectory(engine, trajectory, elbow, options.dt), None
+    profile = engine.profile(trajectory, options.dt, elbow)
+    certified = certify(engine, trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
+    worst = profile.worst
+    if worst is None:
+        return _Check(profile, math.inf, None, None, None), certified
+    if certified.sampled_min < worst.clearance:
+        return _Check(profile, certified.sampled_min, certified.sampled_min_time, certified.sampled_min_body,
+                      certified.sampled_min_obstacle), certified
+    return _Check(profile, worst.clearance, worst.time, worst.body, worst.obstacle), certified
+
+
 # ---------------------------------------------------------------------------------------------
 # Entry point
 
@@ -731,9 +756,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                 rejected.append(f"{label}: {outcome}")
                 continue
             shift, iterations, candidate = outcome
-            check = check_trajectory(engine, candidate.trajectory, elbow, options.dt)
-            certified = (certify(engine, candidate.trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
-                         if options.check == "certified" else None)
+            check, certified = _final_check(engine, candidate.trajectory, elbow, options, margin)
             result = Plan(
                 scenario=scenario,
                 mode=mode,
