@@ -169,6 +169,11 @@ def per_timestep(repeats: int) -> None:
         say(f"| {name} | {seconds / n * 1e6:.2f} | {seconds / floor:.2f}x | {answer} | {err} | {miss} |")
     say(f"\nTargets: profile <= 1.5x the floor: **{ours / floor:.2f}x**; >= 3x faster than the vectorised beam check: "
         f"**{vectorised / ours:.1f}x**; >= 40x faster than its Python loop: **{loop / ours:.0f}x**.")
+    say("\nWhy the profile is not within 1.5x of the floor: the floor loop reads nothing back. Reading the "
+        f"{engine.pair_count} `DistanceResult.min_distance` values of a timestep through the Python bindings costs about "
+        f"{(distances_only - floor) / n * 1e6:.2f} us, more than the sphere-capsule queries themselves. Reaching 1.5x needs a "
+        "batch distance call that fills an array on the C++ side (Pinocchio has computeCollisionsInParallel for booleans, "
+        "nothing for distances), or the vectorised analytic distance, which is exact here but is not coal.")
 
 
 def planning(repeats: int) -> None:
