@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
 
 from arm_plan import Arm, ArmPlanError, ClearanceEngine, PlanOptions, load_scenario, plan
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Literal, Sequence
 
 import numpy as np
@@ -40,12 +40,13 @@ from numpy.typing import NDArray
 from .certify import Certification, certify
 from .clearance import ClearanceEngine, ClearanceProfile
 from .errors import PlanningError, ScenarioError, UnreachableError
-from .geometry import point_segment_distance, segment_blocked, via_candidates
+from .geometry import segment_blocked, via_candidates
 from .polynomial import Trajectory
 from .robot import Arm
-from .scenario import Mode, Obstacle, Scenario, Waypoint
+from .scenario import Mode, Obstacle, Scenario
 
-__all__ = ["plan", "Plan", "PlanOptions", "ViaPoint", "knot_derivatives", "trajectory_through", "given_trajectory", "Shift"]
+__all__ = ["plan", "Plan", "PlanOptions", "ViaPoint", "knot_derivatives", "given_trajectory", "clear_elbows",
+           "check_trajectory", "Shift", "Check"]
 
 FloatArray = NDArray[np.float64]
 Shift = Literal["seed", "bisect"]
@@ -137,7 +138,9 @@ class Plan:
         arm: the arm, or None for a point end-effector.
         elbow: the elbow sign held throughout, or None.
         profile: clearance sampled every ``dt`` seconds.
-        min_clearance: the refined minimum clearance in metres (<= the sampled minimum).
+        min_clearance: the smallest clearance found, metres: the sampled minimum refined by the
+            golden-section search (sampled check) or by the certification's own samples (an
+            upper bound on the true minimum, <= the profile's sampled minimum).
         min_clearance_time: when it occurs, seconds.
         min_clearance_body: which body, and ``min_clearance_obstacle`` which obstacle.
         check: how "clear" was decided, ``"certified"`` or ``"sampled"``.
@@ -231,23 +234,14 @@ def knot_derivatives(
     return out
 
 
-def trajectory_through(positions: FloatArray, durations: FloatArray, derivatives: FloatArray) -> Trajectory:
-    """The piecewise polynomial through knots with the given derivatives (order from their count)."""
-    return Trajectory.through(positions, durations, derivatives)
-
-
-def _fixed(waypoint: Waypoint) -> tuple[tuple[float, float] | None, ...]:
-    return waypoint.derivatives
-
-
 def given_trajectory(scenario: Scenario, mode: Mode | None = None) -> tuple[Trajectory, FloatArray]:
     """The trajectory through the scenario's waypoints as given (no via points), and its derivatives."""
     positions = np.array(scenario.positions, dtype=float)
     durations = np.array(scenario.durations, dtype=float)
     derivatives = knot_derivatives(
-        positions, durations, [_fixed(w) for w in scenario.waypoints], scenario.matched_derivatives, mode or scenario.mode
+        positions, durations, [w.derivatives for w in scenario.waypoints], scenario.matched_derivatives, mode or scenario.mode
     )
-    return trajectory_through(positions, durations, derivatives), derivatives
+    return Trajectory.through(positions, durations, derivatives), derivatives
 
 
 # ---------------------------------------------------------------------------------------------
@@ -386,7 +380,9 @@ def _route_segment(
         for left in _route_segment(a, candidate, segment, obstacles, inflation, depth + 1, options, failures):
             for right in _route_segment(candidate, b, segment, obstacles, inflation, depth + 1, options, failures):
                 alternatives.append(left + [via] + right)
-    return alternatives
+    # Keep the branching bounded: only the shortest few alternatives go up a level.
+    alternatives.sort(key=lambda vias: _polyline_length([a, *(v[0] for v in vias), b]))
+    return alternatives[: options.alternatives]
 
 
 def _side_name(side: int) -> str:
@@ -449,7 +445,7 @@ def _build(scenario: Scenario, route: _Route, shift: float, mode: Mode) -> _Cand
     vias: list[ViaPoint] = []
     for k, w in enumerate(scenario.waypoints):
         positions.append(w.position)
-        fixed.append(_fixed(w))
+        fixed.append(w.derivatives)
         is_via.append(False)
         if k == len(scenario.waypoints) - 1:
             break
@@ -473,7 +469,7 @@ def _build(scenario: Scenario, route: _Route, shift: float, mode: Mode) -> _Cand
     knots = np.asarray(positions, dtype=float)
     t = np.asarray(durations, dtype=float)
     derivatives = knot_derivatives(knots, t, fixed, scenario.matched_derivatives, mode)
-    return _Candidate(knots, np.asarray(is_via), t, derivatives, trajectory_through(knots, t, derivatives), tuple(vias))
+    return _Candidate(knots, np.asarray(is_via), t, derivatives, Trajectory.through(knots, t, derivatives), tuple(vias))
 
 
 @dataclass(frozen=True)
@@ -739,17 +735,14 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     routes = _routes(scenario, margin, options)
     counter = _Search()
     rejected: list[str] = []
-    found: list[tuple[float, Plan]] = []
+    found: list[tuple[float, str, Plan]] = []
     for elbow in elbows:
         for route in routes:
             label = _label(route, elbow)
             if arm is not None:
-                inconsistent = next(
-                    (v for v in route.vias if clear_elbows(arm, engine, v[0], margin)[elbow] is not None), None
-                )
-                if inconsistent is not None:
-                    why = clear_elbows(arm, engine, inconsistent[0], margin)[elbow]
-                    rejected.append(f"{label}: elbow {elbow:+d} is not clear at the via point {_fmt(inconsistent[0])} ({why})")
+                blocked = [(v[0], why) for v in route.vias if (why := clear_elbows(arm, engine, v[0], margin)[elbow])]
+                if blocked:
+                    rejected.append(f"{label}: elbow {elbow:+d} is not clear at the via point {_fmt(blocked[0][0])} ({blocked[0][1]})")
                     continue
             outcome = _search_shift(scenario, route, engine, elbow, options, mode, margin, counter)
             if isinstance(outcome, str):
@@ -781,20 +774,13 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                 evaluations=0,
                 queries=0,
             )
-            found.append((result.path_length, result))
+            found.append((result.path_length, label, result))
     if not found:
         raise PlanningError("no feasible plan: " + "; ".join(rejected))
     found.sort(key=lambda item: item[0])
-    best = found[0][1]
-    others = [f"{_label(_Route(tuple((v.tangent, v.obstacle, v.segment, v.side) for v in p.via_points)), p.elbow)}: "
-              f"clear but longer ({length:.6f} m)" for length, p in found[1:]]
-    return _replace(best, evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others))
-
-
-def _replace(p: Plan, **changes: object) -> Plan:
-    from dataclasses import replace
-
-    return replace(p, **changes)
+    best = found[0][2]
+    others = [f"{label}: clear but longer ({length:.6f} m)" for length, label, _ in found[1:]]
+    return replace(best, evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others))
 
 
 def _label(route: _Route, elbow: int | None) -> str:
