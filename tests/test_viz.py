@@ -25,14 +25,17 @@ def task3_plan():
 
 
 def _meshcat_servers() -> list[int]:
+    """meshcat server processes started by this test process (its children), by pid."""
     pids = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
                 command = (entry / "cmdline").read_bytes()
+                status = (entry / "status").read_text()
             except OSError:
                 continue
-            if b"meshcat-server" in command or b"meshcat.servers" in command:
+            parent = next((int(line.split()[1]) for line in status.splitlines() if line.startswith("PPid:")), -1)
+            if parent == os.getpid() and (b"meshcat-server" in command or b"meshcat.servers" in command):
                 pids.append(int(entry.name))
     return pids
 

@@ -14,6 +14,7 @@ from typing import TextIO
 
 import numpy as np
 
+from ..clearance import ClearanceEngine
 from ..errors import ArmPlanError
 from ..files import atomic_path
 from ..planner import Plan
@@ -39,12 +40,8 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
     count = frame_count(plan, fps)
     times = np.minimum(np.arange(count) / fps, plan.trajectory.duration)
     points = plan.trajectory.position(times)
-    q = None
-    if plan.arm is not None:
-        q = plan.arm.inverse_kinematics(points, plan.elbow, times)
-    from ..clearance import ClearanceEngine
-
-    clearance = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow).by_time
+    profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow)
+    q, clearance = profile.q, profile.by_time
 
     figure = Figure(figsize=(6, 5), dpi=80, layout="constrained")
     canvas = FigureCanvasAgg(figure)

@@ -9,6 +9,7 @@ it is always stopped on the way out (:func:`viewer_session`).
 from __future__ import annotations
 
 import contextlib
+import signal
 import time
 from pathlib import Path
 from typing import Any, Iterator, TextIO
@@ -109,16 +110,24 @@ def _aim_camera(viewer: Any, plan: Plan) -> None:
     viewer["/Grid"].set_property("visible", False)
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def show_plan(plan: Plan, html: str | Path | None = None, fps: float = 20.0, out: TextIO | None = None) -> Path | None:
     """Show a plan in meshcat: write a static page to ``html``, or serve live until Ctrl-C."""
     with viewer_session() as viewer:
         _build_scene(viewer, plan, fps)
         if html is not None:
             return atomic_write(html, viewer.static_html())
-        if out is not None:
-            out.write(f"meshcat at {viewer.url()} (Ctrl-C to stop)\n")
-            out.flush()
-        with contextlib.suppress(KeyboardInterrupt):
-            while True:
-                time.sleep(1.0)
+        previous = signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it as cleanly as Ctrl-C
+        try:
+            with contextlib.suppress(KeyboardInterrupt):
+                if out is not None:
+                    out.write(f"meshcat at {viewer.url()} (Ctrl-C to stop)\n")
+                    out.flush()
+                while True:
+                    time.sleep(1.0)
+        finally:
+            signal.signal(signal.SIGTERM, previous)
     return None
