@@ -30,7 +30,7 @@ def test_coal_matches_the_analytic_distance(which, fat_arm):
     obstacles = [Obstacle((float(x), float(y)), float(r)) for x, y, r in
                  zip(rng.uniform(-10, 10, 4), rng.uniform(-10, 10, 4), rng.uniform(0.5, 3, 4))]
     engine = ClearanceEngine(obstacles, arm)
-    q = rng.uniform(-np.pi, np.pi, size=(5000, 2))
+    q = rng.uniform(-np.pi, np.pi, size=(10000, 2))  # 10,000 configurations per arm
     got = engine.distances(q)  # (n, bodies, obstacles)
     elbow = np.stack([l1 * np.cos(q[:, 0]), l1 * np.sin(q[:, 0])], axis=1)
     tip = elbow + np.stack([l2 * np.cos(q[:, 0] + q[:, 1]), l2 * np.sin(q[:, 0] + q[:, 1])], axis=1)
@@ -46,7 +46,7 @@ def test_coal_matches_the_analytic_distance(which, fat_arm):
         ], axis=1)
         worst = max(worst, float(np.max(np.abs(got[:, :, k] - expected))))
         penetrating += int(np.sum(expected < 0))
-    assert penetrating > 500  # the sample really includes overlapping configurations
+    assert penetrating > 1000  # the sample really includes overlapping configurations
     assert worst <= 1e-8, worst
 
 
