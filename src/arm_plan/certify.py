@@ -178,7 +178,7 @@ def certify(
     sampled = [(float(values.min()), unique[np.unravel_index(int(np.argmin(values)), values.shape)[0]],
                 int(np.unravel_index(int(np.argmin(values)), values.shape)[1]))]
 
-    done_lo, done_hi, done_bound = [], [], []
+    done: list[tuple[FloatArray, FloatArray, FloatArray]] = []  # (lo, hi, bound) of settled intervals
     status: Status = "clear"
     for _ in range(max_rounds):
         speeds = _body_speeds(engine, trajectory, segment, lo, hi, p_lo, p_hi)[:, body_of_pair]  # (n, pairs)
@@ -190,16 +190,16 @@ def certify(
             certified &= (bound >= floor) | ((hi - lo) < min_interval)
         if np.any(collided):
             status = "collision"
-            done_lo.append(lo), done_hi.append(hi), done_bound.append(bound)
+            done.append((lo, hi, bound))
             break
-        done_lo.append(lo[certified]), done_hi.append(hi[certified]), done_bound.append(bound[certified])
+        done.append((lo[certified], hi[certified], bound[certified]))
         todo = ~certified
         if not np.any(todo):
             break
         too_short = (hi - lo) < min_interval
         if np.any(todo & too_short):
             status = "uncertain"
-            done_lo.append(lo[todo]), done_hi.append(hi[todo]), done_bound.append(bound[todo])
+            done.append((lo[todo], hi[todo], bound[todo]))
             break
         lo, hi, segment = lo[todo], hi[todo], segment[todo]
         p_lo, p_hi, c_lo, c_hi = p_lo[todo], p_hi[todo], c_lo[todo], c_hi[todo]
@@ -212,9 +212,9 @@ def certify(
         c_lo, c_hi = np.concatenate([c_lo, c_mid]), np.concatenate([c_mid, c_hi])
     else:
         status = "uncertain"
-        done_lo.append(lo), done_hi.append(hi), done_bound.append(np.full(lo.size, -math.inf))
+        done.append((lo, hi, np.full(lo.size, -math.inf)))
 
-    all_lo, all_hi, all_bound = (np.concatenate(v) for v in (done_lo, done_hi, done_bound))
+    all_lo, all_hi, all_bound = (np.concatenate([d[k] for d in done]) for k in range(3))
     order = np.argsort(all_lo, kind="stable")
     all_lo, all_hi, all_bound = all_lo[order], all_hi[order], all_bound[order]
     worst = int(np.argmin(all_bound))

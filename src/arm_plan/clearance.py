@@ -204,7 +204,8 @@ class ClearanceEngine:
         if results:
             # Reading a DistanceResult through the bindings costs more than a sphere-capsule query:
             # keep the loop as lean as Python allows (bound names, one list per row, one array).
-            compute, read, rows = pin.computeDistances, type(results[0]).min_distance.fget, []
+            compute, read = pin.computeDistances, type(results[0]).min_distance.fget
+            rows: list[list[float]] = []
             append = rows.append
             for configuration in configurations:
                 compute(model, data, geometry, geometry_data, configuration)

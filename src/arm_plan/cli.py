@@ -93,7 +93,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_clearance(args: argparse.Namespace) -> int:
-    from .clearance import ClearanceEngine
+    from .clearance import ClearanceEngine, ClearanceProfile
     from .errors import UnreachableError
     from .planner import given_trajectory
     from .report import profile_summary, write_csv
@@ -103,7 +103,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     trajectory, _ = given_trajectory(scenario)
     engine = ClearanceEngine(scenario.obstacles, arm)
     elbows: list[int | None] = [None] if arm is None else ([args.elbow] if args.elbow else [1, -1])
-    profiles = {}
+    profiles: dict[str, ClearanceProfile | str] = {}
     failures: list[str] = []
     for elbow in elbows:
         label = "point end-effector" if elbow is None else f"elbow {elbow:+d}"
@@ -117,7 +117,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     print(f"clearance of the waypoints as given (no planning), sampled every {args.dt:g} s:")
     print(profile_summary(profiles, scenario.margin))
     if args.csv:
-        usable = {k: v for k, v in profiles.items() if not isinstance(v, str)}
+        usable = {k: v for k, v in profiles.items() if isinstance(v, ClearanceProfile)}
         label, chosen = max(usable.items(), key=lambda item: item[1].min_clearance)
         write_csv(args.csv, chosen)
         print(f"wrote {args.csv} ({label})")

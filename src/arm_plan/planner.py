@@ -273,7 +273,7 @@ def _waypoint_names(count: int) -> list[str]:
     return [chr(ord("A") + i) if i < 26 else f"#{i}" for i in range(count)]
 
 
-def _fmt(p: Sequence[float]) -> str:
+def _fmt(p: Sequence[float] | FloatArray) -> str:
     return f"({p[0]:.6g}, {p[1]:.6g})"
 
 
@@ -389,7 +389,7 @@ def _side_name(side: int) -> str:
     return "left" if side > 0 else "right"
 
 
-def _polyline_length(points: Sequence[Sequence[float]]) -> float:
+def _polyline_length(points: Sequence[Sequence[float] | FloatArray]) -> float:
     p = np.asarray(points, dtype=float)
     return float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
 
