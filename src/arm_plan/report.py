@@ -176,8 +176,9 @@ def plan_summary(plan: Plan) -> str:
     else:
         lines.append("  via point  none needed")
     lines.append("  durations  " + ", ".join(f"{d:.4f}" for d in plan.trajectory.durations) + " s")
+    checked = f"{plan.evaluations} {'trajectory' if plan.evaluations == 1 else 'trajectories'} checked"
     lines.append(f"  shift      {plan.shift:.7f} m after {plan.shift_iterations} iterations "
-                 f"({plan.evaluations} trajectories checked, {plan.queries} distance queries)")
+                 f"({checked}, {plan.queries} distance queries)")
     if math.isfinite(plan.min_clearance):
         lines.append(f"  clearance  min {plan.min_clearance:.9f} m at t = {plan.min_clearance_time:.6f} s, "
                      f"{plan.min_clearance_body} vs obstacle {plan.min_clearance_obstacle}: "
