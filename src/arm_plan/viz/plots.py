@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import tangent_points
+from ..geometry import tangent_points, via_candidates
 from ..planner import Plan
 
 __all__ = ["plot_plan", "save_figure", "draw_scene"]
@@ -58,13 +58,16 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
         via = np.array([v.position for v in plan.via_points])
         ax.plot(via[:, 0], via[:, 1], "s", color="tab:green", ms=7, label="via points")
         if tangents:
-            for v in plan.via_points:
+            for n, v in enumerate(plan.via_points):
                 o = plan.scenario.obstacles[v.obstacle]
                 i = int(np.flatnonzero(np.all(np.isclose(plan.knots, v.position), axis=1))[0])
-                for end in (plan.knots[i - 1], plan.knots[i + 1]):
+                before, after = plan.knots[i - 1], plan.knots[i + 1]
+                for end in (before, after):
                     for tp in tangent_points(end, o.center, o.radius + plan.margin):
                         ax.plot([end[0], tp[0]], [end[1], tp[1]], color="tab:gray", lw=0.6, ls="--")
-                ax.plot(*v.tangent, "x", color="tab:green", ms=8)
+                candidates = [c for c in via_candidates(before, after, o.center, o.radius + plan.margin).values() if c is not None]
+                ax.plot(*np.array(candidates).T, "x", color="tab:green", ms=8, mew=2,
+                        label="tangent candidates" if n == 0 else None)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
