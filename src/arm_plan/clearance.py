@@ -232,7 +232,15 @@ class ClearanceEngine:
             return None
         if elbow is None:
             raise ArmPlanError("an arm needs an elbow sign, +1 or -1")
-        return self.arm.inverse_kinematics(points, elbow, times)
+        if times is None:
+            return self.arm.inverse_kinematics(points, elbow)
+        # IK unwraps angles along the sequence: give it the points in time order.
+        t = np.asarray(times, dtype=float).reshape(-1)
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        order = np.argsort(t, kind="stable")
+        q = np.empty_like(p)
+        q[order] = self.arm.inverse_kinematics(p[order], elbow, t[order])
+        return q
 
     def profile_at(self, times: ArrayLike, points: ArrayLike, elbow: int | None = None) -> ClearanceProfile:
         """Clearance profile of the tip passing through ``points`` (n, 2) at ``times`` (n,) seconds."""
