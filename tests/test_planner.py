@@ -219,6 +219,7 @@ def scenarios(draw):
         waypoints=tuple(Waypoint(p, () if v is None else (v,)) for p, v in zip(waypoints, velocities)),
         durations=tuple(draw(st.floats(1.0, 6.0)) for _ in range(len(waypoints) - 1)),
         obstacles=tuple(obstacles), mode=mode, robot="two_link" if arm else None,
+        order=draw(st.sampled_from([3, 3, 5])),
     )
 
 
@@ -240,6 +241,8 @@ def test_every_returned_plan_is_clear_and_meets_its_constraints(scenario, two_li
         assert _arm_clear_dense(result, 2e-4).min() > 0
     np.testing.assert_allclose(trajectory.position(trajectory.knots), result.knots, atol=1e-9)
     np.testing.assert_allclose(trajectory.velocity(trajectory.knots), result.velocities, atol=1e-9)
+    if scenario.order >= 5:  # accelerations default to zero at every knot, via points included
+        np.testing.assert_allclose(trajectory.acceleration(trajectory.knots), 0.0, atol=1e-9)
     for i, w in zip(np.flatnonzero(~result.knot_is_via), scenario.waypoints):
         np.testing.assert_allclose(result.knots[i], w.position, atol=0)
         if w.velocity is not None:
@@ -251,3 +254,19 @@ def test_every_returned_plan_is_clear_and_meets_its_constraints(scenario, two_li
         assert pieces.sum() == pytest.approx(scenario.durations[k], rel=1e-12)
         lengths = np.hypot(*np.diff(result.knots[i : j + 1], axis=0).T)
         np.testing.assert_allclose(pieces, scenario.durations[k] * lengths / lengths.sum(), rtol=1e-12)
+
+
+def test_margin_is_respected_with_two_obstacles():
+    scenario = load_scenario("two-obstacles-point")
+    result = plan(scenario)
+    assert scenario.margin == 0.1 and len(result.via_points) >= 1
+    t = dense_times(result.trajectory, 1e-4)
+    assert oracle_point_clearance(result.trajectory.position(t), scenario.obstacles).min() > 0.1
+    assert result.certified_min_clearance > 0.1
+
+
+def test_quintic_plan_matches_accelerations(two_link):
+    result = plan(load_scenario("quintic-task3"), two_link)
+    assert result.trajectory.order == 5 and result.is_clear
+    np.testing.assert_allclose(result.trajectory.acceleration(result.trajectory.knots), 0.0, atol=1e-9)
+    assert _arm_clear_dense(result).min() > 0
