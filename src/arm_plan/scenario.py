@@ -303,7 +303,8 @@ def load_scenario(reference: str | Path | None = None) -> Scenario:
     """
     reference = DEFAULT_SCENARIO if reference is None else reference
     text_reference = str(reference)
-    bundled = _bundled_dir() / f"{text_reference}.toml"
+    stem = text_reference[: -len(".toml")] if text_reference.endswith(".toml") else text_reference
+    bundled = _bundled_dir() / f"{stem}.toml"
     path = Path(text_reference).expanduser()
     if path.is_file():
         try:
@@ -312,6 +313,6 @@ def load_scenario(reference: str | Path | None = None) -> Scenario:
             raise ScenarioError(f"cannot read scenario {text_reference}: {exc}") from None
         return _parse_text(text, path.resolve().parent, text_reference)
     if "/" not in text_reference and bundled.is_file():
-        return _parse_text(bundled.read_text(encoding="utf-8"), None, f"bundled scenario {text_reference}")
+        return _parse_text(bundled.read_text(encoding="utf-8"), None, f"bundled scenario {stem}")
     names = ", ".join(sorted(e.name[:-5] for e in _bundled_dir().iterdir() if e.name.endswith(".toml")))
     raise ScenarioError(f"scenario {text_reference!r} not found: not a file, nor a bundled scenario ({names})")
