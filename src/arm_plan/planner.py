@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Callable, Literal, Sequence
 
 import numpy as np
@@ -735,7 +735,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     routes = _routes(scenario, margin, options)
     counter = _Search()
     rejected: list[str] = []
-    found: list[tuple[float, str, Plan]] = []
+    found: list[tuple[float, str, int | None, float, int, _Candidate]] = []
     for elbow in elbows:
         for route in routes:
             label = _label(route, elbow)
@@ -749,38 +749,39 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                 rejected.append(f"{label}: {outcome}")
                 continue
             shift, iterations, candidate = outcome
-            check, certified = _final_check(engine, candidate.trajectory, elbow, options, margin)
-            result = Plan(
-                scenario=scenario,
-                mode=mode,
-                margin=margin,
-                shift_strategy=options.shift,
-                knots=candidate.knots,
-                knot_is_via=candidate.is_via,
-                derivatives=candidate.derivatives,
-                trajectory=candidate.trajectory,
-                via_points=candidate.vias,
-                arm=arm,
-                elbow=elbow,
-                profile=check.profile,
-                min_clearance=check.minimum,
-                min_clearance_time=check.time,
-                min_clearance_body=check.body,
-                min_clearance_obstacle=check.obstacle,
-                check=options.check,
-                certified_min_clearance=None if certified is None else certified.lower_bound,
-                shift=shift,
-                shift_iterations=iterations,
-                evaluations=0,
-                queries=0,
-            )
-            found.append((result.path_length, label, result))
+            found.append((candidate.trajectory.arc_length(), label, elbow, shift, iterations, candidate))
     if not found:
         raise PlanningError("no feasible plan: " + "; ".join(rejected))
     found.sort(key=lambda item: item[0])
-    best = found[0][2]
-    others = [f"{label}: clear but longer ({length:.6f} m)" for length, label, _ in found[1:]]
-    return replace(best, evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others))
+    _, _, elbow, shift, iterations, candidate = found[0]
+    others = [f"{label}: clear but longer ({length:.6f} m)" for length, label, *_ in found[1:]]
+    # Only the winner gets the full profile and the tight certified bound.
+    check, certified = _final_check(engine, candidate.trajectory, elbow, options, margin)
+    return Plan(
+        scenario=scenario,
+        mode=mode,
+        margin=margin,
+        shift_strategy=options.shift,
+        knots=candidate.knots,
+        knot_is_via=candidate.is_via,
+        derivatives=candidate.derivatives,
+        trajectory=candidate.trajectory,
+        via_points=candidate.vias,
+        arm=arm,
+        elbow=elbow,
+        profile=check.profile,
+        min_clearance=check.minimum,
+        min_clearance_time=check.time,
+        min_clearance_body=check.body,
+        min_clearance_obstacle=check.obstacle,
+        check=options.check,
+        certified_min_clearance=None if certified is None else certified.lower_bound,
+        shift=shift,
+        shift_iterations=iterations,
+        evaluations=counter.evaluations,
+        queries=engine.queries,
+        rejected=tuple(rejected + others),
+    )
 
 
 def _label(route: _Route, elbow: int | None) -> str:
