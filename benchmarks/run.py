@@ -44,7 +44,7 @@ def median_time(function: Callable[[], object], repeats: int) -> float:
 
 # ----- the methods compared -------------------------------------------------------------------
 
-def beam_points(q: np.ndarray, l1: float, l2: float, step: float) -> tuple[np.ndarray, np.ndarray]:
+def beam_points(l1: float, l2: float, step: float) -> tuple[np.ndarray, np.ndarray]:
     """The report's robot beams: points every ``step`` metres along each link."""
     s1 = np.arange(0.0, l1 + step / 2, step)
     s2 = np.arange(0.0, l2 + step / 2, step)
@@ -80,7 +80,7 @@ def beam_check_loop(q: np.ndarray, l1: float, l2: float, obstacle: Obstacle) -> 
 def beam_check_vectorised(q: np.ndarray, l1: float, l2: float, obstacle: Obstacle) -> np.ndarray:
     """The same check, vectorised over timesteps and beam points."""
     step = obstacle.radius / 50
-    s1, s2 = beam_points(q, l1, l2, step)
+    s1, s2 = beam_points(l1, l2, step)
     a1, a12 = q[:, 0:1], q[:, 0:1] + q[:, 1:2]
     x1, y1 = s1 * np.cos(a1), s1 * np.sin(a1)
     x2, y2 = l1 * np.cos(a1) + s2 * np.cos(a12), l1 * np.sin(a1) + s2 * np.sin(a12)

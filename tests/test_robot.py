@@ -13,13 +13,17 @@ from arm_plan.robot import bundled_urdfs
 
 from conftest import assert_one_line_error
 
-TWO_LINK_TEXT = None
-
-
 def two_link_text() -> str:
     from arm_plan.robot import resolve_urdf
 
     return resolve_urdf("two_link").read_text()
+
+
+def without_element(text: str, opening: str, tag: str) -> str:
+    """``text`` with the element starting at ``opening`` (up to its closing ``</tag>``) cut out."""
+    start = text.index(opening)
+    end = text.index(f"</{tag}>", start) + len(f"</{tag}>")
+    return text[:start] + text[end:]
 
 
 @pytest.fixture(scope="module")
@@ -54,11 +58,8 @@ def test_wrong_capsule_name_is_caught(tmp_path):
 
 
 def test_missing_collision_is_caught(tmp_path):
-    text = two_link_text()
-    start = text.index('<collision name="link2_capsule">')
-    end = text.index("</collision>", start) + len("</collision>")
     bad = tmp_path / "none.urdf"
-    bad.write_text(text[:start] + text[end:])
+    bad.write_text(without_element(two_link_text(), '<collision name="link2_capsule">', "collision"))
     with pytest.raises(RobotError, match="0 collision geometries"):
         Arm(bad)
 
@@ -85,15 +86,10 @@ def test_missing_and_not_xml(tmp_path, cli):
 
 
 def test_one_revolute_joint_is_rejected(tmp_path, cli):
-    text = two_link_text()
-    start = text.index('<joint name="joint2"')
-    end = text.index("</joint>", start) + len("</joint>")
-    text = text[:start] + text[end:]
-    text = text.replace('<parent link="link2"/>', '<parent link="link1"/>')
-    start = text.index('<link name="link2">')
-    end = text.index("</link>", start) + len("</link>")
+    text = without_element(two_link_text(), '<joint name="joint2"', "joint")
+    text = text.replace('<parent link="link2"/>', '<parent link="link1"/>')  # the tip hangs off link1
     bad = tmp_path / "one.urdf"
-    bad.write_text(text[:start] + text[end:])
+    bad.write_text(without_element(text, '<link name="link2">', "link"))
     with pytest.raises(RobotError, match="exactly two revolute joints"):
         Arm(bad)
     assert_one_line_error(cli("plan", "--robot", str(bad)), "two revolute joints")

@@ -65,10 +65,11 @@ def test_gif_has_the_expected_number_of_frames(cli, tmp_path):
     gif = Image.open(out)
     assert gif.n_frames == 8 * 4 + 1  # 0 s to 8 s every 0.25 s
     assert "33/33" in result.err  # the progress bar reached the end
-    frames = [np.asarray(gif.convert("RGB"), dtype=float) for _ in range(1) if gif.seek(0) is None]
+    gif.seek(0)
+    first = np.asarray(gif.convert("RGB"), dtype=float)
     gif.seek(gif.n_frames - 1)
     last = np.asarray(gif.convert("RGB"), dtype=float)
-    assert frames[0].std() > 10 and np.abs(last - frames[0]).mean() > 0.5  # the arm moved
+    assert first.std() > 10 and np.abs(last - first).mean() > 0.5  # the arm moved
     assert oct(out.stat().st_mode & 0o777) != oct(0o600)
 
 

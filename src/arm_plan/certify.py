@@ -167,8 +167,7 @@ def certify(
 
     def evaluate(times: FloatArray) -> tuple[FloatArray, FloatArray]:
         points = trajectory.position(times)
-        q = engine.configurations(points, elbow, times)
-        return points, engine.distances(points if q is None else q).reshape(times.size, -1)
+        return points, engine.at_points(points, elbow, times)[1].reshape(times.size, -1)
 
     unique = np.unique(np.concatenate([lo, hi]))
     points, values = evaluate(unique)

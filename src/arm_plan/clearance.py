@@ -242,12 +242,24 @@ class ClearanceEngine:
         q[order] = self.arm.inverse_kinematics(p[order], elbow, t[order])
         return q
 
+    def at_points(
+        self, points: ArrayLike, elbow: int | None = None, times: ArrayLike | None = None
+    ) -> tuple[FloatArray | None, FloatArray]:
+        """Joint angles (None for a point) and signed distances ``(n, bodies, obstacles)`` with the
+        tip at ``points`` (n, 2), metres; ``times`` (seconds) order the IK and name failures.
+
+        Raises:
+            UnreachableError: see :meth:`Arm.inverse_kinematics`.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        q = self.configurations(p, elbow, times)
+        return q, self.distances(p if q is None else q)
+
     def profile_at(self, times: ArrayLike, points: ArrayLike, elbow: int | None = None) -> ClearanceProfile:
         """Clearance profile of the tip passing through ``points`` (n, 2) at ``times`` (n,) seconds."""
-        t = np.asarray(times, dtype=float).reshape(-1)
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
-        q = self.configurations(p, elbow, t)
-        clearances = self.distances(p if q is None else q)
+        t = np.array(times, dtype=float).reshape(-1)  # copies: the profile freezes its own arrays
+        p = np.array(points, dtype=float).reshape(-1, 2)
+        q, clearances = self.at_points(p, elbow, t)
         for array in (t, p, clearances) + (() if q is None else (q,)):
             array.setflags(write=False)
         return ClearanceProfile(t, p, q, self.bodies, clearances, elbow if self.arm is not None else None)

@@ -155,9 +155,11 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _view_options(parser: argparse.ArgumentParser) -> None:
+def _planning_options(parser: argparse.ArgumentParser) -> None:
+    """SCENARIO, --mode and --robot: what every command that plans takes."""
     _scenario_argument(parser)
-    parser.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode (default: the scenario's)")
+    parser.add_argument("--mode", choices=("straight", "smooth"),
+                        help="velocity mode for adjustable velocities (default: the scenario's)")
     _robot_option(parser, none_allowed=True)
 
 
@@ -182,9 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="insert via points around obstacles and print the clear plan",
                        description="Plan the scenario: via points around obstacles, the shortest clear trajectory.")
-    _scenario_argument(p)
-    p.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode for adjustable velocities (default: the scenario's)")
-    _robot_option(p, none_allowed=True)
+    _planning_options(p)
     p.add_argument("--margin", type=float, help="clearance to exceed in metres (default: the scenario's)")
     p.add_argument("--shift", choices=("seed", "bisect"), default="bisect",
                    help="seed: shift via points in steps of R/50 (the report); bisect: smallest shift to 1e-6 m (default)")
@@ -213,20 +213,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plot", help="PNG figures of the plan", description="Plan, then write PNG figures: positions, "
                        "velocities, the x-y path with obstacles, tangents and the arm, clearance, joints.")
-    _view_options(p)
+    _planning_options(p)
     p.add_argument("--out-dir", default="figures", help="folder for the PNG files (default: figures)")
     p.set_defaults(run=_cmd_plot)
 
     p = sub.add_parser("animate", help="a GIF of the arm following the plan",
                        description="Plan, then write a GIF of the arm with its trail and a clearance readout.")
-    _view_options(p)
+    _planning_options(p)
     p.add_argument("--out", default="arm.gif", help="the GIF to write (default: arm.gif)")
     p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
     p.set_defaults(run=_cmd_animate)
 
     p = sub.add_parser("show", help="the plan in meshcat, live or as a self-contained HTML page",
                        description="Plan, then show it in meshcat: live until Ctrl-C, or with --html write a page and exit.")
-    _view_options(p)
+    _planning_options(p)
     p.add_argument("--html", metavar="SCENE.html", help="write a self-contained page instead of serving live")
     p.set_defaults(run=_cmd_show)
 

@@ -45,7 +45,7 @@ from .polynomial import Trajectory
 from .robot import Arm
 from .scenario import Mode, Obstacle, Scenario
 
-__all__ = ["plan", "Plan", "PlanOptions", "ViaPoint", "knot_derivatives", "given_trajectory", "clear_elbows",
+__all__ = ["plan", "Plan", "PlanOptions", "ViaPoint", "knot_derivatives", "knot_velocities", "given_trajectory", "clear_elbows",
            "check_trajectory", "Shift", "Check"]
 
 FloatArray = NDArray[np.float64]
@@ -180,7 +180,7 @@ class Plan:
     @property
     def velocities(self) -> FloatArray:
         """``(m, 2)`` velocities at the knots in m/s."""
-        return self.derivatives[0]
+        return knot_velocities(self.derivatives)
 
     @property
     def path_length(self) -> float:
@@ -196,6 +196,11 @@ class Plan:
 
 # ---------------------------------------------------------------------------------------------
 # Knots, derivatives and the trajectory through them
+
+
+def knot_velocities(derivatives: FloatArray) -> FloatArray:
+    """``(m, 2)`` knot velocities from ``(n - 1, m, 2)`` knot derivatives; zeros when P = 1 matches none."""
+    return derivatives[0] if derivatives.shape[0] else np.zeros(derivatives.shape[1:])
 
 
 def knot_derivatives(
@@ -277,16 +282,15 @@ def _fmt(p: Sequence[float] | FloatArray) -> str:
     return f"({p[0]:.6g}, {p[1]:.6g})"
 
 
-def clear_elbows(arm: Arm, engine: ClearanceEngine, point: Sequence[float], margin: float) -> dict[int, str | None]:
+def clear_elbows(engine: ClearanceEngine, point: Sequence[float], margin: float) -> dict[int, str | None]:
     """For each elbow sign, None if the arm is clear with the tip at ``point``, else why not."""
     out: dict[int, str | None] = {}
     for elbow in (1, -1):
         try:
-            q = arm.inverse_kinematics(np.asarray(point, dtype=float), elbow)
+            d = engine.at_points(point, elbow)[1][0]
         except UnreachableError as exc:
             out[elbow] = str(exc)
             continue
-        d = engine.distances(q)[0]
         if d.size and d.min() <= margin:
             b, o = np.unravel_index(int(np.argmin(d)), d.shape)
             out[elbow] = f"{engine.bodies[b]} is {d[b, o]:.6g} m from obstacle {o}"
@@ -295,12 +299,12 @@ def clear_elbows(arm: Arm, engine: ClearanceEngine, point: Sequence[float], marg
     return out
 
 
-def _allowed_elbows(scenario: Scenario, arm: Arm, engine: ClearanceEngine, margin: float) -> list[int]:
+def _allowed_elbows(scenario: Scenario, engine: ClearanceEngine, margin: float) -> list[int]:
     names = _waypoint_names(len(scenario.waypoints))
     allowed = {1, -1}
     reasons: dict[int, str] = {}
     for i, w in enumerate(scenario.waypoints):
-        status = clear_elbows(arm, engine, w.position, margin)
+        status = clear_elbows(engine, w.position, margin)
         ok = {e for e, why in status.items() if why is None}
         if not ok:
             detail = "; ".join(f"elbow {e:+d}: {why}" for e, why in status.items())
@@ -525,9 +529,7 @@ def _golden_minima(
     index = np.arange(pairs.size)
 
     def value(times: FloatArray) -> FloatArray:
-        points = trajectory.position(times)
-        q = engine.configurations(points, elbow, times)
-        d = engine.distances(points if q is None else q).reshape(times.size, -1)
+        d = engine.at_points(trajectory.position(times), elbow, times)[1].reshape(times.size, -1)
         return d[index, pairs]
 
     lo, hi = lo.copy(), hi.copy()
@@ -725,11 +727,16 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     names = _waypoint_names(len(scenario.waypoints))
     if arm is not None:
         for i, w in enumerate(scenario.waypoints):
-            try:
-                arm.inverse_kinematics(np.asarray(w.position), 1)
-            except UnreachableError as exc:
-                raise UnreachableError(f"waypoint {names[i]}: {exc}", None, w.position) from None
-        elbows: list[int | None] = list(_allowed_elbows(scenario, arm, engine, margin))
+            failures = []
+            for elbow in (1, -1):  # unreachable means with either elbow (joint limits may favour one)
+                try:
+                    arm.inverse_kinematics(np.asarray(w.position), elbow)
+                    break
+                except UnreachableError as exc:
+                    failures.append(exc)
+            if len(failures) == 2:
+                raise UnreachableError(f"waypoint {names[i]}: {failures[0]}", None, w.position)
+        elbows: list[int | None] = list(_allowed_elbows(scenario, engine, margin))
     else:
         elbows = [None]
     routes = _routes(scenario, margin, options)
@@ -740,7 +747,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         for route in routes:
             label = _label(route, elbow)
             if arm is not None:
-                blocked = [(v[0], why) for v in route.vias if (why := clear_elbows(arm, engine, v[0], margin)[elbow])]
+                blocked = [(v[0], why) for v in route.vias if (why := clear_elbows(engine, v[0], margin)[elbow])]
                 if blocked:
                     rejected.append(f"{label}: elbow {elbow:+d} is not clear at the via point {_fmt(blocked[0][0])} ({blocked[0][1]})")
                     continue

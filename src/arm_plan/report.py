@@ -16,9 +16,9 @@ import numpy as np
 
 from .clearance import ClearanceProfile
 from .files import atomic_write
-from .planner import Plan
+from .planner import Plan, knot_velocities
 from .polynomial import Trajectory
-from .robot import Arm
+from .robot import Arm, bundled_urdfs
 from .scenario import Scenario
 
 __all__ = ["plan_to_dict", "trajectory_to_dict", "write_json", "write_csv", "profile_csv", "plan_summary",
@@ -38,8 +38,6 @@ def _matrix(values: Iterable[Iterable[float]]) -> list[list[float]]:
 def _robot_dict(arm: Arm | None) -> dict[str, Any] | None:
     if arm is None:
         return None
-    from .robot import bundled_urdfs
-
     path = arm.urdf_path
     urdf = f"urdf/{path.name}" if path.stem in bundled_urdfs() and path.parent.name == "urdf" else str(path)
     return {
@@ -70,7 +68,7 @@ def trajectory_to_dict(scenario: Scenario, trajectory: Trajectory, derivatives: 
         "margin": scenario.margin,
         "waypoints": _matrix(scenario.positions),
         "via_points": [],
-        "velocities": _matrix(derivatives[0]) if derivatives.shape[0] else _matrix(np.zeros((len(scenario.positions), 2))),
+        "velocities": _matrix(knot_velocities(derivatives)),
         **_trajectory_keys(trajectory),
         "obstacles": [{"center": list(o.center), "radius": o.radius} for o in scenario.obstacles],
         "robot": None,
@@ -91,7 +89,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "margin": plan.margin,
         "waypoints": _matrix(plan.knots),
         "via_points": [[round(c, 12) for c in v.position] for v in plan.via_points],
-        "velocities": _matrix(plan.velocities) if plan.derivatives.shape[0] else _matrix(np.zeros_like(plan.knots)),
+        "velocities": _matrix(plan.velocities),
         **_trajectory_keys(plan.trajectory),
         "obstacles": [{"center": list(o.center), "radius": o.radius} for o in scenario.obstacles],
         "robot": _robot_dict(plan.arm),

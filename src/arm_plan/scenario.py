@@ -259,7 +259,7 @@ def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source
 
 def resolve_robot_reference(robot: str, base_dir: Path | None) -> str:
     """A bundled URDF name stays as it is; a path becomes absolute, relative to ``base_dir``."""
-    from .robot import bundled_urdfs  # local import keeps scenario free of Pinocchio at import time
+    from .robot import bundled_urdfs  # only the bundled names; the URDF itself is loaded by the caller
 
     if robot in bundled_urdfs():
         return robot

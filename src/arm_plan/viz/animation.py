@@ -1,8 +1,8 @@
 """A GIF of the arm (or the point) following a plan, with its trail and a live clearance readout.
 
 Frames are rendered with matplotlib's Agg canvas (no window) and written with Pillow, through a
-temporary file and a rename. ``frame_count(plan, fps)`` frames: one every 1/fps seconds from 0,
-plus the final instant.
+temporary file and a rename. Frames are ``plan.trajectory.sample_times(1 / fps)``: one every
+1/fps seconds from 0, and the final instant.
 """
 
 from __future__ import annotations
@@ -20,12 +20,7 @@ from ..files import atomic_path
 from ..planner import Plan
 from .plots import LINK_COLOURS, draw_scene
 
-__all__ = ["animate_plan", "frame_count"]
-
-
-def frame_count(plan: Plan, fps: float) -> int:
-    """Number of frames for a plan at ``fps`` frames per second."""
-    return int(math.floor(plan.trajectory.duration * fps + 1e-9)) + 1
+__all__ = ["animate_plan"]
 
 
 def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: TextIO | None = sys.stderr) -> Path:
@@ -37,8 +32,8 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
     from PIL import Image
 
     target = Path(path)
-    count = frame_count(plan, fps)
-    times = np.minimum(np.arange(count) / fps, plan.trajectory.duration)
+    times = plan.trajectory.sample_times(1.0 / fps)
+    count = times.size
     points = plan.trajectory.position(times)
     profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow)
     q, clearance = profile.q, profile.by_time

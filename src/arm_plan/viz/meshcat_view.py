@@ -63,7 +63,7 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
         viewer[f"via/{k}"].set_object(g.Sphere(0.25), g.MeshLambertMaterial(color=0x2CA02C))
         viewer[f"via/{k}"].set_transform(tf.translation_matrix([v.position[0], v.position[1], 0.0]))
 
-    times = np.minimum(np.arange(int(plan.trajectory.duration * fps) + 1) / fps, plan.trajectory.duration)
+    times = plan.trajectory.sample_times(1.0 / fps)
     points = plan.trajectory.position(times)
     animation = meshcat.animation.Animation(default_framerate=fps)
     if plan.arm is None:
