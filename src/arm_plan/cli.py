@@ -1,7 +1,7 @@
 """The ``arm-plan`` command line: argument parsing and error handling only.
 
-Exit codes: 0 success; 2 bad input or no feasible plan, with one line ``error: ...`` on stderr
-and no traceback; 1 only for a bug. SCENARIO is a path or a bundled scenario's name; with none,
+Exit codes: 0 success; 2 bad input (scenario, URDF, option, output path); 3 a valid problem with
+no feasible plan; either with one line ``error: ...`` on stderr and no traceback; 1 only for a bug. SCENARIO is a path or a bundled scenario's name; with none,
 the report's Task 3.
 """
 
@@ -255,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ArmPlanError as exc:
         message = " ".join(str(exc).split())
         sys.stderr.write(f"error: {message}\n")
-        return EXIT_BAD_INPUT
+        return exc.exit_code
     except BrokenPipeError:
         return 0
     except KeyboardInterrupt:

@@ -3,14 +3,28 @@
 Every error a user can cause derives from :class:`ArmPlanError`. Errors caused by a bad value also
 derive from :class:`ValueError`, so ``except ValueError`` keeps working for callers who do not know
 this package. The command line turns any :class:`ArmPlanError` into one line ``error: ...`` on
-stderr and exit code 2; anything else is a bug (exit code 1).
+stderr and the error's :attr:`ArmPlanError.exit_code`: 2 for bad input (a scenario, URDF, option or
+output path to fix), 3 for a valid problem that has no feasible plan (:class:`InfeasibleError`:
+the message names what blocks). Anything else is a bug (exit code 1).
 """
 
 from __future__ import annotations
 
 
 class ArmPlanError(Exception):
-    """Base class of every error arm_plan raises on purpose."""
+    """Base class of every error arm_plan raises on purpose.
+
+    Attributes:
+        exit_code: the command line's exit code for this error: 2, bad input.
+    """
+
+    exit_code: int = 2
+
+
+class InfeasibleError(ArmPlanError):
+    """A valid problem without a feasible plan; the message says what blocks (exit code 3)."""
+
+    exit_code = 3
 
 
 class TrajectoryError(ArmPlanError, ValueError):
@@ -25,7 +39,7 @@ class RobotError(ArmPlanError, ValueError):
     """A URDF that is missing, malformed or not a planar two-revolute-joint arm."""
 
 
-class UnreachableError(ArmPlanError, ValueError):
+class UnreachableError(InfeasibleError, ValueError):
     """A point the arm cannot reach, or reaches only through a singularity or past a joint limit.
 
     Attributes:
@@ -39,5 +53,5 @@ class UnreachableError(ArmPlanError, ValueError):
         self.point = point
 
 
-class PlanningError(ArmPlanError):
+class PlanningError(InfeasibleError):
     """No feasible plan exists for the scenario; the message says which check failed and where."""
