@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-
 from arm_plan import Arm, ArmPlanError, ClearanceEngine, PlanOptions, load_scenario, plan
 
 

@@ -15,7 +15,6 @@ from PIL import Image
 
 from arm_plan import Arm, load_scenario, plan
 from arm_plan.viz.meshcat_view import OBSTACLE_RGB
-
 from conftest import assert_one_line_error
 
 

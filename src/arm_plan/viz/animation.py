@@ -1,12 +1,18 @@
 """A GIF of the arm (or the point) following a plan, with its trail and a live clearance readout.
 
-Frames are rendered with matplotlib's Agg canvas (no window) and written with Pillow, through a
-temporary file and a rename. Frames are ``plan.trajectory.sample_times(1 / fps)``: one every
-1/fps seconds from 0, and the final instant.
+Frames are rendered with matplotlib's Agg canvas (no window) and encoded with Pillow in memory,
+then written by the output rules of :mod:`arm_plan.files`.
+
+**Frame rate.** A GIF frame delay is a whole number of hundredths of a second, and browsers play
+delays below 2/100 s as 10/100 s (a 60 fps GIF would play 6x slow). So the delay is
+``n = max(2, round(100 / fps))`` hundredths and the effective rate ``100 / n`` fps (at most 50):
+:func:`frame_rate`. Frames are ``plan.trajectory.sample_times(n / 100)``, one per delay from 0 and
+the final instant, so the GIF plays in real time.
 """
 
 from __future__ import annotations
 
+import io
 import math
 import sys
 from pathlib import Path
@@ -16,23 +22,75 @@ import numpy as np
 
 from ..clearance import ClearanceEngine
 from ..errors import ArmPlanError
-from ..files import atomic_path
+from ..files import Output, check_outputs, write_outputs
 from ..planner import Plan
 from .plots import LINK_COLOURS, draw_scene
 
-__all__ = ["animate_plan"]
+__all__ = ["MAX_FRAMES", "animate_plan", "check_fps", "frame_delay", "frame_rate", "frame_times_count", "render_gif"]
+
+#: Most frames a GIF may have.
+MAX_FRAMES = 10_000
+#: Shortest GIF frame delay that browsers honour, in 1/100 s.
+MIN_DELAY = 2
+
+
+def check_fps(fps: float) -> None:
+    """Refuse a frame rate outside (0, 100] frames per second.
+
+    Raises:
+        ArmPlanError: naming ``--fps``.
+    """
+    if not (math.isfinite(fps) and 0 < fps <= 100):
+        raise ArmPlanError(f"--fps must be in (0, 100], got {fps!r}")
+
+
+def frame_delay(fps: float) -> int:
+    """GIF frame delay in 1/100 s for a requested rate: ``max(2, round(100 / fps))``."""
+    check_fps(fps)
+    return max(MIN_DELAY, round(100.0 / fps))
+
+
+def frame_rate(fps: float) -> float:
+    """The rate a GIF really plays at for a requested ``fps``: ``100 / frame_delay(fps)``."""
+    return 100.0 / frame_delay(fps)
+
+
+def frame_times_count(duration: float, fps: float) -> int:
+    """Number of frames of a ``duration``-second animation at ``fps``.
+
+    Raises:
+        ArmPlanError: more than :data:`MAX_FRAMES`, naming ``--fps`` and the limit.
+    """
+    count = math.ceil(duration * frame_rate(fps) - 1e-9) + 1
+    if count > MAX_FRAMES:
+        raise ArmPlanError(f"--fps {fps:g} over {duration:g} s makes {count:,} frames, more than the limit {MAX_FRAMES:,}")
+    return count
 
 
 def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: TextIO | None = sys.stderr) -> Path:
-    """Write the animation GIF; a progress bar goes to ``progress`` (None for silence)."""
-    if not (math.isfinite(fps) and 0 < fps <= 100):
-        raise ArmPlanError(f"--fps must be in (0, 100], got {fps!r}")
+    """Write the animation GIF (see :func:`render_gif`); the path is checked before rendering.
+
+    Raises:
+        ArmPlanError: a bad ``fps``, too many frames, or an output path that cannot be written.
+    """
+    output = Output("--out", str(path))
+    check_outputs([output])
+    write_outputs([(output, render_gif(plan, fps, progress))])
+    return Path(path)
+
+
+def render_gif(plan: Plan, fps: float = 10.0, progress: TextIO | None = sys.stderr) -> bytes:
+    """The animation GIF's bytes; a progress bar goes to ``progress`` (None for silence).
+
+    ``fps`` is rounded to whole 1/100 s frame delays, at least 2/100 s (:func:`frame_rate`).
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from PIL import Image
 
-    target = Path(path)
-    times = plan.trajectory.sample_times(1.0 / fps)
+    delay = frame_delay(fps)
+    frame_times_count(plan.trajectory.duration, fps)
+    times = plan.trajectory.sample_times(delay / 100.0)
     count = times.size
     points = plan.trajectory.position(times)
     profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow)
@@ -42,9 +100,10 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
     canvas = FigureCanvasAgg(figure)
     ax = figure.subplots()
     draw_scene(ax, plan, tangents=False)
-    if plan.arm is not None:
-        ax.plot(*plan.arm.base, "k^", ms=8)  # the base, so that autoscaling keeps it in view
-        elbows, _ = plan.arm.positions(q)
+    arm = plan.arm if q is not None else None
+    if arm is not None and q is not None:
+        ax.plot(*arm.base, "k^", ms=8)  # the base, so that autoscaling keeps it in view
+        elbows, _ = arm.positions(q)
         ax.plot(elbows[:, 0], elbows[:, 1], alpha=0)  # and every elbow position
     trail, = ax.plot([], [], color="tab:purple", lw=2)
     link1, = ax.plot([], [], color=LINK_COLOURS[0], lw=3)
@@ -55,14 +114,14 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
     for i, t in enumerate(times):
         trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
         tip.set_data([points[i, 0]], [points[i, 1]])
-        if q is not None:
-            elbow, end = plan.arm.positions(q[i])
-            base = plan.arm.base
+        if arm is not None and q is not None:
+            elbow, end = arm.positions(q[i])
+            base = arm.base
             link1.set_data([base[0], elbow[0]], [base[1], elbow[1]])
             link2.set_data([elbow[0], end[0]], [elbow[1], end[1]])
         readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m")
-        canvas.draw()
-        frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))
+        canvas.draw()  # type: ignore[no-untyped-call]
+        frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))  # type: ignore[no-untyped-call]
         if progress is not None:
             done = int(30 * (i + 1) / count)
             progress.write(f"\rframes [{'#' * done}{'.' * (30 - done)}] {i + 1}/{count}")
@@ -70,6 +129,6 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
     if progress is not None:
         progress.write("\n")
     palette = [f.quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames]
-    with atomic_path(target) as temporary:
-        palette[0].save(temporary, format="GIF", save_all=True, append_images=palette[1:], duration=int(round(1000 / fps)), loop=0)
-    return target
+    buffer = io.BytesIO()
+    palette[0].save(buffer, format="GIF", save_all=True, append_images=palette[1:], duration=10 * delay, loop=0)
+    return buffer.getvalue()

@@ -3,42 +3,84 @@ cylinders, the tip path as a line, the via points as spheres and the motion as a
 
 ``show_plan(plan, html=path)`` writes a self-contained page (meshcat's static HTML, no network)
 and exits; without ``html`` it serves live until Ctrl-C. The meshcat server is a child process;
-it is always stopped on the way out (:func:`viewer_session`).
+it is always stopped on the way out, even after a Ctrl-C during its start (:func:`viewer_session`).
+
+The camera looks straight down on the plane (x to the right, y up), framed on the whole tip path,
+the obstacles, the base and every elbow position of the motion (:func:`scene_box`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import io
 import signal
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator, TextIO
+from typing import Any, TextIO
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ..planner import Plan
 from ..files import atomic_write
+from ..planner import Plan
 
-__all__ = ["show_plan", "viewer_session", "OBSTACLE_RGB"]
+__all__ = ["CAMERA_FOV", "OBSTACLE_RGB", "camera_height", "scene_box", "show_plan", "viewer_session"]
 
 #: Colour of the obstacles in the 3D scene (the browser test looks for it).
 OBSTACLE_RGB = (214, 39, 40)
 OBSTACLE_HEIGHT = 2.0
+#: Vertical field of view of the page's camera, degrees (three.js's PerspectiveCamera default in meshcat).
+CAMERA_FOV = 75.0
+
+#: Most samples of the drawn path, and most animation frames.
+PATH_SAMPLES = 20_000
+MAX_FRAMES = 10_000
+
+FloatArray = NDArray[np.float64]
+
+
+_HELD = {signal.SIGINT, signal.SIGTERM}
+
+
+def _stop(viewer: Any) -> None:
+    process = getattr(viewer.window, "server_proc", None)
+    if process is not None and process.poll() is None:
+        process.kill()
+        process.wait(timeout=10)
 
 
 @contextlib.contextmanager
 def viewer_session() -> Iterator[Any]:
-    """A ``meshcat.Visualizer`` whose server process is stopped when the block ends."""
+    """A ``meshcat.Visualizer`` whose server process is stopped when the block ends.
+
+    Ctrl-C (SIGINT) and SIGTERM are held back while the server starts and while it is stopped:
+    one that arrives then is raised as KeyboardInterrupt as soon as the server's handle is known,
+    so it neither orphans the server nor gets lost. The server inherits the held-back mask, so a
+    Ctrl-C at the terminal (sent to the whole process group) reaches only arm-plan, which stops
+    the server itself. SIGTERM is turned into KeyboardInterrupt for the whole session.
+    """
     import meshcat
 
-    viewer = meshcat.Visualizer()
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
     try:
+        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; we say it ourselves
+            viewer = meshcat.Visualizer()
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        signal.signal(signal.SIGTERM, previous)
+        raise
+    try:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a held-back signal is raised here, inside the try
         yield viewer
     finally:
-        process = getattr(viewer.window, "server_proc", None)
-        if process is not None:
-            process.kill()
-            process.wait(timeout=10)
+        signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+        try:
+            _stop(viewer)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _colour(rgb: tuple[int, int, int]) -> int:
@@ -56,17 +98,18 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
         pose = tf.translation_matrix([o.center[0], o.center[1], 0.0]) @ tf.rotation_matrix(np.pi / 2, [1, 0, 0])
         viewer[f"obstacles/{k}"].set_object(g.Cylinder(OBSTACLE_HEIGHT, o.radius), g.MeshLambertMaterial(color=_colour(OBSTACLE_RGB)))
         viewer[f"obstacles/{k}"].set_transform(pose)
-    t = plan.trajectory.sample_times(0.02)
+    t = plan.trajectory.sample_times(max(0.02, plan.trajectory.duration / PATH_SAMPLES))
     path = np.vstack([plan.trajectory.position(t).T, np.zeros(t.size)])
     viewer["path"].set_object(g.Line(g.PointsGeometry(path.astype(np.float32)), g.LineBasicMaterial(color=0x000000)))
     for k, v in enumerate(plan.via_points):
         viewer[f"via/{k}"].set_object(g.Sphere(0.25), g.MeshLambertMaterial(color=0x2CA02C))
         viewer[f"via/{k}"].set_transform(tf.translation_matrix([v.position[0], v.position[1], 0.0]))
 
+    fps = min(fps, MAX_FRAMES / plan.trajectory.duration)  # long plans: fewer frames per second
     times = plan.trajectory.sample_times(1.0 / fps)
     points = plan.trajectory.position(times)
     animation = meshcat.animation.Animation(default_framerate=fps)
-    if plan.arm is None:
+    if plan.arm is None or plan.elbow is None:
         viewer["tip"].set_object(g.Sphere(0.3), g.MeshLambertMaterial(color=0x9467BD))
         for i, p in enumerate(points):
             with animation.at_frame(viewer, i) as frame:
@@ -92,22 +135,52 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
     _aim_camera(viewer, plan)
 
 
-def _aim_camera(viewer: Any, plan: Plan) -> None:
-    """Look down on the whole scene from above and to the side (meshcat's default suits 1 m robots)."""
-    import meshcat.transformations as tf
-
-    points = [plan.trajectory.position(plan.trajectory.knots)]
+def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
+    """``(lower, upper)`` corners in metres of what the page must show: the whole tip path, every
+    obstacle, the arm's base and every elbow position along the motion."""
+    t = plan.trajectory.sample_times(max(0.02, plan.trajectory.duration / PATH_SAMPLES))
+    points = [plan.trajectory.position(t)]
     points += [np.array([[o.center[0] - o.radius, o.center[1] - o.radius], [o.center[0] + o.radius, o.center[1] + o.radius]])
                for o in plan.scenario.obstacles]
-    if plan.arm is not None:
+    if plan.arm is not None and plan.elbow is not None:
         points.append(plan.arm.base[np.newaxis])
+        elbows, _ = plan.arm.positions(plan.arm.inverse_kinematics(points[0], plan.elbow, t))  # t: in time order
+        points.append(elbows)
     box = np.vstack(points)
-    centre = (box.min(axis=0) + box.max(axis=0)) / 2
-    size = float(np.max(box.max(axis=0) - box.min(axis=0))) + 2.0
-    viewer["/Cameras/default"].set_transform(tf.translation_matrix([centre[0], centre[1], 0.0]))
-    # The camera's own frame is y-up: [sideways, up, back].
-    viewer["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 1.1 * size, 0.45 * size])
+    return box.min(axis=0), box.max(axis=0)
+
+
+def camera_height(lower: FloatArray, upper: FloatArray, fov: float = CAMERA_FOV, aspect: float = 1.0) -> float:
+    """Height in metres above the plane z = 0 from which a camera looking straight down with a
+    vertical field of view ``fov`` (degrees) and width/height ``aspect`` sees the whole box, with
+    10 % to spare and the obstacles' tops (z = OBSTACLE_HEIGHT / 2) inside the view."""
+    half_height = (upper[1] - lower[1]) / 2
+    half_width = (upper[0] - lower[0]) / 2 / aspect
+    reach = max(half_height, half_width, 0.5) * 1.1
+    return float(reach / np.tan(np.radians(fov) / 2) + OBSTACLE_HEIGHT / 2)
+
+
+def _aim_camera(viewer: Any, plan: Plan) -> None:
+    """Look straight down on the plane, x to the right and y up, framed on :func:`scene_box`.
+
+    meshcat's orbit controls always aim at the world origin, so the scene (everything under
+    ``/meshcat``) is moved to put the box's centre there, and the camera goes straight above it.
+    """
+    import meshcat.transformations as tf
+
+    lower, upper = scene_box(plan)
+    centre = (lower + upper) / 2
+    height = camera_height(lower, upper)
+    viewer["/meshcat"].set_transform(tf.translation_matrix([-centre[0], -centre[1], 0.0]))
+    camera = viewer["/Cameras/default/rotated/<object>"]
+    # The camera's frame under "rotated" is y-up: [x, z (up), -y]; a tiny -y offset fixes the
+    # screen's up direction to +y (straight overhead, "up" would be undefined).
+    camera.set_property("position", [0.0, height, 1e-3 * height])
+    camera.set_property("fov", CAMERA_FOV)
+    camera.set_property("near", height / 1000)
+    camera.set_property("far", 10 * height)
     viewer["/Grid"].set_property("visible", False)
+    viewer["/Axes"].set_property("visible", False)
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -119,15 +192,11 @@ def show_plan(plan: Plan, html: str | Path | None = None, fps: float = 20.0, out
     with viewer_session() as viewer:
         _build_scene(viewer, plan, fps)
         if html is not None:
-            return atomic_write(html, viewer.static_html())
-        previous = signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it as cleanly as Ctrl-C
-        try:
-            with contextlib.suppress(KeyboardInterrupt):
-                if out is not None:
-                    out.write(f"meshcat at {viewer.url()} (Ctrl-C to stop)\n")
-                    out.flush()
-                while True:
-                    time.sleep(1.0)
-        finally:
-            signal.signal(signal.SIGTERM, previous)
+            return atomic_write(html, viewer.static_html(), option="--html")
+        if out is not None:
+            out.write(f"meshcat at {viewer.url()} (Ctrl-C to stop)\n")
+            out.flush()
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C (or SIGTERM) while serving: the normal stop
+            while True:
+                time.sleep(1.0)
     return None

@@ -1,12 +1,16 @@
 """PNG figures of a plan with matplotlib (no window: figures render through the Agg canvas).
 
-``plot_plan(plan, out_dir)`` writes positions.png, velocities.png, path.png, clearance.png and,
-for an arm, joints.png. Axes are in metres, seconds and radians; obstacles are drawn to scale
-on equal axes.
+``plot_plan(plan, out_dir)`` writes positions.png, velocities.png, path.png, clearance.png
+(only when there are obstacles: without any there is nothing to be clear of, and no such file is
+written) and, for an arm, joints.png. Axes are in metres, seconds and radians; obstacles are
+drawn to scale on equal axes. Every figure is rendered in memory first, then all are written by
+the output rules of :mod:`arm_plan.files` (all or nothing). Curves are sampled every 0.01 s,
+coarser for long trajectories (at most :data:`CURVE_SAMPLES` samples).
 """
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +19,10 @@ import numpy as np
 from ..geometry import tangent_points, via_candidates
 from ..planner import Plan
 
-__all__ = ["plot_plan", "save_figure", "draw_scene"]
+__all__ = ["CURVE_SAMPLES", "curve_times", "draw_scene", "figure_png", "plot_plan", "render_figures", "save_figure"]
+
+#: Most samples of a plotted curve.
+CURVE_SAMPLES = 20_000
 
 OBSTACLE_COLOUR = "#d62728"
 LINK_COLOURS = ("#1f77b4", "#ff7f0e")
@@ -27,16 +34,27 @@ def _figure(width: float = 7.0, height: float = 4.5) -> Any:
     return Figure(figsize=(width, height), dpi=100, layout="constrained")
 
 
-def save_figure(figure: Any, path: Path) -> Path:
-    """Render a Figure to PNG through a temporary file and a rename (complete or absent)."""
+def figure_png(figure: Any) -> bytes:
+    """A Figure rendered to PNG bytes through the Agg canvas."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from ..files import atomic_path
-
     FigureCanvasAgg(figure)
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, format="png")
-    return path
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    return buffer.getvalue()
+
+
+def save_figure(figure: Any, path: Path) -> Path:
+    """Render a Figure to a PNG file by the output rules of :mod:`arm_plan.files`."""
+    from ..files import atomic_write
+
+    return atomic_write(path, figure_png(figure))
+
+
+def curve_times(plan: Plan) -> Any:
+    """Times at which curves are drawn: every 0.01 s (or duration/200), at most CURVE_SAMPLES."""
+    duration = plan.trajectory.duration
+    return plan.trajectory.sample_times(max(min(0.01, duration / 200), duration / (CURVE_SAMPLES - 1)))
 
 
 def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
@@ -47,12 +65,12 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
         ax.add_patch(Circle(o.center, o.radius, color=OBSTACLE_COLOUR, alpha=0.35, label="obstacle" if k == 0 else None))
         if plan.margin > 0:
             ax.add_patch(Circle(o.center, o.radius + plan.margin, fill=False, ls=":", color=OBSTACLE_COLOUR))
-    t = plan.trajectory.sample_times(min(0.01, plan.trajectory.duration / 200))
+    t = curve_times(plan)
     path = plan.trajectory.position(t)
     ax.plot(path[:, 0], path[:, 1], color="black", lw=1.5, label="tip path")
     waypoints = np.array(plan.scenario.positions)
     ax.plot(waypoints[:, 0], waypoints[:, 1], "o", color="black", ms=6, label="waypoints")
-    for name, (x, y) in zip("ABCDEFGHIJKLMNOPQRSTUVWXYZ", waypoints):
+    for name, (x, y) in zip("ABCDEFGHIJKLMNOPQRSTUVWXYZ", waypoints, strict=False):
         ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, 5))
     if plan.via_points:
         via = np.array([v.position for v in plan.via_points])
@@ -79,7 +97,7 @@ def _draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
         return
     elbows, tips = plan.arm.positions(plan.profile.q[indices])
     base = plan.arm.base
-    for n, (e, p) in enumerate(zip(elbows, tips)):
+    for n, (e, p) in enumerate(zip(elbows, tips, strict=True)):
         alpha = 0.25 + 0.75 * n / max(len(indices) - 1, 1)
         ax.plot([base[0], e[0]], [base[1], e[1]], color=LINK_COLOURS[0], lw=2, alpha=alpha, label="link 1" if n == 0 else None)
         ax.plot([e[0], p[0]], [e[1], p[1]], color=LINK_COLOURS[1], lw=2, alpha=alpha, label="link 2" if n == 0 else None)
@@ -87,13 +105,35 @@ def _draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
 
 
 def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
-    """Write the figures of a plan into ``out_dir`` (created if needed); returns the paths."""
+    """Write the figures of a plan into ``out_dir`` (created if needed); returns the paths.
+
+    Raises:
+        OutputError: ``out_dir`` is a file, or a folder where files cannot be created.
+    """
+    from ..files import Output, check_outputs, write_outputs
+
+    check_outputs([Output("--out-dir", str(out_dir), "folder")])
+    figures = render_figures(plan, instants)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    outputs = [(Output("--out-dir", str(out / name), "file"), png) for name, png in figures.items()]
+    if out.is_dir():
+        check_outputs([o for o, _ in outputs])  # e.g. path.png must not be a folder
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from ..files import OutputError
+
+        raise OutputError(f"--out-dir {out_dir}: cannot create the folder: {exc.strerror}") from None
+    write_outputs(outputs)
+    return [Path(o.path) for o, _ in outputs]
+
+
+def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
+    """Every figure of a plan as PNG bytes, by file name (see the module docstring)."""
     trajectory = plan.trajectory
-    t = trajectory.sample_times(min(0.01, trajectory.duration / 200))
+    t = curve_times(plan)
     knots = trajectory.knots
-    written = []
+    written: dict[str, bytes] = {}
 
     for name, derivative, unit, title in (("positions", 0, "m", "Displacement"), ("velocities", 1, "m/s", "Velocity")):
         figure = _figure()
@@ -111,7 +151,7 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
         ax.set_title(f"{title} against time (knots marked)")
         ax.legend()
         ax.grid(True, alpha=0.3)
-        written.append(save_figure(figure, out / f"{name}.png"))
+        written[f"{name}.png"] = figure_png(figure)
 
     figure = _figure(7, 6)
     ax = figure.subplots()
@@ -120,23 +160,23 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
     _draw_arm(ax, plan, indices)
     ax.set_title(f"x-y path, {plan.mode} mode" + ("" if plan.elbow is None else f", elbow {plan.elbow:+d}"))
     ax.legend(loc="best", fontsize=8)
-    written.append(save_figure(figure, out / "path.png"))
+    written["path.png"] = figure_png(figure)
 
-    figure = _figure()
-    ax = figure.subplots()
     profile = plan.profile
-    if profile.clearances.shape[2]:
+    if profile.clearances.shape[2]:  # without obstacles there is no clearance to draw: no figure
+        figure = _figure()
+        ax = figure.subplots()
         for b, body in enumerate(profile.bodies):
             ax.plot(profile.times, profile.clearances[:, b, :].min(axis=1), label=body)
         ax.axhline(plan.margin, color=OBSTACLE_COLOUR, ls="--", label=f"margin {plan.margin:g} m")
         if plan.min_clearance_time is not None:
             ax.plot(plan.min_clearance_time, plan.min_clearance, "kv", label=f"min {plan.min_clearance:.4g} m")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("clearance [m]")
-    ax.set_title("Clearance to the nearest obstacle, per body")
-    ax.legend()
-    ax.grid(True, alpha=0.3)
-    written.append(save_figure(figure, out / "clearance.png"))
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("clearance [m]")
+        ax.set_title("Clearance to the nearest obstacle, per body")
+        ax.legend()
+        ax.grid(True, alpha=0.3)
+        written["clearance.png"] = figure_png(figure)
 
     if plan.arm is not None and profile.q is not None:
         figure = _figure(7, 6)
@@ -152,5 +192,5 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
         for ax in (top, bottom):
             ax.legend()
             ax.grid(True, alpha=0.3)
-        written.append(save_figure(figure, out / "joints.png"))
+        written["joints.png"] = figure_png(figure)
     return written
