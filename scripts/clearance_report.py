@@ -22,6 +22,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt", type=float, default=1e-3)
     parser.add_argument("--every", type=int, default=100)
     args = parser.parse_args(argv)
+    if args.every < 1 or not (args.dt > 0 and args.dt < float("inf")):
+        parser.error("--every must be >= 1 and --dt a finite number of seconds > 0")
     try:
         scenario = load_scenario(args.scenario)
         reference = args.urdf or scenario.robot

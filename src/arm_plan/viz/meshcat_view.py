@@ -40,9 +40,6 @@ MAX_FRAMES = 10_000
 FloatArray = NDArray[np.float64]
 
 
-_HELD = {signal.SIGINT, signal.SIGTERM}
-
-
 def _stop(viewer: Any) -> None:
     process = getattr(viewer.window, "server_proc", None)
     if process is not None and process.poll() is None:
@@ -51,36 +48,52 @@ def _stop(viewer: Any) -> None:
 
 
 @contextlib.contextmanager
+def _deferred_signals() -> Iterator[list[int]]:
+    """Within the block, SIGINT and SIGTERM are only recorded (in the yielded list), not raised.
+
+    Python runs signal handlers in the main thread between bytecodes, whichever thread the kernel
+    picked, so recording is reliable where blocking the signal in one thread is not.
+    """
+    received: list[int] = []
+
+    def record(signum: int, frame: object) -> None:
+        received.append(signum)
+
+    previous = {s: signal.signal(s, record) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+@contextlib.contextmanager
 def viewer_session() -> Iterator[Any]:
     """A ``meshcat.Visualizer`` whose server process is stopped when the block ends.
 
-    Ctrl-C (SIGINT) and SIGTERM are held back while the server starts and while it is stopped:
-    one that arrives then is raised as KeyboardInterrupt as soon as the server's handle is known,
-    so it neither orphans the server nor gets lost. The server inherits the held-back mask, so a
-    Ctrl-C at the terminal (sent to the whole process group) reaches only arm-plan, which stops
-    the server itself. SIGTERM is turned into KeyboardInterrupt for the whole session.
+    meshcat starts its server in a session of its own (a terminal's Ctrl-C never reaches it), so
+    arm-plan must stop it. Ctrl-C (SIGINT) and SIGTERM are deferred while the server starts and
+    while it is stopped: one that arrives then is raised as KeyboardInterrupt as soon as the
+    server's handle is known, so it neither orphans the server nor gets lost. SIGTERM is turned
+    into KeyboardInterrupt for the whole session.
     """
     import meshcat
 
     previous = signal.signal(signal.SIGTERM, _interrupt)
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
     try:
-        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; we say it ourselves
+        with _deferred_signals() as received, contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
             viewer = meshcat.Visualizer()
-    except BaseException:
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        signal.signal(signal.SIGTERM, previous)
-        raise
-    try:
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a held-back signal is raised here, inside the try
-        yield viewer
-    finally:
-        signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
         try:
-            _stop(viewer)
+            if received:
+                raise KeyboardInterrupt
+            yield viewer
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-            signal.signal(signal.SIGTERM, previous)
+            with _deferred_signals() as late:
+                _stop(viewer)
+            if late:
+                raise KeyboardInterrupt
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _colour(rgb: tuple[int, int, int]) -> int:
