@@ -117,7 +117,7 @@ def _output(option: str, path: str | None, stdout: bool = False, kind: str = "fi
 
 def _info(*outputs: Output | None) -> TextIO:
     """Where human-readable lines go: stderr when an output is stdout, else stdout."""
-    return sys.stderr if any(o is not None and o.is_stdout for o in outputs) else sys.stdout
+    return sys.stderr if any(o is not None and o.reaches_stdout for o in outputs) else sys.stdout
 
 
 def _say(stream: TextIO, text: str) -> None:
@@ -125,7 +125,7 @@ def _say(stream: TextIO, text: str) -> None:
 
 
 def _wrote(stream: TextIO, output: Output | None, note: str = "") -> None:
-    if output is not None and not output.is_stdout:
+    if output is not None and not output.reaches_stdout:
         _say(stream, f"wrote {output.path}{note}")
 
 

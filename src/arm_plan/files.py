@@ -10,8 +10,9 @@ Rules (README "Output files"):
   sees half a file); new files get the usual ``0666 & ~umask`` permissions, an existing file keeps
   its mode.
 * **Symbolic links** are followed: the link stays, its target is replaced.
-* **Anything else** (``/dev/null``, a character device, a FIFO, ``/dev/stdout``) is opened and
-  written through, never replaced or renamed over.
+* **Anything else** (``/dev/null``, a character device, a FIFO) and every path that names an
+  open descriptor (``/dev/stdout``, ``/dev/fd/N``, ``/proc/self/fd/N``) is opened and written
+  through (appending), never replaced or renamed over.
 * ``-`` means standard output, for the outputs that allow it (JSON and CSV).
 * **All or nothing.** :func:`write_outputs` writes every regular output to its temporary file
   first, then writes through the non-regular ones, and only then renames: if one output fails, no
@@ -62,8 +63,21 @@ class Output:
 
     @property
     def is_stdout(self) -> bool:
-        """True when this output goes to standard output."""
+        """True when this output is ``-``, standard output."""
         return self.stdout and self.path == STDOUT
+
+    @property
+    def reaches_stdout(self) -> bool:
+        """True when this output ends up on standard output: ``-``, ``/dev/stdout``, or the very
+        file standard output is redirected to (people's text then belongs on stderr)."""
+        if self.is_stdout:
+            return True
+        if self.path == STDOUT:
+            return False
+        try:
+            return os.path.samestat(os.stat(self.path), os.fstat(sys.stdout.fileno()))
+        except (OSError, ValueError, AttributeError):
+            return False
 
 
 def _umask() -> int:
@@ -75,6 +89,16 @@ def _umask() -> int:
 def _target(path: str) -> Path:
     """The file a path designates, symbolic links followed (a dangling link: the file it names)."""
     return Path(os.path.realpath(path))
+
+
+#: Paths that name an open file of this process rather than a file to replace.
+_STREAM_PREFIXES = ("/dev/", "/proc/self/fd/", "/proc/thread-self/fd/")
+
+
+def _is_stream(path: str) -> bool:
+    """``/dev/stdout``, ``/dev/fd/1``, ``/proc/self/fd/3``, ...: written through even when the
+    descriptor is a regular file (replacing it would leave the open descriptor on a dead file)."""
+    return os.path.abspath(path).startswith(_STREAM_PREFIXES) and os.path.exists(path)
 
 
 def _is_regular_or_missing(target: Path) -> bool:
@@ -114,6 +138,10 @@ def check_output(output: Output) -> None:
         if output.stdout:
             return
         raise OutputError(f"{where}: '-' (standard output) is only for the JSON and CSV outputs")
+    if output.kind == "file" and _is_stream(output.path):
+        if not os.access(output.path, os.W_OK):
+            raise OutputError(f"{where}: permission denied")
+        return  # an open descriptor (/dev/stdout, ...): written through
     target = _target(output.path)
     if output.kind == "folder":
         existing = _nearest_existing(target)
@@ -175,7 +203,10 @@ def _encode(data: str | bytes) -> bytes:
 
 
 def _write_through(target: Path, data: bytes) -> None:
-    with open(target, "wb") as stream:
+    """Open and write: appending, so that a descriptor redirected to a file keeps what is already
+    there (for a device or a FIFO appending is the same as writing)."""
+    sys.stdout.flush()
+    with open(target, "ab") as stream:
         stream.write(data)
 
 
@@ -217,7 +248,9 @@ def write_outputs(items: Sequence[tuple[Output, str | bytes]]) -> None:
                 to_stdout.append(data)
                 continue
             target = _target(output.path)
-            if _is_regular_or_missing(target):
+            if _is_stream(output.path):
+                through.append((Path(output.path), _encode(data), output))
+            elif _is_regular_or_missing(target):
                 staged.append((_stage(target, _encode(data)), target, output))
             else:
                 through.append((target, _encode(data), output))
@@ -253,14 +286,16 @@ def atomic_path(path: str | Path, option: str = "output") -> Iterator[Path]:
     """
     output = Output(option, str(path))
     check_output(output)
-    target = _target(str(path))
-    folder = target.parent if _is_regular_or_missing(target) else Path(tempfile.gettempdir())
+    stream = _is_stream(str(path))
+    target = Path(path) if stream else _target(str(path))
+    regular = not stream and _is_regular_or_missing(target)
+    folder = target.parent if regular else Path(tempfile.gettempdir())
     fd, name = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=target.suffix)
     os.close(fd)
     temporary = Path(name)
     try:
         yield temporary
-        if _is_regular_or_missing(target):
+        if regular:
             try:
                 mode = stat.S_IMODE(target.stat().st_mode)
             except FileNotFoundError:
