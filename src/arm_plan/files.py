@@ -92,13 +92,15 @@ def _target(path: str) -> Path:
 
 
 #: Paths that name an open file of this process rather than a file to replace.
-_STREAM_PREFIXES = ("/dev/", "/proc/self/fd/", "/proc/thread-self/fd/")
+_STREAM_NAMES = ("/dev/stdout", "/dev/stderr")
+_STREAM_PREFIXES = ("/dev/fd/", "/proc/self/fd/", "/proc/thread-self/fd/")
 
 
 def _is_stream(path: str) -> bool:
     """``/dev/stdout``, ``/dev/fd/1``, ``/proc/self/fd/3``, ...: written through even when the
     descriptor is a regular file (replacing it would leave the open descriptor on a dead file)."""
-    return os.path.abspath(path).startswith(_STREAM_PREFIXES) and os.path.exists(path)
+    absolute = os.path.abspath(path)
+    return (absolute in _STREAM_NAMES or absolute.startswith(_STREAM_PREFIXES)) and os.path.exists(path)
 
 
 def _is_regular_or_missing(target: Path) -> bool:
