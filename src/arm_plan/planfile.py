@@ -19,6 +19,7 @@ Errors are one line naming the file and the field (:class:`PlanFileError`, exit 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from functools import lru_cache
@@ -220,28 +221,42 @@ def load_plan(path: str | Path) -> Plan:
     minimum = _saved_minimum(data, profile)
     is_via = np.array(data["knot_is_via"], dtype=bool)
     is_via.setflags(write=False)
-    return Plan(
-        scenario=scenario,
-        mode=data["mode"],
-        margin=float(data["margin"]),
-        shift_strategy=data["shift_strategy"] or "bisect",
-        knots=knots,
-        knot_is_via=is_via,
-        derivatives=derivatives,
-        trajectory=trajectory,
-        via_points=vias,
-        arm=arm,
-        elbow=data["elbow"],
-        profile=profile,
-        min_clearance=minimum[0],
-        min_clearance_time=minimum[1],
-        min_clearance_body=minimum[2],
-        min_clearance_obstacle=minimum[3],
-        check=data["check"] or "sampled",
-        certified_min_clearance=None if data["certified_min_clearance"] is None else float(data["certified_min_clearance"]),
-        shift=float(data["shift"]),
-        shift_iterations=int(data["shift_iterations"] or 0),
-        evaluations=int(data.get("evaluations", 0)),
-        queries=int(data.get("distance_queries", 0)),
-        rejected=tuple(data.get("rejected", ())),
-    )
+    fields: dict[str, Any] = {
+        "scenario": scenario,
+        "mode": data["mode"],
+        "margin": float(data["margin"]),
+        "shift_strategy": data["shift_strategy"] or "bisect",
+        "knots": knots,
+        "knot_is_via": is_via,
+        "derivatives": derivatives,
+        "trajectory": trajectory,
+        "via_points": vias,
+        "arm": arm,
+        "elbow": data["elbow"],
+        "profile": profile,
+        "check": data["check"] or "sampled",
+        "certified_min_clearance": None if data["certified_min_clearance"] is None else float(data["certified_min_clearance"]),
+        "shift": float(data["shift"]),
+        "shift_iterations": int(data["shift_iterations"] or 0),
+        "evaluations": int(data.get("evaluations", 0)),
+        "queries": int(data.get("distance_queries", 0)),
+        "rejected": tuple(data.get("rejected", ())),
+    }
+    return _construct(fields, minimum, trajectory)
+
+
+def _construct(fields: dict[str, Any], minimum: tuple[float, float | None, str | None, int | None], trajectory: Trajectory) -> Plan:
+    """``Plan(**fields)`` plus the minimum clearance in the shape Plan takes: one ``worst``
+    (:class:`arm_plan.clearance.Worst`) or four ``min_clearance*`` fields."""
+    from .clearance import Worst
+
+    clearance, time, body, obstacle = minimum
+    if "worst" in {f.name for f in dataclasses.fields(Plan)}:
+        if time is None or body is None or obstacle is None:
+            fields["worst"] = None
+        else:
+            tip = trajectory.position(np.array([time]))[0]
+            fields["worst"] = Worst(time, body, obstacle, clearance, (float(tip[0]), float(tip[1])))
+    else:
+        fields.update(min_clearance=clearance, min_clearance_time=time, min_clearance_body=body, min_clearance_obstacle=obstacle)
+    return Plan(**fields)
