@@ -261,3 +261,14 @@ def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
     assert process.returncode == expected, (process.returncode, out, err)
     if expected == 130:
         assert err.strip().splitlines()[-1] == "error: interrupted"
+
+
+def test_animate_says_when_it_rounds_the_frame_rate(cli, tmp_path):
+    short = tmp_path / "short.toml"
+    short.write_text("durations = [1.0]\n[[waypoints]]\nposition = [0.0, 0.0]\n[[waypoints]]\nposition = [1.0, 1.0]\n")
+    result = cli("animate", str(short), "--out", str(tmp_path / "a.gif"), "--fps", "60")
+    assert result.code == 0, result.err
+    assert "at 50 fps (--fps 60 -> 50" in result.out
+    assert Image.open(tmp_path / "a.gif").n_frames == 51  # 1 s at 50 fps, both ends
+    result = cli("animate", str(short), "--out", str(tmp_path / "b.gif"), "--fps", "25")
+    assert result.out.strip().endswith("at 25 fps")  # nothing rounded, nothing said
