@@ -176,3 +176,18 @@ def test_dev_stdout_is_written_through_pipe_or_file(tmp_path):
                               stderr=subprocess.PIPE, text=True, cwd=tmp_path, timeout=120)
     assert done.returncode == 0, done.stderr
     assert json.loads(target.read_text())["kind"] == "trajectory"
+
+
+def test_a_reader_that_goes_away_is_not_an_error(tmp_path):
+    import subprocess
+    import sys
+
+    # `arm-plan plan --csv - | head -1`: the CSV is larger than a pipe's buffer, the reader stops.
+    process = subprocess.Popen([sys.executable, "-m", "arm_plan.cli", "plan", "--csv", "-"], cwd=tmp_path,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert process.stdout is not None
+    assert process.stdout.readline().startswith(b"t,x,y,q1,q2,")
+    process.stdout.close()
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 0, err
+    assert b"Traceback" not in err and b"error:" not in err and b"Broken" not in err, err

@@ -13,7 +13,9 @@ JSON and CSV outputs (the summary then goes to stderr).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
@@ -430,7 +432,9 @@ def _run(run: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> 
         message = " ".join(str(exc).split())
         sys.stderr.write(f"error: {message}\n")
         return exc.exit_code
-    except BrokenPipeError:
+    except BrokenPipeError:  # the reader went away (`| head`): stop quietly, and silence the final flush
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:
         sys.stderr.write("error: interrupted\n")

@@ -269,6 +269,8 @@ def write_outputs(items: Sequence[tuple[Output, str | bytes]]) -> None:
         for temporary, target, output in staged:
             current = output
             os.replace(temporary, target)
+    except BrokenPipeError:
+        raise  # the reader went away (`arm-plan plan --out - | head`): not an output error
     except OSError as exc:
         where = "" if current is None else f"{current.option} {current.path}: "
         raise OutputError(f"cannot write {where}{exc.strerror or exc}") from None
