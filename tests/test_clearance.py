@@ -108,7 +108,7 @@ def test_clearance_command_reports_collisions_for_both_elbows(cli, tmp_path):
     result = cli("clearance", "report-task3", "--csv", str(out))
     assert result.code == 0, result.err
     assert "elbow +1" in result.out and "elbow -1" in result.out
-    assert result.out.count("NOT clear") == 2
+    assert result.out.count("NOT clear") == 4  # each elbow: sampled and certified
     rows = list(csv.reader(io.StringIO(out.read_text())))
     assert rows[0] == ["t", "x", "y", "q1", "q2", "clearance_link1_0", "clearance_link2_0", "clearance_tip_0", "min_clearance"]
     assert len(rows) == 8002
@@ -122,7 +122,7 @@ def test_clearance_csv_for_a_point_has_empty_joint_columns(cli, tmp_path):
     assert cli("clearance", "report-task2", "--csv", str(out)).code == 0
     rows = list(csv.reader(io.StringIO(out.read_text())))
     assert rows[0] == ["t", "x", "y", "q1", "q2", "clearance_tip_0", "min_clearance"]
-    assert rows[1][3] == "" and rows[1][4] == ""
+    assert rows[1][3] == "nan" and rows[1][4] == "nan"  # np.loadtxt reads nan, not empty cells
 
 
 def test_clearance_out_of_reach_and_bad_obstacle(cli, tmp_path):

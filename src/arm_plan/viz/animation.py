@@ -16,7 +16,7 @@ import io
 import math
 import sys
 from pathlib import Path
-from typing import TextIO
+from typing import Literal, TextIO
 
 import numpy as np
 
@@ -67,7 +67,11 @@ def frame_times_count(duration: float, fps: float) -> int:
     return count
 
 
-def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: TextIO | None = sys.stderr) -> Path:
+#: ``progress="stderr"``: the progress bar goes to ``sys.stderr`` as it is when called.
+Progress = TextIO | None | Literal["stderr"]
+
+
+def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Progress = "stderr") -> Path:
     """Write the animation GIF (see :func:`render_gif`); the path is checked before rendering.
 
     Raises:
@@ -79,8 +83,9 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
     return Path(path)
 
 
-def render_gif(plan: Plan, fps: float = 10.0, progress: TextIO | None = sys.stderr) -> bytes:
-    """The animation GIF's bytes; a progress bar goes to ``progress`` (None for silence).
+def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> bytes:
+    """The animation GIF's bytes; a progress bar goes to ``progress`` (a stream, ``"stderr"`` for
+    the current ``sys.stderr``, None for silence).
 
     ``fps`` is rounded to whole 1/100 s frame delays, at least 2/100 s (:func:`frame_rate`).
     """
@@ -88,6 +93,7 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: TextIO | None = sys.stde
     from matplotlib.figure import Figure
     from PIL import Image
 
+    stream = sys.stderr if progress == "stderr" else progress
     delay = frame_delay(fps)
     frame_times_count(plan.trajectory.duration, fps)
     times = plan.trajectory.sample_times(delay / 100.0)
@@ -122,12 +128,12 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: TextIO | None = sys.stde
         readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m")
         canvas.draw()  # type: ignore[no-untyped-call]
         frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))  # type: ignore[no-untyped-call]
-        if progress is not None:
+        if stream is not None:
             done = int(30 * (i + 1) / count)
-            progress.write(f"\rframes [{'#' * done}{'.' * (30 - done)}] {i + 1}/{count}")
-            progress.flush()
-    if progress is not None:
-        progress.write("\n")
+            stream.write(f"\rframes [{'#' * done}{'.' * (30 - done)}] {i + 1}/{count}")
+            stream.flush()
+    if stream is not None:
+        stream.write("\n")
     palette = [f.quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames]
     buffer = io.BytesIO()
     palette[0].save(buffer, format="GIF", save_all=True, append_images=palette[1:], duration=10 * delay, loop=0)
