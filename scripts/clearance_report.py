@@ -13,6 +13,7 @@ import argparse
 import sys
 
 from arm_plan import Arm, ArmPlanError, ClearanceEngine, PlanOptions, load_scenario, plan
+from arm_plan.cli import check_samples
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--every must be >= 1 and --dt a finite number of seconds > 0")
     try:
         scenario = load_scenario(args.scenario)
+        check_samples(sum(scenario.durations), args.dt, "--dt")
         reference = args.urdf or scenario.robot
         arm = Arm(reference) if reference else None
         result = plan(scenario, arm, PlanOptions(dt=args.dt))
