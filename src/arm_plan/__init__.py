@@ -4,17 +4,19 @@ Odd-order piecewise polynomials through via points (the report's ``TrajGen01``),
 true tangent intersections around circular obstacles, an arm described in URDF and loaded into
 Pinocchio, and exact signed clearances from coal. SI units throughout: metres, seconds, radians.
 
-The public names below are imported lazily, so ``import arm_plan`` stays cheap and heavy
-libraries load only when used.
+The public names below are imported lazily at run time, so ``import arm_plan`` stays cheap and
+heavy libraries (Pinocchio, coal, matplotlib) load only when used. Type checkers see the same
+names through explicit imports under ``TYPE_CHECKING``: every public name has its real type.
 """
 
 from __future__ import annotations
 
 from importlib import import_module
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
+#: Public name -> the submodule that defines it (the lazy imports below read this).
 _EXPORTS = {
     "traj_gen": "polynomial",
     "PiecewisePolynomial": "polynomial",
@@ -29,6 +31,7 @@ _EXPORTS = {
     "make_two_link_urdf": "urdf_builder",
     "ClearanceEngine": "clearance",
     "ClearanceProfile": "clearance",
+    "Worst": "clearance",
     "assert_clear": "clearance",
     "plan": "planner",
     "Plan": "planner",
@@ -37,23 +40,78 @@ _EXPORTS = {
     "given_trajectory": "planner",
     "plan_to_dict": "report",
     "ArmPlanError": "errors",
+    "InfeasibleError": "errors",
     "TrajectoryError": "errors",
     "ScenarioError": "errors",
     "RobotError": "errors",
     "UnreachableError": "errors",
     "PlanningError": "errors",
+    "ElbowSign": "types",
 }
 
-__all__ = sorted(_EXPORTS) + ["__version__"]
+# A literal list (not computed) so that type checkers know exactly what is exported; a test keeps
+# it, _EXPORTS and the TYPE_CHECKING imports in step.
+__all__ = [
+    "Arm",
+    "ArmPlanError",
+    "ClearanceEngine",
+    "ClearanceProfile",
+    "ElbowSign",
+    "InfeasibleError",
+    "Obstacle",
+    "PiecewisePolynomial",
+    "Plan",
+    "PlanOptions",
+    "PlanningError",
+    "RobotError",
+    "Scenario",
+    "ScenarioError",
+    "Trajectory",
+    "TrajectoryError",
+    "UnreachableError",
+    "ViaPoint",
+    "Waypoint",
+    "Worst",
+    "__version__",
+    "assert_clear",
+    "bundled_scenarios",
+    "bundled_urdfs",
+    "given_trajectory",
+    "load_scenario",
+    "make_two_link_urdf",
+    "plan",
+    "plan_to_dict",
+    "traj_gen",
+]
 
+if TYPE_CHECKING:
+    from .clearance import ClearanceEngine, ClearanceProfile, Worst, assert_clear
+    from .errors import (
+        ArmPlanError,
+        InfeasibleError,
+        PlanningError,
+        RobotError,
+        ScenarioError,
+        TrajectoryError,
+        UnreachableError,
+    )
+    from .planner import Plan, PlanOptions, ViaPoint, given_trajectory, plan
+    from .polynomial import PiecewisePolynomial, Trajectory, traj_gen
+    from .report import plan_to_dict
+    from .robot import Arm, bundled_urdfs
+    from .scenario import Obstacle, Scenario, Waypoint, bundled_scenarios, load_scenario
+    from .types import ElbowSign
+    from .urdf_builder import make_two_link_urdf
+else:
+    # Not seen by type checkers: an unknown attribute of arm_plan stays an error for them.
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'arm_plan' has no attribute {name!r}; public names: {', '.join(sorted(_EXPORTS))}")
-    value = getattr(import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
+    def __getattr__(name: str) -> Any:
+        module = _EXPORTS.get(name)
+        if module is None:
+            raise AttributeError(f"module 'arm_plan' has no attribute {name!r}; public names: {', '.join(sorted(_EXPORTS))}")
+        value = getattr(import_module(f".{module}", __name__), name)
+        globals()[name] = value
+        return value
 
 
 def __dir__() -> list[str]:

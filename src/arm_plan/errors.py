@@ -10,6 +10,16 @@ the message names what blocks). Anything else is a bug (exit code 1).
 
 from __future__ import annotations
 
+__all__ = [
+    "ArmPlanError",
+    "InfeasibleError",
+    "PlanningError",
+    "RobotError",
+    "ScenarioError",
+    "TrajectoryError",
+    "UnreachableError",
+]
+
 
 class ArmPlanError(Exception):
     """Base class of every error arm_plan raises on purpose.
@@ -47,7 +57,7 @@ class UnreachableError(InfeasibleError, ValueError):
         point: The offending tip position ``(x, y)`` in metres.
     """
 
-    def __init__(self, message: str, time: float | None = None, point: tuple[float, float] | None = None):
+    def __init__(self, message: str, time: float | None = None, point: tuple[float, float] | None = None) -> None:
         super().__init__(message)
         self.time = time
         self.point = point

@@ -8,45 +8,128 @@ A segment of duration :math:`T` is the polynomial
 
 of odd order :math:`P`, whose first :math:`n = (P+1)/2` derivatives (orders :math:`0 .. n-1`:
 position, velocity, acceleration, ...) are prescribed at both ends. That is :math:`P + 1` linear
-conditions on :math:`P + 1` coefficients.
+conditions on :math:`P + 1` coefficients. The coefficients :math:`a_i` are the contract (design.md
+section 2, the plan JSON's ``coefficients``): monomials in local time, ascending.
 
-The boundary matrix in raw time has entries :math:`i!/(i-j)!\\,T^{i-j}`, which spans many orders of
-magnitude for :math:`T = 10^3` and :math:`P = 9`. We solve instead in normalised time
-:math:`\\tau = (t - t_k)/T \\in [0, 1]`, where the matrix depends on :math:`P` alone and is well
-conditioned; derivatives scale as :math:`d^j x/d\\tau^j = T^j\\, d^j x/dt^j` and coefficients scale
-back as :math:`a_i = b_i / T^i`.
+**The solve is exact, then rounded once.** In normalised time :math:`\\tau = (t - t_k)/T` write
+:math:`b_i = a_i T^i` and the end data as Taylor coefficients :math:`c_j = x^{(j)} T^j / j!`. The
+conditions become :math:`b_j = c^{0}_j` and :math:`\\sum_i \\binom{i}{j} b_i = c^{1}_j` for
+:math:`j < n`: an integer matrix of determinant 1 that depends on :math:`P` alone, whose inverse
+:math:`K` is an integer matrix too (computed once per order with :class:`fractions.Fraction`).
+Every float is a ratio of integers with a power-of-two denominator, so
+:math:`a_i = (K c)_i / T^i` is computed exactly in integer arithmetic and rounded to the nearest
+float once: each stored coefficient is the correctly rounded coefficient of the exact
+interpolant of the given data, whatever the duration.
+
+**Why orders are limited to** :data:`MAX_ORDER` = 9. Even correctly rounded, monomial
+coefficients carry an error of about :math:`\\epsilon \\sum_i |b_i| \\, i!/(i-j)!` into the
+:math:`j`-th derivative at the segment's end (:math:`\\epsilon = 2^{-53}`), and plain Horner
+evaluation adds as much again. Relative to the derivative's size over the segment that ratio is
+the monomial basis's condition number on [0, 1], which grows like :math:`(3 + \\sqrt 8)^{P-j}`
+(the shifted Chebyshev polynomial attains it). Worst relative error of derivatives 0 .. n-1 at
+both ends, evaluated from the stored coefficients in local time, durations 1e-3 .. 1e3 s, 300
+draws per order (``scripts/order_accuracy.py``; random data: derivative j scaled by 1/T^j;
+adversarial: shifted Chebyshev polynomials and their integrals; old: the previous solve, a float
+inverse of the normalised matrix):
+
+=====  ============  ===========  ================
+P      random data   adversarial  adversarial, old
+=====  ============  ===========  ================
+3      1.4e-15       7.1e-15      9.5e-14
+5      9.7e-15       2.0e-13      2.5e-12
+7      7.6e-14       8.2e-12      9.0e-11
+9      6.1e-13       2.2e-10      3.5e-09
+11     5.1e-12       5.5e-09      3.5e-07
+13     4.8e-11       2.9e-07      9.6e-06
+15     5.0e-10       6.8e-06      9.4e-04
+17     3.4e-09       2.8e-04      4.8e-01
+=====  ============  ===========  ================
+
+So 9 is the largest order whose worst case, adversarial data included, reproduces every
+derivative to 1e-9 relative; larger orders are refused (:class:`~arm_plan.errors.TrajectoryError`). P = 9 matches position through
+snap, every derivative a scenario can name.
 
 Units: time in seconds; position in metres (or radians: nothing here knows what :math:`x` is).
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import lru_cache
-from math import factorial
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import TrajectoryError
+from .types import FloatArray
 
-__all__ = ["traj_gen", "PiecewisePolynomial", "Trajectory"]
+__all__ = ["MAX_ORDER", "MAX_SAMPLES", "PiecewisePolynomial", "Trajectory", "traj_gen"]
 
-FloatArray = NDArray[np.float64]
+#: Largest polynomial order :func:`traj_gen` accepts: every derivative it matches is reproduced to
+#: 1e-9 relative from the monomial coefficients for durations 1e-3 .. 1e3 s (see the module text).
+MAX_ORDER = 9
+
+#: Largest number of samples :meth:`Trajectory.sample_times` makes (it refuses a finer ``dt``).
+MAX_SAMPLES = 2_000_000
 
 
-@lru_cache(maxsize=16)
-def _normalised_boundary_inverse(order: int) -> FloatArray:
-    """Inverse of the boundary matrix in normalised time for odd ``order`` (cached per order)."""
+@lru_cache(maxsize=32)
+def _taylor_inverse(order: int) -> tuple[tuple[int, ...], ...]:
+    """Exact inverse ``K`` of the Taylor-form boundary matrix of odd ``order`` (cached per order).
+
+    Rows ``0 .. n-1`` of the matrix pick ``b_j`` (the start's Taylor coefficients); rows ``n + j``
+    hold ``binomial(i, j)`` (the end's). Its determinant is 1, so ``K`` has integer entries.
+    """
     n = (order + 1) // 2
-    m = np.zeros((order + 1, order + 1))
+    size = order + 1
+    rows = [[Fraction(0)] * size + [Fraction(int(r == c)) for c in range(size)] for r in range(size)]
     for j in range(n):
-        m[j, j] = factorial(j)  # j-th derivative at tau = 0
-        for i in range(j, order + 1):  # j-th derivative at tau = 1
-            m[n + j, i] = factorial(i) / factorial(i - j)
-    inverse = np.linalg.inv(m)
-    inverse.setflags(write=False)
-    return inverse
+        rows[j][j] = Fraction(1)
+        for i in range(j, size):
+            rows[n + j][i] = Fraction(math.comb(i, j))
+    for col in range(size):  # Gauss-Jordan, exact
+        pivot = next(r for r in range(col, size) if rows[r][col] != 0)
+        rows[col], rows[pivot] = rows[pivot], rows[col]
+        head = rows[col][col]
+        rows[col] = [value / head for value in rows[col]]
+        for r in range(size):
+            factor = rows[r][col]
+            if r != col and factor != 0:
+                rows[r] = [a - factor * b for a, b in zip(rows[r], rows[col], strict=True)]
+    inverse = [row[size:] for row in rows]
+    if any(value.denominator != 1 for row in inverse for value in row):  # pragma: no cover - maths
+        raise AssertionError(f"the Taylor boundary matrix of order {order} has a non-integer inverse")
+    return tuple(tuple(int(value) for value in row) for row in inverse)
+
+
+def _segment_coefficients(order: int, start: list[float], end: list[float], duration: float) -> list[float]:
+    """Correctly rounded ascending local-time coefficients of one segment (exact solve, one rounding).
+
+    Args:
+        order: odd P.
+        start: the ``n`` derivatives of order ``0 .. n-1`` at the segment's start (m, m/s, ...).
+        end: the same at its end.
+        duration: T in seconds, finite and > 0.
+    """
+    n = (order + 1) // 2
+    # The first n coefficients are a_j = x^(j)(t_k) / j!: one float division, correctly rounded.
+    out = [value / math.factorial(j) for j, value in enumerate(start)]
+    t_num, t_den = duration.as_integer_ratio()  # t_den is a power of two
+    ratios = [value.as_integer_ratio() for value in (*start, *end)]
+    value_den = max(den for _, den in ratios)  # powers of two: the largest is a common multiple
+    # Taylor coefficients c_j = x^(j) T^j / j!, times the common denominator D: integers.
+    common = value_den * t_den ** (n - 1) * math.factorial(n - 1)
+    num_powers = [t_num**j for j in range(order + 1)]
+    den_powers = [t_den**j for j in range(order + 1)]
+    weights = [num_powers[j] * den_powers[n - 1 - j] * (math.factorial(n - 1) // math.factorial(j)) for j in range(n)]
+    scaled = [num * (value_den // den) * weights[index % n] for index, (num, den) in enumerate(ratios)]
+    for i, row in enumerate(_taylor_inverse(order)[n:], start=n):
+        b = sum(k * c for k, c in zip(row, scaled, strict=True))  # D * T^i * a_i, exactly
+        out.append(b * den_powers[i] / (common * num_powers[i]))  # int / int: correctly rounded
+    return out
 
 
 def _as_matrix(name: str, value: ArrayLike) -> FloatArray:
@@ -87,7 +170,8 @@ def traj_gen(init: ArrayLike, final: ArrayLike, tfinal: ArrayLike) -> FloatArray
         ``a_0 .. a_P`` in local time ``t - t_k`` (design.md section 2).
 
     Raises:
-        TrajectoryError: shapes differ, values are not finite, or a duration is not positive.
+        TrajectoryError: shapes differ, values are not finite, a duration is not positive, the order
+            ``2n - 1`` is above :data:`MAX_ORDER`, or a coefficient overflows a float.
     """
     start = _as_matrix("init", init)
     end = _as_matrix("final", final)
@@ -96,18 +180,28 @@ def traj_gen(init: ArrayLike, final: ArrayLike, tfinal: ArrayLike) -> FloatArray
     n, segments = start.shape
     durations = _as_durations(tfinal, segments)
     order = 2 * n - 1
-    powers = np.arange(n)[:, np.newaxis]
-    scale = durations[np.newaxis, :] ** powers  # T^j, derivative scaling to normalised time
-    rhs = np.vstack([start * scale, end * scale])
-    normalised = _normalised_boundary_inverse(order) @ rhs
-    return normalised / durations[np.newaxis, :] ** np.arange(order + 1)[:, np.newaxis]
+    if order > MAX_ORDER:
+        raise TrajectoryError(
+            f"order P = {order} (init has {n} rows) is above the limit MAX_ORDER = {MAX_ORDER}: "
+            "higher orders cannot be evaluated accurately from monomial coefficients"
+        )
+    columns = []
+    for k in range(segments):
+        try:
+            column = _segment_coefficients(order, start[:, k].tolist(), end[:, k].tolist(), float(durations[k]))
+        except OverflowError:
+            column = [math.inf]
+        if not all(math.isfinite(value) for value in column):
+            raise TrajectoryError(f"segment {k}: the coefficients overflow a float (tfinal[{k}] = {durations[k]!r} s)")
+        columns.append(column)
+    return np.array(columns, dtype=np.float64).T
 
 
 def _derivative_coefficients(coefficients: FloatArray, derivative: int) -> FloatArray:
     """Ascending coefficients (last axis) of the ``derivative``-th derivative."""
     order = coefficients.shape[-1] - 1
     if derivative > order:
-        return np.zeros(coefficients.shape[:-1] + (1,))
+        return np.zeros((*coefficients.shape[:-1], 1))
     i = np.arange(derivative, order + 1)
     falling = np.ones(i.size)
     for j in range(derivative):
@@ -166,9 +260,9 @@ class PiecewisePolynomial:
     def in_segment(self, k: ArrayLike, t: ArrayLike, derivative: int = 0) -> FloatArray:
         """Like calling the polynomial, but evaluating segment ``k[i]`` at global time ``t[i]``."""
         segment = np.asarray(k)
-        local = np.asarray(t, dtype=float) - self.knots[segment]
+        local: FloatArray = np.asarray(t, dtype=np.float64) - self.knots[segment]
         coefficients = _derivative_coefficients(self.coefficients, derivative)[segment]
-        value = np.zeros_like(local)
+        value: FloatArray = np.zeros_like(local)
         for c in np.moveaxis(coefficients, -1, 0)[::-1]:  # Horner, vectorised over times
             value = value * local + c
         return value
@@ -216,7 +310,7 @@ class Trajectory:
         p = np.asarray(positions, dtype=float)
         if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 2:
             raise TrajectoryError(f"positions must be an (m, 2) array with m >= 2, got shape {p.shape}")
-        d = np.zeros((1,) + p.shape) if derivatives is None else np.asarray(derivatives, dtype=float)
+        d = np.zeros((1, *p.shape)) if derivatives is None else np.asarray(derivatives, dtype=float)
         stack = np.concatenate([p[np.newaxis], d], axis=0)  # (n, m, 2)
         coefficients = [traj_gen(stack[:, :-1, axis], stack[:, 1:, axis], durations) for axis in (0, 1)]
         return cls.from_coefficients(durations, *coefficients)
@@ -224,7 +318,7 @@ class Trajectory:
     @property
     def order(self) -> int:
         """Polynomial order P."""
-        return self.x.coefficients.shape[1] - 1
+        return int(self.x.coefficients.shape[1]) - 1
 
     @property
     def durations(self) -> FloatArray:
@@ -262,12 +356,30 @@ class Trajectory:
         return self.evaluate(t, 2)
 
     def sample_times(self, dt: float) -> FloatArray:
-        """Times from 0 to the end every ``dt`` seconds, the end included exactly."""
-        if not (np.isfinite(dt) and dt > 0):
-            raise TrajectoryError(f"dt must be finite and > 0, got {dt!r}")
-        count = int(np.ceil(self.duration / dt - 1e-9))
-        times = np.arange(count + 1) * dt
-        times[-1] = self.duration
+        """Times from 0 to the end every ``dt`` seconds, the end included exactly.
+
+        Raises:
+            TrajectoryError: ``dt`` is not a finite positive number of seconds, or it would make
+                more than :data:`MAX_SAMPLES` samples.
+        """
+        try:
+            step = float(dt)
+        except (TypeError, ValueError):
+            raise TrajectoryError(f"dt must be a number of seconds, got {dt!r}") from None
+        if not (math.isfinite(step) and step > 0):
+            raise TrajectoryError(f"dt must be finite and > 0, got {step!r}")
+        duration = self.duration
+        ratio = duration / step
+        samples = math.ceil(ratio - 1e-9) + 1 if math.isfinite(ratio) else math.inf
+        if samples > MAX_SAMPLES:
+            smallest = duration / (MAX_SAMPLES - 1) * (1 + 1e-6)
+            raise TrajectoryError(
+                f"dt = {step!r} s over {duration:g} s would make {samples} samples, more than the limit "
+                f"MAX_SAMPLES = {MAX_SAMPLES}; use dt >= {smallest:.6g} s"
+            )
+        count = int(samples) - 1
+        times: FloatArray = np.arange(count + 1, dtype=np.float64) * step
+        times[-1] = duration
         return times
 
     def arc_length(self, start: float = 0.0, end: float | None = None) -> float:
@@ -278,7 +390,7 @@ class Trajectory:
         """
         stop = self.duration if end is None else float(end)
         nodes, weights = np.polynomial.legendre.leggauss(10)
-        edges = np.unique(np.concatenate([np.linspace(a, b, 65) for a, b in zip(self.knots[:-1], self.knots[1:])]))
+        edges = np.unique(np.concatenate([np.linspace(a, b, 65) for a, b in itertools.pairwise(self.knots)]))
         edges = edges[(edges > start) & (edges < stop)]
         edges = np.concatenate([[start], edges, [stop]])
         lo, hi = edges[:-1, np.newaxis], edges[1:, np.newaxis]

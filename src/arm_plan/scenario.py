@@ -13,28 +13,31 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal, Mapping
+from typing import Any, Literal
 
 from .errors import ScenarioError
+from .polynomial import MAX_ORDER
+from .types import Vec2
 
 __all__ = [
+    "DEFAULT_SCENARIO",
+    "DERIVATIVE_NAMES",
+    "MAX_ORDER",
     "Mode",
-    "Vec2",
-    "Waypoint",
     "Obstacle",
     "Scenario",
-    "DERIVATIVE_NAMES",
+    "Vec2",
+    "Waypoint",
+    "bundled_scenarios",
     "load_scenario",
     "parse_scenario",
-    "bundled_scenarios",
-    "DEFAULT_SCENARIO",
 ]
 
 Mode = Literal["straight", "smooth"]
-Vec2 = tuple[float, float]
 MODES: tuple[str, ...] = ("straight", "smooth")
 DEFAULT_SCENARIO = "report-task3"
 
@@ -43,7 +46,7 @@ DEFAULT_SCENARIO = "report-task3"
 DERIVATIVE_NAMES: tuple[str, ...] = ("velocity", "acceleration", "jerk", "snap")
 
 _TOP_KEYS = ("name", "description", "order", "mode", "margin", "robot", "durations", "waypoints", "obstacles")
-_WAYPOINT_KEYS = ("position",) + DERIVATIVE_NAMES
+_WAYPOINT_KEYS = ("position", *DERIVATIVE_NAMES)
 _OBSTACLE_KEYS = ("center", "radius")
 
 
@@ -94,7 +97,7 @@ class Scenario:
         waypoints: at least two knots, in time order.
         durations: seconds per segment, one fewer than the waypoints, each finite and > 0.
         obstacles: zero or more circles.
-        order: odd polynomial order P >= 1.
+        order: odd polynomial order P, 1 <= P <= :data:`~arm_plan.polynomial.MAX_ORDER` (9).
         mode: how adjustable velocities are set, ``"straight"`` or ``"smooth"``.
         margin: clearance in metres a plan must exceed (>= 0).
         robot: a bundled URDF name or a resolved path, or None for a point end-effector.
@@ -116,7 +119,11 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if not isinstance(self.order, int) or isinstance(self.order, bool) or self.order < 1 or self.order % 2 == 0:
-            raise ScenarioError(f"order must be an odd integer >= 1, got {self.order!r}")
+            raise ScenarioError(f"order must be an odd integer >= 1 (at most {MAX_ORDER}), got {self.order!r}")
+        if self.order > MAX_ORDER:
+            raise ScenarioError(
+                f"order = {self.order} is above the limit {MAX_ORDER}: higher orders are not accurate (any odd order 1 .. {MAX_ORDER})"
+            )
         if self.mode not in MODES:
             raise ScenarioError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         if not (math.isfinite(self.margin) and self.margin >= 0):
