@@ -1,16 +1,44 @@
-"""Shared test helpers: independent oracles that do not use coal or arm_plan's geometry."""
+"""Shared test helpers: independent oracles that do not use coal or arm_plan's geometry.
+
+Hypothesis runs deterministically by default: the profile ``deterministic`` (loaded here, before
+any test module is imported) derandomizes every property test, keeps no example database and has
+no deadline, so the README's test command gives the same result on every run and every machine.
+``HYPOTHESIS_PROFILE=explore python -m pytest tests`` opts in to random examples, ten times as
+many for tests that size their runs with :func:`max_examples`.
+"""
 
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from arm_plan.cli import main
+
+#: Factor by which the ``explore`` profile multiplies :func:`max_examples`.
+EXPLORE_FACTOR = 10
+
+settings.register_profile("deterministic", derandomize=True, database=None, deadline=None, print_blob=True)
+settings.register_profile("explore", derandomize=False, deadline=None, print_blob=True)
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "deterministic")
+if PROFILE not in ("deterministic", "explore"):
+    raise pytest.UsageError(f"HYPOTHESIS_PROFILE={PROFILE!r}: use 'deterministic' (the default) or 'explore'")
+settings.load_profile(PROFILE)
+
+
+def max_examples(count: int) -> int:
+    """``count`` examples by default, ``EXPLORE_FACTOR`` times as many under ``explore``.
+
+    Use it in ``@settings(max_examples=max_examples(40), deadline=None)``: an explicit
+    ``max_examples`` in ``@settings`` takes precedence over any profile's.
+    """
+    return count * EXPLORE_FACTOR if PROFILE == "explore" else count
 
 
 def oracle_point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -57,7 +85,7 @@ def oracle_point_clearance(points, obstacles) -> np.ndarray:
 
 
 def dense_times(trajectory, dt: float = 1e-4) -> np.ndarray:
-    return np.linspace(0.0, trajectory.duration, int(math.ceil(trajectory.duration / dt)) + 1)
+    return np.linspace(0.0, trajectory.duration, math.ceil(trajectory.duration / dt) + 1)
 
 
 class CliResult:

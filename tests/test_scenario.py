@@ -7,7 +7,8 @@ import textwrap
 
 import pytest
 
-from arm_plan import ScenarioError, load_scenario
+from arm_plan import Scenario, ScenarioError, Waypoint, load_scenario
+from arm_plan.polynomial import MAX_ORDER
 from arm_plan.scenario import bundled_scenarios
 
 from conftest import assert_one_line_error
@@ -71,6 +72,8 @@ def test_relative_robot_path_resolves_against_the_file(tmp_path):
 
 BAD = [
     ("order = 4\n" + GOOD.replace("order = 3\n", ""), "order must be an odd integer"),
+    ("order = 11\n" + GOOD.replace("order = 3\n", ""), "order = 11 is above the limit 9"),
+    ("order = 101\n" + GOOD.replace("order = 3\n", ""), "order = 101 is above the limit 9"),
     (GOOD.replace("durations = [3.0, 5.0]", "durations = [3.0, 0.0]"), "durations[1]"),
     (GOOD.replace("durations = [3.0, 5.0]", "durations = [3.0, -1.0]"), "durations[1]"),
     (GOOD.replace("durations = [3.0, 5.0]", "durations = [3.0, nan]"), "durations[1]"),
@@ -121,3 +124,19 @@ def test_scenarios_command_lists_every_bundled_scenario(cli):
     for name, scenario in bundled_scenarios().items():
         line = next(line for line in result.out.splitlines() if line.startswith(name + " "))
         assert scenario.description in line
+
+
+@pytest.mark.parametrize("order", [MAX_ORDER + 2, 21, 51])
+def test_orders_above_the_limit_are_refused(order):
+    waypoints = (Waypoint((0.0, 0.0)), Waypoint((1.0, 1.0)))
+    with pytest.raises(ScenarioError) as info:
+        Scenario(waypoints=waypoints, durations=(1.0,), order=order)
+    message = str(info.value)
+    assert "\n" not in message and f"order = {order}" in message and f"limit {MAX_ORDER}" in message
+
+
+def test_the_largest_order_is_accepted(tmp_path, cli):
+    assert MAX_ORDER == 9
+    scenario = load_scenario(write(tmp_path, GOOD.replace("order = 3", f"order = {MAX_ORDER}")))
+    assert scenario.order == MAX_ORDER and scenario.matched_derivatives == 5
+    assert cli("traj", write(tmp_path, GOOD.replace("order = 3", f"order = {MAX_ORDER}"), "t.toml")).code == 0

@@ -1,0 +1,88 @@
+"""The public API is visible to type checkers, and `import arm_plan` stays cheap."""
+
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+import arm_plan
+
+GOOD = """
+from __future__ import annotations
+
+import arm_plan
+from arm_plan import ElbowSign, Trajectory, load_scenario, plan, traj_gen
+from arm_plan.types import FloatArray
+
+
+def run() -> float:
+    coefficients: FloatArray = traj_gen([[0.0, 1.0]], [[1.0, 2.0]], [1.0, 2.0])
+    trajectory = Trajectory.through([[0.0, 0.0], [1.0, 1.0]], [2.0])
+    elbow: ElbowSign = -1
+    result = plan(load_scenario("report-task3"))
+    error: arm_plan.ArmPlanError = arm_plan.ScenarioError("x")
+    return trajectory.duration + float(coefficients[0, 0]) + result.path_length + elbow + len(str(error))
+"""
+
+# line number -> what mypy must say there
+BAD = """
+from __future__ import annotations
+
+import arm_plan
+from arm_plan import ElbowSign, Trajectory, load_scenario
+
+
+def run() -> None:
+    result = arm_plan.plan(load_scenario("report-task3"))
+    print(result.no_such_attribute)
+    print(Trajectory.through([[0.0, 0.0], [1.0, 1.0]], [2.0]).no_such_attribute)
+    elbow: ElbowSign = 2
+    print(elbow, arm_plan.no_such_name)
+"""
+BAD_ERRORS = {9: '"Plan" has no attribute "no_such_attribute"', 10: '"Trajectory" has no attribute "no_such_attribute"',
+              11: "Incompatible types in assignment", 12: 'Module has no attribute "no_such_name"'}
+
+
+def test_mypy_sees_the_real_types_of_the_public_api(tmp_path):
+    pytest.importorskip("mypy")
+    (tmp_path / "good.py").write_text(textwrap.dedent(GOOD).lstrip("\n"))
+    (tmp_path / "bad.py").write_text(textwrap.dedent(BAD).lstrip("\n"))
+    env = dict(os.environ)
+    package_root = Path(arm_plan.__file__).resolve().parent.parent
+    if package_root.name != "site-packages":  # a source checkout (PYTHONPATH=src): point mypy at it
+        env["MYPYPATH"] = str(package_root)
+    command = [sys.executable, "-m", "mypy", "--strict", "--follow-imports=silent", "--ignore-missing-imports",
+               "--no-error-summary", "--cache-dir", str(tmp_path / "cache"), "good.py", "bad.py"]
+    result = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    lines = [line for line in result.stdout.splitlines() if ": error:" in line]
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert not [line for line in lines if line.startswith("good.py")], result.stdout
+    found = {int(line.split(":")[1]): line for line in lines if line.startswith("bad.py")}
+    assert set(found) == set(BAD_ERRORS), result.stdout
+    for number, fragment in BAD_ERRORS.items():
+        assert fragment in found[number], (fragment, found[number])
+
+
+def test_exports_type_checking_imports_and_all_agree():
+    tree = ast.parse(Path(arm_plan.__file__).read_text())
+    block = next(node for node in tree.body if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING")
+    typed = {alias.name: node.module for node in block.body if isinstance(node, ast.ImportFrom) for alias in node.names}
+    exports = arm_plan._EXPORTS  # type: ignore[attr-defined]
+    assert typed == exports
+    assert set(arm_plan.__all__) == set(exports) | {"__version__"}
+    for name, module in exports.items():
+        assert getattr(arm_plan, name) is getattr(__import__(f"arm_plan.{module}", fromlist=[name]), name)
+
+
+def test_import_is_cheap_and_lazy():
+    code = ("import sys, arm_plan; heavy = ('pinocchio', 'coal', 'matplotlib', 'meshcat', 'dask'); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy)); arm_plan.Trajectory; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert result.stdout.split("\n")[:2] == ["[]", "[]"], result.stdout
