@@ -113,8 +113,12 @@ def run_process(*args: str, cwd: str | Path | None = None) -> subprocess.Complet
     return subprocess.run([sys.executable, "-m", "arm_plan.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
-def assert_one_line_error(result, *fragments: str) -> None:
-    assert result.code == 2, (result.code, result.out, result.err)
+def assert_one_line_error(result, *fragments: str, code: int = 2) -> None:
+    """One line ``error: ...`` on stderr holding every fragment, no traceback, exit ``code``.
+
+    ``code`` is 2 for bad input (the default) and 3 for a valid problem without a feasible plan.
+    """
+    assert result.code == code, (result.code, result.out, result.err)
     lines = result.err.strip().splitlines()
     assert len(lines) == 1, result.err
     assert lines[0].startswith("error: "), lines[0]
