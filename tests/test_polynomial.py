@@ -314,3 +314,9 @@ def test_sample_times_at_the_limit():
     for bad in (0.0, -1.0, float("nan"), float("inf"), "fast"):
         with pytest.raises(TrajectoryError, match="dt must be"):
             trajectory.sample_times(bad)  # type: ignore[arg-type]
+
+
+def test_coefficients_that_overflow_a_float_are_refused():
+    # a_2 = 3 (x1 - x0) / T^2 = 3e300 / 1e-6 for a 1 ms segment: not a float.
+    with pytest.raises(TrajectoryError, match=r"segment 0: the coefficients overflow a float \(tfinal\[0\] = 0.001 s\)"):
+        traj_gen([[0.0], [0.0]], [[1e300], [0.0]], [1e-3])

@@ -150,7 +150,7 @@ def _as_durations(value: ArrayLike, segments: int) -> FloatArray:
     bad = ~np.isfinite(durations) | (durations <= 0.0)
     if np.any(bad):
         k = int(np.flatnonzero(bad)[0])
-        raise TrajectoryError(f"tfinal[{k}] = {durations[k]!r} s: every duration must be finite and > 0")
+        raise TrajectoryError(f"tfinal[{k}] = {float(durations[k])!r} s: every duration must be finite and > 0")
     return durations
 
 
@@ -192,7 +192,7 @@ def traj_gen(init: ArrayLike, final: ArrayLike, tfinal: ArrayLike) -> FloatArray
         except OverflowError:
             column = [math.inf]
         if not all(math.isfinite(value) for value in column):
-            raise TrajectoryError(f"segment {k}: the coefficients overflow a float (tfinal[{k}] = {durations[k]!r} s)")
+            raise TrajectoryError(f"segment {k}: the coefficients overflow a float (tfinal[{k}] = {float(durations[k])!r} s)")
         columns.append(column)
     return np.array(columns, dtype=np.float64).T
 
