@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from arm_plan.files import Output, OutputError, check_outputs, write_outputs
+
 from conftest import assert_one_line_error
 
 

@@ -19,6 +19,7 @@ from arm_plan.planner import PlanOptions
 from arm_plan.report import plan_summary, plan_to_dict, to_json, trajectory_to_dict
 from arm_plan.scenario import Scenario, Waypoint
 from arm_plan.urdf_builder import make_two_link_urdf
+
 from conftest import assert_one_line_error
 
 SCHEMA = json.loads((resources.files("arm_plan") / "data" / "schema" / "plan.schema.json").read_text(encoding="utf-8"))

@@ -14,6 +14,7 @@ import pytest
 from PIL import Image
 
 from arm_plan import Arm, load_scenario, plan
+
 from conftest import assert_one_line_error
 
 
