@@ -49,23 +49,25 @@ class UsageError(ArmPlanError, ValueError):
 
 
 def max_samples() -> int:
-    """Most samples any command may make (``polynomial.MAX_SAMPLES``, 2,000,000)."""
-    from . import polynomial
+    """Most samples any command may make (:data:`arm_plan.polynomial.MAX_SAMPLES`, 2,000,000)."""
+    from .polynomial import MAX_SAMPLES
 
-    return int(getattr(polynomial, "MAX_SAMPLES", 2_000_000))
+    return MAX_SAMPLES
 
 
 def check_samples(duration: float, dt: float, option: str) -> None:
-    """Refuse a sampling period that would make more than :func:`max_samples` samples.
+    """Refuse a sampling period that would make more than :func:`max_samples` samples (counted
+    like :meth:`arm_plan.polynomial.Trajectory.sample_times`), before any work.
 
     Raises:
         UsageError: naming ``option``, the count and the limit.
     """
-    count = math.ceil(duration / dt) + 1
+    ratio = duration / dt
     limit = max_samples()
-    if count > limit:
-        raise UsageError(f"{option} {dt:g} s over {duration:g} s makes {count:,} samples, more than the limit {limit:,}; "
-                         f"use {option} >= {duration / (limit - 1):.3g}")
+    if not math.isfinite(ratio) or math.ceil(ratio - 1e-9) + 1 > limit:
+        count = f"{math.ceil(ratio - 1e-9) + 1:,}" if math.isfinite(ratio) else "infinitely many"
+        raise UsageError(f"{option} {dt:g} s over {duration:g} s makes {count} samples, more than the limit {limit:,}; "
+                         f"use {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -29,18 +29,15 @@ from typing import Any, cast
 
 import numpy as np
 
-from . import polynomial
 from .errors import ArmPlanError, RobotError, ScenarioError
 from .planner import Plan, ViaPoint
-from .polynomial import Trajectory
+from .polynomial import MAX_SAMPLES, Trajectory
 from .report import SCHEMA_VERSION
 from .robot import Arm, bundled_urdfs
 from .scenario import parse_scenario
 
 __all__ = ["PlanFileError", "load_plan", "plan_schema", "read_plan_file", "validate_plan_dict"]
 
-#: Most samples a recomputed profile may have (the poly branch defines it in polynomial.py).
-MAX_SAMPLES: int = getattr(polynomial, "MAX_SAMPLES", 2_000_000)
 #: Largest relative difference accepted between saved and loaded link lengths.
 LINK_LENGTH_TOLERANCE = 1e-9
 
@@ -201,7 +198,8 @@ def load_plan(path: str | Path) -> Plan:
     )
     arm = _arm(data["robot"], folder, source)
     dt = _finite(data["sample_dt"], 1e-3)
-    if trajectory.duration / dt + 1 > MAX_SAMPLES:
+    ratio = trajectory.duration / dt
+    if not (math.isfinite(ratio) and math.ceil(ratio - 1e-9) + 1 <= MAX_SAMPLES):
         raise PlanFileError(f"{source}: sample_dt = {dt!r} s would make more than {MAX_SAMPLES} samples over {trajectory.duration:g} s")
     engine = ClearanceEngine(scenario.obstacles, arm)
     profile = engine.profile(trajectory, dt, data["elbow"])
