@@ -149,6 +149,7 @@ def _edit(data: dict, **changes) -> dict:
     # Consistency rules a JSON Schema cannot express: load_plan checks them itself.
     ({"coefficients": {"x": [[1.0, 2.0]], "y": [[1.0, 2.0]]}}, "coefficients.x", False),
     ({"waypoints": [[0.0, 0.0], [1.0, 1.0]]}, "waypoints", False),
+    ({"sample_dt": 1e-320}, "sample_dt", False),  # would size the recomputed profile beyond MAX_SAMPLES
 ])
 def test_invalid_plan_files_are_one_line_errors_naming_the_field(saved, change, fragment, schema_catches):
     folder, data = saved
