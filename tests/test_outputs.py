@@ -192,3 +192,16 @@ def test_a_reader_that_goes_away_is_not_an_error(tmp_path):
     _, err = process.communicate(timeout=120)
     assert process.returncode == 0, err
     assert b"Traceback" not in err and b"error:" not in err and b"Broken" not in err, err
+
+
+def test_an_output_never_overwrites_an_input(cli, here):
+    scenario = here / "s.toml"
+    scenario.write_text("durations = [1.0]\n[[waypoints]]\nposition = [0.0, 0.0]\n[[waypoints]]\nposition = [1.0, 0.0]\n")
+    before = _listing(here)
+    assert_one_line_error(cli("plan", "s.toml", "--out", "s.toml"), "--out", "input SCENARIO")
+    assert_one_line_error(cli("traj", "s.toml", "--out", str(scenario)), "input SCENARIO")
+    assert _listing(here) == before
+    assert cli("plan", "s.toml", "--out", "p.json").code == 0
+    before = _listing(here)
+    assert_one_line_error(cli("clearance", "--plan", "p.json", "--csv", "p.json"), "--csv", "input --plan")
+    assert _listing(here) == before

@@ -105,10 +105,12 @@ def _arm_for(scenario: Scenario, robot: str | None) -> Arm | None:
     return Arm(reference)
 
 
-def _check_outputs(*outputs: Output | None) -> None:
+def _check_outputs(*outputs: Output | None, args: argparse.Namespace | None = None) -> None:
+    """Check the outputs before any work; none may overwrite SCENARIO or --plan."""
     from .files import check_outputs
 
-    check_outputs(outputs)
+    inputs = {} if args is None else {"SCENARIO": getattr(args, "scenario", None), "--plan": getattr(args, "plan", None)}
+    check_outputs(outputs, inputs)
 
 
 def _output(option: str, path: str | None, stdout: bool = False, kind: str = "file") -> Output | None:
@@ -162,7 +164,7 @@ def _cmd_traj(args: argparse.Namespace) -> int:
     from .report import coefficient_table, to_json, trajectory_to_dict
 
     out = _output("--out", args.out, stdout=True)
-    _check_outputs(out)
+    _check_outputs(out, args=args)
     info = _info(out)
     scenario = _load(args)
     trajectory, derivatives = given_trajectory(scenario)
@@ -181,7 +183,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .report import plan_summary, plan_to_dict, profile_csv, to_json
 
     out, csv = _output("--out", args.out, stdout=True), _output("--csv", args.csv, stdout=True)
-    _check_outputs(out, csv)
+    _check_outputs(out, csv, args=args)
     info = _info(out, csv)
     scenario = _load(args)
     check_samples(sum(scenario.durations), args.dt, "--dt")
@@ -226,7 +228,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
 
     _exclusive_with_plan(args)
     csv = _output("--csv", args.csv, stdout=True)
-    _check_outputs(csv)
+    _check_outputs(csv, args=args)
     info = _info(csv)
     what, trajectory, scenario, arm, elbows, margin = _subject(args)
     check_samples(trajectory.duration, args.dt, "--dt")
@@ -281,7 +283,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .viz.plots import plot_plan
 
     folder = _output("--out-dir", args.out_dir, kind="folder")
-    _check_outputs(folder)
+    _check_outputs(folder, args=args)
     for path in plot_plan(_plan_for_view(args), args.out_dir):
         print(f"wrote {path}")
     return 0
@@ -292,7 +294,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
 
     check_fps(args.fps)
     out = _output("--out", args.out)
-    _check_outputs(out)
+    _check_outputs(out, args=args)
     view = _plan_for_view(args)
     frame_times_count(view.trajectory.duration, args.fps)  # refuses too many frames before rendering
     effective = frame_rate(args.fps)
@@ -305,7 +307,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
     from .viz.meshcat_view import show_plan
 
     html = _output("--html", args.html)
-    _check_outputs(html)
+    _check_outputs(html, args=args)
     written = show_plan(_plan_for_view(args), html=args.html, out=sys.stdout)
     if written is not None:
         print(f"wrote {written}")

@@ -26,7 +26,7 @@ import os
 import stat
 import sys
 import tempfile
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -182,11 +182,13 @@ def _identity(output: Output) -> tuple[object, ...]:
     return (str(target),)
 
 
-def check_outputs(outputs: Iterable[Output | None]) -> None:
-    """Check every output (None entries are skipped), and that no two are the same file.
+def check_outputs(outputs: Iterable[Output | None], inputs: Mapping[str, str | None] | None = None) -> None:
+    """Check every output (None entries are skipped), that no two are the same file, and that
+    none is one of the command's ``inputs`` (label -> path, e.g. ``{"SCENARIO": "s.toml"}``).
 
     Raises:
-        OutputError: see :func:`check_output`; or two outputs are the same file (or both stdout).
+        OutputError: see :func:`check_output`; or two outputs are the same file (or both stdout);
+            or an output would overwrite an input.
     """
     seen: dict[tuple[object, ...], Output] = {}
     for output in outputs:
@@ -198,6 +200,13 @@ def check_outputs(outputs: Iterable[Output | None]) -> None:
             first = seen[key]
             raise OutputError(f"{output.option} {output.path} is the same file as {first.option} {first.path}")
         seen[key] = output
+    for label, path in (inputs or {}).items():
+        if path is None or not os.path.isfile(path):
+            continue
+        info = os.stat(path)
+        output = seen.get((info.st_dev, info.st_ino))
+        if output is not None:
+            raise OutputError(f"{output.option} {output.path} would overwrite the input {label} {path}")
 
 
 def _encode(data: str | bytes) -> bytes:
