@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import re
 
-import coal
 import numpy as np
 import pytest
 
 from arm_plan import Arm, ClearanceEngine, Obstacle, assert_clear, load_scenario, make_two_link_urdf
 from arm_plan.planner import given_trajectory
-
 from conftest import assert_one_line_error, oracle_point_segment
+from urdf_family import family, oracle_clearances, oracle_positions, planar_description, write_family
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +28,7 @@ def test_coal_matches_the_analytic_distance(which, fat_arm):
     radius = arm.link_radii[0]
     rng = np.random.default_rng(42)
     obstacles = [Obstacle((float(x), float(y)), float(r)) for x, y, r in
-                 zip(rng.uniform(-10, 10, 4), rng.uniform(-10, 10, 4), rng.uniform(0.5, 3, 4))]
+                 zip(rng.uniform(-10, 10, 4), rng.uniform(-10, 10, 4), rng.uniform(0.5, 3, 4), strict=True)]
     engine = ClearanceEngine(obstacles, arm)
     q = rng.uniform(-np.pi, np.pi, size=(10000, 2))  # 10,000 configurations per arm
     got = engine.distances(q)  # (n, bodies, obstacles)
@@ -61,23 +61,65 @@ def test_point_end_effector_goes_through_the_same_engine():
         np.testing.assert_allclose(got[:, k], np.hypot(*(points - o.center).T) - o.radius, atol=1e-12)
 
 
-def test_cylinder_epa_is_not_exact():
-    """Why obstacles are coal spheres in the arm's plane: a tall Cylinder's penetration depth comes
-    from EPA, which is off by more than 1e-6 m at its default tolerance (the sphere is exact)."""
-    request = coal.DistanceRequest()
-    request.gjk_tolerance = 1e-10
-    result = coal.DistanceResult()
-    capsule = coal.Capsule(0.0, 9.0)
-    along_x = coal.Transform3s(np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]]), np.array([4.5, 0.0, 0.0]))
-    errors = {"cylinder": [], "sphere": []}
-    for y in np.linspace(-1.4, 1.4, 57):
-        centre = coal.Transform3s(np.eye(3), np.array([4.0, y, 0.0]))
-        expected = abs(y) - 1.5
-        for name, shape in (("cylinder", coal.Cylinder(1.5, 100.0)), ("sphere", coal.Sphere(1.5))):
-            result.clear()
-            errors[name].append(abs(coal.distance(capsule, along_x, shape, centre, request, result) - expected))
-    assert max(errors["sphere"]) < 1e-12
-    assert max(errors["cylinder"]) > 1e-6
+@pytest.fixture(scope="module")
+def shapes_arm(tmp_path_factory):
+    paths = write_family(tmp_path_factory.mktemp("shapes"))
+    return Arm(paths["shapes"])
+
+
+def test_every_shape_matches_its_planar_distance_with_the_obstacle_centre_inside(shapes_arm):
+    """Disc (sphere, vertical cylinder), stadium (tilted capsule), rectangle (box, horizontal
+    cylinder) and hexagon (box in a general orientation) against obstacles centred inside or on
+    each shadow: penetration depths equal the analytic planar ones (the oracle of urdf_family)."""
+    member = family()["shapes"]
+    rng = np.random.default_rng(21)
+    q = rng.uniform(-math.pi, math.pi, (300, 2))
+    inside = 0
+    for b in range(len(member.bodies) - 1):
+        for qi in q[:20]:
+            points = shadow_points(member, b, qi)  # convex combinations: inside the shadow (or on its axis)
+            centres = rng.dirichlet(np.ones(len(points)), 12) @ points + rng.normal(0.0, 0.02, (12, 2))
+            obstacles = [Obstacle((float(x), float(y)), float(r)) for (x, y), r in zip(centres, rng.uniform(0.05, 1.5, 12), strict=True)]
+            got = ClearanceEngine(obstacles, shapes_arm).distances(qi)[0]
+            expected = oracle_clearances(member, qi, obstacles)[0]
+            worst = float(np.max(np.abs(got - expected)))
+            assert worst <= 1e-8, (member.bodies[b], worst)
+            radii = np.array([o.radius for o in obstacles])
+            inside += int(np.sum(expected[b] + radii < 0))  # the centre itself is inside the shadow
+    assert inside > 400, inside
+
+
+def shadow_points(member, b, q):
+    """Points of body b's shadow (its oracle description's points moved to q), world frame."""
+    rank = {"base_link": 0, "link1": 1, "link2": 2, "gripper": 2}
+    g = sorted(member.geometries, key=lambda g: rank[g.link])[b]
+    _kind, points, _ = planar_description(member, g)
+    a1, a2, elbow, _ = oracle_positions(member, q)
+    if rank[g.link] == 0:
+        return points
+    angle, origin = (a1[0], np.asarray(member.base[:2])) if rank[g.link] == 1 else (a2[0], elbow[0])
+    c, s = math.cos(angle), math.sin(angle)
+    world = origin + points @ np.array([[c, s], [-s, c]])
+    return np.asarray(world)
+
+
+def test_a_cylinder_a_rounding_off_horizontal_is_enclosed(tmp_path):
+    """rpy 1.5707963 (pi/2 to 7 decimals) tilts a flat cylinder 2.7e-8 rad: it loads, measured by the
+    rectangle enclosing its shadow, within 1e-8 m of the horizontal one's planar distance."""
+    text = family()["shapes"].urdf.replace('rpy="0.0 1.5707963267948966 0.0"/>\n      <geometry><cylinder radius="0.1"',
+                                           'rpy="0.0 1.5707963 0.0"/>\n      <geometry><cylinder radius="0.1"')
+    assert "1.5707963 0.0" in text
+    path = tmp_path / "rounded.urdf"
+    path.write_text(text)
+    arm = Arm(path)
+    rng = np.random.default_rng(2)
+    obstacles = [Obstacle((float(x), float(y)), 0.5) for x, y in rng.uniform(-12, 12, (6, 2))]
+    q = rng.uniform(-3, 3, (2000, 2))
+    got = ClearanceEngine(obstacles, arm).distances(q)
+    expected = oracle_clearances(family()["shapes"], q, obstacles)
+    rod = family()["shapes"].bodies.index("link2:rod")
+    assert np.all(got[:, rod] <= expected[:, rod] + 1e-12)  # enclosing: never more clearance
+    assert float(np.max(np.abs(got - expected))) <= 1e-8
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +135,8 @@ def test_profile_and_assert_clear(task3_profiles):
     assert profile.times.size == 8001 and profile.bodies == ("link1", "link2", "tip")
     worst = profile.worst
     assert worst.clearance == profile.min_clearance < 0
-    assert profile.clearances[np.searchsorted(profile.times, worst.time), profile.bodies.index(worst.body), worst.obstacle] == worst.clearance
+    at = np.searchsorted(profile.times, worst.time)
+    assert profile.clearances[at, profile.bodies.index(worst.body), worst.obstacle] == worst.clearance
     per_body = profile.worst_per_body()
     assert min(w.clearance for w in per_body.values()) == worst.clearance
     with pytest.raises(AssertionError) as info:
@@ -128,7 +171,7 @@ def test_clearance_csv_for_a_point_has_empty_joint_columns(cli, tmp_path):
 def test_clearance_out_of_reach_and_bad_obstacle(cli, tmp_path):
     small = make_two_link_urdf(tmp_path / "small.urdf", 4.0, 3.0)
     result = cli("clearance", "report-task3", "--robot", str(small))
-    assert_one_line_error(result, "out of reach")
+    assert result.code == 3 and len(result.err.strip().splitlines()) == 1 and "out of reach" in result.err, result.err
     match = re.search(r"tip point \(([-0-9.e]+), ([-0-9.e]+)\) m at t = ([0-9.e]+) s", result.err)
     x, y, t = (float(v) for v in match.groups())
     trajectory, _ = given_trajectory(load_scenario("report-task3"))

@@ -1,18 +1,18 @@
 """Exact signed clearances between the arm (or a point) and circular obstacles, through coal.
 
-Every body (each link's collision capsule, and the tip as a point) is paired with every obstacle
-in one Pinocchio geometry model, and ``pin.computeDistances`` answers all pairs for a
-configuration. Clearance is the signed distance in metres, negative when the shapes overlap
-(the penetration depth).
+Clearance is the signed distance in metres between a body and an obstacle, negative when they
+overlap (the penetration depth). Obstacles are vertical cylinders, so a body's clearance is the
+planar signed distance between its shadow (projection on z = 0) and the obstacle's circle.
 
-Obstacles are circles in the arm's plane z = 0. We give coal each one as a **sphere** of the
-circle's radius centred in that plane, not as a tall cylinder: every body lies in z = 0, and the
-signed distance from a capsule or a point in that plane to the sphere equals the planar one
-exactly, penetration included (coal computes sphere-versus-capsule in closed form). A tall
-``coal.Cylinder`` goes through GJK/EPA instead: its penetration depths are off by up to 2e-5 m
-with the default EPA tolerance, and with a tolerance tight enough for 1e-8 m, EPA fails outright
-on about 1 % of penetrating configurations (errors of metres; measured in
-``tests/test_clearance.py::test_cylinder_epa_is_not_exact``). Viewers still draw cylinders.
+Bodies are every collision geometry of every link of the URDF, the base link's included, and the
+tip (a point). :mod:`arm_plan.shadows` replaces each geometry at load time by a coal shape lying
+in z = 0 that measures its shadow exactly; the obstacles are coal **spheres** of the circle's
+radius centred in z = 0. The signed distance between such a shape and such a sphere equals the
+planar one, penetration included. (A tall ``coal.Cylinder`` obstacle would go through GJK/EPA
+for every shape, whose penetration depths are not exact: ``benchmarks/bodies.py`` measures it
+for coal 3.0.3.) Bodies moving with a joint are answered per configuration by
+``pin.computeDistances`` over one Pinocchio geometry model; the base's bodies are measured once;
+the tip's ``|p - c| - R`` is computed in closed form. Viewers still draw the URDF's shapes.
 
 A trajectory is *clear* when its minimum clearance over the sampled times is greater than the
 margin (default 0: touching counts as a collision, the report's "within or on" rule).
@@ -20,18 +20,21 @@ margin (default 0: touching counts as a collision, the report's "within or on" r
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import ArmPlanError
+from .pair_model import PairModel
 from .polynomial import Trajectory
 from .robot import Arm
 from .scenario import Obstacle
+from .shadows import equivalent_shape
 
-__all__ = ["ClearanceEngine", "ClearanceProfile", "Worst", "assert_clear", "GJK_TOLERANCE", "TIP"]
+__all__ = ["GJK_TOLERANCE", "TIP", "ClearanceEngine", "ClearanceProfile", "Minimum", "Worst", "assert_clear"]
 
 FloatArray = NDArray[np.float64]
 
@@ -39,6 +42,8 @@ FloatArray = NDArray[np.float64]
 GJK_TOLERANCE = 1e-10
 #: Name of the end-effector body in profiles and CSV columns.
 TIP = "tip"
+#: Configurations per ``pin.computeDistances`` call in :meth:`ClearanceEngine.distances`.
+BATCH = 16
 
 
 class Worst(NamedTuple):
@@ -84,14 +89,14 @@ class ClearanceProfile:
         """``(n,)`` smallest clearance over all bodies and obstacles at each time, metres."""
         if self.clearances.shape[2] == 0:
             return np.full(self.times.shape, np.inf)
-        return self.clearances.min(axis=(1, 2))
+        return np.asarray(self.clearances.min(axis=(1, 2)), dtype=float)
 
     @property
     def min_clearance(self) -> float:
         """Smallest clearance over the whole profile in metres (``inf`` without obstacles)."""
         return float(self.by_time.min())
 
-    def _worst_of(self, values: FloatArray, body_index: NDArray[np.intp] | None = None) -> Worst | None:
+    def _worst_of(self, values: FloatArray, body_index: int | None = None) -> Worst | None:
         if values.size == 0:
             return None
         i, b, o = np.unravel_index(int(np.argmin(values)), values.shape)
@@ -106,7 +111,7 @@ class ClearanceProfile:
 
     def worst_per_body(self) -> dict[str, Worst | None]:
         """The smallest clearance of each body, with its time and obstacle."""
-        return {name: self._worst_of(self.clearances[:, b : b + 1, :], np.intp(b)) for b, name in enumerate(self.bodies)}
+        return {name: self._worst_of(self.clearances[:, b : b + 1, :], b) for b, name in enumerate(self.bodies)}
 
     def is_clear(self, margin: float = 0.0) -> bool:
         """True when every clearance is greater than ``margin`` metres."""
@@ -127,100 +132,165 @@ def assert_clear(profile: ClearanceProfile, margin: float = 0.0) -> None:
         )
 
 
+class Minimum(NamedTuple):
+    """The smallest clearance at each configuration, and of which pair.
+
+    Attributes:
+        clearance: ``(n,)`` signed distances in metres (``inf`` without obstacles).
+        body: ``(n,)`` body indices into :attr:`ClearanceEngine.bodies`.
+        obstacle: ``(n,)`` obstacle indices.
+    """
+
+    clearance: FloatArray
+    body: NDArray[np.intp]
+    obstacle: NDArray[np.intp]
+
+
 class ClearanceEngine:
     """Distance queries of a point or an arm against circular obstacles.
+
+    Bodies (see :mod:`arm_plan.shadows` for why each is exact):
+
+    - every collision geometry of the arm's URDF, the base link's included (:attr:`Arm.collision_bodies`),
+      replaced at load time by a coal shape in z = 0 that measures its shadow exactly. The bodies
+      moving with a joint are paired with every obstacle in one Pinocchio geometry model and
+      ``pin.computeDistances`` answers them per configuration; the base's bodies do not move and
+      are measured once, when the engine is built;
+    - the tip, a point: its clearance ``|p - c| - R`` is computed in closed form, vectorised.
 
     Args:
         obstacles: circles in the plane.
         arm: the arm, or None for a point end-effector (the tip alone, as in the report's Task 2).
+
+    Attributes:
+        bodies: body names, the URDF's (``<link>`` or ``<link>:<geometry>``, the base's first) then
+            ``"tip"``.
+        body_joints: per body, 0 fixed to the world, 1 moves with joint1, 2 with joint2 (and the tip).
+        levers: ``(len(bodies), 2)`` metres: every point of body b moves at most
+            ``levers[b, 0] |w1| + levers[b, 1] |w2|`` m/s, w1 and w2 the absolute angular speeds
+            (rad/s) of link 1 and link 2 in the plane (``[[0, 0]]`` for a point end-effector).
+        queries: number of (body, obstacle) distances answered so far.
     """
 
     def __init__(self, obstacles: Sequence[Obstacle], arm: Arm | None = None):
         import coal
-        import pinocchio as pin
 
         self.obstacles = tuple(obstacles)
         self.arm = arm
-        if arm is None:
-            model = pin.Model()
-            jx = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
-            jy = model.addJoint(jx, pin.JointModelPY(), pin.SE3.Identity(), "y")
-            tip_frame = model.addFrame(pin.Frame(TIP, jy, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-            geometry = pin.GeometryModel()
-            links: tuple[str, ...] = ()
-        else:
-            model = arm.model
-            tip_frame = arm.tip_frame_id
-            geometry = arm.collision_model.copy()
-            links = arm.link_names
-        self.model = model
-        self.data = model.createData()
-        frame = model.frames[tip_frame]
-        tip_id = geometry.addGeometryObject(pin.GeometryObject(f"{TIP}_point", frame.parentJoint, tip_frame, frame.placement, coal.Sphere(0.0)))
-        body_of_geometry = {}
-        for g, obj in enumerate(geometry.geometryObjects):
-            if g == tip_id:
-                body_of_geometry[g] = len(links)
-            elif arm is not None:
-                body_of_geometry[g] = links.index(model.frames[obj.parentFrame].name)
-        self.bodies: tuple[str, ...] = links + (TIP,)
-        obstacle_ids = [
-            geometry.addGeometryObject(pin.GeometryObject(
-                f"obstacle_{k}", 0, 0, pin.SE3(np.eye(3), np.array([o.center[0], o.center[1], 0.0])), coal.Sphere(o.radius)))
-            for k, o in enumerate(self.obstacles)
-        ]
-        pair_body, pair_obstacle = [], []
-        for g, body in sorted(body_of_geometry.items()):
-            for k, o in enumerate(obstacle_ids):
-                geometry.addCollisionPair(pin.CollisionPair(g, o))
-                pair_body.append(body)
-                pair_obstacle.append(k)
-        self.geometry_model = geometry
-        self.geometry_data = pin.GeometryData(geometry)
-        for request in self.geometry_data.distanceRequests:
-            request.gjk_tolerance = GJK_TOLERANCE
-        self._results = list(self.geometry_data.distanceResults)  # keep references: iterating costs ~5 us
-        self._pair_body = np.array(pair_body, dtype=np.intp)
-        self._pair_obstacle = np.array(pair_obstacle, dtype=np.intp)
-        self._one_per_body = len(set(zip(pair_body, pair_obstacle))) == len(pair_body)
-        #: Number of single pair distance queries answered so far.
+        self._centres = np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
+        self._radii = np.array([o.radius for o in self.obstacles], dtype=float)
+        bodies = () if arm is None else arm.collision_bodies
+        self.bodies: tuple[str, ...] = (*(b.name for b in bodies), TIP)
+        self.body_joints: tuple[int, ...] = (*(b.joint for b in bodies), 2)
+        levers = [b.lever for b in bodies] + ([arm.link_lengths] if arm is not None else [(0.0, 0.0)])
+        self.levers: FloatArray = np.array(levers, dtype=float).reshape(len(self.bodies), 2)
+        self.levers.setflags(write=False)
+        self._signs = np.ones(2) if arm is None else np.array(arm.axis_signs, dtype=float)
+        # The base's bodies do not move: measured once.
+        self._fixed = np.array([b for b, body in enumerate(bodies) if body.joint == 0], dtype=np.intp)
+        self._fixed_values = np.empty((self._fixed.size, len(self.obstacles)))
+        request = coal.DistanceRequest()
+        request.gjk_tolerance = GJK_TOLERANCE
+        result = coal.DistanceResult()
+        for row, b in enumerate(self._fixed):
+            shape, rotation, translation = equivalent_shape(bodies[b].shadow)
+            for k, o in enumerate(self.obstacles):
+                result.clear()
+                self._fixed_values[row, k] = coal.distance(
+                    shape, coal.Transform3s(rotation, translation), coal.Sphere(float(o.radius)),
+                    coal.Transform3s(np.eye(3), np.array([o.center[0], o.center[1], 0.0])), request, result)
+        moving = [(b, body) for b, body in enumerate(bodies) if body.joint != 0]
+        spheres = [(o.center, o.radius) for o in self.obstacles]
+        self._single: PairModel | None = None
+        self._batch: PairModel | None = None  # built when first needed
+        self._moving_bodies = moving
+        if arm is not None and moving and spheres:
+            self._single = PairModel(arm, moving, spheres, GJK_TOLERANCE)
+        #: Number of (body, obstacle) distances answered so far.
         self.queries = 0
 
     @property
     def pair_count(self) -> int:
-        """Number of (geometry, obstacle) pairs queried per configuration."""
-        return len(self._results)
+        """Number of (body, obstacle) pairs answered per configuration."""
+        return len(self.bodies) * len(self.obstacles)
+
+    def _tip_clearances(self, configurations: FloatArray) -> FloatArray:
+        """``(n, obstacles)`` the tip's ``|p - c| - R``, metres (for a point, the configurations are the tips)."""
+        tips = configurations if self.arm is None else self.arm.positions(configurations)[1]
+        return np.asarray(np.hypot(tips[:, np.newaxis, 0] - self._centres[:, 0], tips[:, np.newaxis, 1] - self._centres[:, 1])
+                          - self._radii, dtype=float)
 
     def distances(self, q: ArrayLike) -> FloatArray:
         """Signed distances ``(n, len(bodies), n_obstacles)`` in metres for configurations ``q`` (n, 2).
 
         For an arm, ``q`` holds joint angles in radians; for a point, tip positions in metres.
         """
-        import pinocchio as pin
-
         configurations = np.atleast_2d(np.asarray(q, dtype=float))
         n = configurations.shape[0]
-        model, data, geometry, geometry_data, results = self.model, self.data, self.geometry_model, self.geometry_data, self._results
-        if results:
-            # Reading a DistanceResult through the bindings costs more than a sphere-capsule query:
-            # keep the loop as lean as Python allows (bound names, one list per row, one array).
-            compute, read = pin.computeDistances, type(results[0]).min_distance.fget
-            rows: list[list[float]] = []
-            append = rows.append
-            for configuration in configurations:
-                compute(model, data, geometry, geometry_data, configuration)
-                append(list(map(read, results)))
-            pairs = np.array(rows, dtype=float)
-        else:
-            pairs = np.empty((n, 0))
-        self.queries += n * len(results)
-        out = np.full((n, len(self.bodies), len(self.obstacles)), np.inf)
-        if self._one_per_body:
-            out[:, self._pair_body, self._pair_obstacle] = pairs
-        else:
-            for p, (b, o) in enumerate(zip(self._pair_body, self._pair_obstacle)):
-                out[:, b, o] = np.minimum(out[:, b, o], pairs[:, p])
+        out = np.empty((n, len(self.bodies), len(self.obstacles)))
+        if self._single is not None and self.arm is not None:
+            planar = configurations * self._signs
+            full = n - n % BATCH
+            pairs = np.empty((n, self._single.pair_body.size))
+            if full:
+                if self._batch is None:
+                    spheres = [(o.center, o.radius) for o in self.obstacles]
+                    self._batch = PairModel(self.arm, self._moving_bodies, spheres, GJK_TOLERANCE, copies=BATCH)
+                pairs[:full] = self._batch.all(planar[:full])
+            pairs[full:] = self._single.all(planar[full:])
+            out[:, self._single.pair_body, self._single.pair_obstacle] = pairs
+        if self._fixed.size:
+            out[:, self._fixed, :] = self._fixed_values
+        out[:, -1, :] = self._tip_clearances(configurations)
+        self.queries += n * self.pair_count
         return out
+
+    def minimum(self, q: ArrayLike) -> Minimum:
+        """The smallest clearance at each configuration ``q`` (n, 2) and its pair: equal to the
+        minimum of :meth:`distances` at a fraction of its cost (``pin.computeDistances`` returns the
+        closest pair's index, and only that result is read)."""
+        configurations = np.atleast_2d(np.asarray(q, dtype=float))
+        n, count = configurations.shape[0], len(self.obstacles)
+        tip_body = len(self.bodies) - 1
+        if count == 0:
+            return Minimum(np.full(n, np.inf), np.full(n, tip_body, dtype=np.intp), np.zeros(n, dtype=np.intp))
+        tip = self._tip_clearances(configurations)
+        obstacle = np.argmin(tip, axis=1).astype(np.intp)
+        best = tip[np.arange(n), obstacle]
+        body = np.full(n, tip_body, dtype=np.intp)
+        if self._fixed.size:
+            f = int(np.argmin(self._fixed_values))
+            better = self._fixed_values.flat[f] < best
+            best[better], body[better], obstacle[better] = self._fixed_values.flat[f], self._fixed[f // count], f % count
+        if self._single is not None:
+            pairs, values = self._single.smallest(configurations * self._signs)
+            better = values < best
+            best[better] = values[better]
+            body[better] = self._single.pair_body[pairs[better]]
+            obstacle[better] = self._single.pair_obstacle[pairs[better]]
+        self.queries += n * self.pair_count
+        return Minimum(best, body, obstacle)
+
+    # The Pinocchio objects answering one configuration per call (benchmarks time them bare).
+    @property
+    def model(self) -> Any:
+        """The planar Pinocchio model of the moving bodies' pairs (None without any)."""
+        return None if self._single is None else self._single.model
+
+    @property
+    def data(self) -> Any:
+        """Its data."""
+        return None if self._single is None else self._single.data
+
+    @property
+    def geometry_model(self) -> Any:
+        """Its geometry model: the moving bodies and the obstacles, every pair between them."""
+        return None if self._single is None else self._single.geometry_model
+
+    @property
+    def geometry_data(self) -> Any:
+        """Its geometry data."""
+        return None if self._single is None else self._single.geometry_data
 
     def configurations(self, points: ArrayLike, elbow: int | None, times: ArrayLike | None = None) -> FloatArray | None:
         """Joint angles for tip ``points`` with one elbow sign (None for a point end-effector).
@@ -232,15 +302,9 @@ class ClearanceEngine:
             return None
         if elbow is None:
             raise ArmPlanError("an arm needs an elbow sign, +1 or -1")
-        if times is None:
-            return self.arm.inverse_kinematics(points, elbow)
-        # IK unwraps angles along the sequence: give it the points in time order.
-        t = np.asarray(times, dtype=float).reshape(-1)
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
-        order = np.argsort(t, kind="stable")
-        q = np.empty_like(p)
-        q[order] = self.arm.inverse_kinematics(p[order], elbow, t[order])
-        return q
+        # With times, IK unwraps the angles in time order (a continuous joint path); without, each
+        # point is solved on its own.
+        return self.arm.inverse_kinematics(points, elbow, times)
 
     def at_points(
         self, points: ArrayLike, elbow: int | None = None, times: ArrayLike | None = None

@@ -167,9 +167,12 @@ def _cmd_make_urdf(args: argparse.Namespace) -> int:
     from .robot import Arm
     from .urdf_builder import make_two_link_urdf
 
-    path = make_two_link_urdf(args.out, args.l1, args.l2, args.radius)
+    path = make_two_link_urdf(args.out, args.l1, args.l2, args.radius, mass=args.mass, density=args.density, inertia=args.inertia,
+                              velocity_limit=args.velocity_limit, effort_limit=args.effort_limit)
     arm = Arm(path)
-    print(f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m")
+    masses = ", ".join(f"{arm.model.inertias[j].mass:g}" for j in (1, 2))
+    print(f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m, "
+          f"masses {masses} kg ({args.inertia} inertia)")
     return 0
 
 
@@ -234,7 +237,15 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Write a planar two-link URDF (yourdfpy) and check it loads in Pinocchio with capsules.")
     p.add_argument("--l1", type=float, required=True, help="first link length in metres")
     p.add_argument("--l2", type=float, required=True, help="second link length in metres")
-    p.add_argument("--radius", type=float, default=0.0, help="collision capsule radius in metres (default 0)")
+    p.add_argument("--radius", type=float, default=0.0,
+                   help="collision capsule radius in metres (default 0, the report's line skeleton; Drake needs > 0)")
+    weight = p.add_mutually_exclusive_group()
+    weight.add_argument("--mass", type=float, help="mass of each link in kg (default 1)")
+    weight.add_argument("--density", type=float, help="density in kg/m^3 of the cylinder of the collision radius (needs --radius > 0)")
+    p.add_argument("--inertia", choices=("rod", "cylinder"), default="rod",
+                   help="each link's inertia: a uniform rod (default) or a solid cylinder of the collision radius")
+    p.add_argument("--velocity-limit", type=float, default=10.0, help="joint speed limit in rad/s (default 10)")
+    p.add_argument("--effort-limit", type=float, default=100.0, help="joint torque limit in N m (default 100)")
     p.add_argument("--out", required=True, metavar="FILE.urdf", help="where to write the URDF")
     p.set_defaults(run=_cmd_make_urdf)
 

@@ -1,96 +1,92 @@
-"""The planar two-link arm: a URDF loaded into Pinocchio, forward kinematics, Jacobian and IK.
+"""The planar two-link arm: a URDF loaded into Pinocchio, its bodies, forward kinematics, Jacobian, IK.
 
-The arm is whatever the URDF says: link lengths, capsule radii, joint limits and the base position
-are read from the Pinocchio model, never hard-coded. Swapping the URDF changes nothing else.
+The arm is whatever the URDF says: the base's place and heading (joint1's origin: any x, y, yaw and
+height), link lengths, joint limits, inertias and every collision geometry of every link, the base
+link included, are read from the Pinocchio model, never hard-coded. What the planar model needs is
+enforced, one line naming the element (:mod:`arm_plan.urdf_io` checks the XML first): exactly two
+revolute joints, joint2 a child of joint1, both turning about a vertical axis (+z or -z: heights
+are free, a tilted axis is refused because the arm would leave the plane), links of non-zero
+length in the plane, a tip frame moving with joint2, and collision shapes whose shadow on z = 0 is
+measured exactly (:mod:`arm_plan.shadows`).
 
 Geometry (world frame, the plane z = 0, angles counterclockwise about +z, metres and radians). With
-:math:`b` the first joint's position, :math:`\\varphi_1, \\varphi_2` the directions of the two links
-at :math:`q = 0` and :math:`u(\\theta) = (\\cos\\theta, \\sin\\theta)`:
+:math:`b` the first joint's axis, :math:`\\varphi_1, \\varphi_2` the directions of the two links at
+:math:`q = 0`, :math:`s_1, s_2 = \\pm 1` the joints' axis directions (+1 for +z) and
+:math:`u(\\theta) = (\\cos\\theta, \\sin\\theta)`:
 
 .. math::
 
-    e(q) = b + L_1 u(q_1 + \\varphi_1), \\qquad
-    p(q) = e(q) + L_2 u(q_1 + q_2 + \\varphi_2).
+    a_1 = s_1 q_1 + \\varphi_1, \\quad a_2 = s_1 q_1 + s_2 q_2 + \\varphi_2, \\qquad
+    e(q) = b + L_1 u(a_1), \\quad p(q) = e(q) + L_2 u(a_2).
 
-The relative elbow angle is :math:`\\theta_2 = q_2 + \\varphi_2 - \\varphi_1`; the *elbow sign* is
-the sign of :math:`\\theta_2` (for an arm straight along x at q = 0, the sign of :math:`q_2`).
-Inverse kinematics, for the distance :math:`r = |p - b|`:
+The relative elbow angle is :math:`\\theta_2 = a_2 - a_1`; the *elbow sign* is the sign of
+:math:`\\theta_2` (for an arm straight along x at q = 0 with joints about +z, the sign of
+:math:`q_2`). Inverse kinematics, for the distance :math:`r = |p - b|`:
 
 .. math::
 
     \\cos\\theta_2 = \\frac{r^2 - L_1^2 - L_2^2}{2 L_1 L_2}, \\quad
     \\theta_2 = s \\arccos(\\cdot), \\quad
-    \\theta_1 = \\operatorname{atan2}(p - b) - \\operatorname{atan2}(L_2 \\sin\\theta_2, L_1 + L_2\\cos\\theta_2).
+    a_1 = \\operatorname{atan2}(p - b) - \\operatorname{atan2}(L_2 \\sin\\theta_2, L_1 + L_2\\cos\\theta_2).
 
-The tip Jacobian's determinant is :math:`L_1 L_2 \\sin\\theta_2`: zero when the arm is fully
+The tip Jacobian's determinant is :math:`\\pm L_1 L_2 \\sin\\theta_2`: zero when the arm is fully
 stretched (:math:`r = L_1 + L_2`) or folded (:math:`r = |L_1 - L_2|`).
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ElementTree
+from collections.abc import Callable
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import RobotError, UnreachableError
+from .shadows import Shadow, ShapeError, shadow_of
+from .urdf_io import bundled_urdfs, check_urdf, load_models, resolve_urdf
 
-__all__ = ["Arm", "bundled_urdfs", "resolve_urdf", "ElbowSign"]
+__all__ = ["Arm", "Body", "ElbowSign", "bundled_urdfs", "resolve_urdf"]
 
 FloatArray = NDArray[np.float64]
-ElbowSign = int  # +1 or -1
+ElbowSign = Literal[1, -1]
 
 #: Points closer than this to the workspace boundary (metres) count as the singularity.
 SINGULAR_TOLERANCE = 1e-9
+#: Joint axes within this angle (radians) of +z or -z count as vertical: the planar model then
+#: differs from Pinocchio's URDF kinematics by at most about L * angle**2 / 2 (4.5e-10 m for 9 m).
+JOINT_AXIS_TOLERANCE = 1e-5
+#: Links shorter than this in the plane (metres) are refused.
+MIN_LINK_LENGTH = 1e-9
+#: Name of the end-effector body.
+TIP = "tip"
+_REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 
 
-def _urdf_dir() -> Any:
-    return resources.files("arm_plan") / "data" / "urdf"
+@dataclass(frozen=True)
+class Body:
+    """One collision geometry of the URDF, as the clearance engine sees it.
 
-
-def bundled_urdfs() -> tuple[str, ...]:
-    """Names of the URDFs shipped with the package (file stems), sorted."""
-    return tuple(sorted(e.name[: -len(".urdf")] for e in _urdf_dir().iterdir() if e.name.endswith(".urdf")))
-
-
-def resolve_urdf(reference: str | Path) -> Path:
-    """Path of a bundled URDF by name, or the given path if it is a file.
-
-    Raises:
-        RobotError: neither a file nor a bundled name; the message lists the bundled names.
+    Attributes:
+        name: ``<link>`` for a link's only geometry, ``<link>:<geometry name>`` otherwise.
+        link: the URDF link carrying it.
+        geometry: the ``<collision name>`` (or Pinocchio's ``<link>_<k>`` when unnamed).
+        shape: the coal shape Pinocchio loaded (``"Capsule"``, ``"Sphere"``, ``"Box"``, ``"Cylinder"``).
+        joint: 0 fixed to the world (base), 1 moves with joint1, 2 with joint2.
+        shadow: its projection on z = 0 in the world frame at q = 0.
+        lever: ``(l1, l2)`` metres: every point of the body moves at most ``l1 |w1| + l2 |w2|`` m/s
+            (w1, w2 the absolute angular speeds of link 1 and link 2).
     """
-    text = str(reference)
-    path = Path(text).expanduser()
-    if path.is_file():
-        return path
-    bundled = _urdf_dir() / f"{text}.urdf"
-    if "/" not in text and bundled.is_file():
-        return Path(str(bundled))
-    raise RobotError(f"URDF {text!r} not found: not a file, nor a bundled URDF ({', '.join(bundled_urdfs())})")
 
-
-def _check_xml(path: Path) -> None:
-    """Fail early, with the link named, on what Pinocchio would misread silently."""
-    try:
-        root = ElementTree.parse(path).getroot()
-    except ElementTree.ParseError as exc:
-        raise RobotError(f"{path} is not XML: {exc}") from None
-    except OSError as exc:
-        raise RobotError(f"cannot read URDF {path}: {exc}") from None
-    if root.tag != "robot":
-        raise RobotError(f"{path}: the root element is <{root.tag}>, a URDF's is <robot>")
-    for link in root.iter("link"):
-        for geometry in link.iter("geometry"):
-            if geometry.find("capsule") is not None:
-                raise RobotError(
-                    f"{path}: link {link.get('name')!r} has a <capsule> inside <geometry>, which URDF parsers drop; "
-                    "use a <cylinder> and name its collision in <collision_checking><capsule name=\"...\"/>"
-                )
+    name: str
+    link: str
+    geometry: str
+    shape: str
+    joint: int
+    shadow: Shadow
+    lever: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -98,33 +94,32 @@ class _Planar:
     """Planar kinematic constants read off the model at q = 0."""
 
     base: FloatArray
+    elbow: FloatArray
     lengths: tuple[float, float]
     offsets: tuple[float, float]  # link directions at q = 0, radians
+    signs: tuple[int, int]  # +1: the joint turns about +z, -1: about -z
 
 
 class Arm:
-    """A planar arm with two revolute joints about +z, loaded from a URDF.
+    """A planar arm with two revolute joints about vertical axes, loaded from a URDF.
 
     Args:
         urdf: path to a URDF file, or the name of a bundled one (see :func:`bundled_urdfs`).
         tip_frame: name of the end-effector frame.
 
     Raises:
-        RobotError: missing file, not XML, not two revolute joints about z in the plane z = 0, no
-            tip frame, or a link whose collision geometry is not a capsule.
+        RobotError: missing file, not XML, not two revolute joints about a vertical axis, a zero
+            length link, no tip frame on the second link, or a collision shape that is not
+            measured exactly. The message is one line naming the element.
     """
 
     def __init__(self, urdf: str | Path = "two_link", tip_frame: str = "tip"):
         import pinocchio as pin
 
         path = resolve_urdf(urdf)
-        _check_xml(path)
-        try:
-            model, collision_model, visual_model = pin.buildModelsFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotError(f"{path}: Pinocchio cannot load it: {first}") from None
         self.urdf_path = path
+        summary = check_urdf(path)
+        model, collision_model, visual_model = load_models(path)
         self.model = model
         self.data = model.createData()
         self.collision_model = collision_model
@@ -135,91 +130,154 @@ class Arm:
             raise RobotError(f"{path}: no frame {tip_frame!r}; the frames are {frames}")
         self.tip_frame = tip_frame
         self.tip_frame_id = model.getFrameId(tip_frame)
+        if model.frames[self.tip_frame_id].parentJoint != 2:
+            raise RobotError(f"{path}: the tip frame {tip_frame!r} must move with joint {model.names[2]!r}")
+        pin.framesForwardKinematics(model, self.data, np.zeros(2))
         self._planar = self._read_planar()
-        self.link_names, self.link_radii = self._check_capsules()
+        self.collision_bodies: tuple[Body, ...] = self._read_bodies(summary.collision_names)
+        self.link_names: tuple[str, str] = (self._link_of(1), self._link_of(2))
+        self.link_radii: tuple[float, float] = (self._radius_of(1), self._radius_of(2))
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
+        for j in range(2):
+            if not (np.isfinite(self.lower[j]) and np.isfinite(self.upper[j]) and self.lower[j] < self.upper[j]):
+                raise RobotError(
+                    f"{path}: joint {model.names[j + 1]!r} limits [{self.lower[j]:g}, {self.upper[j]:g}] rad must be finite "
+                    "with lower < upper"
+                )
+
+        def positive(values: Any) -> FloatArray:
+            array = np.array(values, dtype=float)
+            return np.where(np.isfinite(array) & (array > 0), array, np.nan)
+
+        #: Joint speed limits in rad/s from the URDF's ``<limit velocity>`` (NaN when absent or 0).
+        self.velocity_limit = positive(model.velocityLimit)
+        #: Joint torque limits in N m from the URDF's ``<limit effort>`` (NaN when absent or 0).
+        self.effort_limit = positive(model.effortLimit)
 
     # -- loading checks -------------------------------------------------------------------------
     def _check_joints(self) -> None:
         model = self.model
         names = [model.names[j] for j in range(1, model.njoints)]
         kinds = [model.joints[j].shortname() for j in range(1, model.njoints)]
-        if model.njoints - 1 != 2 or model.nq != 2 or any(k not in ("JointModelRZ", "JointModelRevoluteUnaligned") for k in kinds):
-            found = ", ".join(f"{n} ({k})" for n, k in zip(names, kinds)) or "none"
-            raise RobotError(
-                f"{self._label()}: need exactly two revolute joints about z; found {found}"
-                " (continuous joints are not supported: give revolute joints limits)"
-            )
+        revolute = (*_REVOLUTE, "JointModelRevoluteUnaligned")
+        if model.njoints - 1 != 2 or model.nq != 2 or any(k not in revolute for k in kinds):
+            found = ", ".join(f"{n} ({k})" for n, k in zip(names, kinds, strict=True)) or "none"
+            raise RobotError(f"{self._label()}: need exactly two revolute joints about z; found {found}")
         if model.parents[2] != 1:
             raise RobotError(f"{self._label()}: joint {names[1]!r} must be a child of joint {names[0]!r}")
 
     def _label(self) -> str:
         return str(self.urdf_path)
 
-    def _read_planar(self) -> _Planar:
-        import pinocchio as pin
-
-        q0 = np.zeros(2)
-        pin.framesForwardKinematics(self.model, self.data, q0)
-        for j in (1, 2):
-            placement = self.data.oMi[j]
-            axis = placement.rotation @ self._joint_axis(j)
-            if abs(placement.translation[2]) > 1e-9 or not np.allclose(axis, [0.0, 0.0, 1.0], atol=1e-9):
-                raise RobotError(
-                    f"{self._label()}: joint {self.model.names[j]!r} must lie in the plane z = 0 and turn about +z "
-                    f"(its axis is {np.round(axis, 6).tolist()}, its height {placement.translation[2]:g} m)"
-                )
-        base = self.data.oMi[1].translation.copy()
-        elbow = self.data.oMi[2].translation.copy()
-        tip = self.data.oMf[self.tip_frame_id].translation.copy()
-        if abs(tip[2]) > 1e-9:
-            raise RobotError(f"{self._label()}: the tip frame must lie in the plane z = 0")
-        l1, l2 = float(np.linalg.norm(elbow - base)), float(np.linalg.norm(tip - elbow))
-        if l1 <= 0 or l2 <= 0:
-            raise RobotError(f"{self._label()}: link lengths must be > 0, got {l1:g} m and {l2:g} m")
-        offsets = (math.atan2(elbow[1] - base[1], elbow[0] - base[0]), math.atan2(tip[1] - elbow[1], tip[0] - elbow[0]))
-        return _Planar(base=base[:2], lengths=(l1, l2), offsets=offsets)
-
     def _joint_axis(self, j: int) -> FloatArray:
         joint = self.model.joints[j]
-        if joint.shortname() == "JointModelRZ":
-            return np.array([0.0, 0.0, 1.0])
+        if joint.shortname() in _REVOLUTE:
+            return np.array(_REVOLUTE[joint.shortname()])
         return np.asarray(joint.extract().axis, dtype=float)
 
-    def _check_capsules(self) -> tuple[tuple[str, str], tuple[float, float]]:
-        import coal
-
-        names: list[str] = []
-        radii: list[float] = []
+    def _read_planar(self) -> _Planar:
+        signs = []
         for j in (1, 2):
-            body = next(f.name for f in self.model.frames if f.parentJoint == j and f.type.name == "BODY")
-            geometries = [g for g in self.collision_model.geometryObjects if g.parentJoint == j]
-            if not geometries:
+            axis = self.data.oMi[j].rotation @ self._joint_axis(j)
+            axis = axis / np.linalg.norm(axis)
+            if math.hypot(axis[0], axis[1]) > math.sin(JOINT_AXIS_TOLERANCE):
                 raise RobotError(
-                    f"{self._label()}: link {body!r} loaded with 0 collision geometries; it needs a <collision> "
-                    "cylinder named in <collision_checking><capsule name=\"...\"/>"
+                    f"{self._label()}: joint {self.model.names[j]!r} turns about {np.round(axis, 6).tolist()} in the world at "
+                    "q = 0, not about +z or -z: the arm would leave the plane"
                 )
-            for g in geometries:
-                if not isinstance(g.geometry, coal.Capsule):
-                    raise RobotError(
-                        f"{self._label()}: link {body!r} collision {g.name!r} loaded as a flat-ended "
-                        f"{type(g.geometry).__name__}, not a capsule; name it in <collision_checking><capsule name=\"...\"/>"
-                    )
-            names.append(body)
-            radii.append(max(float(g.geometry.radius) for g in geometries))
-        return (names[0], names[1]), (radii[0], radii[1])
+            signs.append(1 if axis[2] > 0 else -1)
+        base = self.data.oMi[1].translation[:2].copy()
+        elbow = self.data.oMi[2].translation[:2].copy()
+        tip = self.data.oMf[self.tip_frame_id].translation[:2].copy()
+        l1, l2 = float(np.hypot(*(elbow - base))), float(np.hypot(*(tip - elbow)))
+        names = self.model.names
+        if l1 <= MIN_LINK_LENGTH:
+            raise RobotError(
+                f"{self._label()}: joint {names[2]!r} lies on joint {names[1]!r}'s axis: link {self._link_of(1)!r} has length "
+                f"{l1:g} m in the plane, it must be > 0"
+            )
+        if l2 <= MIN_LINK_LENGTH:
+            raise RobotError(
+                f"{self._label()}: the tip frame {self.tip_frame!r} lies on joint {names[2]!r}'s axis: link "
+                f"{self._link_of(2)!r} has length {l2:g} m in the plane, it must be > 0"
+            )
+        offsets = (math.atan2(elbow[1] - base[1], elbow[0] - base[0]), math.atan2(tip[1] - elbow[1], tip[0] - elbow[0]))
+        return _Planar(base=base, elbow=elbow, lengths=(l1, l2), offsets=offsets, signs=(signs[0], signs[1]))
+
+    def _link_of(self, joint: int) -> str:
+        """The URDF link that joint ``joint`` moves (its BODY frame)."""
+        return str(next(f.name for f in self.model.frames if f.parentJoint == joint and f.type.name == "BODY"))
+
+    def _read_bodies(self, urdf_names: dict[str, tuple[str | None, ...]]) -> tuple[Body, ...]:
+        model, objects = self.model, list(self.collision_model.geometryObjects)
+        data = self.collision_model.createData()
+        import pinocchio as pin
+
+        pin.updateGeometryPlacements(model, self.data, self.collision_model, data, np.zeros(2))
+        links = [str(model.frames[g.parentFrame].name) for g in objects]
+        seen: dict[str, int] = {}
+        geometry_names = []
+        for g, link in zip(objects, links, strict=True):
+            k = seen.get(link, 0)
+            seen[link] = k + 1
+            given = urdf_names.get(link, ())
+            name = given[k] if k < len(given) else None
+            geometry_names.append(name if name else str(g.name))
+        pivots = {1: self._planar.base, 2: self._planar.elbow}
+        bodies = []
+        for index, (g, link, geometry) in enumerate(zip(objects, links, geometry_names, strict=True)):
+            placement = data.oMg[index]
+            try:
+                shadow = shadow_of(g.geometry, placement.rotation, placement.translation)
+            except ShapeError as exc:
+                raise RobotError(f"{self._label()}: link {link!r} collision {geometry!r}: {exc}") from None
+            joint = int(g.parentJoint)
+            if joint == 0:
+                lever = (0.0, 0.0)
+            elif joint == 1:
+                lever = (shadow.farthest_from(pivots[1]), 0.0)
+            else:
+                lever = (self._planar.lengths[0], shadow.farthest_from(pivots[2]))
+            single = links.count(link) == 1 and link != TIP
+            name = link if single else f"{link}:{geometry}"
+            bodies.append(Body(name, link, geometry, type(g.geometry).__name__, joint, shadow, lever))
+        if len({b.name for b in bodies}) != len(bodies):  # repeated <collision name>s: Pinocchio's are unique
+            bodies = [b if links.count(b.link) == 1 and b.link != TIP else
+                      Body(f"{b.link}:{objects[i].name}", b.link, str(objects[i].name), b.shape, b.joint, b.shadow, b.lever)
+                      for i, b in enumerate(bodies)]
+        for joint in (1, 2):
+            if not any(b.joint == joint for b in bodies):
+                raise RobotError(
+                    f"{self._label()}: joint {model.names[joint]!r} moves no collision geometry: give link "
+                    f"{self._link_of(joint)!r} a <collision> (capsule, cylinder, box or sphere)"
+                )
+        return tuple(sorted(bodies, key=lambda b: b.joint))
+
+    def _radius_of(self, joint: int) -> float:
+        radii = [b.shadow.radius for b in self.collision_bodies if b.joint == joint and b.link == self._link_of(joint)]
+        return max(radii, default=0.0)
 
     # -- constants -------------------------------------------------------------------------------
     @property
     def base(self) -> FloatArray:
-        """World position ``(x, y)`` of the first joint, metres."""
+        """World position ``(x, y)`` of the first joint's axis, metres."""
         return self._planar.base.copy()
 
     @property
     def link_lengths(self) -> tuple[float, float]:
-        """``(L1, L2)`` in metres: first joint to second joint, second joint to tip."""
+        """``(L1, L2)`` in metres: first joint axis to second joint axis, second joint axis to tip (in the plane)."""
         return self._planar.lengths
+
+    @property
+    def link_offsets(self) -> tuple[float, float]:
+        """``(phi1, phi2)`` radians: the directions of link 1 and link 2 in the world at q = 0."""
+        return self._planar.offsets
+
+    @property
+    def axis_signs(self) -> tuple[int, int]:
+        """``(s1, s2)``: +1 for a joint turning about +z, -1 about -z."""
+        return self._planar.signs
 
     @property
     def reach(self) -> float:
@@ -234,13 +292,14 @@ class Arm:
 
     def __repr__(self) -> str:
         l1, l2 = self.link_lengths
-        return f"Arm({str(self.urdf_path)!r}, L1={l1:g} m, L2={l2:g} m, radii={self.link_radii})"
+        return f"Arm({str(self.urdf_path)!r}, L1={l1:g} m, L2={l2:g} m, bodies={[b.name for b in self.collision_bodies]})"
 
     # -- kinematics ------------------------------------------------------------------------------
     def _angles(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Absolute directions of link 1 and link 2 in radians."""
         p1, p2 = self._planar.offsets
-        return q[..., 0] + p1, q[..., 0] + q[..., 1] + p2
+        s1, s2 = self._planar.signs
+        return s1 * q[..., 0] + p1, s1 * q[..., 0] + s2 * q[..., 1] + p2
 
     def elbow_sign_of(self, q: ArrayLike) -> NDArray[np.int_]:
         """Elbow sign (+1, -1; 0 when straight) of configurations ``q`` (..., 2)."""
@@ -278,11 +337,12 @@ class Arm:
         """Tip Jacobians ``(..., 2, 2)`` for many configurations, closed form (equal to :meth:`jacobian`)."""
         a1, a2 = self._angles(np.asarray(q, dtype=float))
         l1, l2 = self._planar.lengths
-        j = np.empty(a1.shape + (2, 2))
-        j[..., 0, 1] = -l2 * np.sin(a2)
-        j[..., 1, 1] = l2 * np.cos(a2)
-        j[..., 0, 0] = -l1 * np.sin(a1) + j[..., 0, 1]
-        j[..., 1, 0] = l1 * np.cos(a1) + j[..., 1, 1]
+        s1, s2 = self._planar.signs
+        j = np.empty((*a1.shape, 2, 2))
+        d2x, d2y = -l2 * np.sin(a2), l2 * np.cos(a2)
+        j[..., 0, 1], j[..., 1, 1] = s2 * d2x, s2 * d2y
+        j[..., 0, 0] = s1 * (-l1 * np.sin(a1) + d2x)
+        j[..., 1, 0] = s1 * (l1 * np.cos(a1) + d2y)
         return j
 
     def joint_velocities(self, q: ArrayLike, tip_velocity: ArrayLike) -> FloatArray:
@@ -292,18 +352,26 @@ class Arm:
     def inverse_kinematics(
         self,
         points: ArrayLike,
-        elbow: ElbowSign,
+        elbow: int,
         times: ArrayLike | None = None,
+        continuous: bool | None = None,
     ) -> FloatArray:
         """Joint angles ``(n, 2)`` in radians putting the tip at ``points`` ``(n, 2)`` (metres).
 
-        One elbow sign is held for every point; angles are unwrapped along the sequence, so a
-        trajectory's joint path is continuous, then shifted by whole turns into the joint limits.
+        One elbow sign is held for every point. Two ways to choose among the whole turns:
+
+        - a time series (``continuous=True``; the default when ``times`` are given): the angles
+          are unwrapped along the points in time order (``times`` sorted, or the given order), so
+          the joint path is continuous, then the whole path is shifted by the fewest whole turns
+          into the joint limits;
+        - unordered points (the default without ``times``): each point on its own, its angles in
+          [-pi, pi) if the limits allow, else shifted by the fewest whole turns into them.
 
         Args:
             points: tip positions in metres, ``(n, 2)`` or ``(2,)``.
             elbow: +1 or -1, the sign of the relative elbow angle.
-            times: optional times in seconds of the points, used in error messages.
+            times: optional times in seconds of the points: the time order, and error messages.
+            continuous: whether the points are a time series; None = ``times is not None``.
 
         Raises:
             UnreachableError: a point out of reach, within 1e-9 m of the singular boundary
@@ -313,10 +381,30 @@ class Arm:
         if elbow not in (1, -1):
             raise RobotError(f"elbow must be +1 or -1, got {elbow!r}")
         p = np.atleast_2d(np.asarray(points, dtype=float))
+        where = self._where(times)
+        t = None if times is None else np.asarray(times, dtype=float).reshape(-1)
+        q = self._raw_angles(p, elbow, times, where)
+        if continuous if continuous is not None else t is not None:
+            order = np.arange(p.shape[0]) if t is None else np.argsort(t, kind="stable")
+            q[order] = self._into_limits_along(np.unwrap(q[order], axis=0))
+        else:
+            q = self._into_limits_each(q)
+        bad = ~((q >= self.lower - 1e-12) & (q <= self.upper + 1e-12))
+        if np.any(bad):
+            i, j = (int(v[0]) for v in np.nonzero(bad))
+            raise UnreachableError(
+                f"tip point ({p[i, 0]:.6g}, {p[i, 1]:.6g}) m{where(i)} needs joint {self.model.names[j + 1]!r} "
+                f"at {q[i, j]:.6g} rad with elbow {elbow:+d}, outside its limits [{self.lower[j]:.6g}, {self.upper[j]:.6g}] rad",
+                time=self._time(times, i),
+                point=(float(p[i, 0]), float(p[i, 1])),
+            )
+        return q
+
+    def _raw_angles(self, p: FloatArray, elbow: int, times: ArrayLike | None, where: Callable[[int], str]) -> FloatArray:
+        """Joint angles wrapped into [-pi, pi), reach and singularity checked."""
         l1, l2 = self._planar.lengths
         d = p - self._planar.base
         r = np.hypot(d[:, 0], d[:, 1])
-        where = self._where(times)
         outside = (r > self.reach + SINGULAR_TOLERANCE) | (r < self.min_reach - SINGULAR_TOLERANCE)
         singular = (np.abs(r - self.reach) <= SINGULAR_TOLERANCE) | (np.abs(r - self.min_reach) <= SINGULAR_TOLERANCE)
         for mask, why in ((outside, "is out of reach"), (singular, "is on the singular boundary (arm fully stretched or folded)")):
@@ -330,33 +418,36 @@ class Arm:
                 )
         c2 = np.clip((r**2 - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
         theta2 = elbow * np.arccos(c2)
-        theta1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l2 * np.sin(theta2), l1 + l2 * np.cos(theta2))
+        a1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l2 * np.sin(theta2), l1 + l2 * np.cos(theta2))
         p1, p2 = self._planar.offsets
-        q = np.stack([theta1 - p1, theta2 - (p2 - p1)], axis=-1)
-        q = np.unwrap(np.angle(np.exp(1j * q)), axis=0)  # wrap the first into (-pi, pi], then continuous
-        for j in range(2):  # fewest whole turns that bring the whole sequence into the limits, if any
+        s1, s2 = self._planar.signs
+        q = np.stack([s1 * (a1 - p1), s2 * (theta2 - (p2 - p1))], axis=-1)
+        return np.asarray((q + math.pi) % (2 * math.pi) - math.pi, dtype=float)
+
+    def _into_limits_along(self, q: FloatArray) -> FloatArray:
+        """Shift each joint's whole path by the fewest whole turns that bring it into the limits, if any."""
+        for j in range(2):
             for turns in (0, -1, 1, -2, 2):
                 shifted = q[:, j] + 2 * math.pi * turns
                 if np.all((shifted >= self.lower[j] - 1e-12) & (shifted <= self.upper[j] + 1e-12)):
                     q[:, j] = shifted
                     break
-        bad = (q < self.lower - 1e-12) | (q > self.upper + 1e-12)
-        if np.any(bad):
-            i, j = (int(v[0]) for v in np.nonzero(bad))
-            raise UnreachableError(
-                f"tip point ({p[i, 0]:.6g}, {p[i, 1]:.6g}) m{where(i)} needs joint {self.model.names[j + 1]!r} "
-                f"at {q[i, j]:.6g} rad with elbow {elbow:+d}, outside its limits [{self.lower[j]:.6g}, {self.upper[j]:.6g}] rad",
-                time=self._time(times, i),
-                point=(float(p[i, 0]), float(p[i, 1])),
-            )
         return q
+
+    def _into_limits_each(self, q: FloatArray) -> FloatArray:
+        """Shift each angle on its own by the fewest whole turns that bring it into the limits, if any."""
+        turns = np.array([0.0, -1.0, 1.0, -2.0, 2.0])
+        candidates = q[:, :, np.newaxis] + 2 * math.pi * turns  # (n, 2, 5)
+        inside = (candidates >= self.lower[:, np.newaxis] - 1e-12) & (candidates <= self.upper[:, np.newaxis] + 1e-12)
+        first = np.argmax(inside, axis=2)  # the first candidate inside, 0 (unchanged) if none
+        return np.asarray(np.take_along_axis(candidates, first[:, :, np.newaxis], axis=2)[:, :, 0], dtype=float)
 
     @staticmethod
     def _time(times: ArrayLike | None, i: int) -> float | None:
         return None if times is None else float(np.asarray(times, dtype=float).reshape(-1)[i])
 
     @staticmethod
-    def _where(times: ArrayLike | None) -> Any:
+    def _where(times: ArrayLike | None) -> Callable[[int], str]:
         if times is None:
             return lambda i: ""
         t = np.asarray(times, dtype=float).reshape(-1)

@@ -1,4 +1,13 @@
 <?xml version='1.0' encoding='utf-8'?>
+<!-- The report's arm: L1 = L2 = 9 m, collision radius 0 (a line skeleton) so that clearances
+     reproduce the report's exact numbers. Each link is a uniform 1 kg rod: centre of mass at its
+     middle, inertia about it m L^2 / 12 = 6.75 kg m^2 across the link, 0 along it. Limits: joint1
+     +-2 pi rad, joint2 +-pi rad, 10 rad/s, 100 N m.
+     Loads in Pinocchio and yourdfpy. Drake's URDF parser cannot load it with a SceneGraph (the usual
+     AddMultibodyPlantSceneGraph): a zero-radius collision cylinder fails Drake's check radius > 0
+     (geometry/shape_specification.cc) and pydrake raises SystemExit, which ends the Python process
+     unless caught (drake 1.51; a bare MultibodyPlant without a SceneGraph registers no geometry and
+     loads it). Use two_link_r005.urdf (radius 0.05 m), which every tool loads. -->
 <robot name="two_link">
   <link name="base_link">
     <visual name="base_visual">
@@ -11,6 +20,11 @@
     </visual>
   </link>
   <link name="link1">
+    <inertial>
+      <origin xyz="4.5 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0.0" ixy="0.0" ixz="0.0" iyy="6.75" iyz="0.0" izz="6.75"/>
+    </inertial>
     <visual name="link1_visual">
       <geometry>
         <cylinder radius="0.1" length="9.0"/>
@@ -39,6 +53,11 @@
     </collision_checking>
   </link>
   <link name="link2">
+    <inertial>
+      <origin xyz="4.5 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0.0" ixy="0.0" ixz="0.0" iyy="6.75" iyz="0.0" izz="6.75"/>
+    </inertial>
     <visual name="link2_visual">
       <geometry>
         <cylinder radius="0.1" length="9.0"/>
