@@ -214,11 +214,14 @@ class ClearanceEngine:
         """Number of (body, obstacle) pairs answered per configuration."""
         return len(self.bodies) * len(self.obstacles)
 
-    def _tip_clearances(self, configurations: FloatArray) -> FloatArray:
-        """``(n, obstacles)`` the tip's ``|p - c| - R``, metres (for a point, the configurations are the tips)."""
-        tips = configurations if self.arm is None else self.arm.positions(configurations)[1]
-        return np.asarray(np.hypot(tips[:, np.newaxis, 0] - self._centres[:, 0], tips[:, np.newaxis, 1] - self._centres[:, 1])
-                          - self._radii, dtype=float)
+    def _tip_clearances(self, tips: FloatArray, out: FloatArray | None = None) -> FloatArray:
+        """``(n, obstacles)`` the tip's ``|p - c| - R`` in metres for tip positions ``tips`` (n, 2)."""
+        if out is None:
+            out = np.empty((tips.shape[0], len(self.obstacles)))
+        x, y = tips[:, 0], tips[:, 1]
+        for k, ((cx, cy), radius) in enumerate(zip(self._centres, self._radii, strict=True)):
+            out[:, k] = np.hypot(x - cx, y - cy) - radius
+        return out
 
     def distances(self, q: ArrayLike) -> FloatArray:
         """Signed distances ``(n, len(bodies), n_obstacles)`` in metres for configurations ``q`` (n, 2).
@@ -226,6 +229,10 @@ class ClearanceEngine:
         For an arm, ``q`` holds joint angles in radians; for a point, tip positions in metres.
         """
         configurations = np.atleast_2d(np.asarray(q, dtype=float))
+        return self._distances(configurations, configurations if self.arm is None else self.arm.positions(configurations)[1])
+
+    def _distances(self, configurations: FloatArray, tips: FloatArray) -> FloatArray:
+        """:meth:`distances` with the tip positions ``tips`` (n, 2) already known (metres)."""
         n = configurations.shape[0]
         out = np.empty((n, len(self.bodies), len(self.obstacles)))
         if self._single is not None and self.arm is not None:
@@ -241,7 +248,8 @@ class ClearanceEngine:
             out[:, self._single.pair_body, self._single.pair_obstacle] = pairs
         if self._fixed.size:
             out[:, self._fixed, :] = self._fixed_values
-        out[:, -1, :] = self._tip_clearances(configurations)
+        tip = np.empty((n, len(self.obstacles)))
+        out[:, -1, :] = self._tip_clearances(tips, tip)
         self.queries += n * self.pair_count
         return out
 
@@ -254,7 +262,7 @@ class ClearanceEngine:
         tip_body = len(self.bodies) - 1
         if count == 0:
             return Minimum(np.full(n, np.inf), np.full(n, tip_body, dtype=np.intp), np.zeros(n, dtype=np.intp))
-        tip = self._tip_clearances(configurations)
+        tip = self._tip_clearances(configurations if self.arm is None else self.arm.positions(configurations)[1])
         obstacle = np.argmin(tip, axis=1).astype(np.intp)
         best = tip[np.arange(n), obstacle]
         body = np.full(n, tip_body, dtype=np.intp)
@@ -317,7 +325,7 @@ class ClearanceEngine:
         """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         q = self.configurations(p, elbow, times)
-        return q, self.distances(p if q is None else q)
+        return q, self._distances(p if q is None else q, p)  # the tip is at the points (IK residual ~1e-15 m)
 
     def profile_at(self, times: ArrayLike, points: ArrayLike, elbow: int | None = None) -> ClearanceProfile:
         """Clearance profile of the tip passing through ``points`` (n, 2) at ``times`` (n,) seconds."""

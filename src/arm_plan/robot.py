@@ -100,6 +100,16 @@ class _Planar:
     signs: tuple[int, int]  # +1: the joint turns about +z, -1: about -z
 
 
+def _unwrap(q: FloatArray) -> FloatArray:
+    """``q`` (n, 2) with whole turns added along axis 0 so that no step exceeds pi (like
+    ``numpy.unwrap``, but only multiples of 2 pi are added to the given values)."""
+    if q.shape[0] < 2:
+        return q
+    turns = np.zeros_like(q)
+    np.cumsum(np.round(np.diff(q, axis=0) / (2 * math.pi)), axis=0, out=turns[1:])
+    return np.asarray(q - 2 * math.pi * turns, dtype=float)
+
+
 class Arm:
     """A planar arm with two revolute joints about vertical axes, loaded from a URDF.
 
@@ -385,12 +395,16 @@ class Arm:
         t = None if times is None else np.asarray(times, dtype=float).reshape(-1)
         q = self._raw_angles(p, elbow, times, where)
         if continuous if continuous is not None else t is not None:
-            order = np.arange(p.shape[0]) if t is None else np.argsort(t, kind="stable")
-            q[order] = self._into_limits_along(np.unwrap(q[order], axis=0))
+            order = None if t is None or np.all(t[1:] >= t[:-1]) else np.argsort(t, kind="stable")
+            if order is None:
+                q = self._into_limits_along(_unwrap(q))
+            else:
+                q[order] = self._into_limits_along(_unwrap(q[order]))
         else:
             q = self._into_limits_each(q)
-        bad = ~((q >= self.lower - 1e-12) & (q <= self.upper + 1e-12))
-        if np.any(bad):
+        inside = all(q[:, j].min() >= self.lower[j] - 1e-12 and q[:, j].max() <= self.upper[j] + 1e-12 for j in range(2))
+        if q.size and not inside:  # (column by column: numpy reduces (n, 2) along axis 0 slowly)
+            bad = ~((q >= self.lower - 1e-12) & (q <= self.upper + 1e-12))
             i, j = (int(v[0]) for v in np.nonzero(bad))
             raise UnreachableError(
                 f"tip point ({p[i, 0]:.6g}, {p[i, 1]:.6g}) m{where(i)} needs joint {self.model.names[j + 1]!r} "
@@ -403,44 +417,57 @@ class Arm:
     def _raw_angles(self, p: FloatArray, elbow: int, times: ArrayLike | None, where: Callable[[int], str]) -> FloatArray:
         """Joint angles wrapped into [-pi, pi), reach and singularity checked."""
         l1, l2 = self._planar.lengths
-        d = p - self._planar.base
-        r = np.hypot(d[:, 0], d[:, 1])
-        outside = (r > self.reach + SINGULAR_TOLERANCE) | (r < self.min_reach - SINGULAR_TOLERANCE)
-        singular = (np.abs(r - self.reach) <= SINGULAR_TOLERANCE) | (np.abs(r - self.min_reach) <= SINGULAR_TOLERANCE)
-        for mask, why in ((outside, "is out of reach"), (singular, "is on the singular boundary (arm fully stretched or folded)")):
-            if np.any(mask):
-                i = int(np.flatnonzero(mask)[0])
-                raise UnreachableError(
-                    f"tip point ({p[i, 0]:.6g}, {p[i, 1]:.6g}) m{where(i)} {why}: its distance from the base is "
-                    f"{r[i]:.6g} m, the arm reaches {self.min_reach:.6g} to {self.reach:.6g} m",
-                    time=self._time(times, i),
-                    point=(float(p[i, 0]), float(p[i, 1])),
-                )
-        c2 = np.clip((r**2 - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
-        theta2 = elbow * np.arccos(c2)
-        a1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l2 * np.sin(theta2), l1 + l2 * np.cos(theta2))
+        dx, dy = p[:, 0] - self._planar.base[0], p[:, 1] - self._planar.base[1]
+        r2 = dx * dx + dy * dy
+        r = np.sqrt(r2)
+        if np.any((r >= self.reach - SINGULAR_TOLERANCE) | (r <= self.min_reach + SINGULAR_TOLERANCE)):
+            outside = (r > self.reach + SINGULAR_TOLERANCE) | (r < self.min_reach - SINGULAR_TOLERANCE)
+            singular = (np.abs(r - self.reach) <= SINGULAR_TOLERANCE) | (np.abs(r - self.min_reach) <= SINGULAR_TOLERANCE)
+            for mask, why in ((outside, "is out of reach"), (singular, "is on the singular boundary (arm fully stretched or folded)")):
+                if np.any(mask):
+                    i = int(np.flatnonzero(mask)[0])
+                    raise UnreachableError(
+                        f"tip point ({p[i, 0]:.6g}, {p[i, 1]:.6g}) m{where(i)} {why}: its distance from the base is "
+                        f"{r[i]:.6g} m, the arm reaches {self.min_reach:.6g} to {self.reach:.6g} m",
+                        time=self._time(times, i),
+                        point=(float(p[i, 0]), float(p[i, 1])),
+                    )
+        c2 = np.clip((r2 - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
+        s2 = elbow * np.sqrt((1.0 - c2) * (1.0 + c2))
+        theta2 = np.arctan2(s2, c2)
+        a1 = np.arctan2(dy, dx) - np.arctan2(l2 * s2, l1 + l2 * c2)
         p1, p2 = self._planar.offsets
-        s1, s2 = self._planar.signs
-        q = np.stack([s1 * (a1 - p1), s2 * (theta2 - (p2 - p1))], axis=-1)
-        return np.asarray((q + math.pi) % (2 * math.pi) - math.pi, dtype=float)
+        s1, sign2 = self._planar.signs
+        q = np.empty((p.shape[0], 2))
+        q[:, 0] = s1 * (a1 - p1)
+        q[:, 1] = sign2 * (theta2 - (p2 - p1))
+        return np.asarray(q - 2 * math.pi * np.floor((q + math.pi) / (2 * math.pi)), dtype=float)  # into [-pi, pi)
 
     def _into_limits_along(self, q: FloatArray) -> FloatArray:
         """Shift each joint's whole path by the fewest whole turns that bring it into the limits, if any."""
+        if q.size == 0:
+            return q
         for j in range(2):
+            low, high = float(q[:, j].min()), float(q[:, j].max())
             for turns in (0, -1, 1, -2, 2):
-                shifted = q[:, j] + 2 * math.pi * turns
-                if np.all((shifted >= self.lower[j] - 1e-12) & (shifted <= self.upper[j] + 1e-12)):
-                    q[:, j] = shifted
+                shift = 2 * math.pi * turns
+                if low + shift >= self.lower[j] - 1e-12 and high + shift <= self.upper[j] + 1e-12:
+                    if turns:
+                        q[:, j] += shift
                     break
         return q
 
     def _into_limits_each(self, q: FloatArray) -> FloatArray:
         """Shift each angle on its own by the fewest whole turns that bring it into the limits, if any."""
         turns = np.array([0.0, -1.0, 1.0, -2.0, 2.0])
-        candidates = q[:, :, np.newaxis] + 2 * math.pi * turns  # (n, 2, 5)
-        inside = (candidates >= self.lower[:, np.newaxis] - 1e-12) & (candidates <= self.upper[:, np.newaxis] + 1e-12)
-        first = np.argmax(inside, axis=2)  # the first candidate inside, 0 (unchanged) if none
-        return np.asarray(np.take_along_axis(candidates, first[:, :, np.newaxis], axis=2)[:, :, 0], dtype=float)
+        for j in range(2):
+            if self.lower[j] <= -math.pi and self.upper[j] >= math.pi:
+                continue  # [-pi, pi) is inside the limits: nothing to shift
+            candidates = q[:, j, np.newaxis] + 2 * math.pi * turns  # (n, 5)
+            inside = (candidates >= self.lower[j] - 1e-12) & (candidates <= self.upper[j] + 1e-12)
+            first = np.argmax(inside, axis=1)  # the first candidate inside, 0 (unchanged) if none
+            q[:, j] = candidates[np.arange(q.shape[0]), first]
+        return q
 
     @staticmethod
     def _time(times: ArrayLike | None, i: int) -> float | None:
