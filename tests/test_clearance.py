@@ -181,3 +181,21 @@ def test_clearance_out_of_reach_and_bad_obstacle(cli, tmp_path):
     scenario.write_text('durations = [1.0]\n[[waypoints]]\nposition = [1.0, 1.0]\n[[waypoints]]\nposition = [2.0, 1.0]\n'
                         '[[obstacles]]\ncenter = [5.0, 5.0]\nradius = -0.5\n')
     assert_one_line_error(cli("clearance", str(scenario)), "obstacles[0].radius")
+
+
+def test_shapes_without_an_exact_shadow_are_refused():
+    """Shapes the URDF family cannot express but coal can: refused, never approximated."""
+    import coal
+
+    from arm_plan.shadows import ShapeError, shadow_of
+
+    for shape in (coal.Ellipsoid(1.0, 2.0, 3.0), coal.Cone(1.0, 2.0)):
+        with pytest.raises(ShapeError, match=type(shape).__name__):
+            shadow_of(shape, np.eye(3), np.zeros(3))
+    tilt = 0.5
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(tilt), -math.sin(tilt)], [0.0, math.sin(tilt), math.cos(tilt)]])
+    with pytest.raises(ShapeError, match="tilted 28.6479 deg"):
+        shadow_of(coal.Cylinder(0.2, 1.0), rotation, np.zeros(3))
+    segment = shadow_of(coal.Cylinder(0.0, 2.0), rotation, np.zeros(3))  # radius 0: its shadow is the projected axis
+    assert segment.kind == "stadium" and segment.radius == 0.0
+    np.testing.assert_allclose(np.abs(segment.points[:, 1]), math.sin(tilt), atol=1e-15)
