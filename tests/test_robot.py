@@ -273,3 +273,13 @@ def test_limits_are_read_from_the_urdf(tmp_path, family_arms):
     path = tmp_path / "nolimits.urdf"
     path.write_text(two_link_text().replace('effort="100.0" velocity="10.0"', 'effort="0" velocity="0"'))
     assert np.all(np.isnan(Arm(path).velocity_limit)) and np.all(np.isnan(Arm(path).effort_limit))
+
+
+def test_a_missing_visual_mesh_does_not_stop_planning(tmp_path):
+    """Real URDFs draw links with package:// meshes: collisions and kinematics need none of them."""
+    path = tmp_path / "visual.urdf"
+    path.write_text(two_link_text().replace(
+        '<link name="link1">', '<link name="link1"><visual><geometry><mesh filename="package://no_such/link1.stl"/></geometry></visual>'))
+    arm = Arm(path)
+    assert [b.name for b in arm.collision_bodies] == ["link1", "link2"]
+    assert len(arm.visual_model.geometryObjects) == 2  # the viewers draw the collision shapes instead

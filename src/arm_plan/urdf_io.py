@@ -152,16 +152,26 @@ def captured_stderr() -> Iterator[list[str]]:
 
 def load_models(path: Path) -> tuple[Any, Any, Any]:
     """Pinocchio's kinematic, collision and visual models of a URDF, the parser's own messages kept
-    off the terminal.
+    off the terminal. ``package://`` meshes are looked for beside the file and one folder up; when a
+    visual mesh cannot be loaded, the visual model is the collision model (the planar arm needs no
+    visual geometry).
 
     Raises:
         RobotError: Pinocchio cannot load it; the message adds urdfdom's first error line.
     """
     import pinocchio as pin
 
+    folders = [str(path.resolve().parent), str(path.resolve().parent.parent)]
     try:
         with captured_stderr() as output:
-            model, collision, visual = pin.buildModelsFromUrdf(str(path))
+            try:
+                model, collision, visual = pin.buildModelsFromUrdf(str(path), package_dirs=folders)
+            except ValueError as exc:
+                if "could not be found" not in str(exc) and "mesh" not in str(exc).lower():
+                    raise
+                model = pin.buildModelFromUrdf(str(path))  # a visual mesh is missing: draw the collision shapes
+                collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=folders)
+                visual = collision.copy()
     except (RuntimeError, ValueError) as exc:
         first = " ".join(str(exc).split()) or type(exc).__name__
         errors = [line.split("Error:", 1)[1].strip() for line in "".join(output).splitlines() if "Error:" in line]
