@@ -194,7 +194,7 @@ def test_shapes_without_an_exact_shadow_are_refused():
             shadow_of(shape, np.eye(3), np.zeros(3))
     tilt = 0.5
     rotation = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(tilt), -math.sin(tilt)], [0.0, math.sin(tilt), math.cos(tilt)]])
-    with pytest.raises(ShapeError, match="tilted 28.6479 deg"):
+    with pytest.raises(ShapeError, match=r"tilted 28\.6479 deg"):
         shadow_of(coal.Cylinder(0.2, 1.0), rotation, np.zeros(3))
     segment = shadow_of(coal.Cylinder(0.0, 2.0), rotation, np.zeros(3))  # radius 0: its shadow is the projected axis
     assert segment.kind == "stadium" and segment.radius == 0.0

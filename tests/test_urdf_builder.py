@@ -15,7 +15,6 @@ import pytest
 
 from arm_plan import Arm, make_two_link_urdf
 from arm_plan.robot import resolve_urdf
-
 from conftest import assert_one_line_error
 
 

@@ -4,6 +4,7 @@ independent analytic planar distance of every geometry, and it plans a report-ta
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -160,3 +161,14 @@ def test_bad_urdf_exits_2_with_one_line_naming_the_element(label, tmp_path, cli)
     path = tmp_path / "bad.urdf"
     path.write_text(text)
     assert_one_line_error(cli("clearance", "report-task3", "--robot", str(path)), *fragments)
+
+
+def test_body_names_reach_the_csv_and_the_json(paths, cli, tmp_path):
+    csv_path, json_path = tmp_path / "c.csv", tmp_path / "p.json"
+    scenario = str(paths["shapes"].with_suffix(".toml"))
+    assert cli("clearance", scenario, "--dt", "0.01", "--csv", str(csv_path)).code == 0
+    header = csv_path.read_text().splitlines()[0].split(",")
+    assert header[5:-1] == [f"clearance_{body}_0" for body in MEMBERS["shapes"].bodies]
+    result = cli("plan", scenario, "--out", str(json_path))
+    assert result.code == 0, result.err
+    assert json.loads(json_path.read_text())["min_clearance_body"] in MEMBERS["shapes"].bodies
