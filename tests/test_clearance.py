@@ -12,8 +12,9 @@ import pytest
 
 from arm_plan import Arm, ClearanceEngine, Obstacle, assert_clear, load_scenario, make_two_link_urdf
 from arm_plan.planner import given_trajectory
-from conftest import assert_one_line_error, oracle_point_segment
 from urdf_family import family, oracle_clearances, oracle_positions, planar_description, write_family
+
+from conftest import assert_one_line_error, oracle_point_segment
 
 
 @pytest.fixture(scope="module")

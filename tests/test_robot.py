@@ -10,8 +10,9 @@ import pytest
 
 from arm_plan import Arm, RobotError, UnreachableError, make_two_link_urdf
 from arm_plan.robot import bundled_urdfs
-from conftest import assert_one_line_error, run_process
 from urdf_family import write_family
+
+from conftest import assert_one_line_error, run_process
 
 
 def two_link_text() -> str:

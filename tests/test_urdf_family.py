@@ -12,8 +12,9 @@ import pytest
 
 from arm_plan import Arm, ClearanceEngine, Obstacle, load_scenario, plan
 from arm_plan.errors import InfeasibleError
-from conftest import assert_one_line_error
 from urdf_family import family, oracle_clearances, oracle_levers, oracle_positions, write_family
+
+from conftest import assert_one_line_error
 
 MEMBERS = family()
 

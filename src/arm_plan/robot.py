@@ -39,19 +39,18 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import RobotError, UnreachableError
 from .shadows import Shadow, ShapeError, shadow_of
+from .types import ElbowSign, FloatArray
 from .urdf_io import bundled_urdfs, check_urdf, load_models, resolve_urdf
 
 __all__ = ["Arm", "Body", "ElbowSign", "bundled_urdfs", "resolve_urdf"]
 
-FloatArray = NDArray[np.float64]
-ElbowSign = Literal[1, -1]
 
 #: Points closer than this to the workspace boundary (metres) count as the singularity.
 SINGULAR_TOLERANCE = 1e-9
