@@ -78,6 +78,9 @@ class Shadow:
     points: FloatArray
     radius: float
 
+    def __post_init__(self) -> None:
+        self.points.setflags(write=False)
+
     def farthest_from(self, axis: FloatArray) -> float:
         """Largest planar distance in metres of any point of the shadow from the point ``axis`` (x, y)."""
         return float(np.max(np.hypot(*(self.points - np.asarray(axis, dtype=float)).T))) + self.radius
