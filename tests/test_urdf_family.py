@@ -173,3 +173,37 @@ def test_body_names_reach_the_csv_and_the_json(paths, cli, tmp_path):
     result = cli("plan", scenario, "--out", str(json_path))
     assert result.code == 0, result.err
     assert json.loads(json_path.read_text())["min_clearance_body"] in MEMBERS["shapes"].bodies
+
+
+def test_random_boxes_capsules_and_spheres_anywhere_are_exact(tmp_path):
+    """Twenty arms, each with a box in a random orientation, a capsule at a random tilt and a sphere
+    at a random height, placed anywhere on link 2 (the base moved and turned at random too):
+    clearances equal the oracle's planar ones, penetrations included."""
+    from urdf_family import Geometry, Member
+
+    rng = np.random.default_rng(2024)
+    worst, overlapping = 0.0, 0
+    for k in range(20):
+        geometries = (
+            Geometry("link1", "link1", "link1_capsule", "capsule", (4.5, 0, 0), (0, math.pi / 2, 0), 0.05, 9.0),
+            Geometry("link2:block", "link2", "block", "box", tuple(rng.uniform(-2, 10, 3)), tuple(rng.uniform(-math.pi, math.pi, 3)),
+                     size=tuple(rng.uniform(0.05, 2.0, 3))),
+            Geometry("link2:pin", "link2", "pin", "capsule", tuple(rng.uniform(-2, 10, 3)), tuple(rng.uniform(-math.pi, math.pi, 3)),
+                     float(rng.uniform(0.0, 0.5)), float(rng.uniform(0.0, 4.0))),
+            Geometry("link2:ball", "link2", "ball", "sphere", tuple(rng.uniform(-2, 10, 3)), radius=float(rng.uniform(0.0, 1.0))),
+        )
+        member = Member(f"random_{k}", geometries, base=(*rng.uniform(-3, 3, 2), float(rng.uniform(-1, 1))),
+                        yaw=float(rng.uniform(-math.pi, math.pi)), signs=(int(rng.choice([-1, 1])), int(rng.choice([-1, 1]))))
+        path = tmp_path / f"{member.name}.urdf"
+        path.write_text(member.urdf)
+        arm = Arm(path)
+        obstacles = [Obstacle((float(x), float(y)), float(r)) for x, y, r in
+                     zip(rng.uniform(-15, 15, 6), rng.uniform(-15, 15, 6), rng.uniform(0.1, 3.0, 6), strict=True)]
+        engine = ClearanceEngine(obstacles, arm)
+        assert engine.bodies == member.bodies
+        q = rng.uniform(-math.pi, math.pi, (500, 2))
+        expected = oracle_clearances(member, q, obstacles)
+        worst = max(worst, float(np.max(np.abs(engine.distances(q) - expected))))
+        overlapping += int(np.sum(expected[:, 1:4] < 0))
+    assert overlapping > 1000
+    assert worst <= 1e-8, worst
