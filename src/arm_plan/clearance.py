@@ -44,6 +44,9 @@ GJK_TOLERANCE = 1e-10
 TIP = "tip"
 #: Configurations per ``pin.computeDistances`` call in :meth:`ClearanceEngine.distances`.
 BATCH = 16
+#: Up to this many moving (body, obstacle) pairs, :meth:`ClearanceEngine.minimum` reads them all
+#: through the batched model (cheaper than one call per configuration).
+FEW_PAIRS = 4
 
 
 class Worst(NamedTuple):
@@ -256,12 +259,17 @@ class ClearanceEngine:
     def minimum(self, q: ArrayLike) -> Minimum:
         """The smallest clearance at each configuration ``q`` (n, 2) and its pair: equal to the
         minimum of :meth:`distances` at a fraction of its cost (``pin.computeDistances`` returns the
-        closest pair's index, and only that result is read)."""
+        closest pair's index, and only that result is read). With few moving pairs, reading them all
+        through the batched model costs less than a call per configuration: that is done instead."""
         configurations = np.atleast_2d(np.asarray(q, dtype=float))
         n, count = configurations.shape[0], len(self.obstacles)
         tip_body = len(self.bodies) - 1
         if count == 0:
             return Minimum(np.full(n, np.inf), np.full(n, tip_body, dtype=np.intp), np.zeros(n, dtype=np.intp))
+        if self._single is not None and self._single.pair_body.size <= FEW_PAIRS and n >= BATCH:
+            flat = self.distances(configurations).reshape(n, -1)  # counts the queries
+            pair = np.argmin(flat, axis=1)
+            return Minimum(flat[np.arange(n), pair], (pair // count).astype(np.intp), (pair % count).astype(np.intp))
         tip = self._tip_clearances(configurations if self.arm is None else self.arm.positions(configurations)[1])
         obstacle = np.argmin(tip, axis=1).astype(np.intp)
         best = tip[np.arange(n), obstacle]
