@@ -44,8 +44,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .bodies import Body, link_of, read_bodies
 from .errors import RobotError, UnreachableError
-from .shadows import Shadow, ShapeError, shadow_of
 from .types import ElbowSign, FloatArray
 from .urdf_io import bundled_urdfs, check_urdf, load_models, resolve_urdf
 
@@ -59,33 +59,7 @@ SINGULAR_TOLERANCE = 1e-9
 JOINT_AXIS_TOLERANCE = 1e-5
 #: Links shorter than this in the plane (metres) are refused.
 MIN_LINK_LENGTH = 1e-9
-#: Name of the end-effector body.
-TIP = "tip"
 _REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
-
-
-@dataclass(frozen=True)
-class Body:
-    """One collision geometry of the URDF, as the clearance engine sees it.
-
-    Attributes:
-        name: ``<link>`` for a link's only geometry, ``<link>:<geometry name>`` otherwise.
-        link: the URDF link carrying it.
-        geometry: the ``<collision name>`` (or Pinocchio's ``<link>_<k>`` when unnamed).
-        shape: the coal shape Pinocchio loaded (``"Capsule"``, ``"Sphere"``, ``"Box"``, ``"Cylinder"``).
-        joint: 0 fixed to the world (base), 1 moves with joint1, 2 with joint2.
-        shadow: its projection on z = 0 in the world frame at q = 0.
-        lever: ``(l1, l2)`` metres: every point of the body moves at most ``l1 |w1| + l2 |w2|`` m/s
-            (w1, w2 the absolute angular speeds of link 1 and link 2).
-    """
-
-    name: str
-    link: str
-    geometry: str
-    shape: str
-    joint: int
-    shadow: Shadow
-    lever: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -143,7 +117,8 @@ class Arm:
             raise RobotError(f"{path}: the tip frame {tip_frame!r} must move with joint {model.names[2]!r}")
         pin.framesForwardKinematics(model, self.data, np.zeros(2))
         self._planar = self._read_planar()
-        self.collision_bodies: tuple[Body, ...] = self._read_bodies(summary.collision_names)
+        self.collision_bodies: tuple[Body, ...] = read_bodies(
+            model, collision_model, summary.collision_names, self._planar.base, self._planar.elbow, self._label())
         self.link_names: tuple[str, str] = (self._link_of(1), self._link_of(2))
         self.link_radii: tuple[float, float] = (self._radius_of(1), self._radius_of(2))
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
@@ -215,53 +190,7 @@ class Arm:
         return _Planar(base=base, elbow=elbow, lengths=(l1, l2), offsets=offsets, signs=(signs[0], signs[1]))
 
     def _link_of(self, joint: int) -> str:
-        """The URDF link that joint ``joint`` moves (its BODY frame)."""
-        return str(next(f.name for f in self.model.frames if f.parentJoint == joint and f.type.name == "BODY"))
-
-    def _read_bodies(self, urdf_names: dict[str, tuple[str | None, ...]]) -> tuple[Body, ...]:
-        model, objects = self.model, list(self.collision_model.geometryObjects)
-        data = self.collision_model.createData()
-        import pinocchio as pin
-
-        pin.updateGeometryPlacements(model, self.data, self.collision_model, data, np.zeros(2))
-        links = [str(model.frames[g.parentFrame].name) for g in objects]
-        seen: dict[str, int] = {}
-        geometry_names = []
-        for g, link in zip(objects, links, strict=True):
-            k = seen.get(link, 0)
-            seen[link] = k + 1
-            given = urdf_names.get(link, ())
-            name = given[k] if k < len(given) else None
-            geometry_names.append(name if name else str(g.name))
-        pivots = {1: self._planar.base, 2: self._planar.elbow}
-        bodies = []
-        for index, (g, link, geometry) in enumerate(zip(objects, links, geometry_names, strict=True)):
-            placement = data.oMg[index]
-            try:
-                shadow = shadow_of(g.geometry, placement.rotation, placement.translation)
-            except ShapeError as exc:
-                raise RobotError(f"{self._label()}: link {link!r} collision {geometry!r}: {exc}") from None
-            joint = int(g.parentJoint)
-            if joint == 0:
-                lever = (0.0, 0.0)
-            elif joint == 1:
-                lever = (shadow.farthest_from(pivots[1]), 0.0)
-            else:
-                lever = (self._planar.lengths[0], shadow.farthest_from(pivots[2]))
-            single = links.count(link) == 1 and link != TIP
-            name = link if single else f"{link}:{geometry}"
-            bodies.append(Body(name, link, geometry, type(g.geometry).__name__, joint, shadow, lever))
-        if len({b.name for b in bodies}) != len(bodies):  # repeated <collision name>s: Pinocchio's are unique
-            bodies = [b if links.count(b.link) == 1 and b.link != TIP else
-                      Body(f"{b.link}:{objects[i].name}", b.link, str(objects[i].name), b.shape, b.joint, b.shadow, b.lever)
-                      for i, b in enumerate(bodies)]
-        for joint in (1, 2):
-            if not any(b.joint == joint for b in bodies):
-                raise RobotError(
-                    f"{self._label()}: joint {model.names[joint]!r} moves no collision geometry: give link "
-                    f"{self._link_of(joint)!r} a <collision> (capsule, cylinder, box or sphere)"
-                )
-        return tuple(sorted(bodies, key=lambda b: b.joint))
+        return link_of(self.model, joint)
 
     def _radius_of(self, joint: int) -> float:
         radii = [b.shadow.radius for b in self.collision_bodies if b.joint == joint and b.link == self._link_of(joint)]
