@@ -1,18 +1,78 @@
-"""Certified clearance: sound on every interval, never "clear" through a collision, and cheap."""
+"""Certified clearance: sound on every interval, never "clear" through a collision, and cheap.
+
+The oracle here is independent of arm_plan's geometry: law-of-cosines IK, planar point-segment
+distances with each capsule's real end points (written below from the URDF text's numbers), dense
+sampling every 1e-5 s.
+"""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.optimize import minimize_scalar
 
 from arm_plan import Arm, ClearanceEngine, Obstacle, PlanOptions, Trajectory, load_scenario, plan
-from arm_plan.certify import certify, speed_bounds
+from arm_plan.certify import CertificationError, certify, speed_bounds
+from conftest import oracle_arm_clearance, oracle_point_clearance, oracle_point_segment
 
-from conftest import oracle_arm_clearance, oracle_point_clearance
+DENSE = 1e-5  # seconds between oracle samples
+
+
+def arm_urdf(l1: float, l2: float, radius: float = 0.0, capsule: tuple[float, float] | None = None) -> str:
+    """A planar two-link URDF; ``capsule = (start, end)`` puts link 2's capsule axis from x = start
+    to x = end in link 2's frame (it may stick out past the tip at x = l2)."""
+    start, end = (0.0, l2) if capsule is None else capsule
+
+    def link(name: str, a: float, b: float) -> str:
+        return f"""
+  <link name="{name}">
+    <collision name="{name}_capsule">
+      <origin xyz="{(a + b) / 2!r} 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="{radius!r}" length="{b - a!r}"/></geometry>
+    </collision>
+    <collision_checking><capsule name="{name}_capsule"/></collision_checking>
+  </link>"""
+
+    return f"""<?xml version="1.0"?>
+<robot name="test_arm">
+  <link name="base_link"/>{link("link1", 0.0, l1)}{link("link2", start, end)}
+  <link name="tip"/>
+  <joint name="joint1" type="revolute">
+    <parent link="base_link"/><child link="link1"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="10"/>
+  </joint>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/><child link="link2"/><origin xyz="{l1!r} 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="100" velocity="10"/>
+  </joint>
+  <joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/><origin xyz="{l2!r} 0 0"/></joint>
+</robot>
+"""
+
+
+#: (l1, l2, radius, link-2 capsule axis in link 2's frame): equal, unequal, fat, the long capsule.
+ARMS = {
+    "equal": (9.0, 9.0, 0.0, None),
+    "unequal": (7.0, 5.5, 0.0, None),
+    "fat": (9.0, 9.0, 0.3, None),
+    "long": (9.0, 9.0, 0.05, (-2.0, 11.0)),  # 13 m capsule on a 9 m link, 2 m past the tip
+}
+
+
+@pytest.fixture(scope="module")
+def arms(tmp_path_factory) -> dict[str, Arm]:
+    folder = tmp_path_factory.mktemp("urdf")
+    out = {}
+    for name, (l1, l2, radius, capsule) in ARMS.items():
+        path = Path(folder) / f"{name}.urdf"
+        path.write_text(arm_urdf(l1, l2, radius, capsule))
+        out[name] = Arm(path)
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -20,64 +80,230 @@ def two_link():
     return Arm("two_link")
 
 
-def _dense(result, trajectory, obstacles, arm, elbow, step=1e-5):
-    """Dense analytic minimum of each final interval."""
-    minima = []
-    for lo, hi in zip(result.lo, result.hi):
-        t = np.linspace(lo, hi, max(int(math.ceil((hi - lo) / step)) + 1, 3))
-        p = trajectory.position(t)
-        if arm is None:
-            minima.append(oracle_point_clearance(p, obstacles).min())
+def oracle_capsule_clearance(points, obstacles, name: str, elbow: int) -> np.ndarray:
+    """Smallest planar clearance of both capsules and the tip, per tip point (base at the origin)."""
+    l1, l2, radius, capsule = ARMS[name]
+    start, end = (0.0, l2) if capsule is None else capsule
+    points = np.asarray(points, dtype=float)
+    elbow_point, tip = oracle_elbow(points, l1, l2, elbow)
+    u = (tip - elbow_point) / l2
+    a2, b2 = elbow_point + start * u, elbow_point + end * u
+    base = np.zeros_like(points)
+    out = np.full(points.shape[0], np.inf)
+    for o in obstacles:
+        c = np.broadcast_to(np.asarray(o.center, dtype=float), points.shape)
+        d1 = oracle_point_segment(c, base, elbow_point) - radius - o.radius
+        d2 = oracle_point_segment(c, a2, b2) - radius - o.radius
+        d3 = np.hypot(*(tip - c).T) - o.radius
+        out = np.minimum(out, np.minimum(np.minimum(d1, d2), d3))
+    return out
+
+
+def oracle_elbow(points, l1, l2, elbow):
+    x, y = points[:, 0], points[:, 1]
+    c2 = (x**2 + y**2 - l1**2 - l2**2) / (2 * l1 * l2)
+    assert np.all(np.abs(c2) <= 1.0), "oracle: point out of reach"
+    q2 = elbow * np.arccos(c2)
+    q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+    return np.stack([l1 * np.cos(q1), l1 * np.sin(q1)], axis=1), points
+
+
+def _dense(result, trajectory, obstacles, arm_name, elbow, step=DENSE):
+    """Dense analytic minimum of each final interval (all of them sampled in one pass)."""
+    counts = np.maximum(np.ceil((result.hi - result.lo) / step).astype(int) + 1, 3)
+    t = np.concatenate([np.linspace(lo, hi, n) for lo, hi, n in zip(result.lo, result.hi, counts, strict=True)])
+    owner = np.repeat(np.arange(result.lo.size), counts)
+    values = np.empty(t.size)
+    for chunk in range(0, t.size, 200_000):
+        p = trajectory.position(t[chunk : chunk + 200_000])
+        if arm_name is None:
+            values[chunk : chunk + 200_000] = oracle_point_clearance(p, obstacles)
         else:
-            minima.append(oracle_arm_clearance(p, obstacles, *arm.link_lengths, elbow).min())
-    return np.array(minima)
+            values[chunk : chunk + 200_000] = oracle_capsule_clearance(p, obstacles, arm_name, elbow)
+    minima = np.full(result.lo.size, np.inf)
+    np.minimum.at(minima, owner, values)
+    return minima
+
+
+def _random_trajectory(rng, reach: tuple[float, float], order: int, segments: int, duration: tuple[float, float]):
+    low, high = reach
+    r = rng.uniform(low, high, segments + 1)
+    a = rng.uniform(-math.pi, math.pi, segments + 1)
+    points = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    n = (order + 1) // 2
+    derivatives = rng.uniform(-3, 3, size=(n - 1, segments + 1, 2))
+    if n > 1:
+        derivatives[:, [0, -1]] = 0.0
+    return Trajectory.through(points, rng.uniform(*duration, segments), derivatives)
+
+
+def _reachable(trajectory, arm_model, slack=0.05):
+    t = np.linspace(0, trajectory.duration, 4001)
+    r = np.hypot(*trajectory.position(t).T)
+    return bool(np.all((r > arm_model.min_reach + slack) & (r < arm_model.reach - slack)))
+
+
+def _obstacles_near(rng, trajectory, count, spread=2.0):
+    out = []
+    for _ in range(count):
+        c = trajectory.position(rng.uniform(0, trajectory.duration)) + rng.uniform(-spread, spread, 2)
+        out.append(Obstacle((float(c[0]), float(c[1])), float(rng.uniform(0.05, 1.5))))
+    return out
+
+
+def test_levers_follow_the_geometry(arms):
+    """The long capsule's far end is 11 m + 0.05 m from joint 2 (not L2 = 9 m)."""
+    engine = ClearanceEngine([], arms["long"])
+    assert engine.body_joints == (1, 2, 2)
+    np.testing.assert_allclose(engine.levers, [[9.05, 0.0], [9.0, 11.05], [9.0, 9.0]], atol=1e-12)
+    assert ClearanceEngine([], None).levers.tolist() == [[0.0, 0.0]]
+
+
+def test_long_capsule_is_never_over_certified(arms):
+    """Issue 11's regression: 150 random trajectories, 0 intervals claiming more than the truth."""
+    rng = np.random.default_rng(11)
+    arm = arms["long"]
+    over = intervals = checked = 0
+    while checked < 150:
+        trajectory = _random_trajectory(rng, (3.0, 16.0), int(rng.choice([1, 3, 5])), 1, (0.3, 1.0))
+        if not _reachable(trajectory, arm):
+            continue
+        checked += 1
+        obstacles = _obstacles_near(rng, trajectory, int(rng.integers(1, 4)), spread=4.0)
+        result = certify(ClearanceEngine(obstacles, arm), trajectory, 1, -1e9 if checked % 3 == 0 else 0.0)
+        dense = _dense(result, trajectory, obstacles, "long", 1)
+        over += int(np.count_nonzero(result.bounds > dense + 1e-9))
+        intervals += result.bounds.size
+    assert intervals > 3000
+    assert over == 0, f"{over} of {intervals} intervals over-certified"
 
 
 @st.composite
-def trajectories(draw):
-    arm = draw(st.booleans())
+def cases(draw):
+    kind = draw(st.sampled_from([None, "equal", "unequal", "fat", "long"]))
     order = draw(st.sampled_from([1, 3, 5]))
-    m = draw(st.integers(2, 4))
-    points = []
-    for _ in range(m):
-        r = draw(st.floats(3.0, 16.0))
-        a = draw(st.floats(-math.pi, math.pi))
-        points.append((r * math.cos(a), r * math.sin(a)))
-    durations = [draw(st.floats(0.3, 3.0)) for _ in range(m - 1)]
-    n = (order + 1) // 2
-    derivatives = np.array([[[draw(st.floats(-3, 3)), draw(st.floats(-3, 3))] for _ in range(m)] for _ in range(n - 1)])
-    if n > 1:
-        derivatives[:, [0, -1]] = 0.0
-    trajectory = Trajectory.through(points, durations, derivatives.reshape(n - 1, m, 2) if n > 1 else np.zeros((0, m, 2)))
-    obstacles = []
-    for _ in range(draw(st.integers(1, 3))):
-        t = draw(st.floats(0.0, 1.0)) * trajectory.duration
-        c = trajectory.position(t) + np.array([draw(st.floats(-2, 2)), draw(st.floats(-2, 2))])
-        obstacles.append(Obstacle((float(c[0]), float(c[1])), draw(st.floats(0.05, 1.5))))
-    return trajectory, obstacles, arm
+    seed = draw(st.integers(0, 2**32 - 1))
+    margin = draw(st.sampled_from([-1e9, 0.0, 0.05]))
+    return kind, order, seed, margin
 
 
-def _reachable(trajectory, arm_model):
-    t = np.linspace(0, trajectory.duration, 4001)
-    r = np.hypot(*trajectory.position(t).T)
-    return np.all((r > arm_model.min_reach + 0.05) & (r < arm_model.reach - 0.05))
+COUNTS = {"examples": 0, "arm": 0, "close": 0}
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(case=trajectories(), margin=st.sampled_from([-1e9, 0.0, 0.05]))
-def test_bounds_are_sound_on_every_interval(case, margin, two_link):
-    trajectory, obstacles, use_arm = case
-    arm = two_link if use_arm and _reachable(trajectory, two_link) else None
-    elbow = 1 if arm is not None else None
-    engine = ClearanceEngine(obstacles, arm)
-    result = certify(engine, trajectory, elbow, margin)
-    dense = _dense(result, trajectory, obstacles, arm, elbow)
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(case=cases())
+def test_bounds_are_sound_on_every_interval(case, arms):
+    kind, order, seed, margin = case
+    rng = np.random.default_rng(seed)
+    model = None if kind is None else arms[kind]
+    reach = (3.0, 16.0) if model is None else (model.min_reach + 0.3, model.reach - 0.3)
+    trajectory = _random_trajectory(rng, reach, order, int(rng.integers(1, 3)), (0.3, 1.5))
+    if model is not None and not _reachable(trajectory, model):
+        model, kind = None, None
+    obstacles = _obstacles_near(rng, trajectory, int(rng.integers(1, 4)))
+    elbow = None if model is None else 1
+    result = certify(ClearanceEngine(obstacles, model), trajectory, elbow, margin)
+    dense = _dense(result, trajectory, obstacles, kind, elbow)
     assert np.all(result.bounds <= dense + 1e-9), float(np.max(result.bounds - dense))
     true_min = dense.min()
     if result.status == "clear":
         assert true_min > margin and result.lower_bound <= true_min + 1e-9
     if true_min <= margin:
         assert result.status != "clear"
+    COUNTS["examples"] += 1
+    COUNTS["arm"] += model is not None
+    COUNTS["close"] += bool(true_min < 0.5)
+
+
+def test_soundness_examples_were_meaningful():
+    """The property test above ran on arms and near obstacles often enough to mean something."""
+    if COUNTS["examples"] == 0:
+        pytest.skip("run with test_bounds_are_sound_on_every_interval")
+    assert COUNTS["examples"] >= 50
+    assert COUNTS["arm"] >= 0.4 * COUNTS["examples"], COUNTS
+    assert COUNTS["close"] >= 0.3 * COUNTS["examples"], COUNTS
+
+
+def _graze(trajectory, distance, gap):
+    """The obstacle radius making the exact minimum over time of ``distance(t) - radius`` equal
+    ``gap`` metres: dense samples, then a bounded scalar minimisation around the best one."""
+    t = np.linspace(0, trajectory.duration, 200_001)
+    d = distance(t)
+    i = int(np.argmin(d))
+    step = t[1] - t[0]
+    found = minimize_scalar(lambda s: float(distance(np.array([s]))[0]), bounds=(t[max(i - 2, 0)], t[min(i + 2, t.size - 1)]),
+                            method="bounded", options={"xatol": 1e-13})
+    return float(min(found.fun, d.min())) - gap, float(found.x), step
+
+
+def _link_distance(trajectory, centre, l1, l2, which):
+    def distance(t):
+        p = trajectory.position(t)
+        elbow_point, tip = oracle_elbow(p, l1, l2, 1)
+        a, b = (np.zeros_like(p), elbow_point) if which == 1 else (elbow_point, tip)
+        return oracle_point_segment(np.broadcast_to(centre, p.shape), a, b)
+    return distance
+
+
+def _near_miss_arm(gap):
+    """The bundled arm's link 1 (mid-link, not an end) passes ``gap`` metres from a disc."""
+    # link 1 swings to its largest angle (0.7176 rad at t = 2.07 s) and back: the disc sits just past it
+    trajectory = Trajectory.through([[12.0, -6.0], [3.0, 14.0], [12.0, -2.0]], [2.0, 2.0], np.array([[[0, 0], [-3.0, 1.0], [0, 0]]]))
+    centre = (4.5 * math.cos(0.8176), 4.5 * math.sin(0.8176))
+    radius, when, _ = _graze(trajectory, _link_distance(trajectory, np.array(centre), 9.0, 9.0, 1), gap)
+    return trajectory, [Obstacle(centre, radius), Obstacle((14.0, 6.0), 1.0)], when
+
+
+def _near_miss_point(gap):
+    trajectory = Trajectory.through([[2.0, 5.0], [10.0, 9.0], [14.0, 7.0]], [3.0, 5.0], np.array([[[0, 0], [1.0, 0.2], [0, 0]]]))
+    centre = np.array([9.0, 7.0])
+    radius, when, _ = _graze(trajectory, lambda t: np.hypot(*(trajectory.position(t) - centre).T), gap)
+    return trajectory, [Obstacle((9.0, 7.0), radius)], when
+
+
+@pytest.mark.parametrize("kind", ["arm", "point"])
+def test_near_miss_is_certified_with_few_queries(kind, two_link):
+    """+1e-7 m at the closest approach: clear, with fewer than 8,000 distance queries (issue 12)."""
+    trajectory, obstacles, _ = _near_miss_arm(1e-7) if kind == "arm" else _near_miss_point(1e-7)
+    arm, elbow = (two_link, 1) if kind == "arm" else (None, None)
+    dense = oracle_arm_clearance(trajectory.position(np.linspace(0, trajectory.duration, 400_001)), obstacles, 9.0, 9.0, 1) \
+        if kind == "arm" else oracle_point_clearance(trajectory.position(np.linspace(0, trajectory.duration, 400_001)), obstacles)
+    assert 0 < dense.min() < 2e-7  # the oracle agrees it is a near miss
+    result = certify(ClearanceEngine(obstacles, arm), trajectory, elbow, 0.0)
+    assert result.status == "clear"
+    assert 0 < result.lower_bound <= 1e-7 + 1e-12
+    assert result.queries < 8000, result.queries
+    if kind == "arm":
+        assert result.sampled.body == "link1"
+
+
+@pytest.mark.parametrize("kind", ["arm", "point"])
+def test_dip_of_a_tenth_of_a_micrometre_is_found(kind, two_link):
+    """-1e-7 m between samples: a collision, with the sample that shows it."""
+    trajectory, obstacles, when = _near_miss_arm(-1e-7) if kind == "arm" else _near_miss_point(-1e-7)
+    arm, elbow = (two_link, 1) if kind == "arm" else (None, None)
+    result = certify(ClearanceEngine(obstacles, arm), trajectory, elbow, 0.0)
+    assert result.status == "collision"
+    assert result.sampled_min <= 0 and abs(result.sampled_min_time - when) < 1e-2
+
+
+def test_assumptions_are_enforced(two_link):
+    """What the certificate rests on is checked, not assumed (docs/certification.md)."""
+    trajectory = Trajectory.through([[12.0, -6.0], [8.0, 9.0]], [1.0])
+    obstacles = [Obstacle((0.0, 12.0), 1.0)]
+    engine = ClearanceEngine(obstacles, two_link)
+    with pytest.raises(CertificationError, match="elbow"):
+        certify(engine, trajectory, None)
+    engine.levers = np.zeros((2, 2))
+    with pytest.raises(CertificationError, match="levers"):
+        certify(engine, trajectory, 1)
+    del engine.levers
+    with pytest.raises(CertificationError, match="levers"):
+        certify(engine, trajectory, 1)
+    engine = ClearanceEngine(obstacles, two_link)
+    engine.body_joints = (1, 3, 2)
+    with pytest.raises(CertificationError, match="joint 3"):
+        certify(engine, trajectory, 1)
 
 
 def test_speed_bound_holds_on_random_polynomials():

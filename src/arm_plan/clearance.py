@@ -20,8 +20,9 @@ margin (default 0: touching counts as a collision, the report's "within or on" r
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,7 +32,7 @@ from .polynomial import Trajectory
 from .robot import Arm
 from .scenario import Obstacle
 
-__all__ = ["ClearanceEngine", "ClearanceProfile", "Worst", "assert_clear", "GJK_TOLERANCE", "TIP"]
+__all__ = ["GJK_TOLERANCE", "TIP", "ClearanceEngine", "ClearanceProfile", "Worst", "assert_clear"]
 
 FloatArray = NDArray[np.float64]
 
@@ -127,6 +128,35 @@ def assert_clear(profile: ClearanceProfile, margin: float = 0.0) -> None:
         )
 
 
+def _levers(arm: Arm | None) -> tuple[tuple[int, ...], FloatArray]:
+    """Per body: the joint it moves with, and its levers in metres (interfaces.md, "Bodies").
+
+    Every point of body ``b`` moves at most ``levers[b, 0] |w1| + levers[b, 1] |w2|`` m/s, w1 and
+    w2 being the absolute angular speeds of link 1 and link 2 (rad/s). A capsule's farthest point
+    from a joint axis is an axis end plus the radius (the planar distance is convex along the axis).
+    Minimal version for the current engine (one body per link, capsules only).
+    """
+    import pinocchio as pin
+
+    if arm is None:
+        return (2,), np.zeros((1, 2))
+    data = arm.model.createData()
+    pin.forwardKinematics(arm.model, data, np.zeros(arm.model.nq))
+    axes = {j: data.oMi[j].translation[:2] for j in (1, 2)}
+    reach = {1: 0.0, 2: 0.0}
+    for obj in arm.collision_model.geometryObjects:
+        j = int(obj.parentJoint)
+        placement = data.oMi[j] * obj.placement
+        half = float(getattr(obj.geometry, "halfLength", 0.0))
+        for sign in (-1.0, 1.0):
+            end = placement.translation + sign * half * placement.rotation[:, 2]
+            reach[j] = max(reach[j], float(np.hypot(*(end[:2] - axes[j]))) + float(obj.geometry.radius))
+    l1, l2 = arm.link_lengths
+    levers = np.array([[reach[1], 0.0], [l1, reach[2]], [l1, l2]])
+    levers.setflags(write=False)
+    return (1, 2, 2), levers
+
+
 class ClearanceEngine:
     """Distance queries of a point or an arm against circular obstacles.
 
@@ -164,6 +194,7 @@ class ClearanceEngine:
             elif arm is not None:
                 body_of_geometry[g] = links.index(model.frames[obj.parentFrame].name)
         self.bodies: tuple[str, ...] = links + (TIP,)
+        self.body_joints, self.levers = _levers(arm)
         obstacle_ids = [
             geometry.addGeometryObject(pin.GeometryObject(
                 f"obstacle_{k}", 0, 0, pin.SE3(np.eye(3), np.array([o.center[0], o.center[1], 0.0])), coal.Sphere(o.radius)))
