@@ -306,6 +306,43 @@ def test_assumptions_are_enforced(two_link):
         certify(engine, trajectory, 1)
 
 
+def test_body_speed_and_acceleration_bounds_hold(arms):
+    """Finite differences of the long capsule's real end points never beat the interval bounds,
+    and the old assumption (every link point no faster than the elbow) would fail here."""
+    from arm_plan.certify_bounds import body_bounds, interval_kinematics
+    from arm_plan.shadows import shadows_of
+
+    arm = arms["long"]
+    engine = ClearanceEngine([], arm)
+    shadows = shadows_of(engine)
+    rng = np.random.default_rng(5)
+    checked, beyond_elbow = 0, 0
+    while checked < 400:
+        trajectory = _random_trajectory(rng, (3.0, 16.0), 5, 1, (0.5, 1.5))
+        if not _reachable(trajectory, arm, 0.5):
+            continue
+        edges = np.linspace(0, trajectory.duration, 21)
+        lo, hi = edges[:-1], edges[1:]
+        kin = interval_kinematics(trajectory, np.zeros(20, dtype=int), lo, hi, trajectory.position(lo), trajectory.position(hi),
+                                  arm.link_lengths, arm.base)
+        speed, accel = body_bounds(kin, engine.levers, engine.body_joints, shadows, arm.link_lengths)
+        for i in np.flatnonzero(np.isfinite(accel[:, 1])):
+            checked += 1
+            t = np.linspace(lo[i], hi[i], 2001)
+            step = t[1] - t[0]
+            elbow_point, tip = oracle_elbow(trajectory.position(t), 9.0, 9.0, 1)
+            u = (tip - elbow_point) / 9.0
+            for b, points in ((0, [elbow_point]), (1, [elbow_point - 2.0 * u, elbow_point + 11.0 * u]), (2, [tip])):
+                for x in points:
+                    v = np.hypot(*np.gradient(x, step, axis=0).T)
+                    a = np.hypot(*(np.diff(x, 2, axis=0) / step**2).T)
+                    assert v.max() <= speed[i, b] * (1 + 1e-6), (b, v.max(), speed[i, b])
+                    assert a.max() <= accel[i, b] * (1 + 1e-4), (b, a.max(), accel[i, b])
+            far = np.hypot(*np.gradient(elbow_point + 11.0 * u, step, axis=0).T).max()
+            beyond_elbow += bool(far > kin.elbow_speed[i])
+    assert beyond_elbow >= 10  # the far end outruns the elbow's bound: the old V = S / sin bound is unsound
+
+
 def test_speed_bound_holds_on_random_polynomials():
     rng = np.random.default_rng(3)
     for _ in range(50):

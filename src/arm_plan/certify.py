@@ -42,8 +42,9 @@ Status = Literal["clear", "collision", "uncertain"]
 
 #: Most pieces an interval is split into in one round.
 MAX_PIECES = 8
-#: A shadow is used only if its analytic clearance matches the engine's within this, metres.
-SHADOW_AGREEMENT = 1e-6
+#: A shadow is used only if its analytic clearance matches the engine's within this, metres; the
+#: largest disagreement seen is also taken off its second-order bounds.
+SHADOW_AGREEMENT = 1e-9
 
 
 class CertificationError(ArmPlanError):
@@ -292,6 +293,7 @@ def certify(
 
     # Shadows used for second-order bounds: only those the engine's own clearances confirm.
     shadows: list[Shadow] = []
+    disagreement: dict[int, float] = {}
     if arm is not None:
         candidates = shadows_of(engine)
         q_all = at_unique.q
@@ -300,8 +302,10 @@ def certify(
         for b in sorted({sh.body for sh in candidates}):
             mine = [sh for sh in candidates if sh.body == b]
             analytic = np.min([_shadow_clearance(sh, arm.base, elbow_all, tip_all, centres, radii) for sh in mine], axis=0)
-            if np.all(np.abs(analytic - at_unique.c[:, b * k_count : (b + 1) * k_count]) <= SHADOW_AGREEMENT):
+            worst = float(np.max(np.abs(analytic - at_unique.c[:, b * k_count : (b + 1) * k_count])))
+            if worst <= SHADOW_AGREEMENT:
                 shadows.extend(mine)
+                disagreement[b] = worst
     link_lengths = None if arm is None else arm.link_lengths
     base = None if arm is None else arm.base
 
@@ -328,7 +332,7 @@ def certify(
                 second[sh.body] = np.minimum(second[sh.body], value) if sh.body in second else value
             for b, value in second.items():
                 columns = np.arange(b * k_count, (b + 1) * k_count)
-                pair_bound[np.ix_(rows, columns)] = np.maximum(pair_bound[np.ix_(rows, columns)], value)
+                pair_bound[np.ix_(rows, columns)] = np.maximum(pair_bound[np.ix_(rows, columns)], value - disagreement[b])
         bound = pair_bound.min(axis=1)
         collided = (np.minimum(ends_lo.c, ends_hi.c).min(axis=1) <= margin) | tip_hit
         certified = bound > margin

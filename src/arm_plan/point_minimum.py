@@ -5,25 +5,26 @@ centre ``o``, :math:`f(t) = |p(t) - o|^2`, is a polynomial of degree 2P in local
 clearance is :math:`\\sqrt{f(t)} - R`. Its minimum over an interval is at an end or at a real root
 of :math:`f'`.
 
-**Soundness does not rest on the roots.** The interval is cut into cells; on a cell with centre
-:math:`m` and half width :math:`h`, Taylor's theorem (exact: the series is finite) gives
+**Soundness does not rest on the roots.** The interval is cut into cells; on a cell
+:math:`[a, b]` of width ``w``, with :math:`T_k(a) = f^{(k)}(a)/k!`, Taylor's theorem (exact: the
+series is finite) and :math:`(t - a)^k \\ge 0` give
 
-.. math::  f(t) \\ge f(m) - \\sum_{k=1}^{2P} |f^{(k)}(m)|\\, h^k / k! \\quad (|t - m| \\le h),
+.. math::  f(t) \\ge T_0(a) + \\sum_{k \\ge 1} \\min(0, T_k(a))\\, w^k,
 
-which holds for *any* cell, so the minimum over the cells' bounds is a lower bound whatever the
-cells are. The roots of :math:`f'` (companion matrix, ``numpy.polynomial``) only choose the cells:
-around every root :math:`z` with a small imaginary part (a near-double root comes out complex) the
-cut points are :math:`\\operatorname{Re} z \\pm h_0 \\rho^j`, :math:`\\rho = 1.5`, with
-:math:`h_0 = \\max(|\\operatorname{Im} z|, 10^{-12}(1 + T))`. On a cell at distance ``d`` from a
-minimum the bound loses about :math:`0.34 f'' d^2` while f has risen by :math:`0.78 f'' d^2`, so
-only the innermost cell (width :math:`2 h_0`) can fall below the true minimum, by about
-:math:`f'' h_0^2 / 2`.
+and the same from ``b`` with :math:`(t - b)^k` of sign :math:`(-1)^k`; the larger of the two holds.
+This is a lower bound for *any* cells, so the smallest cell bound is a lower bound whatever the
+cells are. The roots of :math:`f'` (companion matrix eigenvalues) only choose good cuts: at every
+root ``z`` with a small imaginary part (a near-double root comes out complex), cuts at
+:math:`\\operatorname{Re} z` and :math:`\\operatorname{Re} z \\pm \\max(|\\operatorname{Im} z|, 10^{-9}(1 + T))`.
+At a minimum :math:`T_1 \\approx 0` and :math:`T_2 > 0`, so the cell bound there is the minimum
+itself; a cell whose bound is still more than ``TOLERANCE`` below the smallest f evaluated on the
+segment is halved (a few rounds), which only tightens.
 
-**Rounding.** Forming f's coefficients and evaluating its Taylor coefficients both err by at most
-a few ``(2P + 2) ε`` times :math:`F(|m| + h)`, where ``F`` has the coefficients of
+**Rounding.** Forming f's coefficients and evaluating its Taylor coefficients each err by at most
+a few ``(2P + 2) ε`` times :math:`F(|a| + w)`, where ``F`` has the coefficients of
 :math:`|dx| * |dx| + |dy| * |dy|` (absolute values, so it dominates every term). We subtract
-:math:`16 (2P + 2)\\, ε\\, F(|m| + h)` from each cell's bound, and ``4 ε (\\sqrt{f} + R)`` after the
-square root.
+:math:`16 (2P + 2)\\, ε\\, F(|a| + w)` from each cell's bound, and :math:`4 ε (\\sqrt{f} + R)` after
+the square root.
 """
 
 from __future__ import annotations
