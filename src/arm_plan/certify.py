@@ -284,7 +284,9 @@ def certify(
     tip_pairs = np.arange((len(bodies) - 1) * k_count, len(bodies) * k_count)
 
     # The tip's exact minima on the starting intervals; split intervals inherit their parent's.
-    exact = point_minima(trajectory, segment, lo, hi, centres, radii)
+    coal_min = min(item[0] for item in sampled)
+    enough = margin if tightness is None else max(margin, coal_min - tightness)
+    exact = point_minima(trajectory, segment, lo, hi, centres, radii, enough=enough + 1e-9 * (1 + abs(enough)))
     witness = np.hypot(*(trajectory.position(exact.time) - centres[np.newaxis]).transpose(2, 0, 1)) - radii
     i, j = np.unravel_index(int(np.argmin(witness)), witness.shape)
     sampled.append((float(witness[i, j]), float(exact.time[i, j]), int(tip_pairs[j])))

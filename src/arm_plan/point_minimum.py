@@ -29,6 +29,7 @@ the square root.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from math import comb
 from typing import NamedTuple
@@ -131,6 +132,7 @@ def point_minima(
     centres: FloatArray,
     radii: FloatArray,
     rounds: int = 60,
+    enough: float = math.inf,
 ) -> PointMinima:
     """Lower bounds ``(n, k)`` on the clearance of the trajectory's point to ``k`` discs
     (``centres`` (k, 2), ``radii`` (k,), metres) over ``n`` intervals ``[lo, hi]`` seconds, each
@@ -138,7 +140,8 @@ def point_minima(
     (seconds) and clearances (metres) of the smallest f evaluated in each interval.
 
     Cells whose bound is more than about ``TOLERANCE`` below the smallest f evaluated on their
-    segment (for that disc) are halved, at most ``rounds`` times: this only tightens the bounds.
+    segment (for that disc), and whose clearance bound is below ``enough`` metres, are halved, at
+    most ``rounds`` times: this only tightens the bounds.
     """
     n, k = lo.size, radii.size
     knots, order = trajectory.knots, trajectory.order
@@ -171,6 +174,9 @@ def point_minima(
     start_of = knots[segment[owner // k]]
     a, b = a - start_of, b - start_of  # local times: the polynomials are in them
     group = segment[owner // k] * k + owner % k  # (segment, disc)
+    # f above which a cell is good enough: (enough + R)^2 (every f >= 0 is, when enough + R <= 0)
+    reach = enough + radii[owner % k]
+    sufficient = np.where(reach > 0, reach**2, -np.inf)
     best_f = np.full(n * k, np.inf)
     best_t = np.zeros(n * k)
     bound = np.full(n * k, np.inf)
@@ -185,17 +191,20 @@ def point_minima(
         np.minimum.at(floor_of_group, group, np.minimum(fa, fb))
         floor = floor_of_group[group]  # the segment's smallest evaluated f for this disc
         loose = cell < floor - np.maximum(TOLERANCE * (1.0 + np.sqrt(np.maximum(floor, 0.0))), 4 * rounding)
+        loose &= cell <= sufficient
         if not np.any(loose) or np.count_nonzero(loose) > MAX_CELLS:
             np.minimum.at(bound, owner, cell)  # every cell's bound is valid: stop here
             break
         np.minimum.at(bound, owner[~loose], cell[~loose])
-        a, b, owner, f, magnitude, start_of, group = (x[loose] for x in (a, b, owner, f, magnitude, start_of, group))
+        a, b, owner, f, magnitude, start_of, group, sufficient = (
+            x[loose] for x in (a, b, owner, f, magnitude, start_of, group, sufficient))
         if _ == rounds - 1:
             np.minimum.at(bound, owner, cell[loose])
             break
         mid = (a + b) / 2
         a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
-        owner, f, magnitude, start_of, group = (np.concatenate([x, x]) for x in (owner, f, magnitude, start_of, group))
+        owner, f, magnitude, start_of, group, sufficient = (
+            np.concatenate([x, x]) for x in (owner, f, magnitude, start_of, group, sufficient))
     root = np.sqrt(np.maximum(bound, 0.0))
     radius = np.tile(radii, n)
     lower = root - radius - 4 * _EPS * (root + radius)
