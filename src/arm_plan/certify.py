@@ -324,8 +324,9 @@ def certify(
         rows = np.flatnonzero(pair_bound.min(axis=1) <= target)
         if shadows and rows.size:
             assert arm is not None and ends_lo.q is not None and ends_hi.q is not None and base is not None
-            state_lo = _state(engine, trajectory, segment[rows], lo[rows], ends_lo.q[rows])
-            state_hi = _state(engine, trajectory, segment[rows], hi[rows], ends_hi.q[rows])
+            both = _state(engine, trajectory, np.concatenate([segment[rows]] * 2), np.concatenate([lo[rows], hi[rows]]),
+                          np.concatenate([ends_lo.q[rows], ends_hi.q[rows]]))
+            state_lo, state_hi = both.half(0), both.half(1)
             second: dict[int, FloatArray] = {}
             for sh in shadows:
                 if np.all(pair_bound[np.ix_(rows, np.arange(sh.body * k_count, (sh.body + 1) * k_count))] > target):

@@ -45,11 +45,14 @@ def derivative_bounds(trajectory: Trajectory, segment: NDArray[np.intp], lo: Flo
     """Upper bounds on ``|d^derivative p / dt^derivative|`` over each interval ``[lo, hi]`` inside
     ``segment`` (m/s for 1, m/s² for 2): per axis, with :math:`T_j = x^{(j)}(t_c)/j!` at the centre
     and half width h, :math:`\\sum_{k \\ge 0} |x^{(d+k)}(t_c)| h^k / k! = \\sum_k \\frac{(d+k)!}{k!} |T_{d+k}| h^k`."""
-    half = (hi - lo) / 2
-    total = np.zeros((2, lo.size))
-    for axis, taylor in enumerate(_taylor_at(trajectory, segment, (lo + hi) / 2)):
-        for k in range(trajectory.order - derivative + 1):
-            total[axis] += math.factorial(derivative + k) / math.factorial(k) * np.abs(taylor[:, derivative + k]) * half**k
+    return _bounds_from(_taylor_at(trajectory, segment, (lo + hi) / 2), (hi - lo) / 2, trajectory.order, derivative)
+
+
+def _bounds_from(taylor: tuple[FloatArray, FloatArray], half: FloatArray, order: int, derivative: int) -> FloatArray:
+    total = np.zeros((2, half.size))
+    for axis, coefficients in enumerate(taylor):
+        for k in range(order - derivative + 1):
+            total[axis] += math.factorial(derivative + k) / math.factorial(k) * np.abs(coefficients[:, derivative + k]) * half**k
     out: FloatArray = np.hypot(total[0], total[1])
     return out
 
@@ -89,8 +92,9 @@ def interval_kinematics(
     base: FloatArray | None,
 ) -> Kinematics:
     """Joint-rate and body-motion bounds over each interval (``link_lengths`` None for a point)."""
-    s = derivative_bounds(trajectory, segment, lo, hi, 1)
-    a = derivative_bounds(trajectory, segment, lo, hi, 2)
+    taylor, half = _taylor_at(trajectory, segment, (lo + hi) / 2), (hi - lo) / 2
+    s = _bounds_from(taylor, half, trajectory.order, 1)
+    a = _bounds_from(taylor, half, trajectory.order, 2)
     if link_lengths is None or base is None:
         zero = np.zeros_like(s)
         return Kinematics(s, a, zero, zero, zero, zero)
@@ -169,6 +173,12 @@ class State:
     e: FloatArray
     w1: FloatArray
     w2: FloatArray
+
+    def half(self, which: int) -> State:
+        """The first (0) or second (1) half of the rows."""
+        n = self.w1.size // 2
+        rows = slice(0, n) if which == 0 else slice(n, 2 * n)
+        return State(self.p[rows], self.v[rows], self.e[rows], self.w1[rows], self.w2[rows])
 
 
 def arm_state(base: FloatArray, elbow: FloatArray, tip: FloatArray, velocity: FloatArray, link_lengths: tuple[float, float]) -> State:
