@@ -310,7 +310,7 @@ def test_body_speed_and_acceleration_bounds_hold(arms):
     """Finite differences of the long capsule's real end points never beat the interval bounds,
     and the old assumption (every link point no faster than the elbow) would fail here."""
     from arm_plan.certify_bounds import body_bounds, interval_kinematics
-    from arm_plan.shadows import shadows_of
+    from arm_plan.link_shadows import shadows_of
 
     arm = arms["long"]
     engine = ClearanceEngine([], arm)

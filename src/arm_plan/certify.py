@@ -33,7 +33,7 @@ from .clearance import ClearanceEngine, Worst
 from .errors import ArmPlanError
 from .point_minimum import point_minima
 from .polynomial import Trajectory
-from .shadows import Shadow, shadows_of, world_ends
+from .link_shadows import Shadow, shadows_of, world_ends
 
 __all__ = ["Certification", "CertificationError", "Status", "certify", "speed_bounds"]
 

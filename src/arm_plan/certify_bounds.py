@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from .point_minimum import _taylor
 from .polynomial import Trajectory
-from .shadows import Shadow, perp, world_ends
+from .link_shadows import Shadow, perp, world_ends
 
 __all__ = [
     "Kinematics", "State", "arm_state", "body_bounds", "combine", "derivative_bounds", "interval_kinematics", "second_order",
