@@ -18,6 +18,7 @@ from scipy.optimize import minimize_scalar
 
 from arm_plan import Arm, ClearanceEngine, Obstacle, PlanOptions, Trajectory, load_scenario, plan
 from arm_plan.certify import CertificationError, certify, speed_bounds
+
 from conftest import oracle_arm_clearance, oracle_point_clearance, oracle_point_segment
 
 DENSE = 1e-5  # seconds between oracle samples
@@ -428,3 +429,51 @@ def test_sampled_and_certified_checks_agree_on_the_task3_via_point(two_link):
     certified = plan(load_scenario("report-task3"), two_link, PlanOptions(mode="straight", check="certified"))
     sampled = plan(load_scenario("report-task3"), two_link, PlanOptions(mode="straight", check="sampled"))
     np.testing.assert_allclose(certified.via_points[0].position, sampled.via_points[0].position, atol=2e-6)
+
+
+def test_certificate_is_sound_for_the_urdf_family(tmp_path):
+    """Issue 11: every body of every URDF of the family (base bodies, gripper sphere, boxes,
+    tilted capsules, a moved and rotated base, -z axes) against the family's own planar oracle."""
+    from arm_plan.errors import UnreachableError
+    from urdf_family import family, oracle_clearances, oracle_positions, write_family
+
+    members, paths = family(), write_family(tmp_path)
+    rng = np.random.default_rng(12)
+    checked: dict[str, int] = {}
+    intervals = 0
+    for name, member in members.items():
+        arm = Arm(paths[name])
+        checked[name] = 0
+        for _ in range(40):
+            if checked[name] == 4:
+                break
+            lo_r, hi_r = arm.min_reach + 0.5, arm.reach - 0.5
+            trajectory = _random_trajectory(rng, (lo_r, hi_r), int(rng.choice([3, 5])), 1, (0.3, 1.0))
+            trajectory = Trajectory.from_coefficients(  # around the arm's base
+                trajectory.durations, *(m + np.array([[arm.base[i]], [0], [0], [0], [0], [0]])[: m.shape[0]]
+                                        for i, m in enumerate(trajectory.coefficient_matrices())))
+            if not _reachable_from(trajectory, arm, 0.3):
+                continue
+            obstacles = _obstacles_near(rng, trajectory, 2)
+            try:
+                result = certify(ClearanceEngine(obstacles, arm), trajectory, 1, -1e9 if checked[name] % 2 else 0.0)
+            except UnreachableError:
+                continue  # a joint limit on the way
+            counts = np.maximum(np.ceil((result.hi - result.lo) / DENSE).astype(int) + 1, 3)
+            t = np.concatenate([np.linspace(a, b, c) for a, b, c in zip(result.lo, result.hi, counts, strict=True)])
+            q = arm.inverse_kinematics(trajectory.position(t), 1, t)
+            assert np.allclose(oracle_positions(member, q)[3], trajectory.position(t), atol=1e-9)  # the oracle's own FK
+            values = oracle_clearances(member, q, obstacles).min(axis=(1, 2))
+            dense = np.full(result.lo.size, np.inf)
+            np.minimum.at(dense, np.repeat(np.arange(result.lo.size), counts), values)
+            assert np.all(result.bounds <= dense + 1e-9), (name, float(np.max(result.bounds - dense)))
+            checked[name] += 1
+            intervals += result.bounds.size
+    assert all(v >= 2 for v in checked.values()), checked
+    assert intervals > 300
+
+
+def _reachable_from(trajectory, arm_model, slack):
+    t = np.linspace(0, trajectory.duration, 4001)
+    r = np.hypot(*(trajectory.position(t) - arm_model.base).T)
+    return bool(np.all((r > arm_model.min_reach + slack) & (r < arm_model.reach - slack)))

@@ -13,7 +13,7 @@ shorter than ``min_interval`` (uncertain). Each pair's bound is the largest of t
    bounds, or the tighter link-frame bound of the body's shadow (:mod:`arm_plan.certify_bounds`).
 2. **Exact for the tip** (a point): :mod:`arm_plan.point_minimum`, from the polynomial
    :math:`|p(t) - o|^2`.
-3. **Second order for capsule and sphere bodies**: from each end of the interval,
+3. **Second order for every body with a shadow** (disc, stadium, polygon): from each end of the interval,
    :math:`c(t_0 + s) \\ge c_0 + \\beta s - K s^2 / 2` (:func:`arm_plan.certify_bounds.second_order`).
 """
 
@@ -31,9 +31,9 @@ from numpy.typing import NDArray
 from .certify_bounds import State, arm_state, body_bounds, derivative_bounds, interval_kinematics, second_order, velocity_in_segment
 from .clearance import ClearanceEngine, Worst
 from .errors import ArmPlanError
+from .link_shadows import Shadow, nearest, shadows_of, world_ends
 from .point_minimum import point_minima
 from .polynomial import Trajectory
-from .link_shadows import Shadow, shadows_of, world_ends
 
 __all__ = ["Certification", "CertificationError", "Status", "certify", "speed_bounds"]
 
@@ -161,15 +161,9 @@ def _check_elbow(engine: ClearanceEngine, q: FloatArray | None, elbow: int | Non
 def _shadow_clearance(
     shadow: Shadow, base: FloatArray, elbow: FloatArray, tip: FloatArray, centres: FloatArray, radii: FloatArray
 ) -> FloatArray:
-    """``(n, k)`` analytic planar clearance of a shadow capsule to every disc."""
-    ends = world_ends(shadow, base, elbow, tip)
-    a, b = ends[:, np.newaxis, 0, :], ends[:, np.newaxis, 1, :]
-    ab = b - a
-    length2 = np.einsum("nkj,nkj->nk", ab, ab)
-    o = centres[np.newaxis]
-    lam = np.clip(np.einsum("nkj,nkj->nk", o - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-    d = a + lam[..., np.newaxis] * ab - o
-    out: FloatArray = np.sqrt(np.einsum("nkj,nkj->nk", d, d)) - shadow.radius - radii[np.newaxis, :]
+    """``(n, k)`` analytic planar signed clearance of a shadow to every disc."""
+    _, distance, inside = nearest(shadow, world_ends(shadow, base, elbow, tip), centres)
+    out: FloatArray = np.where(inside, -distance, distance) - shadow.radius - radii[np.newaxis, :]
     return out
 
 

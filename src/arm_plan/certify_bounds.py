@@ -1,5 +1,5 @@
 """Per-interval bounds for certification: joint rates, body speeds and accelerations, and the
-second-order clearance bound of a planar capsule. The derivations are in docs/certification.md.
+second-order clearance bound of a body shadow. The derivations are in docs/certification.md.
 
 Notation (metres, seconds, radians): base ``b`` (joint 1's axis), elbow ``e`` (joint 2's axis),
 tip ``p``; ``u1 = (e - b)/L1``, ``u2 = (p - e)/L2``; ``w1``, ``w2`` the absolute angular speeds
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .link_shadows import Shadow, nearest, perp, world_ends
 from .point_minimum import _taylor
 from .polynomial import Trajectory
-from .link_shadows import Shadow, perp, world_ends
 
 __all__ = [
     "Kinematics", "State", "arm_state", "body_bounds", "combine", "derivative_bounds", "interval_kinematics", "second_order",
@@ -194,17 +194,13 @@ def arm_state(base: FloatArray, elbow: FloatArray, tip: FloatArray, velocity: Fl
 def _expansion(shadow: Shadow, base: FloatArray, state: State, centres: FloatArray, radii: FloatArray,
                accel: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``(c0, β, K)`` each ``(n, k)``: ``c(t0 + s) >= c0 + β s - K s² / 2`` for ``|s| <= tau``."""
-    ends = world_ends(shadow, base, state.e, state.p)  # (n, 2, 2)
-    a, b = ends[:, np.newaxis, 0, :], ends[:, np.newaxis, 1, :]  # (n, 1, 2)
+    ends = world_ends(shadow, base, state.e, state.p)  # (n, m, 2)
     o = centres[np.newaxis, :, :]  # (1, k, 2)
-    ab = b - a
-    length2 = np.einsum("nkj,nkj->nk", ab, ab)
-    lam = np.clip(np.einsum("nkj,nkj->nk", o - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-    x = a + lam[..., np.newaxis] * ab  # a material point on the axis (the nearest one)
+    x, rho, _ = nearest(shadow, ends, centres)  # a material point of the hull's boundary (the nearest one)
     d = x - o
-    rho = np.sqrt(np.einsum("nkj,nkj->nk", d, d))
     n0 = np.where(rho[..., np.newaxis] > 0, d / np.where(rho > 0, rho, 1.0)[..., np.newaxis], np.array([1.0, 0.0]))
-    h0 = np.minimum(np.einsum("nkj,nkj->nk", n0, a - o), np.einsum("nkj,nkj->nk", n0, b - o)) - shadow.radius
+    # the support value of the hull swept by the disc in direction n0: any n0 gives a valid bound
+    h0 = np.einsum("nkj,nmj->nkm", n0, ends).min(axis=2) - np.einsum("nkj,nkj->nk", n0, np.broadcast_to(o, n0.shape)) - shadow.radius
     if shadow.joint == 1:
         omega = state.w1[:, np.newaxis]
         origin, v_origin = base[np.newaxis, np.newaxis, :], np.zeros((1, 1, 2))

@@ -1,16 +1,14 @@
-"""Planar shadows of an arm's collision geometries, fixed in their link frames.
+"""The arm's body shadows fixed in their link frames, for the certificate's link-frame bounds.
 
-Obstacles are vertical cylinders, so a body's clearance is the planar distance of its *shadow*
-(its projection on the plane z = 0). The shadow of a capsule (segment ⊕ ball of radius r) is the
-projected segment ⊕ a disc of radius r: a planar capsule, whatever the axis' tilt; a sphere's is a
-disc (a capsule of zero length). Both are convex.
+:mod:`arm_plan.bodies` gives every body's shadow (its projection on z = 0: a disc, a stadium or a
+convex polygon; :mod:`arm_plan.shadows`) in the world frame at q = 0. Each is the convex hull of
+its points swept by a disc of ``radius``. Here the points are expressed in their link's frame.
 
 Link frames (metres): link 1's has its origin on joint 1's axis ``b`` and x-axis along
 ``u1 = (e - b) / L1``, ``e`` being joint 2's axis; link 2's has its origin at ``e`` and x-axis
-along ``u2 = (p - e) / L2``, ``p`` the tip. A link is rigid and turns about +-z, so a point with
-link coordinates ``(ξ, η)`` is at ``origin + ξ u + η J u`` for every configuration, where
-``J (x, y) = (-y, x)`` turns by +90°. Only capsules and spheres are described; any other shape
-leaves its body without a shadow (certification then uses the body's levers alone).
+along ``u2 = (p - e) / L2``, ``p`` the tip. A link is rigid and turns about a vertical axis, so a
+point with link coordinates ``(ξ, η)`` is at ``origin + ξ u + η J u`` in every configuration,
+where ``J (x, y) = (-y, x)`` turns by +90°.
 """
 
 from __future__ import annotations
@@ -28,82 +26,65 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class Shadow:
-    """A planar capsule fixed on link ``joint`` (1 or 2) of body ``body``.
+    """The convex hull of ``ends`` swept by a disc of ``radius``, fixed on link ``joint`` (1 or 2).
 
     Attributes:
         body: index of the body in ``ClearanceEngine.bodies``.
-        joint: 1 or 2, the link the geometry is fixed on.
-        ends: ``(2, 2)`` axis end points in the link frame, metres.
+        joint: 1 or 2, the link the body is fixed on.
+        ends: ``(m, 2)`` points in the link frame, metres: a disc's centre, a stadium's two segment
+            ends, or a polygon's vertices (counterclockwise).
         radius: metres.
+        edges: ``(E, 2)`` indices of the boundary segments (``[[0, 0]]`` for a disc).
+        polygon: True for a polygon (the hull has an inside).
     """
 
     body: int
     joint: int
     ends: FloatArray
     radius: float
+    edges: NDArray[np.intp]
+    polygon: bool
 
 
 def perp(v: FloatArray) -> FloatArray:
     """``J v``: every 2-vector on the last axis turned by +90 degrees."""
-    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
-
-
-def _geometries_of(name: str, arm: Any) -> list[Any]:
-    """Collision geometries making up the body called ``name`` (``<link>`` or ``<link>:<geometry>``)."""
-    model = arm.model
-    objects = list(arm.collision_model.geometryObjects)
-    link, _, geometry = name.partition(":")
-    on_link = [g for g in objects if model.frames[g.parentFrame].name == link]
-    if geometry:
-        return [g for g in on_link if g.name == geometry or g.name == name]
-    return on_link
+    out: FloatArray = np.stack([-v[..., 1], v[..., 0]], axis=-1)
+    return out
 
 
 def shadows_of(engine: Any) -> list[Shadow]:
-    """The shadows of every capsule or sphere of the arm's bodies (empty for a point).
-
-    A body with any geometry that is neither a capsule nor a sphere gets no shadow at all (a
-    partial description would certify only part of the body).
-    """
-    import coal
-    import pinocchio as pin
-
+    """The link-frame shadows of the arm's moving bodies (empty for a point end-effector)."""
     arm = engine.arm
     if arm is None:
         return []
-    data = arm.model.createData()
-    pin.forwardKinematics(arm.model, data, np.zeros(arm.model.nq))
-    pin.updateFramePlacements(arm.model, data)
-    b = data.oMi[1].translation[:2]
-    e = data.oMi[2].translation[:2]
-    p = data.oMf[arm.tip_frame_id].translation[:2]
-    frames = {1: (b, (e - b) / np.linalg.norm(e - b)), 2: (e, (p - e) / np.linalg.norm(p - e))}
+    elbow0, tip0 = arm.positions(np.zeros(2))
+    base0 = arm.base
+    frames = {1: (base0, (elbow0 - base0) / np.linalg.norm(elbow0 - base0)), 2: (elbow0, (tip0 - elbow0) / np.linalg.norm(tip0 - elbow0))}
+    index = {name: b for b, name in enumerate(engine.bodies)}
     out: list[Shadow] = []
-    for index, (name, joint) in enumerate(zip(engine.bodies, engine.body_joints, strict=True)):
-        if joint not in (1, 2) or index == len(engine.bodies) - 1:
+    for body in getattr(arm, "collision_bodies", ()):
+        if body.joint not in (1, 2) or body.name not in index:
             continue
-        geometries = _geometries_of(name, arm)
-        if not geometries or any(not isinstance(g.geometry, (coal.Capsule, coal.Sphere)) for g in geometries):
-            continue
-        if any(int(g.parentJoint) != joint for g in geometries):
-            continue
-        origin, u = frames[joint]
-        basis = np.stack([u, perp(u)])  # rows: the link frame's axes in the world at q = 0
-        body: list[Shadow] = []
-        for g in geometries:
-            placement = data.oMi[joint] * g.placement
-            half = float(g.geometry.halfLength) if isinstance(g.geometry, coal.Capsule) else 0.0
-            ends = np.array([placement.translation + s * half * placement.rotation[:, 2] for s in (-1.0, 1.0)])[:, :2]
-            local = (ends - origin) @ basis.T
-            local.setflags(write=False)
-            body.append(Shadow(index, joint, local, float(g.geometry.radius)))
-        out.extend(body)
+        origin, u = frames[body.joint]
+        basis = np.stack([u, perp(u)])
+        points = np.asarray(body.shadow.points, dtype=float).reshape(-1, 2)
+        local = (points - origin) @ basis.T
+        local.setflags(write=False)
+        m = local.shape[0]
+        kind = body.shadow.kind
+        if kind == "polygon":
+            edges = np.stack([np.arange(m), (np.arange(m) + 1) % m], axis=1)
+        elif m == 2:
+            edges = np.array([[0, 1]])
+        else:
+            edges = np.array([[0, 0]])
+        out.append(Shadow(index[body.name], int(body.joint), local, float(body.shadow.radius), edges, kind == "polygon"))
     return out
 
 
 def world_ends(shadow: Shadow, base: FloatArray, elbow: FloatArray, tip: FloatArray) -> FloatArray:
-    """``(n, 2, 2)`` world axis ends of ``shadow`` for ``n`` configurations given by the joint-1
-    axis ``base`` (2,), elbows ``elbow`` (n, 2) and tips ``tip`` (n, 2), metres."""
+    """``(n, m, 2)`` world positions of ``shadow.ends`` for ``n`` configurations given by the
+    joint-1 axis ``base`` (2,), elbows ``elbow`` (n, 2) and tips ``tip`` (n, 2), metres."""
     if shadow.joint == 1:
         origin = np.broadcast_to(base, elbow.shape)
         u = elbow - base
@@ -112,7 +93,29 @@ def world_ends(shadow: Shadow, base: FloatArray, elbow: FloatArray, tip: FloatAr
         u = tip - elbow
     u = u / np.linalg.norm(u, axis=-1, keepdims=True)
     ju = perp(u)
-    xi, eta = shadow.ends[:, 0], shadow.ends[:, 1]
-    xi, eta = xi[np.newaxis, :, np.newaxis], eta[np.newaxis, :, np.newaxis]
+    xi, eta = shadow.ends[np.newaxis, :, 0, np.newaxis], shadow.ends[np.newaxis, :, 1, np.newaxis]
     out: FloatArray = origin[:, np.newaxis, :] + xi * u[:, np.newaxis, :] + eta * ju[:, np.newaxis, :]
     return out
+
+
+def nearest(shadow: Shadow, points: FloatArray, centres: FloatArray) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """For world ``points`` (n, m, 2) of the shadow and disc ``centres`` (k, 2): the nearest point
+    of the hull's boundary (segments) to each centre ``(n, k, 2)``, its distance ``(n, k)``, and
+    whether the centre lies inside a polygon ``(n, k)``."""
+    a = points[:, np.newaxis, shadow.edges[:, 0], :]  # (n, 1, E, 2)
+    b = points[:, np.newaxis, shadow.edges[:, 1], :]
+    o = centres[np.newaxis, :, np.newaxis, :]  # (1, k, 1, 2)
+    ab = b - a
+    length2 = np.einsum("nkej,nkej->nke", ab, ab)
+    lam = np.clip(np.einsum("nkej,nkej->nke", o - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    x = a + lam[..., np.newaxis] * ab  # (n, k, E, 2)
+    d = np.sqrt(np.einsum("nkej,nkej->nke", x - o, x - o))
+    best = np.argmin(d, axis=2)
+    pick = np.take_along_axis(x, best[..., np.newaxis, np.newaxis], axis=2)[:, :, 0, :]
+    distance = np.take_along_axis(d, best[..., np.newaxis], axis=2)[..., 0]
+    if shadow.polygon:
+        cross = ab[..., 0] * (o - a)[..., 1] - ab[..., 1] * (o - a)[..., 0]
+        inside = np.all(cross >= 0, axis=2)
+    else:
+        inside = np.zeros(distance.shape, dtype=bool)
+    return pick, distance, inside
