@@ -238,6 +238,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="FILE.urdf", help="where to write the URDF")
     p.set_defaults(run=_cmd_make_urdf)
 
+    from .sweeps.command import add_sweep_command
+
+    add_sweep_command(sub)
+
     p = sub.add_parser("scenarios", help="list the bundled scenarios", description="List the bundled scenarios.")
     p.set_defaults(run=_cmd_scenarios)
     return parser

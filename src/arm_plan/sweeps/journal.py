@@ -1,0 +1,172 @@
+"""The sweep journal: finished rows on disk as they arrive, so an interrupted sweep loses none.
+
+Format: JSON lines (UTF-8). The first line is the header
+``{"journal": "arm-plan sweep", "version": 1, "fingerprint": "<sha256>", "keys": [...], "points": N}``;
+every further line is one :class:`~arm_plan.sweeps.result.SweepRow` as an object (non-finite
+floats as the strings ``"inf"``, ``"-inf"``, ``"nan"``; finite floats as JSON numbers, which
+Python writes with ``repr`` and reads back exactly). Rows are appended a chunk at a time, then
+flushed and ``fsync``-ed. A line cut short by a kill is dropped (and cut off the file) on resume.
+
+The fingerprint is the SHA-256 of everything that decides the rows: the scenario's content (every
+field but its name, description and source), the URDF's bytes, the axes (keys and values, exact),
+the arm's base values and the plan options. A journal with another fingerprint belongs to another
+command: resuming from it is a :class:`~arm_plan.sweeps.grid.SweepError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from pathlib import Path
+from typing import IO, Any, Iterable
+
+from .grid import Grid, SweepError
+from .result import SweepRow
+
+__all__ = ["Journal", "fingerprint", "journal_path"]
+
+_FORMAT = "arm-plan sweep"
+_VERSION = 1
+_SKIP = ("name", "description", "source")
+
+
+def journal_path(out: str | Path) -> Path:
+    """The journal beside an output file: ``sweep.csv`` -> ``sweep.csv.journal``."""
+    target = Path(out)
+    return target.with_name(target.name + ".journal")
+
+
+def fingerprint(scenario: object, grid: Grid, robot: str | None, urdf_bytes: bytes | None, base_arm: object, options: object) -> str:
+    """SHA-256 (hex) of what decides a sweep's rows (see the module docstring)."""
+    assert dataclasses.is_dataclass(scenario)
+    content = {f.name: repr(getattr(scenario, f.name)) for f in dataclasses.fields(scenario) if f.name not in _SKIP}
+    document = {
+        "scenario": content,
+        "robot": robot,
+        "urdf": None if urdf_bytes is None else hashlib.sha256(urdf_bytes).hexdigest(),
+        "base_arm": repr(base_arm),
+        "axes": [[a.key, [repr(v) for v in a.values]] for a in grid.axes],
+        "options": repr(options),
+    }
+    return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
+
+
+def _encode(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return [_encode(v) for v in value]
+    return value
+
+
+def _decode_float(value: Any) -> float | None:
+    if value is None:
+        return None
+    return float(value)
+
+
+def _row_to_json(row: SweepRow) -> str:
+    return json.dumps({f.name: _encode(getattr(row, f.name)) for f in dataclasses.fields(row)}, allow_nan=False)
+
+
+def _row_from_json(data: dict[str, Any]) -> SweepRow:
+    floats = ("min_clearance", "certified_min_clearance", "path_length", "duration", "shift", "peak_velocity_ratio")
+    return SweepRow(
+        index=int(data["index"]),
+        values=tuple(float(v) for v in data["values"]),
+        status=data["status"],
+        elbow=None if data["elbow"] is None else int(data["elbow"]),
+        error=str(data["error"]),
+        seconds=float(data["seconds"]),
+        **{name: _decode_float(data[name]) for name in floats},
+    )
+
+
+class Journal:
+    """An append-only journal of finished rows (see the module docstring).
+
+    Args:
+        path: the journal file.
+        fingerprint: the command's fingerprint.
+        grid: the grid swept (its keys and size go in the header).
+    """
+
+    def __init__(self, path: str | Path, fingerprint: str, grid: Grid):
+        self.path = Path(path)
+        self.fingerprint = fingerprint
+        self.grid = grid
+        self._file: IO[str] | None = None
+
+    def open(self) -> dict[int, SweepRow]:
+        """Open for appending; returns the rows an earlier run of the same command finished.
+
+        Raises:
+            SweepError: the file is not a sweep journal, or belongs to another command.
+        """
+        rows: dict[int, SweepRow] = {}
+        if self.path.exists():
+            rows, keep = self._read()
+            with open(self.path, "r+b") as handle:
+                handle.truncate(keep)
+            self._file = open(self.path, "a", encoding="utf-8")
+        else:
+            self._file = open(self.path, "x", encoding="utf-8")
+            header = {"journal": _FORMAT, "version": _VERSION, "fingerprint": self.fingerprint, "keys": list(self.grid.keys),
+                      "points": self.grid.size}
+            self._write([json.dumps(header)])
+        return rows
+
+    def _read(self) -> tuple[dict[int, SweepRow], int]:
+        """The finished rows, and the byte length of the file's intact part."""
+        data = self.path.read_bytes()
+        lines = data.split(b"\n")
+        try:
+            header = json.loads(lines[0])
+            ok = header.get("journal") == _FORMAT and header.get("version") == _VERSION
+        except (ValueError, AttributeError):
+            ok = False
+        if not ok:
+            raise SweepError(f"{self.path} is not an arm-plan sweep journal (version {_VERSION}); move it away or delete it")
+        if header.get("fingerprint") != self.fingerprint:
+            raise SweepError(
+                f"{self.path} is the journal of another sweep (keys {', '.join(header.get('keys', []))}, other scenario, "
+                "ranges or options): resume with the same command, or delete the journal"
+            )
+        rows: dict[int, SweepRow] = {}
+        keep = len(lines[0]) + 1
+        for line in lines[1:]:
+            if not line.endswith(b"}"):  # a line cut short by a kill: drop it and what follows
+                break
+            try:
+                row = _row_from_json(json.loads(line))
+            except (ValueError, KeyError, TypeError):
+                break
+            if not 0 <= row.index < self.grid.size or row.values != self.grid.point(row.index):
+                break
+            rows[row.index] = row
+            keep += len(line) + 1
+        return rows, min(keep, len(data))
+
+    def append(self, rows: Iterable[SweepRow]) -> None:
+        """Write rows, flush and fsync: on disk before this returns."""
+        self._write([_row_to_json(row) for row in rows])
+
+    def _write(self, lines: list[str]) -> None:
+        assert self._file is not None, "Journal.open() first"
+        self._file.write("".join(line + "\n" for line in lines))
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        """Close the file (it stays on disk)."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def remove(self) -> None:
+        """Close and delete the journal (after the result is safely written)."""
+        self.close()
+        self.path.unlink(missing_ok=True)

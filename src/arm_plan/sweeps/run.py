@@ -1,0 +1,361 @@
+"""Running a sweep: grid points in chunks on an executor, rows journaled as chunks finish.
+
+One code path for every place a sweep runs: a :class:`concurrent.futures.Executor` that runs
+:func:`run_chunk` (several grid points per task). ``workers=1`` runs in this process; ``workers=N``
+on a :class:`~concurrent.futures.ProcessPoolExecutor` of N ``spawn``-ed processes (nothing of
+Pinocchio or coal crosses a fork; every worker builds its own arms); ``scheduler="tcp://..."`` on a
+Dask cluster through ``distributed.Client(address).get_executor()``. dask is imported only then.
+
+Each task carries the whole :class:`Job` (the scenario, grid, robot reference and options: a few
+kB) and a tuple of grid indices, and returns their rows. Workers cache arms per thread. A point's
+row depends only on the job and its index, so the rows are the same whatever ran them, except
+``seconds``; they are put back into grid order at the end.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import ctypes
+import functools
+import importlib
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import ArmPlanError, InfeasibleError
+from ..planner import Plan, PlanOptions, plan
+from ..robot import Arm, resolve_urdf
+from ..scenario import Scenario
+from .grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
+from .journal import Journal, fingerprint
+from .result import SweepResult, SweepRow
+
+__all__ = ["sweep", "Job", "run_chunk", "evaluate", "peak_velocity_ratio", "MAX_CHUNK"]
+
+#: Most grid points per task: small enough for balance and frequent journaling, large enough that
+#: the per-task cost (about 1 ms locally, a few ms on Dask) is well under 1 % of 8 plans.
+MAX_CHUNK = 8
+#: Arms kept per worker thread.
+ARM_CACHE = 64
+
+
+@dataclass(frozen=True)
+class Job:
+    """What every task of a sweep needs (pickled once per task).
+
+    Attributes:
+        scenario: the original scenario.
+        grid: the axes.
+        robot: the URDF (a bundled name or an absolute path) for points that do not vary the arm,
+            or None for a point end-effector.
+        base_arm: ``(L1, L2, radius)`` in metres of the scenario's arm, for ``robot.*`` keys.
+        options: plan options.
+    """
+
+    scenario: Scenario
+    grid: Grid
+    robot: str | None
+    base_arm: tuple[float, float, float] | None
+    options: PlanOptions
+
+
+_cache = threading.local()
+
+
+def _cached_arm(key: tuple[Any, ...], build: Callable[[], Arm]) -> Arm:
+    arms: dict[tuple[Any, ...], Arm] = _cache.__dict__.setdefault("arms", {})
+    if key not in arms:
+        if len(arms) >= ARM_CACHE:
+            del arms[next(iter(arms))]
+        arms[key] = build()
+    return arms[key]
+
+
+def _made_arm(l1: float, l2: float, radius: float) -> Arm:
+    """An arm like ``arm-plan make-urdf --l1 l1 --l2 l2 --radius radius``, from a folder removed at once."""
+    from ..urdf_builder import make_two_link_urdf
+
+    with tempfile.TemporaryDirectory(prefix="arm_plan_sweep_") as folder:
+        return Arm(make_two_link_urdf(Path(folder) / "arm.urdf", l1, l2, radius))
+
+
+def _arm_at(job: Job, values: Sequence[float]) -> Arm | None:
+    made = arm_values(job.grid.keys, values, job.base_arm)
+    if made is not None:
+        return _cached_arm(("made", *made), lambda: _made_arm(*made))
+    if job.robot is None:
+        return None
+    path = resolve_urdf(job.robot)
+    stat = path.stat()
+    return _cached_arm(("urdf", str(path), stat.st_mtime_ns, stat.st_size), lambda: Arm(path))
+
+
+@functools.cache
+def _dynamics_hook() -> Callable[[Plan], float | None] | None:
+    """``arm_plan.dynamics.peak_velocity_ratio(plan)`` if that module exists, else None."""
+    try:
+        module = importlib.import_module("arm_plan.dynamics")
+    except ModuleNotFoundError as exc:
+        if exc.name == "arm_plan.dynamics":
+            return None
+        raise
+    hook = getattr(module, "peak_velocity_ratio", None)
+    return hook if callable(hook) else None
+
+
+def peak_velocity_ratio(result: Plan) -> float | None:
+    """Largest joint-speed peak over its limit (dimensionless), or None without limits or dynamics.
+
+    The hook: when :mod:`arm_plan.dynamics` provides ``peak_velocity_ratio(plan) -> float | None``
+    (the largest ``max |dq_j/dt| / velocity_limit_j`` over the continuous trajectory, None when the
+    arm has no velocity limits), the sweep fills its column with it.
+    """
+    hook = _dynamics_hook()
+    if hook is None or result.arm is None:
+        return None
+    ratio = hook(result)
+    return None if ratio is None else float(ratio)
+
+
+def evaluate(job: Job, index: int) -> SweepRow:
+    """Plan grid point ``index``; never raises for a bad or infeasible point (its row says why)."""
+    start = time.perf_counter()
+    values = job.grid.point(index)
+    try:
+        scenario = variant(job.scenario, job.grid.keys, values)
+        result = plan(scenario, _arm_at(job, values), job.options)
+    except ArmPlanError as exc:
+        status = "infeasible" if isinstance(exc, InfeasibleError) else "invalid"
+        return SweepRow(index, values, status, error=" ".join(str(exc).split()), seconds=time.perf_counter() - start)
+    return SweepRow(
+        index=index,
+        values=values,
+        status="planned",
+        min_clearance=float(result.min_clearance),
+        certified_min_clearance=None if result.certified_min_clearance is None else float(result.certified_min_clearance),
+        path_length=float(result.path_length),
+        duration=float(result.trajectory.duration),
+        elbow=result.elbow,
+        shift=float(result.shift),
+        peak_velocity_ratio=peak_velocity_ratio(result),
+        seconds=time.perf_counter() - start,
+    )
+
+
+def run_chunk(job: Job, indices: tuple[int, ...]) -> tuple[SweepRow, ...]:
+    """The rows of several grid points: one task."""
+    return tuple(evaluate(job, i) for i in indices)
+
+
+# ---------------------------------------------------------------------------------------------
+# Executors
+
+
+class _InProcess(cf.Executor):
+    """Runs each task at once in the calling thread (``workers=1``): no process, same code path."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+        future: cf.Future[Any] = cf.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:
+            future.set_exception(exc)
+        return future
+
+
+def _worker_init(parent: int) -> None:
+    """In a local worker: leave Ctrl-C to the parent (it stops the workers) and die with it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform == "linux":
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Cancel what has not started and end the worker processes now (they hold no state to save)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+        if process.is_alive():
+            process.kill()
+            process.join()
+
+
+@contextmanager
+def _executor(workers: int, scheduler: str | None) -> Iterator[tuple[cf.Executor, int]]:
+    """(executor, parallel slots); on any exception the work stops at once (local processes end)."""
+    if scheduler is not None:
+        with _dask_executor(scheduler) as pair:
+            yield pair
+        return
+    if workers == 1:
+        yield _InProcess(), 1
+        return
+    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init,
+                                  initargs=(os.getpid(),))
+    try:
+        yield pool, workers
+    except BaseException:
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+@contextmanager
+def _dask_executor(address: str) -> Iterator[tuple[cf.Executor, int]]:
+    try:
+        import distributed
+    except ImportError:
+        raise SweepError("--scheduler needs dask.distributed: pip install 'arm_plan[cluster]'") from None
+    try:
+        client = distributed.Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SweepError(f"--scheduler {address}: cannot connect: {' '.join(str(exc).split())}") from None
+    try:
+        slots = max(1, sum(client.nthreads().values()))
+        yield client.get_executor(pure=False), slots
+    finally:
+        client.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# Entry point
+
+
+def _as_grid(grid: Grid | Sequence[Axis | str]) -> Grid:
+    if isinstance(grid, Grid):
+        return grid
+    return Grid(tuple(a if isinstance(a, Axis) else parse_vary(a) for a in grid))
+
+
+def _robot(scenario: Scenario, arm: Arm | str | Path | None) -> str | None:
+    if isinstance(arm, Arm):
+        return str(Path(arm.urdf_path).resolve())
+    reference = scenario.robot if arm is None else str(arm)
+    if reference is None or reference == "none":
+        return None
+    from ..robot import bundled_urdfs
+
+    return reference if reference in bundled_urdfs() else str(resolve_urdf(reference).resolve())
+
+
+def _chunks(todo: Sequence[int], size: int) -> Iterator[tuple[int, ...]]:
+    for start in range(0, len(todo), size):
+        yield tuple(todo[start:start + size])
+
+
+def sweep(
+    scenario: Scenario,
+    grid: Grid | Sequence[Axis | str],
+    arm: Arm | str | Path | None = None,
+    options: PlanOptions | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    journal: str | Path | None = None,
+    progress: bool | None = False,
+    chunk_size: int | None = None,
+) -> SweepResult:
+    """Plan every point of a grid of scenario variants (design.md 6.2).
+
+    Args:
+        scenario: the original scenario.
+        grid: a :class:`Grid`, or axes / ``"KEY=START:STOP:COUNT"`` strings.
+        arm: None for the scenario's robot; a URDF (bundled name or path) or an :class:`Arm` (its
+            file is read again by every worker); ``"none"`` for a point end-effector.
+        options: plan options for every point (default :class:`PlanOptions`).
+        workers: local processes; None = ``os.cpu_count()``; 1 runs in this process.
+        scheduler: a Dask scheduler address (``tcp://host:8786``) to run on instead.
+        journal: a file for finished rows; if it holds rows of the same sweep they are reused,
+            not recomputed. It is left in place: delete it once the result is saved.
+        progress: a tqdm bar on stderr; None shows it only when stderr is a terminal.
+        chunk_size: grid points per task (default: up to 8, about four tasks per worker at least).
+
+    Raises:
+        SweepError: a key the scenario lacks, bad workers/chunk size, a journal of another sweep,
+            an unreachable scheduler.
+        KeyboardInterrupt: the sweep was interrupted; the journal keeps every finished row.
+    """
+    from tqdm import tqdm
+
+    grid = _as_grid(grid)
+    options = options or PlanOptions()
+    if scheduler is not None and workers is not None:
+        raise SweepError("give workers (local processes) or scheduler (a Dask cluster), not both")
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise SweepError(f"--workers must be an integer >= 1, got {workers!r}")
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise SweepError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    robot = _robot(scenario, arm)
+    check_grid(grid, scenario, has_arm=robot is not None)
+    base_arm = None
+    if robot is not None and any(k in ARM_KEYS for k in grid.keys):
+        loaded = Arm(robot)
+        base_arm = (*loaded.link_lengths, max(loaded.link_radii))
+    base = base_values(grid, scenario, base_arm)
+    job = Job(scenario, grid, robot, base_arm, options)
+    margin = scenario.margin if options.margin is None else options.margin
+
+    book = None
+    done: dict[int, SweepRow] = {}
+    if journal is not None:
+        urdf = None if robot is None else resolve_urdf(robot).read_bytes()
+        book = Journal(journal, fingerprint(scenario, grid, robot, urdf, base_arm, options), grid)
+        done = book.open()
+    todo = [i for i in range(grid.size) if i not in done]
+    rows = dict(done)
+    bar = tqdm(total=grid.size, initial=len(done), unit="plan", file=sys.stderr, disable=None if progress is None else not progress,
+               dynamic_ncols=True, smoothing=0.1)
+    tally = {"infeasible": 0, "invalid": 0}
+    for row in done.values():
+        if row.status in tally:
+            tally[row.status] += 1
+    try:
+        if todo:
+            with _executor(workers, scheduler) as (executor, slots):
+                size = chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * slots))))
+                chunks = _chunks(todo, size)
+                pending: set[cf.Future[tuple[SweepRow, ...]]] = set()
+                try:
+                    while True:
+                        while len(pending) < 2 * slots and (chunk := next(chunks, None)) is not None:
+                            pending.add(executor.submit(run_chunk, job, chunk))
+                        if not pending:
+                            break
+                        finished, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+                        for future in finished:
+                            new = future.result()
+                            if book is not None:
+                                book.append(new)
+                            for row in new:
+                                rows[row.index] = row
+                                if row.status in tally:
+                                    tally[row.status] += 1
+                            bar.update(len(new))
+                            bar.set_postfix(tally, refresh=False)
+                except BaseException:
+                    for future in pending:
+                        future.cancel()
+                    raise
+    finally:
+        bar.close()
+        if book is not None:
+            book.close()
+    return SweepResult(grid=grid, rows=tuple(rows[i] for i in range(grid.size)), base=base, margin=margin, evaluated=len(todo))
