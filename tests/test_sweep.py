@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from arm_plan.errors import InfeasibleError, PlanningError
-from arm_plan.planner import PlanOptions, plan
+from arm_plan.planner import plan
 from arm_plan.robot import Arm
 from arm_plan.scenario import load_scenario
 from arm_plan.sweeps import Grid, SweepError, SweepResult, csv_text, parse_vary, sweep
@@ -167,6 +167,13 @@ def test_arm_keys_need_an_arm(cli):
     assert_one_line_error(cli("sweep", "--vary", "margin=0:1:2", "--vary", "margin=0:1:3"), "margin", "twice")
 
 
+def test_outputs_are_checked_before_any_plan(cli, tmp_path):
+    three = ["--vary", "margin=0:0.01:2", "--vary", "durations[0]=3:4:2", "--vary", "durations[1]=5:6:2"]
+    assert_one_line_error(cli("sweep", *three, "--plot", str(tmp_path / "map.png"), "--out", str(tmp_path / "s.csv")), "--plot", "3 vary")
+    assert_one_line_error(cli("sweep", "--vary", "margin=0:1:2", "--out", str(tmp_path / "no" / "s.csv")), "--out", "does not exist")
+    assert list(tmp_path.iterdir()) == []
+
+
 def _cli_process(*args: str, cwd: Path) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, "-m", "arm_plan.cli", "sweep", *args], cwd=cwd, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -226,7 +233,7 @@ def test_ctrl_c_stops_the_workers_and_keeps_the_journal(tmp_path):
     children = _children(process.pid)
     assert len(children) >= 2
     process.send_signal(signal.SIGINT)
-    out, err = process.communicate(timeout=60)
+    _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("error: interrupted") and "--resume" in err
     _, alive = psutil.wait_procs([psutil.Process(c) for c in children if psutil.pid_exists(c)], timeout=10)

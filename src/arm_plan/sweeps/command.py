@@ -14,11 +14,12 @@ import signal
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from types import FrameType
 
 from ..errors import ArmPlanError
 
-__all__ = ["add_sweep_command", "SweepInterrupted"]
+__all__ = ["SweepInterrupted", "add_sweep_command"]
 
 
 class SweepInterrupted(ArmPlanError):
@@ -42,8 +43,8 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
                    help="a URDF file or a bundled URDF's name, instead of the scenario's robot; 'none' plans for a point end-effector")
     p.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode for adjustable velocities (default: the scenario's)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local worker processes (default: the number of cores; 1 = in this process)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786 (pip install 'arm_plan[cluster]')")
+    where.add_argument("--workers", type=int, default=None, help="local worker processes (default: the cores; 1 = in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786 (needs arm_plan[cluster])")
     p.add_argument("--out", default="sweep.csv", metavar="SWEEP.csv", help="the CSV to write (default: sweep.csv)")
     p.add_argument("--plot", metavar="MAP.png", help="a heat map (two keys) or line plot (one key) of the minimum clearance")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep of the same command from its journal")
@@ -79,6 +80,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     grid = Grid(tuple(parse_vary(text) for text in args.vary))
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers must be >= 1, got {args.workers}")
+    for option, target in (("--out", args.out), ("--plot", args.plot)):
+        if target is not None and not Path(target).resolve().parent.is_dir():
+            raise SweepError(f"{option} {target}: folder {Path(target).parent} does not exist")
+    if args.plot:
+        from ..viz.sweep_plot import plotted_axes
+
+        plotted_axes(grid)
     scenario = load_scenario(args.scenario)
     journal = journal_path(args.out)
     if journal.exists() and not args.resume:
@@ -90,7 +98,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             result = sweep(scenario, grid, arm=args.robot, options=PlanOptions(mode=args.mode), workers=args.workers,
                            scheduler=args.scheduler, journal=journal, progress=None)
     except KeyboardInterrupt:
-        raise SweepInterrupted(f"interrupted: finished rows are kept in {journal}; run the same command with --resume to continue") from None
+        raise SweepInterrupted(f"interrupted: finished rows are kept in {journal}; the same command with --resume continues") from None
     atomic_write(args.out, csv_text(result))
     journal.unlink(missing_ok=True)
     counts = result.counts()

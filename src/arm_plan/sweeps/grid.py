@@ -25,15 +25,16 @@ import dataclasses
 import difflib
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal, Sequence
+from typing import Literal
 
 import numpy as np
 
 from ..errors import ArmPlanError, ScenarioError
 from ..scenario import Obstacle, Scenario
 
-__all__ = ["SweepError", "Axis", "Grid", "parse_vary", "check_grid", "variant", "arm_values", "base_values", "ARM_KEYS"]
+__all__ = ["ARM_KEYS", "Axis", "Grid", "SweepError", "arm_values", "base_values", "check_grid", "parse_vary", "variant"]
 
 #: Keys that make an arm per value, in the order of :func:`make_two_link_urdf`'s parameters.
 ARM_KEYS: tuple[str, ...] = ("robot.l1", "robot.l2", "robot.radius")
@@ -87,15 +88,20 @@ class Axis:
     """
 
     key: str
-    values: tuple[float, ...]
+    values: tuple[float, ...]  # numbers are stored as floats
 
     def __post_init__(self) -> None:
         if _parse_key(self.key) is None:
             raise SweepError(f"--vary {self.key}: unknown key{_suggest(self.key, _TEMPLATES)}")
-        if not self.values:
+        try:
+            values = tuple(float(v) for v in self.values)
+        except (TypeError, ValueError):
+            raise SweepError(f"--vary {self.key}: the values must be numbers, got {self.values!r}") from None
+        if not values:
             raise SweepError(f"--vary {self.key}: no values")
-        if not all(isinstance(v, float) and math.isfinite(v) for v in self.values):
-            raise SweepError(f"--vary {self.key}: every value must be a finite float, got {self.values!r}")
+        if not all(math.isfinite(v) for v in values):
+            raise SweepError(f"--vary {self.key}: every value must be finite, got {self.values!r}")
+        object.__setattr__(self, "values", values)
 
 
 @dataclass(frozen=True)
@@ -132,7 +138,7 @@ class Grid:
         if not 0 <= index < self.size:
             raise IndexError(f"grid point {index} out of range 0..{self.size - 1}")
         position = np.unravel_index(index, self.shape)
-        return tuple(a.values[int(j)] for a, j in zip(self.axes, position))
+        return tuple(a.values[int(j)] for a, j in zip(self.axes, position, strict=True))
 
 
 def _suggest(key: str, allowed: Sequence[str]) -> str:
@@ -158,7 +164,7 @@ def parse_vary(text: str) -> Axis:
     if len(parts) != 3:
         raise SweepError(f"--vary {text!r}: expected KEY=START:STOP:COUNT, got {len(parts)} field(s) after '='")
     bounds = []
-    for name, part in zip(("START", "STOP"), parts[:2]):
+    for name, part in zip(("START", "STOP"), parts[:2], strict=True):
         try:
             value = float(part)
         except ValueError:
@@ -236,7 +242,7 @@ def variant(scenario: Scenario, keys: Sequence[str], values: Sequence[float]) ->
     waypoints = list(scenario.waypoints)
     durations = list(scenario.durations)
     margin = scenario.margin
-    for key, value in zip(keys, values):
+    for key, value in zip(keys, values, strict=True):
         parsed = _parse_key(key)
         assert parsed is not None
         if parsed.kind == "obstacle":
@@ -278,7 +284,7 @@ def arm_values(keys: Sequence[str], values: Sequence[float], base: tuple[float, 
     if base is None or not any(k in ARM_KEYS for k in keys):
         return None
     arm = list(base)
-    for key, value in zip(keys, values):
+    for key, value in zip(keys, values, strict=True):
         if key in ARM_KEYS:
             arm[ARM_KEYS.index(key)] = value
     return (arm[0], arm[1], arm[2])

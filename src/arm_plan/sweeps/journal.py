@@ -20,8 +20,9 @@ import hashlib
 import json
 import math
 import os
+from collections.abc import Iterable
 from pathlib import Path
-from typing import IO, Any, Iterable
+from typing import IO, Any
 
 from .grid import Grid, SweepError
 from .result import SweepRow

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from .grid import Grid
 
-__all__ = ["Status", "SweepRow", "SweepResult", "RESULT_COLUMNS", "csv_text"]
+__all__ = ["RESULT_COLUMNS", "Status", "SweepResult", "SweepRow", "csv_text"]
 
 Status = Literal["planned", "infeasible", "invalid"]
 STATUSES: tuple[str, ...] = ("planned", "infeasible", "invalid")

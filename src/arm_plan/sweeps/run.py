@@ -38,9 +38,9 @@ from ..robot import Arm, resolve_urdf
 from ..scenario import Scenario
 from .grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
 from .journal import Journal, fingerprint
-from .result import SweepResult, SweepRow
+from .result import Status, SweepResult, SweepRow
 
-__all__ = ["sweep", "Job", "run_chunk", "evaluate", "peak_velocity_ratio", "MAX_CHUNK"]
+__all__ = ["MAX_CHUNK", "Job", "evaluate", "peak_velocity_ratio", "run_chunk", "sweep"]
 
 #: Most grid points per task: small enough for balance and frequent journaling, large enough that
 #: the per-task cost (about 1 ms locally, a few ms on Dask) is well under 1 % of 8 plans.
@@ -135,7 +135,7 @@ def evaluate(job: Job, index: int) -> SweepRow:
         scenario = variant(job.scenario, job.grid.keys, values)
         result = plan(scenario, _arm_at(job, values), job.options)
     except ArmPlanError as exc:
-        status = "infeasible" if isinstance(exc, InfeasibleError) else "invalid"
+        status: Status = "infeasible" if isinstance(exc, InfeasibleError) else "invalid"
         return SweepRow(index, values, status, error=" ".join(str(exc).split()), seconds=time.perf_counter() - start)
     return SweepRow(
         index=index,
@@ -225,7 +225,8 @@ def _dask_executor(address: str) -> Iterator[tuple[cf.Executor, int]]:
     except ImportError:
         raise SweepError("--scheduler needs dask.distributed: pip install 'arm_plan[cluster]'") from None
     try:
-        client = distributed.Client(address, timeout="10s")
+        connect: Any = distributed.Client  # untyped
+        client: Any = connect(address, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise SweepError(f"--scheduler {address}: cannot connect: {' '.join(str(exc).split())}") from None
     try:
@@ -242,6 +243,8 @@ def _dask_executor(address: str) -> Iterator[tuple[cf.Executor, int]]:
 def _as_grid(grid: Grid | Sequence[Axis | str]) -> Grid:
     if isinstance(grid, Grid):
         return grid
+    if isinstance(grid, str):
+        grid = [grid]
     return Grid(tuple(a if isinstance(a, Axis) else parse_vary(a) for a in grid))
 
 

@@ -16,15 +16,28 @@ from typing import Any
 
 import numpy as np
 
-from ..sweeps.grid import SweepError
+from ..sweeps.grid import Grid, SweepError
 from ..sweeps.result import SweepResult
 from .plots import save_figure
 
-__all__ = ["plot_sweep"]
+__all__ = ["plot_sweep", "plotted_axes"]
 
 
 def _label(key: str) -> str:
     return f"{key} ({'s' if key.startswith('durations') else 'm'})"
+
+
+def plotted_axes(grid: Grid) -> list[int]:
+    """The axes a picture of this grid draws (those with more than one value, or the first).
+
+    Raises:
+        SweepError: more than two keys take more than one value (nothing to draw in a plane).
+    """
+    varying = [k for k, n in enumerate(grid.shape) if n > 1] or [0]
+    if len(varying) > 2:
+        keys = ", ".join(grid.keys[k] for k in varying)
+        raise SweepError(f"--plot draws one or two varied keys; {len(varying)} vary ({keys})")
+    return varying
 
 
 def plot_sweep(result: SweepResult, path: str | Path) -> Path:
@@ -35,10 +48,7 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
     """
     from matplotlib.figure import Figure
 
-    varying = [k for k, n in enumerate(result.grid.shape) if n > 1] or [0]
-    if len(varying) > 2:
-        keys = ", ".join(result.grid.keys[k] for k in varying)
-        raise SweepError(f"--plot draws one or two varied keys; {len(varying)} vary ({keys})")
+    varying = plotted_axes(result.grid)
     figure = Figure(figsize=(7.0, 5.0), dpi=100, layout="constrained")
     ax = figure.add_subplot()
     status = np.array([row.status for row in result.rows])
