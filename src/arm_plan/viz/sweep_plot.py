@@ -1,10 +1,11 @@
 """Pictures of a sweep (``arm-plan sweep --plot map.png``), rendered through matplotlib's Agg canvas.
 
 Two varied keys (with more than one value each): a heat map of the minimum clearance (metres) over
-the grid, the first key on x; infeasible points marked x, invalid points marked +; the boundary of
-the planned region dashed (a plan exists only where the clearance exceeds the margin, so this is
-where the clearance reaches the margin) and the contours where the clearance is 0 and the margin,
-when the planned values cross them; the original scenario's values marked with a star.
+the grid (colours on a square-root scale), the first key on x;
+infeasible points marked x, invalid points marked +; the boundary of the planned region dashed (a
+plan exists only where the clearance exceeds the margin, so this is where the clearance reaches
+the margin) and the contours where the clearance is 0 and the margin, when the planned values cross
+them; the original scenario's values marked with a star.
 One varied key: the minimum clearance (and its certified lower bound) against the key, the same
 markers on the zero line, the margin as a line and the original value as a vertical line.
 """
@@ -68,6 +69,8 @@ def _markers(ax: Any, x: Any, y: Any, status: Any) -> None:
 
 
 def _heat_map(figure: Any, ax: Any, result: SweepResult, varying: list[int], status: Any, clearance: Any) -> None:
+    from matplotlib.colors import PowerNorm
+
     shape = result.grid.shape
     kx, ky = varying
     x_values = np.asarray(result.grid.axes[kx].values)
@@ -76,14 +79,17 @@ def _heat_map(figure: Any, ax: Any, result: SweepResult, varying: list[int], sta
     grid_c = clearance.reshape(shape).reshape(len(x_values), len(y_values)).T
     grid_status = status.reshape(len(x_values), len(y_values)).T
     ax.set_facecolor("#e8e8e8")  # points without a plan
-    mesh = ax.pcolormesh(x_values, y_values, np.ma.masked_invalid(grid_c), shading="nearest", cmap="viridis")
-    figure.colorbar(mesh, ax=ax, label="min clearance (m)")
+    finite = grid_c[np.isfinite(grid_c)]
+    # A square-root colour scale: small clearances, the interesting ones, get most of the colours.
+    top = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
+    mesh = ax.pcolormesh(x_values, y_values, np.ma.masked_invalid(grid_c), shading="nearest", cmap="viridis",
+                         norm=PowerNorm(0.5, vmin=0.0, vmax=top))
+    figure.colorbar(mesh, ax=ax, label="min clearance (m), square-root scale")
     xx, yy = np.meshgrid(x_values, y_values)
     planned = (grid_status == "planned").astype(float)
     if 0 < planned.sum() < planned.size and min(grid_c.shape) > 1:
         ax.contour(xx, yy, planned, levels=[0.5], colors="white", linestyles="--", linewidths=1.5)
         ax.plot([], [], "--", color="white", label="edge of the planned region")
-    finite = grid_c[np.isfinite(grid_c)]
     if finite.size and min(grid_c.shape) > 1:
         levels = [(0.0, "black", "clearance 0")]
         if result.margin > 0:
