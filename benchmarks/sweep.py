@@ -21,6 +21,7 @@ import dataclasses
 import math
 import time
 
+from arm_plan.errors import ArmPlanError
 from arm_plan.planner import plan
 from arm_plan.robot import Arm
 from arm_plan.scenario import load_scenario
@@ -82,7 +83,7 @@ def main() -> None:
         obstacle = dataclasses.replace(scenario.obstacles[0], center=row.values)
         try:
             plan(dataclasses.replace(scenario, obstacles=(obstacle,)), arm)
-        except Exception:  # noqa: BLE001 - infeasible points cost time too
+        except ArmPlanError:  # infeasible points cost time too
             pass
     bare = time.perf_counter() - start
     in_sweep = sum(row.seconds for row in sample)

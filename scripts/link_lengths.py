@@ -1,9 +1,9 @@
 """Which link lengths L1, L2 do Task 3 with at least 5 cm clearance? A robot.l1 x robot.l2 sweep.
 
-Usage: python scripts/link_lengths.py [SCENARIO] [--l1 6:12:7] [--l2 6:12:7] [--clearance 0.05] [--workers N]
+Usage: python scripts/link_lengths.py [SCENARIO] [--l1 6:12:7] [--l2 6:12:7] [--radius R] [--clearance 0.05] [--workers N]
 
-Every grid point is an arm made like ``arm-plan make-urdf --l1 L1 --l2 L2`` (the scenario arm's
-capsule radius), planned with the scenario's settings. The table shows the minimum clearance in
+Every grid point is an arm made like ``arm-plan make-urdf --l1 L1 --l2 L2 --radius R`` (default R:
+the scenario arm's capsule radius), planned with the scenario's settings. The table shows the minimum clearance in
 centimetres: ``*`` marks the arms with at least ``--clearance``, ``x`` an infeasible point (out of
 reach, or no clear plan), ``-`` an invalid one.
 """
@@ -21,12 +21,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("scenario", nargs="?", default=None, help="a scenario with an arm (default: report-task3)")
     parser.add_argument("--l1", default="6:12:7", metavar="START:STOP:COUNT", help="first link lengths in metres (default 6:12:7)")
     parser.add_argument("--l2", default="6:12:7", metavar="START:STOP:COUNT", help="second link lengths in metres (default 6:12:7)")
+    parser.add_argument("--radius", type=float, default=None, help="capsule radius in metres (default: the scenario arm's)")
     parser.add_argument("--clearance", type=float, default=0.05, help="clearance wanted in metres (default 0.05)")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: the cores)")
     args = parser.parse_args(argv)
     scenario = load_scenario(args.scenario)
-    result = sweep(scenario, [f"robot.l1={args.l1}", f"robot.l2={args.l2}"], workers=args.workers)
-    l1_values, l2_values = (axis.values for axis in result.grid.axes)
+    axes = [f"robot.l1={args.l1}", f"robot.l2={args.l2}"]
+    if args.radius is not None:
+        axes.append(f"robot.radius={args.radius!r}:{args.radius!r}:1")
+    result = sweep(scenario, axes, workers=args.workers)
+    l1_values, l2_values = (axis.values for axis in result.grid.axes[:2])
     print(f"{scenario.name or 'scenario'}: minimum clearance in cm; * = at least {100 * args.clearance:g} cm, "
           "x = infeasible, - = invalid")
     corner = "L1 \\ L2 (m)"

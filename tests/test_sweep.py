@@ -192,25 +192,34 @@ def _csv_rows(text: str) -> list[dict[str, str]]:
     return list(csv.DictReader(io.StringIO(text)))
 
 
-KILL_GRID = ("obstacles[0].center.x=9:11:4", "obstacles[0].radius=1:1.5:4")
+def _children(pid: int) -> list[int]:
+    psutil = pytest.importorskip("psutil")
+    return [p.pid for p in psutil.Process(pid).children(recursive=True)]
+
+
+KILL_GRID = ("obstacles[0].center.x=9:11:3", "obstacles[0].radius=1:1.5:4")
 KILL_ARGS = [arg for key in KILL_GRID for arg in ("--vary", key)] + ["--workers", "1"]
 
 
 def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
-    process = _cli_process(*KILL_ARGS, cwd=tmp_path)
+    psutil = pytest.importorskip("psutil")
+    process = _cli_process(*KILL_ARGS[:-1], "2", cwd=tmp_path)  # killed on 2 workers, resumed on 1: the same sweep
     journal = tmp_path / "sweep.csv.journal"
     _wait_for_rows(journal, process, 1)
+    children = [psutil.Process(pid) for pid in _children(process.pid)]
     process.send_signal(signal.SIGKILL)
     process.wait()
+    _, alive = psutil.wait_procs(children, timeout=20)  # the workers die with their parent
+    assert alive == []
     kept = [json.loads(line) for line in journal.read_text().splitlines()[1:] if line.endswith("}")]
-    assert 0 < len(kept) < 16 and not (tmp_path / "sweep.csv").exists()
+    assert 0 < len(kept) < 12 and not (tmp_path / "sweep.csv").exists()
 
     out = str(tmp_path / "sweep.csv")
     assert_one_line_error(cli("sweep", "--vary", "margin=0:1:2", "--workers", "1", "--resume", "--out", out), "another sweep")
     assert_one_line_error(cli("sweep", *KILL_ARGS, "--out", out), "--resume")
     resumed = cli("sweep", *KILL_ARGS, "--out", out, "--resume")
     assert resumed.code == 0, resumed.err
-    assert f"{16 - len(kept)} computed now, {len(kept)} taken from the journal" in resumed.out
+    assert f"{12 - len(kept)} computed now, {len(kept)} taken from the journal" in resumed.out
     assert not journal.exists()
     rows = _csv_rows((tmp_path / "sweep.csv").read_text())
     for old in kept:  # the finished rows were not recomputed: their seconds are the first run's
@@ -218,11 +227,6 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
     reference = _csv_rows(csv_text(sweep(TASK3, KILL_GRID, workers=1)))
     strip = [{k: v for k, v in row.items() if k != "seconds"} for row in rows]
     assert strip == [{k: v for k, v in row.items() if k != "seconds"} for row in reference]
-
-
-def _children(pid: int) -> list[int]:
-    psutil = pytest.importorskip("psutil")
-    return [p.pid for p in psutil.Process(pid).children(recursive=True)]
 
 
 def test_ctrl_c_stops_the_workers_and_keeps_the_journal(tmp_path):
