@@ -27,7 +27,7 @@ from arm_plan.errors import InfeasibleError, PlanningError
 from arm_plan.planner import plan
 from arm_plan.robot import Arm
 from arm_plan.scenario import load_scenario
-from arm_plan.sweeps import Grid, SweepError, SweepResult, csv_text, parse_vary, sweep
+from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, csv_text, parse_vary, sweep
 from arm_plan.sweeps import run as sweep_run
 from conftest import assert_one_line_error
 
@@ -245,6 +245,10 @@ def test_ctrl_c_stops_the_workers_and_keeps_the_journal(tmp_path):
     assert journal.read_text().count("\n") >= 2
 
 
+def _magenta(image: np.ndarray) -> int:
+    return int(((image[..., 0] > 200) & (image[..., 1] < 100) & (image[..., 2] > 200)).sum())
+
+
 def test_plot_draws_a_heat_map_with_the_original_scenario(tmp_path, serial):
     from PIL import Image
 
@@ -252,8 +256,11 @@ def test_plot_draws_a_heat_map_with_the_original_scenario(tmp_path, serial):
 
     image = np.asarray(Image.open(plot_sweep(serial, tmp_path / "map.png")).convert("RGB")).astype(int)
     assert image.shape == (500, 700, 3)
-    magenta = (np.abs(image - [255, 0, 255]).sum(axis=2) < 30).sum()
-    assert magenta > 20  # the star at (10, 7)
+    assert _magenta(image) > 20  # the star at (10, 7)
+    line_rows = tuple(dataclasses.replace(row, index=k, values=row.values[:1]) for k, row in enumerate(serial.rows[1::3]))  # y = 7
+    line = SweepResult(Grid((Axis("obstacles[0].center.x", tuple(r.values[0] for r in line_rows)),)), line_rows, (10.0,), 0.0, 0)
+    image = np.asarray(Image.open(plot_sweep(line, tmp_path / "line.png")).convert("RGB")).astype(int)
+    assert _magenta(image) > 20  # the original x = 10 m
     three = Grid(tuple(parse_vary(v) for v in ("margin=0:0.01:2", "durations[0]=3:4:2", "durations[1]=5:6:2")))
     with pytest.raises(SweepError, match="one or two"):
         plot_sweep(SweepResult(three, (), (0.0, 3.0, 5.0), 0.0, 0), tmp_path / "three.png")

@@ -43,7 +43,8 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
                    help="a URDF file or a bundled URDF's name, instead of the scenario's robot; 'none' plans for a point end-effector")
     p.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode for adjustable velocities (default: the scenario's)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local worker processes (default: the cores; 1 = in this process)")
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="local worker processes (default: the cores; 1 = in this process)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786 (needs arm_plan[cluster])")
     p.add_argument("--out", default="sweep.csv", metavar="SWEEP.csv", help="the CSV to write (default: sweep.csv)")
     p.add_argument("--plot", metavar="MAP.png", help="a heat map (two keys) or line plot (one key) of the minimum clearance")

@@ -117,7 +117,7 @@ def _line_plot(ax: Any, result: SweepResult, k: int, status: Any, clearance: Any
     if result.margin > 0:
         ax.axhline(result.margin, color="#ff7f0e", lw=1, ls=":", label=f"margin {result.margin:g} m")
     _markers(ax, x, np.zeros_like(x), status)
-    ax.axvline(result.base[k], color="#ff00ff", lw=1.2, ls="-.", label="original scenario")
+    ax.axvline(result.base[k], color="#ff00ff", lw=2, ls="-.", label="original scenario")
     ax.set_xlabel(_label(result.grid.keys[k]))
     ax.set_ylabel("min clearance (m)")
     ax.set_title("minimum clearance over the sweep")
