@@ -7,7 +7,8 @@ and coal). Reported as ratios to the serial run of the same process:
 
 - throughput = grid points / wall time, for each executor;
 - per-task overhead = (wall time x slots - sum of the rows' own ``seconds``) / tasks: dispatch,
-  pickling, journaling, start-up and idle slots at the end, shared out per task;
+  pickling, start-up and idle slots at the end, shared out per task (the start-up of 2 local
+  workers is also timed alone, with a 2-point sweep);
 - the sweep's own cost per point against a bare ``plan()`` loop on ``--sample`` of the points
   (the rows' ``seconds`` also cover building the variant scenario and fetching the cached arm).
 
@@ -63,6 +64,10 @@ def main() -> None:
             cluster_start = time.perf_counter() - start
             timed("Dask LocalCluster, 2 workers", 2, scheduler=cluster.scheduler_address)
 
+    start = time.perf_counter()
+    tiny = sweep(scenario, ["obstacles[0].center.x=10:10:2"], workers=2, chunk_size=1)
+    startup = time.perf_counter() - start - max(row.seconds for row in tiny.rows)
+
     serial, serial_wall, _ = runs["serial (workers=1)"]
     reference = [row.outcome() for row in serial.rows]
     print(f"Task 3, obstacle centre grid {args.size} x {args.size} = {points} plans, {chunk} points per task; "
@@ -72,8 +77,9 @@ def main() -> None:
         same = [row.outcome() for row in result.rows] == reference
         print(f"{label:<32} {wall:8.2f} {points / wall:8.2f} {serial_wall / wall:9.2f} "
               f"{1e3 * _overhead(result, wall, slots, chunk):17.1f}  {same}")
+    print(f"start-up of 2 local workers (spawn, imports, first arm), in the times above: about {startup:.2f} s")
     if distributed is not None:
-        print(f"(LocalCluster start-up, not in the times above: {cluster_start:.2f} s)")
+        print(f"LocalCluster start-up, not in the times above: {cluster_start:.2f} s")
 
     arm = Arm("two_link")
     step = max(1, points // args.sample)

@@ -116,17 +116,29 @@ def test_link_lengths_reproduce_task3_and_leave_no_temporary_folder(tmp_path, mo
     assert result.base == (9.0, 9.0)
 
 
-def test_peak_velocity_ratio_comes_from_the_dynamics_hook(monkeypatch):
-    assert sweep_run.peak_velocity_ratio.__doc__
-    fake = types.ModuleType("arm_plan.dynamics")
-    fake.peak_velocity_ratio = lambda p: p.trajectory.duration / 16.0  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "arm_plan.dynamics", fake)
+def _fake_dynamics(monkeypatch, direct: bool) -> None:
+    package = types.ModuleType("arm_plan.dynamics")
+    if direct:  # the dynamics module answers itself
+        package.peak_velocity_ratio = lambda p: p.trajectory.duration / 16.0  # type: ignore[attr-defined]
+    else:  # the dynamics package's joint profile: velocity row of peak / limit ratios, NaN = no limit
+        output = types.ModuleType("arm_plan.dynamics.output")
+        output.plan_joint_profile = lambda p: types.SimpleNamespace(  # type: ignore[attr-defined]
+            ratios=np.array([[np.nan, p.trajectory.duration / 16.0], [9.0, 9.0], [9.0, 9.0]]))
+        monkeypatch.setitem(sys.modules, "arm_plan.dynamics.output", output)
+    monkeypatch.setitem(sys.modules, "arm_plan.dynamics", package)
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_peak_velocity_ratio_comes_from_the_dynamics_hook(monkeypatch, direct):
+    _fake_dynamics(monkeypatch, direct)
     sweep_run._dynamics_hook.cache_clear()
     try:
         result = sweep(TASK3, ["durations[1]=5:6:2"], workers=1)
+        point = sweep(TASK3, ["durations[1]=5:6:2"], arm="none", workers=1)
     finally:
         sweep_run._dynamics_hook.cache_clear()
     assert [row.peak_velocity_ratio for row in result.rows] == [(3 + 5) / 16, (3 + 6) / 16]
+    assert [(row.status, row.peak_velocity_ratio) for row in point.rows] == [("planned", None)] * 2  # no joints
 
 
 def test_a_journal_is_reused_and_a_torn_line_dropped(tmp_path):

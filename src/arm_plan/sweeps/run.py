@@ -30,7 +30,9 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
+
+import numpy as np
 
 from ..errors import ArmPlanError, InfeasibleError
 from ..planner import Plan, PlanOptions, plan
@@ -102,7 +104,12 @@ def _arm_at(job: Job, values: Sequence[float]) -> Arm | None:
 
 @functools.cache
 def _dynamics_hook() -> Callable[[Plan], float | None] | None:
-    """``arm_plan.dynamics.peak_velocity_ratio(plan)`` if that module exists, else None."""
+    """How to get a plan's peak joint speed over its limit, or None without :mod:`arm_plan.dynamics`.
+
+    ``arm_plan.dynamics.peak_velocity_ratio(plan)`` if the module defines it; else, from the
+    dynamics package's ``output.plan_joint_profile(plan).ratios[0]`` (velocity row: peak |dq_j/dt|
+    over the continuous trajectory / velocity limit, NaN without a limit), the largest.
+    """
     try:
         module = importlib.import_module("arm_plan.dynamics")
     except ModuleNotFoundError as exc:
@@ -110,15 +117,30 @@ def _dynamics_hook() -> Callable[[Plan], float | None] | None:
             return None
         raise
     hook = getattr(module, "peak_velocity_ratio", None)
-    return hook if callable(hook) else None
+    if callable(hook):
+        return cast(Callable[[Plan], "float | None"], hook)
+    try:
+        profile_of = importlib.import_module("arm_plan.dynamics.output").plan_joint_profile
+    except (ModuleNotFoundError, AttributeError):
+        return None
+
+    def from_profile(result: Plan) -> float | None:
+        profile = profile_of(result)
+        if profile is None:
+            return None
+        velocity = np.asarray(profile.ratios, dtype=float)[0]
+        limited = velocity[~np.isnan(velocity)]
+        return float(limited.max()) if limited.size else None
+
+    return from_profile
 
 
 def peak_velocity_ratio(result: Plan) -> float | None:
     """Largest joint-speed peak over its limit (dimensionless), or None without limits or dynamics.
 
-    The hook: when :mod:`arm_plan.dynamics` provides ``peak_velocity_ratio(plan) -> float | None``
-    (the largest ``max |dq_j/dt| / velocity_limit_j`` over the continuous trajectory, None when the
-    arm has no velocity limits), the sweep fills its column with it.
+    The hook: :func:`_dynamics_hook` finds the dynamics module's answer (the largest
+    ``max |dq_j/dt| / velocity_limit_j`` over the continuous trajectory, None when the arm has no
+    velocity limits); without :mod:`arm_plan.dynamics` the column stays empty.
     """
     hook = _dynamics_hook()
     if hook is None or result.arm is None:
