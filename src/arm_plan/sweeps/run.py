@@ -343,7 +343,10 @@ def sweep(
     if journal is not None:
         urdf = None if robot is None else resolve_urdf(robot).read_bytes()
         book = Journal(journal, fingerprint(scenario, grid, robot, urdf, base_arm, options), grid)
-        done = book.open()
+        try:
+            done = book.open()
+        except OSError as exc:
+            raise SweepError(f"cannot write the journal {journal}: {exc.strerror or exc}") from None
     todo = [i for i in range(grid.size) if i not in done]
     rows = dict(done)
     bar = tqdm(total=grid.size, initial=len(done), unit="plan", file=sys.stderr, disable=None if progress is None else not progress,
