@@ -12,6 +12,7 @@ import io
 import itertools
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -187,8 +188,9 @@ def test_outputs_are_checked_before_any_plan(cli, tmp_path):
 
 
 def _cli_process(*args: str, cwd: Path) -> subprocess.Popen[str]:
+    """The CLI in a session of its own, so a signal can go to its whole process group (as Ctrl-C does)."""
     return subprocess.Popen([sys.executable, "-m", "arm_plan.cli", "sweep", *args], cwd=cwd, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
 
 
 def _wait_for_rows(journal: Path, process: subprocess.Popen[str], rows: int) -> None:
@@ -248,10 +250,10 @@ def test_ctrl_c_stops_the_workers_and_keeps_the_journal(tmp_path):
     _wait_for_rows(journal, process, 1)
     children = _children(process.pid)
     assert len(children) >= 2
-    process.send_signal(signal.SIGINT)
+    os.killpg(process.pid, signal.SIGINT)  # a terminal's Ctrl-C: the parent and its workers
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
-    assert err.strip().splitlines()[-1].startswith("error: interrupted") and "--resume" in err
+    assert err.strip().splitlines() == [err.strip()] and err.startswith("error: interrupted") and "--resume" in err
     _, alive = psutil.wait_procs([psutil.Process(c) for c in children if psutil.pid_exists(c)], timeout=10)
     assert [p for p in alive if p.status() != psutil.STATUS_ZOMBIE] == []
     assert journal.read_text().count("\n") >= 2
