@@ -36,6 +36,9 @@ from arm_plan.scenario import load_scenario
 from arm_plan.sweeps import Grid, SweepResult, parse_vary, sweep
 from arm_plan.sweeps.run import MAX_CHUNK, Job, evaluate
 
+#: The report's shift strategy (quick); the sweep machinery's costs do not depend on the planner's.
+OPTIONS = PlanOptions(shift="bisect")
+
 
 def _own_cpu() -> float:
     t = os.times()
@@ -69,7 +72,7 @@ def main() -> None:
     def timed(label: str, slots: int, extra_cpu: Any = None, **where: Any) -> None:
         before = (_own_cpu(), extra_cpu() if extra_cpu else 0.0)
         start = time.perf_counter()
-        result = sweep(scenario, grid, chunk_size=chunk, **where)
+        result = sweep(scenario, grid, options=OPTIONS, chunk_size=chunk, **where)
         wall = time.perf_counter() - start
         cpu = _own_cpu() - before[0] + ((extra_cpu() - before[1]) if extra_cpu else 0.0)
         runs[label] = Run(result, wall, cpu, slots)
@@ -109,7 +112,7 @@ def main() -> None:
         print(f"LocalCluster start-up, not in the times above: {cluster_start:.2f} s")
 
     arm = Arm("two_link")
-    job = Job(scenario, grid, "two_link", None, PlanOptions())
+    job = Job(scenario, grid, "two_link", None, OPTIONS)
     step = max(1, points // args.sample)
     sample = list(range(0, points, step))[: args.sample]
     bare = inside = 0.0
@@ -120,7 +123,7 @@ def main() -> None:
         obstacle = dataclasses.replace(scenario.obstacles[0], center=grid.point(index))
         start = time.perf_counter()
         try:
-            plan(dataclasses.replace(scenario, obstacles=(obstacle,)), arm)
+            plan(dataclasses.replace(scenario, obstacles=(obstacle,)), arm, OPTIONS)
         except ArmPlanError:  # infeasible points cost time too
             pass
         bare += time.perf_counter() - start

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from arm_plan.errors import InfeasibleError, PlanningError
-from arm_plan.planner import plan
+from arm_plan.planner import PlanOptions, plan
 from arm_plan.robot import Arm
 from arm_plan.scenario import load_scenario
 from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, csv_text, parse_vary, sweep
@@ -33,6 +33,8 @@ from arm_plan.sweeps import run as sweep_run
 from conftest import assert_one_line_error
 
 TASK3 = load_scenario("report-task3")
+# The report's shift strategy: quick, and the one whose Task 3 clearance the report and README quote.
+FAST = PlanOptions(shift="bisect")
 # Obstacle positions with all three statuses: (8, 6) infeasible, (13, y) swallows C = (14, 7): invalid.
 POSITIONS = ("obstacles[0].center.x=8:13:3", "obstacles[0].center.y=6:8:3")  # x: 8, 10.5, 13; y: 6, 7, 8
 
@@ -43,7 +45,7 @@ def _outcomes(result):
 
 @pytest.fixture(scope="module")
 def serial():
-    return sweep(TASK3, POSITIONS, workers=1, chunk_size=2)
+    return sweep(TASK3, POSITIONS, workers=1, chunk_size=2, options=FAST)
 
 
 def test_grid_order_is_the_product_of_the_axes_last_fastest():
@@ -74,7 +76,7 @@ def test_rows_equal_individual_plans(serial):
         obstacle = dataclasses.replace(TASK3.obstacles[0], center=row.values)
         scenario = dataclasses.replace(TASK3, obstacles=(obstacle,))
         try:
-            expected = plan(scenario, arm)
+            expected = plan(scenario, arm, FAST)
         except InfeasibleError as exc:
             assert row.status == "infeasible"
             assert isinstance(exc, PlanningError)
@@ -92,25 +94,25 @@ def test_rows_equal_individual_plans(serial):
 
 
 def test_two_local_workers_give_the_serial_rows(serial):
-    parallel = sweep(TASK3, POSITIONS, workers=2, chunk_size=2)
+    parallel = sweep(TASK3, POSITIONS, workers=2, chunk_size=2, options=FAST)
     assert _outcomes(parallel) == _outcomes(serial)
 
 
 def test_a_dask_local_cluster_gives_the_serial_rows(serial):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        result = sweep(TASK3, POSITIONS, scheduler=cluster.scheduler_address, chunk_size=2)
+        result = sweep(TASK3, POSITIONS, scheduler=cluster.scheduler_address, chunk_size=2, options=FAST)
     assert _outcomes(result) == _outcomes(serial)
 
 
 def test_link_lengths_reproduce_task3_and_leave_no_temporary_folder(tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    result = sweep(TASK3, ["robot.l1=2:9:2", "robot.l2=9:10:2"], workers=1)
+    result = sweep(TASK3, ["robot.l1=2:9:2", "robot.l2=9:10:2"], workers=1, options=FAST)
     assert list(tmp_path.iterdir()) == []
     by_values = {row.values: row for row in result.rows}
     task3 = by_values[(9.0, 9.0)]
     assert task3.min_clearance == pytest.approx(0.157595, abs=1e-6)
-    assert task3.min_clearance == pytest.approx(plan(TASK3, Arm("two_link")).min_clearance, abs=1e-12)
+    assert task3.min_clearance == pytest.approx(plan(TASK3, Arm("two_link"), FAST).min_clearance, abs=1e-12)
     far = math.hypot(*TASK3.waypoints[-1].position)
     for (l1, l2), row in by_values.items():
         assert (row.status == "infeasible") == (l1 + l2 < far), row  # C out of reach of a 2 m link 1
@@ -134,8 +136,8 @@ def test_peak_velocity_ratio_comes_from_the_dynamics_hook(monkeypatch, direct):
     _fake_dynamics(monkeypatch, direct)
     sweep_run._dynamics_hook.cache_clear()
     try:
-        result = sweep(TASK3, ["durations[1]=5:6:2"], workers=1)
-        point = sweep(TASK3, ["durations[1]=5:6:2"], arm="none", workers=1)
+        result = sweep(TASK3, ["durations[1]=5:6:2"], workers=1, options=FAST)
+        point = sweep(TASK3, ["durations[1]=5:6:2"], arm="none", workers=1, options=FAST)
     finally:
         sweep_run._dynamics_hook.cache_clear()
     assert [row.peak_velocity_ratio for row in result.rows] == [(3 + 5) / 16, (3 + 6) / 16]
@@ -144,17 +146,17 @@ def test_peak_velocity_ratio_comes_from_the_dynamics_hook(monkeypatch, direct):
 
 def test_a_journal_is_reused_and_a_torn_line_dropped(tmp_path):
     journal = tmp_path / "j"
-    first = sweep(TASK3, ["obstacles[0].radius=1:1.5:4"], workers=1, journal=journal, chunk_size=1)
+    first = sweep(TASK3, ["obstacles[0].radius=1:1.5:4"], workers=1, journal=journal, chunk_size=1, options=FAST)
     lines = journal.read_text().splitlines()
     assert len(lines) == 5 and json.loads(lines[0])["points"] == 4
     journal.write_text("\n".join(lines[:3]) + "\n" + lines[3][:20])  # two rows kept, the third cut short
-    again = sweep(TASK3, ["obstacles[0].radius=1:1.5:4"], workers=1, journal=journal, chunk_size=1)
+    again = sweep(TASK3, ["obstacles[0].radius=1:1.5:4"], workers=1, journal=journal, chunk_size=1, options=FAST)
     assert again.evaluated == 2
     assert [r.seconds for r in again.rows[:2]] == [r.seconds for r in first.rows[:2]]  # not recomputed
     assert _outcomes(again) == _outcomes(first)
     assert len(journal.read_text().splitlines()) == 5  # the torn line is gone
     with pytest.raises(SweepError, match="another sweep"):
-        sweep(TASK3, ["obstacles[0].radius=1:1.5:5"], workers=1, journal=journal)
+        sweep(TASK3, ["obstacles[0].radius=1:1.5:5"], workers=1, journal=journal, options=FAST)
 
 
 @pytest.mark.parametrize(
@@ -174,10 +176,11 @@ def test_bad_vary_is_one_line_exit_2(cli, vary, fragments):
     assert_one_line_error(cli("sweep", "--vary", vary, "--workers", "1"), "--vary", *fragments)
 
 
-def test_arm_keys_need_an_arm(cli):
+def test_arm_keys_need_an_arm_and_options_are_checked(cli):
     assert_one_line_error(cli("sweep", "report-task2", "--vary", "robot.l1=1:2:2"), "--vary robot.l1", "point")
     assert_one_line_error(cli("sweep", "--robot", "none", "--vary", "robot.radius=0:1:2"), "--vary robot.radius", "point")
     assert_one_line_error(cli("sweep", "--vary", "margin=0:1:2", "--vary", "margin=0:1:3"), "margin", "twice")
+    assert_one_line_error(cli("sweep", "--vary", "margin=0:1:2", "--shift", "wobble"), "shift", "wobble")
 
 
 def test_outputs_are_checked_before_any_plan(cli, tmp_path):
@@ -212,7 +215,7 @@ def _children(pid: int) -> list[int]:
 
 
 KILL_GRID = ("obstacles[0].center.x=9:11:3", "obstacles[0].radius=1:1.5:4")
-KILL_ARGS = [arg for key in KILL_GRID for arg in ("--vary", key)] + ["--workers", "1"]
+KILL_ARGS = [arg for key in KILL_GRID for arg in ("--vary", key)] + ["--shift", "bisect", "--workers", "1"]
 
 
 def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
@@ -238,7 +241,7 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
     rows = _csv_rows((tmp_path / "sweep.csv").read_text())
     for old in kept:  # the finished rows were not recomputed: their seconds are the first run's
         assert float(rows[old["index"]]["seconds"]) == old["seconds"]
-    reference = _csv_rows(csv_text(sweep(TASK3, KILL_GRID, workers=1)))
+    reference = _csv_rows(csv_text(sweep(TASK3, KILL_GRID, workers=1, options=FAST)))
     strip = [{k: v for k, v in row.items() if k != "seconds"} for row in rows]
     assert strip == [{k: v for k, v in row.items() if k != "seconds"} for row in reference]
 
@@ -283,6 +286,6 @@ def test_plot_draws_a_heat_map_with_the_original_scenario(tmp_path, serial):
 
 def test_workers_and_options_are_checked():
     with pytest.raises(SweepError, match="workers"):
-        sweep(TASK3, ["margin=0:1:2"], workers=0)
+        sweep(TASK3, ["margin=0:1:2"], workers=0, options=FAST)
     with pytest.raises(SweepError, match="not both"):
-        sweep(TASK3, ["margin=0:1:2"], workers=2, scheduler="tcp://127.0.0.1:1")
+        sweep(TASK3, ["margin=0:1:2"], workers=2, scheduler="tcp://127.0.0.1:1", options=FAST)

@@ -42,6 +42,8 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--robot", metavar="URDF", default=None,
                    help="a URDF file or a bundled URDF's name, instead of the scenario's robot; 'none' plans for a point end-effector")
     p.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode for adjustable velocities (default: the scenario's)")
+    p.add_argument("--shift", metavar="STRATEGY",
+                   help="how via points are shifted, as for 'arm-plan plan --shift' (default: the planner's)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="N",
                        help="local worker processes (default: the cores; 1 = in this process)")
@@ -88,6 +90,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         from ..viz.sweep_plot import plotted_axes
 
         plotted_axes(grid)
+    options = PlanOptions(mode=args.mode) if args.shift is None else PlanOptions(mode=args.mode, shift=args.shift)
     scenario = load_scenario(args.scenario)
     journal = journal_path(args.out)
     if journal.exists() and not args.resume:
@@ -96,7 +99,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sys.stderr.write(f"note: no journal {journal}: nothing to resume, starting from the beginning\n")
     try:
         with _sigterm_interrupts():
-            result = sweep(scenario, grid, arm=args.robot, options=PlanOptions(mode=args.mode), workers=args.workers,
+            result = sweep(scenario, grid, arm=args.robot, options=options, workers=args.workers,
                            scheduler=args.scheduler, journal=journal, progress=None)
     except KeyboardInterrupt:
         raise SweepInterrupted(f"interrupted: finished rows are kept in {journal}; the same command with --resume continues") from None
