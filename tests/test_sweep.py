@@ -144,6 +144,26 @@ def test_peak_velocity_ratio_comes_from_the_dynamics_hook(monkeypatch, direct):
     assert [(row.status, row.peak_velocity_ratio) for row in point.rows] == [("planned", None)] * 2  # no joints
 
 
+def test_peak_velocity_ratio_with_the_real_dynamics_matches_finite_differences():
+    pytest.importorskip("arm_plan.dynamics")  # on the branch that has it (or after the merge)
+    import xml.etree.ElementTree as ElementTree
+
+    from arm_plan.robot import resolve_urdf
+
+    sweep_run._dynamics_hook.cache_clear()
+    row = sweep(TASK3, ["durations[1]=5:5:1"], workers=1, options=FAST).rows[0]
+    limits = [float(j.find("limit").get("velocity")) for j in ElementTree.parse(resolve_urdf("two_link")).getroot().iter("joint")
+              if j.get("type") == "revolute"]
+    expected = plan(TASK3, Arm("two_link"), FAST)
+    t = np.linspace(0.0, expected.trajectory.duration, 80001)
+    x, y = expected.trajectory.position(t).T
+    l1, l2 = 9.0, 9.0  # the bundled arm, base at the origin: law of cosines, angles unwrapped
+    q2 = expected.elbow * np.arccos(np.clip((x**2 + y**2 - l1**2 - l2**2) / (2 * l1 * l2), -1, 1))
+    q1 = np.unwrap(np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2)))
+    oracle = max(np.abs(np.gradient(q, t)).max() / limit for q, limit in zip((q1, q2), limits, strict=True))
+    assert row.peak_velocity_ratio == pytest.approx(oracle, rel=1e-3)
+
+
 def test_a_journal_is_reused_and_a_torn_line_dropped(tmp_path):
     journal = tmp_path / "j"
     first = sweep(TASK3, ["obstacles[0].radius=1:1.5:4"], workers=1, journal=journal, chunk_size=1, options=FAST)
