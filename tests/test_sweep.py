@@ -30,6 +30,7 @@ from arm_plan.robot import Arm
 from arm_plan.scenario import load_scenario
 from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, csv_text, parse_vary, sweep
 from arm_plan.sweeps import run as sweep_run
+
 from conftest import assert_one_line_error
 
 TASK3 = load_scenario("report-task3")
