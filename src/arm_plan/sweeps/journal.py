@@ -86,6 +86,20 @@ def _row_from_json(data: dict[str, Any]) -> SweepRow:
     )
 
 
+def _sync_folder(folder: Path) -> None:
+    """Make a new file's directory entry durable too (where the platform allows a folder fsync)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 class Journal:
     """An append-only journal of finished rows (see the module docstring).
 
@@ -118,6 +132,7 @@ class Journal:
             header = {"journal": _FORMAT, "version": _VERSION, "fingerprint": self.fingerprint, "keys": list(self.grid.keys),
                       "points": self.grid.size}
             self._write([json.dumps(header)])
+            _sync_folder(self.path.parent)
         return rows
 
     def _read(self) -> tuple[dict[int, SweepRow], int]:
