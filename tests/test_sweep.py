@@ -69,6 +69,16 @@ def test_rows_are_in_grid_order_with_every_status(serial):
     assert serial.base == (10.0, 7.0)
 
 
+def test_a_point_that_breaks_a_scenario_rule_is_an_invalid_row():
+    result = sweep(TASK3, ["obstacles[0].radius=-1:0:2", "durations[0]=-3:3:2"], workers=1, options=FAST)
+    assert [row.status for row in result.rows] == ["invalid"] * 4  # no radius > 0 here, so no plan is tried
+    assert all("obstacles[0].radius" in row.error and "> 0" in row.error for row in result.rows)
+    assert all(row.min_clearance is None and row.elbow is None for row in result.rows)
+    durations = sweep(TASK3, ["durations[1]=-1:0:2"], workers=1, options=FAST)
+    assert [row.status for row in durations.rows] == ["invalid"] * 2
+    assert all("durations[1]" in row.error for row in durations.rows)
+
+
 def test_rows_equal_individual_plans(serial):
     arm = Arm("two_link")
     for row in serial.rows:
