@@ -286,6 +286,28 @@ def _chunks(todo: Sequence[int], size: int) -> Iterator[tuple[int, ...]]:
         yield tuple(todo[start:start + size])
 
 
+def _drive(executor: cf.Executor, slots: int, job: Job, chunks: Iterator[tuple[int, ...]],
+           finished: Callable[[tuple[SweepRow, ...]], None]) -> None:
+    """Keep ``2 * slots`` chunks in flight; hand each chunk's rows to ``finished`` as it completes.
+
+    On any exception (Ctrl-C included) the chunks not started are cancelled and it propagates.
+    """
+    pending: set[cf.Future[tuple[SweepRow, ...]]] = set()
+    try:
+        while True:
+            while len(pending) < 2 * slots and (chunk := next(chunks, None)) is not None:
+                pending.add(executor.submit(run_chunk, job, chunk))
+            if not pending:
+                return
+            done, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            for future in done:
+                finished(future.result())
+    except BaseException:
+        for future in pending:
+            future.cancel()
+        raise
+
+
 def sweep(
     scenario: Scenario,
     grid: Grid | Sequence[Axis | str],
@@ -351,37 +373,23 @@ def sweep(
     rows = dict(done)
     bar = tqdm(total=grid.size, initial=len(done), unit="plan", file=sys.stderr, disable=None if progress is None else not progress,
                dynamic_ncols=True, smoothing=0.1)
-    tally = {"infeasible": 0, "invalid": 0}
-    for row in done.values():
-        if row.status in tally:
-            tally[row.status] += 1
+    tally = {s: sum(row.status == s for row in done.values()) for s in ("infeasible", "invalid")}
+
+    def finished(new: tuple[SweepRow, ...]) -> None:
+        if book is not None:
+            book.append(new)  # on disk before the next chunk is looked at
+        for row in new:
+            rows[row.index] = row
+            if row.status in tally:
+                tally[row.status] += 1
+        bar.update(len(new))
+        bar.set_postfix(tally, refresh=False)
+
     try:
         if todo:
             with _executor(workers, scheduler) as (executor, slots):
                 size = chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * slots))))
-                chunks = _chunks(todo, size)
-                pending: set[cf.Future[tuple[SweepRow, ...]]] = set()
-                try:
-                    while True:
-                        while len(pending) < 2 * slots and (chunk := next(chunks, None)) is not None:
-                            pending.add(executor.submit(run_chunk, job, chunk))
-                        if not pending:
-                            break
-                        finished, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
-                        for future in finished:
-                            new = future.result()
-                            if book is not None:
-                                book.append(new)
-                            for row in new:
-                                rows[row.index] = row
-                                if row.status in tally:
-                                    tally[row.status] += 1
-                            bar.update(len(new))
-                            bar.set_postfix(tally, refresh=False)
-                except BaseException:
-                    for future in pending:
-                        future.cancel()
-                    raise
+                _drive(executor, slots, job, _chunks(todo, size), finished)
     finally:
         bar.close()
         if book is not None:
