@@ -1,10 +1,8 @@
 """Running a sweep: grid points in chunks on an executor, rows journaled as chunks finish.
 
-One code path for every place a sweep runs: a :class:`concurrent.futures.Executor` that runs
-:func:`run_chunk` (several grid points per task). ``workers=1`` runs in this process; ``workers=N``
-on a :class:`~concurrent.futures.ProcessPoolExecutor` of N ``spawn``-ed processes (nothing of
-Pinocchio or coal crosses a fork; every worker builds its own arms); ``scheduler="tcp://..."`` on a
-Dask cluster through ``distributed.Client(address).get_executor()``. dask is imported only then.
+One code path for every place a sweep runs: a :class:`concurrent.futures.Executor`
+(:mod:`.executors`: this process, spawned local processes, or a Dask cluster) runs
+:func:`run_chunk`, several grid points per task; every worker builds its own arms.
 
 Each task carries the whole :class:`Job` (the scenario, grid, robot reference and options: a few
 kB) and a tuple of grid indices, and returns their rows. Workers cache arms per thread. A point's
@@ -15,19 +13,15 @@ row depends only on the job and its index, so the rows are the same whatever ran
 from __future__ import annotations
 
 import concurrent.futures as cf
-import ctypes
 import functools
 import importlib
 import math
-import multiprocessing
 import os
-import signal
 import sys
 import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -38,6 +32,7 @@ from ..errors import ArmPlanError, InfeasibleError
 from ..planner import Plan, PlanOptions, plan
 from ..robot import Arm, resolve_urdf
 from ..scenario import Scenario
+from .executors import executor
 from .grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
 from .journal import Journal, fingerprint
 from .result import Status, SweepResult, SweepRow
@@ -180,85 +175,6 @@ def run_chunk(job: Job, indices: tuple[int, ...]) -> tuple[SweepRow, ...]:
 
 
 # ---------------------------------------------------------------------------------------------
-# Executors
-
-
-class _InProcess(cf.Executor):
-    """Runs each task at once in the calling thread (``workers=1``): no process, same code path."""
-
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
-        future: cf.Future[Any] = cf.Future()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except Exception as exc:
-            future.set_exception(exc)
-        return future
-
-
-def _worker_init(parent: int) -> None:
-    """In a local worker: leave Ctrl-C to the parent (it stops the workers) and die with it."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform == "linux":
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent:
-        os._exit(1)
-
-
-def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
-    """Cancel what has not started and end the worker processes now (they hold no state to save)."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.terminate()
-    for process in processes:
-        process.join(timeout=5)
-        if process.is_alive():
-            process.kill()
-            process.join()
-
-
-@contextmanager
-def _executor(workers: int, scheduler: str | None) -> Iterator[tuple[cf.Executor, int]]:
-    """(executor, parallel slots); on any exception the work stops at once (local processes end)."""
-    if scheduler is not None:
-        with _dask_executor(scheduler) as pair:
-            yield pair
-        return
-    if workers == 1:
-        yield _InProcess(), 1
-        return
-    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init,
-                                  initargs=(os.getpid(),))
-    try:
-        yield pool, workers
-    except BaseException:
-        _stop_pool(pool)
-        raise
-    pool.shutdown(wait=True)
-
-
-@contextmanager
-def _dask_executor(address: str) -> Iterator[tuple[cf.Executor, int]]:
-    try:
-        import distributed
-    except ImportError:
-        raise SweepError("--scheduler needs dask.distributed: pip install 'arm_plan[cluster]'") from None
-    try:
-        connect: Any = distributed.Client  # untyped
-        client: Any = connect(address, timeout="10s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise SweepError(f"--scheduler {address}: cannot connect: {' '.join(str(exc).split())}") from None
-    try:
-        slots = max(1, sum(client.nthreads().values()))
-        yield client.get_executor(pure=False), slots
-    finally:
-        client.close()
-
-
-# ---------------------------------------------------------------------------------------------
 # Entry point
 
 
@@ -387,9 +303,9 @@ def sweep(
 
     try:
         if todo:
-            with _executor(workers, scheduler) as (executor, slots):
+            with executor(workers, scheduler) as (pool, slots):
                 size = chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * slots))))
-                _drive(executor, slots, job, _chunks(todo, size), finished)
+                _drive(pool, slots, job, _chunks(todo, size), finished)
     finally:
         bar.close()
         if book is not None:
