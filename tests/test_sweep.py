@@ -30,6 +30,7 @@ from arm_plan.robot import Arm
 from arm_plan.scenario import load_scenario
 from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, csv_text, parse_vary, sweep
 from arm_plan.sweeps import run as sweep_run
+from arm_plan.urdf_builder import make_two_link_urdf
 
 from conftest import assert_one_line_error
 
@@ -128,6 +129,16 @@ def test_link_lengths_reproduce_task3_and_leave_no_temporary_folder(tmp_path, mo
     for (l1, l2), row in by_values.items():
         assert (row.status == "infeasible") == (l1 + l2 < far), row  # C out of reach of a 2 m link 1
     assert result.base == (9.0, 9.0)
+
+
+def test_arm_keys_not_varied_keep_the_urdf_values(tmp_path):
+    urdf = tmp_path / "thick.urdf"
+    make_two_link_urdf(urdf, 9.0, 9.0, 0.05)
+    result = sweep(TASK3, ["robot.l2=9:9:1"], arm=str(urdf), workers=1, options=FAST)
+    assert result.base == (9.0,)
+    expected = plan(TASK3, Arm(urdf), FAST).min_clearance
+    assert result.rows[0].min_clearance == pytest.approx(expected, abs=1e-12)
+    assert result.rows[0].min_clearance == pytest.approx(0.157595 - 0.05, abs=1e-6)  # link 2 is closest, 5 cm fatter
 
 
 def _fake_dynamics(monkeypatch, direct: bool) -> None:
