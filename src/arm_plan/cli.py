@@ -77,17 +77,22 @@ def _cmd_traj(args: argparse.Namespace) -> int:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .planner import PlanOptions, plan
-    from .report import plan_summary, plan_to_dict, write_csv, write_json
+    from .report import plan_summary, plan_to_dict, write_json
 
     scenario = _load(args)
     arm = _arm_for(scenario, args.robot)
     result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt))
-    print(plan_summary(result))
+    from .retime import describe, retime  # dynamics hook: joint limits and retiming (design.md 6.1)
+    retimed = retime(result, args.retime)
+    result = retimed.plan
+    print("\n".join([plan_summary(result), *describe(retimed)]))
     if args.out:
         write_json(args.out, plan_to_dict(result))
         print(f"wrote {args.out}")
     if args.csv:
-        write_csv(args.csv, result.profile)
+        from .dynamics.output import write_joint_csv  # dynamics hook: the clearance CSV gains dq1..tau2
+
+        write_joint_csv(args.csv, result)
         print(f"wrote {args.csv}")
     return 0
 
@@ -194,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=1e-3, help="clearance sampling period in seconds (default 0.001)")
     p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV")
+    p.add_argument("--retime", choices=("none", "uniform", "segments"), default="none",
+                   help="fit the timing to the joint limits: uniform scales every duration by one factor, segments "
+                        "chooses each segment's duration (default none: report the limits only)")
     p.set_defaults(run=_cmd_plan)
 
     p = sub.add_parser("traj", help="the trajectory through the waypoints as given, coefficients in the report's layout",

@@ -15,6 +15,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from .clearance import ClearanceProfile
+from .dynamics.output import joints_to_dict, limits_lines
 from .files import atomic_write
 from .planner import Plan, knot_velocities
 from .polynomial import Trajectory
@@ -112,6 +113,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
              "tangent": [round(c, 12) for c in v.tangent]}
             for v in plan.via_points
         ],
+        "joints": joints_to_dict(plan),
     }
 
 
@@ -186,6 +188,7 @@ def plan_summary(plan: Plan) -> str:
     else:
         lines.append("  clearance  no obstacles")
     lines.append(f"  path       {plan.path_length:.6f} m over {plan.trajectory.duration:g} s")
+    lines.extend(limits_lines(plan))
     return "\n".join(lines)
 
 

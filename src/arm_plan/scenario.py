@@ -26,6 +26,8 @@ __all__ = [
     "Waypoint",
     "Obstacle",
     "Scenario",
+    "Limits",
+    "DEFAULT_GRAVITY",
     "DERIVATIVE_NAMES",
     "load_scenario",
     "parse_scenario",
@@ -42,9 +44,13 @@ DEFAULT_SCENARIO = "report-task3"
 #: when the polynomial order P satisfies ``(P+1)/2 > k``.
 DERIVATIVE_NAMES: tuple[str, ...] = ("velocity", "acceleration", "jerk", "snap")
 
-_TOP_KEYS = ("name", "description", "order", "mode", "margin", "robot", "durations", "waypoints", "obstacles")
+_TOP_KEYS = ("name", "description", "order", "mode", "margin", "robot", "durations", "gravity", "limits", "waypoints", "obstacles")
 _WAYPOINT_KEYS = ("position",) + DERIVATIVE_NAMES
 _OBSTACLE_KEYS = ("center", "radius")
+_LIMIT_KEYS = ("velocity", "acceleration", "effort")
+_LIMIT_UNITS = {"velocity": "rad/s", "acceleration": "rad/s^2", "effort": "N m"}
+#: World gravity in m/s^2 when the scenario gives none: z down, so a horizontal arm feels no gravity torque.
+DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.81)
 
 
 @dataclass(frozen=True)
@@ -87,6 +93,35 @@ class Obstacle:
 
 
 @dataclass(frozen=True)
+class Limits:
+    """Joint limits from the scenario's ``[limits]`` table (design.md 6.1); None where not given.
+
+    They complete or override the URDF's ``<limit velocity effort>`` values; acceleration limits
+    exist only here.
+
+    Attributes:
+        velocity: ``(joint1, joint2)`` largest joint speeds in rad/s, each finite and > 0.
+        acceleration: largest joint accelerations in rad/s^2.
+        effort: largest joint torques in N m.
+    """
+
+    velocity: tuple[float, float] | None = None
+    acceleration: tuple[float, float] | None = None
+    effort: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for key in _LIMIT_KEYS:
+            value = getattr(self, key)
+            if value is None:
+                continue
+            if len(value) != 2:
+                raise ScenarioError(f"limits.{key} must give 2 numbers (one per joint), got {len(value)}: {list(value)!r}")
+            for j, v in enumerate(value):
+                if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
+                    raise ScenarioError(f"limits.{key}[{j}] must be a finite number > 0 {_LIMIT_UNITS[key]}, got {v!r}")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated scenario. Build one with :func:`load_scenario` or directly.
 
@@ -101,6 +136,9 @@ class Scenario:
         name: a short title.
         description: one line for ``arm-plan scenarios``.
         source: the file it was read from, if any.
+        gravity: ``(gx, gy, gz)`` world gravity in m/s^2; the default z down means a horizontal
+            arm (no gravity torque), ``(0, -9.81, 0)`` an arm moving in a vertical plane.
+        limits: joint limits completing or overriding the URDF's, or None.
     """
 
     waypoints: tuple[Waypoint, ...]
@@ -113,8 +151,16 @@ class Scenario:
     name: str = ""
     description: str = ""
     source: str | None = None
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY
+    limits: Limits | None = None
 
     def __post_init__(self) -> None:
+        if len(self.gravity) != 3 or not all(
+            isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g) for g in self.gravity
+        ):
+            raise ScenarioError(f"gravity must be 3 finite numbers [gx, gy, gz] in m/s^2, got {list(self.gravity)!r}")
+        if self.limits is not None and not isinstance(self.limits, Limits):
+            raise ScenarioError(f"limits must be a Limits table, got {self.limits!r}")
         if not isinstance(self.order, int) or isinstance(self.order, bool) or self.order < 1 or self.order % 2 == 0:
             raise ScenarioError(f"order must be an odd integer >= 1, got {self.order!r}")
         if self.mode not in MODES:
@@ -175,6 +221,27 @@ def _vec2(value: Any, field: str) -> Vec2:
     if not isinstance(value, list) or len(value) != 2:
         raise ScenarioError(f"{field} must be a list of two numbers [x, y], got {value!r}")
     return (_number(value[0], f"{field}[0]"), _number(value[1], f"{field}[1]"))
+
+
+def _limits(value: Any) -> Limits:
+    if not isinstance(value, dict):
+        raise ScenarioError(f"limits must be a table ([limits]) with velocity, acceleration or effort, got {value!r}")
+    _check_keys(value, _LIMIT_KEYS, "in limits: ")
+    parsed: dict[str, tuple[float, float]] = {}
+    for key, raw in value.items():
+        if not isinstance(raw, list):
+            raise ScenarioError(f"limits.{key} must be a list of 2 numbers in {_LIMIT_UNITS[key]} (one per joint), got {raw!r}")
+        numbers = [_number(v, f"limits.{key}[{j}]") for j, v in enumerate(raw)]
+        if len(numbers) != 2:
+            raise ScenarioError(f"limits.{key} must give 2 numbers (one per joint), got {len(numbers)}: {raw!r}")
+        parsed[key] = (numbers[0], numbers[1])
+    return Limits(**parsed)
+
+
+def _gravity(value: Any) -> tuple[float, float, float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ScenarioError(f"gravity must be a list of 3 numbers [gx, gy, gz] in m/s^2, got {value!r}")
+    return (_number(value[0], "gravity[0]"), _number(value[1], "gravity[1]"), _number(value[2], "gravity[2]"))
 
 
 def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source: str | None = None) -> Scenario:
@@ -243,7 +310,11 @@ def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source
     for field, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
             raise ScenarioError(f"{field} must be a string, got {value!r}")
+    gravity = _gravity(data["gravity"]) if "gravity" in data else DEFAULT_GRAVITY
+    limits = _limits(data["limits"]) if "limits" in data else None
     return Scenario(
+        gravity=gravity,
+        limits=limits,
         waypoints=tuple(waypoints),
         durations=durations,
         obstacles=tuple(obstacles),

@@ -1,0 +1,26 @@
+"""Joint motion, torques, their peaks against the joint limits, and how plans report them (design.md 6.1).
+
+- :mod:`.model`: q, q̇, q̈ from the tip's derivatives and inverse dynamics, closed forms and
+  Pinocchio references.
+- :mod:`.peaks`: peaks over the whole continuous trajectory; the limits in force.
+- :mod:`.output`: a plan's joint profile, its JSON ``joints``, CSV columns and summary line.
+"""
+
+from __future__ import annotations
+
+from .model import JointMotion, PlanarModel, joint_motion, joint_motion_pinocchio, torques, torques_rnea
+from .peaks import QUANTITIES, JointLimits, JointProfile, joint_profile, resolve_limits
+
+__all__ = [
+           "QUANTITIES",
+           "JointLimits",
+           "JointMotion",
+           "JointProfile",
+           "PlanarModel",
+           "joint_motion",
+           "joint_motion_pinocchio",
+           "joint_profile",
+           "resolve_limits",
+           "torques",
+           "torques_rnea",
+]

@@ -1,0 +1,160 @@
+"""A plan's joint profile and how it is reported: JSON ``joints``, CSV columns and the ``limits`` line.
+
+The formatting of design.md 6.1 lives here so that :mod:`arm_plan.report` and :mod:`arm_plan.cli`
+only call it. The profile of the last plan asked about is kept (by identity, weakly), so the
+summary, the JSON and the CSV of one plan compute it once.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .model import PlanarModel, joint_motion, torques
+from .peaks import QUANTITIES, UNITS, JointProfile, joint_profile, resolve_limits
+
+if TYPE_CHECKING:
+    from ..planner import Plan
+
+__all__ = [
+    "JOINT_COLUMNS",
+    "joint_columns",
+    "joint_csv",
+    "joints_to_dict",
+    "limits_lines",
+    "plan_joint_profile",
+    "remember_profile",
+    "write_joint_csv",
+]
+
+#: CSV columns the joint profile adds after ``min_clearance`` (design.md 6.1).
+JOINT_COLUMNS: tuple[str, ...] = ("dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2")
+_SHORT = {"velocity": "speed", "acceleration": "accel", "effort": "torque"}
+_cache: list[tuple[weakref.ref[Any], JointProfile]] = []
+
+
+def _time_scale(plan: Plan) -> float:
+    return float(plan.trajectory.duration / math.fsum(plan.scenario.durations))
+
+
+def remember_profile(plan: Plan, profile: JointProfile) -> None:
+    """Keep ``profile`` as the joint profile of ``plan`` (retiming already computed it)."""
+    _cache[:] = [(weakref.ref(plan), profile)]
+
+
+def plan_joint_profile(plan: Plan) -> JointProfile | None:
+    """Peaks and limits of a plan's joints (scenario gravity and ``[limits]``); None for a point end-effector."""
+    if plan.arm is None or plan.elbow is None:
+        return None
+    for ref, profile in _cache:
+        if ref() is plan:
+            return profile
+    profile = joint_profile(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity,
+                            resolve_limits(plan.arm, plan.scenario.limits), time_scale=_time_scale(plan))
+    remember_profile(plan, profile)
+    return profile
+
+
+def _numbers(values: Any) -> list[float | None]:
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float)]
+
+
+def joints_to_dict(plan: Plan) -> dict[str, Any] | None:
+    """The plan JSON's ``joints`` (design.md 6.1, extra keys after the contract's); None for a point."""
+    profile = plan_joint_profile(plan)
+    if profile is None:
+        return None
+    out: dict[str, Any] = {"names": list(profile.names)}
+    for c, quantity in enumerate(QUANTITIES):
+        out[f"peak_{quantity}"] = _numbers(profile.peaks[c])
+        out[f"peak_{quantity}_time"] = _numbers(profile.peak_times[c])
+    for quantity, limit in zip(QUANTITIES, profile.limits.matrix(), strict=True):
+        out[f"{quantity}_limit"] = _numbers(limit)
+    worst = profile.worst
+    out.update({
+        "within_limits": profile.within_limits,
+        "time_scale": profile.time_scale,
+        "worst": None if worst is None else {"quantity": worst[0], "joint": profile.names[worst[1]],
+                                             "ratio": worst[2] if math.isfinite(worst[2]) else None, "time": worst[3]},
+        "gravity": list(profile.gravity),
+        "singular_time": profile.singular_time,
+        "min_sin_elbow": profile.min_sin_elbow,
+        "min_sin_elbow_time": profile.min_sin_time,
+        "has_inertia": profile.has_inertia,
+    })
+    return out
+
+
+def limits_lines(plan: Plan) -> list[str]:
+    """The summary's ``limits`` line: each joint's peak over its limit, the worst named; [] for a point."""
+    profile = plan_joint_profile(plan)
+    if profile is None:
+        return []
+    ratios = profile.ratios
+    parts = []
+    for j, name in enumerate(profile.names):
+        items = [f"{_SHORT[q]} {ratios[c, j]:.4g}" for c, q in enumerate(QUANTITIES) if not math.isnan(ratios[c, j])]
+        parts.append(f"{name} " + (", ".join(items) if items else "no limits"))
+    worst = profile.worst
+    if profile.singular_time is not None:
+        verdict = (f"SINGULAR at t = {profile.singular_time:.6f} s (arm stretched or folded): joint speeds are unbounded")
+    elif worst is None:
+        verdict = "no limits given (URDF <limit velocity effort> or the scenario's [limits])"
+    else:
+        quantity, j, _, time = worst
+        c = QUANTITIES.index(quantity)
+        verdict = (f"worst {profile.names[j]} {_SHORT[quantity]} {profile.peaks[c, j]:.6g} {UNITS[quantity]} over "
+                   f"{profile.limits.matrix()[c, j]:.6g} at t = {time:.6f} s: "
+                   f"{'within limits' if profile.within_limits else 'BEYOND limits'}")
+    scale = "" if profile.time_scale == 1.0 else f", time scale {profile.time_scale:.6f}"
+    massless = "" if profile.has_inertia else " (the URDF has no <inertial>: every torque is 0)"
+    return [f"  limits     peak/limit {'; '.join(parts)}; {verdict}{scale}{massless}"]
+
+
+def joint_columns(plan: Plan, times: np.ndarray) -> np.ndarray | None:
+    """``(n, 6)`` dq1, dq2 (rad/s), ddq1, ddq2 (rad/s^2), tau1, tau2 (N m) at ``times`` (s); None for a point.
+
+    At a knot the segment starting there is used (as everywhere in the profiles).
+    """
+    if plan.arm is None or plan.elbow is None:
+        return None
+    trajectory = plan.trajectory
+    planar = PlanarModel.from_arm(plan.arm)
+    motion = joint_motion(planar, plan.elbow, trajectory.position(times), trajectory.velocity(times), trajectory.acceleration(times))
+    finite: np.ndarray = np.all(np.isfinite(motion.qdot), axis=1) & np.all(np.isfinite(motion.qddot), axis=1)
+    tau = torques(planar, motion.q, np.where(finite[:, None], motion.qdot, 0.0), np.where(finite[:, None], motion.qddot, 0.0),
+                  plan.scenario.gravity)
+    tau[~finite] = np.nan
+    return np.concatenate([motion.qdot, motion.qddot, tau], axis=1)
+
+
+def joint_csv(plan: Plan, text: str) -> str:
+    """The clearance CSV ``text`` with ``dq1,dq2,ddq1,ddq2,tau1,tau2`` inserted after ``min_clearance``.
+
+    One row per timestep of ``plan.profile``; the values are empty for a point end-effector (or at
+    a singular sample).
+    """
+    lines = text.rstrip("\n").split("\n")
+    header = lines[0].split(",")
+    at = header.index("min_clearance") + 1 if "min_clearance" in header else len(header)
+    columns = joint_columns(plan, plan.profile.times)
+    if len(lines) - 1 != plan.profile.times.size:
+        raise ValueError(f"the CSV has {len(lines) - 1} rows but the profile {plan.profile.times.size} timesteps")
+    out = [",".join(header[:at] + list(JOINT_COLUMNS) + header[at:])]
+    for i, line in enumerate(lines[1:]):
+        cells = line.split(",")
+        extra = [""] * 6 if columns is None else [f"{v:.12g}" if math.isfinite(v) else "" for v in columns[i]]
+        out.append(",".join(cells[:at] + extra + cells[at:]))
+    return "\n".join(out) + "\n"
+
+
+def write_joint_csv(path: str | Path, plan: Plan) -> Path:
+    """Write the plan's clearance CSV with the joint columns, atomically."""
+    from ..files import atomic_write
+    from ..report import profile_csv
+
+    return atomic_write(path, joint_csv(plan, profile_csv(plan.profile)))

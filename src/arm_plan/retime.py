@@ -1,0 +1,301 @@
+"""Retiming a plan to its joint limits: one time scale (``uniform``) or one duration per segment.
+
+**Uniform.** Every duration is multiplied by one factor k. Re-planning through the same knots with
+durations k T gives exactly :math:`p(t/k)` when every adjustable knot derivative scales like
+:math:`k^{-j}`: straight mode's zeros and smooth mode's mean of average velocities do; prescribed
+non-zero waypoint derivatives do not (the path then changes and is re-certified). Along a
+time-scaled path :math:`\\dot q \\propto 1/k`, :math:`\\ddot q \\propto 1/k^2` and
+:math:`\\tau = (M(q)q'' + C(q, q')q')/k^2 + g(q)`: with :math:`x = 1/k^2` every
+:math:`|\\tau_j|` is the maximum over the path of :math:`|a(s) x + g(s)|`, convex in x, so the set of
+x meeting every limit is an interval :math:`[0, x^*]` (empty when gravity alone, x = 0, exceeds an
+effort limit: :class:`RetimeError`). k is bracketed around the guess from the velocity and
+acceleration peaks, then bisected on the true (refined) peaks until the bracket is 1e-10
+relative; the feasible end is kept, so the binding limit is met to that tolerance from below.
+
+**Segments.** Start from the uniform durations (feasible) and, sweeping over the segments, shrink
+each duration to the smallest value (bisection to 1e-9 relative) at which every segment its change
+touches stays within the limits; repeat the sweep while the total shrinks (smooth-mode knot
+velocities depend on the neighbouring durations). Every accepted step is feasible, so the result
+is never slower than uniform. The trajectory is re-planned through the same knots
+(:func:`arm_plan.planner.knot_derivatives`, :meth:`Trajectory.through`) and re-certified
+(:func:`arm_plan.certify.certify`). If it is no longer clear, the durations back off along the
+straight line towards the uniform ones, :math:`T(\\lambda) = T_u + \\lambda (T_s - T_u)`, to the
+largest :math:`\\lambda \\in [0, 1]` (bisection, 20 steps) that is clear and within the limits.
+
+A retimed plan is always certified (``check = "certified"``); its clearance profile is sampled at
+the plan's sampling period (coarsened if it would exceed a million samples).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .certify import certify
+from .clearance import ClearanceEngine
+from .dynamics.model import PlanarModel
+from .dynamics.output import remember_profile
+from .dynamics.peaks import JointLimits, JointProfile, joint_profile, resolve_limits
+from .errors import ArmPlanError, PlanningError, UnreachableError
+from .planner import Plan, knot_derivatives
+from .polynomial import Trajectory
+
+__all__ = ["RETIMES", "Retime", "RetimeError", "RetimeInputError", "Retimed", "describe", "retime"]
+
+FloatArray = NDArray[np.float64]
+Retime = Literal["none", "uniform", "segments"]
+RETIMES: tuple[str, ...] = ("none", "uniform", "segments")
+#: Relative width at which the uniform bisection stops.
+UNIFORM_TOLERANCE = 1e-10
+#: Relative width at which each segment's bisection stops.
+SEGMENT_TOLERANCE = 1e-9
+MAX_SWEEPS = 12
+BACKOFF_STEPS = 20
+MAX_PROFILE_SAMPLES = 1_000_000
+#: Certification tightness of the retimed plan's bound, metres (as the planner's final check).
+CERTIFIED_TIGHTNESS = 1e-4
+
+
+class RetimeError(PlanningError):
+    """No timing meets the joint limits (gravity alone needs more torque, or a singular path)."""
+
+
+class RetimeInputError(ArmPlanError, ValueError):
+    """Retiming was asked for a plan it cannot apply to (no arm, no limits, unknown method)."""
+
+
+@dataclass(frozen=True)
+class Retimed:
+    """A retimed plan and its joint profile.
+
+    Attributes:
+        plan: the plan with the new durations (the same knots; in smooth mode a new path).
+        joints: its joint peaks against the limits.
+        method: ``"none"``, ``"uniform"`` or ``"segments"``.
+        scale: the uniform factor found (total new duration over the old for ``segments``).
+        backoff: for ``segments``, the fraction lambda of the way from the uniform durations that
+            stayed clear (1 when no back-off was needed).
+    """
+
+    plan: Plan
+    joints: JointProfile | None
+    method: str
+    scale: float
+    backoff: float = 1.0
+
+
+class _Problem:
+    """The fixed parts of one retiming: knots, prescribed derivatives, arm constants and limits."""
+
+    def __init__(self, plan: Plan, limits: JointLimits):
+        assert plan.arm is not None and plan.elbow is not None
+        self.plan, self.arm, self.elbow, self.limits = plan, plan.arm, plan.elbow, limits
+        self.planar = PlanarModel.from_arm(plan.arm)
+        waypoints = iter(plan.scenario.waypoints)
+        self.fixed = [() if via else next(waypoints).derivatives for via in np.asarray(plan.knot_is_via)]
+        self.scenario_duration = math.fsum(plan.scenario.durations)
+
+    def trajectory(self, durations: FloatArray) -> tuple[Trajectory, FloatArray]:
+        derivatives = knot_derivatives(self.plan.knots, durations, self.fixed, self.plan.scenario.matched_derivatives, self.plan.mode)
+        return Trajectory.through(self.plan.knots, durations, derivatives), derivatives
+
+    def profile(self, trajectory: Trajectory, segments: Sequence[int] | None = None) -> JointProfile:
+        return joint_profile(self.arm, trajectory, self.elbow, self.plan.scenario.gravity, self.limits, segments=segments,
+                             planar=self.planar, time_scale=trajectory.duration / self.scenario_duration)
+
+    def ratio(self, durations: FloatArray, segments: Sequence[int] | None = None) -> float:
+        """Largest peak over its limit (inf when singular) with these durations."""
+        profile = self.profile(self.trajectory(durations)[0], segments)
+        return math.inf if profile.singular_time is not None else profile.worst_ratio
+
+
+def _gravity_check(problem: _Problem) -> None:
+    """RetimeError when holding the arm still somewhere on the path already needs too much torque."""
+    static = joint_profile(problem.arm, problem.plan.trajectory, problem.elbow, problem.plan.scenario.gravity, problem.limits,
+                           planar=problem.planar, static=True)
+    effort = problem.limits.effort
+    for j in range(2):
+        if math.isfinite(effort[j]) and static.peaks[2, j] >= effort[j]:
+            raise RetimeError(
+                f"no timing meets the effort limit of {static.names[j]}: gravity alone needs {static.peaks[2, j]:.6g} N m "
+                f"at t = {static.peak_times[2, j]:.6g} s (limit {effort[j]:.6g} N m)"
+            )
+
+
+def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
+    """The smallest k at which every peak of the trajectory with durations k T is within its limit."""
+    first = problem.profile(problem.trajectory(durations)[0])
+    if first.singular_time is not None:
+        raise RetimeError(f"no timing helps: the arm is singular (stretched or folded) at t = {first.singular_time:.6g} s")
+    ratios = np.nan_to_num(first.ratios, nan=0.0)
+    guess = max(float(ratios[0].max()), math.sqrt(float(ratios[1].max())), math.sqrt(float(ratios[2].max())), 1e-12)
+
+    def feasible(k: float) -> bool:
+        return problem.ratio(k * durations) <= 1.0
+
+    step = 1.05
+    if feasible(guess):
+        hi, lo = guess, guess / step
+        while feasible(lo):
+            hi, lo, step = lo, lo / step, step * step
+            if lo < 1e-12:
+                raise RetimeError("the limits allow any speed-up (no limit binds): nothing to retime to")
+    else:
+        lo, hi = guess, guess * step
+        while not feasible(hi):
+            lo, hi, step = hi, hi * step, step * step
+            if hi > 1e12:
+                worst = first.worst
+                name = "" if worst is None else f" ({first.names[worst[1]]} {worst[0]})"
+                raise RetimeError(f"no time scale up to 1e12 meets the limits{name}")
+    while hi / lo - 1 > UNIFORM_TOLERANCE:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+    return hi
+
+
+def _changed_segments(a: Trajectory, b: Trajectory) -> list[int]:
+    same = np.all(a.x.coefficients == b.x.coefficients, axis=1) & np.all(a.y.coefficients == b.y.coefficients, axis=1)
+    return [int(k) for k in np.flatnonzero(~same)]
+
+
+def _shrink_segments(problem: _Problem, durations: FloatArray) -> FloatArray:
+    """Per-segment durations no longer than ``durations`` (feasible), each as short as its own peaks allow."""
+    durations = durations.copy()
+    current = problem.trajectory(durations)[0]
+    for _ in range(MAX_SWEEPS):
+        before = math.fsum(durations)
+        for i in range(durations.size):
+
+            def feasible(value: float, i: int = i, current: Trajectory = current) -> bool:
+                trial = durations.copy()
+                trial[i] = value
+                touched = _changed_segments(current, problem.trajectory(trial)[0])
+                return not touched or problem.ratio(trial, touched) <= 1.0
+
+            hi = durations[i]
+            lo = hi * (1 - SEGMENT_TOLERANCE)
+            if not feasible(lo):
+                continue  # already as short as it can be
+            factor = 0.5
+            hi, lo = lo, hi * factor
+            while feasible(lo):
+                hi, factor = lo, factor * factor
+                lo = hi * factor
+                if lo < durations[i] * 1e-9:
+                    break
+            while hi / lo - 1 > SEGMENT_TOLERANCE:
+                mid = math.sqrt(lo * hi)
+                lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+            durations[i] = hi
+            current = problem.trajectory(durations)[0]
+        if math.fsum(durations) > before * (1 - 1e-12):
+            break
+    return durations
+
+
+def _field_names(plan: Plan) -> set[str]:
+    return {f.name for f in dataclasses.fields(plan)}
+
+
+def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
+    """The plan re-planned with ``durations``, certified; or why it is not clear."""
+    plan = problem.plan
+    trajectory, derivatives = problem.trajectory(durations)
+    engine = ClearanceEngine(plan.scenario.obstacles, plan.arm)
+    try:
+        certification = certify(engine, trajectory, plan.elbow, plan.margin, tightness=CERTIFIED_TIGHTNESS)
+        times = plan.profile.times
+        dt = float(times[1] - times[0]) if times.size > 1 else 1e-3
+        profile = engine.profile(trajectory, max(dt, trajectory.duration / MAX_PROFILE_SAMPLES), plan.elbow)
+    except UnreachableError as exc:
+        return str(exc)
+    if not certification.is_clear:
+        return (f"certification {certification.status}: {certification.sampled_min_body} is {certification.sampled_min:.6g} m "
+                f"from obstacle {certification.sampled_min_obstacle} at t = {certification.sampled_min_time:.6g} s")
+    worst = profile.worst
+    values: dict[str, object] = {"trajectory": trajectory, "derivatives": derivatives, "profile": profile, "check": "certified",
+                                 "certified_min_clearance": certification.lower_bound}
+    if worst is not None:
+        use_certified = certification.sampled_min < worst.clearance
+        values.update({
+            "min_clearance": certification.sampled_min if use_certified else worst.clearance,
+            "min_clearance_time": certification.sampled_min_time if use_certified else worst.time,
+            "min_clearance_body": certification.sampled_min_body if use_certified else worst.body,
+            "min_clearance_obstacle": certification.sampled_min_obstacle if use_certified else worst.obstacle,
+        })
+    names = _field_names(plan)
+    return dataclasses.replace(plan, **{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
+
+
+def retime(plan: Plan, method: str = "uniform") -> Retimed:
+    """Retime ``plan`` to its joint limits (module docstring); ``"none"`` only computes the profile.
+
+    Raises:
+        RetimeInputError: unknown method, a point end-effector, or no limit at all (exit 2).
+        RetimeError: no timing meets the limits: gravity alone exceeds an effort limit, the path
+            is singular, or the retimed path can no longer be made clear (exit 3).
+    """
+    if method not in RETIMES:
+        raise RetimeInputError(f"--retime must be one of {', '.join(RETIMES)}, got {method!r}")
+    if plan.arm is None or plan.elbow is None:
+        if method == "none":
+            return Retimed(plan, None, method, 1.0)
+        raise RetimeInputError(f"--retime {method} needs an arm with joint limits; this plan has a point end-effector")
+    limits = resolve_limits(plan.arm, plan.scenario.limits)
+    problem = _Problem(plan, limits)
+    if method == "none":
+        profile = problem.profile(plan.trajectory)
+        remember_profile(plan, profile)
+        return Retimed(plan, profile, method, 1.0)
+    if not limits.any:
+        raise RetimeInputError(f"--retime {method}: no joint limits (give the URDF <limit velocity effort> or the scenario's [limits])")
+    _gravity_check(problem)
+    base = np.asarray(plan.trajectory.durations, dtype=float)
+    scale = _uniform_scale(problem, base)
+    uniform = scale * base
+    backoff = 1.0
+    if method == "uniform":
+        outcome = _certified_plan(problem, uniform)
+        if isinstance(outcome, str):
+            raise RetimeError(f"uniform retiming by {scale:.6g} changes the path (prescribed waypoint derivatives) "
+                              f"and it is no longer clear: {outcome}")
+        new = outcome
+    else:
+        shrunk = _shrink_segments(problem, uniform)
+        outcome = _certified_plan(problem, shrunk)
+        if isinstance(outcome, str):
+            fallback = _certified_plan(problem, uniform)
+            if isinstance(fallback, str):
+                raise RetimeError(f"segment retiming: neither the segment nor the uniform durations stay clear: {fallback}")
+            lo, hi, new = 0.0, 1.0, fallback
+            for _ in range(BACKOFF_STEPS):
+                mid = (lo + hi) / 2
+                durations = uniform + mid * (shrunk - uniform)
+                trial = _certified_plan(problem, durations) if problem.ratio(durations) <= 1.0 else "beyond limits"
+                if isinstance(trial, str):
+                    hi = mid
+                else:
+                    lo, new = mid, trial
+            backoff = lo
+        else:
+            new = outcome
+        scale = new.trajectory.duration / plan.trajectory.duration
+    profile = problem.profile(new.trajectory)
+    remember_profile(new, profile)
+    return Retimed(new, profile, method, scale, backoff)
+
+
+def describe(retimed: Retimed) -> list[str]:
+    """Summary lines of a retiming (none for ``"none"``)."""
+    if retimed.method == "none":
+        return []
+    durations = ", ".join(f"{d:.4f}" for d in retimed.plan.trajectory.durations)
+    extra = "" if retimed.backoff == 1.0 else f", backed off to {retimed.backoff:.4f} of the way from uniform to stay clear"
+    return [f"  retime     {retimed.method}: durations {durations} s (x{retimed.scale:.6f} overall{extra})"]
