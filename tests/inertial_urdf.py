@@ -68,11 +68,10 @@ def _inertial(link: LinkInertial) -> str:
 
 
 def _limit(spec: ArmSpec, j: int) -> str:
-    extra = ""
-    if spec.velocity is not None:
-        extra += f' velocity="{_f(spec.velocity[j])}"'
-    if spec.effort is not None:
-        extra += f' effort="{_f(spec.effort[j])}"'
+    # urdfdom requires both attributes; 0 means "no limit" (as in the URDF spec for effort/velocity)
+    velocity = 0.0 if spec.velocity is None else spec.velocity[j]
+    effort = 0.0 if spec.effort is None else spec.effort[j]
+    extra = f' velocity="{_f(velocity)}" effort="{_f(effort)}"'
     return f'<limit lower="{_f(spec.lower[j])}" upper="{_f(spec.upper[j])}"{extra}/>'
 
 

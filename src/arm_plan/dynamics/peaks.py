@@ -54,8 +54,9 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 QUANTITIES: tuple[str, str, str] = ("velocity", "acceleration", "effort")
 UNITS: dict[str, str] = {"velocity": "rad/s", "acceleration": "rad/s^2", "effort": "N m"}
-#: |sin| of the relative elbow angle at or below which the arm counts as singular.
-SINGULAR_SIN = 1e-9
+#: |sin| of the relative elbow angle at or below which the arm counts as singular. The IK refuses
+#: points within 1e-9 m of the workspace boundary, where |sin| is still about 1e-5 for 9 m links.
+SINGULAR_SIN = 1e-6
 #: Golden-section brackets stop at this fraction of their segment's duration.
 REFINE_TOLERANCE = 1e-6
 #: Samples per polynomial segment before refinement.
