@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -41,7 +41,7 @@ from .certify import certify
 from .clearance import ClearanceEngine
 from .dynamics.model import PlanarModel
 from .dynamics.output import remember_profile
-from .dynamics.peaks import JointLimits, JointProfile, joint_profile, resolve_limits
+from .dynamics.peaks import SAMPLES_PER_SEGMENT, JointLimits, JointProfile, joint_profile, resolve_limits
 from .errors import ArmPlanError, PlanningError, UnreachableError
 from .planner import Plan, knot_derivatives
 from .polynomial import Trajectory
@@ -56,6 +56,8 @@ UNIFORM_TOLERANCE = 1e-10
 #: Relative width at which each segment's bisection stops.
 SEGMENT_TOLERANCE = 1e-9
 MAX_SWEEPS = 12
+#: Samples per segment of the peak searches while retiming (the final profile uses the default).
+RETIME_SAMPLES = 128
 BACKOFF_STEPS = 20
 MAX_PROFILE_SAMPLES = 1_000_000
 #: Certification tightness of the retimed plan's bound, metres (as the planner's final check).
@@ -105,9 +107,9 @@ class _Problem:
         derivatives = knot_derivatives(self.plan.knots, durations, self.fixed, self.plan.scenario.matched_derivatives, self.plan.mode)
         return Trajectory.through(self.plan.knots, durations, derivatives), derivatives
 
-    def profile(self, trajectory: Trajectory, segments: Sequence[int] | None = None) -> JointProfile:
+    def profile(self, trajectory: Trajectory, segments: Sequence[int] | None = None, samples: int = RETIME_SAMPLES) -> JointProfile:
         return joint_profile(self.arm, trajectory, self.elbow, self.plan.scenario.gravity, self.limits, segments=segments,
-                             planar=self.planar, time_scale=trajectory.duration / self.scenario_duration)
+                             planar=self.planar, time_scale=trajectory.duration / self.scenario_duration, samples=samples)
 
     def ratio(self, durations: FloatArray, segments: Sequence[int] | None = None) -> float:
         """Largest peak over its limit (inf when singular) with these durations."""
@@ -128,6 +130,36 @@ def _gravity_check(problem: _Problem) -> None:
             )
 
 
+def _smallest_feasible(ratio: Callable[[float], float], lo: float, r_lo: float, hi: float, r_hi: float, tol: float) -> float:
+    """Smallest value in ``[lo, hi]`` with ``ratio(value) <= 1``, to ``tol`` relative, keeping the feasible end.
+
+    ``ratio(lo) > 1 >= ratio(hi)``. Each step takes the secant root in x = 1/value^2 (acceleration
+    and inertial-torque ratios are linear in it for a time scaling) and probes just either side of
+    it; a step that does not halve the bracket is followed by a plain bisection.
+    """
+    secant = True
+    while hi / lo - 1 > tol:
+        width = hi - lo
+        guess = math.sqrt(lo * hi)
+        if secant and math.isfinite(r_lo):
+            x_lo, x_hi = lo**-2, hi**-2
+            x = x_hi + (x_lo - x_hi) * (1 - r_hi) / (r_lo - r_hi) if r_lo > r_hi else 0.0
+            if x > 0:
+                guess = min(max(x**-0.5, lo + 1e-3 * width), hi - 1e-3 * width)
+        probes = [min(guess * (1 + tol / 3), hi), max(guess * (1 - tol / 3), lo)] if secant else [guess]
+        for probe in probes:
+            if not lo < probe < hi:
+                continue
+            r = ratio(probe)
+            if r <= 1.0:
+                hi, r_hi = probe, r
+            else:
+                lo, r_lo = probe, r
+                break
+        secant = hi - lo <= width / 2 or not secant
+    return hi
+
+
 def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
     """The smallest k at which every peak of the trajectory with durations k T is within its limit."""
     first = problem.profile(problem.trajectory(durations)[0])
@@ -136,28 +168,26 @@ def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
     ratios = np.nan_to_num(first.ratios, nan=0.0)
     guess = max(float(ratios[0].max()), math.sqrt(float(ratios[1].max())), math.sqrt(float(ratios[2].max())), 1e-12)
 
-    def feasible(k: float) -> bool:
-        return problem.ratio(k * durations) <= 1.0
+    def ratio(k: float) -> float:
+        return problem.ratio(k * durations)
 
-    step = 1.05
-    if feasible(guess):
-        hi, lo = guess, guess / step
-        while feasible(lo):
-            hi, lo, step = lo, lo / step, step * step
+    step = 1.0 + 1e-6
+    r_guess = ratio(guess)
+    if r_guess <= 1.0:
+        hi, r_hi, lo = guess, r_guess, guess / step
+        while (r_lo := ratio(lo)) <= 1.0:
+            hi, r_hi, lo, step = lo, r_lo, lo / step, step * step
             if lo < 1e-12:
                 raise RetimeError("the limits allow any speed-up (no limit binds): nothing to retime to")
     else:
-        lo, hi = guess, guess * step
-        while not feasible(hi):
-            lo, hi, step = hi, hi * step, step * step
+        lo, r_lo, hi = guess, r_guess, guess * step
+        while (r_hi := ratio(hi)) > 1.0:
+            lo, r_lo, hi, step = hi, r_hi, hi * step, step * step
             if hi > 1e12:
                 worst = first.worst
                 name = "" if worst is None else f" ({first.names[worst[1]]} {worst[0]})"
                 raise RetimeError(f"no time scale up to 1e12 meets the limits{name}")
-    while hi / lo - 1 > UNIFORM_TOLERANCE:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
-    return hi
+    return _smallest_feasible(ratio, lo, r_lo, hi, r_hi, UNIFORM_TOLERANCE)
 
 
 def _changed_segments(a: Trajectory, b: Trajectory) -> list[int]:
@@ -173,26 +203,30 @@ def _shrink_segments(problem: _Problem, durations: FloatArray) -> FloatArray:
         before = math.fsum(durations)
         for i in range(durations.size):
 
-            def feasible(value: float, i: int = i, current: Trajectory = current) -> bool:
+            def ratio(value: float, i: int = i, current: Trajectory = current) -> float:
                 trial = durations.copy()
                 trial[i] = value
                 touched = _changed_segments(current, problem.trajectory(trial)[0])
-                return not touched or problem.ratio(trial, touched) <= 1.0
+                return problem.ratio(trial, touched) if touched else 0.0
 
             hi = durations[i]
             lo = hi * (1 - SEGMENT_TOLERANCE)
-            if not feasible(lo):
+            r_lo = ratio(lo)
+            if r_lo > 1.0:
                 continue  # already as short as it can be
-            factor = 0.5
-            hi, lo = lo, hi * factor
-            while feasible(lo):
-                hi, factor = lo, factor * factor
-                lo = hi * factor
+            own = problem.profile(current, [i])  # time-scaling guess from the segment's own peaks
+            own_ratio = np.nan_to_num(own.ratios, nan=0.0)
+            guess = hi * max(float(own_ratio[0].max()), math.sqrt(float(own_ratio[1].max())),
+                             math.sqrt(float(own_ratio[2].max())), 1e-3)
+            hi, r_hi = lo, r_lo
+            lo = min(guess, hi * (1 - 1e-6))
+            while (r_lo := ratio(lo)) <= 1.0:
+                hi, r_hi = lo, r_lo
+                lo = hi / 2
                 if lo < durations[i] * 1e-9:
                     break
-            while hi / lo - 1 > SEGMENT_TOLERANCE:
-                mid = math.sqrt(lo * hi)
-                lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+            if r_lo > 1.0:
+                hi = _smallest_feasible(ratio, lo, r_lo, hi, r_hi, SEGMENT_TOLERANCE)
             durations[i] = hi
             current = problem.trajectory(durations)[0]
         if math.fsum(durations) > before * (1 - 1e-12):
@@ -251,7 +285,7 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
     limits = resolve_limits(plan.arm, plan.scenario.limits)
     problem = _Problem(plan, limits)
     if method == "none":
-        profile = problem.profile(plan.trajectory)
+        profile = problem.profile(plan.trajectory, samples=SAMPLES_PER_SEGMENT)
         remember_profile(plan, profile)
         return Retimed(plan, profile, method, 1.0)
     if not limits.any:
@@ -287,7 +321,7 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
         else:
             new = outcome
         scale = new.trajectory.duration / plan.trajectory.duration
-    profile = problem.profile(new.trajectory)
+    profile = problem.profile(new.trajectory, samples=SAMPLES_PER_SEGMENT)
     remember_profile(new, profile)
     return Retimed(new, profile, method, scale, backoff)
 
