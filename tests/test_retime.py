@@ -199,3 +199,21 @@ def test_retime_none_changes_nothing(arm):
     original = plan(load_scenario("report-task3"), arm, PlanOptions())
     result = retime(original, "none")
     assert result.plan is original and result.joints is not None and result.joints.time_scale == 1.0
+
+
+def test_segments_back_off_when_the_new_path_is_not_clear(arm):
+    """Shrinking segments in smooth mode moves the path toward the obstacle: with a margin just
+    below the planned clearance the durations must back off toward uniform (which keeps the path)."""
+    scenario = dataclasses.replace(load_scenario("report-task3"), margin=0.5, gravity=VERTICAL,
+                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    planned = plan(scenario, arm)
+    tight = dataclasses.replace(planned, margin=planned.min_clearance - 0.03)
+    free = retime(planned, "segments")  # the same durations problem without the tight margin
+    assert free.plan.min_clearance < tight.margin  # so the unconstrained answer would collide
+    result = retime(tight, "segments")
+    uniform = retime(tight, "uniform")
+    assert 0.0 < result.backoff < 1.0
+    assert _certified_clear(result.plan) and result.plan.certified_min_clearance > tight.margin
+    assert free.plan.trajectory.duration < result.plan.trajectory.duration <= uniform.plan.trajectory.duration
+    limits = _limits_matrix((2.0, 3.0), (1.0, 1.5), (700.0, 250.0))
+    assert dense_ratio(arm, result.plan.trajectory, result.plan.elbow, VERTICAL, limits) <= 1 + 1e-6

@@ -20,7 +20,7 @@ is never slower than uniform. The trajectory is re-planned through the same knot
 (:func:`arm_plan.planner.knot_derivatives`, :meth:`Trajectory.through`) and re-certified
 (:func:`arm_plan.certify.certify`). If it is no longer clear, the durations back off along the
 straight line towards the uniform ones, :math:`T(\\lambda) = T_u + \\lambda (T_s - T_u)`, to the
-largest :math:`\\lambda \\in [0, 1]` (bisection, 20 steps) that is clear and within the limits.
+largest :math:`\\lambda \\in [0, 1]` (bisection, 16 steps) that is clear and within the limits.
 
 A retimed plan is always certified (``check = "certified"``); its clearance profile is sampled at
 the plan's sampling period (coarsened if it would exceed a million samples).
@@ -58,7 +58,7 @@ SEGMENT_TOLERANCE = 1e-9
 MAX_SWEEPS = 12
 #: Samples per segment of the peak searches while retiming (the final profile uses the default).
 RETIME_SAMPLES = 128
-BACKOFF_STEPS = 20
+BACKOFF_STEPS = 16
 MAX_PROFILE_SAMPLES = 1_000_000
 #: Certification tightness of the retimed plan's bound, metres (as the planner's final check).
 CERTIFIED_TIGHTNESS = 1e-4
@@ -238,6 +238,16 @@ def _field_names(plan: Plan) -> set[str]:
     return {f.name for f in dataclasses.fields(plan)}
 
 
+def _clear(problem: _Problem, durations: FloatArray) -> bool:
+    """Whether the trajectory with ``durations`` is certified clear (the quick certification)."""
+    plan = problem.plan
+    try:
+        return certify(ClearanceEngine(plan.scenario.obstacles, plan.arm), problem.trajectory(durations)[0], plan.elbow,
+                       plan.margin).is_clear
+    except UnreachableError:
+        return False
+
+
 def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
     """The plan re-planned with ``durations``, certified; or why it is not clear."""
     plan = problem.plan
@@ -308,16 +318,18 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
             fallback = _certified_plan(problem, uniform)
             if isinstance(fallback, str):
                 raise RetimeError(f"segment retiming: neither the segment nor the uniform durations stay clear: {fallback}")
-            lo, hi, new = 0.0, 1.0, fallback
+            lo, hi = 0.0, 1.0
             for _ in range(BACKOFF_STEPS):
                 mid = (lo + hi) / 2
                 durations = uniform + mid * (shrunk - uniform)
-                trial = _certified_plan(problem, durations) if problem.ratio(durations) <= 1.0 else "beyond limits"
-                if isinstance(trial, str):
-                    hi = mid
+                if problem.ratio(durations) <= 1.0 and _clear(problem, durations):
+                    lo = mid
                 else:
-                    lo, new = mid, trial
+                    hi = mid
             backoff = lo
+            if lo > 0:
+                final = _certified_plan(problem, uniform + lo * (shrunk - uniform))
+                new = fallback if isinstance(final, str) else final
         else:
             new = outcome
         scale = new.trajectory.duration / plan.trajectory.duration
