@@ -6,13 +6,13 @@ planar two-link arm from the test URDF's own numbers (torques), dense sampling e
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import warnings
 
 import numpy as np
 import pytest
-from inertial_urdf import ArmSpec, LinkInertial, rpy_matrix, write_urdf
 
 from arm_plan.dynamics import PlanarModel, joint_motion, joint_motion_pinocchio, joint_profile, resolve_limits, torques, torques_rnea
 from arm_plan.errors import ScenarioError
@@ -20,6 +20,7 @@ from arm_plan.polynomial import Trajectory
 from arm_plan.robot import Arm
 from arm_plan.scenario import Limits, load_scenario, parse_scenario
 from conftest import assert_one_line_error
+from inertial_urdf import ArmSpec, rpy_matrix, write_urdf
 
 ROTATED = ArmSpec(base_xyz=(1.0, -2.0, 0.0), base_yaw=0.3, elbow_yaw=-0.4)
 HORIZONTAL, VERTICAL = (0.0, 0.0, -9.81), (0.0, -9.81, 0.0)
@@ -130,7 +131,7 @@ def test_joint_rates_match_finite_differences_of_ik(urdfs, elbow):
     planar = PlanarModel.from_arm(arm)
     trajectory = _wavy_trajectory(arm.base)
     knots = trajectory.knots
-    times = np.concatenate([np.linspace(a + 0.01, b - 0.01, 15) for a, b in zip(knots[:-1], knots[1:], strict=True)])
+    times = np.concatenate([np.linspace(a + 0.01, b - 0.01, 15) for a, b in itertools.pairwise(knots)])
     motion = joint_motion(planar, elbow, trajectory.position(times), trajectory.velocity(times), trajectory.acceleration(times))
     # q itself: the closed form reproduces the arm's IK (modulo whole turns)
     q_ik = arm.inverse_kinematics(trajectory.position(times), elbow, times)
@@ -305,7 +306,7 @@ def test_bad_limits_and_gravity_exit_2_with_one_line(cli, tmp_path, urdfs, extra
 
 
 def test_limits_dataclass_validates_directly():
-    with pytest.raises(ScenarioError, match="limits.velocity"):
+    with pytest.raises(ScenarioError, match=r"limits\.velocity"):
         Limits(velocity=(1.0,))  # type: ignore[arg-type]
     with pytest.raises(ScenarioError, match="gravity"):
         parse_scenario({"waypoints": [{"position": [0, 1]}, {"position": [1, 1]}], "durations": [1.0], "gravity": [0, 0, math.inf]})
@@ -362,3 +363,25 @@ def test_massless_urdf_is_said_so(cli):
     assert result.code == 0, result.err
     line = next(x for x in result.out.splitlines() if x.strip().startswith("limits"))
     assert "no <inertial>" in line
+
+
+def test_joint_limit_figure_and_animation_readout(urdfs, tmp_path):
+    from PIL import Image
+
+    from arm_plan.dynamics.output import limit_ratio_readout, plan_joint_profile
+    from arm_plan.planner import plan
+    from arm_plan.viz.joint_plots import plot_joint_limits
+
+    result = plan(load_scenario("report-task3"), Arm(urdfs["plain"]))
+    (path,) = plot_joint_limits(result, tmp_path)
+    with Image.open(path) as image:
+        assert image.size == (700, 600) and len(np.unique(np.asarray(image.convert("L")))) > 10
+    profile = plan_joint_profile(result)
+    assert profile is not None and profile.worst is not None
+    quantity, j, ratio, time = profile.worst
+    # at the worst peak's time the readout shows that ratio (independently evaluated, global time)
+    (text,) = limit_ratio_readout(result, np.array([time]))
+    assert text == f"\nlimit {ratio:.2f} {profile.names[j]} {'torque' if quantity == 'effort' else 'speed'}"
+    # a point end-effector: no figure, empty readouts
+    point = plan(load_scenario("report-task3"), None)
+    assert plot_joint_limits(point, tmp_path / "none") == [] and limit_ratio_readout(point, np.array([0.0, 1.0])) == ["", ""]

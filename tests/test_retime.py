@@ -10,7 +10,6 @@ import re
 
 import numpy as np
 import pytest
-from inertial_urdf import ArmSpec, write_urdf
 
 from arm_plan.certify import certify
 from arm_plan.clearance import ClearanceEngine
@@ -21,6 +20,7 @@ from arm_plan.retime import RetimeError, RetimeInputError, retime
 from arm_plan.robot import Arm
 from arm_plan.scenario import Limits, load_scenario
 from conftest import assert_one_line_error
+from inertial_urdf import ArmSpec, write_urdf
 
 VERTICAL = (0.0, -9.81, 0.0)
 
@@ -37,7 +37,7 @@ def dense_peaks(arm: Arm, trajectory: Trajectory, elbow: int, gravity, dt: float
         times = np.append(np.arange(0.0, trajectory.duration, dt), trajectory.duration)
     else:
         a, b = trajectory.knots[segment], trajectory.knots[segment + 1]
-        times = np.linspace(a, b, int(math.ceil((b - a) / dt)) + 1)[:-1]  # global evaluation: a knot belongs to the next
+        times = np.linspace(a, b, math.ceil((b - a) / dt) + 1)[:-1]  # global evaluation: a knot belongs to the next
     best = np.zeros((3, 2))
     for chunk in np.array_split(times, max(1, times.size // 100_000)):
         m = joint_motion(planar, elbow, trajectory.position(chunk), trajectory.velocity(chunk), trajectory.acceleration(chunk))

@@ -25,6 +25,7 @@ __all__ = [
     "joint_columns",
     "joint_csv",
     "joints_to_dict",
+    "limit_ratio_readout",
     "limits_lines",
     "plan_joint_profile",
     "remember_profile",
@@ -158,3 +159,22 @@ def write_joint_csv(path: str | Path, plan: Plan) -> Path:
     from ..report import profile_csv
 
     return atomic_write(path, joint_csv(plan, profile_csv(plan.profile)))
+
+
+def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
+    """Per time, a readout line ``"\\nlimit 0.83 joint2 torque"``: the largest |value| over its limit
+    at that instant; empty strings for a point end-effector or an arm without limits."""
+    profile = plan_joint_profile(plan)
+    columns = joint_columns(plan, times)
+    if profile is None or columns is None or not profile.limits.any:
+        return [""] * len(times)
+    limits = profile.limits.matrix().reshape(-1)  # dq1, dq2, ddq1, ddq2, tau1, tau2 order
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratios = np.abs(columns) / limits
+    ratios = np.where(np.isnan(ratios), -np.inf, ratios)
+    out = []
+    for row in ratios:
+        k = int(np.argmax(row))
+        quantity = QUANTITIES[k // 2]
+        out.append(f"\nlimit {row[k]:.2f} {profile.names[k % 2]} {_SHORT[quantity]}" if np.isfinite(row[k]) else "\nlimit singular")
+    return out

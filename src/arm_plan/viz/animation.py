@@ -51,6 +51,9 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
     link2, = ax.plot([], [], color=LINK_COLOURS[1], lw=3)
     tip, = ax.plot([], [], "o", color="tab:purple")
     readout = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
+    from ..dynamics.output import limit_ratio_readout  # dynamics hook: the worst peak-over-limit ratio so far
+
+    limit_ratio = limit_ratio_readout(plan, times)
     frames = []
     for i, t in enumerate(times):
         trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
@@ -60,7 +63,7 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Text
             base = plan.arm.base
             link1.set_data([base[0], elbow[0]], [base[1], elbow[1]])
             link2.set_data([elbow[0], end[0]], [elbow[1], end[1]])
-        readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m")
+        readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m" + limit_ratio[i])
         canvas.draw()
         frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))
         if progress is not None:

@@ -153,4 +153,7 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
             ax.legend()
             ax.grid(True, alpha=0.3)
         written.append(save_figure(figure, out / "joints.png"))
+    from .joint_plots import plot_joint_limits  # dynamics hook: joint speeds and torques against the limits
+
+    written.extend(plot_joint_limits(plan, out))
     return written
