@@ -77,6 +77,7 @@ def trajectory_to_dict(scenario: Scenario, trajectory: Trajectory, derivatives: 
         "min_clearance": None,
         "min_clearance_time": None,
         "shift_iterations": None,
+        "joints": None,
     }
 
 

@@ -1,8 +1,9 @@
 """Scenario files: TOML in, validated frozen dataclasses out (design.md section 4.1).
 
 A scenario holds the waypoints (A, B, C, ...), the segment durations, the polynomial order, the
-velocity mode, the clearance margin, an optional robot (a bundled URDF name or a path) and the
-circular obstacles. Positions are metres, velocities metres per second, durations seconds.
+velocity mode, the clearance margin, an optional robot (a bundled URDF name or a path), the
+circular obstacles, the world ``gravity`` (m/s^2) and optional joint ``[limits]`` (design.md 6.1).
+Positions are metres, velocities metres per second, durations seconds.
 
 Unknown keys are errors, with a did-you-mean hint: a typo must never be silently ignored.
 Bundled scenarios are read through :mod:`importlib.resources`, so they work from a wheel.
