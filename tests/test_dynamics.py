@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from arm_plan.dynamics import PlanarModel, joint_motion, joint_motion_pinocchio, joint_profile, resolve_limits, torques, torques_rnea
-from arm_plan.errors import ScenarioError
+from arm_plan.errors import ScenarioError, UnreachableError
 from arm_plan.polynomial import Trajectory
 from arm_plan.robot import Arm
 from arm_plan.scenario import Limits, load_scenario, parse_scenario
@@ -385,3 +385,28 @@ def test_joint_limit_figure_and_animation_readout(urdfs, tmp_path):
     # a point end-effector: no figure, empty readouts
     point = plan(load_scenario("report-task3"), None)
     assert plot_joint_limits(point, tmp_path / "none") == [] and limit_ratio_readout(point, np.array([0.0, 1.0])) == ["", ""]
+
+
+def test_peaks_on_random_quintic_trajectories(urdfs):
+    """Random knots, velocities and accelerations (seeded): the refined peaks bound dense samples."""
+    arm = Arm(urdfs["rotated"])
+    rng = np.random.default_rng(2026)
+    meaningful = 0
+    for _ in range(8):
+        angle = np.cumsum(rng.uniform(-0.8, 0.8, 4))
+        radius = rng.uniform(7.0, 13.0, 4)
+        knots = arm.base + np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+        derivatives = np.stack([rng.normal(0, 1, (4, 2)), rng.normal(0, 1, (4, 2))])
+        trajectory = Trajectory.through(knots, rng.uniform(0.6, 1.2, 3), derivatives)
+        try:
+            arm.inverse_kinematics(trajectory.position(np.linspace(0, trajectory.duration, 4001)), 1)
+        except UnreachableError:  # out of reach or past a joint limit somewhere: not meaningful
+            continue
+        profile = joint_profile(arm, trajectory, 1, VERTICAL)
+        if profile.singular_time is not None or profile.min_sin_elbow < 1e-2:
+            continue
+        dense = _dense(arm, trajectory, 1, VERTICAL)
+        assert np.all(profile.peaks >= dense * (1 - 1e-12))
+        assert np.all(profile.peaks <= dense * (1 + 1e-6))
+        meaningful += 1
+    assert meaningful >= 5
