@@ -44,7 +44,7 @@ def test_plot_writes_non_trivial_pngs(cli, tmp_path):
     result = cli("plot", "--out-dir", str(tmp_path / "fig"))
     assert result.code == 0, result.err
     names = {p.name for p in (tmp_path / "fig").iterdir()}
-    assert names == {"positions.png", "velocities.png", "path.png", "clearance.png", "joints.png"}
+    assert names == {"positions.png", "velocities.png", "path.png", "clearance.png", "joints.png", "joint_limits.png"}
     for name in names:
         pixels = np.asarray(Image.open(tmp_path / "fig" / name).convert("RGB"), dtype=float)
         assert pixels.shape[0] > 300 and pixels.std() > 10, name

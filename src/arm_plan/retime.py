@@ -178,7 +178,7 @@ def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
         while (r_lo := ratio(lo)) <= 1.0:
             hi, r_hi, lo, step = lo, r_lo, lo / step, step * step
             if lo < 1e-12:
-                raise RetimeError("the limits allow any speed-up (no limit binds): nothing to retime to")
+                raise RetimeInputError("--retime: no limit binds at any speed (torques are 0 and only effort is limited)")
     else:
         lo, r_lo, hi = guess, r_guess, guess * step
         while (r_hi := ratio(hi)) > 1.0:
