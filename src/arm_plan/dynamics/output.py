@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -18,18 +19,24 @@ from .model import PlanarModel, joint_motion, torques
 from .peaks import QUANTITIES, UNITS, JointProfile, joint_profile, resolve_limits
 
 if TYPE_CHECKING:
+    from ..clearance import ClearanceProfile
     from ..planner import Plan
+    from ..polynomial import Trajectory
+    from ..robot import Arm
 
 __all__ = [
     "JOINT_COLUMNS",
+    "insert_joint_columns",
     "joint_columns",
     "joint_csv",
     "joints_to_dict",
     "limit_ratio_readout",
     "limits_lines",
+    "motion_columns",
     "plan_joint_profile",
     "remember_profile",
     "write_joint_csv",
+    "write_trajectory_csv",
 ]
 
 #: CSV columns the joint profile adds after ``min_clearance`` (design.md 6.1).
@@ -116,41 +123,50 @@ def limits_lines(plan: Plan) -> list[str]:
     return [f"  limits     peak/limit {'; '.join(parts)}; {verdict}{scale}{massless}"]
 
 
-def joint_columns(plan: Plan, times: np.ndarray) -> np.ndarray | None:
+def motion_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float],
+                   times: np.ndarray) -> np.ndarray | None:
     """``(n, 6)`` dq1, dq2 (rad/s), ddq1, ddq2 (rad/s^2), tau1, tau2 (N m) at ``times`` (s); None for a point.
 
-    At a knot the segment starting there is used (as everywhere in the profiles).
+    At a knot the segment starting there is used (as everywhere in the profiles); NaN at a
+    singular sample.
     """
-    if plan.arm is None or plan.elbow is None:
+    if arm is None or elbow is None:
         return None
-    trajectory = plan.trajectory
-    planar = PlanarModel.from_arm(plan.arm)
-    motion = joint_motion(planar, plan.elbow, trajectory.position(times), trajectory.velocity(times), trajectory.acceleration(times))
+    planar = PlanarModel.from_arm(arm)
+    motion = joint_motion(planar, elbow, trajectory.position(times), trajectory.velocity(times), trajectory.acceleration(times))
     finite: np.ndarray = np.all(np.isfinite(motion.qdot), axis=1) & np.all(np.isfinite(motion.qddot), axis=1)
     tau = torques(planar, motion.q, np.where(finite[:, None], motion.qdot, 0.0), np.where(finite[:, None], motion.qddot, 0.0),
-                  plan.scenario.gravity)
+                  gravity)
     tau[~finite] = np.nan
     return np.concatenate([motion.qdot, motion.qddot, tau], axis=1)
 
 
-def joint_csv(plan: Plan, text: str) -> str:
+def joint_columns(plan: Plan, times: np.ndarray) -> np.ndarray | None:
+    """:func:`motion_columns` of a plan (its arm, trajectory, elbow and scenario gravity)."""
+    return motion_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, times)
+
+
+def insert_joint_columns(text: str, columns: np.ndarray | None) -> str:
     """The clearance CSV ``text`` with ``dq1,dq2,ddq1,ddq2,tau1,tau2`` inserted after ``min_clearance``.
 
-    One row per timestep of ``plan.profile``; the values are empty for a point end-effector (or at
-    a singular sample).
+    ``columns`` holds one row per CSV row (None: empty cells, for a point end-effector).
     """
     lines = text.rstrip("\n").split("\n")
     header = lines[0].split(",")
     at = header.index("min_clearance") + 1 if "min_clearance" in header else len(header)
-    columns = joint_columns(plan, plan.profile.times)
-    if len(lines) - 1 != plan.profile.times.size:
-        raise ValueError(f"the CSV has {len(lines) - 1} rows but the profile {plan.profile.times.size} timesteps")
+    if columns is not None and len(lines) - 1 != columns.shape[0]:
+        raise ValueError(f"the CSV has {len(lines) - 1} rows but there are {columns.shape[0]} timesteps")
     out = [",".join(header[:at] + list(JOINT_COLUMNS) + header[at:])]
     for i, line in enumerate(lines[1:]):
         cells = line.split(",")
         extra = [""] * 6 if columns is None else [f"{v:.12g}" if math.isfinite(v) else "" for v in columns[i]]
         out.append(",".join(cells[:at] + extra + cells[at:]))
     return "\n".join(out) + "\n"
+
+
+def joint_csv(plan: Plan, text: str) -> str:
+    """The plan's clearance CSV ``text`` (one row per ``plan.profile`` timestep) with the joint columns."""
+    return insert_joint_columns(text, joint_columns(plan, plan.profile.times))
 
 
 def write_joint_csv(path: str | Path, plan: Plan) -> Path:
@@ -178,3 +194,13 @@ def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
         quantity = QUANTITIES[k // 2]
         out.append(f"\nlimit {row[k]:.2f} {profile.names[k % 2]} {_SHORT[quantity]}" if np.isfinite(row[k]) else "\nlimit singular")
     return out
+
+
+def write_trajectory_csv(path: str | Path, profile: ClearanceProfile, arm: Arm | None, trajectory: Trajectory,
+                         gravity: Sequence[float]) -> Path:
+    """Write a clearance profile's CSV (``arm-plan clearance``) with the joint columns, atomically."""
+    from ..files import atomic_write
+    from ..report import profile_csv
+
+    columns = motion_columns(arm, trajectory, profile.elbow, gravity, profile.times)
+    return atomic_write(path, insert_joint_columns(profile_csv(profile), columns))
