@@ -83,6 +83,7 @@ def test_uniform_meets_the_binding_limit_exactly_and_keeps_the_path(arm, vertica
     assert np.allclose(uniform.plan.trajectory.position(k * t), original.trajectory.position(t), atol=1e-9)
     assert np.allclose(k * uniform.plan.trajectory.velocity(k * t), original.trajectory.velocity(t), atol=1e-9)
     assert _certified_clear(uniform.plan) and uniform.plan.is_clear
+    assert uniform.joints.within_limits
 
 
 def test_segments_never_slower_than_uniform_and_still_clear(arm, vertical_smooth):
@@ -93,6 +94,7 @@ def test_segments_never_slower_than_uniform_and_still_clear(arm, vertical_smooth
     assert segments.plan.trajectory.duration <= uniform.plan.trajectory.duration * (1 + 1e-12)
     assert _certified_clear(segments.plan) and segments.plan.is_clear
     assert np.array_equal(segments.plan.knots, original.knots)  # same knots, new durations
+    assert segments.joints is not None and segments.joints.within_limits
 
 
 def test_straight_mode_segments_make_every_segment_binding(arm):
@@ -217,3 +219,20 @@ def test_segments_back_off_when_the_new_path_is_not_clear(arm):
     assert free.plan.trajectory.duration < result.plan.trajectory.duration <= uniform.plan.trajectory.duration
     limits = _limits_matrix((2.0, 3.0), (1.0, 1.5), (700.0, 250.0))
     assert dense_ratio(arm, result.plan.trajectory, result.plan.elbow, VERTICAL, limits) <= 1 + 1e-6
+
+
+def test_quintic_speed_limits_of_the_bundled_urdf(cli, tmp_path):
+    """The bundled arm has no inertia but 10 rad/s speed limits: uniform retiming meets one exactly."""
+    out = tmp_path / "quintic.json"
+    result = cli("plan", "quintic-task3", "--retime", "uniform", "--out", str(out))
+    assert result.code == 0, result.err
+    joints = json.loads(out.read_text())["joints"]
+    assert joints["within_limits"] is True and joints["has_inertia"] is False
+    assert max(joints["peak_velocity"]) == pytest.approx(10.0, rel=1e-9)
+    arm = Arm("two_link")
+    data = json.loads(out.read_text())
+    trajectory = Trajectory.from_coefficients(data["durations"], np.array(data["coefficients"]["x"]).T,
+                                              np.array(data["coefficients"]["y"]).T)
+    ratio = dense_ratio(arm, trajectory, data["elbow"], (0.0, 0.0, -9.81),
+                        _limits_matrix((10.0, 10.0), (math.nan, math.nan), (math.nan, math.nan)))
+    assert 0.999 <= ratio <= 1 + 1e-6

@@ -57,6 +57,9 @@ UNITS: dict[str, str] = {"velocity": "rad/s", "acceleration": "rad/s^2", "effort
 #: |sin| of the relative elbow angle at or below which the arm counts as singular. The IK refuses
 #: points within 1e-9 m of the workspace boundary, where |sin| is still about 1e-5 for 9 m links.
 SINGULAR_SIN = 1e-6
+#: A peak this little (relative) above its limit still counts as within it: the peaks themselves are
+#: accurate to about 1e-12, so a retimed plan that meets its limit exactly is not called beyond it.
+LIMIT_TOLERANCE = 1e-9
 #: Golden-section brackets stop at this fraction of their segment's duration.
 REFINE_TOLERANCE = 1e-6
 #: Samples per polynomial segment before refinement.
@@ -166,9 +169,9 @@ class JointProfile:
 
     @property
     def within_limits(self) -> bool:
-        """True when no peak exceeds its limit and the arm never meets the singularity."""
+        """True when no peak exceeds its limit (by more than ``LIMIT_TOLERANCE``) and the arm never meets the singularity."""
         ratios = self.ratios
-        return self.singular_time is None and bool(np.all(np.isnan(ratios) | (ratios <= 1.0)))
+        return self.singular_time is None and bool(np.all(np.isnan(ratios) | (ratios <= 1.0 + LIMIT_TOLERANCE)))
 
 
 class _TipPolynomials:
