@@ -208,10 +208,10 @@ def test_segments_back_off_when_the_new_path_is_not_clear(arm):
     below the planned clearance the durations must back off toward uniform (which keeps the path)."""
     scenario = dataclasses.replace(load_scenario("report-task3"), margin=0.5, gravity=VERTICAL,
                                    limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
-    planned = plan(scenario, arm)
-    tight = dataclasses.replace(planned, margin=planned.min_clearance - 0.03)
-    free = retime(planned, "segments")  # the same durations problem without the tight margin
-    assert free.plan.min_clearance < tight.margin  # so the unconstrained answer would collide
+    planned = plan(scenario, arm, PlanOptions(shift="bisect"))  # its closest approach is not at a knot
+    free = retime(planned, "segments")  # the same durations problem without a tight margin
+    assert free.backoff == 1.0 and free.plan.min_clearance < planned.min_clearance - 1e-3  # the path moved closer
+    tight = dataclasses.replace(planned, margin=(planned.min_clearance + free.plan.min_clearance) / 2)
     result = retime(tight, "segments")
     uniform = retime(tight, "uniform")
     assert 0.0 < result.backoff < 1.0

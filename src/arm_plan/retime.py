@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .certify import certify
-from .clearance import ClearanceEngine
+from .clearance import ClearanceEngine, Worst
 from .dynamics.model import PlanarModel
 from .dynamics.output import remember_profile
 from .dynamics.peaks import SAMPLES_PER_SEGMENT, JointLimits, JointProfile, joint_profile, resolve_limits
@@ -264,16 +264,16 @@ def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
         return (f"certification {certification.status}: {certification.sampled_min_body} is {certification.sampled_min:.6g} m "
                 f"from obstacle {certification.sampled_min_obstacle} at t = {certification.sampled_min_time:.6g} s")
     worst = profile.worst
+    if worst is not None and certification.sampled_min < worst.clearance and certification.sampled_min_body is not None:
+        time = certification.sampled_min_time
+        point = trajectory.position(time)
+        worst = Worst(time, certification.sampled_min_body, int(certification.sampled_min_obstacle or 0),
+                      certification.sampled_min, (float(point[0]), float(point[1])))
     values: dict[str, object] = {"trajectory": trajectory, "derivatives": derivatives, "profile": profile, "check": "certified",
-                                 "certified_min_clearance": certification.lower_bound}
-    if worst is not None:
-        use_certified = certification.sampled_min < worst.clearance
-        values.update({
-            "min_clearance": certification.sampled_min if use_certified else worst.clearance,
-            "min_clearance_time": certification.sampled_min_time if use_certified else worst.time,
-            "min_clearance_body": certification.sampled_min_body if use_certified else worst.body,
-            "min_clearance_obstacle": certification.sampled_min_obstacle if use_certified else worst.obstacle,
-        })
+                                 "certified_min_clearance": certification.lower_bound, "worst": worst}
+    if worst is not None:  # a Plan that stores the minimum as separate fields rather than one Worst
+        values.update({"min_clearance": worst.clearance, "min_clearance_time": worst.time, "min_clearance_body": worst.body,
+                       "min_clearance_obstacle": worst.obstacle})
     names = _field_names(plan)
     return dataclasses.replace(plan, **{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
 
