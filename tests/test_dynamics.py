@@ -428,3 +428,16 @@ def test_clearance_csv_has_the_joint_columns_too(cli, tmp_path, urdfs):
         smooth &= np.abs(t[1:-1] - knot) > 2e-3
     assert np.max(np.abs(fd - ddq[1:-1])[smooth]) < 1e-4 * max(1.0, float(np.abs(ddq).max()))
     assert np.max(np.abs((q[2:] - q[:-2]) / (t[2:] - t[:-2])[:, None] - dq[1:-1])) < 1e-4
+
+
+def test_csv_columns_for_writers_with_extra_columns(urdfs):
+    from arm_plan.dynamics.output import JOINT_COLUMNS, joint_columns, plan_csv_columns
+    from arm_plan.planner import plan
+
+    result = plan(load_scenario("report-task3"), Arm(urdfs["plain"]))
+    columns = plan_csv_columns(result)
+    assert list(columns) == list(JOINT_COLUMNS)
+    direct = joint_columns(result, result.profile.times)
+    assert direct is not None and np.array_equal(np.stack(list(columns.values()), axis=1), direct)
+    point = plan(load_scenario("report-task3"), None)
+    assert all(np.isnan(v).all() and v.size == point.profile.times.size for v in plan_csv_columns(point).values())

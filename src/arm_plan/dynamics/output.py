@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "JOINT_COLUMNS",
+    "csv_columns",
     "insert_joint_columns",
     "joint_columns",
     "joint_csv",
@@ -33,6 +34,7 @@ __all__ = [
     "limit_ratio_readout",
     "limits_lines",
     "motion_columns",
+    "plan_csv_columns",
     "plan_joint_profile",
     "remember_profile",
     "write_joint_csv",
@@ -204,3 +206,18 @@ def write_trajectory_csv(path: str | Path, profile: ClearanceProfile, arm: Arm |
 
     columns = motion_columns(arm, trajectory, profile.elbow, gravity, profile.times)
     return atomic_write(path, insert_joint_columns(profile_csv(profile), columns))
+
+
+def csv_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float],
+                times: np.ndarray) -> dict[str, np.ndarray]:
+    """The joint columns by name (``dq1`` .. ``tau2``), NaN for a point end-effector, for a CSV writer
+    that takes extra columns (``report.profile_csv(profile, extra=...)``)."""
+    columns = motion_columns(arm, trajectory, elbow, gravity, times)
+    if columns is None:
+        columns = np.full((np.size(times), 6), np.nan)
+    return {name: columns[:, k] for k, name in enumerate(JOINT_COLUMNS)}
+
+
+def plan_csv_columns(plan: Plan) -> dict[str, np.ndarray]:
+    """:func:`csv_columns` of a plan at its profile's times."""
+    return csv_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, plan.profile.times)
