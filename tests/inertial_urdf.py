@@ -41,6 +41,7 @@ class ArmSpec:
             LinkInertial(2.0, (5.5, -0.4, -0.1), (0.2, -0.02, 0.01, 12.0, 0.02, 13.0), (-0.3, 0.2, 0.7)),
         )
     )
+    inertial: bool = True  # False: no <inertial> elements at all (a massless arm)
     velocity: tuple[float, float] | None = (2.0, 3.0)
     effort: tuple[float, float] | None = (500.0, 200.0)
     lower: tuple[float, float] = (-2 * np.pi, -np.pi)
@@ -87,8 +88,8 @@ def urdf_text(spec: ArmSpec) -> str:
     """The URDF document of the arm described by ``spec``."""
     return (
         '<?xml version="1.0"?>\n<robot name="inertial_two_link">\n  <link name="base_link"/>\n'
-        + _link("link1", spec.l1, spec.links[0])
-        + _link("link2", spec.l2, spec.links[1])
+        + _link("link1", spec.l1, spec.links[0] if spec.inertial else None)
+        + _link("link2", spec.l2, spec.links[1] if spec.inertial else None)
         + '  <link name="tip"/>\n'
         f'  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>'
         f'<origin xyz="{" ".join(map(_f, spec.base_xyz))}" rpy="0 0 {_f(spec.base_yaw)}"/><axis xyz="0 0 1"/>{_limit(spec, 0)}</joint>\n'

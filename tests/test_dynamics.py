@@ -340,10 +340,12 @@ def test_plan_outputs_joints(cli, tmp_path, urdfs):
     assert header[at + 1 : at + 7] == ["dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2"]
     table = np.array([[float(v) for v in row.split(",")] for row in rows[1:]])
     t, q, dq = table[:, 0], table[:, 3:5], table[:, at + 1 : at + 3]
-    # the CSV's speeds are the derivative of its own angles (central differences, 1 ms)
-    inner = slice(1, -1)
+    # the CSV's speeds are the derivative of its own angles (central differences, 1 ms), away from
+    # the knots where the accelerations jump
+    knots = np.cumsum(json.loads(out.read_text())["durations"])
+    smooth = np.min(np.abs(t[1:-1, None] - knots[None, :]), axis=1) > 2e-3
     fd = (q[2:] - q[:-2]) / (t[2:] - t[:-2])[:, None]
-    assert np.max(np.abs(fd - dq[inner])) < 1e-4 * max(1.0, float(np.abs(dq).max()))
+    assert np.max(np.abs(fd - dq[1:-1])[smooth]) < 1e-4 * max(1.0, float(np.abs(dq).max()))
     assert np.max(np.abs(table[:, at + 5 : at + 7]).max(axis=0) - joints["peak_effort"]) <= 1e-3 * max(joints["peak_effort"])
 
 
@@ -358,8 +360,9 @@ def test_point_end_effector_has_null_joints(cli, tmp_path):
     assert first.split(",")[-6:] == [""] * 6
 
 
-def test_massless_urdf_is_said_so(cli):
-    result = cli("plan", "report-task3")
+def test_massless_urdf_is_said_so(cli, tmp_path):
+    massless = write_urdf(tmp_path / "massless.urdf", ArmSpec(inertial=False))
+    result = cli("plan", "report-task3", "--robot", str(massless))
     assert result.code == 0, result.err
     line = next(x for x in result.out.splitlines() if x.strip().startswith("limits"))
     assert "no <inertial>" in line
@@ -377,11 +380,16 @@ def test_joint_limit_figure_and_animation_readout(urdfs, tmp_path):
     with Image.open(path) as image:
         assert image.size == (700, 600) and len(np.unique(np.asarray(image.convert("L")))) > 10
     profile = plan_joint_profile(result)
-    assert profile is not None and profile.worst is not None
-    quantity, j, ratio, time = profile.worst
-    # at the worst peak's time the readout shows that ratio (independently evaluated, global time)
-    (text,) = limit_ratio_readout(result, np.array([time]))
-    assert text == f"\nlimit {ratio:.2f} {profile.names[j]} {'torque' if quantity == 'effort' else 'speed'}"
+    assert profile is not None
+    # the readout names the largest instantaneous value over its limit (oracle: global-time evaluation)
+    times = np.concatenate([np.linspace(0.1, 7.9, 7), profile.peak_times[0]])
+    planar = PlanarModel.from_arm(result.arm)
+    m = joint_motion(planar, result.elbow, *(result.trajectory.evaluate(times, d) for d in range(3)))
+    tau = torques(planar, m.q, m.qdot, m.qddot, HORIZONTAL)
+    ratios = np.abs(np.concatenate([m.qdot, tau], axis=1)) / np.array([2.0, 3.0, 500.0, 200.0])  # the URDF's limits
+    names = ["joint1 speed", "joint2 speed", "joint1 torque", "joint2 torque"]
+    expected = [f"\nlimit {row.max():.2f} {names[int(np.argmax(row))]}" for row in ratios]
+    assert limit_ratio_readout(result, times) == expected
     # a point end-effector: no figure, empty readouts
     point = plan(load_scenario("report-task3"), None)
     assert plot_joint_limits(point, tmp_path / "none") == [] and limit_ratio_readout(point, np.array([0.0, 1.0])) == ["", ""]

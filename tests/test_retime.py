@@ -221,15 +221,16 @@ def test_segments_back_off_when_the_new_path_is_not_clear(arm):
     assert dense_ratio(arm, result.plan.trajectory, result.plan.elbow, VERTICAL, limits) <= 1 + 1e-6
 
 
-def test_quintic_speed_limits_of_the_bundled_urdf(cli, tmp_path):
-    """The bundled arm has no inertia but 10 rad/s speed limits: uniform retiming meets one exactly."""
+def test_quintic_speed_limits_of_a_massless_arm(cli, tmp_path):
+    """No inertia, 10 rad/s speed limits: uniform retiming meets one of them exactly."""
+    urdf = write_urdf(tmp_path / "massless.urdf", ArmSpec(inertial=False, velocity=(10.0, 10.0)))
     out = tmp_path / "quintic.json"
-    result = cli("plan", "quintic-task3", "--retime", "uniform", "--out", str(out))
+    result = cli("plan", "quintic-task3", "--robot", str(urdf), "--retime", "uniform", "--out", str(out))
     assert result.code == 0, result.err
     joints = json.loads(out.read_text())["joints"]
     assert joints["within_limits"] is True and joints["has_inertia"] is False
     assert max(joints["peak_velocity"]) == pytest.approx(10.0, rel=1e-9)
-    arm = Arm("two_link")
+    arm = Arm(urdf)
     data = json.loads(out.read_text())
     trajectory = Trajectory.from_coefficients(data["durations"], np.array(data["coefficients"]["x"]).T,
                                               np.array(data["coefficients"]["y"]).T)
