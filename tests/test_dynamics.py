@@ -449,3 +449,16 @@ def test_csv_columns_for_writers_with_extra_columns(urdfs):
     assert direct is not None and np.array_equal(np.stack(list(columns.values()), axis=1), direct)
     point = plan(load_scenario("report-task3"), None)
     assert all(np.isnan(v).all() and v.size == point.profile.times.size for v in plan_csv_columns(point).values())
+
+
+def test_peak_velocity_ratio_for_sweeps(urdfs, tmp_path):
+    from arm_plan.dynamics import peak_velocity_ratio
+    from arm_plan.planner import plan
+
+    arm = Arm(urdfs["plain"])
+    result = plan(load_scenario("report-task3"), arm)
+    dense = _dense(arm, result.trajectory, result.elbow, HORIZONTAL)[0]
+    assert peak_velocity_ratio(result) == pytest.approx(max(dense / np.array([2.0, 3.0])), rel=1e-6)
+    assert peak_velocity_ratio(plan(load_scenario("report-task3"), None)) is None
+    unlimited = Arm(write_urdf(tmp_path / "free.urdf", ArmSpec(velocity=None)))
+    assert peak_velocity_ratio(plan(load_scenario("report-task3"), unlimited)) is None

@@ -9,18 +9,23 @@
 from __future__ import annotations
 
 from .model import JointMotion, PlanarModel, joint_motion, joint_motion_pinocchio, torques, torques_rnea
+from .output import joints_to_dict, limits_lines, peak_velocity_ratio, plan_joint_profile
 from .peaks import QUANTITIES, JointLimits, JointProfile, joint_profile, resolve_limits
 
 __all__ = [
-           "QUANTITIES",
-           "JointLimits",
-           "JointMotion",
-           "JointProfile",
-           "PlanarModel",
-           "joint_motion",
-           "joint_motion_pinocchio",
-           "joint_profile",
-           "resolve_limits",
-           "torques",
-           "torques_rnea",
+    "QUANTITIES",
+    "JointLimits",
+    "JointMotion",
+    "JointProfile",
+    "PlanarModel",
+    "joint_motion",
+    "joint_motion_pinocchio",
+    "joint_profile",
+    "joints_to_dict",
+    "limits_lines",
+    "peak_velocity_ratio",
+    "plan_joint_profile",
+    "resolve_limits",
+    "torques",
+    "torques_rnea",
 ]

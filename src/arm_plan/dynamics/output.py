@@ -34,6 +34,7 @@ __all__ = [
     "limit_ratio_readout",
     "limits_lines",
     "motion_columns",
+    "peak_velocity_ratio",
     "plan_csv_columns",
     "plan_joint_profile",
     "remember_profile",
@@ -221,3 +222,14 @@ def csv_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, grav
 def plan_csv_columns(plan: Plan) -> dict[str, np.ndarray]:
     """:func:`csv_columns` of a plan at its profile's times."""
     return csv_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, plan.profile.times)
+
+
+def peak_velocity_ratio(plan: Plan) -> float | None:
+    """Largest joint-speed peak over its velocity limit (dimensionless; ``inf`` at a singularity),
+    None for a point end-effector or an arm without velocity limits (the sweep's column)."""
+    profile = plan_joint_profile(plan)
+    if profile is None:
+        return None
+    velocity = profile.ratios[0]
+    limited = velocity[~np.isnan(velocity)]
+    return float(limited.max()) if limited.size else None
