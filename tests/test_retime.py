@@ -237,3 +237,23 @@ def test_quintic_speed_limits_of_a_massless_arm(cli, tmp_path):
     ratio = dense_ratio(arm, trajectory, data["elbow"], (0.0, 0.0, -9.81),
                         _limits_matrix((10.0, 10.0), (math.nan, math.nan), (math.nan, math.nan)))
     assert 0.999 <= ratio <= 1 + 1e-6
+
+
+def test_uniform_keeps_prescribed_waypoint_velocities(arm):
+    """A waypoint's given velocity is a requirement: retiming keeps it (so the path changes) and
+    certifies the new path."""
+    base = load_scenario("report-task3")
+    given = dataclasses.replace(base.waypoints[1], derivatives=((1.0, -0.5),))
+    scenario = dataclasses.replace(base, waypoints=(base.waypoints[0], given, base.waypoints[2]), gravity=VERTICAL,
+                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    original = plan(scenario, arm)
+    result = retime(original, "uniform")
+    knot = int(np.flatnonzero(np.all(np.isclose(result.plan.knots, given.position), axis=1))[0])
+    t_knot = result.plan.trajectory.knots[knot]
+    assert np.allclose(result.plan.trajectory.velocity(t_knot), [1.0, -0.5], atol=1e-9)
+    k = result.scale
+    t = np.linspace(0.0, original.trajectory.duration, 101)
+    assert not np.allclose(result.plan.trajectory.position(k * t), original.trajectory.position(t), atol=1e-6)
+    assert _certified_clear(result.plan)
+    limits = _limits_matrix((2.0, 3.0), (1.0, 1.5), (700.0, 250.0))
+    assert 0.999 <= dense_ratio(arm, result.plan.trajectory, result.plan.elbow, VERTICAL, limits) <= 1 + 1e-6
