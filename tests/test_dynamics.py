@@ -19,8 +19,9 @@ from arm_plan.errors import ScenarioError, UnreachableError
 from arm_plan.polynomial import Trajectory
 from arm_plan.robot import Arm
 from arm_plan.scenario import Limits, load_scenario, parse_scenario
-from conftest import assert_one_line_error
 from inertial_urdf import ArmSpec, rpy_matrix, write_urdf
+
+from conftest import assert_one_line_error
 
 ROTATED = ArmSpec(base_xyz=(1.0, -2.0, 0.0), base_yaw=0.3, elbow_yaw=-0.4)
 HORIZONTAL, VERTICAL = (0.0, 0.0, -9.81), (0.0, -9.81, 0.0)

@@ -19,8 +19,9 @@ from arm_plan.polynomial import Trajectory
 from arm_plan.retime import RetimeError, RetimeInputError, retime
 from arm_plan.robot import Arm
 from arm_plan.scenario import Limits, load_scenario
-from conftest import assert_one_line_error
 from inertial_urdf import ArmSpec, write_urdf
+
+from conftest import assert_one_line_error
 
 VERTICAL = (0.0, -9.81, 0.0)
 
