@@ -421,24 +421,6 @@ def test_peaks_on_random_quintic_trajectories(urdfs):
     assert meaningful >= 5
 
 
-def test_clearance_csv_has_the_joint_columns_too(cli, tmp_path, urdfs):
-    csv = tmp_path / "given.csv"
-    result = cli("clearance", "report-task3", "--robot", str(urdfs["plain"]), "--elbow", "1", "--csv", str(csv))
-    assert result.code == 0, result.err
-    rows = csv.read_text().splitlines()
-    header = rows[0].split(",")
-    at = header.index("min_clearance")
-    assert header[at + 1 : at + 7] == ["dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2"]
-    table = np.array([[float(v) for v in row.split(",")] for row in rows[1:]])
-    t, q, dq, ddq = table[:, 0], table[:, 3:5], table[:, at + 1 : at + 3], table[:, at + 3 : at + 5]
-    fd = (dq[2:] - dq[:-2]) / (t[2:] - t[:-2])[:, None]
-    smooth = np.ones(len(t) - 2, dtype=bool)
-    for knot in (3.0,):  # the given waypoints' only interior knot: accelerations jump there
-        smooth &= np.abs(t[1:-1] - knot) > 2e-3
-    assert np.max(np.abs(fd - ddq[1:-1])[smooth]) < 1e-4 * max(1.0, float(np.abs(ddq).max()))
-    assert np.max(np.abs((q[2:] - q[:-2]) / (t[2:] - t[:-2])[:, None] - dq[1:-1])) < 1e-4
-
-
 def test_csv_columns_for_writers_with_extra_columns(urdfs):
     from arm_plan.dynamics.output import JOINT_COLUMNS, joint_columns, plan_csv_columns
     from arm_plan.planner import plan

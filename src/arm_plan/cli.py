@@ -101,7 +101,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     from .clearance import ClearanceEngine, ClearanceProfile
     from .errors import UnreachableError
     from .planner import given_trajectory
-    from .report import profile_summary
+    from .report import profile_summary, write_csv
 
     scenario = _load(args)
     arm = _arm_for(scenario, args.robot)
@@ -124,9 +124,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     if args.csv:
         usable = {k: v for k, v in profiles.items() if isinstance(v, ClearanceProfile)}
         label, chosen = max(usable.items(), key=lambda item: item[1].min_clearance)
-        from .dynamics.output import write_trajectory_csv  # dynamics hook: the clearance CSV gains dq1..tau2
-
-        write_trajectory_csv(args.csv, chosen, arm, trajectory, scenario.gravity)
+        write_csv(args.csv, chosen)
         print(f"wrote {args.csv} ({label})")
     return 0
 
