@@ -8,8 +8,9 @@ interval, its ends evaluated with its own polynomial.
 
 **Search.** Each segment is sampled at ``samples`` + 1 evenly spaced times. Every sample not below
 both neighbours (the ends included) that is within half of its segment's sampled maximum brackets
-a local maximum between its neighbours; a golden-section search, all brackets at once, refines it
-to a bracket of ``REFINE_TOLERANCE`` (1e-6) of the segment's duration. Near a smooth interior maximum
+a local maximum between its neighbours; safeguarded parabolic interpolation (Brent's method for a
+maximum, with golden-section steps when a parabola fails), all brackets at once, refines it to a
+bracket of ``REFINE_TOLERANCE`` (1e-6) of the segment's duration. Near a smooth interior maximum
 the value error is quadratic in the bracket width, :math:`\\tfrac12 |f''| \\delta^2`, about 1e-12
 relative; a maximum at a segment's end is one of the samples, so it is exact. The reported peak
 of a segment is the largest of its refined maxima and its samples, so it is never below a sample.
@@ -62,6 +63,8 @@ SINGULAR_SIN = 1e-6
 LIMIT_TOLERANCE = 1e-9
 #: Golden-section brackets stop at this fraction of their segment's duration.
 REFINE_TOLERANCE = 1e-6
+#: Most refinement steps per bracket (parabolic steps converge in far fewer).
+MAX_REFINE_STEPS = 80
 #: Samples per polynomial segment before refinement.
 SAMPLES_PER_SEGMENT = 512
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
@@ -228,24 +231,47 @@ def evaluate(
     return values, s
 
 
-def _golden_maxima(
-    function: Callable[[FloatArray], FloatArray], lo: FloatArray, hi: FloatArray, tolerance: FloatArray
+def _parabolic_maxima(
+    function: Callable[[FloatArray], FloatArray],
+    a: FloatArray, b: FloatArray, c: FloatArray,
+    fa: FloatArray, fb: FloatArray, fc: FloatArray,
+    tolerance: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """Vectorised golden-section maximisation of ``function(times) -> (n,)`` on brackets ``[lo, hi]``."""
-    lo, hi = lo.copy(), hi.copy()
-    x1, x2 = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
-    f1, f2 = function(x1), function(x2)
-    width = float(np.max((hi - lo) / tolerance)) if lo.size else 1.0
-    for _ in range(math.ceil(math.log(max(width, 1.0)) / -math.log(_GOLDEN)) + 1):
-        left = f1 >= f2  # the maximum lies in [lo, x2]
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        probe = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
-        f_probe = function(probe)
-        x1, x2, f1, f2 = (np.where(left, probe, x2), np.where(left, x1, probe),
-                          np.where(left, f_probe, f2), np.where(left, f1, f_probe))
-    first = f1 >= f2
-    return np.where(first, f1, f2), np.where(first, x1, x2)
+    """Vectorised safeguarded parabolic-interpolation maximisation (Brent's idea, golden fallback).
+
+    Each bracket ``a < b < c`` has ``f(b) >= f(a), f(c)``. A step probes the vertex of the parabola
+    through the three points when it lies inside the bracket, else a golden-section point of the
+    larger half; a probe never lands closer than 0.4 ``tolerance`` to ``b``, so the bracket closes
+    to ``tolerance``. Returns the largest values found and where.
+    """
+    a, b, c, fa, fb, fc = (v.copy() for v in (a, b, c, fa, fb, fc))
+    for iteration in range(MAX_REFINE_STEPS):
+        active = (c - a) > tolerance
+        if not np.any(active):
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = (b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)
+            q = 2.0 * ((b - a) * (fb - fc) - (b - c) * (fb - fa))
+            vertex = b - p / q
+        right = (c - b) > (b - a)
+        golden = np.where(right, b + (1 - _GOLDEN) * (c - b), b - (1 - _GOLDEN) * (b - a))
+        usable = np.isfinite(vertex) & (vertex > a) & (vertex < c) & (iteration % 4 != 3)  # every 4th step golden
+        x = np.where(usable, vertex, golden)
+        nudge = 0.4 * tolerance
+        close = np.abs(x - b) < nudge
+        x = np.where(close, np.where(right, b + nudge, b - nudge), x)
+        x = np.where(active, np.clip(x, a, c), b)
+        fx = function(x)
+        better = active & (fx > fb)
+        above = x > b
+        # the best point moves to x; the old best becomes the end on x's far side
+        new_a = np.where(better & above, b, np.where(active & ~better & ~above, x, a))
+        new_fa = np.where(better & above, fb, np.where(active & ~better & ~above, fx, fa))
+        new_c = np.where(better & ~above, b, np.where(active & ~better & above, x, c))
+        new_fc = np.where(better & ~above, fb, np.where(active & ~better & above, fx, fc))
+        b, fb = np.where(better, x, b), np.where(better, fx, fb)
+        a, fa, c, fc = new_a, new_fa, new_c, new_fc
+    return fb, b
 
 
 def joint_profile(
@@ -296,20 +322,44 @@ def joint_profile(
     candidate = (values >= left) & (values >= right) & np.isfinite(values) & (values >= 0.5 * best[:, np.newaxis, :]) & (values > 0)
     rows, cols, channels = np.nonzero(candidate)
     if rows.size:
-        lo = times[rows, np.maximum(cols - 1, 0)]
-        hi = times[rows, np.minimum(cols + 1, samples)]
         seg = chosen[rows]
+        n_last = samples
+        inner = (cols > 0) & (cols < n_last)
+        a = times[rows, np.maximum(cols - 1, 0)]
+        c = times[rows, np.minimum(cols + 1, n_last)]
+        b = times[rows, cols]
+        fa = values[rows, np.maximum(cols - 1, 0), channels]
+        fb = values[rows, cols, channels]
+        fc = values[rows, np.minimum(cols + 1, n_last), channels]
 
-        def value(t: FloatArray) -> FloatArray:
-            v, sv = evaluate(planar, elbow, tip, gravity, seg, t, static)
+        def value(t: FloatArray, index: NDArray[np.intp]) -> FloatArray:
+            v, sv = evaluate(planar, elbow, tip, gravity, seg[index], t, static)
             seen_s.append((float(sv.min()), float(t[int(np.argmin(sv))])))
-            return v.reshape(t.size, 6)[np.arange(t.size), channels]
+            return v.reshape(t.size, 6)[np.arange(t.size), channels[index]]
 
-        refined, at = _golden_maxima(value, lo, hi, REFINE_TOLERANCE * trajectory.durations[seg])
-        for i in range(rows.size):
-            k, c = rows[i], channels[i]
-            if refined[i] > best[k, c]:
-                best[k, c], best_time[k, c] = refined[i], at[i]
+        # a sample at a segment's end brackets [end, neighbour]: its midpoint makes the triple, if
+        # it is higher than the end (else the end itself is the local maximum)
+        ends = np.flatnonzero(~inner)
+        keep = inner.copy()
+        if ends.size:
+            lo_end, hi_end = np.minimum(b[ends], np.where(cols[ends] == 0, c[ends], a[ends])), np.maximum(
+                b[ends], np.where(cols[ends] == 0, c[ends], a[ends]))
+            f_lo = np.where(cols[ends] == 0, fb[ends], fa[ends])
+            f_hi = np.where(cols[ends] == 0, fc[ends], fb[ends])
+            mid = (lo_end + hi_end) / 2
+            f_mid = value(mid, ends)
+            rise = f_mid > np.maximum(f_lo, f_hi)
+            a[ends], b[ends], c[ends] = lo_end, mid, hi_end
+            fa[ends], fb[ends], fc[ends] = f_lo, f_mid, f_hi
+            keep[ends] = rise
+        index = np.flatnonzero(keep)
+        if index.size:
+            refined, at = _parabolic_maxima(lambda t: value(t, index), a[index], b[index], c[index], fa[index], fb[index],
+                                            fc[index], REFINE_TOLERANCE * trajectory.durations[seg[index]])
+            for i, r, t_at in zip(index, refined, at, strict=True):
+                k, ch = rows[i], channels[i]
+                if r > best[k, ch]:
+                    best[k, ch], best_time[k, ch] = r, t_at
 
     segment_peaks = np.zeros((len(trajectory.durations), 3, 2))
     segment_times = np.zeros_like(segment_peaks)
