@@ -82,7 +82,7 @@ def main() -> None:
           f"-> reference / rnea alone = {t_reference / t_rnea:.2f}")
 
     t_peaks = _best(lambda: joint_profile(arm, trajectory, elbow, gravity), 3)
-    print(f"continuous peaks of Task 3 (512 samples/segment + golden refinement): {t_peaks * 1e3:.1f} ms "
+    print(f"continuous peaks of Task 3 (512 samples/segment + parabolic refinement): {t_peaks * 1e3:.1f} ms "
           f"= {t_peaks / t_rnea:.0f} rnea calls")
 
     import dataclasses
