@@ -15,6 +15,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from .clearance import ClearanceProfile
+from .dynamics.output import joints_to_dict, limits_lines
 from .files import atomic_write
 from .planner import Plan, knot_velocities
 from .polynomial import Trajectory
@@ -76,6 +77,7 @@ def trajectory_to_dict(scenario: Scenario, trajectory: Trajectory, derivatives: 
         "min_clearance": None,
         "min_clearance_time": None,
         "shift_iterations": None,
+        "joints": None,
     }
 
 
@@ -112,6 +114,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
              "tangent": [round(c, 12) for c in v.tangent]}
             for v in plan.via_points
         ],
+        "joints": joints_to_dict(plan),
     }
 
 
@@ -186,6 +189,7 @@ def plan_summary(plan: Plan) -> str:
     else:
         lines.append("  clearance  no obstacles")
     lines.append(f"  path       {plan.path_length:.6f} m over {plan.trajectory.duration:g} s")
+    lines.extend(limits_lines(plan))
     return "\n".join(lines)
 
 
