@@ -189,12 +189,18 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     check_samples(sum(scenario.durations), args.dt, "--dt")
     arm = _arm_for(scenario, args.robot)
     result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt))
-    _say(info, plan_summary(result))
+    from .retime import describe, retime  # dynamics hook: joint limits and retiming (design.md 6.1)
+
+    retimed = retime(result, args.retime)
+    result = retimed.plan
+    _say(info, "\n".join([plan_summary(result), *describe(retimed)]))
     items: list[tuple[Output, str | bytes]] = []
     if out is not None:
         items.append((out, to_json(plan_to_dict(result))))
     if csv is not None:
-        items.append((csv, profile_csv(result.profile)))
+        from .dynamics.output import plan_csv_columns  # dynamics hook: dq1..tau2 after min_clearance
+
+        items.append((csv, profile_csv(result.profile, extra=plan_csv_columns(result))))
     write_outputs(items)
     _wrote(info, out)
     _wrote(info, csv)
@@ -361,6 +367,9 @@ def _add_commands(sub: argparse._SubParsersAction[_Parser]) -> None:
     _dt_option(p, "clearance sampling period")
     p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON (lossless, schema_version 2); '-' for stdout")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV; '-' for stdout")
+    p.add_argument("--retime", choices=("none", "uniform", "segments"), default="none",
+                   help="fit the timing to the joint limits: uniform scales every duration by one factor, segments "
+                        "chooses each segment's duration (default none: report the limits only)")
     p.set_defaults(run=_cmd_plan)
 
     p = sub.add_parser("traj", help="the trajectory through the waypoints as given, coefficients in the report's layout",
@@ -417,6 +426,10 @@ def _add_commands(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--effort-limit", type=float, default=100.0, help="joint torque limit in N m (default 100)")
     p.add_argument("--out", required=True, metavar="FILE.urdf", help="where to write the URDF")
     p.set_defaults(run=_cmd_make_urdf)
+
+    from .sweeps.command import add_sweep_command
+
+    add_sweep_command(sub)
 
     p = sub.add_parser("scenarios", help="list the bundled scenarios", description="List the bundled scenarios.")
     p.set_defaults(run=_cmd_scenarios)

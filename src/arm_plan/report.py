@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from .certify import Certification
 from .clearance import ClearanceProfile
+from .dynamics.output import joints_to_dict, limits_lines
 from .planner import Plan, knot_velocities
 from .polynomial import Trajectory
 from .robot import Arm, bundled_urdfs, resolve_urdf
@@ -121,6 +122,10 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     }
     if scenario.robot is not None:
         out["robot"] = scenario.robot
+    out["gravity"] = _vector(scenario.gravity)
+    if scenario.limits is not None:
+        out["limits"] = {key: _vector(value) for key in ("velocity", "acceleration", "effort")
+                         if (value := getattr(scenario.limits, key)) is not None}
     return out
 
 
@@ -175,6 +180,7 @@ def trajectory_to_dict(scenario: Scenario, trajectory: Trajectory, derivatives: 
         "shift_iterations": None,
         "via_details": [],
         "scenario": scenario_to_dict(scenario),
+        "joints": None,
     }
     data.update(extra or {})
     return data
@@ -216,6 +222,7 @@ def plan_to_dict(plan: Plan, extra: Mapping[str, Any] | None = None) -> dict[str
         ],
         "rejected": list(plan.rejected),
         "scenario": scenario_to_dict(scenario),
+        "joints": joints_to_dict(plan),
     }
     data.update(extra or {})
     return data
@@ -326,6 +333,7 @@ def plan_summary(plan: Plan) -> str:
     else:
         lines.append("  clearance  no obstacles")
     lines.append(f"  path       {plan.path_length:.6f} m over {plan.trajectory.duration:g} s")
+    lines.extend(limits_lines(plan))
     return "\n".join(lines)
 
 

@@ -125,7 +125,9 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
 
         raise OutputError(f"--out-dir {out_dir}: cannot create the folder: {exc.strerror}") from None
     write_outputs(outputs)
-    return [Path(o.path) for o, _ in outputs]
+    from .joint_plots import plot_joint_limits  # dynamics hook: joint speeds and torques against the limits
+
+    return [Path(o.path) for o, _ in outputs] + plot_joint_limits(plan, out)
 
 
 def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
