@@ -358,7 +358,7 @@ def test_point_end_effector_has_null_joints(cli, tmp_path):
     assert not any(x.strip().startswith("limits") for x in result.out.splitlines())
     header, first = csv.read_text().splitlines()[:2]
     assert header.split(",")[-6:] == ["dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2"]
-    assert first.split(",")[-6:] == [""] * 6
+    assert first.split(",")[-6:] == ["nan"] * 6  # like q1, q2 of a point: np.loadtxt reads nan
 
 
 def test_massless_urdf_is_said_so(cli, tmp_path):

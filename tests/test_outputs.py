@@ -134,7 +134,8 @@ def test_dash_is_stdout_for_json_and_csv(cli, here):
     result = cli("plan", "report-task2", "--csv", "-")
     assert result.code == 0, result.err
     table = np.loadtxt(io.StringIO(result.out), delimiter=",", skiprows=1)
-    assert table.shape[1] == 7 and np.all(np.isnan(table[:, 3:5]))  # point robot: q1, q2 are nan
+    # t,x,y,q1,q2,clearance_tip_0,min_clearance,dq1..tau2: a point robot's joint columns are nan
+    assert table.shape[1] == 13 and np.all(np.isnan(table[:, 3:5])) and np.all(np.isnan(table[:, 7:]))
     assert not (here / "-").exists()
 
 
