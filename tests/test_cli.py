@@ -18,7 +18,8 @@ COMMANDS = {
     "plot": ["--out-dir", "--mode", "--robot", "--plan"],
     "animate": ["--out", "--fps", "--plan"],
     "show": ["--html", "--plan"],
-    "make-urdf": ["--l1", "--l2", "--radius", "--out"],
+    "make-urdf": ["--l1", "--l2", "--radius", "--out", "--mass", "--density", "--velocity-limit", "--effort-limit"],
+    "sweep": ["--vary", "--robot", "--mode", "--workers", "--scheduler", "--out", "--plot", "--resume"],
     "scenarios": [],
 }
 

@@ -47,6 +47,21 @@ _EXPORTS = {
     "UnreachableError": "errors",
     "PlanningError": "errors",
     "ElbowSign": "types",
+    "load_plan": "planfile",
+    "PlanFileError": "planfile",
+    "retime": "retime",
+    "Retimed": "retime",
+    "RetimeError": "retime",
+    "joint_profile": "dynamics",
+    "JointProfile": "dynamics",
+    "JointLimits": "dynamics",
+    "sweep": "sweeps",
+    "SweepResult": "sweeps",
+    "SweepRow": "sweeps",
+    "SweepError": "sweeps",
+    "Grid": "sweeps",
+    "Axis": "sweeps",
+    "parse_vary": "sweeps",
 }
 
 # A literal list (not computed) so that type checkers know exactly what is exported; a test keeps
@@ -54,18 +69,28 @@ _EXPORTS = {
 __all__ = [
     "Arm",
     "ArmPlanError",
+    "Axis",
     "ClearanceEngine",
     "ClearanceProfile",
     "ElbowSign",
+    "Grid",
     "InfeasibleError",
+    "JointLimits",
+    "JointProfile",
     "Obstacle",
     "PiecewisePolynomial",
     "Plan",
+    "PlanFileError",
     "PlanOptions",
     "PlanningError",
+    "RetimeError",
+    "Retimed",
     "RobotError",
     "Scenario",
     "ScenarioError",
+    "SweepError",
+    "SweepResult",
+    "SweepRow",
     "Trajectory",
     "TrajectoryError",
     "UnreachableError",
@@ -77,15 +102,21 @@ __all__ = [
     "bundled_scenarios",
     "bundled_urdfs",
     "given_trajectory",
+    "joint_profile",
+    "load_plan",
     "load_scenario",
     "make_two_link_urdf",
+    "parse_vary",
     "plan",
     "plan_to_dict",
+    "retime",
+    "sweep",
     "traj_gen",
 ]
 
 if TYPE_CHECKING:
     from .clearance import ClearanceEngine, ClearanceProfile, Worst, assert_clear
+    from .dynamics import JointLimits, JointProfile, joint_profile
     from .errors import (
         ArmPlanError,
         InfeasibleError,
@@ -95,11 +126,14 @@ if TYPE_CHECKING:
         TrajectoryError,
         UnreachableError,
     )
+    from .planfile import PlanFileError, load_plan
     from .planner import Plan, PlanOptions, ViaPoint, given_trajectory, plan
     from .polynomial import PiecewisePolynomial, Trajectory, traj_gen
     from .report import plan_to_dict
+    from .retime import Retimed, RetimeError, retime
     from .robot import Arm, bundled_urdfs
     from .scenario import Obstacle, Scenario, Waypoint, bundled_scenarios, load_scenario
+    from .sweeps import Axis, Grid, SweepError, SweepResult, SweepRow, parse_vary, sweep
     from .types import ElbowSign
     from .urdf_builder import make_two_link_urdf
 else:

@@ -14,7 +14,6 @@ import signal
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from types import FrameType
 
 from ..errors import ArmPlanError
@@ -72,7 +71,7 @@ def _sigterm_interrupts() -> Iterator[None]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from ..files import atomic_write
+    from ..files import Output, atomic_write, check_outputs
     from ..planner import PlanOptions
     from ..scenario import load_scenario
     from .grid import Grid, SweepError, parse_vary
@@ -83,9 +82,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     grid = Grid(tuple(parse_vary(text) for text in args.vary))
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers must be >= 1, got {args.workers}")
-    for option, target in (("--out", args.out), ("--plot", args.plot)):
-        if target is not None and not Path(target).resolve().parent.is_dir():
-            raise SweepError(f"{option} {target}: folder {Path(target).parent} does not exist")
+    check_outputs([Output("--out", args.out), None if args.plot is None else Output("--plot", args.plot)],
+                  inputs={"SCENARIO": args.scenario})
     if args.plot:
         from ..viz.sweep_plot import plotted_axes
 
