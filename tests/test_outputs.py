@@ -115,6 +115,25 @@ def test_a_fifo_is_written_through_and_stays_a_fifo(cli, here):
     assert stat.S_ISFIFO(fifo.lstat().st_mode)
 
 
+def test_make_urdf_writes_through_a_device_and_a_fifo(cli, here):
+    # The URDF is verified before it lands; the summary must not read the target back (a device
+    # reads as empty, a FIFO would block or give nothing): exit 0, the target stays what it was.
+    fifo = here / "arm.urdf"
+    os.mkfifo(fifo)
+    received: list[bytes] = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    result = cli("make-urdf", "--l1", "7", "--l2", "5", "--out", str(fifo))
+    reader.join(timeout=60)
+    assert result.code == 0, result.err
+    assert b"<robot" in received[0] and stat.S_ISFIFO(fifo.lstat().st_mode)
+    assert "L1 = 7 m, L2 = 5 m" in result.out
+    _null_device(here / "null")
+    result = cli("make-urdf", "--l1", "7", "--l2", "5", "--out", "null")
+    assert result.code == 0, result.err
+    assert stat.S_ISCHR((here / "null").lstat().st_mode)
+
+
 def test_a_failing_device_leaves_no_other_output(cli, here):
     # A character device like /dev/full (1, 7): every write fails with ENOSPC. The JSON, staged
     # first, must not be renamed into place when the CSV fails.

@@ -321,13 +321,25 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_make_urdf(args: argparse.Namespace) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from .files import write_outputs
     from .robot import Arm
     from .urdf_builder import make_two_link_urdf
 
-    _check_outputs(_output("--out", args.out))
-    path = make_two_link_urdf(args.out, args.l1, args.l2, args.radius, mass=args.mass, density=args.density, inertia=args.inertia,
-                              velocity_limit=args.velocity_limit, effort_limit=args.effort_limit)
-    arm = Arm(path)
+    out = _output("--out", args.out)
+    assert out is not None  # --out is required
+    _check_outputs(out)
+    # Built and verified in a private folder, then written by the output rules: the summary reads
+    # that copy, never the target (a device or a FIFO cannot be read back).
+    with tempfile.TemporaryDirectory(prefix="arm-plan-urdf.") as folder:
+        staged = make_two_link_urdf(Path(folder) / (Path(args.out).name or "two_link.urdf"), args.l1, args.l2, args.radius,
+                                    mass=args.mass, density=args.density, inertia=args.inertia,
+                                    velocity_limit=args.velocity_limit, effort_limit=args.effort_limit)
+        arm = Arm(staged)
+        write_outputs([(out, staged.read_bytes())])
+    path = args.out
     masses = ", ".join(f"{arm.model.inertias[j].mass:g}" for j in (1, 2))
     print(f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m, "
           f"masses {masses} kg ({args.inertia} inertia)")
