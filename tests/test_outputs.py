@@ -87,8 +87,17 @@ def test_permissions_are_normal_and_kept(cli, here):
     assert stat.S_IMODE((here / "old.json").stat().st_mode) == 0o640
 
 
+def _device(path: Path, rdev: int) -> None:
+    """A character device node in a temporary folder; skips where creating one is not allowed
+    (not root, or no CAP_MKNOD: a newcomer's machine, many containers)."""
+    try:
+        os.mknod(path, stat.S_IFCHR | 0o666, rdev)
+    except PermissionError:
+        pytest.skip("creating a device node needs CAP_MKNOD (run as root to test devices)")
+
+
 def _null_device(path: Path) -> None:
-    os.mknod(path, stat.S_IFCHR | 0o666, os.stat("/dev/null").st_rdev)
+    _device(path, os.stat("/dev/null").st_rdev)
 
 
 def test_devices_are_written_through_and_stay_devices(cli, here):
@@ -137,7 +146,7 @@ def test_make_urdf_writes_through_a_device_and_a_fifo(cli, here):
 def test_a_failing_device_leaves_no_other_output(cli, here):
     # A character device like /dev/full (1, 7): every write fails with ENOSPC. The JSON, staged
     # first, must not be renamed into place when the CSV fails.
-    os.mknod(here / "full", stat.S_IFCHR | 0o666, os.makedev(1, 7))
+    _device(here / "full", os.makedev(1, 7))
     result = cli("plan", "--out", "ok.json", "--csv", "full")
     assert_one_line_error(result, "--csv", "full")
     assert not (here / "ok.json").exists()
