@@ -218,3 +218,38 @@ def test_clearance_of_a_saved_plan_uses_its_trajectory(cli, tmp_path):
     assert "certified  clear" in result.out  # the planned trajectory is certified clear
     given = cli("clearance")
     assert "certified  NOT clear" in given.out  # the waypoints as given hit the obstacle
+
+
+def _scenario_file(folder: Path, extra: str) -> Path:
+    """Report Task 3 with extra TOML lines (gravity, [limits])."""
+    text = (resources.files("arm_plan") / "data" / "scenarios" / "report-task3.toml").read_text(encoding="utf-8")
+    path = folder / "s.toml"
+    path.write_text(text.replace('robot = "two_link"\n', f'robot = "two_link"\n{extra}', 1))
+    return path
+
+
+@pytest.mark.parametrize("case", ["point-without-obstacles", "retimed-with-limits"])
+def test_a_saved_file_reproduces_itself_through_load_plan(cli, tmp_path, case):
+    """Saved -> load_plan -> saved again gives the same file: nothing is lost, not the nulls of
+    non-finite clearances, not the scenario's gravity and [limits], not the joints (recomputed
+    from the loaded trajectory and arm, not copied)."""
+    if case == "point-without-obstacles":
+        args = ["report-task1"]
+    else:
+        scenario = _scenario_file(tmp_path, "gravity = [0.0, -9.81, 0.0]\n")
+        with scenario.open("a") as stream:
+            stream.write("\n[limits]\nvelocity = [0.5, 0.5]\nacceleration = [0.3, 0.4]\neffort = [500.0, 300.0]\n")
+        args = [str(scenario), "--retime", "uniform"]
+    path = tmp_path / "plan.json"
+    result = cli("plan", *args, "--out", str(path))
+    assert result.code == 0, result.err
+    saved = json.loads(path.read_text())
+    loaded = load_plan(path)
+    if case == "point-without-obstacles":
+        assert saved["min_clearance"] is None and saved["joints"] is None
+        assert loaded.min_clearance == float("inf") and loaded.certified_min_clearance is None
+    else:
+        assert saved["scenario"]["gravity"] == [0.0, -9.81, 0.0] and saved["scenario"]["limits"]["effort"] == [500.0, 300.0]
+        assert saved["joints"]["time_scale"] != 1.0 and saved["joints"]["gravity"] == [0.0, -9.81, 0.0]
+        assert loaded.scenario.gravity == (0.0, -9.81, 0.0) and loaded.scenario.limits is not None
+    assert json.loads(to_json(plan_to_dict(loaded))) == saved
