@@ -86,3 +86,21 @@ def test_import_is_cheap_and_lazy():
             "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert result.stdout.split("\n")[:2] == ["[]", "[]"], result.stdout
+
+
+def test_an_export_named_like_its_submodule_survives_the_submodule_import():
+    """``arm_plan.retime`` is the function even after ``arm_plan.retime`` the module is imported
+    (the import system binds a loaded submodule on its package, over the export of that name):
+    run in a fresh interpreter, in both orders, so the result cannot depend on other tests."""
+    clashes = sorted(name for name, module in arm_plan._EXPORTS.items() if name == module)  # type: ignore[attr-defined]
+    assert "retime" in clashes
+    for first in ("import arm_plan.{name}", "from arm_plan.{name} import {name}", "import arm_plan; arm_plan.{name}"):
+        for name in clashes:
+            code = (f"{first.format(name=name)}\n"
+                    "import importlib, sys, types, arm_plan\n"
+                    f"from arm_plan import {name} as exported\n"
+                    f"real = getattr(importlib.import_module('arm_plan.{name}'), '{name}')\n"
+                    f"assert not isinstance(exported, types.ModuleType), exported\n"
+                    f"assert exported is real and arm_plan.{name} is real, (exported, arm_plan.{name})\n")
+            result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+            assert result.returncode == 0, (first, result.stderr)

@@ -147,6 +147,22 @@ else:
         globals()[name] = value
         return value
 
+    import sys
+    import types
+
+    class _Package(types.ModuleType):
+        """The package's module type. Importing a submodule binds it on the package
+        (``setattr(arm_plan, "retime", <module arm_plan.retime>)``); where a public name is also
+        its submodule's name (``retime``), the public object is bound instead, so that
+        ``arm_plan.retime`` is the function whatever was imported first."""
+
+        def __setattr__(self, name: str, value: Any) -> None:
+            if isinstance(value, types.ModuleType) and _EXPORTS.get(name) == name and value.__name__ == f"{__name__}.{name}":
+                value = getattr(value, name)
+            super().__setattr__(name, value)
+
+    sys.modules[__name__].__class__ = _Package
+
 
 def __dir__() -> list[str]:
     return __all__
