@@ -14,7 +14,7 @@ from arm_plan import Arm, Obstacle, PlanningError, Scenario, UnreachableError, W
 from arm_plan.geometry import tangent_points, via_candidates
 from arm_plan.planner import SEED_FRACTION, PlanOptions
 
-from conftest import (assert_one_line_error, dense_times, oracle_arm_clearance, oracle_point_clearance)
+from conftest import dense_times, oracle_arm_clearance, oracle_point_clearance
 
 # design.md section 3, computed independently of this package.
 TASK2_UPPER = (10.218088, 8.529859)
@@ -75,11 +75,22 @@ def test_task2_seed_shift_is_a_multiple_of_r_over_50():
     assert np.hypot(*(d - O)) - np.hypot(*(tangent - O)) == pytest.approx(result.shift, abs=1e-12)
 
 
+def one_line_error(result, code, *fragments):
+    """Exit ``code`` (2 bad input, 3 no feasible plan) with one ``error:`` line naming ``fragments``."""
+    assert result.code == code, (result.code, result.out, result.err)
+    lines = result.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in result.err, result.err
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+
+
 @pytest.mark.parametrize("mode", ["straight", "smooth"])
-def test_task3_both_modes(mode, two_link):
-    result = plan(load_scenario("report-task3"), two_link, PlanOptions(mode=mode))
+@pytest.mark.parametrize("shift", ["optimal", "bisect"])
+def test_task3_both_modes(mode, shift, two_link):
+    result = plan(load_scenario("report-task3"), two_link, PlanOptions(mode=mode, shift=shift))
     assert result.elbow == 1
-    assert len(result.via_points) == 1 and result.via_points[0].position[1] < O[1]  # below the obstacle
+    assert len(result.via_points) >= 1 and all(v.position[1] < O[1] for v in result.via_points)  # below the obstacle
+    assert shift == "optimal" or len(result.via_points) == 1
     assert result.profile.times[1] - result.profile.times[0] == pytest.approx(1e-3)
     assert result.profile.min_clearance > 0  # coal, every 1 ms
     assert _arm_clear_dense(result).min() > 0  # analytic, no coal, every 0.1 ms
@@ -116,9 +127,10 @@ def test_plan_json_contract(cli, tmp_path):
     for key in ("order", "mode", "margin", "waypoints", "via_points", "velocities", "durations", "coefficients",
                 "robot", "elbow", "min_clearance", "min_clearance_time", "shift_iterations"):
         assert key in data
-    assert len(data["waypoints"]) == 4 and len(data["via_points"]) == 1 and data["elbow"] == 1
+    vias = len(data["via_points"])
+    assert vias >= 1 and len(data["waypoints"]) == 3 + vias and data["elbow"] == 1
     assert data["robot"]["link_lengths"] == [9.0, 9.0] and data["robot"]["urdf"] == "urdf/two_link.urdf"
-    assert len(data["coefficients"]["x"]) == 3 and len(data["coefficients"]["x"][0]) == 4
+    assert len(data["coefficients"]["x"]) == 2 + vias and len(data["coefficients"]["x"][0]) == 4
     assert sum(data["durations"]) == pytest.approx(8.0)
     # The coefficients reproduce the knots.
     for k, (cx, cy) in enumerate(zip(data["coefficients"]["x"], data["coefficients"]["y"])):
@@ -161,36 +173,59 @@ def _scenario_file(tmp_path, waypoints, obstacles, robot=None, durations=None):
 
 def test_waypoint_inside_an_obstacle(cli, tmp_path):
     path = _scenario_file(tmp_path, [(2, 5), (5, 8), (10.5, 7)], [((10, 7), 1.5)])
-    assert_one_line_error(cli("plan", path, "--robot", "none"), "waypoint C", "inside or on obstacle 0")
+    one_line_error(cli("plan", path, "--robot", "none"), 3, "waypoint C", "inside or on obstacle 0")
 
 
 def test_waypoint_out_of_reach(cli, tmp_path):
     path = _scenario_file(tmp_path, [(2, 5), (19, 1)], [], robot="two_link")
-    assert_one_line_error(cli("plan", path), "waypoint B", "out of reach", "(19, 1)")
+    one_line_error(cli("plan", path), 3, "waypoint B", "out of reach", "(19, 1)")
 
 
 def test_obstacle_covering_the_base(cli, tmp_path):
     path = _scenario_file(tmp_path, [(2, 5), (5, 8)], [((0.5, 0.0), 1.0)], robot="two_link")
-    assert_one_line_error(cli("plan", path), "covers the arm's base")
+    one_line_error(cli("plan", path), 3, "covers the arm's base", "body link1")
 
 
 def test_no_elbow_clear_at_a_waypoint(cli, tmp_path):
     # Obstacles on both possible elbow positions of the tip at (9, 9): (9, 0) and (0, 9).
     path = _scenario_file(tmp_path, [(2, 5), (9, 9)], [((9, 0), 1.0), ((0, 9), 1.0)], robot="two_link")
-    assert_one_line_error(cli("plan", path), "no elbow is clear at waypoint B")
+    one_line_error(cli("plan", path), 3, "no elbow is clear at waypoint B")
 
 
-def test_obstacles_without_a_gap(cli, tmp_path):
-    # A wall of overlapping circles across the path, wider than any detour the routing may take.
+def test_a_wall_with_free_ends_is_walked_around(tmp_path):
+    # A wall of overlapping circles across the path: a cluster with free ends, not a wall without gap.
     wall = [((5.0, y), 1.2) for y in np.arange(-12.0, 12.1, 2.0)]
-    path = _scenario_file(tmp_path, [(0, 0), (10, 0)], wall)
-    assert_one_line_error(cli("plan", path, "--robot", "none"), "no gap")
+    obstacles = tuple(Obstacle(c, r) for c, r in wall)
+    scenario = Scenario(waypoints=(Waypoint((0.0, 0.0)), Waypoint((10.0, 0.0))), durations=(5.0,), obstacles=obstacles)
+    for mode in ("straight", "smooth"):
+        result = plan(scenario, None, PlanOptions(mode=mode))
+        assert result.is_clear and result.certified_min_clearance > 0
+        t = dense_times(result.trajectory, 1e-4)
+        assert oracle_point_clearance(result.trajectory.position(t), obstacles).min() > 0
+        # Around an end of the wall: at |y| >= 12 + 1.2 somewhere.
+        assert np.abs(result.trajectory.position(t)[:, 1]).max() > 13.2
+    # The shortest way: tangent from (0, 0) to the end disc's circle, its arc, tangent to (10, 0).
+    straight = plan(scenario, None, PlanOptions(mode="straight"))
+    c, r = np.array([5.0, 12.0]), 1.2
+    d = np.hypot(*c)
+    tangent = math.sqrt(d * d - r * r)
+    arc = r * 2 * (math.atan2(c[1], c[0]) + math.asin(r / d))  # over the top, between the two tangent points
+    geodesic = 2 * tangent + arc
+    # Via points stand in for the arc (corners outside it): a little longer, never shorter.
+    assert geodesic <= straight.path_length <= 1.005 * geodesic
+
+
+def test_a_goal_walled_in_by_overlapping_discs_exits_3(cli, tmp_path):
+    ring = [((10 + 3 * math.cos(a), 3 * math.sin(a)), 1.2) for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
+    path = _scenario_file(tmp_path, [(0, 0), (10, 0)], ring)
+    one_line_error(cli("plan", path, "--robot", "none"), 3, "no gap", "segment AB")
 
 
 def test_plan_rejects_bad_options(cli):
-    assert_one_line_error(cli("plan", "--mode", "wiggly"), "--mode")
-    assert_one_line_error(cli("plan", "--margin", "-1"), "margin")
-    assert_one_line_error(cli("plan", "--dt", "0"), "--dt")
+    one_line_error(cli("plan", "--mode", "wiggly"), 2, "--mode")
+    one_line_error(cli("plan", "--margin", "-1"), 2, "margin")
+    one_line_error(cli("plan", "--dt", "0"), 2, "--dt")
+    one_line_error(cli("plan", "--shift", "sideways"), 2, "--shift")
 
 
 # ----- properties -------------------------------------------------------------------------------
@@ -223,15 +258,28 @@ def scenarios(draw):
     )
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(scenario=scenarios())
-def test_every_returned_plan_is_clear_and_meets_its_constraints(scenario, two_link):
+def test_every_returned_plan_is_clear_and_meets_its_constraints(two_link):
+    outcomes = {"planned": 0, "infeasible": 0}
+
+    @settings(max_examples=25, derandomize=True, deadline=None, database=None,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(scenario=scenarios())
+    def run(scenario):
+        try:
+            _check_returned_plan(scenario, two_link)
+            outcomes["planned"] += 1
+        except (PlanningError, UnreachableError) as exc:
+            assert str(exc) and "\n" not in str(exc)
+            outcomes["infeasible"] += 1
+
+    run()
+    total = sum(outcomes.values())
+    assert total >= 20 and outcomes["planned"] >= 0.6 * total, outcomes
+
+
+def _check_returned_plan(scenario, two_link):
     arm = two_link if scenario.robot else None
-    try:
-        result = plan(scenario, arm, PlanOptions(dt=2e-3))
-    except (PlanningError, UnreachableError) as exc:
-        assert str(exc)
-        return
+    result = plan(scenario, arm, PlanOptions(dt=2e-3))
     trajectory = result.trajectory
     t = dense_times(trajectory, 2e-4)
     points = trajectory.position(t)

@@ -186,8 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Plan the scenario: via points around obstacles, the shortest clear trajectory.")
     _planning_options(p)
     p.add_argument("--margin", type=float, help="clearance to exceed in metres (default: the scenario's)")
-    p.add_argument("--shift", choices=("seed", "bisect"), default="bisect",
-                   help="seed: shift via points in steps of R/50 (the report); bisect: smallest shift to 1e-6 m (default)")
+    p.add_argument("--shift", choices=("optimal", "bisect", "seed"), default="optimal",
+                   help="optimal: shortest certified-clear placement of the via points (default); bisect: smallest common outward shift to 1e-6 m; seed: steps of R/50 (the report)")
     p.add_argument("--check", choices=("certified", "sampled"), default="certified",
                    help="certified: clear means a lower bound valid between samples exceeds the margin (default); "
                         "sampled: samples every --dt, local minima refined")

@@ -1,0 +1,204 @@
+"""What the planner returns: :class:`Plan`, :class:`ViaPoint`, and a check's :class:`Verdict`.
+
+"A minimum clearance and where it is" has one type throughout: :class:`arm_plan.clearance.Worst`
+(time in seconds, body, obstacle index, clearance in metres, tip point in metres).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..clearance import ClearanceProfile, Worst
+from ..polynomial import Trajectory
+from ..scenario import Mode, Scenario
+from .options import Check, Shift
+
+if TYPE_CHECKING:
+    from ..robot import Arm
+
+__all__ = ["Plan", "ViaPoint", "Verdict", "knot_velocities"]
+
+FloatArray = NDArray[np.float64]
+
+
+def knot_velocities(derivatives: FloatArray) -> FloatArray:
+    """``(m, 2)`` knot velocities in m/s from ``(n - 1, m, 2)`` knot derivatives; zeros when P = 1."""
+    return derivatives[0] if derivatives.shape[0] else np.zeros(derivatives.shape[1:])
+
+
+@dataclass(frozen=True)
+class ViaPoint:
+    """A via point inserted around an obstacle.
+
+    Attributes:
+        position: ``(x, y)`` in metres, after any shift.
+        tangent: where routing put it before any shift (the tangent intersection), metres.
+        obstacle: index of the obstacle it goes around.
+        segment: index of the scenario segment it was inserted into.
+        side: +1 when the path passes left of the obstacle (seen along the segment), -1 right.
+    """
+
+    position: tuple[float, float]
+    tangent: tuple[float, float]
+    obstacle: int
+    segment: int
+    side: int
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a trajectory is clear, and the clearance that decided it.
+
+    Attributes:
+        clear: True when the deciding clearance exceeds the margin.
+        worst: the smallest clearance found and where (None without obstacles). For a certified
+            check that passed, ``worst.clearance`` is the certified lower bound; otherwise the
+            smallest clearance sampled.
+    """
+
+    clear: bool
+    worst: Worst | None
+
+    def reason(self) -> str:
+        """One line: which body is how far from which obstacle, when."""
+        w = self.worst
+        if w is None:
+            return "no obstacle"
+        return f"{w.body} is {w.clearance:.6g} m from obstacle {w.obstacle} at t = {w.time:.6g} s"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned trajectory and how it was found.
+
+    Build one with :func:`arm_plan.planner.plan`, or from a saved plan with
+    :meth:`Plan.from_trajectory` (which recomputes the clearance profile).
+
+    Attributes:
+        scenario: the scenario planned.
+        mode, margin, shift_strategy: the options in force.
+        knots: ``(m, 2)`` all knot positions in time order, via points included, metres.
+        knot_is_via: ``(m,)`` True where a knot is an inserted via point.
+        derivatives: ``(n - 1, m, 2)`` derivatives at the knots from velocity upwards.
+        trajectory: the piecewise polynomial.
+        via_points: the inserted via points, in time order.
+        arm: the arm, or None for a point end-effector.
+        elbow: the elbow sign held throughout, or None.
+        profile: clearance sampled every ``dt`` seconds.
+        worst: the smallest clearance found and where (None without obstacles): the sampled
+            minimum refined by a golden-section search (sampled check) or by the certification's
+            own samples (an upper bound on the true minimum, <= the profile's sampled minimum).
+        check: how "clear" was decided, ``"certified"`` or ``"sampled"``.
+        certified_min_clearance: with ``check="certified"``, a lower bound in metres on the
+            clearance over the whole continuous trajectory (:mod:`arm_plan.certify`); else None.
+        shift: the largest outward shift of a via point from where routing put it, metres.
+        shift_iterations: placements tried before the chosen one (steps, bisections, moves).
+        evaluations: trajectories checked in total, all candidates included.
+        queries: pair distance queries used in total.
+        rejected: one line for every candidate that failed or lost, with the reason.
+    """
+
+    scenario: Scenario
+    mode: Mode
+    margin: float
+    shift_strategy: Shift
+    knots: FloatArray
+    knot_is_via: NDArray[np.bool_]
+    derivatives: FloatArray
+    trajectory: Trajectory
+    via_points: tuple[ViaPoint, ...]
+    arm: Arm | None
+    elbow: int | None
+    profile: ClearanceProfile
+    worst: Worst | None
+    check: Check
+    certified_min_clearance: float | None
+    shift: float
+    shift_iterations: int
+    evaluations: int
+    queries: int
+    rejected: tuple[str, ...] = field(default=())
+
+    @classmethod
+    def from_trajectory(
+        cls,
+        scenario: Scenario,
+        trajectory: Trajectory,
+        *,
+        knots: FloatArray,
+        knot_is_via: NDArray[np.bool_],
+        derivatives: FloatArray,
+        via_points: tuple[ViaPoint, ...] = (),
+        arm: Arm | None = None,
+        elbow: int | None = None,
+        mode: Mode | None = None,
+        margin: float | None = None,
+        shift_strategy: Shift = "optimal",
+        shift: float = 0.0,
+        shift_iterations: int = 0,
+        dt: float = 1e-3,
+        certified: bool = True,
+    ) -> Plan:
+        """A plan for a given trajectory (e.g. read back from a plan file): the clearance profile
+        every ``dt`` seconds is recomputed, and certified when ``certified`` (else sampled and
+        refined). Counters other than ``queries`` are zero.
+
+        Raises:
+            UnreachableError: the arm cannot follow the trajectory with ``elbow``.
+        """
+        from ..certify import certify
+        from ..clearance import ClearanceEngine
+        from .checks import check_trajectory, final_check
+
+        engine = ClearanceEngine(scenario.obstacles, arm)
+        used_margin = scenario.margin if margin is None else margin
+        if certified:
+            profile, worst, bound = final_check(engine, trajectory, elbow, dt, used_margin, certify)
+        else:
+            profile, worst = check_trajectory(engine, trajectory, elbow, dt)
+            bound = None
+        return cls(scenario, mode or scenario.mode, used_margin, shift_strategy, np.asarray(knots, dtype=float),
+                   np.asarray(knot_is_via, dtype=bool), np.asarray(derivatives, dtype=float), trajectory, tuple(via_points),
+                   arm, elbow, profile, worst, "certified" if certified else "sampled", bound, shift, shift_iterations, 0,
+                   engine.queries)
+
+    @property
+    def min_clearance(self) -> float:
+        """The smallest clearance found in metres (``inf`` without obstacles); see ``worst``."""
+        return math.inf if self.worst is None else self.worst.clearance
+
+    @property
+    def min_clearance_time(self) -> float | None:
+        """When the smallest clearance occurs, seconds."""
+        return None if self.worst is None else self.worst.time
+
+    @property
+    def min_clearance_body(self) -> str | None:
+        """Which body has the smallest clearance."""
+        return None if self.worst is None else self.worst.body
+
+    @property
+    def min_clearance_obstacle(self) -> int | None:
+        """Which obstacle the smallest clearance is to."""
+        return None if self.worst is None else self.worst.obstacle
+
+    @property
+    def velocities(self) -> FloatArray:
+        """``(m, 2)`` velocities at the knots in m/s."""
+        return knot_velocities(self.derivatives)
+
+    @property
+    def path_length(self) -> float:
+        """Arc length of the tip's path over the whole trajectory, metres."""
+        return self.trajectory.arc_length()
+
+    @property
+    def is_clear(self) -> bool:
+        """True when the clearance that decided the plan exceeds the margin (certified or sampled)."""
+        deciding = self.min_clearance if self.certified_min_clearance is None else self.certified_min_clearance
+        return deciding > self.margin

@@ -1,0 +1,211 @@
+"""The search: :func:`plan` tries routes (shortest first) with every allowed elbow and keeps the
+shortest clear trajectory.
+
+1. **Checks** (:mod:`.checks`): waypoints clear of the obstacles inflated by the margin; with an
+   arm, every waypoint reachable, no obstacle covering the base, and the elbow signs clear at
+   every waypoint (one held throughout).
+2. **Routes** (:mod:`.routing`): the shortest routes of distinct homotopy around the obstacles
+   inflated by the margin (plus a slack for ``"optimal"``), combined over segments by total length.
+3. **Placement** (:mod:`.placement`) of each route's via points, judged by the certified (default)
+   or sampled check. With an arm, a via point where the chosen elbow is not clear is first pushed
+   out until it is (a link-aware move, ``"optimal"``), or the route is rejected (``"seed"``,
+   ``"bisect"``).
+4. **Choice.** The shortest clear tip path wins. A route whose geodesic length (no trajectory of
+   its homotopy class is shorter) is not below the best found is not placed at all.
+
+No feasible plan: :class:`~arm_plan.errors.PlanningError` whose message names the body, obstacle
+and time that blocked the best attempt, then every attempt's reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ..clearance import ClearanceEngine
+from ..errors import PlanningError, UnreachableError
+from ..scenario import Mode, Scenario
+from .checks import (Judge, allowed_elbows, certified_judge, check_base, check_trajectory, check_waypoints,
+                     clear_elbows, final_check, sampled_judge)
+from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
+from .placement import Blocked, Counter, Placement, place
+from .result import Plan
+from .routing import Route, fmt, routes, waypoint_names
+
+if TYPE_CHECKING:
+    from ..robot import Arm
+
+__all__ = ["plan"]
+
+
+@dataclass(frozen=True)
+class _Found:
+    length: float
+    label: str
+    elbow: int | None
+    placement: Placement
+
+
+def _label(route: Route, elbow: int | None) -> str:
+    return f"[{route.label()}{'' if elbow is None else f'; elbow {elbow:+d}'}]"
+
+
+def _inflation(scenario: Scenario, margin: float, slack: float) -> list[float]:
+    """Per obstacle, the margin plus ``slack`` (less where a waypoint is closer than that)."""
+    out = []
+    for o in scenario.obstacles:
+        gaps = [math.hypot(w.position[0] - o.center[0], w.position[1] - o.center[1]) - o.radius - margin for w in scenario.waypoints]
+        out.append(margin + min(slack, min(gaps) / 2))
+    return out
+
+
+def _check_reach(scenario: Scenario, arm: Arm) -> None:
+    names = waypoint_names(len(scenario.waypoints))
+    for i, w in enumerate(scenario.waypoints):
+        failures = []
+        for elbow in (1, -1):  # unreachable means with either elbow (joint limits may favour one)
+            try:
+                arm.inverse_kinematics(np.asarray(w.position), elbow)
+                break
+            except UnreachableError as exc:
+                failures.append(exc)
+        if len(failures) == 2:
+            raise UnreachableError(f"waypoint {names[i]}: {failures[0]}", None, w.position)
+
+
+def _link_aware_start(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, margin: float,
+                      options: PlanOptions) -> tuple[list[float], str | None]:
+    """Per via point, the smallest outward shift (0, then R/50 doubling up to ``max_shift`` radii)
+    at which the arm is clear with the tip there; or why a via point cannot be freed."""
+    shifts = []
+    for v in route.vias:
+        radius = scenario.obstacles[v.obstacle].radius
+        why = clear_elbows(engine, v.position, margin)[elbow]
+        if why is None:
+            shifts.append(0.0)
+            continue
+        if options.shift != "optimal":
+            return [], f"elbow {elbow:+d} is not clear at the via point {fmt(v.position)} ({why})"
+        shift, freed = radius / 50, False
+        c = np.asarray(scenario.obstacles[v.obstacle].center)
+        ray = np.asarray(v.tangent) - c
+        ray /= float(np.hypot(*ray))
+        while shift <= options.max_shift * radius:
+            if clear_elbows(engine, tuple(np.asarray(v.tangent) + shift * ray), margin)[elbow] is None:
+                freed = True
+                break
+            shift *= 2
+        if not freed:
+            return [], f"elbow {elbow:+d} is not clear at the via point {fmt(v.position)} ({why}), nor shifted out by up to {options.max_shift:g} radii"
+        shifts.append(shift)
+    return shifts, None
+
+
+def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float) -> tuple[Judge, Judge | None]:
+    if options.check == "certified":
+        return certified_judge(engine, elbow, margin), None
+    return sampled_judge(engine, elbow, COARSE_FACTOR * options.dt, margin), sampled_judge(engine, elbow, options.dt, margin)
+
+
+def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int | None, options: PlanOptions, mode: Mode,
+           margin: float, counter: Counter, start: Sequence[float] | None) -> Placement | Blocked:
+    """Placement judged by the check; the sampled check searches coarsely, verifies at ``dt`` and
+    searches again at ``dt`` only if that fails."""
+    judge, fine = _judges(engine, elbow, options, margin)
+    outcome = place(scenario, route, judge, options, mode, margin, counter, start)
+    if fine is None or isinstance(outcome, Blocked):
+        return outcome
+    counter.evaluations += 1
+    try:
+        if fine(outcome.candidate.trajectory).clear:
+            return outcome
+    except UnreachableError as exc:
+        return Blocked(str(exc), None)
+    return place(scenario, route, fine, options, mode, margin, counter, start)
+
+
+def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None = None) -> Plan:
+    """Plan the scenario: via points around obstacles, the shortest clear trajectory found.
+
+    Args:
+        scenario: waypoints, durations, obstacles, order, mode and margin.
+        arm: the arm whose tip follows the trajectory and whose links must stay clear; None for a
+            point end-effector (only the tip is checked).
+        options: overrides and search settings; the default plans with the scenario's settings.
+
+    Raises:
+        PlanningError: no feasible plan, with the reason (which body, obstacle and time blocked
+            the best attempt).
+        UnreachableError: a waypoint is out of the arm's reach.
+    """
+    options = options or PlanOptions()
+    mode: Mode = options.mode or scenario.mode
+    margin = scenario.margin if options.margin is None else options.margin
+    check_waypoints(scenario, margin)
+    engine = ClearanceEngine(scenario.obstacles, arm)
+    elbows: list[int | None] = [None]
+    if arm is not None:
+        _check_reach(scenario, arm)
+        check_base(scenario, engine, arm, margin)
+        elbows = list(allowed_elbows(scenario, engine, margin))
+    optimal = options.shift == "optimal"
+    candidates = routes(scenario, _inflation(scenario, margin, PLACEMENT_SLACK if optimal else 0.0), options.alternatives,
+                        OPTIMAL_WRAP if optimal else LEGACY_WRAP)
+    counter = Counter()
+    rejected: list[str] = []
+    found: list[_Found] = []
+    blocked: list[tuple[str, Blocked]] = []
+    for route in candidates:
+        for elbow in elbows:
+            label = _label(route, elbow)
+            best = min((f.length for f in found), default=math.inf)
+            if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
+                rejected.append(f"{label}: not tried, no path of its kind is shorter than {route.geodesic:.6f} m")
+                continue
+            start: Sequence[float] | None = None
+            if elbow is not None:
+                shifts, why = _link_aware_start(scenario, engine, route, elbow, margin, options)
+                if why is not None:
+                    rejected.append(f"{label}: {why}")
+                    continue
+                start = shifts
+            outcome = _place(scenario, route, engine, elbow, options, mode, margin, counter, start)
+            if isinstance(outcome, Blocked):
+                rejected.append(f"{label}: {outcome.reason}")
+                blocked.append((label, outcome))
+                continue
+            found.append(_Found(outcome.candidate.trajectory.arc_length(), label, elbow, outcome))
+    if not found:
+        raise PlanningError(_no_plan_message(rejected, blocked))
+    found.sort(key=lambda f: f.length)
+    winner = found[0]
+    others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
+    candidate = winner.placement.candidate
+    if options.check == "sampled":
+        profile, worst = check_trajectory(engine, candidate.trajectory, winner.elbow, options.dt)
+        bound = None
+    else:
+        profile, worst, bound = final_check(engine, candidate.trajectory, winner.elbow, options.dt, margin)
+    return Plan(
+        scenario=scenario, mode=mode, margin=margin, shift_strategy=options.shift, knots=candidate.knots,
+        knot_is_via=candidate.is_via, derivatives=candidate.derivatives, trajectory=candidate.trajectory,
+        via_points=candidate.vias, arm=arm, elbow=winner.elbow, profile=profile, worst=worst, check=options.check,
+        certified_min_clearance=bound, shift=winner.placement.shift, shift_iterations=winner.placement.iterations,
+        evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others),
+    )
+
+
+def _no_plan_message(rejected: list[str], blocked: list[tuple[str, Blocked]]) -> str:
+    scored = [(label, b) for label, b in blocked if b.worst is not None]
+    if scored:
+        label, best = max(scored, key=lambda item: item[1].worst.clearance if item[1].worst else -math.inf)
+        w = best.worst
+        assert w is not None
+        head = (f"no feasible plan: the best attempt {label} is blocked by {w.body} against obstacle {w.obstacle} "
+                f"at t = {w.time:.6g} s (clearance {w.clearance:.6g} m)")
+    else:
+        head = "no feasible plan"
+    return head + "; attempts: " + "; ".join(rejected)
