@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -13,13 +14,12 @@ from hypothesis import strategies as st
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, UnreachableError, Waypoint, load_scenario, plan
 from arm_plan.geometry import tangent_points, via_candidates
 from arm_plan.planner import SEED_FRACTION, PlanOptions
-
 from conftest import dense_times, oracle_arm_clearance, oracle_point_clearance
 
 # design.md section 3, computed independently of this package.
 TASK2_UPPER = (10.218088, 8.529859)
 TASK2_LOWER = (9.907536, 5.344517)
-B, C, O, R = np.array([5.0, 8.0]), np.array([14.0, 7.0]), np.array([10.0, 7.0]), 1.5
+B, C, O, R = np.array([5.0, 8.0]), np.array([14.0, 7.0]), np.array([10.0, 7.0]), 1.5  # noqa: E741 (the report's names)
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +133,7 @@ def test_plan_json_contract(cli, tmp_path):
     assert len(data["coefficients"]["x"]) == 2 + vias and len(data["coefficients"]["x"][0]) == 4
     assert sum(data["durations"]) == pytest.approx(8.0)
     # The coefficients reproduce the knots.
-    for k, (cx, cy) in enumerate(zip(data["coefficients"]["x"], data["coefficients"]["y"])):
+    for k, (cx, cy) in enumerate(zip(data["coefficients"]["x"], data["coefficients"]["y"], strict=True)):
         assert cx[0] == pytest.approx(data["waypoints"][k][0]) and cy[0] == pytest.approx(data["waypoints"][k][1])
     assert csv.read_text().count("\n") == 8002
 
@@ -251,7 +251,7 @@ def scenarios(draw):
     if len(waypoints) > 2 and draw(st.booleans()):
         velocities[1] = (draw(st.floats(-1, 1)), draw(st.floats(-1, 1)))
     return Scenario(
-        waypoints=tuple(Waypoint(p, () if v is None else (v,)) for p, v in zip(waypoints, velocities)),
+        waypoints=tuple(Waypoint(p, () if v is None else (v,)) for p, v in zip(waypoints, velocities, strict=True)),
         durations=tuple(draw(st.floats(1.0, 6.0)) for _ in range(len(waypoints) - 1)),
         obstacles=tuple(obstacles), mode=mode, robot="two_link" if arm else None,
         order=draw(st.sampled_from([3, 3, 5])),
@@ -291,13 +291,13 @@ def _check_returned_plan(scenario, two_link):
     np.testing.assert_allclose(trajectory.velocity(trajectory.knots), result.velocities, atol=1e-9)
     if scenario.order >= 5:  # accelerations default to zero at every knot, via points included
         np.testing.assert_allclose(trajectory.acceleration(trajectory.knots), 0.0, atol=1e-9)
-    for i, w in zip(np.flatnonzero(~result.knot_is_via), scenario.waypoints):
+    for i, w in zip(np.flatnonzero(~result.knot_is_via), scenario.waypoints, strict=True):
         np.testing.assert_allclose(result.knots[i], w.position, atol=0)
         if w.velocity is not None:
             np.testing.assert_allclose(result.velocities[i], w.velocity, atol=1e-12)
     # Time split: each scenario segment keeps its duration, split in proportion to straight lengths.
     originals = np.flatnonzero(~result.knot_is_via)
-    for k, (i, j) in enumerate(zip(originals[:-1], originals[1:])):
+    for k, (i, j) in enumerate(itertools.pairwise(originals)):
         pieces = trajectory.durations[i:j]
         assert pieces.sum() == pytest.approx(scenario.durations[k], rel=1e-12)
         lengths = np.hypot(*np.diff(result.knots[i : j + 1], axis=0).T)
@@ -318,3 +318,52 @@ def test_quintic_plan_matches_accelerations(two_link):
     assert result.trajectory.order == 5 and result.is_clear
     np.testing.assert_allclose(result.trajectory.acceleration(result.trajectory.knots), 0.0, atol=1e-9)
     assert _arm_clear_dense(result).min() > 0
+
+
+# ----- placement and the arm --------------------------------------------------------------------
+
+@pytest.mark.parametrize("name, robot, mode", [
+    ("report-task2", False, "straight"), ("report-task2", False, "smooth"),
+    ("report-task3", True, "straight"), ("report-task3", True, "smooth"),
+    ("two-obstacles-point", False, "straight"), ("report-case3", True, "straight"),
+])
+def test_optimal_is_never_longer_than_bisect(name, robot, mode, two_link):
+    scenario = load_scenario(name)
+    arm = two_link if robot else None
+    optimal = plan(scenario, arm, PlanOptions(mode=mode, shift="optimal"))
+    bisect = plan(scenario, arm, PlanOptions(mode=mode, shift="bisect"))
+    assert optimal.is_clear and optimal.certified_min_clearance > scenario.margin
+    assert optimal.path_length <= bisect.path_length
+    t = dense_times(optimal.trajectory, 1e-4)
+    if arm is None:
+        assert oracle_point_clearance(optimal.trajectory.position(t), scenario.obstacles).min() > scenario.margin
+    else:
+        assert _arm_clear_dense(optimal).min() > scenario.margin
+
+
+def test_task2_straight_optimal_is_the_tangent_polyline():
+    # Straight mode, a point: the shortest clear path of its class hugs the circle. Via points on
+    # tangents of the circle grown by at most a micrometre: the path is within 1e-5 m of the polyline
+    # tangent to the circle itself, computed here from the tangent lengths and the arc.
+    result = plan(load_scenario("report-task2"), None, PlanOptions(mode="straight"))
+    b_to_c = result.trajectory.arc_length(result.trajectory.knots[1])
+    d_b, d_c = np.hypot(*(B - O)), np.hypot(*(C - O))
+    tangent = math.sqrt(d_b**2 - R**2) + math.sqrt(d_c**2 - R**2)
+    between = math.acos(np.dot(B - O, C - O) / (d_b * d_c))
+    arc = R * (between - math.acos(R / d_b) - math.acos(R / d_c))
+    geodesic = tangent + arc
+    assert geodesic < b_to_c < 9.324544  # shorter than the one-via-point plan (design.md 3.2)
+    m = len(result.via_points)
+    assert b_to_c == pytest.approx(tangent + 2 * m * R * math.tan(arc / R / (2 * m)), abs=1e-5)
+
+
+def test_no_feasible_plan_names_the_body_obstacle_and_time(cli, tmp_path):
+    # The tip's straight path from (12, -6) to (12, 6) is clear, but link 1 must sweep through
+    # angle -40 deg (elbow +1) or +40 deg (elbow -1) at 5 m from the base: a small disc sits at each.
+    obstacles = [((5 * math.cos(a), 5 * math.sin(a)), 0.5) for a in (math.radians(-40), math.radians(40))]
+    path = _scenario_file(tmp_path, [(12, -6), (12, 6)], obstacles, robot="two_link")
+    result = cli("plan", path)
+    one_line_error(result, 3, "no feasible plan", "link1", "obstacle", "t = ")
+    scenario = load_scenario(path)
+    with pytest.raises(PlanningError, match=r"best attempt .* blocked by link1 against obstacle [01] at t = "):
+        plan(scenario, Arm("two_link"))

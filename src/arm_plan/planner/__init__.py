@@ -21,14 +21,28 @@ the profile sampled every ``dt`` for reports and plots.
 from __future__ import annotations
 
 from .checks import check_trajectory, clear_elbows
-from .options import (BISECT_TOLERANCE, CHECKS, PLACEMENT_SLACK, SEED_FRACTION, SHIFTS, TANGENT_TOLERANCE, Check,
-                      PlanOptions, Shift)
+from .options import BISECT_TOLERANCE, CHECKS, PLACEMENT_SLACK, SEED_FRACTION, SHIFTS, TANGENT_TOLERANCE, Check, PlanOptions, Shift
 from .result import Plan, Verdict, ViaPoint, knot_velocities
 from .search import plan
 from .timing import given_trajectory, knot_derivatives
 
 __all__ = [
-    "plan", "Plan", "PlanOptions", "ViaPoint", "Verdict", "knot_derivatives", "knot_velocities", "given_trajectory",
-    "clear_elbows", "check_trajectory", "Shift", "Check", "SHIFTS", "CHECKS", "SEED_FRACTION", "BISECT_TOLERANCE",
-    "PLACEMENT_SLACK", "TANGENT_TOLERANCE",
+                      "BISECT_TOLERANCE",
+                      "CHECKS",
+                      "PLACEMENT_SLACK",
+                      "SEED_FRACTION",
+                      "SHIFTS",
+                      "TANGENT_TOLERANCE",
+                      "Check",
+                      "Plan",
+                      "PlanOptions",
+                      "Shift",
+                      "Verdict",
+                      "ViaPoint",
+                      "check_trajectory",
+                      "clear_elbows",
+                      "given_trajectory",
+                      "knot_derivatives",
+                      "knot_velocities",
+                      "plan",
 ]

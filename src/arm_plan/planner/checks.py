@@ -13,7 +13,8 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,8 +31,17 @@ from .routing import fmt, waypoint_names
 if TYPE_CHECKING:
     from ..robot import Arm
 
-__all__ = ["check_waypoints", "check_base", "clear_elbows", "allowed_elbows", "check_trajectory", "final_check",
-           "Judge", "sampled_judge", "certified_judge"]
+__all__ = [
+    "Judge",
+    "allowed_elbows",
+    "certified_judge",
+    "check_base",
+    "check_trajectory",
+    "check_waypoints",
+    "clear_elbows",
+    "final_check",
+    "sampled_judge",
+]
 
 FloatArray = NDArray[np.float64]
 Judge = Callable[[Trajectory], Verdict]
@@ -59,7 +69,7 @@ def _body_joints(engine: ClearanceEngine) -> tuple[int, ...]:
     if joints is not None:
         return tuple(int(j) for j in joints)
     # Older engines: links in order (link 1 about the base joint), then the tip.
-    return tuple(min(b + 1, 2) for b in range(len(engine.bodies) - 1)) + (2,)
+    return (*(min(b + 1, 2) for b in range(len(engine.bodies) - 1)), 2)
 
 
 def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: float) -> None:
@@ -130,11 +140,14 @@ def allowed_elbows(scenario: Scenario, engine: ClearanceEngine, margin: float) -
             reasons.setdefault(e, f"not clear at waypoint {names[i]} {fmt(w.position)} ({status[e]})")
         allowed &= ok
     if not allowed:
-        raise PlanningError("no single elbow is clear at every waypoint: " + "; ".join(f"elbow {e:+d} {r}" for e, r in sorted(reasons.items())))
+        detail = "; ".join(f"elbow {e:+d} {r}" for e, r in sorted(reasons.items()))
+        raise PlanningError(f"no single elbow is clear at every waypoint: {detail}")
     return sorted(allowed, reverse=True)
 
 
-def check_trajectory(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, dt: float) -> tuple[ClearanceProfile, Worst | None]:
+def check_trajectory(
+    engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, dt: float
+) -> tuple[ClearanceProfile, Worst | None]:
     """Sampled clearance profile every ``dt`` seconds, and its minimum with every local minimum
     refined between its neighbouring samples (None without obstacles).
 
@@ -203,7 +216,7 @@ def _golden_minima(
 
 def _sampled_worst(result: Certification, trajectory: Trajectory) -> Worst | None:
     sampled = getattr(result, "sampled", None)  # certify's own Worst, when it provides one
-    if isinstance(sampled, Worst) or sampled is None and hasattr(result, "sampled"):
+    if isinstance(sampled, Worst) or (sampled is None and hasattr(result, "sampled")):
         return sampled
     if result.sampled_min_body is None or result.sampled_min_obstacle is None or not math.isfinite(result.sampled_min):
         return None

@@ -23,9 +23,20 @@ from ..errors import ScenarioError
 from ..scenario import Mode
 
 __all__ = [
-    "PlanOptions", "Shift", "Check", "SHIFTS", "CHECKS", "SEED_FRACTION", "BISECT_TOLERANCE",
-    "SEARCH_MIN_INTERVAL", "CERTIFIED_TIGHTNESS", "COARSE_FACTOR", "PLACEMENT_SLACK", "OPTIMAL_WRAP",
-    "LEGACY_WRAP", "TANGENT_TOLERANCE",
+    "BISECT_TOLERANCE",
+    "CERTIFIED_TIGHTNESS",
+    "CHECKS",
+    "COARSE_FACTOR",
+    "LEGACY_WRAP",
+    "OPTIMAL_WRAP",
+    "PLACEMENT_SLACK",
+    "SEARCH_MIN_INTERVAL",
+    "SEED_FRACTION",
+    "SHIFTS",
+    "TANGENT_TOLERANCE",
+    "Check",
+    "PlanOptions",
+    "Shift",
 ]
 
 Shift = Literal["optimal", "bisect", "seed"]

@@ -19,9 +19,8 @@ Every via point moves along the ray from its obstacle's centre through where rou
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -34,10 +33,10 @@ from .result import Verdict, ViaPoint
 from .routing import Route
 from .timing import Candidate, build_candidate
 
-__all__ = ["Placement", "Blocked", "Counter", "place"]
+__all__ = ["Blocked", "Counter", "Placement", "place"]
 
 #: Most trajectories one ``"optimal"`` placement checks after its first clear one.
-OPTIMAL_BUDGET = 12
+OPTIMAL_BUDGET = 6
 #: ``"optimal"`` stops bisecting the common shift when the bracket is this fraction of it.
 OPTIMAL_RELATIVE = 0.05
 
@@ -69,7 +68,7 @@ class Blocked:
 
 def _moved(scenario: Scenario, vias: Sequence[ViaPoint], shifts: Sequence[float]) -> list[ViaPoint]:
     out = []
-    for v, s in zip(vias, shifts):
+    for v, s in zip(vias, shifts, strict=True):
         c = np.asarray(scenario.obstacles[v.obstacle].center, dtype=float)
         ray = np.asarray(v.tangent, dtype=float) - c
         distance = float(np.hypot(*ray))
@@ -106,12 +105,13 @@ class _Trial:
 
 
 def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, mode: Mode, margin: float,
-          counter: Counter, start: Sequence[float] | None = None) -> Placement | Blocked:
+          counter: Counter, start: Sequence[float] | None = None, probe: bool = False) -> Placement | Blocked:
     """The via points of ``route`` placed by ``options.shift``, or why no placement is clear.
 
     ``margin`` (metres) bounds how far inward a via point may go (it stays outside its obstacle
     inflated by the margin); ``judge`` decides "clear". ``start``: per via point, the shift (metres)
-    ``"optimal"`` starts from (e.g. where the arm is clear at the via point); zero by default."""
+    ``"optimal"`` starts from (e.g. where the arm is clear at the via point); zero by default.
+    ``probe``: give up at once if the starting placement is blocked (no outward search)."""
     trial = _Trial(scenario, route, mode, judge, counter)
     n = len(route.vias)
     radii = [scenario.obstacles[v.obstacle].radius for v in route.vias]
@@ -124,10 +124,12 @@ def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, 
         return placement
     if not n:
         return trial.blocked("no obstacle blocks the tip's straight path, yet it is not clear; no via point to move")
+    if probe:
+        return trial.blocked("blocked where routing put the via points")
     if options.shift == "optimal":
         return _optimal_outward(trial, scenario, route, options, margin, radii, initial)
     step = SEED_FRACTION * min(radii)
-    max_steps = int(round(options.max_shift / SEED_FRACTION))
+    max_steps = round(options.max_shift / SEED_FRACTION)
     for k in range(1, max_steps + 1):
         result = trial([k * step] * n)
         if result is None or not result[1].clear:

@@ -21,7 +21,7 @@ from .options import Check, Shift
 if TYPE_CHECKING:
     from ..robot import Arm
 
-__all__ = ["Plan", "ViaPoint", "Verdict", "knot_velocities"]
+__all__ = ["Plan", "Verdict", "ViaPoint", "knot_velocities"]
 
 FloatArray = NDArray[np.float64]
 

@@ -19,7 +19,7 @@ centre: two paths with the same ends differ in winding by whole turns, so
 segment between the same ends) names the class. A label-setting A* search (heuristic: the straight
 distance to the goal) keeps at most ``alternatives`` labels per node, each of a different class,
 and returns the shortest path of each of the first ``alternatives`` classes to reach the goal.
-Labels that wind more than once about an obstacle are dropped. Nodes are :math:`O(n^2)` and edges
+Labels that wind a whole turn or more about an obstacle (loops) are dropped. Nodes are :math:`O(n^2)` and edges
 :math:`O(n^2)`, each checked against :math:`n` discs: :math:`O(n^3)` per segment, and scenario
 segments are routed independently (the best combinations are enumerated lazily by total length,
 never as a product).
@@ -36,8 +36,8 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,7 +47,7 @@ from ..scenario import Obstacle, Scenario, Vec2
 from .options import TANGENT_TOLERANCE
 from .result import ViaPoint
 
-__all__ = ["RouteVia", "SegmentRoute", "Route", "route_segment", "routes", "waypoint_names", "fmt"]
+__all__ = ["Arc", "Route", "RouteVia", "SegmentRoute", "fmt", "recorner", "route_segment", "routes", "waypoint_names"]
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -76,6 +76,17 @@ class RouteVia:
 
 
 @dataclass(frozen=True)
+class Arc:
+    """An arc of a geodesic: along circle ``disc`` with orientation ``orient`` (+1 counterclockwise),
+    from angle ``start`` (radians) through ``sweep`` >= 0 radians."""
+
+    disc: int
+    orient: int
+    start: float
+    sweep: float
+
+
+@dataclass(frozen=True)
 class SegmentRoute:
     """One route for one straight segment.
 
@@ -85,12 +96,14 @@ class SegmentRoute:
             homotopy class is shorter.
         polyline: length through the corners, metres.
         key: the homotopy class (whole turns about each obstacle relative to the straight segment).
+        arcs: the geodesic's arcs, from which the corners are made.
     """
 
     vias: tuple[RouteVia, ...]
     geodesic: float
     polyline: float
     key: tuple[int, ...]
+    arcs: tuple[Arc, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -101,11 +114,13 @@ class Route:
         vias: via points (``position == tangent``: routing places them, placement moves them).
         geodesic: sum of the segments' geodesic lengths, metres.
         polyline: sum of the segments' polyline lengths, metres.
+        segments: the route of every scenario segment.
     """
 
     vias: tuple[ViaPoint, ...]
     geodesic: float
     polyline: float
+    segments: tuple[SegmentRoute, ...] = ()
 
     def label(self) -> str:
         """E.g. ``"left of obstacle 0, right of obstacle 2"`` (one entry per obstacle wrapped)."""
@@ -141,7 +156,9 @@ def _segment_distances(a: FloatArray, b: FloatArray, centers: FloatArray) -> Flo
     t = np.einsum("mnk,mk->mn", rel, ab) / np.where(length2 > 0, length2, 1.0)[:, np.newaxis]
     t = np.clip(np.where(length2[:, np.newaxis] > 0, t, 0.0), 0.0, 1.0)
     closest = a[:, np.newaxis, :] + t[..., np.newaxis] * ab[:, np.newaxis, :]
-    return np.hypot(*np.moveaxis(centers[np.newaxis] - closest, -1, 0))
+    gap = centers[np.newaxis] - closest
+    out: FloatArray = np.hypot(gap[..., 0], gap[..., 1])
+    return out
 
 
 def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray, tol: float) -> _Graph:
@@ -267,12 +284,12 @@ def _add_arcs(graph: _Graph, centers: FloatArray, radii: FloatArray, tol: float)
     if not arcs:
         return
     table = np.array([(graph.angle[u], o * sweep, k) for u, _, k, o, sweep in arcs])
-    pieces = int(math.ceil(TWO_PI / _WINDING_PIECE))
+    pieces = math.ceil(TWO_PI / _WINDING_PIECE)
     angles = table[:, :1] + table[:, 1:2] * np.linspace(0.0, 1.0, pieces + 1)  # (arcs, pieces + 1)
     disc = table[:, 2].astype(np.intp)
     points = centers[disc][:, np.newaxis, :] + radii[disc][:, np.newaxis, np.newaxis] * np.stack([np.cos(angles), np.sin(angles)], -1)
     winding = _windings(points[:, :-1], points[:, 1:], centers).sum(axis=1)  # (arcs, n)
-    for (u, v, k, _, sweep), w in zip(arcs, winding):
+    for (u, v, k, _, sweep), w in zip(arcs, winding, strict=True):
         graph.edges[u].append((v, float(radii[k] * sweep), w, True))
 
 
@@ -285,10 +302,9 @@ class _Label:
     arc: bool  # the edge into this node is an arc
 
 
-def _corners(graph: _Graph, path: list[_Label], centers: FloatArray, radii: FloatArray, wrap: float,
-             real_radii: FloatArray) -> list[RouteVia]:
-    del real_radii
-    vias: list[RouteVia] = []
+def _arcs(graph: _Graph, path: list[_Label]) -> list[Arc]:
+    """The arcs of a graph path (consecutive arc edges merged), in order."""
+    arcs: list[Arc] = []
     s = 0
     while s < len(path):
         if s + 1 < len(path) and path[s + 1].arc:
@@ -296,16 +312,24 @@ def _corners(graph: _Graph, path: list[_Label], centers: FloatArray, radii: Floa
             start = float(graph.angle[path[s].node])
             sweep = 0.0
             while s + 1 < len(path) and path[s + 1].arc:
-                sweep += (o * (graph.angle[path[s + 1].node] - graph.angle[path[s].node])) % TWO_PI
+                sweep += float((o * (graph.angle[path[s + 1].node] - graph.angle[path[s].node])) % TWO_PI)
                 s += 1
             if sweep > 1e-12:
-                m = max(1, int(math.ceil(sweep / wrap - 1e-9)))
-                half = sweep / (2 * m)
-                for q in range(m):
-                    a = start + o * (2 * q + 1) * half
-                    p = centers[k] + radii[k] / math.cos(half) * np.array([math.cos(a), math.sin(a)])
-                    vias.append(RouteVia((float(p[0]), float(p[1])), k, -o))
+                arcs.append(Arc(k, o, start, sweep))
         s += 1
+    return arcs
+
+
+def _corners(arcs: Sequence[Arc], centers: FloatArray, radii: FloatArray, wrap: float) -> list[RouteVia]:
+    """Via points standing for ``arcs``: at most ``wrap`` radians of arc each."""
+    vias: list[RouteVia] = []
+    for arc in arcs:
+        m = max(1, math.ceil(arc.sweep / wrap - 1e-9))
+        half = arc.sweep / (2 * m)
+        for q in range(m):
+            a = arc.start + arc.orient * (2 * q + 1) * half
+            p = centers[arc.disc] + radii[arc.disc] / math.cos(half) * np.array([math.cos(a), math.sin(a)])
+            vias.append(RouteVia((float(p[0]), float(p[1])), arc.disc, -arc.orient))
     return vias
 
 
@@ -334,10 +358,10 @@ def route_segment(
     scale = max(1.0, float(np.max(np.abs(np.concatenate([pa, pb, centers.ravel()])))))
     tol = TANGENT_TOLERANCE * scale
     if np.hypot(*(pb - pa)) <= 1e-12:
-        return [SegmentRoute((), 0.0, 0.0, (0,) * len(radii))]
+        return [SegmentRoute((), 0.0, 0.0, (0,) * len(radii), ())]
     if not len(radii) or _polyline_clear(np.array([pa, pb]), centers, radii, tol):
         length = float(np.hypot(*(pb - pa)))
-        direct = [SegmentRoute((), length, length, (0,) * len(radii))]
+        direct = [SegmentRoute((), length, length, (0,) * len(radii), ())]
         if not len(radii):
             return direct
     else:
@@ -349,15 +373,14 @@ def route_segment(
     heap: list[tuple[float, int, _Label]] = []
     counter = 0
     heapq.heappush(heap, (float(heuristic[0]), counter, _Label(0.0, 0, np.zeros(len(radii)), None, False)))
-    settled: dict[int, set[tuple[int, ...]]] = {}
+    settled: dict[int, set[bytes]] = {}
     found: list[SegmentRoute] = []
-    seen_keys: set[tuple[int, ...]] = set()
     while heap and len(found) < alternatives:
         _, _, label = heapq.heappop(heap)
-        turns = np.rint((label.winding - straight[label.node]) / TWO_PI).astype(int)
-        if np.any(np.abs(turns) > 1):
-            continue
-        key = tuple(int(t) for t in turns)
+        if (np.abs(label.winding) >= TWO_PI).any():
+            continue  # a loop about an obstacle: never the shortest of a class that matters
+        turns = np.rint((label.winding - straight[label.node]) * (1 / TWO_PI)).astype(np.int8)
+        key = turns.tobytes()
         keys = settled.setdefault(label.node, set())
         if key in keys or len(keys) >= alternatives:
             continue
@@ -369,9 +392,8 @@ def route_segment(
                 path.append(cursor)
                 cursor = cursor.parent
             path.reverse()
-            route = _to_route(graph, path, pa, pb, centers, radii, wrap, tol, key, label.cost)
-            if route is not None and key not in seen_keys:
-                seen_keys.add(key)
+            route = _to_route(_arcs(graph, path), pa, pb, centers, radii, wrap, tol, tuple(int(t) for t in turns), label.cost)
+            if route is not None:
                 found.append(route)
             continue
         for v, length, wind, arc in graph.edges[label.node]:
@@ -383,20 +405,62 @@ def route_segment(
     return found
 
 
-def _to_route(graph: _Graph, path: list[_Label], a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray,
+def _to_route(arcs: Sequence[Arc], a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray,
               wrap: float, tol: float, key: tuple[int, ...], geodesic: float) -> SegmentRoute | None:
+    """The route through corners for ``arcs``, refined (more corners) until its polyline is clear."""
     for _ in range(5):
-        vias = _corners(graph, path, centers, radii, wrap, radii)
+        vias = _corners(arcs, centers, radii, wrap)
         points = np.array([a, *[v.position for v in vias], b])
         if _polyline_clear(points, centers, radii, tol):
             polyline = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
-            return SegmentRoute(tuple(vias), geodesic, polyline, key)
+            return SegmentRoute(tuple(vias), geodesic, polyline, key, tuple(arcs))
         wrap /= 2
     return None
 
 
+def _components(centers: FloatArray, radii: FloatArray) -> NDArray[np.intp]:
+    """Cluster label of every disc: discs that touch or overlap share one."""
+    n = len(radii)
+    label = np.arange(n)
+    dist = np.hypot(*(centers[:, np.newaxis, :] - centers[np.newaxis, :, :]).transpose(2, 0, 1))
+    touching = dist <= radii[:, np.newaxis] + radii[np.newaxis, :]
+    changed = True
+    while changed:
+        merged = np.array([label[touching[i]].min() for i in range(n)]) if n else label
+        changed = bool(np.any(merged != label))
+        label = merged[merged]
+    return label
+
+
+def _route_locally(a: Vec2, b: Vec2, centers: FloatArray, radii: FloatArray, clusters: NDArray[np.intp],
+                   alternatives: int, wrap: float) -> list[SegmentRoute]:
+    """Route a -> b with only the clusters that matter: those the straight segment meets, then any
+    cluster a route found so far meets, until no route meets a cluster left out."""
+    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(np.concatenate([pa, pb, centers.ravel()])))))
+    tol = TANGENT_TOLERANCE * scale
+    distances = _segment_distances(pa[np.newaxis], pb[np.newaxis], centers)[0] if len(radii) else np.empty(0)
+    used = set(clusters[distances < radii - tol].tolist())
+    while True:
+        subset = np.flatnonzero(np.isin(clusters, sorted(used)))
+        found = route_segment(a, b, centers[subset], radii[subset], alternatives, wrap)
+        hit: set[int] = set()
+        for route in found:
+            points = np.array([pa, *[v.position for v in route.vias], pb])
+            near = _segment_distances(points[:-1], points[1:], centers) < radii[np.newaxis, :] - tol
+            hit |= set(clusters[np.any(near, axis=0)].tolist()) - used
+        if not hit:
+            return [SegmentRoute(tuple(RouteVia(v.position, int(subset[v.obstacle]), v.side) for v in r.vias), r.geodesic,
+                                 r.polyline, r.key, tuple(Arc(int(subset[c.disc]), c.orient, c.start, c.sweep) for c in r.arcs))
+                    for r in found]
+        used |= hit
+
+
 def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wrap: float) -> list[Route]:
     """The best ``alternatives`` routes of the whole scenario, shortest polyline first.
+
+    Each segment is routed alone, with only the clusters of discs that matter to it; the best
+    combinations over segments are enumerated lazily by total length (never as a product).
 
     Args:
         scenario: waypoints and obstacles.
@@ -410,11 +474,12 @@ def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wr
     obstacles: Sequence[Obstacle] = scenario.obstacles
     centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 2)
     radii = np.array([o.radius for o in obstacles], dtype=float) + np.asarray(inflation, dtype=float)
+    clusters = _components(centers, radii)
     names = waypoint_names(len(scenario.waypoints))
     per_segment: list[list[SegmentRoute]] = []
     for k in range(len(scenario.waypoints) - 1):
         a, b = scenario.positions[k], scenario.positions[k + 1]
-        found = route_segment(a, b, centers, radii, alternatives, wrap)
+        found = _route_locally(a, b, centers, radii, clusters, alternatives, wrap)
         if not found:
             pa, pb = np.asarray(a), np.asarray(b)
             blocking = [m for m in range(len(radii))
@@ -438,7 +503,7 @@ def _best_combinations(lengths: list[list[float]], count: int) -> list[tuple[int
         out.append(choice)
         for k, options in enumerate(lengths):
             if choice[k] + 1 < len(options):
-                nxt = choice[:k] + (choice[k] + 1,) + choice[k + 1 :]
+                nxt = (*choice[:k], choice[k] + 1, *choice[k + 1 :])
                 if nxt not in seen:
                     seen.add(nxt)
                     heapq.heappush(heap, (total - options[choice[k]] + options[choice[k] + 1], nxt))
@@ -453,4 +518,23 @@ def _combine(per_segment: list[list[SegmentRoute]], choice: tuple[int, ...]) -> 
         geodesic += r.geodesic
         polyline += r.polyline
         vias.extend(ViaPoint(v.position, v.position, v.obstacle, k, v.side) for v in r.vias)
-    return Route(tuple(vias), geodesic, polyline)
+    return Route(tuple(vias), geodesic, polyline, tuple(per_segment[k][index] for k, index in enumerate(choice)))
+
+
+def recorner(scenario: Scenario, route: Route, inflation: Sequence[float], wrap: float) -> Route | None:
+    """``route`` with its arcs cut into corners of at most ``wrap`` radians (more via points, a
+    polyline closer to the geodesic); None when that polyline is not clear."""
+    centers = np.array([o.center for o in scenario.obstacles], dtype=float).reshape(-1, 2)
+    radii = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(inflation, dtype=float)
+    segments = []
+    for k, part in enumerate(route.segments):
+        if not part.arcs:
+            segments.append(part)
+            continue
+        a, b = (np.asarray(p, dtype=float) for p in scenario.positions[k : k + 2])
+        scale = max(1.0, float(np.max(np.abs(np.concatenate([a, b, centers.ravel()])))))
+        refined = _to_route(part.arcs, a, b, centers, radii, wrap, TANGENT_TOLERANCE * scale, part.key, part.geodesic)
+        if refined is None:
+            return None
+        segments.append(refined)
+    return _combine([[s] for s in segments], tuple(0 for _ in segments))

@@ -20,20 +20,30 @@ and time that blocked the best attempt, then every attempt's reason.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..clearance import ClearanceEngine
 from ..errors import PlanningError, UnreachableError
 from ..scenario import Mode, Scenario
-from .checks import (Judge, allowed_elbows, certified_judge, check_base, check_trajectory, check_waypoints,
-                     clear_elbows, final_check, sampled_judge)
+from .checks import (
+    Judge,
+    allowed_elbows,
+    certified_judge,
+    check_base,
+    check_trajectory,
+    check_waypoints,
+    clear_elbows,
+    final_check,
+    sampled_judge,
+)
 from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
 from .placement import Blocked, Counter, Placement, place
 from .result import Plan
-from .routing import Route, fmt, routes, waypoint_names
+from .routing import Route, fmt, recorner, routes, waypoint_names
 
 if TYPE_CHECKING:
     from ..robot import Arm
@@ -99,7 +109,8 @@ def _link_aware_start(scenario: Scenario, engine: ClearanceEngine, route: Route,
                 break
             shift *= 2
         if not freed:
-            return [], f"elbow {elbow:+d} is not clear at the via point {fmt(v.position)} ({why}), nor shifted out by up to {options.max_shift:g} radii"
+            return [], (f"elbow {elbow:+d} is not clear at the via point {fmt(v.position)} ({why}), "
+                        f"nor shifted out by up to {options.max_shift:g} radii")
         shifts.append(shift)
     return shifts, None
 
@@ -111,11 +122,11 @@ def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, ma
 
 
 def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int | None, options: PlanOptions, mode: Mode,
-           margin: float, counter: Counter, start: Sequence[float] | None) -> Placement | Blocked:
+           margin: float, counter: Counter, start: Sequence[float] | None, probe: bool) -> Placement | Blocked:
     """Placement judged by the check; the sampled check searches coarsely, verifies at ``dt`` and
     searches again at ``dt`` only if that fails."""
     judge, fine = _judges(engine, elbow, options, margin)
-    outcome = place(scenario, route, judge, options, mode, margin, counter, start)
+    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe)
     if fine is None or isinstance(outcome, Blocked):
         return outcome
     counter.evaluations += 1
@@ -124,7 +135,7 @@ def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int
             return outcome
     except UnreachableError as exc:
         return Blocked(str(exc), None)
-    return place(scenario, route, fine, options, mode, margin, counter, start)
+    return place(scenario, route, fine, options, mode, margin, counter, start, probe)
 
 
 def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None = None) -> Plan:
@@ -152,9 +163,20 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         check_base(scenario, engine, arm, margin)
         elbows = list(allowed_elbows(scenario, engine, margin))
     optimal = options.shift == "optimal"
-    candidates = routes(scenario, _inflation(scenario, margin, PLACEMENT_SLACK if optimal else 0.0), options.alternatives,
-                        OPTIMAL_WRAP if optimal else LEGACY_WRAP)
+    inflation = _inflation(scenario, margin, PLACEMENT_SLACK if optimal else 0.0)
+    wrap = OPTIMAL_WRAP if optimal else LEGACY_WRAP
+    candidates = routes(scenario, inflation, options.alternatives, wrap)
     counter = Counter()
+
+    def attempt(route: Route, elbow: int | None, probe: bool) -> Placement | Blocked | str:
+        start: Sequence[float] | None = None
+        if elbow is not None:
+            shifts, why = _link_aware_start(scenario, engine, route, elbow, margin, options)
+            if why is not None:
+                return why
+            start = shifts
+        return _place(scenario, route, engine, elbow, options, mode, margin, counter, start, probe)
+
     rejected: list[str] = []
     found: list[_Found] = []
     blocked: list[tuple[str, Blocked]] = []
@@ -165,14 +187,24 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
                 rejected.append(f"{label}: not tried, no path of its kind is shorter than {route.geodesic:.6f} m")
                 continue
-            start: Sequence[float] | None = None
-            if elbow is not None:
-                shifts, why = _link_aware_start(scenario, engine, route, elbow, margin, options)
-                if why is not None:
-                    rejected.append(f"{label}: {why}")
-                    continue
-                start = shifts
-            outcome = _place(scenario, route, engine, elbow, options, mode, margin, counter, start)
+            if optimal and mode == "smooth":
+                outcome = attempt(route, elbow, True)
+                if isinstance(outcome, Blocked):
+                    # The smooth curve cuts the corners: more via points hold it closer to the geodesic.
+                    for factor in (2, 3):
+                        finer = recorner(scenario, route, inflation, wrap / factor)
+                        if finer is not None and len(finer.vias) > len(route.vias):
+                            refined = attempt(finer, elbow, True)
+                            if isinstance(refined, Placement):
+                                outcome = refined
+                                break
+                    if isinstance(outcome, Blocked):
+                        outcome = attempt(route, elbow, False)
+            else:
+                outcome = attempt(route, elbow, False)
+            if isinstance(outcome, str):
+                rejected.append(f"{label}: {outcome}")
+                continue
             if isinstance(outcome, Blocked):
                 rejected.append(f"{label}: {outcome.reason}")
                 blocked.append((label, outcome))

@@ -13,8 +13,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +23,7 @@ from ..polynomial import Trajectory
 from ..scenario import Mode, Scenario, Vec2
 from .result import ViaPoint
 
-__all__ = ["knot_derivatives", "given_trajectory", "Candidate", "build_candidate", "HOLD_TOLERANCE"]
+__all__ = ["HOLD_TOLERANCE", "Candidate", "build_candidate", "given_trajectory", "knot_derivatives"]
 
 FloatArray = NDArray[np.float64]
 
@@ -33,7 +33,9 @@ HOLD_TOLERANCE = 1e-12
 
 def _holds(positions: FloatArray) -> NDArray[np.bool_]:
     """``(m - 1,)`` True for every segment of (near) zero length."""
-    return np.hypot(*np.diff(positions, axis=0).T) <= HOLD_TOLERANCE
+    steps = np.diff(positions, axis=0)
+    out: NDArray[np.bool_] = np.hypot(steps[:, 0], steps[:, 1]) <= HOLD_TOLERANCE
+    return out
 
 
 def knot_derivatives(

@@ -1,0 +1,199 @@
+"""Planner benchmark: clusters of discs, Task 3, and the growth of routing with segments.
+
+Run: ``python benchmarks/planner.py`` (about a minute; ``--quick`` for 20 scenarios). Prints
+Markdown. The baseline is the planner before the graph router (``src/arm_plan/planner.py`` at
+commit BASELINE, read with ``git show``), run in the same process, so ratios compare like with like
+on a loaded machine; without git the baseline columns are left out.
+
+1. A fixed family of 50 cluster scenarios (seeded): 2 to 6 discs that often touch or overlap, a
+   point end-effector, both velocity modes, margins 0 and 0.05. Success rate among those an
+   independent visibility graph routes (circumscribed polygons, Dijkstra), tip path over that
+   geodesic, and planning time per plan.
+2. Report Task 3 with the arm, straight mode, ``--shift bisect`` and ``optimal``.
+3. Routing time for 1 to 8 segments with 5 discs blocking each, and its growth exponent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario
+from arm_plan.planner import PlanOptions, plan
+from arm_plan.planner.routing import routes
+
+BASELINE = "20369dd"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def baseline_planner() -> ModuleType | None:
+    """The old single-module planner, loaded as ``arm_plan._baseline_planner``; None without git."""
+    try:
+        source = subprocess.run(["git", "-C", str(ROOT), "show", f"{BASELINE}:src/arm_plan/planner.py"],
+                                capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    spec = importlib.util.spec_from_loader("arm_plan._baseline_planner", loader=None)
+    assert spec is not None
+    module = importlib.util.module_from_spec(spec)
+    module.__package__ = "arm_plan"
+    sys.modules[spec.name] = module
+    exec(compile(source, f"{BASELINE}:planner.py", "exec"), module.__dict__)
+    return module
+
+
+def cluster_family(count: int, seed: int = 2026) -> list[Scenario]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        n = int(rng.integers(2, 7))
+        obstacles = tuple(Obstacle((float(rng.uniform(3, 9)), float(rng.uniform(-2.5, 2.5))), float(rng.uniform(0.5, 2.0)))
+                          for _ in range(n))
+        a, b = (0.0, float(rng.uniform(-1.5, 1.5))), (12.0, float(rng.uniform(-1.5, 1.5)))
+        out.append(Scenario(waypoints=(Waypoint(a), Waypoint(b)), durations=(float(rng.uniform(4, 12)),), obstacles=obstacles,
+                            mode="straight" if k % 2 == 0 else "smooth", margin=0.0 if (k // 2) % 2 == 0 else 0.05))
+    return out
+
+
+def geodesic(scenario: Scenario, m: int = 96) -> float:
+    """Shortest clear path (circumscribed polygons of m vertices, visibility graph, Dijkstra), metres."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    total = 0.0
+    centres = np.array([o.center for o in scenario.obstacles])
+    radii = np.array([o.radius for o in scenario.obstacles]) + scenario.margin
+    ring = np.stack([np.cos(2 * np.pi * np.arange(m) / m), np.sin(2 * np.pi * np.arange(m) / m)], axis=1)
+    for a, b in zip(scenario.positions[:-1], scenario.positions[1:], strict=True):
+        v = np.vstack([np.array([a, b])] + [c + r / math.cos(math.pi / m) * (1 + 1e-9) * ring for c, r in zip(centres, radii, strict=True)])
+        inside = np.any(np.hypot(*(v[:, None] - centres[None]).transpose(2, 0, 1)) <= radii, axis=1)
+        inside[:2] = False
+        v = v[~inside]
+        p, d = v[:, None], v[None] - v[:, None]
+        length2 = np.einsum("ijk,ijk->ij", d, d)
+        ok = np.ones(length2.shape, bool)
+        for c, r in zip(centres, radii, strict=True):
+            t = np.clip(np.einsum("ijk,ijk->ij", c - p, d) / np.where(length2 > 0, length2, 1), 0, 1)
+            q = p + t[..., None] * d
+            ok &= np.hypot(q[..., 0] - c[0], q[..., 1] - c[1]) >= r * (1 - 1e-12)
+        w = np.where(ok, np.sqrt(length2), 0.0)
+        np.fill_diagonal(w, 0.0)
+        total += float(dijkstra(csr_matrix(w), indices=0)[1])
+    return total
+
+
+def timed(function: Any, *args: Any) -> tuple[float, Any]:
+    start = time.perf_counter()
+    try:
+        value = function(*args)
+    except PlanningError as exc:
+        value = exc
+    return time.perf_counter() - start, value
+
+
+def clusters(count: int, old: ModuleType | None) -> None:
+    family = cluster_family(count)
+    rows: dict[str, dict[str, list[float]]] = {"new": {"t": [], "ratio": []}, "old": {"t": [], "ratio": []}}
+    success = {"new": 0, "old": 0}
+    routable = 0
+    for scenario in family:
+        g = geodesic(scenario)
+        if not math.isfinite(g):
+            continue
+        routable += 1
+        runs = [("new", plan, PlanOptions())] + ([("old", old.plan, old.PlanOptions())] if old else [])
+        for name, planner, options in runs:
+            seconds, result = timed(planner, scenario, None, options)
+            rows[name]["t"].append(seconds)
+            if not isinstance(result, Exception):
+                success[name] += 1
+                rows[name]["ratio"].append(result.trajectory.arc_length() / g)
+    print(f"## 1. {count} cluster scenarios (point, both modes, margins 0 and 0.05): {routable} routable\n")
+    print("| planner | planned | median ms | worst ms | median path / geodesic | worst path / geodesic |")
+    print("|---|---|---|---|---|---|")
+    for name in ("new", "old") if old else ("new",):
+        t, r = rows[name]["t"], rows[name]["ratio"]
+        print(f"| {name} | {success[name]}/{routable} | {1e3 * statistics.median(t):.1f} | {1e3 * max(t):.1f} | "
+              f"{statistics.median(r):.4f} | {max(r):.4f} |")
+    if old:
+        print(f"\nnew / old: median time {statistics.median(rows['new']['t']) / statistics.median(rows['old']['t']):.2f}x, "
+              f"worst time {max(rows['new']['t']) / max(rows['old']['t']):.2f}x")
+    print("\nTargets: median <= 50 ms, worst <= 500 ms per plan; median path <= 1.02x, worst <= 1.10x the geodesic.\n")
+
+
+def task3(old: ModuleType | None) -> None:
+    print("## 2. Report Task 3 with the arm, straight mode\n")
+    print("| planner | shift | ms | distance queries | path m | certified >= m |\n|---|---|---|---|---|---|")
+    scenario, arm = load_scenario("report-task3"), Arm("two_link")
+    runs = [("new", plan, PlanOptions, shift) for shift in ("bisect", "optimal")]
+    if old:
+        runs.append(("old", old.plan, old.PlanOptions, "bisect"))
+    for name, planner, options, shift in runs:
+        planner(scenario, arm, options(mode="straight", shift=shift))  # warm up
+        seconds, result = timed(planner, scenario, arm, options(mode="straight", shift=shift))
+        print(f"| {name} | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | "
+              f"{result.certified_min_clearance:.3e} |")
+    print("\nTarget: straight + bisect <= 50 ms (depends mostly on certification near tangency).\n")
+
+
+def segments_scenario(count: int, seed: int = 7) -> Scenario:
+    rng = np.random.default_rng(seed)
+    waypoints = [Waypoint((12.0 * k, 0.0 if k % 2 == 0 else 3.0)) for k in range(count + 1)]
+    obstacles = []
+    for k in range(count):
+        (ax, ay), (bx, by) = waypoints[k].position, waypoints[k + 1].position
+        for _ in range(5):
+            s = rng.uniform(0.3, 0.7)
+            obstacles.append(Obstacle((ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)),
+                                      float(rng.uniform(0.5, 1.2))))
+    return Scenario(waypoints=tuple(waypoints), durations=(5.0,) * count, obstacles=tuple(obstacles))
+
+
+def routing(old: ModuleType | None) -> None:
+    print("## 3. Routing time, 5 discs per segment\n")
+    counts = list(range(1, 9))
+    new_ms, old_ms = [], []
+    for count in counts:
+        scenario = segments_scenario(count)
+        inflation = [1e-7] * len(scenario.obstacles)
+        seconds = min(timed(routes, scenario, inflation, 8, math.radians(30))[0] for _ in range(3))
+        new_ms.append(seconds * 1e3)
+        if old and count <= 3:
+            options = old.PlanOptions()
+            old_ms.append(min(timed(old._routes, scenario, 0.0, options)[0] for _ in range(2)) * 1e3)
+    print("| segments | " + " | ".join(map(str, counts)) + " | growth exponent |")
+    print("|---|" + "---|" * len(counts) + "---|")
+    exponent = np.polyfit(np.log(counts), np.log(new_ms), 1)[0]
+    print("| new ms | " + " | ".join(f"{v:.1f}" for v in new_ms) + f" | {exponent:.2f} |")
+    if old_ms:
+        cells = [f"{v:.1f}" for v in old_ms] + ["-"] * (len(counts) - len(old_ms))
+        print("| old ms | " + " | ".join(cells) + " | (product over segments) |")
+        print(f"\nnew / old at {len(old_ms)} segments: {new_ms[len(old_ms) - 1] / old_ms[-1]:.3f}x")
+    print(f"\nRouting time grows like segments^{exponent:.2f} (linear: each segment is routed alone, combinations are "
+          "enumerated lazily by total length).\n")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="20 cluster scenarios instead of 50")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the old planner")
+    args = parser.parse_args()
+    old = None if args.no_baseline else baseline_planner()
+    print(f"# Planner benchmark\n\nbaseline: {'planner.py at ' + BASELINE if old else 'none'}\n")
+    clusters(20 if args.quick else 50, old)
+    task3(old)
+    routing(old)
+
+
+if __name__ == "__main__":
+    main()
