@@ -26,7 +26,7 @@ REPORT = {
     "task3_smooth": {"D": (9.8938, 5.3731), "t": (3, 2.49, 2.51), "vB": (1.4564, 0.0688), "vD": (1.6605, -0.1845),
                      "iterations": 1},
 }
-B, C, O, R = np.array([5.0, 8.0]), np.array([14.0, 7.0]), np.array([10.0, 7.0]), 1.5
+B, C, O, R = np.array([5.0, 8.0]), np.array([14.0, 7.0]), np.array([10.0, 7.0]), 1.5  # noqa: E741 (the report's names)
 
 
 def fmt(p) -> str:
@@ -89,6 +89,7 @@ def main() -> None:
     task3 = load_scenario("report-task3")
     arm = Arm("two_link")
     rows = []
+    cases = []
     for label, scenario, robot, mode, key, fixed_b in (
         ("Task 2 straight (B free)", task2, None, "straight", "task2_straight", None),
         ("Task 2 smooth (B fixed at 0.25, 0.25)", task2, None, "smooth", "task2_smooth", (0.25, 0.25)),
@@ -99,6 +100,7 @@ def main() -> None:
             waypoints = list(scenario.waypoints)
             waypoints[1] = dataclasses.replace(waypoints[1], derivatives=(fixed_b,))
             scenario = dataclasses.replace(scenario, waypoints=tuple(waypoints))
+        cases.append((label, scenario, robot, mode, fixed_b))
         for shift in ("seed", "bisect"):
             result = plan(scenario, robot, PlanOptions(mode=mode, shift=shift))
             rows.append((label, shift, REPORT[key], result))
@@ -112,6 +114,16 @@ def main() -> None:
         print(f"| {label} | {shift} | {fmt(theirs['D'])} | {fmt(d)} | {', '.join(f'{v:g}' for v in theirs['t'])} | "
               f"{', '.join(f'{v:.4f}' for v in result.trajectory.durations)} | {result.elbow if result.elbow else '-'} | "
               f"{result.min_clearance:.3e} m | {result.trajectory.arc_length(t_b):.6f} m |")
+
+    print("\nThe default `--shift optimal` (not in the report): via points on the tangents of the circle grown by "
+          "1e-7 m, one per 30 degrees of wrap, moved inward in smooth mode while the path gets shorter:\n")
+    print("| case | our via points | our min clearance | our path B->C | bisect's path B->C |\n|---|---|---|---|---|")
+    for label, scenario, robot, mode, _ in cases:
+        result = plan(scenario, robot, PlanOptions(mode=mode, shift="optimal"))
+        bisect = next(r for lab, s, _, r in rows if lab == label and s == "bisect")
+        t_b, t_b_bisect = result.trajectory.knots[1], bisect.trajectory.knots[1]
+        print(f"| {label} | {', '.join(fmt(v.position) for v in result.via_points)} | {result.min_clearance:.3e} m | "
+              f"{result.trajectory.arc_length(t_b):.6f} m | {bisect.trajectory.arc_length(t_b_bisect):.6f} m |")
 
     smooth3 = next(r for label, s, _, r in rows if label == "Task 3 smooth" and s == "bisect")
     print("\n## Smooth-mode velocities\n")
@@ -133,10 +145,10 @@ def main() -> None:
     print("5. Task 3: only elbow +1 is clear at C, and only the candidate below the obstacle is clear with elbow +1 "
           "(above it, link 2 crosses the disc), as the report found.")
 
-    print("\n## The report's extra cases\n")
+    print("\n## The report's extra cases (`--shift bisect`)\n")
     print("| case | via point | side | elbow | min clearance | rejected alternatives |\n|---|---|---|---|---|---|")
     for name in ("report-case2", "report-case3"):
-        result = plan(load_scenario(name), arm)
+        result = plan(load_scenario(name), arm, PlanOptions(shift="bisect"))
         v = result.via_points[0]
         print(f"| {name} | {fmt(v.position)} | {'left' if v.side > 0 else 'right'} | {result.elbow:+d} | "
               f"{result.min_clearance:.3e} m | {'; '.join(result.rejected)} |")
@@ -148,7 +160,7 @@ def main() -> None:
     case3 = load_scenario("report-case3")
     engine = ClearanceEngine(case3.obstacles, arm)
     print("\nCase 3 is symmetric about x = 6, but the arm's base at the origin is not. Elbow sign per waypoint:\n")
-    for name, w in zip("ABC", case3.waypoints):
+    for name, w in zip("ABC", case3.waypoints, strict=True):
         status = clear_elbows(engine, w.position, case3.margin)
         print(f"- {name} {fmt(w.position)}: " + ", ".join(f"elbow {e:+d} {'clear' if why is None else 'blocked: ' + why}"
                                                       for e, why in status.items()))

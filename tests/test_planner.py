@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, UnreachableError, Waypoint, load_scenario, plan
 from arm_plan.geometry import tangent_points, via_candidates
-from arm_plan.planner import SEED_FRACTION, PlanOptions
+from arm_plan.planner import SEED_FRACTION, Plan, PlanOptions
 from conftest import dense_times, oracle_arm_clearance, oracle_point_clearance
 
 # design.md section 3, computed independently of this package.
@@ -367,3 +367,20 @@ def test_no_feasible_plan_names_the_body_obstacle_and_time(cli, tmp_path):
     scenario = load_scenario(path)
     with pytest.raises(PlanningError, match=r"best attempt .* blocked by link1 against obstacle [01] at t = "):
         plan(scenario, Arm("two_link"))
+
+
+def test_plan_from_trajectory_rebuilds_the_same_plan(two_link):
+    # The documented constructor for saved plans: same trajectory, profile and bounds recomputed.
+    result = plan(load_scenario("report-task3"), two_link)
+    rebuilt = Plan.from_trajectory(result.scenario, result.trajectory, knots=result.knots, knot_is_via=result.knot_is_via,
+                                   derivatives=result.derivatives, via_points=result.via_points, arm=two_link,
+                                   elbow=result.elbow, mode=result.mode, margin=result.margin, shift=result.shift)
+    np.testing.assert_array_equal(rebuilt.profile.clearances, result.profile.clearances)
+    assert rebuilt.min_clearance == pytest.approx(result.min_clearance, abs=1e-9)
+    assert rebuilt.certified_min_clearance == pytest.approx(result.certified_min_clearance, abs=1e-12)
+    assert rebuilt.min_clearance_body == result.min_clearance_body and rebuilt.is_clear
+    # Its minimum is where an independent dense check finds it.
+    t = dense_times(result.trajectory, 1e-4)
+    dense = _arm_clear_dense(result, 1e-4)
+    assert rebuilt.min_clearance == pytest.approx(dense.min(), abs=1e-6)
+    assert rebuilt.min_clearance_time == pytest.approx(t[np.argmin(dense)], abs=1e-3)
