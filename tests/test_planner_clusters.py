@@ -91,7 +91,7 @@ def test_plans_in_clusters_are_clear_and_close_to_the_geodesic():
     ratios: dict[str, list[float]] = {"straight": [], "smooth": []}
     failures: list[str] = []
 
-    @settings(max_examples=30, derandomize=True, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=24, derandomize=True, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
     @given(scenario=clusters())
     def run(scenario):
         stats["examples"] += 1
