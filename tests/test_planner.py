@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, UnreachableError, Waypoint, load_scenario, plan
 from arm_plan.geometry import tangent_points, via_candidates
 from arm_plan.planner import SEED_FRACTION, Plan, PlanOptions
-from conftest import dense_times, oracle_arm_clearance, oracle_point_clearance
+
+from conftest import assert_one_line_error, dense_times, oracle_arm_clearance, oracle_point_clearance
 
 # design.md section 3, computed independently of this package.
 TASK2_UPPER = (10.218088, 8.529859)
@@ -73,15 +74,6 @@ def test_task2_seed_shift_is_a_multiple_of_r_over_50():
     assert steps >= 1 and abs(steps - round(steps)) < 1e-9
     d, tangent = np.array(result.via_points[0].position), np.array(result.via_points[0].tangent)
     assert np.hypot(*(d - O)) - np.hypot(*(tangent - O)) == pytest.approx(result.shift, abs=1e-12)
-
-
-def one_line_error(result, code, *fragments):
-    """Exit ``code`` (2 bad input, 3 no feasible plan) with one ``error:`` line naming ``fragments``."""
-    assert result.code == code, (result.code, result.out, result.err)
-    lines = result.err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in result.err, result.err
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
 
 
 @pytest.mark.parametrize("mode", ["straight", "smooth"])
@@ -173,23 +165,23 @@ def _scenario_file(tmp_path, waypoints, obstacles, robot=None, durations=None):
 
 def test_waypoint_inside_an_obstacle(cli, tmp_path):
     path = _scenario_file(tmp_path, [(2, 5), (5, 8), (10.5, 7)], [((10, 7), 1.5)])
-    one_line_error(cli("plan", path, "--robot", "none"), 3, "waypoint C", "inside or on obstacle 0")
+    assert_one_line_error(cli("plan", path, "--robot", "none"), "waypoint C", "inside or on obstacle 0", code=3)
 
 
 def test_waypoint_out_of_reach(cli, tmp_path):
     path = _scenario_file(tmp_path, [(2, 5), (19, 1)], [], robot="two_link")
-    one_line_error(cli("plan", path), 3, "waypoint B", "out of reach", "(19, 1)")
+    assert_one_line_error(cli("plan", path), "waypoint B", "out of reach", "(19, 1)", code=3)
 
 
 def test_obstacle_covering_the_base(cli, tmp_path):
     path = _scenario_file(tmp_path, [(2, 5), (5, 8)], [((0.5, 0.0), 1.0)], robot="two_link")
-    one_line_error(cli("plan", path), 3, "covers the arm's base", "body link1")
+    assert_one_line_error(cli("plan", path), "covers the arm's base", "body link1", code=3)
 
 
 def test_no_elbow_clear_at_a_waypoint(cli, tmp_path):
     # Obstacles on both possible elbow positions of the tip at (9, 9): (9, 0) and (0, 9).
     path = _scenario_file(tmp_path, [(2, 5), (9, 9)], [((9, 0), 1.0), ((0, 9), 1.0)], robot="two_link")
-    one_line_error(cli("plan", path), 3, "no elbow is clear at waypoint B")
+    assert_one_line_error(cli("plan", path), "no elbow is clear at waypoint B", code=3)
 
 
 def test_a_wall_with_free_ends_is_walked_around(tmp_path):
@@ -218,14 +210,14 @@ def test_a_wall_with_free_ends_is_walked_around(tmp_path):
 def test_a_goal_walled_in_by_overlapping_discs_exits_3(cli, tmp_path):
     ring = [((10 + 3 * math.cos(a), 3 * math.sin(a)), 1.2) for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
     path = _scenario_file(tmp_path, [(0, 0), (10, 0)], ring)
-    one_line_error(cli("plan", path, "--robot", "none"), 3, "no gap", "segment AB")
+    assert_one_line_error(cli("plan", path, "--robot", "none"), "no gap", "segment AB", code=3)
 
 
 def test_plan_rejects_bad_options(cli):
-    one_line_error(cli("plan", "--mode", "wiggly"), 2, "--mode")
-    one_line_error(cli("plan", "--margin", "-1"), 2, "margin")
-    one_line_error(cli("plan", "--dt", "0"), 2, "--dt")
-    one_line_error(cli("plan", "--shift", "sideways"), 2, "--shift")
+    assert_one_line_error(cli("plan", "--mode", "wiggly"), "--mode")
+    assert_one_line_error(cli("plan", "--margin", "-1"), "margin")
+    assert_one_line_error(cli("plan", "--dt", "0"), "--dt")
+    assert_one_line_error(cli("plan", "--shift", "sideways"), "--shift")
 
 
 # ----- properties -------------------------------------------------------------------------------
@@ -363,7 +355,7 @@ def test_no_feasible_plan_names_the_body_obstacle_and_time(cli, tmp_path):
     obstacles = [((5 * math.cos(a), 5 * math.sin(a)), 0.5) for a in (math.radians(-40), math.radians(40))]
     path = _scenario_file(tmp_path, [(12, -6), (12, 6)], obstacles, robot="two_link")
     result = cli("plan", path)
-    one_line_error(result, 3, "no feasible plan", "link1", "obstacle", "t = ")
+    assert_one_line_error(result, "no feasible plan", "link1", "obstacle", "t = ", code=3)
     scenario = load_scenario(path)
     with pytest.raises(PlanningError, match=r"best attempt .* blocked by link1 against obstacle [01] at t = "):
         plan(scenario, Arm("two_link"))

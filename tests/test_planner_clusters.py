@@ -20,6 +20,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from arm_plan import Obstacle, PlanningError, Scenario, Waypoint, plan
 from arm_plan.planner import PlanOptions
+
 from conftest import dense_times, oracle_point_clearance
 
 POLYGON = 96

@@ -9,6 +9,7 @@ import pytest
 
 from arm_plan import Arm, Obstacle, Scenario, Waypoint, plan
 from arm_plan.planner import PlanOptions, given_trajectory, knot_derivatives
+
 from conftest import dense_times, oracle_arm_clearance, oracle_point_clearance
 
 B = (5.0, 8.0)

@@ -24,6 +24,7 @@ from ..clearance import ClearanceEngine, ClearanceProfile, Worst
 from ..errors import PlanningError, UnreachableError
 from ..polynomial import Trajectory
 from ..scenario import Scenario
+from ..types import ElbowSign
 from .options import CERTIFIED_TIGHTNESS, SEARCH_MIN_INTERVAL
 from .result import Verdict
 from .routing import fmt, waypoint_names
@@ -121,18 +122,18 @@ def clear_elbows(engine: ClearanceEngine, point: Sequence[float], margin: float)
     return out
 
 
-def allowed_elbows(scenario: Scenario, engine: ClearanceEngine, margin: float) -> list[int]:
+def allowed_elbows(scenario: Scenario, engine: ClearanceEngine, margin: float) -> list[ElbowSign]:
     """The elbow signs clear at every waypoint, +1 first.
 
     Raises:
         PlanningError: no elbow at some waypoint, or no single elbow at all of them.
     """
     names = waypoint_names(len(scenario.waypoints))
-    allowed = {1, -1}
+    allowed: set[ElbowSign] = {1, -1}
     reasons: dict[int, str] = {}
     for i, w in enumerate(scenario.waypoints):
         status = clear_elbows(engine, w.position, margin)
-        ok = {e for e, why in status.items() if why is None}
+        ok: set[ElbowSign] = {e for e in (1, -1) if status[e] is None}
         if not ok:
             detail = "; ".join(f"elbow {e:+d}: {why}" for e, why in status.items())
             raise PlanningError(f"no elbow is clear at waypoint {names[i]} {fmt(w.position)}: {detail}")

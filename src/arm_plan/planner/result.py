@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from ..clearance import ClearanceProfile, Worst
 from ..polynomial import Trajectory
 from ..scenario import Mode, Scenario
+from ..types import ElbowSign
 from .options import Check, Shift
 
 if TYPE_CHECKING:
@@ -113,7 +114,7 @@ class Plan:
     trajectory: Trajectory
     via_points: tuple[ViaPoint, ...]
     arm: Arm | None
-    elbow: int | None
+    elbow: ElbowSign | None
     profile: ClearanceProfile
     worst: Worst | None
     check: Check
@@ -135,7 +136,7 @@ class Plan:
         derivatives: FloatArray,
         via_points: tuple[ViaPoint, ...] = (),
         arm: Arm | None = None,
-        elbow: int | None = None,
+        elbow: ElbowSign | None = None,
         mode: Mode | None = None,
         margin: float | None = None,
         shift_strategy: Shift = "optimal",

@@ -29,6 +29,7 @@ import numpy as np
 from ..clearance import ClearanceEngine
 from ..errors import PlanningError, UnreachableError
 from ..scenario import Mode, Scenario
+from ..types import ElbowSign
 from .checks import (
     Judge,
     allowed_elbows,
@@ -55,7 +56,7 @@ __all__ = ["plan"]
 class _Found:
     length: float
     label: str
-    elbow: int | None
+    elbow: ElbowSign | None
     placement: Placement
 
 
@@ -157,7 +158,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     margin = scenario.margin if options.margin is None else options.margin
     check_waypoints(scenario, margin)
     engine = ClearanceEngine(scenario.obstacles, arm)
-    elbows: list[int | None] = [None]
+    elbows: list[ElbowSign | None] = [None]
     if arm is not None:
         _check_reach(scenario, arm)
         check_base(scenario, engine, arm, margin)
@@ -168,7 +169,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     candidates = routes(scenario, inflation, options.alternatives, wrap)
     counter = Counter()
 
-    def attempt(route: Route, elbow: int | None, probe: bool) -> Placement | Blocked | str:
+    def attempt(route: Route, elbow: ElbowSign | None, probe: bool) -> Placement | Blocked | str:
         start: Sequence[float] | None = None
         if elbow is not None:
             shifts, why = _link_aware_start(scenario, engine, route, elbow, margin, options)
