@@ -10,6 +10,7 @@ G tan(pi/M)/(pi/M), i.e. within 4e-4 relative for M = 96.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -20,6 +21,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from arm_plan import Obstacle, PlanningError, Scenario, Waypoint, plan
 from arm_plan.planner import PlanOptions
+from arm_plan.planner.routing import routes
 
 from conftest import dense_times, oracle_point_clearance
 
@@ -124,3 +126,36 @@ def test_plans_in_clusters_are_clear_and_close_to_the_geodesic():
         assert np.median(values) <= 1.02, (mode, np.median(values), sorted(values))
         assert max(values) <= 1.10, (mode, max(values))
         assert min(values) >= 1 - 1e-3  # never shorter than the shortest clear path (the oracle is within 4e-4)
+
+
+def test_routes_over_many_segments_are_the_best_combinations_in_order():
+    # Eight segments with five discs each: the best route is the sum of each segment's geodesic
+    # (oracle above, per segment), and the alternatives come in order of total length.
+    rng = np.random.default_rng(7)
+    waypoints = [(12.0 * k, 0.0 if k % 2 == 0 else 3.0) for k in range(9)]
+    obstacles = []
+    for (ax, ay), (bx, by) in itertools.pairwise(waypoints):
+        for _ in range(5):
+            s = rng.uniform(0.3, 0.7)
+            obstacles.append(Obstacle((ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)),
+                                      float(rng.uniform(0.5, 1.2))))
+    scenario = Scenario(waypoints=tuple(Waypoint(p) for p in waypoints), durations=(5.0,) * 8, obstacles=tuple(obstacles))
+    found = routes(scenario, [0.0] * len(obstacles), 8, math.radians(30))
+    assert len(found) == 8
+    lengths = [r.polyline for r in found]
+    assert lengths == sorted(lengths)
+    def near(a, b):  # the discs within 4 m of segment a-b (fewer discs: the oracle's length can only drop)
+        s = np.linspace(0, 1, 200)[:, None]
+        line = np.asarray(a) + s * (np.asarray(b) - np.asarray(a))
+        return [o for o in obstacles if oracle_point_clearance(line, [o]).min() < 4.0]
+
+    geodesic = sum(oracle_geodesic(a, b, near(a, b), 0.0) for a, b in itertools.pairwise(waypoints))
+    assert geodesic * (1 - 1e-3) <= found[0].geodesic <= found[0].polyline <= geodesic * 1.01
+    assert len({tuple(v.position for v in r.vias) for r in found}) == 8  # distinct routes
+    for r in found:  # every route's polyline clears every disc (analytic, independent of the router)
+        points = [waypoints[0]]
+        for k in range(8):
+            points += [v.position for v in r.vias if v.segment == k] + [waypoints[k + 1]]
+        s = np.linspace(0, 1, 400)[:, None]
+        for p, q in itertools.pairwise(np.asarray(points)):
+            assert oracle_point_clearance(p + s * (q - p), obstacles).min() >= -1e-9
