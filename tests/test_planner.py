@@ -376,3 +376,18 @@ def test_plan_from_trajectory_rebuilds_the_same_plan(two_link):
     dense = _arm_clear_dense(result, 1e-4)
     assert rebuilt.min_clearance == pytest.approx(dense.min(), abs=1e-6)
     assert rebuilt.min_clearance_time == pytest.approx(t[np.argmin(dense)], abs=1e-3)
+
+
+def test_smooth_curve_bulging_into_an_obstacle_gets_a_via_point():
+    # Segment AB's straight line clears obstacle 1 by 0.098 m, but the smooth curve from A (at rest)
+    # to B (moving towards C) bulges into it: a via point on AB pins the curve (found by a stress run).
+    scenario = Scenario(
+        waypoints=(Waypoint((7.3629322, 10.8867935)), Waypoint((2.0555860, 12.8555754)), Waypoint((-4.3490002, 3.7221870))),
+        durations=(4.3193051, 3.1885724),
+        obstacles=(Obstacle((0.9881354, 11.1039429), 0.7114993), Obstacle((6.8898421, 11.7854216), 0.5802530)),
+        mode="smooth", margin=0.05,
+    )
+    result = plan(scenario)
+    t = dense_times(result.trajectory, 1e-4)
+    assert oracle_point_clearance(result.trajectory.position(t), scenario.obstacles).min() > 0.05
+    assert any(v.segment == 0 for v in result.via_points)

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..clearance import ClearanceEngine
+from ..clearance import TIP, ClearanceEngine
 from ..errors import PlanningError, UnreachableError
 from ..scenario import Mode, Scenario
 from ..types import ElbowSign
@@ -43,7 +43,7 @@ from .checks import (
 )
 from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
 from .placement import Blocked, Counter, Placement, place
-from .result import Plan
+from .result import Plan, ViaPoint
 from .routing import Route, fmt, recorner, routes, waypoint_names
 
 if TYPE_CHECKING:
@@ -114,6 +114,34 @@ def _link_aware_start(scenario: Scenario, engine: ClearanceEngine, route: Route,
                         f"nor shifted out by up to {options.max_shift:g} radii")
         shifts.append(shift)
     return shifts, None
+
+
+def _pinned(scenario: Scenario, route: Route, obstacle: int) -> Route | None:
+    """``route`` with one more via point on the straight segment without via points that passes
+    nearest ``obstacle``, at its point nearest the obstacle: the smooth curve must go through it
+    (placement then moves it away from the obstacle if needed). None if no such segment."""
+    c = np.asarray(scenario.obstacles[obstacle].center, dtype=float)
+    used = {v.segment for v in route.vias}
+    best: tuple[float, int, np.ndarray] | None = None
+    for k in range(len(scenario.waypoints) - 1):
+        a, b = (np.asarray(p, dtype=float) for p in scenario.positions[k : k + 2])
+        ab = b - a
+        length2 = float(ab @ ab)
+        if k in used or length2 <= 0:
+            continue
+        t = min(max(float((c - a) @ ab) / length2, 0.05), 0.95)
+        p = a + t * ab
+        d = float(np.hypot(*(p - c)))
+        if best is None or d < best[0]:
+            best = (d, k, p)
+    if best is None:
+        return None
+    _, k, p = best
+    a, b = (np.asarray(q, dtype=float) for q in scenario.positions[k : k + 2])
+    cross = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    via = ViaPoint((float(p[0]), float(p[1])), (float(p[0]), float(p[1])), obstacle, k, -1 if cross > 0 else 1)
+    vias = sorted([*route.vias, via], key=lambda v: v.segment)  # stable: order within a segment kept
+    return Route(tuple(vias), route.geodesic, route.polyline, route.segments)
 
 
 def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float) -> tuple[Judge, Judge | None]:
@@ -201,6 +229,14 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                                 break
                     if isinstance(outcome, Blocked):
                         outcome = attempt(route, elbow, False)
+                    pinned_route = route
+                    for _ in range(2):  # the curve of a segment without via points bulges into an obstacle
+                        if not (isinstance(outcome, Blocked) and outcome.worst is not None and outcome.worst.body == TIP):
+                            break
+                        pinned = _pinned(scenario, pinned_route, outcome.worst.obstacle)
+                        if pinned is None:
+                            break
+                        pinned_route, outcome = pinned, attempt(pinned, elbow, False)
             else:
                 outcome = attempt(route, elbow, False)
             if isinstance(outcome, str):
