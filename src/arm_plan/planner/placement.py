@@ -36,7 +36,7 @@ from .timing import Candidate, build_candidate
 __all__ = ["Blocked", "Counter", "Placement", "place"]
 
 #: Most trajectories one ``"optimal"`` placement checks after its first clear one.
-OPTIMAL_BUDGET = 6
+OPTIMAL_BUDGET = 3
 #: ``"optimal"`` stops bisecting the common shift when the bracket is this fraction of it.
 OPTIMAL_RELATIVE = 0.05
 
