@@ -77,17 +77,22 @@ def _cmd_traj(args: argparse.Namespace) -> int:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .planner import PlanOptions, plan
-    from .report import plan_summary, plan_to_dict, write_csv, write_json
+    from .report import plan_summary, plan_to_dict, write_json
 
     scenario = _load(args)
     arm = _arm_for(scenario, args.robot)
     result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt))
-    print(plan_summary(result))
+    from .retime import describe, retime  # dynamics hook: joint limits and retiming (design.md 6.1)
+    retimed = retime(result, args.retime)
+    result = retimed.plan
+    print("\n".join([plan_summary(result), *describe(retimed)]))
     if args.out:
         write_json(args.out, plan_to_dict(result))
         print(f"wrote {args.out}")
     if args.csv:
-        write_csv(args.csv, result.profile)
+        from .dynamics.output import write_joint_csv  # dynamics hook: the clearance CSV gains dq1..tau2
+
+        write_joint_csv(args.csv, result)
         print(f"wrote {args.csv}")
     return 0
 
@@ -167,9 +172,12 @@ def _cmd_make_urdf(args: argparse.Namespace) -> int:
     from .robot import Arm
     from .urdf_builder import make_two_link_urdf
 
-    path = make_two_link_urdf(args.out, args.l1, args.l2, args.radius)
+    path = make_two_link_urdf(args.out, args.l1, args.l2, args.radius, mass=args.mass, density=args.density, inertia=args.inertia,
+                              velocity_limit=args.velocity_limit, effort_limit=args.effort_limit)
     arm = Arm(path)
-    print(f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m")
+    masses = ", ".join(f"{arm.model.inertias[j].mass:g}" for j in (1, 2))
+    print(f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m, "
+          f"masses {masses} kg ({args.inertia} inertia)")
     return 0
 
 
@@ -194,6 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=1e-3, help="clearance sampling period in seconds (default 0.001)")
     p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV")
+    p.add_argument("--retime", choices=("none", "uniform", "segments"), default="none",
+                   help="fit the timing to the joint limits: uniform scales every duration by one factor, segments "
+                        "chooses each segment's duration (default none: report the limits only)")
     p.set_defaults(run=_cmd_plan)
 
     p = sub.add_parser("traj", help="the trajectory through the waypoints as given, coefficients in the report's layout",
@@ -234,9 +245,21 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Write a planar two-link URDF (yourdfpy) and check it loads in Pinocchio with capsules.")
     p.add_argument("--l1", type=float, required=True, help="first link length in metres")
     p.add_argument("--l2", type=float, required=True, help="second link length in metres")
-    p.add_argument("--radius", type=float, default=0.0, help="collision capsule radius in metres (default 0)")
+    p.add_argument("--radius", type=float, default=0.0,
+                   help="collision capsule radius in metres (default 0, the report's line skeleton; Drake needs > 0)")
+    weight = p.add_mutually_exclusive_group()
+    weight.add_argument("--mass", type=float, help="mass of each link in kg (default 1)")
+    weight.add_argument("--density", type=float, help="density in kg/m^3 of the cylinder of the collision radius (needs --radius > 0)")
+    p.add_argument("--inertia", choices=("rod", "cylinder"), default="rod",
+                   help="each link's inertia: a uniform rod (default) or a solid cylinder of the collision radius")
+    p.add_argument("--velocity-limit", type=float, default=10.0, help="joint speed limit in rad/s (default 10)")
+    p.add_argument("--effort-limit", type=float, default=100.0, help="joint torque limit in N m (default 100)")
     p.add_argument("--out", required=True, metavar="FILE.urdf", help="where to write the URDF")
     p.set_defaults(run=_cmd_make_urdf)
+
+    from .sweeps.command import add_sweep_command
+
+    add_sweep_command(sub)
 
     p = sub.add_parser("scenarios", help="list the bundled scenarios", description="List the bundled scenarios.")
     p.set_defaults(run=_cmd_scenarios)
