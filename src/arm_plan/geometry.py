@@ -23,12 +23,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
-    "tangent_points",
     "line_intersection",
-    "via_candidates",
     "point_segment_distance",
     "segment_blocked",
     "side_of",
+    "tangent_points",
+    "via_candidates",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -66,7 +66,8 @@ def line_intersection(p1: ArrayLike, d1: ArrayLike, p2: ArrayLike, d2: ArrayLike
         return None
     r = p2 - p1
     s = (r[0] * d2[1] - r[1] * d2[0]) / cross
-    return p1 + s * d1
+    out: FloatArray = p1 + s * d1
+    return out
 
 
 def via_candidates(start: ArrayLike, end: ArrayLike, center: ArrayLike, radius: float) -> dict[int, FloatArray | None]:
@@ -103,7 +104,9 @@ def point_segment_distance(point: ArrayLike, a: ArrayLike, b: ArrayLike) -> Floa
     t = np.clip(np.sum((p - a) * ab, axis=-1) / safe, 0.0, 1.0)
     t = np.where(denominator > 0, t, 0.0)
     closest = a + t[..., np.newaxis] * ab
-    return np.hypot(*np.moveaxis(p - closest, -1, 0))
+    gap = p - closest
+    out: FloatArray = np.hypot(gap[..., 0], gap[..., 1])
+    return out
 
 
 def segment_blocked(a: ArrayLike, b: ArrayLike, center: ArrayLike, radius: float) -> bool:

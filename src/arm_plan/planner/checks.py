@@ -101,7 +101,7 @@ def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: fl
                 if d[b, k] <= margin:
                     raise PlanningError(
                         f"obstacle {k} (centre {fmt(o.center)}, radius {o.radius:g} m) covers the arm's base at "
-                        f"{fmt(base)}: body {name} is {d[b, k]:.6g} m from it in every configuration"
+                        f"{fmt(base)}: {name} is {d[b, k]:.6g} m from obstacle {k} in every configuration"
                     )
 
 
