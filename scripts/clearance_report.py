@@ -12,8 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-
 from arm_plan import Arm, ArmPlanError, ClearanceEngine, PlanOptions, load_scenario, plan
+from arm_plan.cli import check_samples
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,8 +23,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt", type=float, default=1e-3)
     parser.add_argument("--every", type=int, default=100)
     args = parser.parse_args(argv)
+    if args.every < 1 or not (args.dt > 0 and args.dt < float("inf")):
+        parser.error("--every must be >= 1 and --dt a finite number of seconds > 0")
     try:
         scenario = load_scenario(args.scenario)
+        check_samples(sum(scenario.durations), args.dt, "--dt")
         reference = args.urdf or scenario.robot
         arm = Arm(reference) if reference else None
         result = plan(scenario, arm, PlanOptions(dt=args.dt))
