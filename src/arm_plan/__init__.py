@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-#: Public name -> the submodule that defines it (the lazy imports below read this).
+#: Public name -> the submodule that defines it (the lazy imports below read this). A name never
+#: equals a submodule's name (arm_plan.retime is the module; use arm_plan.retime.retime).
 _EXPORTS = {
     "traj_gen": "polynomial",
     "PiecewisePolynomial": "polynomial",
@@ -49,7 +50,6 @@ _EXPORTS = {
     "ElbowSign": "types",
     "load_plan": "planfile",
     "PlanFileError": "planfile",
-    "retime": "retime",
     "Retimed": "retime",
     "RetimeError": "retime",
     "joint_profile": "dynamics",
@@ -109,7 +109,6 @@ __all__ = [
     "parse_vary",
     "plan",
     "plan_to_dict",
-    "retime",
     "sweep",
     "traj_gen",
 ]
@@ -130,7 +129,7 @@ if TYPE_CHECKING:
     from .planner import Plan, PlanOptions, ViaPoint, given_trajectory, plan
     from .polynomial import PiecewisePolynomial, Trajectory, traj_gen
     from .report import plan_to_dict
-    from .retime import Retimed, RetimeError, retime
+    from .retime import Retimed, RetimeError
     from .robot import Arm, bundled_urdfs
     from .scenario import Obstacle, Scenario, Waypoint, bundled_scenarios, load_scenario
     from .sweeps import Axis, Grid, SweepError, SweepResult, SweepRow, parse_vary, sweep

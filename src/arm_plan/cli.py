@@ -360,7 +360,8 @@ def _add_commands(sub: argparse._SubParsersAction[_Parser]) -> None:
     _planning_options(p)
     p.add_argument("--margin", type=float, help="clearance to exceed in metres (default: the scenario's)")
     p.add_argument("--shift", choices=("optimal", "bisect", "seed"), default="optimal",
-                   help="optimal: shortest certified-clear placement of the via points (default); bisect: smallest common outward shift to 1e-6 m; seed: steps of R/50 (the report)")
+                   help="optimal: shortest certified-clear placement of the via points (default); "
+                        "bisect: smallest common outward shift to 1e-6 m; seed: steps of R/50 (the report)")
     p.add_argument("--check", choices=("certified", "sampled"), default="certified",
                    help="certified: clear means a lower bound valid between samples exceeds the margin (default); "
                         "sampled: samples every --dt, local minima refined (not certified)")
