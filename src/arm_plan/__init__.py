@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-#: Public name -> the submodule that defines it (the lazy imports below read this).
+#: Public name -> the submodule that defines it (the lazy imports below read this). A name never
+#: equals a submodule's name (arm_plan.retime is the module; use arm_plan.retime.retime).
 _EXPORTS = {
     "traj_gen": "polynomial",
     "PiecewisePolynomial": "polynomial",
@@ -49,7 +50,6 @@ _EXPORTS = {
     "ElbowSign": "types",
     "load_plan": "planfile",
     "PlanFileError": "planfile",
-    "retime": "retime",
     "Retimed": "retime",
     "RetimeError": "retime",
     "joint_profile": "dynamics",
@@ -109,7 +109,6 @@ __all__ = [
     "parse_vary",
     "plan",
     "plan_to_dict",
-    "retime",
     "sweep",
     "traj_gen",
 ]
@@ -130,7 +129,7 @@ if TYPE_CHECKING:
     from .planner import Plan, PlanOptions, ViaPoint, given_trajectory, plan
     from .polynomial import PiecewisePolynomial, Trajectory, traj_gen
     from .report import plan_to_dict
-    from .retime import Retimed, RetimeError, retime
+    from .retime import Retimed, RetimeError
     from .robot import Arm, bundled_urdfs
     from .scenario import Obstacle, Scenario, Waypoint, bundled_scenarios, load_scenario
     from .sweeps import Axis, Grid, SweepError, SweepResult, SweepRow, parse_vary, sweep
@@ -146,22 +145,6 @@ else:
         value = getattr(import_module(f".{module}", __name__), name)
         globals()[name] = value
         return value
-
-    import sys
-    import types
-
-    class _Package(types.ModuleType):
-        """The package's module type. Importing a submodule binds it on the package
-        (``setattr(arm_plan, "retime", <module arm_plan.retime>)``); where a public name is also
-        its submodule's name (``retime``), the public object is bound instead, so that
-        ``arm_plan.retime`` is the function whatever was imported first."""
-
-        def __setattr__(self, name: str, value: Any) -> None:
-            if isinstance(value, types.ModuleType) and _EXPORTS.get(name) == name and value.__name__ == f"{__name__}.{name}":
-                value = getattr(value, name)
-            super().__setattr__(name, value)
-
-    sys.modules[__name__].__class__ = _Package
 
 
 def __dir__() -> list[str]:
