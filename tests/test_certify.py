@@ -477,3 +477,30 @@ def _reachable_from(trajectory, arm_model, slack):
     t = np.linspace(0, trajectory.duration, 4001)
     r = np.hypot(*(trajectory.position(t) - arm_model.base).T)
     return bool(np.all((r > arm_model.min_reach + slack) & (r < arm_model.reach - slack)))
+
+
+def test_combine_finds_the_crossing_when_the_curvatures_nearly_agree():
+    """``combine`` is ``min_u max(qa, qb)`` of two parabolas; when ``ka`` and ``kb`` differ only in
+    their last digits the textbook root formula lost the crossing (a bound 1.35 m too high).
+    Oracle: the two parabolas sampled on a fine grid (their true minimum is at most that)."""
+    from arm_plan.certify_bounds import combine
+
+    rng = np.random.default_rng(5)
+    n = 4000
+    tau = rng.uniform(1e-6, 1.0, n)
+    ca, cb = rng.uniform(0, 1, n), rng.uniform(0, 1, n)
+    ba, bb = rng.normal(0, 3, n), rng.normal(0, 3, n)
+    ka = rng.normal(0, 10, n)
+    kind = np.arange(n) % 4
+    kb = np.select([kind == 0, kind == 1, kind == 2], [ka, ka * (1 + rng.normal(0, 1e-14, n)), ka + rng.normal(0, 1e-12, n)],
+                   rng.normal(0, 10, n))
+    cases = [(0.5009170921365532, -2.5975152437841453, 1.0077810674077878, 0.5293019839635359, 6.339732327940014,
+              1.0077810674077856, 0.6918044488666316)]  # the case that exposed it
+    columns = [np.concatenate([v, [c[i] for c in cases]]) for i, v in enumerate((ca, ba, ka, cb, bb, kb, tau))]
+    ca, ba, ka, cb, bb, kb, tau = (v[:, np.newaxis] for v in columns)
+    out = combine(ca, ba, ka, cb, bb, kb, tau)[:, 0]
+    u = np.linspace(0.0, 1.0, 2001)[np.newaxis, :] * tau
+    grid = np.maximum(ca + ba * u - ka * u**2 / 2, cb + bb * (u - tau) - kb * (u - tau) ** 2 / 2).min(axis=1)
+    scale = 1 + np.abs(ca[:, 0]) + np.abs(cb[:, 0]) + (np.abs(ba[:, 0]) + np.abs(bb[:, 0])) * tau[:, 0] + np.abs(ka[:, 0]) * tau[:, 0] ** 2
+    assert np.all(out <= grid + 1e-12 * scale), float(np.max(out - grid))
+    assert np.count_nonzero(out < grid - 1e-3 * scale) < 0.01 * out.size  # and not loose: the grid's minimum, nearly

@@ -255,12 +255,15 @@ def combine(ca: FloatArray, ba: FloatArray, ka: FloatArray, cb: FloatArray, bb: 
         qa_ = -ka / 2 + kb / 2
         qb_ = ba - bb - kb * tau
         qc_ = ca - cb + bb * tau + kb * tau**2 / 2
+        # Roots without cancellation: q = -(B + sign(B) sqrt(disc)) / 2, roots q / A and C / q. The
+        # textbook formula loses every digit of the small root when |A| << |B| (nearly equal K at
+        # the two ends) and would miss the crossing; C / q is accurate there and covers A = 0.
         disc = qb_**2 - 4 * qa_ * qc_
         sq = np.sqrt(np.maximum(disc, 0.0))
-        quadratic = np.abs(qa_) > 1e-300
-        roots = [np.where(quadratic, (-qb_ + sq) / (2 * qa_), -qc_ / qb_), np.where(quadratic, (-qb_ - sq) / (2 * qa_), -1.0)]
+        q = -(qb_ + np.where(qb_ >= 0, sq, -sq)) / 2
+        roots = [q / qa_, qc_ / q]
         for u in roots:
-            u = np.where((disc >= 0) | ~quadratic, u, -1.0)
+            u = np.where(disc >= 0, u, -1.0)
             inside = np.isfinite(u) & (u >= 0) & (u <= tau)
             uu = np.where(inside, u, 0.0)
             out = np.minimum(out, np.where(inside, np.minimum(qa(uu), qb(uu)), np.inf))
