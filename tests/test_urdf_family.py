@@ -153,6 +153,14 @@ BAD = {
                         .replace('<origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>\n      <geometry><cylinder',
                                  '<origin xyz="0 0 0" rpy="0.5 0 0"/>\n      <geometry><cylinder'),
                         ("link 'gripper'", "collision 'palm'", "tilted 28.6479 deg")),
+    "negative sphere radius": (_variant('<geometry><sphere radius="0.4"/></geometry>', '<geometry><sphere radius="-0.4"/></geometry>'),
+                               ("link 'gripper'", "collision 'palm'", "radius -0.4")),
+    "negative capsule radius": (_variant('<cylinder radius="0.05" length="9.0"/>', '<cylinder radius="-1.0" length="9.0"/>'),
+                                ("link 'link1'", "collision 'link1_capsule'", "radius -1")),
+    "negative capsule length": (_variant('<cylinder radius="0.05" length="9.0"/>', '<cylinder radius="0.05" length="-9.0"/>'),
+                                ("link 'link1'", "collision 'link1_capsule'", "length -9")),
+    "negative box size": (_variant('<box size="1.0 0.8 0.5"/>', '<box size="1.0 -0.8 0.5"/>', member="moved_base"),
+                          ("link 'base_link'", "collision 'plate'", "size")),
 }
 
 

@@ -134,6 +134,7 @@ def shadow_of(geometry: Any, rotation: FloatArray, translation: FloatArray) -> S
     rotation = np.asarray(rotation, dtype=float)
     centre = np.asarray(translation, dtype=float)[:2]
     axis = rotation[:, 2]
+    _check_dimensions(geometry)
     if isinstance(geometry, coal.Sphere):
         return Shadow("disc", centre.reshape(1, 2), float(geometry.radius))
     if isinstance(geometry, coal.Capsule):
@@ -170,6 +171,25 @@ def shadow_of(geometry: Any, rotation: FloatArray, translation: FloatArray) -> S
         f"a {type(geometry).__name__} has no exact planar shadow here (supported: sphere, box, cylinder, "
         "capsule via <collision_checking>)"
     )
+
+
+def _check_dimensions(geometry: Any) -> None:
+    """Refuse a negative or non-finite radius, length or box size (the URDF's own numbers: Pinocchio
+    loads them as given and coal would measure a shrunken or flipped shape)."""
+    import coal
+
+    sizes: list[tuple[str, float]] = []
+    if isinstance(geometry, (coal.Sphere, coal.Capsule, coal.Cylinder)):
+        sizes.append(("radius", float(geometry.radius)))
+    if isinstance(geometry, (coal.Capsule, coal.Cylinder)):
+        sizes.append(("length", 2 * float(geometry.halfLength)))
+    if isinstance(geometry, coal.Box):
+        size = 2 * np.asarray(geometry.halfSide, dtype=float)
+        if not (np.all(np.isfinite(size)) and np.all(size >= 0)):
+            raise ShapeError(f"a box of size {' '.join(f'{v:g}' for v in size)} m: every size must be finite and >= 0")
+    for label, value in sizes:
+        if not (math.isfinite(value) and value >= 0):
+            raise ShapeError(f"a {type(geometry).__name__.lower()} of {label} {value:g} m: it must be finite and >= 0")
 
 
 def _planar_rotation(u: FloatArray) -> FloatArray:
