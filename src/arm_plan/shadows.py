@@ -33,7 +33,8 @@ to about 1e-15 m, centre-inside penetrations included (EPA converges exactly on 
 polytope).
 
 Refused (not exact): a cylinder of radius > 0 whose axis is neither vertical nor horizontal (its
-shadow has elliptic ends), meshes and any other coal shape. A cylinder whose shadow lies within
+shadow has elliptic ends), meshes and any other coal shape, and a negative or non-finite radius,
+length or box size. A cylinder whose shadow lies within
 ``SHADOW_TOLERANCE`` of a vertical or horizontal one (an ``rpy`` of 1.5707963 for pi/2) is
 measured by the stadium or rectangle enclosing its shadow: its clearance is at most that much low,
 never high.
