@@ -175,7 +175,7 @@ def test_waypoint_out_of_reach(cli, tmp_path):
 
 def test_obstacle_covering_the_base(cli, tmp_path):
     path = _scenario_file(tmp_path, [(2, 5), (5, 8)], [((0.5, 0.0), 1.0)], robot="two_link")
-    assert_one_line_error(cli("plan", path), "covers the arm's base", "link1 is", "from obstacle 0", code=3)
+    assert_one_line_error(cli("plan", path), "covers link1 (turning about the base joint", "link1 is", "from obstacle 0", code=3)
 
 
 def test_no_elbow_clear_at_a_waypoint(cli, tmp_path):

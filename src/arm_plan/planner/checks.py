@@ -99,9 +99,10 @@ def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: fl
         for b, name in enumerate(engine.bodies):
             if joints[b] == 0 or (joints[b] == 1 and covers_axis):
                 if d[b, k] <= margin:
+                    where = "a body fixed to the world" if joints[b] == 0 else f"turning about the base joint at {fmt(base)}"
                     raise PlanningError(
-                        f"obstacle {k} (centre {fmt(o.center)}, radius {o.radius:g} m) covers the arm's base at "
-                        f"{fmt(base)}: {name} is {d[b, k]:.6g} m from obstacle {k} in every configuration"
+                        f"obstacle {k} (centre {fmt(o.center)}, radius {o.radius:g} m) covers {name} ({where}): "
+                        f"{name} is {d[b, k]:.6g} m from obstacle {k} in every configuration"
                     )
 
 
