@@ -258,3 +258,20 @@ def test_uniform_keeps_prescribed_waypoint_velocities(arm):
     assert _certified_clear(result.plan)
     limits = _limits_matrix((2.0, 3.0), (1.0, 1.5), (700.0, 250.0))
     assert 0.999 <= dense_ratio(arm, result.plan.trajectory, result.plan.elbow, VERTICAL, limits) <= 1 + 1e-6
+
+
+def test_segments_that_cannot_back_off_at_all_fall_back_to_uniform(arm, monkeypatch):
+    """When no fraction of the way from the uniform durations is clear, the result is the uniform plan."""
+    import arm_plan.retime as retime_module
+
+    scenario = dataclasses.replace(load_scenario("report-task3"), margin=0.5, gravity=VERTICAL,
+                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    planned = plan(scenario, arm, PlanOptions(shift="bisect"))
+    free = retime(planned, "segments")
+    tight = dataclasses.replace(planned, margin=(planned.min_clearance + free.plan.min_clearance) / 2)
+    monkeypatch.setattr(retime_module, "_clear", lambda problem, durations: False)  # no back-off step is clear
+    result = retime(tight, "segments")
+    uniform = retime(tight, "uniform")
+    assert result.backoff == 0.0
+    assert np.allclose(result.plan.trajectory.durations, uniform.plan.trajectory.durations, rtol=1e-12)
+    assert _certified_clear(result.plan) and result.joints is not None and result.joints.within_limits

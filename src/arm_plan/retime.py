@@ -327,9 +327,10 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
                 else:
                     hi = mid
             backoff = lo
+            new = fallback  # lambda = 0: the uniform durations, clear
             if lo > 0:
                 final = _certified_plan(problem, uniform + lo * (shrunk - uniform))
-                new = fallback if isinstance(final, str) else final
+                new, backoff = (fallback, 0.0) if isinstance(final, str) else (final, lo)
         else:
             new = outcome
         scale = new.trajectory.duration / plan.trajectory.duration
