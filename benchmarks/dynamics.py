@@ -1,8 +1,8 @@
 """Cost of the joint profile (q̇, q̈, τ) per timestep against ``pin.rnea`` alone, and retiming wall time.
 
 Run: ``PYTHONPATH=src python benchmarks/dynamics.py``. Prints times and ratios measured in this
-process; no assertions. The bundled URDF has no ``<inertial>`` yet, so a copy with uniform rods
-(10 kg, 9 m) is written to a temporary folder.
+process; no assertions. A copy of the bundled URDF with heavier uniform rods (10 kg, 9 m; its own
+``<inertial>`` elements replaced, one per link as URDF allows) is written to a temporary folder.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ ROD = ('<inertial><origin xyz="4.5 0 0" rpy="0 0 0"/><mass value="10.0"/>'
 
 
 def _urdf_with_rods(folder: Path) -> Path:
-    text = resolve_urdf("two_link").read_text()
+    text = re.sub(r"<inertial>.*?</inertial>", "", resolve_urdf("two_link").read_text(), flags=re.S)
     text = re.sub(r'(<link name="link[12]">)', r"\1" + ROD, text)
     path = folder / "two_link_rods.urdf"
     path.write_text(text)
