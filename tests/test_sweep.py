@@ -201,6 +201,33 @@ def test_a_journal_is_reused_and_a_torn_line_dropped(tmp_path):
         sweep(TASK3, ["obstacles[0].radius=1:1.5:5"], workers=1, journal=journal, options=FAST)
 
 
+def test_a_row_cut_just_before_its_newline_is_kept_and_the_journal_stays_valid(tmp_path):
+    """A kill between a row's closing brace and its newline: the row is intact, so it is reused, and
+    the rows appended after it must not be glued onto its line."""
+    journal = tmp_path / "j"
+    axis = ["obstacles[0].radius=1:1.5:4"]
+    first = sweep(TASK3, axis, workers=1, journal=journal, chunk_size=1, options=FAST)
+    lines = journal.read_text().splitlines()
+    journal.write_text("\n".join(lines[:3]))  # header and two rows, the second without its newline
+    again = sweep(TASK3, axis, workers=1, journal=journal, chunk_size=1, options=FAST)
+    assert again.evaluated == 2 and _outcomes(again) == _outcomes(first)
+    kept = journal.read_text().splitlines()
+    assert len(kept) == 5 and all(json.loads(line) for line in kept)  # every line one JSON object
+    third = sweep(TASK3, axis, workers=1, journal=journal, chunk_size=1, options=FAST)
+    assert third.evaluated == 0  # nothing finished is computed again
+
+
+@pytest.mark.parametrize("torn", ["", '{"journal": "arm-plan sw'])
+def test_a_journal_killed_before_its_header_was_written_starts_afresh(tmp_path, torn):
+    """No complete header line means no row was ever journaled: resuming starts from the beginning."""
+    journal = tmp_path / "j"
+    journal.write_text(torn)
+    result = sweep(TASK3, ["obstacles[0].radius=1:1.5:2"], workers=1, journal=journal, options=FAST)
+    assert result.evaluated == 2
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 3 and json.loads(lines[0])["points"] == 2
+
+
 @pytest.mark.parametrize(
     ("vary", "fragments"),
     [
@@ -331,3 +358,11 @@ def test_workers_and_options_are_checked():
         sweep(TASK3, ["margin=0:1:2"], workers=0, options=FAST)
     with pytest.raises(SweepError, match="not both"):
         sweep(TASK3, ["margin=0:1:2"], workers=2, scheduler="tcp://127.0.0.1:1", options=FAST)
+
+
+def test_a_file_that_is_not_a_journal_is_never_deleted(tmp_path):
+    journal = tmp_path / "j"
+    journal.write_text("my notes")
+    with pytest.raises(SweepError, match="not an arm-plan sweep journal"):
+        sweep(TASK3, ["obstacles[0].radius=1:1.5:2"], workers=1, journal=journal, options=FAST)
+    assert journal.read_text() == "my notes"

@@ -5,7 +5,9 @@ Format: JSON lines (UTF-8). The first line is the header
 every further line is one :class:`~arm_plan.sweeps.result.SweepRow` as an object (non-finite
 floats as the strings ``"inf"``, ``"-inf"``, ``"nan"``; finite floats as JSON numbers, which
 Python writes with ``repr`` and reads back exactly). Rows are appended a chunk at a time, then
-flushed and ``fsync``-ed. A line cut short by a kill is dropped (and cut off the file) on resume.
+flushed and ``fsync``-ed. A line cut short by a kill is dropped (and cut off the file) on resume;
+an intact last row missing only its newline is kept (the newline added); a file without a complete
+header line (killed as it was created) is started afresh.
 
 The fingerprint is the SHA-256 of everything that decides the rows: the scenario's content (every
 field but its name, description and source), the URDF's bytes, the axes (keys and values, exact),
@@ -100,6 +102,12 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+def _torn_header(data: bytes) -> bool:
+    """True for an empty file or a journal header cut short (no newline yet): nothing was journaled."""
+    start = json.dumps({"journal": _FORMAT}).encode()[:-1]
+    return b"\n" not in data and (start.startswith(data) or data.startswith(start))
+
+
 class Journal:
     """An append-only journal of finished rows (see the module docstring).
 
@@ -122,10 +130,15 @@ class Journal:
             SweepError: the file is not a sweep journal, or belongs to another command.
         """
         rows: dict[int, SweepRow] = {}
+        if self.path.exists() and _torn_header(self.path.read_bytes()):
+            self.path.unlink()  # killed before its header line was complete: no row was ever journaled
         if self.path.exists():
             rows, keep = self._read()
             with open(self.path, "r+b") as handle:
                 handle.truncate(keep)
+                handle.seek(keep - 1)
+                if handle.read(1) != b"\n":
+                    handle.write(b"\n")  # an intact last row cut just before its newline
             self._file = open(self.path, "a", encoding="utf-8")
         else:
             self._file = open(self.path, "x", encoding="utf-8")
