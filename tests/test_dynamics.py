@@ -445,3 +445,29 @@ def test_peak_velocity_ratio_for_sweeps(urdfs, tmp_path):
     assert peak_velocity_ratio(plan(load_scenario("report-task3"), None)) is None
     unlimited = Arm(write_urdf(tmp_path / "free.urdf", ArmSpec(velocity=None)))
     assert peak_velocity_ratio(plan(load_scenario("report-task3"), unlimited)) is None
+
+
+def test_a_peak_at_a_knot_is_the_one_sided_value_of_the_segment_ending_there(urdfs):
+    """The tip arrives at the middle knot fast and accelerating hard, then the next segment starts gently:
+    q̈ and τ jump down at the knot. The supremum over the motion is the left-hand limit (the motor must
+    deliver values arbitrarily close to it), so that is the peak, reported at the knot's time."""
+    arm = Arm(urdfs["plain"])
+    knots = np.array([[12.0, 0.0], [10.0, 6.0], [6.0, 9.0]])
+    velocities = np.array([[0.0, 0.0], [-6.0, 18.0], [0.0, 0.0]])  # 3 (p1 - p0) / T: no acceleration at the start
+    trajectory = Trajectory.through(knots, [1.0, 3.0], velocities[np.newaxis])
+    planar = PlanarModel.from_arm(arm)
+
+    def at(t: float) -> np.ndarray:  # global-time evaluation: at a knot, the segment starting there
+        m = joint_motion(planar, 1, *(trajectory.evaluate(np.array([t]), d) for d in range(3)))
+        return np.abs(np.stack([m.qdot, m.qddot, torques(planar, m.q, m.qdot, m.qddot, VERTICAL)], axis=1))[0]
+
+    h = 1e-7
+    left = 2 * at(1.0 - h) - at(1.0 - 2 * h)  # linear extrapolation to the left-hand limit, error O(h^2)
+    right = at(1.0)
+    assert np.all(right[1:] < 0.8 * left[1:])  # a real jump, in both joints
+    profile = joint_profile(arm, trajectory, 1, VERTICAL)
+    assert profile.singular_time is None
+    assert np.allclose(profile.peaks[1:], left[1:], rtol=1e-9)
+    assert np.all(profile.peak_times[1:] == 1.0)
+    dense = _dense(arm, trajectory, 1, VERTICAL)  # approaches the left-hand limit, never above it
+    assert np.all(dense[1:] <= profile.peaks[1:] * (1 + 1e-12)) and np.all(dense[1:] >= profile.peaks[1:] * (1 - 1e-3))
