@@ -11,8 +11,8 @@ header line (killed as it was created) is started afresh.
 
 The fingerprint is the SHA-256 of everything that decides the rows: the scenario's content (every
 field but its name, description and source), the URDF's bytes, the axes (keys and values, exact),
-the arm's base values and the plan options. A journal with another fingerprint belongs to another
-command: resuming from it is a :class:`~arm_plan.sweeps.grid.SweepError`.
+the arm's base values, the plan options and arm_plan's version (rows of two versions never mix).
+A journal with another fingerprint belongs to another command: resuming from it is a :class:`~arm_plan.sweeps.grid.SweepError`.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any
 
+from .. import __version__
 from .grid import Grid, SweepError
 from .result import SweepRow
 
@@ -53,6 +54,7 @@ def fingerprint(scenario: object, grid: Grid, robot: str | None, urdf_bytes: byt
         "base_arm": repr(base_arm),
         "axes": [[a.key, [repr(v) for v in a.values]] for a in grid.axes],
         "options": repr(options),
+        "arm_plan": __version__,
     }
     return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
 
