@@ -473,6 +473,52 @@ def test_certificate_is_sound_for_the_urdf_family(tmp_path):
     assert intervals > 300
 
 
+def test_certificate_is_sound_for_the_urdf_family_property(tmp_path_factory):
+    """Issue 11, as a property: hypothesis draws the family member, the order (1 to 9), the
+    segments, the obstacles and the margin; every final interval's bound is at most the family
+    oracle's dense minimum (every geometry, every 1e-5 s). Counted: enough examples must reach the
+    oracle (reachable without a joint limit), over most members, so the test cannot pass vacuously."""
+    from arm_plan.errors import UnreachableError
+    from urdf_family import family, oracle_clearances, oracle_positions, write_family
+
+    members = family()
+    paths = write_family(tmp_path_factory.mktemp("family"))
+    arms = {name: Arm(paths[name]) for name in members}
+    checked: dict[str, int] = {}
+
+    @settings(max_examples=40, derandomize=True, database=None, deadline=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+    @given(name=st.sampled_from(sorted(members)), seed=st.integers(0, 2**32 - 1), order=st.sampled_from([1, 3, 5, 7, 9]),
+           segments=st.integers(1, 2), loose=st.booleans())
+    def check(name: str, seed: int, order: int, segments: int, loose: bool) -> None:
+        arm, member = arms[name], members[name]
+        rng = np.random.default_rng(seed)
+        trajectory = _random_trajectory(rng, (arm.min_reach + 0.5, arm.reach - 0.5), order, segments, (0.3, 1.5))
+        x, y = trajectory.coefficient_matrices()
+        x[0] += arm.base[0]
+        y[0] += arm.base[1]
+        trajectory = Trajectory.from_coefficients(trajectory.durations, x, y)  # around the arm's base
+        if not _reachable_from(trajectory, arm, 0.3):
+            return
+        obstacles = _obstacles_near(rng, trajectory, 2)
+        try:
+            result = certify(ClearanceEngine(obstacles, arm), trajectory, 1, -1e9 if loose else 0.0)
+        except UnreachableError:
+            return  # a joint limit on the way
+        counts = np.maximum(np.ceil((result.hi - result.lo) / DENSE).astype(int) + 1, 3)
+        t = np.concatenate([np.linspace(a, b, c) for a, b, c in zip(result.lo, result.hi, counts, strict=True)])
+        q = arm.inverse_kinematics(trajectory.position(t), 1, t)
+        assert np.allclose(oracle_positions(member, q)[3], trajectory.position(t), atol=1e-9)
+        values = oracle_clearances(member, q, obstacles).min(axis=(1, 2))
+        dense = np.full(result.lo.size, np.inf)
+        np.minimum.at(dense, np.repeat(np.arange(result.lo.size), counts), values)
+        assert np.all(result.bounds <= dense + 1e-9), (name, order, float(np.max(result.bounds - dense)))
+        checked[name] = checked.get(name, 0) + 1
+
+    check()
+    assert sum(checked.values()) >= 15 and len(checked) >= 5, checked
+
+
 def _reachable_from(trajectory, arm_model, slack):
     t = np.linspace(0, trajectory.duration, 4001)
     r = np.hypot(*(trajectory.position(t) - arm_model.base).T)
