@@ -33,7 +33,8 @@ to about 1e-15 m, centre-inside penetrations included (EPA converges exactly on 
 polytope).
 
 Refused (not exact): a cylinder of radius > 0 whose axis is neither vertical nor horizontal (its
-shadow has elliptic ends), meshes and any other coal shape. A cylinder whose shadow lies within
+shadow has elliptic ends), meshes and any other coal shape, and a negative or non-finite radius,
+length or box size. A cylinder whose shadow lies within
 ``SHADOW_TOLERANCE`` of a vertical or horizontal one (an ``rpy`` of 1.5707963 for pi/2) is
 measured by the stadium or rectangle enclosing its shadow: its clearance is at most that much low,
 never high.
@@ -134,6 +135,7 @@ def shadow_of(geometry: Any, rotation: FloatArray, translation: FloatArray) -> S
     rotation = np.asarray(rotation, dtype=float)
     centre = np.asarray(translation, dtype=float)[:2]
     axis = rotation[:, 2]
+    _check_dimensions(geometry)
     if isinstance(geometry, coal.Sphere):
         return Shadow("disc", centre.reshape(1, 2), float(geometry.radius))
     if isinstance(geometry, coal.Capsule):
@@ -170,6 +172,25 @@ def shadow_of(geometry: Any, rotation: FloatArray, translation: FloatArray) -> S
         f"a {type(geometry).__name__} has no exact planar shadow here (supported: sphere, box, cylinder, "
         "capsule via <collision_checking>)"
     )
+
+
+def _check_dimensions(geometry: Any) -> None:
+    """Refuse a negative or non-finite radius, length or box size (the URDF's own numbers: Pinocchio
+    loads them as given and coal would measure a shrunken or flipped shape)."""
+    import coal
+
+    sizes: list[tuple[str, float]] = []
+    if isinstance(geometry, (coal.Sphere, coal.Capsule, coal.Cylinder)):
+        sizes.append(("radius", float(geometry.radius)))
+    if isinstance(geometry, (coal.Capsule, coal.Cylinder)):
+        sizes.append(("length", 2 * float(geometry.halfLength)))
+    if isinstance(geometry, coal.Box):
+        size = 2 * np.asarray(geometry.halfSide, dtype=float)
+        if not (np.all(np.isfinite(size)) and np.all(size >= 0)):
+            raise ShapeError(f"a box of size {' '.join(f'{v:g}' for v in size)} m: every size must be finite and >= 0")
+    for label, value in sizes:
+        if not (math.isfinite(value) and value >= 0):
+            raise ShapeError(f"a {type(geometry).__name__.lower()} of {label} {value:g} m: it must be finite and >= 0")
 
 
 def _planar_rotation(u: FloatArray) -> FloatArray:
