@@ -283,8 +283,11 @@ def _children(pid: int) -> list[int]:
     return [p.pid for p in psutil.Process(pid).children(recursive=True)]
 
 
-KILL_GRID = ("obstacles[0].center.x=9:11:3", "obstacles[0].radius=1:1.5:4")
+# Large enough that the sweep cannot finish between the first journaled row and the signal.
+KILL_GRID = ("obstacles[0].center.x=9:11:4", "obstacles[0].radius=1:1.5:6")
 KILL_ARGS = [arg for key in KILL_GRID for arg in ("--vary", key)] + ["--shift", "bisect", "--workers", "1"]
+#: For the Ctrl-C test, which compares with nothing: many more points, so the signal always lands mid-sweep.
+INTERRUPT_ARGS = ["--vary", "obstacles[0].center.x=9:11:8", "--vary", "obstacles[0].radius=1:1.5:8", "--shift", "bisect", "--workers", "2"]
 
 
 def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
@@ -298,14 +301,15 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
     _, alive = psutil.wait_procs(children, timeout=20)  # the workers die with their parent
     assert alive == []
     kept = [json.loads(line) for line in journal.read_text().splitlines()[1:] if line.endswith("}")]
-    assert 0 < len(kept) < 12 and not (tmp_path / "sweep.csv").exists()
+    total = 4 * 6  # KILL_GRID
+    assert 0 < len(kept) < total and not (tmp_path / "sweep.csv").exists()
 
     out = str(tmp_path / "sweep.csv")
     assert_one_line_error(cli("sweep", "--vary", "margin=0:1:2", "--workers", "1", "--resume", "--out", out), "another sweep")
     assert_one_line_error(cli("sweep", *KILL_ARGS, "--out", out), "--resume")
     resumed = cli("sweep", *KILL_ARGS, "--out", out, "--resume")
     assert resumed.code == 0, resumed.err
-    assert f"{12 - len(kept)} computed now, {len(kept)} taken from the journal" in resumed.out
+    assert f"{total - len(kept)} computed now, {len(kept)} taken from the journal" in resumed.out
     assert not journal.exists()
     rows = _csv_rows((tmp_path / "sweep.csv").read_text())
     for old in kept:  # the finished rows were not recomputed: their seconds are the first run's
@@ -317,7 +321,7 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
 
 def test_ctrl_c_stops_the_workers_and_keeps_the_journal(tmp_path):
     psutil = pytest.importorskip("psutil")
-    process = _cli_process(*KILL_ARGS[:-1], "2", cwd=tmp_path)
+    process = _cli_process(*INTERRUPT_ARGS, cwd=tmp_path)
     journal = tmp_path / "sweep.csv.journal"
     _wait_for_rows(journal, process, 1)
     children = _children(process.pid)

@@ -45,6 +45,9 @@ def _stop(viewer: Any) -> None:
     if process is not None and process.poll() is None:
         process.kill()
         process.wait(timeout=10)
+    socket = getattr(viewer.window, "zmq_socket", None)
+    if socket is not None:  # no message may wait for the dead server: nothing blocks at exit
+        socket.close(linger=0)
 
 
 @contextlib.contextmanager
@@ -206,10 +209,14 @@ def show_plan(plan: Plan, html: str | Path | None = None, fps: float = 20.0, out
         _build_scene(viewer, plan, fps)
         if html is not None:
             return atomic_write(html, viewer.static_html(), option="--html")
-        if out is not None:
-            out.write(f"meshcat at {viewer.url()} (Ctrl-C to stop)\n")
-            out.flush()
-        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C (or SIGTERM) while serving: the normal stop
+        url = viewer.url()
+        # Ctrl-C (or SIGTERM) from here on is the normal stop (exit 0). The URL line is written
+        # inside the block: a reader that signals as soon as it sees the line may interrupt the
+        # write's return, and that must not count as an interruption.
+        with contextlib.suppress(KeyboardInterrupt):
+            if out is not None:
+                out.write(f"meshcat at {url} (Ctrl-C to stop)\n")
+                out.flush()
             while True:
                 time.sleep(1.0)
     return None
