@@ -108,6 +108,16 @@ def cli(capsys):
     return run
 
 
+def interactive_cli(*args: str) -> list[str]:
+    """argv running ``arm-plan ARGS`` in a new Python as a terminal's foreground job would: with
+    Ctrl-C (SIGINT) raising KeyboardInterrupt. A shell's background job - as a test run or CI may
+    be - starts with SIGINT ignored, Python then keeps it ignored, and a Ctrl-C test would test
+    nothing (or hang)."""
+    code = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            "sys.argv = ['arm-plan', *sys.argv[1:]]; runpy.run_module('arm_plan.cli', run_name='__main__')")
+    return [sys.executable, "-c", code, *args]
+
+
 def run_process(*args: str, cwd: str | Path | None = None) -> subprocess.CompletedProcess:
     """Run arm-plan as a separate process (as a user would)."""
     return subprocess.run([sys.executable, "-m", "arm_plan.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)

@@ -32,7 +32,7 @@ from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, csv_text, parse
 from arm_plan.sweeps import run as sweep_run
 from arm_plan.urdf_builder import make_two_link_urdf
 
-from conftest import assert_one_line_error
+from conftest import assert_one_line_error, interactive_cli
 
 TASK3 = load_scenario("report-task3")
 # The report's shift strategy: quick, and the one whose Task 3 clearance the report and README quote.
@@ -261,7 +261,7 @@ def test_outputs_are_checked_before_any_plan(cli, tmp_path):
 
 def _cli_process(*args: str, cwd: Path) -> subprocess.Popen[str]:
     """The CLI in a session of its own, so a signal can go to its whole process group (as Ctrl-C does)."""
-    return subprocess.Popen([sys.executable, "-m", "arm_plan.cli", "sweep", *args], cwd=cwd, text=True,
+    return subprocess.Popen(interactive_cli("sweep", *args), cwd=cwd, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
 
 

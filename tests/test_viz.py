@@ -15,7 +15,7 @@ from PIL import Image
 
 from arm_plan import Arm, load_scenario, plan
 
-from conftest import assert_one_line_error
+from conftest import assert_one_line_error, interactive_cli
 
 
 @pytest.fixture(scope="module")
@@ -233,7 +233,7 @@ def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
     import signal
     import time
 
-    process = subprocess.Popen([sys.executable, "-m", "arm_plan.cli", "show", "report-task2"], cwd=tmp_path,
+    process = subprocess.Popen(interactive_cli("show", "report-task2"), cwd=tmp_path,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     servers: list[int] = []
     try:
