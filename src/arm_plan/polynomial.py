@@ -197,6 +197,11 @@ def traj_gen(init: ArrayLike, final: ArrayLike, tfinal: ArrayLike) -> FloatArray
     return np.array(columns, dtype=np.float64).T
 
 
+def _segment_of(knots: FloatArray, times: FloatArray) -> NDArray[np.intp]:
+    """Index of the segment holding each time (the last segment holds its end time)."""
+    return np.clip(np.searchsorted(knots, times, side="right") - 1, 0, knots.size - 2)
+
+
 def _derivative_coefficients(coefficients: FloatArray, derivative: int) -> FloatArray:
     """Ascending coefficients (last axis) of the ``derivative``-th derivative."""
     order = coefficients.shape[-1] - 1
@@ -227,15 +232,18 @@ class PiecewisePolynomial:
         coefficients = np.array(self.coefficients, dtype=float)
         if coefficients.ndim != 2:
             raise TrajectoryError(f"coefficients must be k_max x (P+1), got shape {coefficients.shape}")
-        durations.setflags(write=False)
-        coefficients.setflags(write=False)
+        knots = np.concatenate([[0.0], np.cumsum(durations)])
+        for array in (durations, coefficients, knots):
+            array.setflags(write=False)
         object.__setattr__(self, "durations", durations)
         object.__setattr__(self, "coefficients", coefficients)
+        object.__setattr__(self, "_knots", knots)  # computed once: evaluation is on every hot path
 
     @property
     def knots(self) -> FloatArray:
-        """Segment boundary times in seconds, ``k_max + 1`` values starting at 0."""
-        return np.concatenate([[0.0], np.cumsum(self.durations)])
+        """Segment boundary times in seconds, ``k_max + 1`` values starting at 0 (read-only)."""
+        knots: FloatArray = self.__dict__["_knots"]
+        return knots
 
     @property
     def duration(self) -> float:
@@ -244,8 +252,7 @@ class PiecewisePolynomial:
 
     def segment_index(self, t: ArrayLike) -> NDArray[np.intp]:
         """Index of the segment holding each time (the last segment holds its end time)."""
-        knots = self.knots
-        return np.clip(np.searchsorted(knots, np.asarray(t, dtype=float), side="right") - 1, 0, len(self.durations) - 1)
+        return _segment_of(self.knots, np.asarray(t, dtype=float))
 
     def __call__(self, t: ArrayLike, derivative: int = 0) -> FloatArray:
         """Value (or ``derivative``-th time derivative) at global times ``t`` in seconds.
@@ -340,8 +347,23 @@ class Trajectory:
         return self.x.coefficients.T.copy(), self.y.coefficients.T.copy()
 
     def evaluate(self, t: ArrayLike, derivative: int = 0) -> FloatArray:
-        """``(..., 2)`` array of the ``derivative``-th derivative at global times ``t`` (seconds)."""
-        return np.stack([self.x(t, derivative), self.y(t, derivative)], axis=-1)
+        """``(..., 2)`` array of the ``derivative``-th derivative at global times ``t`` (seconds).
+
+        Both axes in one Horner pass (the same operations per axis as evaluating each alone)."""
+        if derivative < 0:
+            raise TrajectoryError(f"derivative must be >= 0, got {derivative}")
+        times = np.asarray(t, dtype=np.float64)
+        knots = self.knots
+        segment = _segment_of(knots, times)
+        cache: dict[int, FloatArray] = self.__dict__.setdefault("_stacked", {})
+        if derivative not in cache:  # (P + 1 - derivative, k_max, 2): highest power first
+            both = np.stack([_derivative_coefficients(a.coefficients, derivative) for a in (self.x, self.y)], axis=-1)
+            cache[derivative] = np.ascontiguousarray(np.moveaxis(both, 1, 0)[::-1])
+        local = (times - knots[segment])[..., np.newaxis]
+        value: FloatArray = np.zeros((*times.shape, 2))
+        for c in cache[derivative]:
+            value = value * local + c[segment]
+        return value
 
     def position(self, t: ArrayLike) -> FloatArray:
         """Positions in metres at times ``t``, shape ``(..., 2)``."""
