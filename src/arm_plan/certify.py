@@ -66,6 +66,7 @@ class Certification:
         queries: pair distance queries used.
         lo, hi, bounds: the final intervals (seconds) and their lower bounds (metres).
         worst_interval: ``(lo, hi)`` of the interval with the smallest bound.
+        tightness: the ``tightness`` it was computed with (metres), or None.
     """
 
     status: Status
@@ -76,6 +77,7 @@ class Certification:
     hi: FloatArray
     bounds: FloatArray
     worst_interval: tuple[float, float]
+    tightness: float | None = None
 
     @property
     def is_clear(self) -> bool:
@@ -376,4 +378,5 @@ def certify(
         hi=all_hi,
         bounds=all_bound,
         worst_interval=(float(all_lo[worst]), float(all_hi[worst])),
+        tightness=tightness,
     )

@@ -231,7 +231,7 @@ def load_plan(path: str | Path) -> Plan:
         "via_points": vias,
         "arm": arm,
         "elbow": data["elbow"],
-        "profile": profile,
+        "profile_dt": dt,
         "check": data["check"] or "sampled",
         "certified_min_clearance": None if data["certified_min_clearance"] is None else float(data["certified_min_clearance"]),
         "shift": float(data["shift"]),
@@ -240,7 +240,9 @@ def load_plan(path: str | Path) -> Plan:
         "queries": int(data.get("distance_queries", 0)),
         "rejected": tuple(data.get("rejected", ())),
     }
-    return _construct(fields, minimum, trajectory)
+    plan = _construct(fields, minimum, trajectory)
+    plan.keep_profile(profile)
+    return plan
 
 
 def _construct(fields: dict[str, Any], minimum: tuple[float, float | None, str | None, int | None], trajectory: Trajectory) -> Plan:

@@ -255,9 +255,8 @@ def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
     engine = ClearanceEngine(plan.scenario.obstacles, plan.arm)
     try:
         certification = certify(engine, trajectory, plan.elbow, plan.margin, tightness=CERTIFIED_TIGHTNESS)
-        times = plan.profile.times
-        dt = float(times[1] - times[0]) if times.size > 1 else 1e-3
-        profile = engine.profile(trajectory, max(dt, trajectory.duration / MAX_PROFILE_SAMPLES), plan.elbow)
+        dt = max(plan.profile_dt, trajectory.duration / MAX_PROFILE_SAMPLES)
+        profile = engine.profile(trajectory, dt, plan.elbow)
     except UnreachableError as exc:
         return str(exc)
     if not certification.is_clear:
@@ -269,13 +268,15 @@ def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
         point = trajectory.position(time)
         worst = Worst(time, certification.sampled_min_body, int(certification.sampled_min_obstacle or 0),
                       certification.sampled_min, (float(point[0]), float(point[1])))
-    values: dict[str, object] = {"trajectory": trajectory, "derivatives": derivatives, "profile": profile, "check": "certified",
+    values: dict[str, object] = {"trajectory": trajectory, "derivatives": derivatives, "profile_dt": dt, "check": "certified",
                                  "certified_min_clearance": certification.lower_bound, "worst": worst}
     if worst is not None:  # a Plan that stores the minimum as separate fields rather than one Worst
         values.update({"min_clearance": worst.clearance, "min_clearance_time": worst.time, "min_clearance_body": worst.body,
                        "min_clearance_obstacle": worst.obstacle})
     names = _field_names(plan)
-    return dataclasses.replace(plan, **{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
+    new = dataclasses.replace(plan, **{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
+    new.keep_profile(profile)
+    return new
 
 
 def retime(plan: Plan, method: str = "uniform") -> Retimed:

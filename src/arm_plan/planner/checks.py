@@ -7,7 +7,8 @@
 - **Sampled check** (:func:`check_trajectory`): clearances every ``dt`` seconds, and every local
   minimum that could be the worst refined by a golden-section search between its neighbouring
   samples, so a tangent that touches an obstacle between two samples is still seen.
-- **Certified check**: :func:`arm_plan.certify.certify`, a lower bound valid between samples.
+- **Certified check**: :func:`arm_plan.certify.certify`, a lower bound valid between samples,
+  after a screen (:mod:`.screen`) that rejects at once what a sample already shows blocked.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from ..types import ElbowSign
 from .options import CERTIFIED_TIGHTNESS, SEARCH_MIN_INTERVAL
 from .result import Verdict
 from .routing import fmt, waypoint_names
+from .screen import screen
 
 if TYPE_CHECKING:
     from ..robot import Arm
@@ -42,6 +44,7 @@ __all__ = [
     "clear_elbows",
     "final_check",
     "sampled_judge",
+    "screen_judge",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -236,35 +239,57 @@ def sampled_judge(engine: ClearanceEngine, elbow: int | None, dt: float, margin:
     return judge
 
 
-def certified_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
-    """Clear when certification proves the clearance exceeds ``margin`` everywhere; an interval
-    still undecided at ``SEARCH_MIN_INTERVAL`` counts as not clear."""
+def screen_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
+    """Clear when a screen (:func:`.screen.screen`: samples and refined local minima) stays above
+    ``margin``: not a proof of "clear", but a value at or below the margin proves "blocked"."""
     def judge(trajectory: Trajectory) -> Verdict:
-        result = certify(engine, trajectory, elbow, margin, min_interval=SEARCH_MIN_INTERVAL)
-        worst = _sampled_worst(result, trajectory)
-        if result.is_clear:
-            if worst is None:
-                return Verdict(True, None)
-            return Verdict(True, worst._replace(clearance=float(result.lower_bound)))
-        return Verdict(False, worst)
+        worst = screen(engine, trajectory, elbow)
+        return Verdict(worst is None or worst.clearance > margin, worst)
 
     return judge
+
+
+def certified_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
+    """Clear when certification proves the clearance exceeds ``margin`` everywhere; an interval
+    still undecided at ``SEARCH_MIN_INTERVAL`` counts as not clear. A screen runs first: when it
+    finds a clearance at or below the margin the trajectory is blocked and no certificate is
+    computed. The certificate is tight (``CERTIFIED_TIGHTNESS``), so the winner's serves as the
+    final check; the verdict keeps the smallest clearance evaluated by either."""
+    def judge(trajectory: Trajectory) -> Verdict:
+        screened = screen(engine, trajectory, elbow)
+        if screened is not None and screened.clearance <= margin:
+            return Verdict(False, screened, sampled=screened)
+        result = certify(engine, trajectory, elbow, margin, min_interval=SEARCH_MIN_INTERVAL, tightness=CERTIFIED_TIGHTNESS)
+        worst = _smaller(_sampled_worst(result, trajectory), screened)
+        if result.is_clear:
+            deciding = None if worst is None else worst._replace(clearance=float(result.lower_bound))
+            return Verdict(True, deciding, result, worst)
+        return Verdict(False, worst, result, worst)
+
+    return judge
+
+
+def _smaller(first: Worst | None, second: Worst | None) -> Worst | None:
+    if first is None or (second is not None and second.clearance < first.clearance):
+        return second
+    return first
 
 
 def final_check(
     engine: ClearanceEngine,
     trajectory: Trajectory,
     elbow: int | None,
-    dt: float,
     margin: float,
     certifier: Callable[..., Certification] = certify,
-) -> tuple[ClearanceProfile, Worst | None, float]:
-    """The profile every ``dt`` seconds, the smallest clearance found (the certification's own
-    samples, dense where the clearance is smallest, or the profile's), and the tight certified bound."""
-    profile = engine.profile(trajectory, dt, elbow)
+    verdict: Verdict | None = None,
+) -> tuple[Worst | None, float]:
+    """The smallest clearance found (the smaller of the certification's own samples, dense where
+    the clearance is smallest, and a screen's refined minima) and the tight certified bound in
+    metres. ``verdict``: a certified judge's verdict on ``trajectory``, whose certificate (when
+    computed with ``tightness=CERTIFIED_TIGHTNESS``) and samples are used instead of new ones."""
+    certified = None if verdict is None else verdict.certification
+    if verdict is not None and certified is not None and certified.tightness == CERTIFIED_TIGHTNESS:
+        return verdict.sampled, float(certified.lower_bound)
     certified = certifier(engine, trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
-    worst = profile.worst
-    sampled = _sampled_worst(certified, trajectory)
-    if worst is not None and sampled is not None and sampled.clearance < worst.clearance:
-        worst = sampled
-    return profile, worst, float(certified.lower_bound)
+    worst = _smaller(_sampled_worst(certified, trajectory), screen(engine, trajectory, elbow))
+    return worst, float(certified.lower_bound)

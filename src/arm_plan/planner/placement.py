@@ -31,6 +31,7 @@ from .checks import Judge
 from .options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
 from .result import Verdict, ViaPoint
 from .routing import Route
+from .stepping import stepped
 from .timing import Candidate, build_candidate
 
 __all__ = ["Blocked", "Counter", "Placement", "place"]
@@ -85,11 +86,12 @@ class _Trial:
         self.best_blocked: Worst | None = None
         self.unreachable: str | None = None
 
-    def __call__(self, shifts: Sequence[float]) -> tuple[Candidate, Verdict] | None:
+    def __call__(self, shifts: Sequence[float], judge: Judge | None = None) -> tuple[Candidate, Verdict] | None:
+        """Build the placement with these shifts (metres) and judge it (by ``judge`` if given)."""
         self.counter.evaluations += 1
         candidate = build_candidate(self.scenario, _moved(self.scenario, self.route.vias, shifts), self.mode)
         try:
-            verdict = self.judge(candidate.trajectory)
+            verdict = (judge or self.judge)(candidate.trajectory)
         except UnreachableError as exc:
             self.unreachable = str(exc)
             return None
@@ -105,13 +107,16 @@ class _Trial:
 
 
 def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, mode: Mode, margin: float,
-          counter: Counter, start: Sequence[float] | None = None, probe: bool = False) -> Placement | Blocked:
+          counter: Counter, start: Sequence[float] | None = None, probe: bool = False, *,
+          screen: Judge | None = None) -> Placement | Blocked:
     """The via points of ``route`` placed by ``options.shift``, or why no placement is clear.
 
     ``margin`` (metres) bounds how far inward a via point may go (it stays outside its obstacle
     inflated by the margin); ``judge`` decides "clear". ``start``: per via point, the shift (metres)
     ``"optimal"`` starts from (e.g. where the arm is clear at the via point); zero by default.
-    ``probe``: give up at once if the starting placement is blocked (no outward search)."""
+    ``probe``: give up at once if the starting placement is blocked (no outward search).
+    ``screen``: a cheap judge ``"seed"``/``"bisect"`` try each step with before ``judge``
+    (:mod:`.stepping`); ``judge`` itself by default."""
     trial = _Trial(scenario, route, mode, judge, counter)
     n = len(route.vias)
     radii = [scenario.obstacles[v.obstacle].radius for v in route.vias]
@@ -128,25 +133,10 @@ def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, 
         return trial.blocked("blocked where routing put the via points")
     if options.shift == "optimal":
         return _optimal_outward(trial, scenario, route, options, margin, radii, initial)
-    step = SEED_FRACTION * min(radii)
-    max_steps = round(options.max_shift / SEED_FRACTION)
-    for k in range(1, max_steps + 1):
-        result = trial([k * step] * n)
-        if result is None or not result[1].clear:
-            continue
-        if options.shift == "seed":
-            return Placement(result[0], result[1], k * step, k)
-        lo, hi, best, iterations = (k - 1) * step, k * step, result, k
-        while hi - lo > BISECT_TOLERANCE:
-            mid = (lo + hi) / 2
-            iterations += 1
-            attempt = trial([mid] * n)
-            if attempt is not None and attempt[1].clear:
-                hi, best = mid, attempt
-            else:
-                lo = mid
-        return Placement(best[0], best[1], hi, iterations)
-    return trial.blocked(f"still not clear after shifting {max_steps * step:.6g} m ({options.max_shift:g} radii)")
+    outcome = stepped(trial, options, radii, n, screen or judge, margin, first if not any(initial) else None)
+    if isinstance(outcome, str):
+        return trial.blocked(outcome)
+    return Placement(outcome.candidate, outcome.verdict, outcome.shift, outcome.iterations)
 
 
 def _optimal_outward(trial: _Trial, scenario: Scenario, route: Route, options: PlanOptions, margin: float,

@@ -20,6 +20,7 @@ from ..types import ElbowSign
 from .options import Check, Shift
 
 if TYPE_CHECKING:
+    from ..certify import Certification
     from ..robot import Arm
 
 __all__ = ["Plan", "Verdict", "ViaPoint", "knot_velocities"]
@@ -60,10 +61,16 @@ class Verdict:
         worst: the smallest clearance found and where (None without obstacles). For a certified
             check that passed, ``worst.clearance`` is the certified lower bound; otherwise the
             smallest clearance sampled.
+        certification: the certificate that decided it, when one was computed (None for a
+            screen or a sampled check).
+        sampled: the smallest clearance evaluated (a sample or a refined minimum, an upper
+            bound on the true minimum), when known.
     """
 
     clear: bool
     worst: Worst | None
+    certification: Certification | None = None
+    sampled: Worst | None = None
 
     def reason(self) -> str:
         """One line: which body is how far from which obstacle, when."""
@@ -90,10 +97,11 @@ class Plan:
         via_points: the inserted via points, in time order.
         arm: the arm, or None for a point end-effector.
         elbow: the elbow sign held throughout, or None.
-        profile: clearance sampled every ``dt`` seconds.
-        worst: the smallest clearance found and where (None without obstacles): the sampled
-            minimum refined by a golden-section search (sampled check) or by the certification's
-            own samples (an upper bound on the true minimum, <= the profile's sampled minimum).
+        worst: the smallest clearance found and where (None without obstacles), an evaluated
+            clearance and so an upper bound on the true minimum: the sampled minimum refined by a
+            golden-section search (sampled check), or the certification's smallest sample (dense
+            where the clearance is smallest; the tip's minima exact) refined between its
+            neighbouring samples.
         check: how "clear" was decided, ``"certified"`` or ``"sampled"``.
         certified_min_clearance: with ``check="certified"``, a lower bound in metres on the
             clearance over the whole continuous trajectory (:mod:`arm_plan.certify`); else None.
@@ -102,6 +110,11 @@ class Plan:
         evaluations: trajectories checked in total, all candidates included.
         queries: pair distance queries used in total.
         rejected: one line for every candidate that failed or lost, with the reason.
+        profile_dt: sampling period in seconds of :attr:`profile`.
+
+    :attr:`profile` (the clearances every ``profile_dt`` seconds) is computed on first use, not
+    by the planner: a search or a sweep that needs only the plan pays nothing for it. A copy
+    made with :func:`dataclasses.replace` computes its own.
     """
 
     scenario: Scenario
@@ -115,7 +128,6 @@ class Plan:
     via_points: tuple[ViaPoint, ...]
     arm: Arm | None
     elbow: ElbowSign | None
-    profile: ClearanceProfile
     worst: Worst | None
     check: Check
     certified_min_clearance: float | None
@@ -124,6 +136,37 @@ class Plan:
     evaluations: int
     queries: int
     rejected: tuple[str, ...] = field(default=())
+    profile_dt: float = 1e-3
+    _profile: ClearanceProfile | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def profile(self) -> ClearanceProfile:
+        """Clearances of every body to every obstacle every ``profile_dt`` seconds (computed once).
+
+        Raises:
+            UnreachableError: the arm cannot follow the trajectory with ``elbow`` (a plan from the
+                planner always can).
+        """
+        if self._profile is None:
+            from ..clearance import ClearanceEngine
+
+            self.keep_profile(ClearanceEngine(self.scenario.obstacles, self.arm).profile(self.trajectory, self.profile_dt, self.elbow))
+        assert self._profile is not None
+        return self._profile
+
+    def keep_profile(self, profile: ClearanceProfile | None) -> None:
+        """Use ``profile``, already computed on this trajectory every ``profile_dt`` seconds, as
+        :attr:`profile` (a cache: the plan is otherwise unchanged). None does nothing.
+
+        Raises:
+            ValueError: its times do not span this plan's trajectory.
+        """
+        if profile is None:
+            return
+        if profile.times.size == 0 or profile.times[0] != 0.0 or profile.times[-1] != self.trajectory.duration:
+            raise ValueError(f"the profile spans {profile.times[:1]} .. {profile.times[-1:]} s, not this plan's 0 .. "
+                             f"{self.trajectory.duration!r} s")
+        object.__setattr__(self, "_profile", profile)
 
     @classmethod
     def from_trajectory(
@@ -145,9 +188,9 @@ class Plan:
         dt: float = 1e-3,
         certified: bool = True,
     ) -> Plan:
-        """A plan for a given trajectory (e.g. read back from a plan file): the clearance profile
-        every ``dt`` seconds is recomputed, and certified when ``certified`` (else sampled and
-        refined). Counters other than ``queries`` are zero.
+        """A plan for a given trajectory (e.g. read back from a plan file): its minimum clearance is
+        recomputed, certified when ``certified`` (else sampled every ``dt`` seconds and refined);
+        the profile every ``dt`` seconds on first use. Counters other than ``queries`` are zero.
 
         Raises:
             UnreachableError: the arm cannot follow the trajectory with ``elbow``.
@@ -158,15 +201,18 @@ class Plan:
 
         engine = ClearanceEngine(scenario.obstacles, arm)
         used_margin = scenario.margin if margin is None else margin
+        profile: ClearanceProfile | None = None
         if certified:
-            profile, worst, bound = final_check(engine, trajectory, elbow, dt, used_margin, certify)
+            worst, bound = final_check(engine, trajectory, elbow, used_margin, certify)
         else:
             profile, worst = check_trajectory(engine, trajectory, elbow, dt)
             bound = None
-        return cls(scenario, mode or scenario.mode, used_margin, shift_strategy, np.asarray(knots, dtype=float),
+        plan = cls(scenario, mode or scenario.mode, used_margin, shift_strategy, np.asarray(knots, dtype=float),
                    np.asarray(knot_is_via, dtype=bool), np.asarray(derivatives, dtype=float), trajectory, tuple(via_points),
-                   arm, elbow, profile, worst, "certified" if certified else "sampled", bound, shift, shift_iterations, 0,
-                   engine.queries)
+                   arm, elbow, worst, "certified" if certified else "sampled", bound, shift, shift_iterations, 0,
+                   engine.queries, profile_dt=dt)
+        plan.keep_profile(profile)
+        return plan
 
     @property
     def min_clearance(self) -> float:

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..clearance import TIP, ClearanceEngine
+from ..clearance import TIP, ClearanceEngine, ClearanceProfile
 from ..errors import PlanningError, UnreachableError
 from ..scenario import Mode, Scenario
 from ..types import ElbowSign
@@ -40,6 +40,7 @@ from .checks import (
     clear_elbows,
     final_check,
     sampled_judge,
+    screen_judge,
 )
 from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
 from .placement import Blocked, Counter, Placement, place
@@ -144,18 +145,21 @@ def _pinned(scenario: Scenario, route: Route, obstacle: int) -> Route | None:
     return Route(tuple(vias), route.geodesic, route.polyline, route.segments)
 
 
-def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float) -> tuple[Judge, Judge | None]:
+def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float
+            ) -> tuple[Judge, Judge | None, Judge | None]:
+    """The judge of the search, the finer one that verifies a sampled search, and the screen."""
     if options.check == "certified":
-        return certified_judge(engine, elbow, margin), None
-    return sampled_judge(engine, elbow, COARSE_FACTOR * options.dt, margin), sampled_judge(engine, elbow, options.dt, margin)
+        return certified_judge(engine, elbow, margin), None, screen_judge(engine, elbow, margin)
+    coarse = sampled_judge(engine, elbow, COARSE_FACTOR * options.dt, margin)
+    return coarse, sampled_judge(engine, elbow, options.dt, margin), None
 
 
 def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int | None, options: PlanOptions, mode: Mode,
            margin: float, counter: Counter, start: Sequence[float] | None, probe: bool) -> Placement | Blocked:
     """Placement judged by the check; the sampled check searches coarsely, verifies at ``dt`` and
     searches again at ``dt`` only if that fails."""
-    judge, fine = _judges(engine, elbow, options, margin)
-    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe)
+    judge, fine, screen = _judges(engine, elbow, options, margin)
+    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe, screen=screen)
     if fine is None or isinstance(outcome, Blocked):
         return outcome
     counter.evaluations += 1
@@ -164,7 +168,7 @@ def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int
             return outcome
     except UnreachableError as exc:
         return Blocked(str(exc), None)
-    return place(scenario, route, fine, options, mode, margin, counter, start, probe)
+    return place(scenario, route, fine, options, mode, margin, counter, start, probe, screen=screen)
 
 
 def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None = None) -> Plan:
@@ -253,18 +257,22 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     winner = found[0]
     others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
     candidate = winner.placement.candidate
+    profile: ClearanceProfile | None = None
+    bound: float | None = None
     if options.check == "sampled":
         profile, worst = check_trajectory(engine, candidate.trajectory, winner.elbow, options.dt)
-        bound = None
     else:
-        profile, worst, bound = final_check(engine, candidate.trajectory, winner.elbow, options.dt, margin)
-    return Plan(
+        worst, bound = final_check(engine, candidate.trajectory, winner.elbow, margin, verdict=winner.placement.verdict)
+    result = Plan(
         scenario=scenario, mode=mode, margin=margin, shift_strategy=options.shift, knots=candidate.knots,
         knot_is_via=candidate.is_via, derivatives=candidate.derivatives, trajectory=candidate.trajectory,
-        via_points=candidate.vias, arm=arm, elbow=winner.elbow, profile=profile, worst=worst, check=options.check,
+        via_points=candidate.vias, arm=arm, elbow=winner.elbow, worst=worst, check=options.check,
         certified_min_clearance=bound, shift=winner.placement.shift, shift_iterations=winner.placement.iterations,
         evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others),
+        profile_dt=options.dt,
     )
+    result.keep_profile(profile)
+    return result
 
 
 def _no_plan_message(rejected: list[str], blocked: list[tuple[str, Blocked]]) -> str:
