@@ -41,7 +41,7 @@ FloatArray = NDArray[np.float64]
 Status = Literal["clear", "collision", "uncertain"]
 
 #: Most pieces an interval is split into in one round.
-MAX_PIECES = 8
+MAX_PIECES = 32
 #: A shadow is used only if its analytic clearance matches the engine's within this, metres; the
 #: largest disagreement seen is also taken off its second-order bounds.
 SHADOW_AGREEMENT = 1e-9
@@ -352,11 +352,12 @@ def certify(
         lo, hi, segment = lo[todo], hi[todo], segment[todo]
         ends_lo, ends_hi = ends_lo.take(todo), ends_hi.take(todo)
         tip_lower, tip_hit = tip_lower[todo], tip_hit[todo]
-        # Split each interval into m pieces: about sqrt(deficit / room), the second-order bound's
-        # deficit falling with the square of the width (2 <= m <= MAX_PIECES; any m is sound).
+        # Split each interval into m pieces: about 4 sqrt(deficit / room), the second-order bound's
+        # deficit falling with the square of the width; the factor 4 trades samples for rounds
+        # (2 <= m <= MAX_PIECES; any m is sound).
         ends_min = np.minimum(ends_lo.c, ends_hi.c).min(axis=1)
         room = np.maximum(ends_min - target, 1e-300)
-        pieces = np.clip(np.ceil(np.sqrt(np.maximum(ends_min - bound[todo], 0.0) / room)), 2, MAX_PIECES).astype(int)
+        pieces = np.clip(np.ceil(4 * np.sqrt(np.maximum(ends_min - bound[todo], 0.0) / room)), 2, MAX_PIECES).astype(int)
         lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit = _split(
             lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit, pieces, evaluate)
     else:

@@ -41,6 +41,9 @@ __all__ = ["REFINE_STEPS", "SCREEN_SAMPLES", "screen"]
 SCREEN_SAMPLES = 24
 #: Refinement steps of each candidate minimum (each one engine call for all candidates).
 REFINE_STEPS = 6
+#: A refinement stops when no vertex moves more than this, seconds: near a minimum the clearance
+#: changes by about ``f'' dt^2 / 2``, below 1e-12 m for curvatures up to 100 m/s^2.
+SETTLED = 1e-7
 #: Most candidate minima refined per screen (the smallest samples first).
 MAX_CANDIDATES = 16
 _GOLDEN = 0.3819660112501051  # (3 - sqrt 5) / 2
@@ -91,7 +94,6 @@ def _refine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, 
     parabolas through a stencil ``x - h, x, x + h`` that shrinks with the step (a finite-difference
     Newton step on the derivative). Returns the smallest values found (metres) and their times (s)."""
     m = pairs.size
-    index = np.tile(np.arange(m), 3)
     columns = np.tile(pairs, 3)
     x, h = b.copy(), 0.5 * np.minimum(b - a, c - b)
     best_f, best_x = fb.copy(), b.copy()
@@ -114,7 +116,6 @@ def _refine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, 
         move = np.abs(target - x)
         h = np.where(convex, np.clip(move, 1e-3 * h, h), h)
         x = target
-        if np.all(h <= 1e-10 * np.maximum(1.0, np.abs(x))):
-            break
-    del index
+        if np.all(convex & (move <= SETTLED)):
+            break  # every vertex moved less than SETTLED: the next evaluation would add nothing
     return best_f, best_x
