@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/certify.py``. Prints distance queries and wall time for
 1. a near miss at +1e-7 m of link 1 (mid-link) and of a point end-effector;
-2. the report's Task 3 planned in straight mode with the bisect shift (every shift is certified).
+2. the report's Task 3 planned in straight mode with the bisect shift (its answer is certified).
 The old bound (``old_certify`` below, the pre-issue-12 algorithm: first order only, every link
 point assumed on the segments base -> elbow -> tip) lives here only, as the baseline.
 """
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-import arm_plan.planner as planner
+import arm_plan.planner.checks as checks
 from arm_plan import Arm, ClearanceEngine, Obstacle, PlanOptions, Trajectory, load_scenario, plan
 from arm_plan.certify import Certification, certify, speed_bounds
 from arm_plan.clearance import Worst
@@ -156,10 +156,10 @@ def main() -> None:
     options = PlanOptions(mode="straight", shift="bisect")
     results = {}
     for label, function in (("old", old_certify), ("new", certify)):
-        planner.certify = function  # type: ignore[attr-defined]
+        checks.certify = function  # the planner's judges certify through this name
         result = plan(scenario, arm, options)
         results[label] = (result.queries, median_time(lambda: plan(scenario, arm, options), 3), result.certified_min_clearance)
-    planner.certify = certify  # type: ignore[attr-defined]
+    checks.certify = certify
     (q_old, t_old, b_old), (q_new, t_new, b_new) = results["old"], results["new"]
     print(f"| Task 3 straight + bisect (plan) | {q_old} | {q_new} | {q_new / q_old:.4f} | {t_old * 1e3:.1f} | {t_new * 1e3:.1f} | "
           f"{t_new / t_old:.3f} | certified >= {b_new:.3e} m (old {b_old:.3e}) |")
