@@ -19,7 +19,7 @@ conditions become :math:`b_j = c^{0}_j` and :math:`\\sum_i \\binom{i}{j} b_i = c
 Every float is a ratio of integers with a power-of-two denominator, so
 :math:`a_i = (K c)_i / T^i` is computed exactly in integer arithmetic and rounded to the nearest
 float once: each stored coefficient is the correctly rounded coefficient of the exact
-interpolant of the given data, whatever the duration.
+interpolant of the given data, whatever the duration (:mod:`arm_plan.taylor`).
 
 **Why orders are limited to** :data:`MAX_ORDER` = 9. Even correctly rounded, monomial
 coefficients carry an error of about :math:`\\epsilon \\sum_i |b_i| \\, i!/(i-j)!` into the
@@ -57,13 +57,12 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from fractions import Fraction
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import TrajectoryError
+from .taylor import segment_coefficients
 from .types import FloatArray
 
 __all__ = ["MAX_ORDER", "MAX_SAMPLES", "PiecewisePolynomial", "Trajectory", "traj_gen"]
@@ -74,62 +73,6 @@ MAX_ORDER = 9
 
 #: Largest number of samples :meth:`Trajectory.sample_times` makes (it refuses a finer ``dt``).
 MAX_SAMPLES = 2_000_000
-
-
-@lru_cache(maxsize=32)
-def _taylor_inverse(order: int) -> tuple[tuple[int, ...], ...]:
-    """Exact inverse ``K`` of the Taylor-form boundary matrix of odd ``order`` (cached per order).
-
-    Rows ``0 .. n-1`` of the matrix pick ``b_j`` (the start's Taylor coefficients); rows ``n + j``
-    hold ``binomial(i, j)`` (the end's). Its determinant is 1, so ``K`` has integer entries.
-    """
-    n = (order + 1) // 2
-    size = order + 1
-    rows = [[Fraction(0)] * size + [Fraction(int(r == c)) for c in range(size)] for r in range(size)]
-    for j in range(n):
-        rows[j][j] = Fraction(1)
-        for i in range(j, size):
-            rows[n + j][i] = Fraction(math.comb(i, j))
-    for col in range(size):  # Gauss-Jordan, exact
-        pivot = next(r for r in range(col, size) if rows[r][col] != 0)
-        rows[col], rows[pivot] = rows[pivot], rows[col]
-        head = rows[col][col]
-        rows[col] = [value / head for value in rows[col]]
-        for r in range(size):
-            factor = rows[r][col]
-            if r != col and factor != 0:
-                rows[r] = [a - factor * b for a, b in zip(rows[r], rows[col], strict=True)]
-    inverse = [row[size:] for row in rows]
-    if any(value.denominator != 1 for row in inverse for value in row):  # pragma: no cover - maths
-        raise AssertionError(f"the Taylor boundary matrix of order {order} has a non-integer inverse")
-    return tuple(tuple(int(value) for value in row) for row in inverse)
-
-
-def _segment_coefficients(order: int, start: list[float], end: list[float], duration: float) -> list[float]:
-    """Correctly rounded ascending local-time coefficients of one segment (exact solve, one rounding).
-
-    Args:
-        order: odd P.
-        start: the ``n`` derivatives of order ``0 .. n-1`` at the segment's start (m, m/s, ...).
-        end: the same at its end.
-        duration: T in seconds, finite and > 0.
-    """
-    n = (order + 1) // 2
-    # The first n coefficients are a_j = x^(j)(t_k) / j!: one float division, correctly rounded.
-    out = [value / math.factorial(j) for j, value in enumerate(start)]
-    t_num, t_den = duration.as_integer_ratio()  # t_den is a power of two
-    ratios = [value.as_integer_ratio() for value in (*start, *end)]
-    value_den = max(den for _, den in ratios)  # powers of two: the largest is a common multiple
-    # Taylor coefficients c_j = x^(j) T^j / j!, times the common denominator D: integers.
-    common = value_den * t_den ** (n - 1) * math.factorial(n - 1)
-    num_powers = [t_num**j for j in range(order + 1)]
-    den_powers = [t_den**j for j in range(order + 1)]
-    weights = [num_powers[j] * den_powers[n - 1 - j] * (math.factorial(n - 1) // math.factorial(j)) for j in range(n)]
-    scaled = [num * (value_den // den) * weights[index % n] for index, (num, den) in enumerate(ratios)]
-    for i, row in enumerate(_taylor_inverse(order)[n:], start=n):
-        b = sum(k * c for k, c in zip(row, scaled, strict=True))  # D * T^i * a_i, exactly
-        out.append(b * den_powers[i] / (common * num_powers[i]))  # int / int: correctly rounded
-    return out
 
 
 def _as_matrix(name: str, value: ArrayLike) -> FloatArray:
@@ -188,7 +131,7 @@ def traj_gen(init: ArrayLike, final: ArrayLike, tfinal: ArrayLike) -> FloatArray
     columns = []
     for k in range(segments):
         try:
-            column = _segment_coefficients(order, start[:, k].tolist(), end[:, k].tolist(), float(durations[k]))
+            column = segment_coefficients(order, start[:, k].tolist(), end[:, k].tolist(), float(durations[k]))
         except OverflowError:
             column = [math.inf]
         if not all(math.isfinite(value) for value in column):
