@@ -110,3 +110,25 @@ def test_bisect_gives_the_plain_bisections_answer_with_one_certificate(label, sc
     # fast one its answer only (once per route that has one).
     assert calls["certify"] >= 10
     assert fast_certificates <= 2
+
+
+def test_the_profile_is_computed_on_first_use_and_never_stale():
+    import dataclasses
+
+    scenario, arm = load_scenario("report-task3"), Arm("two_link")
+    result = plan(scenario, arm, PlanOptions(mode="straight", dt=2e-3))
+    assert result._profile is None  # the planner did not sample it
+    fresh = ClearanceEngine(scenario.obstacles, arm).profile(result.trajectory, 2e-3, result.elbow)
+    profile = result.profile
+    np.testing.assert_array_equal(profile.times, fresh.times)
+    np.testing.assert_array_equal(profile.clearances, fresh.clearances)
+    assert result.profile is profile  # computed once
+    # The smallest clearance found is an evaluated one at or below every sample of the profile.
+    assert result.min_clearance <= profile.min_clearance
+    other = plan(scenario, arm, PlanOptions(mode="smooth", dt=2e-3))
+    copy = dataclasses.replace(result, trajectory=other.trajectory)
+    assert copy.profile.times[-1] == other.trajectory.duration
+    np.testing.assert_array_equal(copy.profile.clearances, other.profile.clearances)
+    short = ClearanceEngine(scenario.obstacles, arm).profile_at([0.0, 1.0], result.trajectory.position(np.array([0.0, 1.0])), 1)
+    with pytest.raises(ValueError, match="spans"):
+        result.keep_profile(short)

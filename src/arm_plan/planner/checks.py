@@ -263,8 +263,8 @@ def certified_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -
         worst = _smaller(_sampled_worst(result, trajectory), screened)
         if result.is_clear:
             deciding = None if worst is None else worst._replace(clearance=float(result.lower_bound))
-            return Verdict(True, deciding, result, worst)
-        return Verdict(False, worst, result, worst)
+            return Verdict(True, deciding, result, worst, trajectory)
+        return Verdict(False, worst, result, worst, trajectory)
 
     return judge
 
@@ -287,7 +287,7 @@ def final_check(
     the clearance is smallest, and a screen's refined minima) and the tight certified bound in
     metres. ``verdict``: a certified judge's verdict on ``trajectory``, whose certificate (when
     computed with ``tightness=CERTIFIED_TIGHTNESS``) and samples are used instead of new ones."""
-    certified = None if verdict is None else verdict.certification
+    certified = None if verdict is None or verdict.trajectory is not trajectory else verdict.certification
     if verdict is not None and certified is not None and certified.tightness == CERTIFIED_TIGHTNESS:
         return verdict.sampled, float(certified.lower_bound)
     certified = certifier(engine, trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)

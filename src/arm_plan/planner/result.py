@@ -65,12 +65,15 @@ class Verdict:
             screen or a sampled check).
         sampled: the smallest clearance evaluated (a sample or a refined minimum, an upper
             bound on the true minimum), when known.
+        trajectory: the trajectory judged, when the verdict carries a certificate (so it is
+            never taken for another's).
     """
 
     clear: bool
     worst: Worst | None
     certification: Certification | None = None
     sampled: Worst | None = None
+    trajectory: Trajectory | None = field(default=None, repr=False, compare=False)
 
     def reason(self) -> str:
         """One line: which body is how far from which obstacle, when."""
