@@ -132,3 +132,17 @@ def test_the_profile_is_computed_on_first_use_and_never_stale():
     short = ClearanceEngine(scenario.obstacles, arm).profile_at([0.0, 1.0], result.trajectory.position(np.array([0.0, 1.0])), 1)
     with pytest.raises(ValueError, match="spans"):
         result.keep_profile(short)
+
+
+def test_a_wrong_root_is_caught_by_the_certificate_and_the_bisection_goes_on(monkeypatch):
+    scenario, arm = load_scenario("report-task3"), Arm("two_link")
+    options = PlanOptions(mode="straight", shift="bisect")
+    right = plan(scenario, arm, options)
+    # A root far below the real one: every halving is decided "clear", the answer is blocked.
+    monkeypatch.setattr(stepping, "_root", lambda trial, screen, n, margin, lo, hi, seen: (lo + 1e-12, 0.0))
+    wrong = plan(scenario, arm, options)
+    assert wrong.is_clear and wrong.certified_min_clearance > 0
+    assert abs(wrong.shift - right.shift) <= 2 * stepping.BISECT_TOLERANCE
+    t = dense_times(wrong.trajectory, 1e-4)
+    l1, l2 = arm.link_lengths
+    assert oracle_arm_clearance(wrong.trajectory.position(t), scenario.obstacles, l1, l2, wrong.elbow).min() > 0

@@ -68,12 +68,16 @@ def stepped(trial: Trial, options: PlanOptions, radii: Sequence[float], n: int, 
         seen = {k * step: screened}
         if k == 1 and unshifted is not None and unshifted[1].sampled is not None:
             seen[0.0] = (unshifted[0], Verdict(False, unshifted[1].sampled))
-        return _bisect(trial, screen, n, margin, (k - 1) * step, k * step, k, seen)
+        found = _bisect(trial, screen, n, margin, (k - 1) * step, k * step, k, seen)
+        if found is not None:
+            return found
     return f"still not clear after shifting {max_steps * step:.6g} m ({options.max_shift:g} radii)"
 
 
 def _bisect(trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: float, iterations: int,
-            seen: dict[float, tuple[Candidate, Verdict]]) -> Stepped | str:
+            seen: dict[float, tuple[Candidate, Verdict]]) -> Stepped | None:
+    """Bisect ``[lo, hi]`` (metres; ``lo`` blocked, ``hi`` screened clear); None when not even
+    ``hi`` is certified clear (the steps go on, as when a step is blocked)."""
     root = _root(trial, screen, n, margin, lo, hi, seen)
     a, b = lo, hi
     while b - a > BISECT_TOLERANCE:
@@ -91,7 +95,7 @@ def _bisect(trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: f
     # Not certified at the screened answer: bisect on upward with the certifying judge.
     a, b, best = b, hi, trial([hi] * n)
     if best is None or not best[1].clear:
-        return f"the common shift {hi:.6g} m is clear at samples but not certified clear"
+        return None
     while b - a > BISECT_TOLERANCE:
         mid = (a + b) / 2
         iterations += 1
