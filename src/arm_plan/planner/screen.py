@@ -38,7 +38,7 @@ from ..types import FloatArray
 __all__ = ["REFINE_STEPS", "SCREEN_SAMPLES", "screen"]
 
 #: Sample intervals per polynomial segment.
-SCREEN_SAMPLES = 24
+SCREEN_SAMPLES = 48
 #: Refinement steps of each candidate minimum (each one engine call for all candidates).
 REFINE_STEPS = 6
 #: A refinement stops when no vertex moves more than this, seconds: near a minimum the clearance

@@ -31,9 +31,9 @@ __all__ = ["Stepped", "stepped"]
 
 #: Illinois iterations at most.
 ROOT_ITERATIONS = 30
-#: The root is bracketed to this, metres: far below the bisection's last halvings (about
-#: ``BISECT_TOLERANCE`` apart), so nearly every halving is decided without a screen.
-ROOT_TOLERANCE = 1e-3 * BISECT_TOLERANCE
+#: The root is bracketed to this, metres: below the bisection's last halvings (about
+#: ``BISECT_TOLERANCE`` apart), so at most a midpoint or two fall inside and need a screen.
+ROOT_TOLERANCE = 0.1 * BISECT_TOLERANCE
 
 Trial = Callable[..., "tuple[Candidate, Verdict] | None"]
 
@@ -124,9 +124,9 @@ def _root(trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: flo
         return None
     a, b, side = lo, hi, 0
     for _ in range(ROOT_ITERATIONS):
-        x = (a * fb - b * fa) / (fb - fa)
-        if not a < x < b:
-            x = (a + b) / 2
+        # Regula falsi, kept ROOT_TOLERANCE / 2 inside the bracket: a root at an end (a tangent
+        # at zero shift has excess ~0 there) is then bracketed in one more step.
+        x = min(max((a * fb - b * fa) / (fb - fa), a + ROOT_TOLERANCE / 2), b - ROOT_TOLERANCE / 2)
         fx = excess(x)
         if fx is None:
             return None
