@@ -8,16 +8,20 @@ costs tens of milliseconds. A screen costs a few vectorised calls of the engine:
 2. **Refinement**: every local minimum of a (body, obstacle) pair's samples that could be the
    smallest (within twice the pair's largest change between neighbouring samples of the smallest
    sample) is refined inside its bracket of neighbouring samples :math:`a < b < c`,
-   :math:`f(b) \\le f(a), f(c)`, by safeguarded successive parabolic interpolation: the vertex
+   :math:`f(b) < f(a)`, :math:`f(b) \\le f(c)` (the first of equal samples only: a resting arm's
+   equal samples are one candidate, not dozens), or :math:`[a, c]` = the first or last sample
+   interval when its end sample is the smaller and the trajectory moves there (a dip there is
+   refined too, from the interval's middle). Each step fits a parabola through a stencil
+   :math:`x - h, x, x + h` (clipped to the bracket) and moves to its vertex
 
    .. math::
 
-       x = b - \\frac12 \\frac{(b-a)^2 (f_b - f_c) - (b-c)^2 (f_b - f_a)}{(b-a)(f_b - f_c) - (b-c)(f_b - f_a)},
+       x' = x_1 - \\frac12 \\frac{(x_1-x_0)^2 (f_1 - f_2) - (x_1-x_2)^2 (f_1 - f_0)}{(x_1-x_0)(f_1 - f_2) - (x_1-x_2)(f_1 - f_0)},
 
-   replaced by the golden-section point of the larger side when it falls outside the bracket or
-   too close to :math:`b`; the bracket shrinks around the best point every step (all brackets in
-   one engine call per step). Near a smooth minimum the error falls superlinearly, so a few steps
-   give the minimum to far below a micrometre.
+   clipped to the bracket, the stencil shrinking to the step just taken (a finite-difference
+   Newton step on the derivative); where the parabola is not convex it moves to the best point
+   so far (all brackets in one engine call per step). Near a smooth minimum the error falls
+   superlinearly, so a few steps give the minimum to far below a micrometre.
 
 What a screen finds is an evaluated clearance, an upper bound on the true minimum: a value at or
 below the margin proves a trajectory blocked; "clear" is only a hint, which a certificate confirms.
@@ -46,7 +50,6 @@ REFINE_STEPS = 6
 SETTLED = 1e-7
 #: Most candidate minima refined per screen (the smallest samples first).
 MAX_CANDIDATES = 16
-_GOLDEN = 0.3819660112501051  # (3 - sqrt 5) / 2
 
 
 def _values(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, times: FloatArray) -> FloatArray:
@@ -71,15 +74,21 @@ def screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None,
     k_count = len(engine.obstacles)
     i, column = np.unravel_index(int(np.argmin(c)), c.shape)
     best: tuple[float, float, int] = (float(c[i, column]), float(times[i]), int(column))
-    # Interior local minima of each pair that could dip to the smallest sample between neighbours.
-    inner = (c[1:-1] <= c[:-2]) & (c[1:-1] <= c[2:])
+    # Local minima of each pair that could dip to the smallest sample between neighbours: the
+    # first of equal samples, and an end sample below its neighbour (the ends may move).
+    # At rest (below 1e-9 m/s: rounding) an end sample has no first-order dip beside it.
+    moving = np.any(np.abs(trajectory.evaluate(knots[[0, -1]], 1)) > 1e-9, axis=1)
+    edge = np.where(moving, np.inf, -np.inf)[:, np.newaxis] * np.ones((1, c.shape[1]))
+    padded = np.vstack([edge[:1], c, edge[1:]])
+    lowest = (c < padded[:-2]) & (c <= padded[2:])
     step = np.max(np.abs(np.diff(c, axis=0)), axis=0)
-    inner &= c[1:-1] - 2 * step <= best[0]
-    rows, pairs = np.nonzero(inner)
+    lowest &= c - 2 * step <= best[0]
+    rows, pairs = np.nonzero(lowest)
     if rows.size:
-        keep = np.argsort(c[rows + 1, pairs], kind="stable")[:MAX_CANDIDATES]
+        keep = np.argsort(c[rows, pairs], kind="stable")[:MAX_CANDIDATES]
         rows, pairs = rows[keep], pairs[keep]
-        value, at = _refine(engine, trajectory, elbow, pairs, times[rows], times[rows + 1], times[rows + 2], c[rows + 1, pairs])
+        before, after = np.maximum(rows - 1, 0), np.minimum(rows + 1, times.size - 1)
+        value, at = _refine(engine, trajectory, elbow, pairs, times[before], times[rows], times[after], c[rows, pairs])
         j = int(np.argmin(value))
         if value[j] < best[0]:
             best = (float(value[j]), float(at[j]), int(pairs[j]))
@@ -95,9 +104,14 @@ def _refine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, 
     Newton step on the derivative). Returns the smallest values found (metres) and their times (s)."""
     m = pairs.size
     columns = np.tile(pairs, 3)
-    x, h = b.copy(), 0.5 * np.minimum(b - a, c - b)
+    end = (b <= a) | (b >= c)  # an end sample: start from the interval's middle
+    x = np.where(end, 0.5 * (a + c), b)
+    h = np.where(end, 0.25 * (c - a), 0.5 * np.minimum(b - a, c - b))
     best_f, best_x = fb.copy(), b.copy()
     for _ in range(REFINE_STEPS):
+        # The stencil clipped to the bracket; an end sample's centre kept off the bracket's ends
+        # (the end's minimum is often just inside it: three distinct times).
+        x = np.where(end, np.clip(x, a + 1e-3 * h, c - 1e-3 * h), x)
         stencil = np.concatenate([np.maximum(x - h, a), x, np.minimum(x + h, c)])
         f = _values(engine, trajectory, elbow, stencil)[np.arange(3 * m), columns].reshape(3, m)
         xs = stencil.reshape(3, m)
