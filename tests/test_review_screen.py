@@ -102,3 +102,24 @@ def test_the_plans_minimum_is_never_above_its_profiles_with_a_moving_end():
     truth = _true_minimum(result.trajectory, clearance)
     assert truth - 1e-12 <= result.min_clearance <= truth + 1e-9, (result.min_clearance, truth)
     assert result.min_clearance <= result.profile.min_clearance
+
+
+def test_a_verdict_certifies_only_its_own_trajectory_and_tightness():
+    from arm_plan.certify import certify
+    from arm_plan.planner.checks import certified_judge, final_check
+    from arm_plan.planner.result import Verdict
+
+    disc = Obstacle((10.0, 0.0), 1.0)
+    engine = ClearanceEngine((disc,), None)
+    far = Trajectory.through([(0.0, 3.0), (20.0, 3.0)], [10.0])  # 2 m from the disc
+    near = Trajectory.through([(0.0, 1.1), (20.0, 1.1)], [10.0])  # 0.1 m from the disc
+    judged = certified_judge(engine, None, 0.0)(far)
+    assert judged.clear and judged.certification is not None
+    # The far trajectory's certificate must not be reported for the near one.
+    worst, bound = final_check(engine, near, None, 0.0, verdict=judged)
+    assert worst is not None
+    assert bound <= 0.1 + 1e-12 and abs(worst.clearance - 0.1) <= 1e-9
+    # A certificate without the final check's tightness is recomputed, never reported as tight.
+    loose = certify(engine, far, None, 0.0)
+    worst, bound = final_check(engine, far, None, 0.0, verdict=Verdict(True, judged.worst, loose, judged.sampled, far))
+    assert 2.0 - 1e-4 - 1e-9 <= bound <= 2.0 + 1e-12
