@@ -28,6 +28,7 @@ __all__ = [
     "CHECKS",
     "COARSE_FACTOR",
     "LEGACY_WRAP",
+    "OBJECTIVES",
     "OPTIMAL_WRAP",
     "PLACEMENT_SLACK",
     "SEARCH_MIN_INTERVAL",
@@ -35,6 +36,7 @@ __all__ = [
     "SHIFTS",
     "TANGENT_TOLERANCE",
     "Check",
+    "Objective",
     "PlanOptions",
     "Shift",
 ]
@@ -43,6 +45,8 @@ Shift = Literal["optimal", "bisect", "seed"]
 SHIFTS: tuple[str, ...] = ("optimal", "bisect", "seed")
 Check = Literal["certified", "sampled"]
 CHECKS: tuple[str, ...] = ("certified", "sampled")
+Objective = Literal["path", "joint-motion"]
+OBJECTIVES: tuple[str, ...] = ("path", "joint-motion")
 
 #: Seed strategy step, as a fraction of the obstacle radius (the report's R/50).
 SEED_FRACTION = 1.0 / 50.0
@@ -93,6 +97,7 @@ class PlanOptions:
     max_shift: float = 2.0
     alternatives: int = 8
     max_depth: int = 4
+    objective: Objective = "path"
 
     def __post_init__(self) -> None:
         if self.mode is not None and self.mode not in ("straight", "smooth"):
@@ -101,6 +106,8 @@ class PlanOptions:
             raise ScenarioError(f"margin must be finite and >= 0 metres, got {self.margin!r}")
         if self.shift not in SHIFTS:
             raise ScenarioError(f"shift must be one of {', '.join(SHIFTS)}, got {self.shift!r}")
+        if self.objective not in OBJECTIVES:
+            raise ScenarioError(f"objective must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
         if self.check not in CHECKS:
             raise ScenarioError(f"check must be one of {', '.join(CHECKS)}, got {self.check!r}")
         if not (math.isfinite(self.dt) and self.dt > 0):

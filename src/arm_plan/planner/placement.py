@@ -21,21 +21,29 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..clearance import Worst
 from ..errors import UnreachableError
 from ..scenario import Mode, Scenario
 from .checks import Judge
+from .descent import Proposal, propose
 from .options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
 from .result import Verdict, ViaPoint
 from .routing import Route
+from .surrogate import Model, joint_motion
 from .timing import Candidate, build_candidate
+
+if TYPE_CHECKING:
+    from ..clearance import ClearanceEngine
 
 __all__ = ["Blocked", "Counter", "Placement", "place"]
 
-#: Most trajectories one ``"optimal"`` placement checks after its first clear one.
+#: Most trajectories the in-plane descent of ``"optimal"`` checks: the proposal, then placements
+#: halfway and a quarter of the way from the start to it.
 OPTIMAL_BUDGET = 3
 #: ``"optimal"`` stops bisecting the common shift when the bracket is this fraction of it.
 OPTIMAL_RELATIVE = 0.05
@@ -86,8 +94,12 @@ class _Trial:
         self.unreachable: str | None = None
 
     def __call__(self, shifts: Sequence[float]) -> tuple[Candidate, Verdict] | None:
+        return self.vias(_moved(self.scenario, self.route.vias, shifts))
+
+    def vias(self, vias: Sequence[ViaPoint]) -> tuple[Candidate, Verdict] | None:
+        """Build and judge the trajectory through ``vias``; None if the arm cannot follow it."""
         self.counter.evaluations += 1
-        candidate = build_candidate(self.scenario, _moved(self.scenario, self.route.vias, shifts), self.mode)
+        candidate = build_candidate(self.scenario, vias, self.mode)
         try:
             verdict = self.judge(candidate.trajectory)
         except UnreachableError as exc:
@@ -105,29 +117,37 @@ class _Trial:
 
 
 def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, mode: Mode, margin: float,
-          counter: Counter, start: Sequence[float] | None = None, probe: bool = False) -> Placement | Blocked:
+          counter: Counter, start: Sequence[float] | None = None, probe: bool = False, *,
+          engine: ClearanceEngine | None = None, elbow: int | None = None) -> Placement | Blocked:
     """The via points of ``route`` placed by ``options.shift``, or why no placement is clear.
 
     ``margin`` (metres) bounds how far inward a via point may go (it stays outside its obstacle
     inflated by the margin); ``judge`` decides "clear". ``start``: per via point, the shift (metres)
     ``"optimal"`` starts from (e.g. where the arm is clear at the via point); zero by default.
-    ``probe``: give up at once if the starting placement is blocked (no outward search)."""
+    ``probe``: give up at once if the starting placement is blocked (no outward search).
+    ``engine`` and ``elbow``: the arm's clearance engine and elbow sign, for the in-plane descent
+    of ``"optimal"`` (its model measures the links, and the joint motion); without them the model
+    measures the tip only (exact for a point end-effector) and the objective is the path length."""
+    descent = _Descent(scenario, route, options, margin, engine, elbow)
     trial = _Trial(scenario, route, mode, judge, counter)
     n = len(route.vias)
     radii = [scenario.obstacles[v.obstacle].radius for v in route.vias]
     initial = [0.0] * n if start is None or options.shift != "optimal" else [float(s) for s in start]
+    descend = options.shift == "optimal" and n > 0 and (mode == "smooth" or any(initial) or descent.objective != "path")
+    if descend:
+        early = descent.early(trial, initial)
+        if early is not None:
+            return early
     first = trial(initial)
     if first is not None and first[1].clear:
         placement = Placement(first[0], first[1], max(initial, default=0.0), 0)
-        if options.shift == "optimal" and n and (mode == "smooth" or any(initial)):
-            return _descend(trial, placement, scenario, route, margin, inward=mode == "smooth", start=initial)
-        return placement
+        return descent(trial, placement, initial) if descend else placement
     if not n:
         return trial.blocked("no obstacle blocks the tip's straight path, yet it is not clear; no via point to move")
     if probe:
         return trial.blocked("blocked where routing put the via points")
     if options.shift == "optimal":
-        return _optimal_outward(trial, scenario, route, options, margin, radii, initial)
+        return _optimal_outward(trial, options, radii, initial, descent)
     step = SEED_FRACTION * min(radii)
     max_steps = round(options.max_shift / SEED_FRACTION)
     for k in range(1, max_steps + 1):
@@ -149,8 +169,10 @@ def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, 
     return trial.blocked(f"still not clear after shifting {max_steps * step:.6g} m ({options.max_shift:g} radii)")
 
 
-def _optimal_outward(trial: _Trial, scenario: Scenario, route: Route, options: PlanOptions, margin: float,
-                     radii: list[float], initial: list[float]) -> Placement | Blocked:
+def _optimal_outward(trial: _Trial, options: PlanOptions, radii: list[float], initial: list[float],
+                     descent: _Descent) -> Placement | Blocked:
+    """The smallest clear common outward shift (doubling, then bisection to
+    :data:`OPTIMAL_RELATIVE` of it), then the in-plane descent from there."""
     def at(common: float) -> list[float]:
         return [s + common for s in initial]
 
@@ -176,46 +198,82 @@ def _optimal_outward(trial: _Trial, scenario: Scenario, route: Route, options: P
         else:
             lo = mid
     placement = Placement(found[0], found[1], max(at(hi)), iterations)
-    return _descend(trial, placement, scenario, route, margin, inward=False, start=at(hi))
+    return descent(trial, placement, at(hi))
 
 
-def _descend(trial: _Trial, placement: Placement, scenario: Scenario, route: Route, margin: float,
-             inward: bool, start: Sequence[float] | None = None) -> Placement:
-    """Coordinate descent: move one via point at a time along its ray while the result is clear
-    and shorter; bracketed steps halve on failure. Stops after :data:`OPTIMAL_BUDGET` trials."""
-    n = len(route.vias)
-    shifts = list(start) if start is not None else [0.0] * n
-    best = placement
-    best_length = best.candidate.trajectory.arc_length()
-    budget = OPTIMAL_BUDGET
-    iterations = placement.iterations
-    # Inward, a via point may go down to its obstacle's surface plus the margin (it is on the path).
-    floor = []
-    for v in route.vias:
-        o = scenario.obstacles[v.obstacle]
-        room = float(np.hypot(v.tangent[0] - o.center[0], v.tangent[1] - o.center[1])) - o.radius - margin
-        floor.append(-max(room - BISECT_TOLERANCE, 0.0))
-    steps = [(shifts[i] - floor[i]) / 2 if inward else max(shifts[i], 0.0) / 2 for i in range(n)]
-    order = sorted(range(n), key=lambda i: -steps[i])
-    for _ in range(2):
-        for i in order:
-            tries = 0
-            while budget > 0 and steps[i] > max(BISECT_TOLERANCE, 1e-3 * abs(shifts[i])) and tries < 3:
-                candidate = list(shifts)
-                candidate[i] = max(shifts[i] - steps[i], floor[i] if inward else 0.0)
-                budget -= 1
-                tries += 1
-                iterations += 1
-                attempt = trial(candidate)
-                if attempt is not None and attempt[1].clear:
-                    length = attempt[0].trajectory.arc_length()
-                    if length < best_length:
-                        shifts, best_length = candidate, length
-                        best = Placement(attempt[0], attempt[1], max(max(candidate), 0.0), iterations)
-                        continue
-                steps[i] /= 2
-            if budget <= 0:
-                break
-    if best is placement:
+class _Descent:
+    """The in-plane descent of ``"optimal"`` (:mod:`.descent`): from a clear placement, the fast
+    model proposes where the via points should go; the judge checks the proposal, then points
+    halfway and a quarter of the way back to the start, and the first that is clear and better
+    (by the real trajectory's objective) is kept: the result is never worse than its start.
+
+    :meth:`early` runs before the start itself is checked: when the model finds the start clear,
+    the proposal is checked first, and if it is clear and better the start is never checked (one
+    certification instead of two)."""
+
+    def __init__(self, scenario: Scenario, route: Route, options: PlanOptions, margin: float,
+                 engine: ClearanceEngine | None, elbow: int | None):
+        self.scenario, self.route, self.margin = scenario, route, margin
+        self.engine = engine if engine is not None and engine.arm is not None else None
+        self.elbow = elbow
+        self.objective = options.objective if self.engine is not None else "path"
+        self._proposals: dict[tuple[float, ...], tuple[NDArray[np.float64], Proposal | None, bool]] = {}
+
+    def value(self, candidate: Candidate) -> float:
+        """The objective of a built trajectory: tip path length (m) or joint motion (rad)."""
+        if self.objective == "path" or self.engine is None or self.engine.arm is None:
+            return candidate.trajectory.arc_length()
+        return joint_motion(self.engine.arm, candidate.trajectory, int(self.elbow or 1))
+
+    def _proposal(self, mode: Mode, start: Sequence[float]) -> tuple[NDArray[np.float64], Proposal | None, bool]:
+        """``(start positions, proposal, whether the model finds the start clear)``, once per start."""
+        key = tuple(float(s) for s in start)
+        if key not in self._proposals:
+            z0 = np.array([v.position for v in _moved(self.scenario, self.route.vias, start)], dtype=float)
+            model = Model(self.scenario, self.route.vias, mode, self.engine, self.elbow, motion=self.objective != "path")
+            radii = [self.scenario.obstacles[v.obstacle].radius for v in self.route.vias]
+            clear = bool(np.min(model.evaluate(z0).minima, initial=np.inf) > self.margin)
+            self._proposals[key] = (z0, propose(model, z0, self.objective, self.margin, radii) if clear else None, clear)
+        return self._proposals[key]
+
+    def _at(self, trial: _Trial, positions: NDArray[np.float64]) -> tuple[Candidate, Verdict] | None:
+        moved = [ViaPoint((float(p[0]), float(p[1])), v.tangent, v.obstacle, v.segment, v.side)
+                 for p, v in zip(positions, self.route.vias, strict=True)]
+        return trial.vias(moved)
+
+    def early(self, trial: _Trial, start: Sequence[float]) -> Placement | None:
+        """The proposal, if the model finds ``start`` clear and the proposal is clear and better
+        than the start; else None (then the start is checked as usual)."""
+        _, proposal, _ = self._proposal(trial.mode, start)
+        if proposal is None:
+            return None
+        attempt = self._at(trial, proposal.positions)
+        if attempt is None or not attempt[1].clear:
+            return None
+        reference = build_candidate(self.scenario, _moved(self.scenario, self.route.vias, start), trial.mode)
+        if not self.value(attempt[0]) < self.value(reference):
+            return None
+        return Placement(attempt[0], attempt[1], self._shift(proposal.positions), 1)
+
+    def __call__(self, trial: _Trial, placement: Placement, start: Sequence[float]) -> Placement:
+        z0, proposal, clear = self._proposal(trial.mode, start)
+        iterations = placement.iterations
+        if proposal is None:
+            return placement
+        start_value = self.value(placement.candidate)
+        fractions = (0.5, 0.25) if clear else (1.0, 0.5, 0.25)  # the model found it clear: early() tried 1.0
+        for fraction in fractions[:OPTIMAL_BUDGET]:
+            z = z0 + fraction * (proposal.positions - z0)
+            iterations += 1
+            attempt = self._at(trial, z)
+            if attempt is not None and attempt[1].clear and self.value(attempt[0]) < start_value:
+                return Placement(attempt[0], attempt[1], self._shift(z), iterations)
         return Placement(placement.candidate, placement.verdict, placement.shift, iterations)
-    return Placement(best.candidate, best.verdict, best.shift, iterations)
+
+    def _shift(self, positions: NDArray[np.float64]) -> float:
+        """The largest outward move of a via point from where routing put it, metres (>= 0)."""
+        out = 0.0
+        for p, v in zip(positions, self.route.vias, strict=True):
+            c = self.scenario.obstacles[v.obstacle].center
+            out = max(out, float(np.hypot(p[0] - c[0], p[1] - c[1]) - np.hypot(v.tangent[0] - c[0], v.tangent[1] - c[1])))
+        return out

@@ -155,7 +155,7 @@ def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int
     """Placement judged by the check; the sampled check searches coarsely, verifies at ``dt`` and
     searches again at ``dt`` only if that fails."""
     judge, fine = _judges(engine, elbow, options, margin)
-    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe)
+    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe, engine=engine, elbow=elbow)
     if fine is None or isinstance(outcome, Blocked):
         return outcome
     counter.evaluations += 1
@@ -164,7 +164,7 @@ def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int
             return outcome
     except UnreachableError as exc:
         return Blocked(str(exc), None)
-    return place(scenario, route, fine, options, mode, margin, counter, start, probe)
+    return place(scenario, route, fine, options, mode, margin, counter, start, probe, engine=engine, elbow=elbow)
 
 
 def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None = None) -> Plan:

@@ -1,0 +1,187 @@
+"""In-plane descent of ``"optimal"``: where the via points of one route should go, proposed on the
+fast model of :mod:`.surrogate`, without certification.
+
+Unknowns: the via points' positions :math:`z \\in \\mathbb{R}^{2n}` (metres, anywhere in the
+plane). Problem, from a clear start :math:`z_0`:
+
+.. math::  \\min_z J(z) \\quad \\text{s.t.} \\quad c_p(z) \\ge \\underline{c} \\ \\ \\forall p,
+           \\qquad |z - z_0|_\\infty \\le R_i,
+
+with ``J`` the tip path length (metres) or the total joint motion (radians), :math:`c_p` the
+model's smallest clearance of pair ``p`` (segment, body, obstacle), and the required clearance
+:math:`\\underline{c} = \\min(\\text{margin} + \\text{slack}, \\min_p c_p(z_0))`: a little above the
+margin, never more than the start already has. The box (each coordinate within its obstacle's
+radius ``R`` of the start) keeps the model's samples meaningful.
+
+Solver: SLSQP (:func:`scipy.optimize.minimize`) with forward-difference gradients, each gradient
+one batched model evaluation of the :math:`2n + 1` placements :math:`z, z + h e_i`. The best
+placement seen that meets every constraint (every pair, not only those SLSQP saw as active; the
+gradient probes included) is the proposal; the caller certifies it.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
+from .surrogate import Evaluation, Model
+
+__all__ = ["ARM_SLACK", "DESCENT_ITERATIONS", "DESCENT_SLACK", "FD_STEP", "STALL_RELATIVE", "Proposal", "propose"]
+
+FloatArray = NDArray[np.float64]
+Objective = Literal["path", "joint-motion"]
+
+#: Most SLSQP iterations per proposal.
+DESCENT_ITERATIONS = 6
+#: Clearance above the margin the model is asked to keep for a point end-effector, metres (its
+#: model is exact to rounding; as much as the ray descent and the bisection leave).
+DESCENT_SLACK = 1e-6
+#: The same with an arm, metres: its model's samples of the links may miss about this much.
+ARM_SLACK = 1e-5
+#: SLSQP stops when a clear iterate's objective is within this fraction of the previous one's.
+STALL_RELATIVE = 1e-6
+#: Forward-difference step of the gradients, metres.
+FD_STEP = 1e-7
+#: Values standing for "out of reach" in the constraints and the objective.
+_UNREACHABLE = -1e3
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """A placement the model finds better than the start.
+
+    Attributes:
+        positions: ``(n, 2)`` via point positions, metres.
+        value: the objective there (metres or radians).
+        start_value: the objective at the start.
+        clearance: the model's smallest clearance there, metres.
+        evaluations: placements the model evaluated.
+    """
+
+    positions: FloatArray
+    value: float
+    start_value: float
+    clearance: float
+    evaluations: int
+
+
+def _objective(evaluation: Evaluation, objective: Objective) -> FloatArray:
+    if objective == "path":
+        return evaluation.length
+    assert evaluation.motion is not None, "the joint-motion objective needs an arm"
+    return evaluation.motion
+
+
+def propose(model: Model, start: FloatArray, objective: Objective, margin: float, radii: Sequence[float],
+            slack: float | None = None, iterations: int = DESCENT_ITERATIONS) -> Proposal | None:
+    """The best placement found from ``start`` ``(n, 2)`` (metres), or None if none is better.
+
+    Args:
+        model: the route's fast model.
+        start: a clear placement.
+        objective: ``"path"`` (tip path length) or ``"joint-motion"`` (needs the model's motion).
+        margin: the clearance to exceed, metres.
+        radii: per via point, the radius of its obstacle: the box half-width, metres.
+        slack: clearance above ``margin`` to keep, metres; None: :data:`DESCENT_SLACK` for a
+            point, :data:`ARM_SLACK` with an arm.
+        iterations: most SLSQP iterations.
+    """
+    z0 = np.asarray(start, dtype=float).ravel()
+    size = z0.size
+    first = model.evaluate(z0)
+    j0 = float(_objective(first, objective)[0])
+    c0 = first.minima[0]
+    if size == 0 or not math.isfinite(j0) or not np.all(np.isfinite(c0)):
+        return None
+    if slack is None:
+        slack = DESCENT_SLACK if model.engine is None else ARM_SLACK
+    required = min(margin + slack, float(np.min(c0)))
+    tolerance = 0.1 * max(required - margin, 0.0)  # SLSQP ends on its active constraints, up to rounding
+    cache: dict[bytes, tuple[float, FloatArray]] = {}
+    gradients: dict[bytes, tuple[FloatArray, FloatArray]] = {}
+    best: list[tuple[float, FloatArray, float]] = []
+    counted = [1]
+
+    def record(z: FloatArray, j: float, c: FloatArray) -> None:
+        cache[z.tobytes()] = (j, c)
+        if math.isfinite(j) and np.all(c >= -tolerance) and (not best or j < best[0][0]):
+            best[:] = [(j, z.copy(), float(np.min(c)) + required)]
+
+    def values(batch: FloatArray) -> tuple[FloatArray, FloatArray]:
+        evaluation = model.evaluate(batch.reshape(-1, size // 2, 2))
+        counted[0] += batch.shape[0]
+        j = np.where(np.isfinite(_objective(evaluation, objective)), _objective(evaluation, objective), -_UNREACHABLE)
+        c = np.maximum(evaluation.minima - required, _UNREACHABLE)
+        for k in range(batch.shape[0]):
+            record(batch[k], float(j[k]), c[k])
+        return j, c
+
+    def point(z: FloatArray) -> tuple[float, FloatArray]:
+        key = z.tobytes()
+        if key not in cache:
+            values(z[np.newaxis])
+        return cache[key]
+
+    def gradient(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        key = z.tobytes()
+        if key not in gradients:
+            batch = np.vstack([z, z + FD_STEP * np.eye(size)])
+            j, c = values(batch)
+            gradients[key] = ((j[1:] - j[0]) / FD_STEP, ((c[1:] - c[0]) / FD_STEP).T)
+        return gradients[key]
+
+    record(z0, j0, np.maximum(c0 - required, _UNREACHABLE))
+
+    def restore(z: FloatArray) -> None:
+        """An SLSQP iterate may violate the constraints a little (they are curved): one
+        least-norm Newton step onto those it violates or nearly meets, then, if still not clear,
+        up to two regula falsi steps on the segment from the (clear) start towards it."""
+        c = point(z)[1]
+        worst = float(np.min(c))
+        if worst >= -tolerance:
+            return
+        rows = c < -worst
+        restored = z + np.linalg.lstsq(gradient(z)[1][rows], -c[rows], rcond=None)[0]
+        low = float(np.min(point(restored)[1]))
+        if low < worst:
+            restored, low = z, worst
+        target = tolerance / 2
+        a, ca, b, cb = 0.0, float(np.min(c0)) - required + target, 1.0, low + target
+        for _ in range(2 if cb < 0 < ca else 0):
+            lam = a + (b - a) * ca / (ca - cb)
+            value = float(np.min(point(z0 + lam * (restored - z0))[1])) + target
+            if value >= 0:
+                break
+            b, cb = lam, value
+
+    iterates: list[FloatArray] = []
+
+    def iterate(z: FloatArray) -> None:
+        iterates.append(z.copy())
+        if len(iterates) > 1:
+            (previous, _), (j, c) = point(iterates[-2]), point(z)
+            if abs(previous - j) <= STALL_RELATIVE * max(1.0, abs(j0)) and float(np.min(c)) >= -tolerance:
+                raise StopIteration
+
+    half = np.repeat(np.asarray(radii, dtype=float), 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        minimize(lambda z: point(z)[0], z0, jac=lambda z: gradient(z)[0], method="SLSQP",
+                 bounds=list(zip(z0 - half, z0 + half, strict=True)),
+                 constraints=[{"type": "ineq", "fun": lambda z: point(z)[1], "jac": lambda z: gradient(z)[1]}],
+                 options={"maxiter": iterations, "ftol": 1e-10}, callback=iterate)
+    for z in reversed(iterates[-2:]):  # the last iterate, and the one before if that brings nothing
+        restore(z)
+        if best[0][0] < j0:
+            break
+    j, z, clearance = best[0]
+    if not j < j0 - 1e-12 * max(1.0, abs(j0)):
+        return None
+    return Proposal(z.reshape(-1, 2), j, j0, clearance, counted[0])
