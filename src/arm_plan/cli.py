@@ -163,7 +163,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     scenario = _load(args)
     check_samples(sum(scenario.durations), args.dt, "--dt")
     arm = _arm_for(scenario, args.robot)
-    result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt))
+    result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt,
+                                                 objective=args.objective))
     from .retime import describe, retime  # dynamics hook: joint limits and retiming (design.md 6.1)
 
     retimed = retime(result, args.retime)

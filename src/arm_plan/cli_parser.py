@@ -68,6 +68,9 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     p.add_argument("--shift", choices=("optimal", "bisect", "seed"), default="optimal",
                    help="optimal: shortest certified-clear placement of the via points (default); "
                         "bisect: smallest common outward shift to 1e-6 m; seed: steps of R/50 (the report)")
+    p.add_argument("--objective", choices=("path", "joint-motion"), default="path",
+                   help="what --shift optimal and the choice among clear routes minimise: path = the tip path length "
+                        "(default), joint-motion = the total joint motion sum |dq1| + |dq2| (needs an arm)")
     p.add_argument("--check", choices=("certified", "sampled"), default="certified",
                    help="certified: clear means a lower bound valid between samples exceeds the margin (default); "
                         "sampled: samples every --dt, local minima refined (not certified)")

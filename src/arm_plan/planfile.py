@@ -239,6 +239,7 @@ def load_plan(path: str | Path) -> Plan:
         "evaluations": int(data.get("evaluations", 0)),
         "queries": int(data.get("distance_queries", 0)),
         "rejected": tuple(data.get("rejected", ())),
+        "objective": data.get("objective") or "path",  # files before the key: the path length
     }
     return _construct(fields, minimum, trajectory)
 

@@ -178,6 +178,7 @@ def trajectory_to_dict(scenario: Scenario, trajectory: Trajectory, derivatives: 
         "shift": 0.0,
         "shift_strategy": None,
         "shift_iterations": None,
+        "objective": None,
         "via_details": [],
         "scenario": scenario_to_dict(scenario),
         "joints": None,
@@ -214,6 +215,7 @@ def plan_to_dict(plan: Plan, extra: Mapping[str, Any] | None = None) -> dict[str
         "shift": float(plan.shift),
         "shift_strategy": plan.shift_strategy,
         "shift_iterations": plan.shift_iterations,
+        "objective": plan.objective,
         "evaluations": plan.evaluations,
         "distance_queries": plan.queries,
         "via_details": [
@@ -305,7 +307,8 @@ def plan_summary(plan: Plan) -> str:
         lines.append(f"  robot      {plan.arm.urdf_path.name} (L1 = {l1:g} m, L2 = {l2:g} m), elbow {plan.elbow:+d}")
     else:
         lines.append("  robot      none (point end-effector)")
-    lines.append(f"  order {plan.trajectory.order}, mode {plan.mode}, margin {plan.margin:g} m, shift {plan.shift_strategy}")
+    objective = "" if plan.objective == "path" else f", objective {plan.objective}"
+    lines.append(f"  order {plan.trajectory.order}, mode {plan.mode}, margin {plan.margin:g} m, shift {plan.shift_strategy}{objective}")
     if plan.via_points:
         for v in plan.via_points:
             side = "left" if v.side > 0 else "right"

@@ -17,7 +17,7 @@ from ..clearance import ClearanceProfile, Worst
 from ..polynomial import Trajectory
 from ..scenario import Mode, Scenario
 from ..types import ElbowSign
-from .options import Check, Shift
+from .options import Check, Objective, Shift
 
 if TYPE_CHECKING:
     from ..robot import Arm
@@ -102,6 +102,8 @@ class Plan:
         evaluations: trajectories checked in total, all candidates included.
         queries: pair distance queries used in total.
         rejected: one line for every candidate that failed or lost, with the reason.
+        objective: what ``"optimal"`` placement and the choice among clear routes minimised:
+            ``"path"`` (tip path length) or ``"joint-motion"`` (total joint motion, an arm).
     """
 
     scenario: Scenario
@@ -124,6 +126,7 @@ class Plan:
     evaluations: int
     queries: int
     rejected: tuple[str, ...] = field(default=())
+    objective: Objective = "path"
 
     @classmethod
     def from_trajectory(
@@ -144,6 +147,7 @@ class Plan:
         shift_iterations: int = 0,
         dt: float = 1e-3,
         certified: bool = True,
+        objective: Objective = "path",
     ) -> Plan:
         """A plan for a given trajectory (e.g. read back from a plan file): the clearance profile
         every ``dt`` seconds is recomputed, and certified when ``certified`` (else sampled and
@@ -166,7 +170,7 @@ class Plan:
         return cls(scenario, mode or scenario.mode, used_margin, shift_strategy, np.asarray(knots, dtype=float),
                    np.asarray(knot_is_via, dtype=bool), np.asarray(derivatives, dtype=float), trajectory, tuple(via_points),
                    arm, elbow, profile, worst, "certified" if certified else "sampled", bound, shift, shift_iterations, 0,
-                   engine.queries)
+                   engine.queries, objective=objective)
 
     @property
     def min_clearance(self) -> float:

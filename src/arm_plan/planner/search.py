@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..clearance import TIP, ClearanceEngine
-from ..errors import PlanningError, UnreachableError
+from ..errors import PlanningError, ScenarioError, UnreachableError
 from ..scenario import Mode, Scenario
 from ..types import ElbowSign
 from .checks import (
@@ -45,6 +45,7 @@ from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, 
 from .placement import Blocked, Counter, Placement, place
 from .result import Plan, ViaPoint
 from .routing import Route, fmt, recorner, routes, waypoint_names
+from .surrogate import joint_motion
 
 if TYPE_CHECKING:
     from ..robot import Arm
@@ -182,6 +183,8 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         UnreachableError: a waypoint is out of the arm's reach.
     """
     options = options or PlanOptions()
+    if options.objective == "joint-motion" and arm is None:
+        raise ScenarioError("objective 'joint-motion' needs an arm: a point end-effector has no joints (use objective 'path')")
     mode: Mode = options.mode or scenario.mode
     margin = scenario.margin if options.margin is None else options.margin
     check_waypoints(scenario, margin)
@@ -249,9 +252,15 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             found.append(_Found(outcome.candidate.trajectory.arc_length(), label, elbow, outcome))
     if not found:
         raise PlanningError(_no_plan_message(rejected, blocked))
-    found.sort(key=lambda f: f.length)
+    if options.objective == "joint-motion" and arm is not None:  # the least joint motion, then the shortest
+        motion = [joint_motion(arm, f.placement.candidate.trajectory, f.elbow or 1) for f in found]
+        order = sorted(range(len(found)), key=lambda i: (motion[i], found[i].length))
+        found = [found[i] for i in order]
+        others = [f"{found[k].label}: clear but more joint motion ({motion[i]:.6f} rad)" for k, i in enumerate(order) if k]
+    else:
+        found.sort(key=lambda f: f.length)
+        others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
     winner = found[0]
-    others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
     candidate = winner.placement.candidate
     if options.check == "sampled":
         profile, worst = check_trajectory(engine, candidate.trajectory, winner.elbow, options.dt)
@@ -264,6 +273,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         via_points=candidate.vias, arm=arm, elbow=winner.elbow, profile=profile, worst=worst, check=options.check,
         certified_min_clearance=bound, shift=winner.placement.shift, shift_iterations=winner.placement.iterations,
         evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others),
+        objective=options.objective,
     )
 
 

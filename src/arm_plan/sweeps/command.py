@@ -43,6 +43,8 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode for adjustable velocities (default: the scenario's)")
     p.add_argument("--shift", metavar="STRATEGY",
                    help="how via points are shifted, as for 'arm-plan plan --shift' (default: the planner's)")
+    p.add_argument("--objective", choices=("path", "joint-motion"), default=None,
+                   help="what placement and the route choice minimise, as for 'arm-plan plan --objective' (default: path)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="N",
                        help="local worker processes (default: the cores; 1 = in this process)")
@@ -88,7 +90,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         from ..viz.sweep_plot import plotted_axes
 
         plotted_axes(grid)
-    options = PlanOptions(mode=args.mode) if args.shift is None else PlanOptions(mode=args.mode, shift=args.shift)
+    chosen = {key: value for key, value in (("shift", args.shift), ("objective", args.objective)) if value is not None}
+    options = PlanOptions(mode=args.mode, **chosen)
     scenario = load_scenario(args.scenario)
     journal = journal_path(args.out)
     if journal.exists() and not args.resume:
