@@ -244,14 +244,15 @@ class Model:
 
     def _point_minima(self, b: FloatArray, points: FloatArray) -> FloatArray:
         """``(B, segments, obstacles)`` smallest tip clearance: the smallest sample; for the pairs
-        within :data:`REFINE_BAND` of the smallest (judged on the batch's first placement, so
-        every placement of a batch is treated alike), two Newton steps on :math:`|p(f) - c|^2`
-        between the neighbours of the smallest sample (exact to rounding at a simple minimum)."""
+        within :data:`REFINE_BAND` of a placement's smallest (in any placement of the batch, so
+        all are treated alike), two Newton steps on :math:`|p(f) - c|^2` between the neighbours
+        of the smallest sample (exact to rounding at a simple minimum)."""
         d = points[:, :, :, None, :] - self._centres  # (B, segments, samples, obstacles, 2)
         squared = d[..., 0] ** 2 + d[..., 1] ** 2
         i = np.argmin(squared, axis=2)  # (B, segments, obstacles)
         out: FloatArray = np.sqrt(np.min(squared, axis=2)) - self._radii
-        segment, obstacle = np.nonzero(out[0] <= np.min(out[0]) + REFINE_BAND)
+        near = out <= np.min(out, axis=(1, 2), keepdims=True) + REFINE_BAND
+        segment, obstacle = np.nonzero(np.any(near, axis=0))
         i = i[:, segment, obstacle]  # (B, K)
         last = self._fc.size - 1
         lo, hi, f = self._fc[np.maximum(i - 1, 0)], self._fc[np.minimum(i + 1, last)], self._fc[i]
