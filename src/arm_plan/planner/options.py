@@ -4,13 +4,20 @@ Three ways to place via points (``shift``):
 
 - ``"optimal"`` (default): via points start on the tangents of the obstacles inflated by the
   margin plus :data:`PLACEMENT_SLACK`; wide wraps get several via points (at most
-  :data:`OPTIMAL_WRAP` radians of arc each). If the check still finds the plan blocked (smooth
-  mode, or a link), each via point is pushed out by the smallest certified amount, first all
-  together and then one at a time (coordinate descent), so the tip path is as short as the check
-  allows.
+  :data:`OPTIMAL_WRAP` radians of arc each). If the check finds the start blocked (smooth mode,
+  or a link), the via points are first pushed out together by the smallest certified amount.
+  Then (smooth mode, a link, or ``objective="joint-motion"``) each via point moves anywhere in
+  the plane - along its ray and along its obstacle's tangent at once - to minimise the
+  ``objective`` while the certified clearance stays above the margin
+  (:mod:`arm_plan.planner.placement`, :mod:`arm_plan.planner.descent`).
 - ``"bisect"``: every via point moves outward along the ray from its obstacle's centre by one
   common shift, bisected down to :data:`BISECT_TOLERANCE` (kept for reproduction).
 - ``"seed"``: the common shift in steps of R/50, the report's rule (kept for reproduction).
+
+Two objectives (``objective``): ``"path"`` (default), the tip path length in metres;
+``"joint-motion"`` (an arm only), the total joint motion :math:`\\sum |\\Delta q_1| + |\\Delta q_2|`
+in radians. It is what ``"optimal"`` placement minimises and how the planner chooses among the
+clear routes it found (``"seed"`` and ``"bisect"`` place by their rules whatever it is).
 """
 
 from __future__ import annotations
@@ -78,8 +85,9 @@ class PlanOptions:
     Attributes:
         mode: velocity mode for adjustable velocities; None keeps the scenario's.
         margin: clearance to exceed in metres; None keeps the scenario's.
-        shift: ``"optimal"`` (default; shortest certified-clear placement of the via points),
-            ``"bisect"`` (smallest common outward shift to 1e-6 m) or ``"seed"`` (multiples of R/50).
+        shift: ``"optimal"`` (default; the via points moved in the plane to the best certified-clear
+            placement for ``objective``), ``"bisect"`` (smallest common outward shift along the
+            rays to 1e-6 m) or ``"seed"`` (multiples of R/50).
         check: ``"certified"`` (default) decides "clear" with a lower bound valid between samples;
             ``"sampled"`` with samples every ``dt`` and their local minima refined.
         dt: sampling period in seconds of the sampled check and of the plan's clearance profile.
@@ -87,6 +95,9 @@ class PlanOptions:
         alternatives: most routes (distinct homotopy: which side of each obstacle) tried per plan,
             shortest first.
         max_depth: kept for compatibility; the graph router needs no nesting limit (ignored).
+        objective: ``"path"`` (default; tip path length, metres) or ``"joint-motion"`` (total
+            joint motion sum |dq1| + |dq2|, radians; needs an arm, else :func:`plan` raises
+            ScenarioError): what ``"optimal"`` placement minimises and which clear route wins.
     """
 
     mode: Mode | None = None

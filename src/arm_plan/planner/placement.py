@@ -1,20 +1,28 @@
 """Placement: where exactly the via points of one route go, so the trajectory is clear and short.
 
-Every via point moves along the ray from its obstacle's centre through where routing put it
-(the bisector of its corner): :math:`v_i(s_i) = c_i + (t_i - c_i)(1 + s_i / |t_i - c_i|)`.
-
-- ``"seed"``: one common shift :math:`s = n R_{min}/50`, the first clear ``n`` (the report's rule).
+- ``"seed"``: every via point moves along the ray from its obstacle's centre through where
+  routing put it (the bisector of its corner), :math:`v_i(s) = c_i + (t_i - c_i)(1 + s / |t_i - c_i|)`,
+  by one common shift :math:`s = n R_{min}/50`, the first clear ``n`` (the report's rule).
 - ``"bisect"``: after the first clear seed step, bisect between the last blocked and the first
   clear common shift down to :data:`~arm_plan.planner.options.BISECT_TOLERANCE`.
 - ``"optimal"``: routing already put the via points on the tangents of the discs inflated by the
   margin plus a slack, so in straight mode a point's tip path is the shortest polyline of its
-  homotopy class with that clearance. When the check still finds it blocked (smooth mode's
-  curves, a link), the common shift is found by doubling and a few bisections, then each via
-  point's own shift is reduced by a 1D bracketing search (coordinate descent) while the check
-  passes. When it is clear with room to spare (smooth mode), each via point is moved inward the
-  same way while the tip path gets shorter. The check decides feasibility at every step; a move
-  is kept only when the result is clear and shorter, so the optimum is never longer than its
-  starting point.
+  homotopy class with that clearance and nothing moves. Otherwise (smooth mode's curves, a link,
+  or the joint-motion objective):
+
+  1. if the start is blocked, the smallest clear common outward shift along the rays (doubling,
+     then bisection to :data:`OPTIMAL_RELATIVE` of it) gives a clear start;
+  2. **in-plane descent** (:mod:`.descent`): from the clear start, every via point moves in the
+     plane, :math:`z \\in \\mathbb{R}^{2n}`, to minimise the objective (tip path length, metres,
+     or total joint motion, radians) subject to the model's clearance staying a slack above the
+     margin. The model (:mod:`.surrogate`) is a floating-point copy of the trajectory evaluated
+     in batches, about 0.1-1 ms per placement instead of a 10-30 ms certification, so SLSQP with
+     finite differences can afford a few dozen placements. Only its proposal is certified; if
+     blocked, the placements halfway and a quarter of the way back to the start are (at most
+     :data:`OPTIMAL_BUDGET` checks). A move is kept only when the check says clear and the real
+     trajectory's objective is smaller, so the result is never worse than its start. When the
+     model finds the start clear, the proposal is checked first and the start only if the
+     proposal fails: usually one certification per placement.
 """
 
 from __future__ import annotations

@@ -10,8 +10,9 @@ shortest clear trajectory.
    or sampled check. With an arm, a via point where the chosen elbow is not clear is first pushed
    out until it is (a link-aware move, ``"optimal"``), or the route is rejected (``"seed"``,
    ``"bisect"``).
-4. **Choice.** The shortest clear tip path wins. A route whose geodesic length (no trajectory of
-   its homotopy class is shorter) is not below the best found is not placed at all.
+4. **Choice.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
+   joint motion, then the shortest). A route whose geodesic length (no trajectory of its homotopy
+   class is shorter) is not below the best found is not placed at all.
 
 No feasible plan: :class:`~arm_plan.errors.PlanningError` whose message names the body, obstacle
 and time that blocked the best attempt, then every attempt's reason.
