@@ -116,7 +116,7 @@ def main() -> None:
               f"{result.min_clearance:.3e} m | {result.trajectory.arc_length(t_b):.6f} m |")
 
     print("\nThe default `--shift optimal` (not in the report): via points on the tangents of the circle grown by "
-          "1e-7 m, one per 30 degrees of wrap, moved inward in smooth mode while the path gets shorter:\n")
+          "1e-7 m, one per 30 degrees of wrap, moved in the plane in smooth mode to the shortest certified-clear path:\n")
     print("| case | our via points | our min clearance | our path B->C | bisect's path B->C |\n|---|---|---|---|---|")
     for label, scenario, robot, mode, _ in cases:
         result = plan(scenario, robot, PlanOptions(mode=mode, shift="optimal"))
