@@ -242,6 +242,14 @@ def test_cli_refuses_bad_objectives(cli, value):
     assert_one_line_error(cli("plan", "report-task3", f"--objective={value}"), "--objective")
 
 
+@pytest.mark.parametrize("command", ["plan", "sweep"])
+def test_objective_is_described_and_checked_by_plan_and_sweep(cli, command):
+    help_text = cli(command, "--help")
+    assert help_text.code == 0 and "--objective" in help_text.out and "joint-motion" in help_text.out
+    extra = ["--vary", "margin=0:0.1:2"] if command == "sweep" else []
+    assert_one_line_error(cli(command, *extra, "--objective", "shortest"), "--objective", "shortest")
+
+
 def test_cli_joint_motion_without_an_arm_is_one_line_exit_2(cli):
     assert_one_line_error(cli("plan", "report-task2", "--objective", "joint-motion"), "joint-motion", "arm")
     assert_one_line_error(cli("plan", "report-task3", "--robot", "none", "--objective", "joint-motion"), "arm")
