@@ -180,14 +180,17 @@ def _dense(arm: Arm, trajectory: Trajectory, elbow: int, gravity, dt: float = 1e
         tau = torques(planar, m.q, m.qdot, m.qddot, gravity)
         values = np.abs(np.stack([m.qdot, m.qddot, tau], axis=1))
         best = np.maximum(best, values.max(axis=0))
-    # Accelerations jump at knots: the limits from the left (segment k - 1 at knot k) count too.
+    # Accelerations jump at knots: both one-sided limits at every knot count (segment k - 1 and
+    # segment k at knot k); the samples above only come within dt of a knot.
     knots = trajectory.knots[1:-1]
     if knots.size:
         k = np.arange(knots.size)
-        left = [np.stack([axis.in_segment(k, knots, d) for axis in (trajectory.x, trajectory.y)], axis=-1) for d in (0, 1, 2)]
-        m = joint_motion(planar, elbow, *left)
-        tau = torques(planar, m.q, m.qdot, m.qddot, gravity)
-        best = np.maximum(best, np.abs(np.stack([m.qdot, m.qddot, tau], axis=1)).max(axis=0))
+        for segment in (k, k + 1):
+            side = [np.stack([axis.in_segment(segment, knots, d) for axis in (trajectory.x, trajectory.y)], axis=-1)
+                    for d in (0, 1, 2)]
+            m = joint_motion(planar, elbow, *side)
+            tau = torques(planar, m.q, m.qdot, m.qddot, gravity)
+            best = np.maximum(best, np.abs(np.stack([m.qdot, m.qddot, tau], axis=1)).max(axis=0))
     return best
 
 

@@ -211,6 +211,18 @@ def test_arm_smooth_optimal_is_shorter_than_bisect_and_clear(task3_arm_plans):
     assert dense_arm_clearance(optimal) > optimal.margin
 
 
+@pytest.mark.parametrize("mode", ["straight", "smooth"])
+def test_arm_pushed_out_via_points_slide_in_the_plane(mode):
+    """Report case 3: link 2 forces the via point out (link-aware start, then a common shift);
+    moving it in the plane afterwards gives a shorter clear plan than bisect's (independent
+    dense check with the test's own inverse kinematics and segment-disc distances)."""
+    s, arm = load_scenario("report-case3"), Arm("two_link")
+    optimal = plan(s, arm, PlanOptions(mode=mode))
+    bisect = plan(s, arm, PlanOptions(mode=mode, shift="bisect"))
+    assert optimal.path_length < bisect.path_length * (1 - 1e-3)
+    assert dense_arm_clearance(optimal) > optimal.margin
+
+
 # ---------------------------------------------------------------- (b) joint-motion objective
 
 

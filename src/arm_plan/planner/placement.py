@@ -209,6 +209,16 @@ def _optimal_outward(trial: _Trial, options: PlanOptions, radii: list[float], in
     return descent(trial, placement, at(hi))
 
 
+@dataclass
+class _Proposed:
+    """A start (``(n, 2)`` via positions, metres), the model's proposal from it, and whether the
+    proposal itself has been checked."""
+
+    start: NDArray[np.float64]
+    proposal: Proposal | None
+    tried: bool = False
+
+
 class _Descent:
     """The in-plane descent of ``"optimal"`` (:mod:`.descent`): from a clear placement, the fast
     model proposes where the via points should go; the judge checks the proposal, then points
@@ -225,7 +235,7 @@ class _Descent:
         self.engine = engine if engine is not None and engine.arm is not None else None
         self.elbow = elbow
         self.objective = options.objective if self.engine is not None else "path"
-        self._proposals: dict[tuple[float, ...], tuple[NDArray[np.float64], Proposal | None, bool]] = {}
+        self._proposals: dict[tuple[float, ...], _Proposed] = {}
 
     def value(self, candidate: Candidate) -> float:
         """The objective of a built trajectory: tip path length (m) or joint motion (rad)."""
@@ -233,15 +243,17 @@ class _Descent:
             return candidate.trajectory.arc_length()
         return joint_motion(self.engine.arm, candidate.trajectory, int(self.elbow or 1))
 
-    def _proposal(self, mode: Mode, start: Sequence[float]) -> tuple[NDArray[np.float64], Proposal | None, bool]:
-        """``(start positions, proposal, whether the model finds the start clear)``, once per start."""
+    def _proposal(self, mode: Mode, start: Sequence[float], only_if_clear: bool) -> _Proposed | None:
+        """The model's proposal from ``start`` (once per start); None when ``only_if_clear`` and
+        the model finds the start itself blocked."""
         key = tuple(float(s) for s in start)
         if key not in self._proposals:
             z0 = np.array([v.position for v in _moved(self.scenario, self.route.vias, start)], dtype=float)
             model = Model(self.scenario, self.route.vias, mode, self.engine, self.elbow, motion=self.objective != "path")
+            if only_if_clear and not np.min(model.evaluate(z0).minima, initial=np.inf) > self.margin:
+                return None
             radii = [self.scenario.obstacles[v.obstacle].radius for v in self.route.vias]
-            clear = bool(np.min(model.evaluate(z0).minima, initial=np.inf) > self.margin)
-            self._proposals[key] = (z0, propose(model, z0, self.objective, self.margin, radii) if clear else None, clear)
+            self._proposals[key] = _Proposed(z0, propose(model, z0, self.objective, self.margin, radii))
         return self._proposals[key]
 
     def _at(self, trial: _Trial, positions: NDArray[np.float64]) -> tuple[Candidate, Verdict] | None:
@@ -252,26 +264,29 @@ class _Descent:
     def early(self, trial: _Trial, start: Sequence[float]) -> Placement | None:
         """The proposal, if the model finds ``start`` clear and the proposal is clear and better
         than the start; else None (then the start is checked as usual)."""
-        _, proposal, _ = self._proposal(trial.mode, start)
-        if proposal is None:
+        proposed = self._proposal(trial.mode, start, only_if_clear=True)
+        if proposed is None or proposed.proposal is None:
             return None
-        attempt = self._at(trial, proposal.positions)
+        proposed.tried = True
+        attempt = self._at(trial, proposed.proposal.positions)
         if attempt is None or not attempt[1].clear:
             return None
         reference = build_candidate(self.scenario, _moved(self.scenario, self.route.vias, start), trial.mode)
         if not self.value(attempt[0]) < self.value(reference):
             return None
-        return Placement(attempt[0], attempt[1], self._shift(proposal.positions), 1)
+        return Placement(attempt[0], attempt[1], self._shift(proposed.proposal.positions), 1)
 
     def __call__(self, trial: _Trial, placement: Placement, start: Sequence[float]) -> Placement:
-        z0, proposal, clear = self._proposal(trial.mode, start)
+        """From the clear ``placement`` at ``start`` (per via point, metres along its ray)."""
+        proposed = self._proposal(trial.mode, start, only_if_clear=False)
         iterations = placement.iterations
-        if proposal is None:
+        if proposed is None or proposed.proposal is None:
             return placement
+        z0, target = proposed.start, proposed.proposal.positions
         start_value = self.value(placement.candidate)
-        fractions = (0.5, 0.25) if clear else (1.0, 0.5, 0.25)  # the model found it clear: early() tried 1.0
+        fractions = (0.5, 0.25) if proposed.tried else (1.0, 0.5, 0.25)
         for fraction in fractions[:OPTIMAL_BUDGET]:
-            z = z0 + fraction * (proposal.positions - z0)
+            z = z0 + fraction * (target - z0)
             iterations += 1
             attempt = self._at(trial, z)
             if attempt is not None and attempt[1].clear and self.value(attempt[0]) < start_value:
