@@ -13,10 +13,14 @@ model's smallest clearance of pair ``p`` (segment, body, obstacle), and the requ
 margin, never more than the start already has. The box (each coordinate within its obstacle's
 radius ``R`` of the start) keeps the model's samples meaningful.
 
-Solver: SLSQP (:func:`scipy.optimize.minimize`) with forward-difference gradients, each gradient
-one batched model evaluation of the :math:`2n + 1` placements :math:`z, z + h e_i`. The best
-placement seen that meets every constraint (every pair, not only those SLSQP saw as active; the
-gradient probes included) is the proposal; the caller certifies it.
+Solver: SLSQP (:func:`scipy.optimize.minimize`, at most :data:`DESCENT_ITERATIONS` iterations,
+stopped early when a clear iterate improves by less than :data:`STALL_RELATIVE`) with
+forward-difference gradients, each gradient one batched model evaluation of the :math:`2n + 1`
+placements :math:`z, z + h e_i`. SLSQP's iterates sit on the linearised constraints, so they may
+violate the curved ones slightly; the last iterate is restored onto them by one least-norm Newton
+step, then if needed by regula falsi on the segment from the (clear) start. The best placement
+seen that meets every constraint to 10% of the slack (every pair, not only those SLSQP saw as
+active; gradient probes included) is the proposal; the caller certifies it.
 """
 
 from __future__ import annotations
@@ -25,18 +29,17 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
+from .options import Objective
 from .surrogate import Evaluation, Model
 
 __all__ = ["ARM_SLACK", "DESCENT_ITERATIONS", "DESCENT_SLACK", "FD_STEP", "STALL_RELATIVE", "Proposal", "propose"]
 
 FloatArray = NDArray[np.float64]
-Objective = Literal["path", "joint-motion"]
 
 #: Most SLSQP iterations per proposal.
 DESCENT_ITERATIONS = 6

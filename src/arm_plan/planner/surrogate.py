@@ -16,10 +16,12 @@ for :math:`j < n = (P + 1)/2`: one constant matrix per order, inverted once.
 **What it measures** (SI units: metres, radians), per placement:
 
 - the tip path length :math:`\\sum_k \\int_0^1 |\\sum_i i\\, b_{k,i} f^{i-1}|\\, df` by composite
-  Gauss-Legendre (:data:`LENGTH_PANELS` panels of 8 nodes per segment; ~1e-12 relative);
+  Gauss-Legendre (:data:`LENGTH_PANELS` panels of 8 nodes per segment; ~1e-12 relative, ~1e-5
+  where the tip stops and turns back inside a segment, a kink of the speed);
 - per segment and (body, obstacle) pair, the smallest clearance. For a point, :math:`|p - c| - R`
-  at :data:`POINT_SAMPLES` + 1 fractions (ends included), the smallest refined by two Newton steps
-  on :math:`|p(f) - c|^2` between its neighbours (exact to rounding at a simple minimum). With an
+  at :data:`POINT_SAMPLES` + 1 fractions (ends included); the pairs within :data:`REFINE_BAND` of
+  the smallest refined by two Newton steps on :math:`|p(f) - c|^2` between the neighbours of
+  their smallest sample (exact to rounding at a simple minimum). With an
   arm, the clearance engine's distance of every body (the numbers the checks use) at
   :data:`CLEARANCE_SAMPLES` + 1 fractions, the smallest lowered to the vertex of the parabola
   through it and its neighbours;
