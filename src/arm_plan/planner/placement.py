@@ -272,7 +272,11 @@ class _Descent:
         if attempt is None or not attempt[1].clear:
             return None
         reference = build_candidate(self.scenario, _moved(self.scenario, self.route.vias, start), trial.mode)
-        if not self.value(attempt[0]) < self.value(reference):
+        try:
+            better = self.value(attempt[0]) < self.value(reference)
+        except UnreachableError:  # the unchecked start leaves the arm's reach between the model's samples
+            better = False
+        if not better:
             return None
         return Placement(attempt[0], attempt[1], self._shift(proposed.proposal.positions), 1)
 
