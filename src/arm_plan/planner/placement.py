@@ -4,7 +4,8 @@
   routing put it (the bisector of its corner), :math:`v_i(s) = c_i + (t_i - c_i)(1 + s / |t_i - c_i|)`,
   by one common shift :math:`s = n R_{min}/50`, the first clear ``n`` (the report's rule).
 - ``"bisect"``: after the first clear seed step, bisect between the last blocked and the first
-  clear common shift down to :data:`~arm_plan.planner.options.BISECT_TOLERANCE`.
+  clear common shift down to :data:`~arm_plan.planner.options.BISECT_TOLERANCE`. Both step in
+  :mod:`.stepping`.
 - ``"optimal"``: routing already put the via points on the tangents of the discs inflated by the
   margin plus a slack, so in straight mode a point's tip path is the shortest polyline of its
   homotopy class with that clearance and nothing moves. Otherwise (smooth mode's curves, a link,
@@ -42,6 +43,7 @@ from .descent import Proposal, propose
 from .options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
 from .result import Verdict, ViaPoint
 from .routing import Route
+from .stepping import stepped
 from .surrogate import Model, joint_motion
 from .timing import Candidate, build_candidate
 
@@ -101,15 +103,16 @@ class _Trial:
         self.best_blocked: Worst | None = None
         self.unreachable: str | None = None
 
-    def __call__(self, shifts: Sequence[float]) -> tuple[Candidate, Verdict] | None:
-        return self.vias(_moved(self.scenario, self.route.vias, shifts))
+    def __call__(self, shifts: Sequence[float], judge: Judge | None = None) -> tuple[Candidate, Verdict] | None:
+        """Build the placement with these shifts (metres) and judge it (by ``judge`` if given)."""
+        return self.vias(_moved(self.scenario, self.route.vias, shifts), judge)
 
-    def vias(self, vias: Sequence[ViaPoint]) -> tuple[Candidate, Verdict] | None:
+    def vias(self, vias: Sequence[ViaPoint], judge: Judge | None = None) -> tuple[Candidate, Verdict] | None:
         """Build and judge the trajectory through ``vias``; None if the arm cannot follow it."""
         self.counter.evaluations += 1
         candidate = build_candidate(self.scenario, vias, self.mode)
         try:
-            verdict = self.judge(candidate.trajectory)
+            verdict = (judge or self.judge)(candidate.trajectory)
         except UnreachableError as exc:
             self.unreachable = str(exc)
             return None
@@ -126,13 +129,15 @@ class _Trial:
 
 def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, mode: Mode, margin: float,
           counter: Counter, start: Sequence[float] | None = None, probe: bool = False, *,
-          engine: ClearanceEngine | None = None, elbow: int | None = None) -> Placement | Blocked:
+          screen: Judge | None = None, engine: ClearanceEngine | None = None, elbow: int | None = None) -> Placement | Blocked:
     """The via points of ``route`` placed by ``options.shift``, or why no placement is clear.
 
     ``margin`` (metres) bounds how far inward a via point may go (it stays outside its obstacle
     inflated by the margin); ``judge`` decides "clear". ``start``: per via point, the shift (metres)
     ``"optimal"`` starts from (e.g. where the arm is clear at the via point); zero by default.
     ``probe``: give up at once if the starting placement is blocked (no outward search).
+    ``screen``: a cheap judge ``"seed"``/``"bisect"`` try each step with before ``judge``
+    (:mod:`.stepping`); ``judge`` itself by default.
     ``engine`` and ``elbow``: the arm's clearance engine and elbow sign, for the in-plane descent
     of ``"optimal"`` (its model measures the links, and the joint motion); without them the model
     measures the tip only (exact for a point end-effector) and the objective is the path length."""
@@ -156,25 +161,10 @@ def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, 
         return trial.blocked("blocked where routing put the via points")
     if options.shift == "optimal":
         return _optimal_outward(trial, options, radii, initial, descent)
-    step = SEED_FRACTION * min(radii)
-    max_steps = round(options.max_shift / SEED_FRACTION)
-    for k in range(1, max_steps + 1):
-        result = trial([k * step] * n)
-        if result is None or not result[1].clear:
-            continue
-        if options.shift == "seed":
-            return Placement(result[0], result[1], k * step, k)
-        lo, hi, best, iterations = (k - 1) * step, k * step, result, k
-        while hi - lo > BISECT_TOLERANCE:
-            mid = (lo + hi) / 2
-            iterations += 1
-            attempt = trial([mid] * n)
-            if attempt is not None and attempt[1].clear:
-                hi, best = mid, attempt
-            else:
-                lo = mid
-        return Placement(best[0], best[1], hi, iterations)
-    return trial.blocked(f"still not clear after shifting {max_steps * step:.6g} m ({options.max_shift:g} radii)")
+    outcome = stepped(trial, options, radii, n, screen or judge, margin, first if not any(initial) else None)
+    if isinstance(outcome, str):
+        return trial.blocked(outcome)
+    return Placement(outcome.candidate, outcome.verdict, outcome.shift, outcome.iterations)
 
 
 def _optimal_outward(trial: _Trial, options: PlanOptions, radii: list[float], initial: list[float],
