@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 
 from .options import Objective
 from .surrogate import Evaluation, Model
@@ -172,6 +171,8 @@ def propose(model: Model, start: FloatArray, objective: Objective, margin: float
             (previous, _), (j, c) = point(iterates[-2]), point(z)
             if abs(previous - j) <= STALL_RELATIVE * max(1.0, abs(j0)) and float(np.min(c)) >= -tolerance:
                 raise StopIteration
+
+    from scipy.optimize import minimize  # on first use: 0.2 s of import, needed only when a descent runs
 
     half = np.repeat(np.asarray(radii, dtype=float), 2)
     with warnings.catch_warnings():
