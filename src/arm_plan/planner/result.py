@@ -17,7 +17,7 @@ from ..clearance import ClearanceProfile, Worst
 from ..polynomial import Trajectory
 from ..scenario import Mode, Scenario
 from ..types import ElbowSign
-from .options import Check, Shift
+from .options import Check, Objective, Shift
 
 if TYPE_CHECKING:
     from ..certify import Certification
@@ -113,6 +113,8 @@ class Plan:
         evaluations: trajectories checked in total, all candidates included.
         queries: pair distance queries used in total.
         rejected: one line for every candidate that failed or lost, with the reason.
+        objective: what ``"optimal"`` placement and the choice among clear routes minimised:
+            ``"path"`` (tip path length) or ``"joint-motion"`` (total joint motion, an arm).
         profile_dt: sampling period in seconds of :attr:`profile`.
 
     :attr:`profile` (the clearances every ``profile_dt`` seconds) is computed on first use, not
@@ -140,6 +142,7 @@ class Plan:
     queries: int
     rejected: tuple[str, ...] = field(default=())
     profile_dt: float = 1e-3
+    objective: Objective = "path"
     _profile: ClearanceProfile | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -190,6 +193,7 @@ class Plan:
         shift_iterations: int = 0,
         dt: float = 1e-3,
         certified: bool = True,
+        objective: Objective = "path",
     ) -> Plan:
         """A plan for a given trajectory (e.g. read back from a plan file): its minimum clearance is
         recomputed, certified when ``certified`` (else sampled every ``dt`` seconds and refined);
@@ -213,7 +217,7 @@ class Plan:
         plan = cls(scenario, mode or scenario.mode, used_margin, shift_strategy, np.asarray(knots, dtype=float),
                    np.asarray(knot_is_via, dtype=bool), np.asarray(derivatives, dtype=float), trajectory, tuple(via_points),
                    arm, elbow, worst, "certified" if certified else "sampled", bound, shift, shift_iterations, 0,
-                   engine.queries, profile_dt=dt)
+                   engine.queries, profile_dt=dt, objective=objective)
         plan.keep_profile(profile)
         return plan
 

@@ -10,8 +10,9 @@ shortest clear trajectory.
    or sampled check. With an arm, a via point where the chosen elbow is not clear is first pushed
    out until it is (a link-aware move, ``"optimal"``), or the route is rejected (``"seed"``,
    ``"bisect"``).
-4. **Choice.** The shortest clear tip path wins. A route whose geodesic length (no trajectory of
-   its homotopy class is shorter) is not below the best found is not placed at all.
+4. **Choice.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
+   joint motion, then the shortest). A route whose geodesic length (no trajectory of its homotopy
+   class is shorter) is not below the best found is not placed at all.
 
 No feasible plan: :class:`~arm_plan.errors.PlanningError` whose message names the body, obstacle
 and time that blocked the best attempt, then every attempt's reason.
@@ -27,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..clearance import TIP, ClearanceEngine, ClearanceProfile
-from ..errors import PlanningError, UnreachableError
+from ..errors import PlanningError, ScenarioError, UnreachableError
 from ..scenario import Mode, Scenario
 from ..types import ElbowSign
 from .checks import (
@@ -46,6 +47,7 @@ from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, 
 from .placement import Blocked, Counter, Placement, place
 from .result import Plan, ViaPoint
 from .routing import Route, fmt, recorner, routes, waypoint_names
+from .surrogate import joint_motion
 
 if TYPE_CHECKING:
     from ..robot import Arm
@@ -159,7 +161,7 @@ def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int
     """Placement judged by the check; the sampled check searches coarsely, verifies at ``dt`` and
     searches again at ``dt`` only if that fails."""
     judge, fine, screen = _judges(engine, elbow, options, margin)
-    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe, screen=screen)
+    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe, screen=screen, engine=engine, elbow=elbow)
     if fine is None or isinstance(outcome, Blocked):
         return outcome
     counter.evaluations += 1
@@ -168,7 +170,7 @@ def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int
             return outcome
     except UnreachableError as exc:
         return Blocked(str(exc), None)
-    return place(scenario, route, fine, options, mode, margin, counter, start, probe, screen=screen)
+    return place(scenario, route, fine, options, mode, margin, counter, start, probe, screen=screen, engine=engine, elbow=elbow)
 
 
 def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None = None) -> Plan:
@@ -186,6 +188,8 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         UnreachableError: a waypoint is out of the arm's reach.
     """
     options = options or PlanOptions()
+    if options.objective == "joint-motion" and arm is None:
+        raise ScenarioError("objective 'joint-motion' needs an arm: a point end-effector has no joints (use objective 'path')")
     mode: Mode = options.mode or scenario.mode
     margin = scenario.margin if options.margin is None else options.margin
     check_waypoints(scenario, margin)
@@ -253,9 +257,15 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             found.append(_Found(outcome.candidate.trajectory.arc_length(), label, elbow, outcome))
     if not found:
         raise PlanningError(_no_plan_message(rejected, blocked))
-    found.sort(key=lambda f: f.length)
+    if options.objective == "joint-motion" and arm is not None:  # the least joint motion, then the shortest
+        motion = [joint_motion(arm, f.placement.candidate.trajectory, f.elbow or 1) for f in found]
+        order = sorted(range(len(found)), key=lambda i: (motion[i], found[i].length))
+        found = [found[i] for i in order]
+        others = [f"{found[k].label}: clear but more joint motion ({motion[i]:.6f} rad)" for k, i in enumerate(order) if k]
+    else:
+        found.sort(key=lambda f: f.length)
+        others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
     winner = found[0]
-    others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
     candidate = winner.placement.candidate
     profile: ClearanceProfile | None = None
     bound: float | None = None
@@ -270,6 +280,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         certified_min_clearance=bound, shift=winner.placement.shift, shift_iterations=winner.placement.iterations,
         evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others),
         profile_dt=options.dt,
+        objective=options.objective,
     )
     result.keep_profile(profile)
     return result
