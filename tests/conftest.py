@@ -32,6 +32,24 @@ if PROFILE not in ("deterministic", "explore"):
 settings.load_profile(PROFILE)
 
 
+def _without_local_constants() -> None:
+    """Hypothesis (6.13x and later) also draws "local" constants, harvested from the literals of
+    every non-library module imported so far (``providers._get_local_constants``): derandomized
+    examples then depend on test order and on the package's own code, and a threshold test can
+    pass alone and fail in the full run. The deterministic profile draws from none of them."""
+    try:
+        from hypothesis.internal.conjecture import providers
+    except ImportError:  # pragma: no cover - a Hypothesis without the harvest
+        return
+    if callable(getattr(providers, "_get_local_constants", None)) and hasattr(providers, "Constants"):
+        empty = providers.Constants()
+        providers._get_local_constants = lambda: empty  # type: ignore[attr-defined]
+
+
+if PROFILE == "deterministic":
+    _without_local_constants()
+
+
 def max_examples(count: int) -> int:
     """``count`` examples by default, ``EXPLORE_FACTOR`` times as many under ``explore``.
 

@@ -34,3 +34,27 @@ def test_two_runs_draw_the_same_examples():
     first, second = record(), record()
     assert len(first) == 30 and len(set(first)) > 20  # real, varied examples
     assert first == second
+
+
+def test_the_examples_do_not_depend_on_the_modules_imported(tmp_path, monkeypatch):
+    def record() -> list[float]:
+        seen: list[float] = []
+
+        @settings(max_examples=300)
+        @given(st.floats(0.0, 1.0))
+        def probe(x: float) -> None:
+            seen.append(x)
+
+        probe()
+        return seen
+
+    before = record()
+    # A "local" module full of literals in the drawn range, as a new package module would be.
+    literals = ", ".join(f"{0.1 + k * 0.0123457:.9f}" for k in range(60))
+    (tmp_path / "many_literals.py").write_text(f"VALUES = [{literals}]\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import many_literals  # noqa: F401
+
+    after = record()
+    assert len(set(before)) > 200  # real, varied examples
+    assert after == before
