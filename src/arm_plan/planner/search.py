@@ -41,6 +41,7 @@ from .checks import (
     final_check,
     sampled_judge,
 )
+from .links import detour
 from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
 from .placement import Blocked, Counter, Placement, place
 from .result import Plan, ViaPoint
@@ -209,6 +210,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     rejected: list[str] = []
     found: list[_Found] = []
     blocked: list[tuple[str, Blocked]] = []
+    link_blocked: list[tuple[Route, ElbowSign, Blocked]] = []
     for route in candidates:
         for elbow in elbows:
             label = _label(route, elbow)
@@ -216,6 +218,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
                 rejected.append(f"{label}: not tried, no path of its kind is shorter than {route.geodesic:.6f} m")
                 continue
+            tried = route  # the route whose placement gave ``outcome``
             if optimal and mode == "smooth":
                 outcome = attempt(route, elbow, True)
                 if isinstance(outcome, Blocked):
@@ -225,7 +228,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                         if finer is not None and len(finer.vias) > len(route.vias):
                             refined = attempt(finer, elbow, True)
                             if isinstance(refined, Placement):
-                                outcome = refined
+                                outcome, tried = refined, finer
                                 break
                     if isinstance(outcome, Blocked):
                         outcome = attempt(route, elbow, False)
@@ -237,6 +240,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                         if pinned is None:
                             break
                         pinned_route, outcome = pinned, attempt(pinned, elbow, False)
+                        tried = pinned
             else:
                 outcome = attempt(route, elbow, False)
             if isinstance(outcome, str):
@@ -245,8 +249,32 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             if isinstance(outcome, Blocked):
                 rejected.append(f"{label}: {outcome.reason}")
                 blocked.append((label, outcome))
+                if optimal and elbow is not None and outcome.worst is not None and outcome.worst.body != TIP:
+                    link_blocked.append((tried, elbow, outcome))
                 continue
             found.append(_Found(outcome.candidate.trajectory.arc_length(), label, elbow, outcome))
+    # Last resort, per route and elbow that a body other than the tip blocked: link-aware via points.
+    for route, elbow, outcome in link_blocked:
+        if route.geodesic * (1 - 1e-9) - 1e-6 >= min((f.length for f in found), default=math.inf):
+            continue
+
+        def place_route(r: Route, e: ElbowSign = elbow) -> Placement | Blocked | str:
+            return attempt(r, e, False)
+
+        moved, result = detour(scenario, engine, route, elbow, outcome, place_route, margin, inflation, wrap)
+        label = _label(route, elbow)[:-1] + f"; {len(moved.vias) - len(route.vias)} more via points for the arm]"
+        if moved is route:
+            w = outcome.worst
+            assert w is not None
+            rejected.append(f"{_label(route, elbow)}: no link-aware via point frees {w.body} from obstacle {w.obstacle} "
+                            f"at t = {w.time:.6g} s")
+        elif isinstance(result, str):
+            rejected.append(f"{label}: {result}")
+        elif isinstance(result, Blocked):
+            rejected.append(f"{label}: {result.reason}")
+            blocked.append((label, result))
+        else:
+            found.append(_Found(result.candidate.trajectory.arc_length(), label, elbow, result))
     if not found:
         raise PlanningError(_no_plan_message(rejected, blocked))
     found.sort(key=lambda f: f.length)

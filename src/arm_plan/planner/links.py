@@ -1,0 +1,316 @@
+"""Link-aware detours: a via point where a link, not the tip, sweeps into an obstacle mid-segment.
+
+The routes of :mod:`.routing` go around the obstacles the *tip* meets. A link (or any body of
+the arm) may still cross an obstacle between two knots while the tip's path is clear: then
+:func:`detour` inserts one via point at that instant and the route is placed and judged again,
+a few times (each insertion may reveal the next blocking instant).
+
+**Where the via point goes.** Let the best blocked attempt have body :math:`b` at clearance
+:math:`d_{bk} < m` (margin :math:`m`) from obstacle :math:`k` (radius :math:`R`) at time
+:math:`t`, the tip at :math:`p = p(t)`. With the tip at :math:`x` and the elbow held,
+:math:`d_{bk}(x)` is the engine's clearance (inverse kinematics, then the shadows' distances).
+Its gradient :math:`g = \\nabla_x d_{bk}(p)` (central differences, step :data:`GRADIENT_STEP`
+metres) points where the link clears fastest. The via point is the nearest :math:`x = p + s u`,
+``s`` from :math:`R/8` doubling up to :data:`MAX_MOVE` radii and, for each ``s``, the unit
+directions ``u`` ordered by their angle to :math:`g` (``g`` first, then :data:`DIRECTIONS`
+around), at which
+
+- every body of the arm is clear of every obstacle by more than :math:`m + \\rho R`
+  (:math:`\\rho` = :data:`ROOM`: the pieces either side of the via point still sweep), and
+- the tip is clear of every obstacle by more than the same :math:`m + \\rho R`.
+
+**The new route.** The via point ``x`` goes into the scenario segment that holds :math:`t`,
+between the knots of the route's piece nearest :math:`p` (``P`` before, ``N`` after). When the
+straight piece ``P -> x`` or ``x -> N`` meets an obstacle inflated as for routing, that piece is
+routed around it (:func:`.routing.route_segment`, the shortest route) and its corners are
+inserted too. The new :class:`~.result.ViaPoint` names obstacle :math:`k`, its segment, and the
+side of :math:`k` the tip passes (seen along the scenario segment, +1 left), like
+:func:`~.search._pinned`'s; ``position == tangent`` as for every routed via point, so placement
+moves it out along the ray from the centre of :math:`k` when needed. The :class:`~.routing.Route`
+keeps the parent's ``geodesic`` (a lower bound on its length) and gets the new polyline length
+and the changed segment's :class:`~.routing.SegmentRoute` (no arcs: it is not re-cornered).
+
+Cost: at most :data:`MAX_INSERTIONS` placements per route and elbow, and per insertion at most
+``len(steps) * (DIRECTIONS + 1)`` single-point distance queries plus four for the gradient.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..clearance import TIP, ClearanceEngine, Worst
+from ..errors import UnreachableError
+from ..scenario import Scenario
+from .graph import segment_distances
+from .options import TANGENT_TOLERANCE
+from .placement import Blocked, Placement
+from .result import ViaPoint
+from .routing import Route, RouteVia, SegmentRoute, route_segment
+
+__all__ = ["DIRECTIONS", "GRADIENT_STEP", "MAX_ATTEMPTS", "MAX_POINTS", "PIECE_SAMPLES", "RINGS", "ROOM", "detour", "insert_link_via"]
+
+FloatArray = NDArray[np.float64]
+
+#: Most placements one :func:`detour` tries for one route and elbow (one insertion before each).
+MAX_ATTEMPTS = 3
+#: Most via points one insertion adds where one blocking instant was (corners not counted).
+MAX_POINTS = 3
+#: Clearance the arm and the tip keep at the via point beyond the margin, in radii of the
+#: blocking obstacle.
+ROOM = 0.1
+#: Directions tried around the gradient's, evenly spaced.
+DIRECTIONS = 16
+#: Distances tried from the tip's position at the blocking instant, in radii of the blocking obstacle.
+RINGS = (0.125, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+#: Samples per straight piece when the pieces either side of a candidate are swept.
+PIECE_SAMPLES = 48
+#: Finite-difference step of the gradient, metres.
+GRADIENT_STEP = 1e-5
+
+Attempt = Callable[[Route], "Placement | Blocked | str"]
+
+
+def _clearances(engine: ClearanceEngine, point: FloatArray, elbow: int) -> FloatArray | None:
+    """``(bodies, obstacles)`` clearances in metres with the tip at ``point``; None if unreachable."""
+    try:
+        d: FloatArray = engine.at_points(point, elbow)[1][0]
+    except UnreachableError:
+        return None
+    return d
+
+
+def _gradient(engine: ClearanceEngine, point: FloatArray, elbow: int, body: int, obstacle: int) -> FloatArray | None:
+    """Central-difference gradient of body ``body``'s clearance to ``obstacle`` w.r.t. the tip point."""
+    g = np.zeros(2)
+    for axis in range(2):
+        step = np.zeros(2)
+        step[axis] = GRADIENT_STEP
+        ahead, behind = _clearances(engine, point + step, elbow), _clearances(engine, point - step, elbow)
+        if ahead is None or behind is None:
+            return None
+        g[axis] = (ahead[body, obstacle] - behind[body, obstacle]) / (2 * GRADIENT_STEP)
+    return g if float(np.hypot(*g)) > 0 else None
+
+
+def _many(engine: ClearanceEngine, points: FloatArray, elbow: int) -> FloatArray:
+    """``(n, bodies, obstacles)`` clearances in metres with the tip at each of ``points`` (n, 2);
+    ``-inf`` for a point out of reach (one batch, point by point only if the batch fails)."""
+    try:
+        return engine.at_points(points, elbow)[1]
+    except UnreachableError:
+        out = np.full((points.shape[0], len(engine.bodies), len(engine.obstacles)), -math.inf)
+        for i, x in enumerate(points):
+            d = _clearances(engine, x, elbow)
+            if d is not None:
+                out[i] = d
+        return out
+
+
+def _reachable(engine: ClearanceEngine, points: FloatArray) -> NDArray[np.bool_]:
+    """Points strictly inside the annulus the two links reach (joint limits are left to the IK)."""
+    arm = engine.arm
+    assert arm is not None
+    l1, l2 = arm.link_lengths
+    r = np.hypot(*(points - np.asarray(arm.base, dtype=float)[:2]).T)
+    out: NDArray[np.bool_] = (r > abs(l1 - l2) + 1e-6) & (r < l1 + l2 - 1e-6)
+    return out
+
+
+def _samples(points: Sequence[FloatArray]) -> FloatArray:
+    """:data:`PIECE_SAMPLES` points per straight piece of the polyline through ``points``, its two
+    ends left out (they are knots already judged)."""
+    s = np.linspace(0.0, 1.0, PIECE_SAMPLES)[:, np.newaxis]
+    return np.concatenate([a + s * (b - a) for a, b in itertools.pairwise(points)])[1:-1]
+
+
+def _rings(p: FloatArray, g: FloatArray | None, radius: float) -> list[FloatArray]:
+    """Per ring of :data:`RINGS`, the points ``p + s u``, ``u`` the gradient's direction first, then
+    :data:`DIRECTIONS` around it in order of angle."""
+    base = 0.0 if g is None else math.atan2(g[1], g[0])
+    turns = sorted(range(DIRECTIONS), key=lambda j: min(j, DIRECTIONS - j))  # 0, 1, -1, 2, -2, ...
+    angles = np.array([base + (j if j <= DIRECTIONS // 2 else j - DIRECTIONS) * 2 * math.pi / DIRECTIONS for j in turns])
+    unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return [p + ring * radius * unit for ring in RINGS]
+
+
+@dataclass(frozen=True)
+class _Blocker:
+    """Where the arm is blocked: the tip ``point`` (metres), body and obstacle indices, the clearance (metres)."""
+
+    point: FloatArray
+    body: int
+    obstacle: int
+    clearance: float
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """A via point ``x`` (metres), the corners of its two pieces, their sampled clearance (metres)
+    and, when that is not above the margin, where it is smallest."""
+
+    x: FloatArray
+    first: list[RouteVia]
+    second: list[RouteVia]
+    swept: float
+    blocker: _Blocker | None
+
+
+def _detour_point(scenario: Scenario, engine: ClearanceEngine, before: FloatArray, after: FloatArray, blocker: _Blocker,
+                  elbow: int, margin: float, inflated: FloatArray, wrap: float) -> _Choice | None:
+    """The via point replacing the blocked tip position between knots ``before`` and ``after``
+    (module docstring): the shortest candidate whose pieces sample clear, searched ring by ring
+    up to one ring past the first that holds one; failing that, the candidate whose pieces are
+    clearest if they are clearer than ``blocker``. None: no candidate."""
+    radius = scenario.obstacles[blocker.obstacle].radius
+    need = margin + ROOM * radius
+    clear: tuple[float, _Choice] | None = None
+    partial: _Choice | None = None
+    extra = 1  # rings searched after the first that holds a clear candidate
+    for ring in _rings(blocker.point, _gradient(engine, blocker.point, elbow, blocker.body, blocker.obstacle), radius):
+        ring = ring[_reachable(engine, ring)]
+        if ring.size:
+            d = _many(engine, ring, elbow).reshape(ring.shape[0], -1)
+            ring = ring[d.min(axis=1) > need]  # every body, the tip included
+        for x in ring:
+            first = _piece(before, x, scenario, inflated, wrap)
+            second = _piece(x, after, scenario, inflated, wrap)
+            if first is None or second is None:
+                continue
+            path = [before, *[np.asarray(v.position, dtype=float) for v in first], x,
+                    *[np.asarray(v.position, dtype=float) for v in second], after]
+            length = float(np.sum(np.hypot(*np.diff(np.array(path), axis=0).T)))
+            if clear is not None and length >= clear[0]:
+                continue
+            samples = _samples(path)
+            if not np.all(_reachable(engine, samples)):
+                continue
+            d = _many(engine, samples, elbow)
+            flat = d.reshape(samples.shape[0], -1)
+            worst = int(np.argmin(flat.min(axis=1)))
+            swept = float(flat[worst].min())
+            if swept > margin:
+                clear = (length, _Choice(x, first, second, swept, None))
+            elif clear is None and (partial is None or swept > partial.swept):
+                b, o = np.unravel_index(int(np.argmin(d[worst])), d.shape[1:])
+                partial = _Choice(x, first, second, swept, _Blocker(samples[worst], int(b), int(o), swept))
+        if clear is not None:
+            if extra == 0:
+                break
+            extra -= 1
+    if clear is not None:
+        return clear[1]
+    return partial if partial is not None and partial.swept > blocker.clearance else None
+
+
+def _segment_of(scenario: Scenario, time: float) -> int:
+    """Index of the scenario segment that holds ``time`` (seconds; via points keep each segment's duration)."""
+    ends = np.cumsum(scenario.durations)
+    return min(int(np.searchsorted(ends, time, side="left")), len(ends) - 1)
+
+
+def _side(a: FloatArray, b: FloatArray, x: FloatArray, centre: FloatArray) -> int:
+    """+1 when the path through ``x`` passes left of ``centre`` seen along ``a -> b``, else -1."""
+    d = b - a
+    cross = d[0] * (centre[1] - x[1]) - d[1] * (centre[0] - x[0])
+    return 1 if cross < 0 else -1
+
+
+def _piece(a: FloatArray, b: FloatArray, scenario: Scenario, inflated: FloatArray, wrap: float) -> list[RouteVia] | None:
+    """Corners routing ``a -> b`` around the inflated obstacles (none when the straight piece is clear); None: no route."""
+    centers = np.array([o.center for o in scenario.obstacles], dtype=float).reshape(-1, 2)
+    scale = max(1.0, float(np.max(np.abs(np.concatenate([a, b, centers.ravel()])))))
+    tol = TANGENT_TOLERANCE * scale
+    if not len(inflated) or np.all(segment_distances(a[np.newaxis], b[np.newaxis], centers)[0] >= inflated - tol):
+        return []
+    found = route_segment(a.tolist(), b.tolist(), centers, inflated, 1, wrap)
+    return list(found[0].vias) if found else None
+
+
+def _nearest_piece(points: Sequence[FloatArray], p: FloatArray) -> int:
+    """Index ``i`` of the straight piece ``points[i] -> points[i + 1]`` nearest ``p``."""
+    return int(np.argmin(segment_distances(np.array(points[:-1]), np.array(points[1:]), p[np.newaxis])[:, 0]))
+
+
+def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, worst: Worst, margin: float,
+                    inflation: Sequence[float], wrap: float) -> Route | None:
+    """``route`` with via points where ``worst`` (a body other than the tip) blocked it, moved to
+    where the arm is clear with room, plus any corners their pieces need (module docstring).
+
+    Args:
+        scenario: the scenario planned.
+        engine: distances of the arm's bodies; the arm holds ``elbow`` (+1 or -1).
+        route: the route whose placement was blocked.
+        worst: the blocking clearance: time (s), body, obstacle, tip point (m).
+        margin: clearance to exceed, metres.
+        inflation: per obstacle, metres added to its radius for routing the new pieces.
+        wrap: largest arc per corner of those pieces, radians.
+
+    Returns:
+        The new route, or None when no candidate frees the arm, a new piece has no route, or the
+        pieces still sample blocked after :data:`MAX_POINTS` via points.
+    """
+    if worst.body == TIP or not scenario.obstacles or engine.arm is None:
+        return None
+    k = _segment_of(scenario, worst.time)
+    a, b = (np.asarray(q, dtype=float) for q in scenario.positions[k : k + 2])
+    before = [v for v in route.vias if v.segment < k]
+    inside = [v for v in route.vias if v.segment == k]
+    after = [v for v in route.vias if v.segment > k]
+    chain = [a, *[np.asarray(v.position, dtype=float) for v in inside], b]
+    p = np.asarray(worst.point, dtype=float)
+    j = _nearest_piece(chain, p)  # the new via points go between chain[j] and chain[j + 1]
+    inflated = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(inflation, dtype=float)
+    blocker: _Blocker | None = _Blocker(p, engine.bodies.index(worst.body), worst.obstacle, worst.clearance)
+    middle: list[RouteVia] = []
+    for _ in range(MAX_POINTS):
+        assert blocker is not None
+        points = [chain[j], *[np.asarray(v.position, dtype=float) for v in middle], chain[j + 1]]
+        i = _nearest_piece(points, blocker.point)
+        choice = _detour_point(scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap)
+        if choice is None:
+            return None
+        centre = np.asarray(scenario.obstacles[blocker.obstacle].center, dtype=float)
+        x = RouteVia((float(choice.x[0]), float(choice.x[1])), blocker.obstacle, _side(a, b, choice.x, centre))
+        middle[i:i] = [*choice.first, x, *choice.second]
+        blocker = choice.blocker
+        if blocker is None:
+            break
+    if blocker is not None:
+        return None
+    added = [ViaPoint(v.position, v.position, v.obstacle, k, v.side) for v in middle]
+    vias = (*before, *inside[:j], *added, *inside[j:], *after)
+    knots = [a, *[np.asarray(v.position, dtype=float) for v in vias if v.segment == k], b]
+    length = float(np.sum(np.hypot(*np.diff(np.array(knots), axis=0).T)))
+    segments = list(route.segments)
+    polyline = route.polyline
+    if k < len(segments):
+        old = segments[k]
+        segments[k] = SegmentRoute(tuple(RouteVia(v.position, v.obstacle, v.side) for v in vias if v.segment == k),
+                                   old.geodesic, length, old.key, ())
+        polyline += length - old.polyline
+    return Route(tuple(vias), route.geodesic, polyline, tuple(segments))
+
+
+def detour(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, outcome: Blocked, attempt: Attempt,
+           margin: float, inflation: Sequence[float], wrap: float) -> tuple[Route, Placement | Blocked | str]:
+    """Insert link-aware via points (:func:`insert_link_via`) while a body other than the tip blocks
+    the attempt, and place the new route with ``attempt``, at most :data:`MAX_ATTEMPTS` times.
+
+    Returns the last route tried and its outcome (``route`` itself and ``outcome`` when no via
+    point could be inserted)."""
+    current: Route = route
+    result: Placement | Blocked | str = outcome
+    for _ in range(MAX_ATTEMPTS):
+        if not isinstance(result, Blocked) or result.worst is None or result.worst.body == TIP:
+            break
+        new = insert_link_via(scenario, engine, current, elbow, result.worst, margin, inflation, wrap)
+        if new is None:
+            break
+        current, result = new, attempt(new)
+    return current, result
