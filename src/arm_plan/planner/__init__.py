@@ -8,6 +8,7 @@
 - :mod:`.placement`: where the via points go (``"optimal"``, ``"bisect"``, ``"seed"``);
 - :mod:`.timing`: time split, knot velocities (holds included), the trajectory through the knots;
 - :mod:`.checks`: waypoint, base and elbow checks, the sampled and certified checks;
+- :mod:`.links`: via points where a link, not the tip, sweeps into an obstacle;
 - :mod:`.search`: :func:`plan`, routes times elbows, the shortest clear one;
 - :mod:`.result`: :class:`Plan`, :class:`ViaPoint`, :class:`Verdict`.
 

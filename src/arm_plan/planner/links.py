@@ -1,37 +1,46 @@
-"""Link-aware detours: a via point where a link, not the tip, sweeps into an obstacle mid-segment.
+"""Link-aware detours: via points where a link, not the tip, sweeps into an obstacle mid-segment.
 
-The routes of :mod:`.routing` go around the obstacles the *tip* meets. A link (or any body of
-the arm) may still cross an obstacle between two knots while the tip's path is clear: then
-:func:`detour` inserts one via point at that instant and the route is placed and judged again,
-a few times (each insertion may reveal the next blocking instant).
+The routes of :mod:`.routing` go around the obstacles the *tip* meets. A link (any body of the
+arm) may still cross an obstacle between two knots while the tip's path is clear. Then
+:func:`detour` inserts via points where that happened and the route is placed and judged again
+(:func:`~.search.plan`'s ``attempt``), up to :data:`MAX_ATTEMPTS` times: each placement may reveal
+the next blocking instant.
 
-**Where the via point goes.** Let the best blocked attempt have body :math:`b` at clearance
-:math:`d_{bk} < m` (margin :math:`m`) from obstacle :math:`k` (radius :math:`R`) at time
-:math:`t`, the tip at :math:`p = p(t)`. With the tip at :math:`x` and the elbow held,
-:math:`d_{bk}(x)` is the engine's clearance (inverse kinematics, then the shadows' distances).
-Its gradient :math:`g = \\nabla_x d_{bk}(p)` (central differences, step :data:`GRADIENT_STEP`
-metres) points where the link clears fastest. The via point is the nearest :math:`x = p + s u`,
-``s`` from :math:`R/8` doubling up to :data:`MAX_MOVE` radii and, for each ``s``, the unit
-directions ``u`` ordered by their angle to :math:`g` (``g`` first, then :data:`DIRECTIONS`
-around), at which
+**Candidates.** Let the blocked attempt have body :math:`b` at clearance :math:`d_{bk} \\le m`
+(margin :math:`m`) from obstacle :math:`k` (radius :math:`R`) at time :math:`t`, the tip at
+:math:`p = p(t)`. With the tip at :math:`x` and the elbow held, :math:`d_{bk}(x)` is the engine's
+clearance (inverse kinematics, then the shadows' distances); its gradient
+:math:`g = \\nabla_x d_{bk}(p)` (central differences, step :data:`GRADIENT_STEP` metres) points
+where the link clears fastest. The candidates are :math:`x = p + s R u`, ``s`` over :data:`RINGS`
+and ``u`` over :data:`DIRECTIONS` unit vectors, the gradient's first, then in order of their angle
+to it. A candidate counts when
 
-- every body of the arm is clear of every obstacle by more than :math:`m + \\rho R`
-  (:math:`\\rho` = :data:`ROOM`: the pieces either side of the via point still sweep), and
-- the tip is clear of every obstacle by more than the same :math:`m + \\rho R`.
+- at :math:`x` every body of the arm and the tip are clear of every obstacle by more than
+  :math:`m + \\rho R` (:math:`\\rho` = :data:`ROOM`), and
+- the pieces ``P -> x -> N`` to the knots either side (``P``, ``N``: the ends of the route's
+  straight piece nearest :math:`p`; a piece that meets an obstacle inflated as for routing is
+  routed around it, :func:`.routing.route_segment`, and its corners come along) keep the arm
+  clear by more than :math:`m` at :data:`PIECE_SAMPLES` points per straight piece.
 
-**The new route.** The via point ``x`` goes into the scenario segment that holds :math:`t`,
-between the knots of the route's piece nearest :math:`p` (``P`` before, ``N`` after). When the
-straight piece ``P -> x`` or ``x -> N`` meets an obstacle inflated as for routing, that piece is
-routed around it (:func:`.routing.route_segment`, the shortest route) and its corners are
-inserted too. The new :class:`~.result.ViaPoint` names obstacle :math:`k`, its segment, and the
-side of :math:`k` the tip passes (seen along the scenario segment, +1 left), like
-:func:`~.search._pinned`'s; ``position == tangent`` as for every routed via point, so placement
-moves it out along the ray from the centre of :math:`k` when needed. The :class:`~.routing.Route`
-keeps the parent's ``geodesic`` (a lower bound on its length) and gets the new polyline length
-and the changed segment's :class:`~.routing.SegmentRoute` (no arcs: it is not re-cornered).
+The shortest such candidate wins (rings searched up to one past the first that holds one). If
+none has clear pieces, the candidate whose pieces are clearest is kept if they are clearer than
+the blocked attempt, and its own worst sample is treated the same way, up to :data:`MAX_POINTS`
+via points per insertion; an insertion whose pieces still sample blocked is dropped. A candidate
+that would make the route's polyline at least ``limit`` (the best plan found so far) is skipped.
 
-Cost: at most :data:`MAX_INSERTIONS` placements per route and elbow, and per insertion at most
-``len(steps) * (DIRECTIONS + 1)`` single-point distance queries plus four for the gradient.
+**The new route.** The via points go into the scenario segment that holds :math:`t`, between
+``P`` and ``N``. Each :class:`~.result.ViaPoint` names the obstacle it was placed for, its
+segment, and the side of that obstacle the tip passes (+1 left, seen along the scenario segment,
+as for :func:`~.search._pinned`'s); ``position == tangent`` as for every routed via point, so
+placement moves it along the ray from that obstacle's centre if needed. The
+:class:`~.routing.Route` keeps the parent's ``geodesic`` (a lower bound, used only to prune) and
+gets its new polyline length and the changed segment's :class:`~.routing.SegmentRoute` (no
+arcs: it is not re-cornered).
+
+Cost: per insertion at most ``len(RINGS) * DIRECTIONS`` single-point clearances (one batch per
+ring) and ``2 * PIECE_SAMPLES`` per candidate that counts at its point, times
+:data:`MAX_POINTS`; at most :data:`MAX_ATTEMPTS` placements per route and elbow, and none unless
+an insertion sampled clear.
 """
 
 from __future__ import annotations
@@ -52,6 +61,7 @@ from .options import TANGENT_TOLERANCE
 from .placement import Blocked, Placement
 from .result import ViaPoint
 from .routing import Route, RouteVia, SegmentRoute, route_segment
+from .timing import HOLD_TOLERANCE
 
 __all__ = ["DIRECTIONS", "GRADIENT_STEP", "MAX_ATTEMPTS", "MAX_POINTS", "PIECE_SAMPLES", "RINGS", "ROOM", "detour", "insert_link_via"]
 
@@ -162,11 +172,12 @@ class _Choice:
 
 
 def _detour_point(scenario: Scenario, engine: ClearanceEngine, before: FloatArray, after: FloatArray, blocker: _Blocker,
-                  elbow: int, margin: float, inflated: FloatArray, wrap: float) -> _Choice | None:
+                  elbow: int, margin: float, inflated: FloatArray, wrap: float, budget: float) -> _Choice | None:
     """The via point replacing the blocked tip position between knots ``before`` and ``after``
     (module docstring): the shortest candidate whose pieces sample clear, searched ring by ring
     up to one ring past the first that holds one; failing that, the candidate whose pieces are
-    clearest if they are clearer than ``blocker``. None: no candidate."""
+    clearest if they are clearer than ``blocker``. Pieces ``budget`` metres long or longer are
+    not considered. None: no candidate."""
     radius = scenario.obstacles[blocker.obstacle].radius
     need = margin + ROOM * radius
     clear: tuple[float, _Choice] | None = None
@@ -178,6 +189,9 @@ def _detour_point(scenario: Scenario, engine: ClearanceEngine, before: FloatArra
             d = _many(engine, ring, elbow).reshape(ring.shape[0], -1)
             ring = ring[d.min(axis=1) > need]  # every body, the tip included
         for x in ring:
+            shortest = float(np.hypot(*(x - before)) + np.hypot(*(after - x)))  # no path through x is shorter
+            if shortest >= (budget if clear is None else min(clear[0], budget)):
+                continue
             first = _piece(before, x, scenario, inflated, wrap)
             second = _piece(x, after, scenario, inflated, wrap)
             if first is None or second is None:
@@ -185,7 +199,7 @@ def _detour_point(scenario: Scenario, engine: ClearanceEngine, before: FloatArra
             path = [before, *[np.asarray(v.position, dtype=float) for v in first], x,
                     *[np.asarray(v.position, dtype=float) for v in second], after]
             length = float(np.sum(np.hypot(*np.diff(np.array(path), axis=0).T)))
-            if clear is not None and length >= clear[0]:
+            if length >= (budget if clear is None else min(clear[0], budget)):
                 continue
             samples = _samples(path)
             if not np.all(_reachable(engine, samples)):
@@ -238,7 +252,7 @@ def _nearest_piece(points: Sequence[FloatArray], p: FloatArray) -> int:
 
 
 def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, worst: Worst, margin: float,
-                    inflation: Sequence[float], wrap: float) -> Route | None:
+                    inflation: Sequence[float], wrap: float, limit: float = math.inf) -> Route | None:
     """``route`` with via points where ``worst`` (a body other than the tip) blocked it, moved to
     where the arm is clear with room, plus any corners their pieces need (module docstring).
 
@@ -250,15 +264,19 @@ def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, e
         margin: clearance to exceed, metres.
         inflation: per obstacle, metres added to its radius for routing the new pieces.
         wrap: largest arc per corner of those pieces, radians.
+        limit: metres; no new route whose polyline is this long or longer (a shorter plan is
+            known already).
 
     Returns:
-        The new route, or None when no candidate frees the arm, a new piece has no route, or the
-        pieces still sample blocked after :data:`MAX_POINTS` via points.
+        The new route, or None when no candidate frees the arm within ``limit``, a new piece has
+        no route, or the pieces still sample blocked after :data:`MAX_POINTS` via points.
     """
     if worst.body == TIP or not scenario.obstacles or engine.arm is None:
         return None
     k = _segment_of(scenario, worst.time)
     a, b = (np.asarray(q, dtype=float) for q in scenario.positions[k : k + 2])
+    if float(np.hypot(*(b - a))) <= HOLD_TOLERANCE:
+        return None  # a hold: the tip rests, no via point goes in
     before = [v for v in route.vias if v.segment < k]
     inside = [v for v in route.vias if v.segment == k]
     after = [v for v in route.vias if v.segment > k]
@@ -272,7 +290,9 @@ def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, e
         assert blocker is not None
         points = [chain[j], *[np.asarray(v.position, dtype=float) for v in middle], chain[j + 1]]
         i = _nearest_piece(points, blocker.point)
-        choice = _detour_point(scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap)
+        lengths = np.hypot(*np.diff(np.array(points), axis=0).T)
+        budget = limit - (route.polyline - float(np.hypot(*(chain[j + 1] - chain[j]))) + float(lengths.sum()) - lengths[i])
+        choice = _detour_point(scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap, budget)
         if choice is None:
             return None
         centre = np.asarray(scenario.obstacles[blocker.obstacle].center, dtype=float)
@@ -298,9 +318,11 @@ def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, e
 
 
 def detour(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, outcome: Blocked, attempt: Attempt,
-           margin: float, inflation: Sequence[float], wrap: float) -> tuple[Route, Placement | Blocked | str]:
-    """Insert link-aware via points (:func:`insert_link_via`) while a body other than the tip blocks
-    the attempt, and place the new route with ``attempt``, at most :data:`MAX_ATTEMPTS` times.
+           margin: float, inflation: Sequence[float], wrap: float,
+           limit: float = math.inf) -> tuple[Route, Placement | Blocked | str]:
+    """Insert link-aware via points (:func:`insert_link_via`, polylines shorter than ``limit``
+    metres) while a body other than the tip blocks the attempt, and place the new route with
+    ``attempt``, at most :data:`MAX_ATTEMPTS` times.
 
     Returns the last route tried and its outcome (``route`` itself and ``outcome`` when no via
     point could be inserted)."""
@@ -309,7 +331,7 @@ def detour(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int
     for _ in range(MAX_ATTEMPTS):
         if not isinstance(result, Blocked) or result.worst is None or result.worst.body == TIP:
             break
-        new = insert_link_via(scenario, engine, current, elbow, result.worst, margin, inflation, wrap)
+        new = insert_link_via(scenario, engine, current, elbow, result.worst, margin, inflation, wrap, limit)
         if new is None:
             break
         current, result = new, attempt(new)

@@ -9,9 +9,14 @@ shortest clear trajectory.
 3. **Placement** (:mod:`.placement`) of each route's via points, judged by the certified (default)
    or sampled check. With an arm, a via point where the chosen elbow is not clear is first pushed
    out until it is (a link-aware move, ``"optimal"``), or the route is rejected (``"seed"``,
-   ``"bisect"``).
+   ``"bisect"``). When every route and elbow has been tried, each (route, elbow) whose best
+   attempt was blocked by a body other than the tip (a link sweeping into an obstacle between
+   knots while the tip's path is clear) gets link-aware via points (:mod:`.links`, ``"optimal"``
+   only): one where the link was blocked, moved to where the arm is clear, its pieces routed
+   around the obstacles; the new route is placed again, up to three times.
 4. **Choice.** The shortest clear tip path wins. A route whose geodesic length (no trajectory of
-   its homotopy class is shorter) is not below the best found is not placed at all.
+   its homotopy class is shorter) is not below the best found is not placed at all, and no link
+   detour longer than the best plan found is placed.
 
 No feasible plan: :class:`~arm_plan.errors.PlanningError` whose message names the body, obstacle
 and time that blocked the best attempt, then every attempt's reason.
@@ -255,19 +260,21 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             found.append(_Found(outcome.candidate.trajectory.arc_length(), label, elbow, outcome))
     # Last resort, per route and elbow that a body other than the tip blocked: link-aware via points.
     for route, elbow, outcome in link_blocked:
-        if route.geodesic * (1 - 1e-9) - 1e-6 >= min((f.length for f in found), default=math.inf):
+        best = min((f.length for f in found), default=math.inf)
+        if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
             continue
 
         def place_route(r: Route, e: ElbowSign = elbow) -> Placement | Blocked | str:
             return attempt(r, e, False)
 
-        moved, result = detour(scenario, engine, route, elbow, outcome, place_route, margin, inflation, wrap)
+        moved, result = detour(scenario, engine, route, elbow, outcome, place_route, margin, inflation, wrap, best)
         label = _label(route, elbow)[:-1] + f"; {len(moved.vias) - len(route.vias)} more via points for the arm]"
         if moved is route:
             w = outcome.worst
             assert w is not None
+            shorter = f" on a path shorter than {best:.6f} m" if math.isfinite(best) else ""
             rejected.append(f"{_label(route, elbow)}: no link-aware via point frees {w.body} from obstacle {w.obstacle} "
-                            f"at t = {w.time:.6g} s")
+                            f"at t = {w.time:.6g} s{shorter}")
         elif isinstance(result, str):
             rejected.append(f"{label}: {result}")
         elif isinstance(result, Blocked):
