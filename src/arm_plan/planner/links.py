@@ -11,9 +11,10 @@ the next blocking instant.
 :math:`p = p(t)`. With the tip at :math:`x` and the elbow held, :math:`d_{bk}(x)` is the engine's
 clearance (inverse kinematics, then the shadows' distances); its gradient
 :math:`g = \\nabla_x d_{bk}(p)` (central differences, step :data:`GRADIENT_STEP` metres) points
-where the link clears fastest. The candidates are :math:`x = p + s R u`, ``s`` over :data:`RINGS`
-and ``u`` over :data:`DIRECTIONS` unit vectors, the gradient's first, then in order of their angle
-to it. A candidate counts when
+where the link clears fastest. The candidates are :math:`x = p + s \\ell u`, ``s`` over
+:data:`RINGS`, :math:`\\ell = \\max(R, f (L_1 + L_2))` (:math:`f` = :data:`REACH_FRACTION`: a small
+obstacle may need a long detour of the tip to free link 1), and ``u`` over :data:`DIRECTIONS`
+unit vectors, the gradient's first, then in order of their angle to it. A candidate counts when
 
 - at :math:`x` every body of the arm and the tip are clear of every obstacle by more than
   :math:`m + \\rho R` (:math:`\\rho` = :data:`ROOM`), and
@@ -23,9 +24,10 @@ to it. A candidate counts when
   clear by more than :math:`m` at :data:`PIECE_SAMPLES` points per straight piece.
 
 The shortest such candidate wins (rings searched up to one past the first that holds one). If
-none has clear pieces, the candidate whose pieces are clearest is kept if they are clearer than
-the blocked attempt, and its own worst sample is treated the same way, up to :data:`MAX_POINTS`
-via points per insertion; an insertion whose pieces still sample blocked is dropped. A candidate
+none has clear pieces, the candidate whose pieces are clearest is kept if it halves the blocked
+attempt's shortfall below the margin, and its own worst sample is treated the same way, up to
+:data:`MAX_POINTS` via points per insertion; an insertion whose pieces still sample blocked is
+dropped. At most :data:`MAX_SWEPT` candidates' pieces are sampled per search. A candidate
 that would make the route's polyline at least ``limit`` (the best plan found so far) is skipped.
 
 **The new route.** The via points go into the scenario segment that holds :math:`t`, between
@@ -37,10 +39,12 @@ placement moves it along the ray from that obstacle's centre if needed. The
 gets its new polyline length and the changed segment's :class:`~.routing.SegmentRoute` (no
 arcs: it is not re-cornered).
 
-Cost: per insertion at most ``len(RINGS) * DIRECTIONS`` single-point clearances (one batch per
-ring) and ``2 * PIECE_SAMPLES`` per candidate that counts at its point, times
-:data:`MAX_POINTS`; at most :data:`MAX_ATTEMPTS` placements per route and elbow, and none unless
-an insertion sampled clear.
+Cost: per search ``len(RINGS) * DIRECTIONS`` clearances of a single configuration (one batch
+per ring) and ``2 * PIECE_SAMPLES`` (more where corners were added) for each of at most
+:data:`MAX_SWEPT` candidates, :data:`MAX_POINTS` searches per insertion at most; at most
+:data:`MAX_ATTEMPTS` placements per route and elbow, and none unless an insertion sampled clear.
+It runs only for a (route, elbow) whose every plain attempt failed because of a body other than
+the tip (about 0.1 to 0.3 s when it finds nothing for the two-link arm).
 """
 
 from __future__ import annotations
@@ -63,7 +67,10 @@ from .result import ViaPoint
 from .routing import Route, RouteVia, SegmentRoute, route_segment
 from .timing import HOLD_TOLERANCE
 
-__all__ = ["DIRECTIONS", "GRADIENT_STEP", "MAX_ATTEMPTS", "MAX_POINTS", "PIECE_SAMPLES", "RINGS", "ROOM", "detour", "insert_link_via"]
+__all__ = [
+    "DIRECTIONS", "GRADIENT_STEP", "MAX_ATTEMPTS", "MAX_POINTS", "MAX_SWEPT", "PIECE_SAMPLES", "REACH_FRACTION", "RINGS", "ROOM",
+    "detour", "insert_link_via",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -77,9 +84,14 @@ ROOM = 0.1
 #: Directions tried around the gradient's, evenly spaced.
 DIRECTIONS = 16
 #: Distances tried from the tip's position at the blocking instant, in radii of the blocking obstacle.
-RINGS = (0.125, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+RINGS = (0.125, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 6.0, 8.0)
+#: The rings' unit is the blocking obstacle's radius, but at least this fraction of the arm's
+#: reach (L1 + L2): a small obstacle may need a long detour of the tip to free link 1.
+REACH_FRACTION = 0.05
 #: Samples per straight piece when the pieces either side of a candidate are swept.
 PIECE_SAMPLES = 48
+#: Most candidates whose pieces one search samples.
+MAX_SWEPT = 64
 #: Finite-difference step of the gradient, metres.
 GRADIENT_STEP = 1e-5
 
@@ -139,14 +151,14 @@ def _samples(points: Sequence[FloatArray]) -> FloatArray:
     return np.concatenate([a + s * (b - a) for a, b in itertools.pairwise(points)])[1:-1]
 
 
-def _rings(p: FloatArray, g: FloatArray | None, radius: float) -> list[FloatArray]:
-    """Per ring of :data:`RINGS`, the points ``p + s u``, ``u`` the gradient's direction first, then
+def _rings(p: FloatArray, g: FloatArray | None, unit: float) -> list[FloatArray]:
+    """Per ring of :data:`RINGS` (times ``unit`` metres), the points ``p + s u``, ``u`` the gradient's direction first, then
     :data:`DIRECTIONS` around it in order of angle."""
     base = 0.0 if g is None else math.atan2(g[1], g[0])
     turns = sorted(range(DIRECTIONS), key=lambda j: min(j, DIRECTIONS - j))  # 0, 1, -1, 2, -2, ...
     angles = np.array([base + (j if j <= DIRECTIONS // 2 else j - DIRECTIONS) * 2 * math.pi / DIRECTIONS for j in turns])
-    unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    return [p + ring * radius * unit for ring in RINGS]
+    u = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return [p + ring * unit * u for ring in RINGS]
 
 
 @dataclass(frozen=True)
@@ -176,50 +188,63 @@ def _detour_point(scenario: Scenario, engine: ClearanceEngine, before: FloatArra
     """The via point replacing the blocked tip position between knots ``before`` and ``after``
     (module docstring): the shortest candidate whose pieces sample clear, searched ring by ring
     up to one ring past the first that holds one; failing that, the candidate whose pieces are
-    clearest if they are clearer than ``blocker``. Pieces ``budget`` metres long or longer are
-    not considered. None: no candidate."""
+    clearest if that halves the shortfall of ``blocker``. Pieces ``budget`` metres long or longer
+    are not considered, nor more than :data:`MAX_SWEPT` candidates' pieces sampled. None: no candidate."""
     radius = scenario.obstacles[blocker.obstacle].radius
     need = margin + ROOM * radius
+    assert engine.arm is not None
+    unit = max(radius, REACH_FRACTION * sum(engine.arm.link_lengths))
     clear: tuple[float, _Choice] | None = None
     partial: _Choice | None = None
     extra = 1  # rings searched after the first that holds a clear candidate
-    for ring in _rings(blocker.point, _gradient(engine, blocker.point, elbow, blocker.body, blocker.obstacle), radius):
+    swept_count = 0
+    for ring in _rings(blocker.point, _gradient(engine, blocker.point, elbow, blocker.body, blocker.obstacle), unit):
         ring = ring[_reachable(engine, ring)]
         if ring.size:
             d = _many(engine, ring, elbow).reshape(ring.shape[0], -1)
             ring = ring[d.min(axis=1) > need]  # every body, the tip included
-        for x in ring:
-            shortest = float(np.hypot(*(x - before)) + np.hypot(*(after - x)))  # no path through x is shorter
-            if shortest >= (budget if clear is None else min(clear[0], budget)):
-                continue
-            first = _piece(before, x, scenario, inflated, wrap)
-            second = _piece(x, after, scenario, inflated, wrap)
+        limit = budget if clear is None else min(clear[0], budget)
+        ring = ring[np.hypot(*(ring - before).T) + np.hypot(*(after - ring).T) < limit]  # no path through x is shorter
+        paths: list[tuple[FloatArray, list[RouteVia], list[RouteVia], float, FloatArray]] = []
+        straight_in, straight_out = _straight(before, ring, scenario, inflated), _straight(after, ring, scenario, inflated)
+        for i, x in enumerate(ring):
+            first = [] if straight_in[i] else _piece(before, x, scenario, inflated, wrap)
+            second = [] if straight_out[i] else _piece(x, after, scenario, inflated, wrap)
             if first is None or second is None:
                 continue
             path = [before, *[np.asarray(v.position, dtype=float) for v in first], x,
                     *[np.asarray(v.position, dtype=float) for v in second], after]
             length = float(np.sum(np.hypot(*np.diff(np.array(path), axis=0).T)))
-            if length >= (budget if clear is None else min(clear[0], budget)):
-                continue
             samples = _samples(path)
-            if not np.all(_reachable(engine, samples)):
-                continue
-            d = _many(engine, samples, elbow)
-            flat = d.reshape(samples.shape[0], -1)
-            worst = int(np.argmin(flat.min(axis=1)))
-            swept = float(flat[worst].min())
-            if swept > margin:
-                clear = (length, _Choice(x, first, second, swept, None))
-            elif clear is None and (partial is None or swept > partial.swept):
-                b, o = np.unravel_index(int(np.argmin(d[worst])), d.shape[1:])
-                partial = _Choice(x, first, second, swept, _Blocker(samples[worst], int(b), int(o), swept))
+            if length < limit and np.all(_reachable(engine, samples)):
+                paths.append((x, first, second, length, samples))
+        paths = paths[: max(MAX_SWEPT - swept_count, 0)]
+        swept_count += len(paths)
+        if paths:
+            d_all = _many(engine, np.concatenate([q[4] for q in paths]), elbow)
+            offset = 0
+            for x, first, second, length, samples in paths:
+                d = d_all[offset : offset + samples.shape[0]]
+                offset += samples.shape[0]
+                flat = d.reshape(samples.shape[0], -1)
+                worst = int(np.argmin(flat.min(axis=1)))
+                swept = float(flat[worst].min())
+                if swept > margin:
+                    if clear is None or length < clear[0]:
+                        clear = (length, _Choice(x, first, second, swept, None))
+                elif clear is None and (partial is None or swept > partial.swept):
+                    b, o = np.unravel_index(int(np.argmin(d[worst])), d.shape[1:])
+                    partial = _Choice(x, first, second, swept, _Blocker(samples[worst], int(b), int(o), swept))
         if clear is not None:
             if extra == 0:
                 break
             extra -= 1
+        if swept_count >= MAX_SWEPT:
+            break
     if clear is not None:
         return clear[1]
-    return partial if partial is not None and partial.swept > blocker.clearance else None
+    halfway = (blocker.clearance + margin) / 2
+    return partial if partial is not None and partial.swept > halfway else None
 
 
 def _segment_of(scenario: Scenario, time: float) -> int:
@@ -233,6 +258,17 @@ def _side(a: FloatArray, b: FloatArray, x: FloatArray, centre: FloatArray) -> in
     d = b - a
     cross = d[0] * (centre[1] - x[1]) - d[1] * (centre[0] - x[0])
     return 1 if cross < 0 else -1
+
+
+def _straight(a: FloatArray, ends: FloatArray, scenario: Scenario, inflated: FloatArray) -> NDArray[np.bool_]:
+    """Per point of ``ends`` (n, 2), True when the straight piece from ``a`` to it clears every inflated obstacle."""
+    centers = np.array([o.center for o in scenario.obstacles], dtype=float).reshape(-1, 2)
+    if not len(inflated) or not ends.size:
+        return np.ones(ends.shape[0], dtype=bool)
+    scale = max(1.0, float(np.max(np.abs(np.concatenate([a, ends.ravel(), centers.ravel()])))))
+    gaps = segment_distances(np.broadcast_to(a, ends.shape), ends, centers)
+    out: NDArray[np.bool_] = np.all(gaps >= inflated - TANGENT_TOLERANCE * scale, axis=1)
+    return out
 
 
 def _piece(a: FloatArray, b: FloatArray, scenario: Scenario, inflated: FloatArray, wrap: float) -> list[RouteVia] | None:
