@@ -287,6 +287,45 @@ def _nearest_piece(points: Sequence[FloatArray], p: FloatArray) -> int:
     return int(np.argmin(segment_distances(np.array(points[:-1]), np.array(points[1:]), p[np.newaxis])[:, 0]))
 
 
+def _seeds(engine: ClearanceEngine, start: FloatArray, end: FloatArray, worst: Worst, elbow: int, margin: float) -> list[_Blocker]:
+    """Where to start: the blocking instant ``worst``, then where the straight piece ``start -> end``
+    enters and leaves the blocked stretch (sampled; the deepest point need not be the best place)."""
+    body = engine.bodies.index(worst.body)
+    seeds = [_Blocker(np.asarray(worst.point, dtype=float), body, worst.obstacle, worst.clearance)]
+    samples = _samples([start, end])
+    d = _many(engine, samples, elbow)
+    blocked = np.flatnonzero(d.reshape(samples.shape[0], -1).min(axis=1) <= margin)
+    for index in dict.fromkeys((int(blocked[0]), int(blocked[-1]))) if blocked.size else ():
+        b, o = np.unravel_index(int(np.argmin(d[index])), d.shape[1:])
+        seeds.append(_Blocker(samples[index], int(b), int(o), float(d[index, b, o])))
+    return seeds
+
+
+def _free(scenario: Scenario, engine: ClearanceEngine, start: FloatArray, end: FloatArray, blocker: _Blocker | None,
+          segment: tuple[FloatArray, FloatArray], elbow: int, margin: float, inflated: FloatArray, wrap: float,
+          budget: float) -> list[RouteVia] | None:
+    """The via points (and corners) between knots ``start`` and ``end`` that free the arm from
+    ``blocker`` and every blocking sample after it, at most :data:`MAX_POINTS` searches, the
+    pieces shorter than ``budget`` metres in all; None if that fails."""
+    middle: list[RouteVia] = []
+    for _ in range(MAX_POINTS):
+        assert blocker is not None
+        points = [start, *[np.asarray(v.position, dtype=float) for v in middle], end]
+        i = _nearest_piece(points, blocker.point)
+        lengths = np.hypot(*np.diff(np.array(points), axis=0).T)
+        choice = _detour_point(scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap,
+                               budget - float(lengths.sum() - lengths[i]))
+        if choice is None:
+            return None
+        centre = np.asarray(scenario.obstacles[blocker.obstacle].center, dtype=float)
+        x = RouteVia((float(choice.x[0]), float(choice.x[1])), blocker.obstacle, _side(*segment, choice.x, centre))
+        middle[i:i] = [*choice.first, x, *choice.second]
+        blocker = choice.blocker
+        if blocker is None:
+            return middle
+    return None
+
+
 def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, worst: Worst, margin: float,
                     inflation: Sequence[float], wrap: float, limit: float = math.inf) -> Route | None:
     """``route`` with via points where ``worst`` (a body other than the tip) blocked it, moved to
@@ -320,24 +359,13 @@ def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, e
     p = np.asarray(worst.point, dtype=float)
     j = _nearest_piece(chain, p)  # the new via points go between chain[j] and chain[j + 1]
     inflated = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(inflation, dtype=float)
-    blocker: _Blocker | None = _Blocker(p, engine.bodies.index(worst.body), worst.obstacle, worst.clearance)
-    middle: list[RouteVia] = []
-    for _ in range(MAX_POINTS):
-        assert blocker is not None
-        points = [chain[j], *[np.asarray(v.position, dtype=float) for v in middle], chain[j + 1]]
-        i = _nearest_piece(points, blocker.point)
-        lengths = np.hypot(*np.diff(np.array(points), axis=0).T)
-        budget = limit - (route.polyline - float(np.hypot(*(chain[j + 1] - chain[j]))) + float(lengths.sum()) - lengths[i])
-        choice = _detour_point(scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap, budget)
-        if choice is None:
-            return None
-        centre = np.asarray(scenario.obstacles[blocker.obstacle].center, dtype=float)
-        x = RouteVia((float(choice.x[0]), float(choice.x[1])), blocker.obstacle, _side(a, b, choice.x, centre))
-        middle[i:i] = [*choice.first, x, *choice.second]
-        blocker = choice.blocker
-        if blocker is None:
+    rest = route.polyline - float(np.hypot(*(chain[j + 1] - chain[j])))  # the route's polyline outside that piece
+    middle: list[RouteVia] | None = None
+    for blocker in _seeds(engine, chain[j], chain[j + 1], worst, elbow, margin):
+        middle = _free(scenario, engine, chain[j], chain[j + 1], blocker, (a, b), elbow, margin, inflated, wrap, limit - rest)
+        if middle is not None:
             break
-    if blocker is not None:
+    if middle is None:
         return None
     added = [ViaPoint(v.position, v.position, v.obstacle, k, v.side) for v in middle]
     vias = (*before, *inside[:j], *added, *inside[j:], *after)

@@ -14,9 +14,10 @@ shortest clear trajectory.
    knots while the tip's path is clear) gets link-aware via points (:mod:`.links`, ``"optimal"``
    only): one where the link was blocked, moved to where the arm is clear, its pieces routed
    around the obstacles; the new route is placed again, up to three times.
-4. **Choice.** The shortest clear tip path wins. A route whose geodesic length (no trajectory of
-   its homotopy class is shorter) is not below the best found is not placed at all, and no link
-   detour longer than the best plan found is placed.
+4. **Choice.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
+   joint motion, then the shortest). A route whose geodesic length (no trajectory of its homotopy
+   class is shorter) is not below the best found is not placed at all, and no link detour longer
+   than the best plan found is placed.
 
 No feasible plan: :class:`~arm_plan.errors.PlanningError` whose message names the body, obstacle
 and time that blocked the best attempt, then every attempt's reason.
@@ -31,8 +32,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..clearance import TIP, ClearanceEngine
-from ..errors import PlanningError, UnreachableError
+from ..clearance import TIP, ClearanceEngine, ClearanceProfile
+from ..errors import PlanningError, ScenarioError, UnreachableError
 from ..scenario import Mode, Scenario
 from ..types import ElbowSign
 from .checks import (
@@ -45,12 +46,14 @@ from .checks import (
     clear_elbows,
     final_check,
     sampled_judge,
+    screen_judge,
 )
 from .links import detour
 from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
 from .placement import Blocked, Counter, Placement, place
 from .result import Plan, ViaPoint
 from .routing import Route, fmt, recorner, routes, waypoint_names
+from .surrogate import joint_motion
 
 if TYPE_CHECKING:
     from ..robot import Arm
@@ -150,18 +153,21 @@ def _pinned(scenario: Scenario, route: Route, obstacle: int) -> Route | None:
     return Route(tuple(vias), route.geodesic, route.polyline, route.segments)
 
 
-def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float) -> tuple[Judge, Judge | None]:
+def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float
+            ) -> tuple[Judge, Judge | None, Judge | None]:
+    """The judge of the search, the finer one that verifies a sampled search, and the screen."""
     if options.check == "certified":
-        return certified_judge(engine, elbow, margin), None
-    return sampled_judge(engine, elbow, COARSE_FACTOR * options.dt, margin), sampled_judge(engine, elbow, options.dt, margin)
+        return certified_judge(engine, elbow, margin), None, screen_judge(engine, elbow, margin)
+    coarse = sampled_judge(engine, elbow, COARSE_FACTOR * options.dt, margin)
+    return coarse, sampled_judge(engine, elbow, options.dt, margin), None
 
 
 def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int | None, options: PlanOptions, mode: Mode,
            margin: float, counter: Counter, start: Sequence[float] | None, probe: bool) -> Placement | Blocked:
     """Placement judged by the check; the sampled check searches coarsely, verifies at ``dt`` and
     searches again at ``dt`` only if that fails."""
-    judge, fine = _judges(engine, elbow, options, margin)
-    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe)
+    judge, fine, screen = _judges(engine, elbow, options, margin)
+    outcome = place(scenario, route, judge, options, mode, margin, counter, start, probe, screen=screen, engine=engine, elbow=elbow)
     if fine is None or isinstance(outcome, Blocked):
         return outcome
     counter.evaluations += 1
@@ -170,7 +176,7 @@ def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int
             return outcome
     except UnreachableError as exc:
         return Blocked(str(exc), None)
-    return place(scenario, route, fine, options, mode, margin, counter, start, probe)
+    return place(scenario, route, fine, options, mode, margin, counter, start, probe, screen=screen, engine=engine, elbow=elbow)
 
 
 def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None = None) -> Plan:
@@ -188,6 +194,8 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         UnreachableError: a waypoint is out of the arm's reach.
     """
     options = options or PlanOptions()
+    if options.objective == "joint-motion" and arm is None:
+        raise ScenarioError("objective 'joint-motion' needs an arm: a point end-effector has no joints (use objective 'path')")
     mode: Mode = options.mode or scenario.mode
     margin = scenario.margin if options.margin is None else options.margin
     check_waypoints(scenario, margin)
@@ -267,7 +275,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         def place_route(r: Route, e: ElbowSign = elbow) -> Placement | Blocked | str:
             return attempt(r, e, False)
 
-        moved, result = detour(scenario, engine, route, elbow, outcome, place_route, margin, inflation, wrap, best)
+        moved, detoured = detour(scenario, engine, route, elbow, outcome, place_route, margin, inflation, wrap, best)
         label = _label(route, elbow)[:-1] + f"; {len(moved.vias) - len(route.vias)} more via points for the arm]"
         if moved is route:
             w = outcome.worst
@@ -275,31 +283,42 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             shorter = f" on a path shorter than {best:.6f} m" if math.isfinite(best) else ""
             rejected.append(f"{_label(route, elbow)}: no link-aware via point frees {w.body} from obstacle {w.obstacle} "
                             f"at t = {w.time:.6g} s{shorter}")
-        elif isinstance(result, str):
-            rejected.append(f"{label}: {result}")
-        elif isinstance(result, Blocked):
-            rejected.append(f"{label}: {result.reason}")
-            blocked.append((label, result))
+        elif isinstance(detoured, str):
+            rejected.append(f"{label}: {detoured}")
+        elif isinstance(detoured, Blocked):
+            rejected.append(f"{label}: {detoured.reason}")
+            blocked.append((label, detoured))
         else:
-            found.append(_Found(result.candidate.trajectory.arc_length(), label, elbow, result))
+            found.append(_Found(detoured.candidate.trajectory.arc_length(), label, elbow, detoured))
     if not found:
         raise PlanningError(_no_plan_message(rejected, blocked))
-    found.sort(key=lambda f: f.length)
+    if options.objective == "joint-motion" and arm is not None:  # the least joint motion, then the shortest
+        motion = [joint_motion(arm, f.placement.candidate.trajectory, f.elbow or 1) for f in found]
+        order = sorted(range(len(found)), key=lambda i: (motion[i], found[i].length))
+        found = [found[i] for i in order]
+        others = [f"{found[k].label}: clear but more joint motion ({motion[i]:.6f} rad)" for k, i in enumerate(order) if k]
+    else:
+        found.sort(key=lambda f: f.length)
+        others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
     winner = found[0]
-    others = [f"{f.label}: clear but longer ({f.length:.6f} m)" for f in found[1:]]
     candidate = winner.placement.candidate
+    profile: ClearanceProfile | None = None
+    bound: float | None = None
     if options.check == "sampled":
         profile, worst = check_trajectory(engine, candidate.trajectory, winner.elbow, options.dt)
-        bound = None
     else:
-        profile, worst, bound = final_check(engine, candidate.trajectory, winner.elbow, options.dt, margin)
-    return Plan(
+        worst, bound = final_check(engine, candidate.trajectory, winner.elbow, margin, verdict=winner.placement.verdict)
+    result = Plan(
         scenario=scenario, mode=mode, margin=margin, shift_strategy=options.shift, knots=candidate.knots,
         knot_is_via=candidate.is_via, derivatives=candidate.derivatives, trajectory=candidate.trajectory,
-        via_points=candidate.vias, arm=arm, elbow=winner.elbow, profile=profile, worst=worst, check=options.check,
+        via_points=candidate.vias, arm=arm, elbow=winner.elbow, worst=worst, check=options.check,
         certified_min_clearance=bound, shift=winner.placement.shift, shift_iterations=winner.placement.iterations,
         evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others),
+        profile_dt=options.dt,
+        objective=options.objective,
     )
+    result.keep_profile(profile)
+    return result
 
 
 def _no_plan_message(rejected: list[str], blocked: list[tuple[str, Blocked]]) -> str:
