@@ -23,7 +23,10 @@ unit vectors, the gradient's first, then in order of their angle to it. A candid
   routed around it, :func:`.routing.route_segment`, and its corners come along) keep the arm
   clear by more than :math:`m` at :data:`PIECE_SAMPLES` points per straight piece.
 
-The shortest such candidate wins (rings searched up to one past the first that holds one). If
+The shortest such candidate wins (rings searched up to one past the first that holds one). The
+search starts from :math:`p`, and failing that from where the straight piece ``P -> N`` enters
+and where it leaves the stretch in which the arm is blocked (sampled): the deepest instant need
+not be the best place for the detour. If
 none has clear pieces, the candidate whose pieces are clearest is kept if it halves the blocked
 attempt's shortfall below the margin, and its own worst sample is treated the same way, up to
 :data:`MAX_POINTS` via points per insertion; an insertion whose pieces still sample blocked is
@@ -83,7 +86,7 @@ MAX_POINTS = 3
 ROOM = 0.1
 #: Directions tried around the gradient's, evenly spaced.
 DIRECTIONS = 16
-#: Distances tried from the tip's position at the blocking instant, in radii of the blocking obstacle.
+#: Distances tried from the tip's position at the blocking instant, in units of max(R, f (L1 + L2)).
 RINGS = (0.125, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 6.0, 8.0)
 #: The rings' unit is the blocking obstacle's radius, but at least this fraction of the arm's
 #: reach (L1 + L2): a small obstacle may need a long detour of the tip to free link 1.
@@ -98,28 +101,6 @@ GRADIENT_STEP = 1e-5
 Attempt = Callable[[Route], "Placement | Blocked | str"]
 
 
-def _clearances(engine: ClearanceEngine, point: FloatArray, elbow: int) -> FloatArray | None:
-    """``(bodies, obstacles)`` clearances in metres with the tip at ``point``; None if unreachable."""
-    try:
-        d: FloatArray = engine.at_points(point, elbow)[1][0]
-    except UnreachableError:
-        return None
-    return d
-
-
-def _gradient(engine: ClearanceEngine, point: FloatArray, elbow: int, body: int, obstacle: int) -> FloatArray | None:
-    """Central-difference gradient of body ``body``'s clearance to ``obstacle`` w.r.t. the tip point."""
-    g = np.zeros(2)
-    for axis in range(2):
-        step = np.zeros(2)
-        step[axis] = GRADIENT_STEP
-        ahead, behind = _clearances(engine, point + step, elbow), _clearances(engine, point - step, elbow)
-        if ahead is None or behind is None:
-            return None
-        g[axis] = (ahead[body, obstacle] - behind[body, obstacle]) / (2 * GRADIENT_STEP)
-    return g if float(np.hypot(*g)) > 0 else None
-
-
 def _many(engine: ClearanceEngine, points: FloatArray, elbow: int) -> FloatArray:
     """``(n, bodies, obstacles)`` clearances in metres with the tip at each of ``points`` (n, 2);
     ``-inf`` for a point out of reach (one batch, point by point only if the batch fails)."""
@@ -128,10 +109,19 @@ def _many(engine: ClearanceEngine, points: FloatArray, elbow: int) -> FloatArray
     except UnreachableError:
         out = np.full((points.shape[0], len(engine.bodies), len(engine.obstacles)), -math.inf)
         for i, x in enumerate(points):
-            d = _clearances(engine, x, elbow)
-            if d is not None:
-                out[i] = d
+            try:
+                out[i] = engine.at_points(x, elbow)[1][0]
+            except UnreachableError:
+                continue
         return out
+
+
+def _gradient(engine: ClearanceEngine, point: FloatArray, elbow: int, body: int, obstacle: int) -> FloatArray | None:
+    """Central-difference gradient of body ``body``'s clearance to ``obstacle`` w.r.t. the tip point."""
+    steps = GRADIENT_STEP * np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    d = _many(engine, point + steps, elbow)[:, body, obstacle]
+    g = np.array([d[0] - d[1], d[2] - d[3]]) / (2 * GRADIENT_STEP)
+    return g if np.all(np.isfinite(g)) and float(np.hypot(*g)) > 0 else None
 
 
 def _reachable(engine: ClearanceEngine, points: FloatArray) -> NDArray[np.bool_]:
@@ -152,8 +142,8 @@ def _samples(points: Sequence[FloatArray]) -> FloatArray:
 
 
 def _rings(p: FloatArray, g: FloatArray | None, unit: float) -> list[FloatArray]:
-    """Per ring of :data:`RINGS` (times ``unit`` metres), the points ``p + s u``, ``u`` the gradient's direction first, then
-    :data:`DIRECTIONS` around it in order of angle."""
+    """Per ring of :data:`RINGS` (times ``unit`` metres), the points ``p + s u``: ``u`` the
+    gradient's direction first, then :data:`DIRECTIONS` around it in order of angle."""
     base = 0.0 if g is None else math.atan2(g[1], g[0])
     turns = sorted(range(DIRECTIONS), key=lambda j: min(j, DIRECTIONS - j))  # 0, 1, -1, 2, -2, ...
     angles = np.array([base + (j if j <= DIRECTIONS // 2 else j - DIRECTIONS) * 2 * math.pi / DIRECTIONS for j in turns])
