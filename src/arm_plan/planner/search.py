@@ -9,10 +9,15 @@ shortest clear trajectory.
 3. **Placement** (:mod:`.placement`) of each route's via points, judged by the certified (default)
    or sampled check. With an arm, a via point where the chosen elbow is not clear is first pushed
    out until it is (a link-aware move, ``"optimal"``), or the route is rejected (``"seed"``,
-   ``"bisect"``).
+   ``"bisect"``). When every route and elbow has been tried, each (route, elbow) whose best
+   attempt was blocked by a body other than the tip (a link sweeping into an obstacle between
+   knots while the tip's path is clear) gets link-aware via points (:mod:`.links`, ``"optimal"``
+   only): one where the link was blocked, moved to where the arm is clear, its pieces routed
+   around the obstacles; the new route is placed again, up to three times.
 4. **Choice.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
    joint motion, then the shortest). A route whose geodesic length (no trajectory of its homotopy
-   class is shorter) is not below the best found is not placed at all.
+   class is shorter) is not below the best found is not placed at all, and no link detour longer
+   than the best plan found is placed.
 
 No feasible plan: :class:`~arm_plan.errors.PlanningError` whose message names the body, obstacle
 and time that blocked the best attempt, then every attempt's reason.
@@ -43,6 +48,7 @@ from .checks import (
     sampled_judge,
     screen_judge,
 )
+from .links import detour
 from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
 from .placement import Blocked, Counter, Placement, place
 from .result import Plan, ViaPoint
@@ -217,6 +223,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     rejected: list[str] = []
     found: list[_Found] = []
     blocked: list[tuple[str, Blocked]] = []
+    link_blocked: list[tuple[Route, ElbowSign, Blocked]] = []
     for route in candidates:
         for elbow in elbows:
             label = _label(route, elbow)
@@ -224,6 +231,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
                 rejected.append(f"{label}: not tried, no path of its kind is shorter than {route.geodesic:.6f} m")
                 continue
+            tried = route  # the route whose placement gave ``outcome``
             if optimal and mode == "smooth":
                 outcome = attempt(route, elbow, True)
                 if isinstance(outcome, Blocked):
@@ -233,7 +241,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                         if finer is not None and len(finer.vias) > len(route.vias):
                             refined = attempt(finer, elbow, True)
                             if isinstance(refined, Placement):
-                                outcome = refined
+                                outcome, tried = refined, finer
                                 break
                     if isinstance(outcome, Blocked):
                         outcome = attempt(route, elbow, False)
@@ -245,6 +253,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
                         if pinned is None:
                             break
                         pinned_route, outcome = pinned, attempt(pinned, elbow, False)
+                        tried = pinned
             else:
                 outcome = attempt(route, elbow, False)
             if isinstance(outcome, str):
@@ -253,8 +262,34 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             if isinstance(outcome, Blocked):
                 rejected.append(f"{label}: {outcome.reason}")
                 blocked.append((label, outcome))
+                if optimal and elbow is not None and outcome.worst is not None and outcome.worst.body != TIP:
+                    link_blocked.append((tried, elbow, outcome))
                 continue
             found.append(_Found(outcome.candidate.trajectory.arc_length(), label, elbow, outcome))
+    # Last resort, per route and elbow that a body other than the tip blocked: link-aware via points.
+    for route, elbow, outcome in link_blocked:
+        best = min((f.length for f in found), default=math.inf)
+        if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
+            continue
+
+        def place_route(r: Route, e: ElbowSign = elbow) -> Placement | Blocked | str:
+            return attempt(r, e, False)
+
+        moved, detoured = detour(scenario, engine, route, elbow, outcome, place_route, margin, inflation, wrap, best)
+        label = _label(route, elbow)[:-1] + f"; {len(moved.vias) - len(route.vias)} more via points for the arm]"
+        if moved is route:
+            w = outcome.worst
+            assert w is not None
+            shorter = f" on a path shorter than {best:.6f} m" if math.isfinite(best) else ""
+            rejected.append(f"{_label(route, elbow)}: no link-aware via point frees {w.body} from obstacle {w.obstacle} "
+                            f"at t = {w.time:.6g} s{shorter}")
+        elif isinstance(detoured, str):
+            rejected.append(f"{label}: {detoured}")
+        elif isinstance(detoured, Blocked):
+            rejected.append(f"{label}: {detoured.reason}")
+            blocked.append((label, detoured))
+        else:
+            found.append(_Found(detoured.candidate.trajectory.arc_length(), label, elbow, detoured))
     if not found:
         raise PlanningError(_no_plan_message(rejected, blocked))
     if options.objective == "joint-motion" and arm is not None:  # the least joint motion, then the shortest
