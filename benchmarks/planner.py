@@ -133,17 +133,18 @@ def clusters(count: int, old: ModuleType | None) -> None:
 
 def task3(old: ModuleType | None) -> None:
     print("## 2. Report Task 3 with the arm, straight mode\n")
-    print("| planner | shift | ms | distance queries | path m | certified >= m |\n|---|---|---|---|---|---|")
+    print("| planner | shift | median ms (7 runs) | distance queries | path m | certified >= m |\n|---|---|---|---|---|---|")
     scenario, arm = load_scenario("report-task3"), Arm("two_link")
     runs = [("new", plan, PlanOptions, shift) for shift in ("bisect", "optimal")]
     if old:
         runs.append(("old", old.plan, old.PlanOptions, "bisect"))
     for name, planner, options, shift in runs:
         planner(scenario, arm, options(mode="straight", shift=shift))  # warm up
-        seconds, result = timed(planner, scenario, arm, options(mode="straight", shift=shift))
+        runs = [timed(planner, scenario, arm, options(mode="straight", shift=shift)) for _ in range(7)]
+        seconds, result = statistics.median(r[0] for r in runs), runs[-1][1]
         print(f"| {name} | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | "
               f"{result.certified_min_clearance:.3e} |")
-    print("\nTarget: straight + bisect <= 50 ms (depends mostly on certification near tangency).\n")
+    print("\nTarget: straight + bisect <= 50 ms (screened steps, one certificate: the answer's).\n")
 
 
 def segments_scenario(count: int, seed: int = 7) -> Scenario:
