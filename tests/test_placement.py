@@ -267,6 +267,14 @@ def test_cli_joint_motion_without_an_arm_is_one_line_exit_2(cli):
     assert_one_line_error(cli("plan", "report-task3", "--robot", "none", "--objective", "joint-motion"), "arm")
 
 
+@pytest.mark.parametrize("args", [("report-task2",), ("report-task3", "--robot", "none")])
+def test_sweep_joint_motion_without_an_arm_is_one_line_exit_2_and_writes_nothing(cli, tmp_path, args):
+    out = tmp_path / "sweep.csv"
+    result = cli("sweep", *args, "--vary", "margin=0:0.1:2", "--objective", "joint-motion", "--out", str(out))
+    assert_one_line_error(result, "joint-motion", "arm")
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
 def test_plan_file_records_the_objective_and_old_files_read_as_path(cli, tmp_path):
     from arm_plan.planfile import load_plan
 
@@ -333,3 +341,26 @@ def test_model_joint_motion_matches_the_test_ik():
     assert evaluation.motion is not None
     assert float(evaluation.motion[0]) == pytest.approx(total_joint_motion(result), rel=1e-6)
     assert float(np.min(evaluation.minima)) == pytest.approx(dense_arm_clearance(result), abs=1e-4)
+
+
+def test_a_callbacks_stop_iteration_never_escapes_on_scipys_that_let_it_through(monkeypatch):
+    """Older SLSQP called the callback without catching StopIteration (the descent's early stop)."""
+    import scipy.optimize._slsqp_py as slsqp
+
+    stops = {"count": 0}
+
+    def old_style(callback, result):
+        if callback is None:
+            return False
+        try:
+            callback(result)
+        except StopIteration:
+            stops["count"] += 1
+            raise
+        return False
+
+    monkeypatch.setattr(slsqp, "_call_callback_maybe_halt", old_style)
+    scenario = load_scenario("report-case3")
+    result = plan(scenario, Arm("two_link"), PlanOptions(mode="straight"))
+    assert stops["count"] >= 1  # the early stop did happen, and plan() still returned a plan
+    assert result.is_clear and result.certified_min_clearance > scenario.margin

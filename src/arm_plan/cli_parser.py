@@ -66,7 +66,7 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     _planning_options(p)
     p.add_argument("--margin", type=float, help="clearance to exceed in metres (default: the scenario's)")
     p.add_argument("--shift", choices=("optimal", "bisect", "seed"), default="optimal",
-                   help="optimal: shortest certified-clear placement of the via points (default); "
+                   help="optimal: via points moved in the plane to shorten the path (or --objective), certified clear (default); "
                         "bisect: smallest common outward shift to 1e-6 m; seed: steps of R/50 (the report)")
     p.add_argument("--objective", choices=("path", "joint-motion"), default="path",
                    help="what --shift optimal and the choice among clear routes minimise: path = the tip path length "

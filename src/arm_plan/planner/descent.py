@@ -14,7 +14,7 @@ margin, never more than the start already has. The box (each coordinate within i
 radius ``R`` of the start) keeps the model's samples meaningful.
 
 Solver: SLSQP (:func:`scipy.optimize.minimize`, at most :data:`DESCENT_ITERATIONS` iterations,
-stopped early when a clear iterate improves by less than :data:`STALL_RELATIVE`) with
+stopped early when a clear iterate improves by less than :data:`STALL_RELATIVE` times max(1, J(z0))) with
 forward-difference gradients, each gradient one batched model evaluation of the :math:`2n + 1`
 placements :math:`z, z + h e_i`. SLSQP's iterates sit on the linearised constraints, so they may
 violate the curved ones slightly; the last iterate is restored onto them by one least-norm Newton
@@ -177,10 +177,13 @@ def propose(model: Model, start: FloatArray, objective: Objective, margin: float
     half = np.repeat(np.asarray(radii, dtype=float), 2)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        minimize(lambda z: point(z)[0], z0, jac=lambda z: gradient(z)[0], method="SLSQP",
-                 bounds=list(zip(z0 - half, z0 + half, strict=True)),
-                 constraints=[{"type": "ineq", "fun": lambda z: point(z)[1], "jac": lambda z: gradient(z)[1]}],
-                 options={"maxiter": iterations, "ftol": 1e-10}, callback=iterate)
+        try:  # the iterates are read from the callback; StopIteration ends the run early
+            minimize(lambda z: point(z)[0], z0, jac=lambda z: gradient(z)[0], method="SLSQP",
+                     bounds=list(zip(z0 - half, z0 + half, strict=True)),
+                     constraints=[{"type": "ineq", "fun": lambda z: point(z)[1], "jac": lambda z: gradient(z)[1]}],
+                     options={"maxiter": iterations, "ftol": 1e-10}, callback=iterate)
+        except StopIteration:  # scipy before about 1.16 lets a callback's StopIteration through SLSQP
+            pass
     for z in reversed(iterates[-2:]):  # the last iterate, and the one before if that brings nothing
         restore(z)
         if best[0][0] < j0:

@@ -7,9 +7,10 @@ Three ways to place via points (``shift``):
   :data:`OPTIMAL_WRAP` radians of arc each). If the check finds the start blocked (smooth mode,
   or a link), the via points are first pushed out together by the smallest certified amount.
   Then (smooth mode, a link, or ``objective="joint-motion"``) each via point moves anywhere in
-  the plane - along its ray and along its obstacle's tangent at once - to minimise the
-  ``objective`` while the certified clearance stays above the margin
-  (:mod:`arm_plan.planner.placement`, :mod:`arm_plan.planner.descent`).
+  the plane - along its ray and along its obstacle's tangent at once - to lower the
+  ``objective`` while a fast model's clearance stays a slack above the margin (a local descent;
+  only its proposal is certified, and kept only if clear and better:
+  :mod:`arm_plan.planner.placement`, :mod:`arm_plan.planner.descent`).
 - ``"bisect"``: every via point moves outward along the ray from its obstacle's centre by one
   common shift, bisected down to :data:`BISECT_TOLERANCE` (kept for reproduction).
 - ``"seed"``: the common shift in steps of R/50, the report's rule (kept for reproduction).
@@ -85,8 +86,8 @@ class PlanOptions:
     Attributes:
         mode: velocity mode for adjustable velocities; None keeps the scenario's.
         margin: clearance to exceed in metres; None keeps the scenario's.
-        shift: ``"optimal"`` (default; the via points moved in the plane to the best certified-clear
-            placement for ``objective``), ``"bisect"`` (smallest common outward shift along the
+        shift: ``"optimal"`` (default; the via points moved in the plane by a local descent of
+            ``objective``, the result certified clear), ``"bisect"`` (smallest common outward shift along the
             rays to 1e-6 m) or ``"seed"`` (multiples of R/50).
         check: ``"certified"`` (default) decides "clear" with a lower bound valid between samples;
             ``"sampled"`` with samples every ``dt`` and their local minima refined.

@@ -18,9 +18,9 @@
      or total joint motion, radians) subject to the model's clearance staying a slack above the
      margin. The model (:mod:`.surrogate`) is a floating-point copy of the trajectory evaluated
      in batches, about 0.1-1 ms per placement instead of a 10-30 ms certification, so SLSQP with
-     finite differences can afford a few dozen placements. Only its proposal is certified; if
-     blocked, the placements halfway and a quarter of the way back to the start are (at most
-     :data:`OPTIMAL_BUDGET` checks). A move is kept only when the check says clear and the real
+     finite differences can afford a few dozen placements. Only its proposal is certified; if it
+     is blocked or no better, the placements halfway and a quarter of the way back to the start
+     are (at most :data:`OPTIMAL_BUDGET` checks). A move is kept only when the check says clear and the real
      trajectory's objective is smaller, so the result is never worse than its start. When the
      model finds the start clear, the proposal is checked first and the start only if the
      proposal fails: usually one certification per placement.
@@ -28,6 +28,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -231,7 +232,10 @@ class _Descent:
         """The objective of a built trajectory: tip path length (m) or joint motion (rad)."""
         if self.objective == "path" or self.engine is None or self.engine.arm is None:
             return candidate.trajectory.arc_length()
-        return joint_motion(self.engine.arm, candidate.trajectory, int(self.elbow or 1))
+        try:
+            return joint_motion(self.engine.arm, candidate.trajectory, int(self.elbow or 1))
+        except UnreachableError:  # out of reach between the judge's samples: never "better"
+            return math.inf
 
     def _proposal(self, mode: Mode, start: Sequence[float], only_if_clear: bool) -> _Proposed | None:
         """The model's proposal from ``start`` (once per start); None when ``only_if_clear`` and

@@ -17,7 +17,7 @@ shortest clear trajectory.
 4. **Choice.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
    joint motion, then the shortest). A route whose geodesic length (no trajectory of its homotopy
    class is shorter) is not below the best found is not placed at all, and no link detour longer
-   than the best plan found is placed.
+   than the best plan found is placed (with ``"joint-motion"`` every route is placed).
 
 No feasible plan: :class:`~arm_plan.errors.PlanningError` whose message names the body, obstacle
 and time that blocked the best attempt, then every attempt's reason.
@@ -224,10 +224,12 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     found: list[_Found] = []
     blocked: list[tuple[str, Blocked]] = []
     link_blocked: list[tuple[Route, ElbowSign, Blocked]] = []
+    # Routes (and link detours) no shorter than a plan found cannot win on length; on joint motion they can.
+    by_length = options.objective == "path" or arm is None
     for route in candidates:
         for elbow in elbows:
             label = _label(route, elbow)
-            best = min((f.length for f in found), default=math.inf)
+            best = min((f.length for f in found), default=math.inf) if by_length else math.inf
             if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
                 rejected.append(f"{label}: not tried, no path of its kind is shorter than {route.geodesic:.6f} m")
                 continue
@@ -268,7 +270,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             found.append(_Found(outcome.candidate.trajectory.arc_length(), label, elbow, outcome))
     # Last resort, per route and elbow that a body other than the tip blocked: link-aware via points.
     for route, elbow, outcome in link_blocked:
-        best = min((f.length for f in found), default=math.inf)
+        best = min((f.length for f in found), default=math.inf) if by_length else math.inf
         if route.geodesic * (1 - 1e-9) - 1e-6 >= best:
             continue
 
@@ -293,7 +295,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     if not found:
         raise PlanningError(_no_plan_message(rejected, blocked))
     if options.objective == "joint-motion" and arm is not None:  # the least joint motion, then the shortest
-        motion = [joint_motion(arm, f.placement.candidate.trajectory, f.elbow or 1) for f in found]
+        motion = [_motion(arm, f) for f in found]
         order = sorted(range(len(found)), key=lambda i: (motion[i], found[i].length))
         found = [found[i] for i in order]
         others = [f"{found[k].label}: clear but more joint motion ({motion[i]:.6f} rad)" for k, i in enumerate(order) if k]
@@ -319,6 +321,14 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     )
     result.keep_profile(profile)
     return result
+
+
+def _motion(arm: Arm, found: _Found) -> float:
+    """Total joint motion of a found plan, radians (``inf`` if IK fails between the judge's samples)."""
+    try:
+        return joint_motion(arm, found.placement.candidate.trajectory, found.elbow or 1)
+    except UnreachableError:
+        return math.inf
 
 
 def _no_plan_message(rejected: list[str], blocked: list[tuple[str, Blocked]]) -> str:

@@ -93,6 +93,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     chosen = {key: value for key, value in (("shift", args.shift), ("objective", args.objective)) if value is not None}
     options = PlanOptions(mode=args.mode, **chosen)
     scenario = load_scenario(args.scenario)
+    robot = args.robot if args.robot is not None else scenario.robot
+    if options.objective == "joint-motion" and (robot is None or str(robot).lower() == "none"):
+        raise SweepError("--objective joint-motion needs an arm: the scenario has no robot (give --robot URDF, or --objective path)")
     journal = journal_path(args.out)
     if journal.exists() and not args.resume:
         raise SweepError(f"{journal} exists (an interrupted sweep?): pass --resume to continue it, or delete it")
