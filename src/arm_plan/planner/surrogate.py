@@ -146,10 +146,14 @@ class Model:
             tip against the scenario's obstacles.
         elbow: the elbow sign held, with an arm.
         motion: compute the joint motion too (with an arm).
+
+    Attributes (read-only by convention): ``engine`` (None for a point), ``elbow`` (+1 or -1),
+    ``motion`` (whether joint motion is computed), ``order`` (polynomial order P) and ``count``
+    (via points).
     """
 
     def __init__(self, scenario: Scenario, vias: Sequence[ViaPoint], mode: Mode, engine: ClearanceEngine | None = None,
-                 elbow: int | None = None, motion: bool = False):
+                 elbow: int | None = None, motion: bool = False) -> None:
         self.engine = engine if engine is not None and engine.arm is not None else None
         self.elbow = 1 if elbow is None else int(elbow)
         self.motion = motion and self.engine is not None
