@@ -75,6 +75,18 @@ def without_link_moves(monkeypatch) -> None:
     monkeypatch.setattr(search, "detour", lambda scenario, engine, route, elbow, outcome, *rest: (route, outcome))
 
 
+def planned_only_with_link_moves(scenario: Scenario, arm: Arm, body: str, radius: float, monkeypatch):
+    """Without link moves ``body`` blocks every attempt; with them the plan (elbow +1) is clear."""
+    with monkeypatch.context() as m:
+        without_link_moves(m)
+        with pytest.raises(PlanningError, match=rf"blocked by {body} against obstacle 0 at t = "):
+            plan(scenario, arm)
+    result = plan(scenario, arm)
+    assert result.elbow == 1
+    assert_clear(result, radius)
+    return result
+
+
 def task3_with(center, radius, mode="smooth", margin=0.0) -> Scenario:
     base = load_scenario("report-task3")
     return Scenario(waypoints=base.waypoints, durations=base.durations, obstacles=(Obstacle(center, radius),),
@@ -100,14 +112,7 @@ def test_link2_sweeping_a_disc_below_bc_gets_a_detour(name, mode, monkeypatch):
     assert swept[worst] < -1.0 and 2000 < worst < 3999  # deep, and inside segment BC
     scenario = task3_with(obstacle.center, obstacle.radius, mode)
 
-    with monkeypatch.context() as m:
-        without_link_moves(m)
-        with pytest.raises(PlanningError, match=r"blocked by link2 against obstacle 0 at t = "):
-            plan(scenario, arm)
-
-    result = plan(scenario, arm)
-    assert result.elbow == 1
-    assert_clear(result, radius)
+    result = planned_only_with_link_moves(scenario, arm, "link2", radius, monkeypatch)
     vias = [v for v in result.via_points if v.obstacle == 0]
     assert vias and all(v.segment == 1 for v in vias)
     # The detour passes below the centre (right of it seen along B -> C): side -1, as recorded.
@@ -136,14 +141,7 @@ def test_link1_overshooting_into_a_disc_gets_a_detour(name, monkeypatch):
     assert swept["link1"].min() < -0.3 and swept["link2"].min() > 0
     scenario = Scenario(waypoints=(Waypoint(a), Waypoint(b)), durations=(5.0,), obstacles=obstacles, mode="straight")
 
-    with monkeypatch.context() as m:
-        without_link_moves(m)
-        with pytest.raises(PlanningError, match=r"blocked by link1 against obstacle 0 at t = "):
-            plan(scenario, arm)
-
-    result = plan(scenario, arm)
-    assert result.elbow == 1
-    assert_clear(result, radius)
+    result = planned_only_with_link_moves(scenario, arm, "link1", radius, monkeypatch)
     assert any(v.obstacle == 0 for v in result.via_points)
 
 

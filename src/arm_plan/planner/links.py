@@ -128,9 +128,8 @@ def _reachable(engine: ClearanceEngine, points: FloatArray) -> NDArray[np.bool_]
     """Points strictly inside the annulus the two links reach (joint limits are left to the IK)."""
     arm = engine.arm
     assert arm is not None
-    l1, l2 = arm.link_lengths
     r = np.hypot(*(points - np.asarray(arm.base, dtype=float)[:2]).T)
-    out: NDArray[np.bool_] = (r > abs(l1 - l2) + 1e-6) & (r < l1 + l2 - 1e-6)
+    out: NDArray[np.bool_] = (r > arm.min_reach + 1e-6) & (r < arm.reach - 1e-6)
     return out
 
 

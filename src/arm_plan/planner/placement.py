@@ -28,7 +28,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -45,7 +44,7 @@ from .options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
 from .result import Verdict, ViaPoint
 from .routing import Route
 from .stepping import stepped
-from .surrogate import Model, joint_motion
+from .surrogate import Model, motion_or_inf
 from .timing import Candidate, build_candidate
 
 if TYPE_CHECKING:
@@ -103,15 +102,22 @@ class _Trial:
         self.scenario, self.route, self.mode, self.judge, self.counter = scenario, route, mode, judge, counter
         self.best_blocked: Worst | None = None
         self.unreachable: str | None = None
+        self._last: tuple[tuple[ViaPoint, ...], Candidate] | None = None  # a screened one, certified next
 
     def __call__(self, shifts: Sequence[float], judge: Judge | None = None) -> tuple[Candidate, Verdict] | None:
         """Build the placement with these shifts (metres) and judge it (by ``judge`` if given)."""
         return self.vias(_moved(self.scenario, self.route.vias, shifts), judge)
 
     def vias(self, vias: Sequence[ViaPoint], judge: Judge | None = None) -> tuple[Candidate, Verdict] | None:
-        """Build and judge the trajectory through ``vias``; None if the arm cannot follow it."""
-        self.counter.evaluations += 1
-        candidate = build_candidate(self.scenario, vias, self.mode)
+        """Build and judge the trajectory through ``vias``; None if the arm cannot follow it. The
+        same via points as the last call's are not built again (nor counted as another trajectory)."""
+        key = tuple(vias)
+        if self._last is not None and self._last[0] == key:
+            candidate = self._last[1]
+        else:
+            self.counter.evaluations += 1
+            candidate = build_candidate(self.scenario, vias, self.mode)
+            self._last = (key, candidate)
         try:
             verdict = (judge or self.judge)(candidate.trajectory)
         except UnreachableError as exc:
@@ -232,10 +238,7 @@ class _Descent:
         """The objective of a built trajectory: tip path length (m) or joint motion (rad)."""
         if self.objective == "path" or self.engine is None or self.engine.arm is None:
             return candidate.trajectory.arc_length()
-        try:
-            return joint_motion(self.engine.arm, candidate.trajectory, int(self.elbow or 1))
-        except UnreachableError:  # out of reach between the judge's samples: never "better"
-            return math.inf
+        return motion_or_inf(self.engine.arm, candidate.trajectory, int(self.elbow or 1))
 
     def _proposal(self, mode: Mode, start: Sequence[float], only_if_clear: bool) -> _Proposed | None:
         """The model's proposal from ``start`` (once per start); None when ``only_if_clear`` and

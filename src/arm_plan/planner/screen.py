@@ -31,6 +31,7 @@ Units: seconds, metres.
 from __future__ import annotations
 
 import itertools
+import threading
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +53,9 @@ SETTLED = 1e-7
 MAX_CANDIDATES = 16
 
 
+_last = threading.local()  # the last screen's arguments and answer
+
+
 def _values(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, times: FloatArray) -> FloatArray:
     """``(n, pairs)`` clearances in metres at ``times`` (seconds)."""
     d = engine.at_points(trajectory.position(times), elbow)[1]
@@ -60,11 +64,23 @@ def _values(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, 
 
 def screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None,
            samples: int = SCREEN_SAMPLES) -> Worst | None:
-    """The smallest clearance found on ``trajectory`` and where (None without obstacles).
+    """The smallest clearance found on ``trajectory`` and where (None without obstacles). The
+    last answer is kept (per thread): the same trajectory object screened again, e.g. by the
+    certifying judge after a search's screen, costs nothing.
 
     Raises:
         UnreachableError: a sample is out of the arm's reach.
     """
+    last = getattr(_last, "value", None)
+    if last is not None and last[0] is engine and last[1] is trajectory and last[2:4] == (elbow, samples):
+        found: Worst | None = last[4]
+        return found
+    found = _screen(engine, trajectory, elbow, samples)
+    _last.value = (engine, trajectory, elbow, samples, found)
+    return found
+
+
+def _screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, samples: int) -> Worst | None:
     if len(engine.obstacles) == 0:
         return None
     knots = trajectory.knots

@@ -53,7 +53,7 @@ from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, 
 from .placement import Blocked, Counter, Placement, place
 from .result import Plan, ViaPoint
 from .routing import Route, fmt, recorner, routes, waypoint_names
-from .surrogate import joint_motion
+from .surrogate import motion_or_inf
 
 if TYPE_CHECKING:
     from ..robot import Arm
@@ -295,7 +295,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     if not found:
         raise PlanningError(_no_plan_message(rejected, blocked))
     if options.objective == "joint-motion" and arm is not None:  # the least joint motion, then the shortest
-        motion = [_motion(arm, f) for f in found]
+        motion = [motion_or_inf(arm, f.placement.candidate.trajectory, f.elbow or 1) for f in found]
         order = sorted(range(len(found)), key=lambda i: (motion[i], found[i].length))
         found = [found[i] for i in order]
         others = [f"{found[k].label}: clear but more joint motion ({motion[i]:.6f} rad)" for k, i in enumerate(order) if k]
@@ -321,14 +321,6 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     )
     result.keep_profile(profile)
     return result
-
-
-def _motion(arm: Arm, found: _Found) -> float:
-    """Total joint motion of a found plan, radians (``inf`` if IK fails between the judge's samples)."""
-    try:
-        return joint_motion(arm, found.placement.candidate.trajectory, found.elbow or 1)
-    except UnreachableError:
-        return math.inf
 
 
 def _no_plan_message(rejected: list[str], blocked: list[tuple[str, Blocked]]) -> str:

@@ -116,6 +116,15 @@ def joint_motion(arm: Arm, trajectory: Trajectory, elbow: int, samples: int = MO
     return float(_wrapped_motion(q))
 
 
+def motion_or_inf(arm: Arm, trajectory: Trajectory, elbow: int) -> float:
+    """:func:`joint_motion` in radians, ``inf`` when a sample is out of reach (between a judge's
+    samples): such a trajectory never counts as less motion."""
+    try:
+        return joint_motion(arm, trajectory, elbow)
+    except UnreachableError:
+        return math.inf
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """A batch of ``B`` placements as the model sees them.
