@@ -18,7 +18,7 @@ Measured against it: ``ClearanceEngine.profile`` (IK and every (body, obstacle) 
 full profile), ``ClearanceEngine.distances`` (the same, without IK) and
 ``ClearanceEngine.minimum`` (only the per-timestep minimum and its pair).
 
-A last section measures what ``tests/test_clearance.py`` used to assert: a tall ``coal.Cylinder``
+A last section measures what ``tests/clearance/test_engine.py`` used to assert: a tall ``coal.Cylinder``
 obstacle's penetration depths go through EPA and are not exact, which is why obstacles are spheres
 in z = 0 (a note on coal 3.0.3, not a test: no test pins a dependency's defect).
 """

@@ -21,8 +21,8 @@ from scipy.optimize import minimize_scalar
 
 import arm_plan.planner.checks as checks
 from arm_plan import Arm, ClearanceEngine, Obstacle, PlanOptions, Trajectory, load_scenario, plan
-from arm_plan.certify import Certification, certify, speed_bounds
-from arm_plan.clearance import Worst
+from arm_plan.clearance.certify import Certification, certify, speed_bounds
+from arm_plan.clearance.engine import Worst
 
 
 def old_certify(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None = None, margin: float = 0.0,

@@ -17,10 +17,10 @@ import numpy as np
 import pinocchio as pin
 
 from arm_plan.dynamics import PlanarModel, joint_motion, joint_motion_pinocchio, joint_profile, torques, torques_rnea
+from arm_plan.io.scenario_file import load_scenario
 from arm_plan.planner import plan
-from arm_plan.retime import retime
-from arm_plan.robot import Arm, resolve_urdf
-from arm_plan.scenario import load_scenario
+from arm_plan.retime.scaling import retime
+from arm_plan.robot.arm import Arm, resolve_urdf
 
 ROD = ('<inertial><origin xyz="4.5 0 0" rpy="0 0 0"/><mass value="10.0"/>'
        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="67.5" iyz="0" izz="67.5"/></inertial>')

@@ -22,9 +22,9 @@ from typing import Any
 
 import arm_plan.planner.search as search
 from arm_plan.errors import ArmPlanError
+from arm_plan.io.scenario_file import load_scenario
 from arm_plan.planner import PlanOptions, plan
-from arm_plan.robot import Arm
-from arm_plan.scenario import load_scenario
+from arm_plan.robot.arm import Arm
 from arm_plan.sweeps import SweepResult, sweep
 
 

@@ -14,14 +14,14 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 import arm_plan
 from arm_plan import Arm, ClearanceEngine, Obstacle, PlanOptions, load_scenario, plan
-from arm_plan.certify import certify
+from arm_plan.clearance.certify import certify
 from arm_plan.planner import given_trajectory
 
 HERE = Path(__file__).resolve().parent
@@ -259,10 +259,10 @@ def command_line(repeats: int) -> None:
         subprocess.run(command + ["plan"], capture_output=True, check=True, cwd="/tmp")
         walls.append(time.perf_counter() - start)
     python = median_time(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), repeats)
-    probe = ("import sys; from arm_plan.cli import main; main(['plan']); "
+    probe = ("import sys; from arm_plan.cli.commands import main; main(['plan']); "
              "print(int('matplotlib' in sys.modules), int('meshcat' in sys.modules))")
     flags = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd="/tmp").stdout.split()[-2:]
-    importtime = subprocess.run([sys.executable, "-X", "importtime", "-c", "import arm_plan.cli, arm_plan.planner"],
+    importtime = subprocess.run([sys.executable, "-X", "importtime", "-c", "import arm_plan.cli.commands, arm_plan.planner"],
                                 capture_output=True, text=True).stderr.splitlines()
     total = {}
     for line in importtime:

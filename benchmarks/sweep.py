@@ -30,9 +30,9 @@ import time
 from typing import Any
 
 from arm_plan.errors import ArmPlanError
+from arm_plan.io.scenario_file import load_scenario
 from arm_plan.planner import PlanOptions, plan
-from arm_plan.robot import Arm
-from arm_plan.scenario import load_scenario
+from arm_plan.robot.arm import Arm
 from arm_plan.sweeps import Grid, SweepResult, parse_vary, sweep
 from arm_plan.sweeps.run import MAX_CHUNK, Job, evaluate
 

@@ -13,7 +13,7 @@ import numpy as np
 
 import arm_plan
 from arm_plan import Arm, PlanOptions, load_scenario, plan, traj_gen
-from arm_plan.geometry import via_candidates
+from arm_plan.geometry.tangents import via_candidates
 
 REPORT = {
     "task1": {
@@ -44,7 +44,7 @@ def report_construction() -> dict[int, np.ndarray]:
         n = np.array([-u[1], u[0]])
         return np.array([O + a * u + h * n, O + a * u - h * n])
 
-    from arm_plan.geometry import line_intersection, side_of
+    from arm_plan.geometry.tangents import line_intersection, side_of
 
     out = {}
     pb, pc = points(B), points(C)
@@ -154,7 +154,7 @@ def main() -> None:
               f"{result.min_clearance:.3e} m | {'; '.join(result.rejected)} |")
 
 
-    from arm_plan.clearance import ClearanceEngine
+    from arm_plan.clearance.engine import ClearanceEngine
     from arm_plan.planner import clear_elbows
 
     case3 = load_scenario("report-case3")

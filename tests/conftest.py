@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
-from arm_plan.cli import main
+from arm_plan.cli.commands import main
 
 #: Factor by which the ``explore`` profile multiplies :func:`max_examples`.
 EXPLORE_FACTOR = 10

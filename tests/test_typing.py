@@ -72,7 +72,7 @@ def test_mypy_sees_the_real_types_of_the_public_api(tmp_path):
 def test_exports_type_checking_imports_and_all_agree():
     tree = ast.parse(Path(arm_plan.__file__).read_text())
     block = next(node for node in tree.body if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING")
-    typed = {alias.name: node.module for node in block.body if isinstance(node, ast.ImportFrom) for alias in node.names}
+    typed = {alias.name: node.module.removeprefix("arm_plan.") for node in block.body if isinstance(node, ast.ImportFrom) for alias in node.names}
     exports = arm_plan._EXPORTS  # type: ignore[attr-defined]
     assert typed == exports
     assert set(arm_plan.__all__) == set(exports) | {"__version__"}
@@ -90,7 +90,7 @@ def test_import_is_cheap_and_lazy():
 
 def test_no_public_name_is_also_a_submodule_name():
     """Importing a submodule binds it on the package over any export of the same name: with
-    ``retime`` exported, ``arm_plan.retime`` was the function or the module depending on what ran
+    ``retime`` exported, ``arm_plan.retime.scaling`` was the function or the module depending on what ran
     first (test_typing's export check failed after any in-process ``arm-plan plan``). Checked in a
     fresh interpreter after importing every submodule, so the result cannot depend on other tests."""
     import pkgutil

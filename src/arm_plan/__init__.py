@@ -17,29 +17,29 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 #: Public name -> the submodule that defines it (the lazy imports below read this). A name never
-#: equals a submodule's name (arm_plan.retime is the module; use arm_plan.retime.retime).
+#: equals a submodule's name (arm_plan.planner is a package; arm_plan.plan the function).
 _EXPORTS = {
-    "traj_gen": "polynomial",
-    "PiecewisePolynomial": "polynomial",
-    "Trajectory": "polynomial",
+    "traj_gen": "trajectory.polynomial",
+    "PiecewisePolynomial": "trajectory.polynomial",
+    "Trajectory": "trajectory.polynomial",
     "Scenario": "scenario",
     "Waypoint": "scenario",
-    "Obstacle": "scenario",
-    "load_scenario": "scenario",
-    "bundled_scenarios": "scenario",
-    "Arm": "robot",
-    "bundled_urdfs": "robot",
-    "make_two_link_urdf": "urdf_builder",
-    "ClearanceEngine": "clearance",
-    "ClearanceProfile": "clearance",
-    "Worst": "clearance",
-    "assert_clear": "clearance",
+    "Obstacle": "geometry.obstacles",
+    "load_scenario": "io.scenario_file",
+    "bundled_scenarios": "io.scenario_file",
+    "Arm": "robot.arm",
+    "bundled_urdfs": "robot.arm",
+    "make_two_link_urdf": "robot.urdf_writer",
+    "ClearanceEngine": "clearance.engine",
+    "ClearanceProfile": "clearance.engine",
+    "Worst": "clearance.engine",
+    "assert_clear": "clearance.engine",
     "plan": "planner",
     "Plan": "planner",
     "PlanOptions": "planner",
     "ViaPoint": "planner",
     "given_trajectory": "planner",
-    "plan_to_dict": "report",
+    "plan_to_dict": "io.plan_outputs",
     "ArmPlanError": "errors",
     "InfeasibleError": "errors",
     "TrajectoryError": "errors",
@@ -48,10 +48,10 @@ _EXPORTS = {
     "UnreachableError": "errors",
     "PlanningError": "errors",
     "ElbowSign": "types",
-    "load_plan": "planfile",
-    "PlanFileError": "planfile",
-    "Retimed": "retime",
-    "RetimeError": "retime",
+    "load_plan": "io.plan_file",
+    "PlanFileError": "io.plan_file",
+    "Retimed": "retime.scaling",
+    "RetimeError": "retime.scaling",
     "joint_profile": "dynamics",
     "JointProfile": "dynamics",
     "JointLimits": "dynamics",
@@ -114,9 +114,9 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from .clearance import ClearanceEngine, ClearanceProfile, Worst, assert_clear
-    from .dynamics import JointLimits, JointProfile, joint_profile
-    from .errors import (
+    from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile, Worst, assert_clear
+    from arm_plan.dynamics import JointLimits, JointProfile, joint_profile
+    from arm_plan.errors import (
         ArmPlanError,
         InfeasibleError,
         PlanningError,
@@ -125,16 +125,18 @@ if TYPE_CHECKING:
         TrajectoryError,
         UnreachableError,
     )
-    from .planfile import PlanFileError, load_plan
-    from .planner import Plan, PlanOptions, ViaPoint, given_trajectory, plan
-    from .polynomial import PiecewisePolynomial, Trajectory, traj_gen
-    from .report import plan_to_dict
-    from .retime import Retimed, RetimeError
-    from .robot import Arm, bundled_urdfs
-    from .scenario import Obstacle, Scenario, Waypoint, bundled_scenarios, load_scenario
-    from .sweeps import Axis, Grid, SweepError, SweepResult, SweepRow, parse_vary, sweep
-    from .types import ElbowSign
-    from .urdf_builder import make_two_link_urdf
+    from arm_plan.geometry.obstacles import Obstacle
+    from arm_plan.io.plan_file import PlanFileError, load_plan
+    from arm_plan.io.plan_outputs import plan_to_dict
+    from arm_plan.io.scenario_file import bundled_scenarios, load_scenario
+    from arm_plan.planner import Plan, PlanOptions, ViaPoint, given_trajectory, plan
+    from arm_plan.retime.scaling import Retimed, RetimeError
+    from arm_plan.robot.arm import Arm, bundled_urdfs
+    from arm_plan.robot.urdf_writer import make_two_link_urdf
+    from arm_plan.scenario import Scenario, Waypoint
+    from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, SweepRow, parse_vary, sweep
+    from arm_plan.trajectory.polynomial import PiecewisePolynomial, Trajectory, traj_gen
+    from arm_plan.types import ElbowSign
 else:
     # Not seen by type checkers: an unknown attribute of arm_plan stays an error for them.
 

@@ -8,9 +8,8 @@
 
 from __future__ import annotations
 
-from .model import JointMotion, PlanarModel, joint_motion, joint_motion_pinocchio, torques, torques_rnea
-from .output import joints_to_dict, limits_lines, peak_velocity_ratio, plan_joint_profile
-from .peaks import QUANTITIES, JointLimits, JointProfile, joint_profile, resolve_limits
+from arm_plan.dynamics.model import JointMotion, PlanarModel, joint_motion, joint_motion_pinocchio, torques, torques_rnea
+from arm_plan.dynamics.peaks import QUANTITIES, JointLimits, JointProfile, joint_profile, resolve_limits
 
 __all__ = [
     "QUANTITIES",

@@ -50,7 +50,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..robot import Arm
+from arm_plan.robot.arm import Arm
 
 __all__ = ["JointMotion", "PlanarModel", "joint_motion", "joint_motion_pinocchio", "torques", "torques_rnea"]
 

@@ -35,10 +35,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..polynomial import Trajectory
-from ..robot import Arm
-from ..scenario import DEFAULT_GRAVITY, Limits
-from .model import PlanarModel, joint_motion, torques
+from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
+from arm_plan.robot.arm import Arm
+from arm_plan.scenario import DEFAULT_GRAVITY, Limits
+from arm_plan.trajectory.polynomial import Trajectory
 
 __all__ = [
     "QUANTITIES",

@@ -12,7 +12,7 @@
 - :mod:`.search`: :func:`plan`, routes times elbows, the shortest clear one;
 - :mod:`.result`: :class:`Plan`, :class:`ViaPoint`, :class:`Verdict`.
 
-"Clear" is decided by certification by default (:mod:`arm_plan.certify`: a lower bound on the
+"Clear" is decided by certification by default (:mod:`arm_plan.clearance.certify`: a lower bound on the
 clearance valid for the whole continuous trajectory, not only at samples). With
 ``check="sampled"``, clearance is sampled every ``dt`` seconds (1 ms by default) and every local
 minimum that could be the worst is refined by a golden-section search. Either way the plan carries
@@ -21,11 +21,22 @@ the profile sampled every ``dt`` for reports and plots.
 
 from __future__ import annotations
 
-from .checks import check_trajectory, clear_elbows
-from .options import BISECT_TOLERANCE, CHECKS, PLACEMENT_SLACK, SEED_FRACTION, SHIFTS, TANGENT_TOLERANCE, Check, PlanOptions, Shift
-from .result import Plan, Verdict, ViaPoint, knot_velocities
-from .search import plan
-from .timing import given_trajectory, knot_derivatives
+from arm_plan.planner.checks import check_trajectory, clear_elbows
+from arm_plan.planner.options import (
+                      BISECT_TOLERANCE,
+                      CHECKS,
+                      PLACEMENT_SLACK,
+                      SEED_FRACTION,
+                      SHIFTS,
+                      TANGENT_TOLERANCE,
+                      Check,
+                      PlanOptions,
+                      Shift,
+)
+from arm_plan.planner.result import Plan, ViaPoint, knot_velocities
+from arm_plan.planner.search import plan
+from arm_plan.planner.timing import given_trajectory, knot_derivatives
+from arm_plan.planner.verdict import Verdict
 
 __all__ = [
                       "BISECT_TOLERANCE",

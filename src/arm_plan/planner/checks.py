@@ -7,7 +7,7 @@
 - **Sampled check** (:func:`check_trajectory`): clearances every ``dt`` seconds, and every local
   minimum that could be the worst refined by a golden-section search between its neighbouring
   samples, so a tangent that touches an obstacle between two samples is still seen.
-- **Certified check**: :func:`arm_plan.certify.certify`, a lower bound valid between samples,
+- **Certified check**: :func:`arm_plan.clearance.certify.certify`, a lower bound valid between samples,
   after a screen (:mod:`.screen`) that rejects at once what a sample already shows blocked.
 """
 
@@ -20,19 +20,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..certify import Certification, certify
-from ..clearance import ClearanceEngine, ClearanceProfile, Worst
-from ..errors import PlanningError, UnreachableError
-from ..polynomial import Trajectory
-from ..scenario import Scenario
-from ..types import ElbowSign
-from .options import CERTIFIED_TIGHTNESS, SEARCH_MIN_INTERVAL
-from .result import Verdict
-from .routing import fmt, waypoint_names
-from .screen import screen
+from arm_plan.clearance.certify import Certification, certify
+from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile, Worst
+from arm_plan.errors import PlanningError, UnreachableError
+from arm_plan.planner.messages import fmt, waypoint_names
+from arm_plan.planner.options import CERTIFIED_TIGHTNESS, SEARCH_MIN_INTERVAL
+from arm_plan.planner.screen import screen
+from arm_plan.planner.verdict import Verdict
+from arm_plan.scenario import Scenario
+from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
-    from ..robot import Arm
+    from arm_plan.robot.arm import Arm
 
 __all__ = [
     "Judge",

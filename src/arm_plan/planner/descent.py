@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .options import Objective
-from .surrogate import Evaluation, Model
+from arm_plan.planner.options import Objective
+from arm_plan.planner.surrogate import Evaluation, Model
 
 __all__ = ["ARM_SLACK", "DESCENT_ITERATIONS", "DESCENT_SLACK", "FD_STEP", "STALL_RELATIVE", "Proposal", "propose"]
 

@@ -27,8 +27,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from ..errors import ScenarioError
-from ..scenario import Mode
+from arm_plan.errors import ScenarioError
+from arm_plan.scenario import Mode
 
 __all__ = [
     "BISECT_TOLERANCE",

@@ -35,20 +35,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import Worst
-from ..errors import UnreachableError
-from ..scenario import Mode, Scenario
-from .checks import Judge
-from .descent import Proposal, propose
-from .options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
-from .result import Verdict, ViaPoint
-from .routing import Route
-from .stepping import stepped
-from .surrogate import Model, motion_or_inf
-from .timing import Candidate, build_candidate
+from arm_plan.clearance.engine import Worst
+from arm_plan.errors import UnreachableError
+from arm_plan.planner.checks import Judge
+from arm_plan.planner.common_shift import stepped
+from arm_plan.planner.descent import Proposal, propose
+from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
+from arm_plan.planner.result import ViaPoint
+from arm_plan.planner.routing import Route
+from arm_plan.planner.surrogate import Model, motion_or_inf
+from arm_plan.planner.timing import Candidate, build_candidate
+from arm_plan.planner.verdict import Verdict
+from arm_plan.scenario import Mode, Scenario
 
 if TYPE_CHECKING:
-    from ..clearance import ClearanceEngine
+    from arm_plan.clearance.engine import ClearanceEngine
 
 __all__ = ["Blocked", "Counter", "Placement", "place"]
 

@@ -1,6 +1,6 @@
 """What the planner returns: :class:`Plan`, :class:`ViaPoint`, and a check's :class:`Verdict`.
 
-"A minimum clearance and where it is" has one type throughout: :class:`arm_plan.clearance.Worst`
+"A minimum clearance and where it is" has one type throughout: :class:`arm_plan.clearance.engine.Worst`
 (time in seconds, body, obstacle index, clearance in metres, tip point in metres).
 """
 
@@ -13,17 +13,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import ClearanceProfile, Worst
-from ..polynomial import Trajectory
-from ..scenario import Mode, Scenario
-from ..types import ElbowSign
-from .options import Check, Objective, Shift
+from arm_plan.clearance.engine import ClearanceProfile, Worst
+from arm_plan.planner.options import Check, Objective, Shift
+from arm_plan.scenario import Mode, Scenario
+from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
-    from ..certify import Certification
-    from ..robot import Arm
+    from arm_plan.dynamics.peaks import JointProfile
+    from arm_plan.robot.arm import Arm
 
-__all__ = ["Plan", "Verdict", "ViaPoint", "knot_velocities"]
+__all__ = ["Plan", "ViaPoint", "knot_velocities"]
 
 FloatArray = NDArray[np.float64]
 
@@ -53,37 +53,6 @@ class ViaPoint:
 
 
 @dataclass(frozen=True)
-class Verdict:
-    """Whether a trajectory is clear, and the clearance that decided it.
-
-    Attributes:
-        clear: True when the deciding clearance exceeds the margin.
-        worst: the smallest clearance found and where (None without obstacles). For a certified
-            check that passed, ``worst.clearance`` is the certified lower bound; otherwise the
-            smallest clearance sampled.
-        certification: the certificate that decided it, when one was computed (None for a
-            screen or a sampled check).
-        sampled: the smallest clearance evaluated (a sample or a refined minimum, an upper
-            bound on the true minimum), when known.
-        trajectory: the trajectory judged, when the verdict carries a certificate (so it is
-            never taken for another's).
-    """
-
-    clear: bool
-    worst: Worst | None
-    certification: Certification | None = None
-    sampled: Worst | None = None
-    trajectory: Trajectory | None = field(default=None, repr=False, compare=False)
-
-    def reason(self) -> str:
-        """One line: which body is how far from which obstacle, when."""
-        w = self.worst
-        if w is None:
-            return "no obstacle"
-        return f"{w.body} is {w.clearance:.6g} m from obstacle {w.obstacle} at t = {w.time:.6g} s"
-
-
-@dataclass(frozen=True)
 class Plan:
     """A planned trajectory and how it was found.
 
@@ -107,7 +76,7 @@ class Plan:
             neighbouring samples.
         check: how "clear" was decided, ``"certified"`` or ``"sampled"``.
         certified_min_clearance: with ``check="certified"``, a lower bound in metres on the
-            clearance over the whole continuous trajectory (:mod:`arm_plan.certify`); else None.
+            clearance over the whole continuous trajectory (:mod:`arm_plan.clearance.certify`); else None.
         shift: the largest outward shift of a via point from where routing put it, metres.
         shift_iterations: placements tried before the chosen one (steps, bisections, moves).
         evaluations: trajectories checked in total, all candidates included.
@@ -144,6 +113,7 @@ class Plan:
     profile_dt: float = 1e-3
     objective: Objective = "path"
     _profile: ClearanceProfile | None = field(default=None, init=False, repr=False, compare=False)
+    _joint_profile: JointProfile | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def profile(self) -> ClearanceProfile:
@@ -154,11 +124,29 @@ class Plan:
                 planner always can).
         """
         if self._profile is None:
-            from ..clearance import ClearanceEngine
+            from arm_plan.clearance.engine import ClearanceEngine
 
             self.keep_profile(ClearanceEngine(self.scenario.obstacles, self.arm).profile(self.trajectory, self.profile_dt, self.elbow))
         assert self._profile is not None
         return self._profile
+
+    @property
+    def joint_profile(self) -> JointProfile | None:
+        """Peaks and limits of the joints (scenario gravity and ``[limits]``), computed once; None for
+        a point end-effector."""
+        if self.arm is None or self.elbow is None:
+            return None
+        if self._joint_profile is None:
+            from arm_plan.dynamics.peaks import joint_profile, resolve_limits
+
+            time_scale = float(self.trajectory.duration / math.fsum(self.scenario.durations))
+            self.keep_joint_profile(joint_profile(self.arm, self.trajectory, self.elbow, self.scenario.gravity,
+                                                  resolve_limits(self.arm, self.scenario.limits), time_scale=time_scale))
+        return self._joint_profile
+
+    def keep_joint_profile(self, profile: JointProfile) -> None:
+        """Use ``profile``, already computed for this plan (retiming does), as :attr:`joint_profile`."""
+        object.__setattr__(self, "_joint_profile", profile)
 
     def keep_profile(self, profile: ClearanceProfile | None) -> None:
         """Use ``profile``, already computed on this trajectory every ``profile_dt`` seconds, as
@@ -202,9 +190,9 @@ class Plan:
         Raises:
             UnreachableError: the arm cannot follow the trajectory with ``elbow``.
         """
-        from ..certify import certify
-        from ..clearance import ClearanceEngine
-        from .checks import check_trajectory, final_check
+        from arm_plan.clearance.certify import certify
+        from arm_plan.clearance.engine import ClearanceEngine
+        from arm_plan.planner.checks import check_trajectory, final_check
 
         engine = ClearanceEngine(scenario.obstacles, arm)
         used_margin = scenario.margin if margin is None else margin

@@ -26,25 +26,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import PlanningError
-from ..scenario import Obstacle, Scenario, Vec2
-from .graph import Arc, segment_distances, shortest_paths
-from .options import TANGENT_TOLERANCE
-from .result import ViaPoint
+from arm_plan.errors import PlanningError
+from arm_plan.planner.graph import Arc, segment_distances, shortest_paths
+from arm_plan.planner.messages import fmt, waypoint_names
+from arm_plan.planner.options import TANGENT_TOLERANCE
+from arm_plan.planner.result import ViaPoint
+from arm_plan.scenario import Obstacle, Scenario, Vec2
 
 __all__ = ["Arc", "Route", "RouteVia", "SegmentRoute", "fmt", "recorner", "route_segment", "routes", "waypoint_names"]
 
 FloatArray = NDArray[np.float64]
-
-
-def waypoint_names(count: int) -> list[str]:
-    """"A", "B", ... for waypoints (``#i`` beyond Z)."""
-    return [chr(ord("A") + i) if i < 26 else f"#{i}" for i in range(count)]
-
-
-def fmt(p: Sequence[float] | FloatArray) -> str:
-    """``(x, y)`` with 6 significant digits."""
-    return f"({p[0]:.6g}, {p[1]:.6g})"
 
 
 @dataclass(frozen=True)

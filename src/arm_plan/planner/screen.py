@@ -1,7 +1,7 @@
 """Screening: the smallest clearance of a trajectory found by sampling and refinement (not a bound).
 
 A search (the bisection of a shift, steps of R/50, a descent) asks "is this trajectory clear?"
-many times; a certificate (:mod:`arm_plan.certify`) answers with a bound valid between samples but
+many times; a certificate (:mod:`arm_plan.clearance.certify`) answers with a bound valid between samples but
 costs tens of milliseconds. A screen costs a few vectorised calls of the engine:
 
 1. **Samples**: each polynomial segment at :data:`SCREEN_SAMPLES` + 1 equally spaced times.
@@ -36,9 +36,9 @@ import threading
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import ClearanceEngine, Worst
-from ..polynomial import Trajectory
-from ..types import FloatArray
+from arm_plan.clearance.engine import ClearanceEngine, Worst
+from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = ["REFINE_STEPS", "SCREEN_SAMPLES", "screen"]
 

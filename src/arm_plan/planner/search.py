@@ -32,11 +32,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..clearance import TIP, ClearanceEngine, ClearanceProfile
-from ..errors import PlanningError, ScenarioError, UnreachableError
-from ..scenario import Mode, Scenario
-from ..types import ElbowSign
-from .checks import (
+from arm_plan.clearance.engine import TIP, ClearanceEngine, ClearanceProfile
+from arm_plan.errors import PlanningError, ScenarioError, UnreachableError
+from arm_plan.planner.checks import (
     Judge,
     allowed_elbows,
     certified_judge,
@@ -48,15 +46,18 @@ from .checks import (
     sampled_judge,
     screen_judge,
 )
-from .links import detour
-from .options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
-from .placement import Blocked, Counter, Placement, place
-from .result import Plan, ViaPoint
-from .routing import Route, fmt, recorner, routes, waypoint_names
-from .surrogate import motion_or_inf
+from arm_plan.planner.link_detours import detour
+from arm_plan.planner.messages import fmt, waypoint_names
+from arm_plan.planner.options import COARSE_FACTOR, LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions
+from arm_plan.planner.placement import Blocked, Counter, Placement, place
+from arm_plan.planner.result import Plan, ViaPoint
+from arm_plan.planner.routing import Route, recorner, routes
+from arm_plan.planner.surrogate import motion_or_inf
+from arm_plan.scenario import Mode, Scenario
+from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
-    from ..robot import Arm
+    from arm_plan.robot.arm import Arm
 
 __all__ = ["plan"]
 

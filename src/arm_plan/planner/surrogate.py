@@ -43,15 +43,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import UnreachableError
-from ..polynomial import Trajectory
-from ..scenario import Mode, Scenario
-from .result import ViaPoint
-from .timing import HOLD_TOLERANCE
+from arm_plan.errors import UnreachableError
+from arm_plan.planner.result import ViaPoint
+from arm_plan.planner.timing import HOLD_TOLERANCE
+from arm_plan.scenario import Mode, Scenario
+from arm_plan.trajectory.polynomial import Trajectory
 
 if TYPE_CHECKING:
-    from ..clearance import ClearanceEngine
-    from ..robot import Arm
+    from arm_plan.clearance.engine import ClearanceEngine
+    from arm_plan.robot.arm import Arm
 
 __all__ = ["CLEARANCE_SAMPLES", "LENGTH_PANELS", "MOTION_SAMPLES", "POINT_SAMPLES", "REFINE_BAND", "Evaluation", "Model", "joint_motion"]
 

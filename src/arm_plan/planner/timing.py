@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..polynomial import Trajectory
-from ..scenario import Mode, Scenario, Vec2
-from .result import ViaPoint
+from arm_plan.planner.result import ViaPoint
+from arm_plan.scenario import Mode, Scenario, Vec2
+from arm_plan.trajectory.polynomial import Trajectory
 
 __all__ = ["HOLD_TOLERANCE", "Candidate", "build_candidate", "given_trajectory", "knot_derivatives"]
 

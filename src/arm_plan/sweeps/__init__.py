@@ -25,9 +25,9 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .grid import ARM_KEYS, Axis, Grid, SweepError, parse_vary
-    from .result import RESULT_COLUMNS, SweepResult, SweepRow, csv_text
-    from .run import sweep
+    from arm_plan.sweeps.grid import ARM_KEYS, Axis, Grid, SweepError, parse_vary
+    from arm_plan.sweeps.result import RESULT_COLUMNS, SweepResult, SweepRow, csv_text
+    from arm_plan.sweeps.run import sweep
 
 _EXPORTS = {
     "ARM_KEYS": "grid", "Axis": "grid", "Grid": "grid", "SweepError": "grid", "parse_vary": "grid",

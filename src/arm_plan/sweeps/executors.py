@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from .grid import SweepError
+from arm_plan.sweeps.grid import SweepError
 
 __all__ = ["InProcess", "executor"]
 

@@ -31,8 +31,8 @@ from typing import Literal
 
 import numpy as np
 
-from ..errors import ArmPlanError, ScenarioError
-from ..scenario import Obstacle, Scenario
+from arm_plan.errors import ArmPlanError, ScenarioError
+from arm_plan.scenario import Obstacle, Scenario
 
 __all__ = ["ARM_KEYS", "Axis", "Grid", "SweepError", "arm_values", "base_values", "check_grid", "parse_vary", "variant"]
 

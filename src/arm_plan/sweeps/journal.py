@@ -26,9 +26,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any
 
-from .. import __version__
-from .grid import Grid, SweepError
-from .result import SweepRow
+from arm_plan import __version__
+from arm_plan.sweeps.grid import Grid, SweepError
+from arm_plan.sweeps.result import SweepRow
 
 __all__ = ["Journal", "fingerprint", "journal_path"]
 

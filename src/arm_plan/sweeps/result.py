@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .grid import Grid
+from arm_plan.sweeps.grid import Grid
 
 __all__ = ["RESULT_COLUMNS", "Status", "SweepResult", "SweepRow", "csv_text"]
 

@@ -13,8 +13,6 @@ row depends only on the job and its index, so the rows are the same whatever ran
 from __future__ import annotations
 
 import concurrent.futures as cf
-import functools
-import importlib
 import math
 import os
 import sys
@@ -24,18 +22,17 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
-import numpy as np
-
-from ..errors import ArmPlanError, InfeasibleError
-from ..planner import Plan, PlanOptions, plan
-from ..robot import Arm, resolve_urdf
-from ..scenario import Scenario
-from .executors import executor
-from .grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
-from .journal import Journal, fingerprint
-from .result import Status, SweepResult, SweepRow
+from arm_plan.errors import ArmPlanError, InfeasibleError
+from arm_plan.io.joint_outputs import peak_velocity_ratio
+from arm_plan.planner import PlanOptions, plan
+from arm_plan.robot.arm import Arm, resolve_urdf
+from arm_plan.scenario import Scenario
+from arm_plan.sweeps.executors import executor
+from arm_plan.sweeps.grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
+from arm_plan.sweeps.journal import Journal, fingerprint
+from arm_plan.sweeps.result import Status, SweepResult, SweepRow
 
 __all__ = ["MAX_CHUNK", "Job", "evaluate", "peak_velocity_ratio", "run_chunk", "sweep"]
 
@@ -80,7 +77,7 @@ def _cached_arm(key: tuple[Any, ...], build: Callable[[], Arm]) -> Arm:
 
 def _made_arm(l1: float, l2: float, radius: float) -> Arm:
     """An arm like ``arm-plan make-urdf --l1 l1 --l2 l2 --radius radius``, from a folder removed at once."""
-    from ..urdf_builder import make_two_link_urdf
+    from arm_plan.robot.urdf_writer import make_two_link_urdf
 
     with tempfile.TemporaryDirectory(prefix="arm_plan_sweep_") as folder:
         return Arm(make_two_link_urdf(Path(folder) / "arm.urdf", l1, l2, radius))
@@ -95,53 +92,6 @@ def _arm_at(job: Job, values: Sequence[float]) -> Arm | None:
     path = resolve_urdf(job.robot)
     stat = path.stat()
     return _cached_arm(("urdf", str(path), stat.st_mtime_ns, stat.st_size), lambda: Arm(path))
-
-
-@functools.cache
-def _dynamics_hook() -> Callable[[Plan], float | None] | None:
-    """How to get a plan's peak joint speed over its limit, or None without :mod:`arm_plan.dynamics`.
-
-    ``arm_plan.dynamics.peak_velocity_ratio(plan)`` if the module defines it; else, from the
-    dynamics package's ``output.plan_joint_profile(plan).ratios[0]`` (velocity row: peak |dq_j/dt|
-    over the continuous trajectory / velocity limit, NaN without a limit), the largest.
-    """
-    try:
-        module = importlib.import_module("arm_plan.dynamics")
-    except ModuleNotFoundError as exc:
-        if exc.name == "arm_plan.dynamics":
-            return None
-        raise
-    hook = getattr(module, "peak_velocity_ratio", None)
-    if callable(hook):
-        return cast(Callable[[Plan], "float | None"], hook)
-    try:
-        profile_of = importlib.import_module("arm_plan.dynamics.output").plan_joint_profile
-    except (ModuleNotFoundError, AttributeError):
-        return None
-
-    def from_profile(result: Plan) -> float | None:
-        profile = profile_of(result)
-        if profile is None:
-            return None
-        velocity = np.asarray(profile.ratios, dtype=float)[0]
-        limited = velocity[~np.isnan(velocity)]
-        return float(limited.max()) if limited.size else None
-
-    return from_profile
-
-
-def peak_velocity_ratio(result: Plan) -> float | None:
-    """Largest joint-speed peak over its limit (dimensionless), or None without limits or dynamics.
-
-    The hook: :func:`_dynamics_hook` finds the dynamics module's answer (the largest
-    ``max |dq_j/dt| / velocity_limit_j`` over the continuous trajectory, None when the arm has no
-    velocity limits); without :mod:`arm_plan.dynamics` the column stays empty.
-    """
-    hook = _dynamics_hook()
-    if hook is None or result.arm is None:
-        return None
-    ratio = hook(result)
-    return None if ratio is None else float(ratio)
 
 
 def evaluate(job: Job, index: int) -> SweepRow:
@@ -192,7 +142,7 @@ def _robot(scenario: Scenario, arm: Arm | str | Path | None) -> str | None:
     reference = scenario.robot if arm is None else str(arm)
     if reference is None or reference == "none":
         return None
-    from ..robot import bundled_urdfs
+    from arm_plan.robot.arm import bundled_urdfs
 
     return reference if reference in bundled_urdfs() else str(resolve_urdf(reference).resolve())
 

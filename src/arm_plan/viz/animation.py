@@ -1,7 +1,7 @@
 """A GIF of the arm (or the point) following a plan, with its trail and a live clearance readout.
 
 Frames are rendered with matplotlib's Agg canvas (no window) and encoded with Pillow in memory,
-then written by the output rules of :mod:`arm_plan.files`.
+then written by the output rules of :mod:`arm_plan.output_files`.
 
 **Frame rate.** A GIF frame delay is a whole number of hundredths of a second, and browsers play
 delays below 2/100 s as 10/100 s (a 60 fps GIF would play 6x slow). So the delay is
@@ -20,11 +20,11 @@ from typing import Literal, TextIO
 
 import numpy as np
 
-from ..clearance import ClearanceEngine
-from ..errors import ArmPlanError
-from ..files import Output, check_outputs, write_outputs
-from ..planner import Plan
-from .plots import LINK_COLOURS, draw_scene
+from arm_plan.clearance.engine import ClearanceEngine
+from arm_plan.errors import ArmPlanError
+from arm_plan.output_files import Output, check_outputs, write_outputs
+from arm_plan.planner import Plan
+from arm_plan.viz.plots import LINK_COLOURS, draw_scene
 
 __all__ = ["MAX_FRAMES", "animate_plan", "check_fps", "frame_delay", "frame_rate", "frame_times_count", "render_gif"]
 
@@ -116,7 +116,7 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
     link2, = ax.plot([], [], color=LINK_COLOURS[1], lw=3)
     tip, = ax.plot([], [], "o", color="tab:purple")
     readout = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
-    from ..dynamics.output import limit_ratio_readout  # dynamics hook: the worst peak-over-limit ratio so far
+    from arm_plan.io.joint_outputs import limit_ratio_readout  # dynamics hook: the worst peak-over-limit ratio so far
 
     limit_ratio = limit_ratio_readout(plan, times)
     frames = []

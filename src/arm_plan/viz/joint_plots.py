@@ -13,10 +13,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..dynamics.output import joint_columns, plan_joint_profile
+from arm_plan.io.joint_outputs import joint_columns
+from arm_plan.viz.figures import new_figure, save_figure
 
 if TYPE_CHECKING:
-    from ..planner import Plan
+    from arm_plan.planner import Plan
 
 __all__ = ["plot_joint_limits"]
 
@@ -25,16 +26,15 @@ JOINT_COLOURS = ("#1f77b4", "#ff7f0e")
 
 def plot_joint_limits(plan: Plan, out_dir: str | Path) -> list[Path]:
     """Write ``joint_limits.png`` into ``out_dir``; returns ``[]`` for a point end-effector."""
-    from .plots import _figure, save_figure
 
-    profile = plan_joint_profile(plan)
+    profile = plan.joint_profile
     if profile is None:
         return []
     trajectory = plan.trajectory
     times = trajectory.sample_times(min(0.01, trajectory.duration / 400))
     columns = joint_columns(plan, times)
     assert columns is not None
-    figure = _figure(7, 6)
+    figure = new_figure(7, 6)
     speed_ax, torque_ax = figure.subplots(2, 1, sharex=True)
     limits = profile.limits
     for j, name in enumerate(profile.names):

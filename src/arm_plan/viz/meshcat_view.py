@@ -22,8 +22,8 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from ..files import atomic_write
-from ..planner import Plan
+from arm_plan.output_files import atomic_write
+from arm_plan.planner import Plan
 
 __all__ = ["CAMERA_FOV", "OBSTACLE_RGB", "camera_height", "scene_box", "show_plan", "viewer_session"]
 

@@ -4,20 +4,20 @@
 (only when there are obstacles: without any there is nothing to be clear of, and no such file is
 written) and, for an arm, joints.png. Axes are in metres, seconds and radians; obstacles are
 drawn to scale on equal axes. Every figure is rendered in memory first, then all are written by
-the output rules of :mod:`arm_plan.files` (all or nothing). Curves are sampled every 0.01 s,
+the output rules of :mod:`arm_plan.output_files` (all or nothing). Curves are sampled every 0.01 s,
 coarser for long trajectories (at most :data:`CURVE_SAMPLES` samples).
 """
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..geometry import tangent_points, via_candidates
-from ..planner import Plan
+from arm_plan.geometry.tangents import tangent_points, via_candidates
+from arm_plan.planner import Plan
+from arm_plan.viz.figures import figure_png, new_figure, save_figure
 
 __all__ = ["CURVE_SAMPLES", "curve_times", "draw_scene", "figure_png", "plot_plan", "render_figures", "save_figure"]
 
@@ -26,29 +26,6 @@ CURVE_SAMPLES = 20_000
 
 OBSTACLE_COLOUR = "#d62728"
 LINK_COLOURS = ("#1f77b4", "#ff7f0e")
-
-
-def _figure(width: float = 7.0, height: float = 4.5) -> Any:
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(width, height), dpi=100, layout="constrained")
-
-
-def figure_png(figure: Any) -> bytes:
-    """A Figure rendered to PNG bytes through the Agg canvas."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(figure)
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
-    return buffer.getvalue()
-
-
-def save_figure(figure: Any, path: Path) -> Path:
-    """Render a Figure to a PNG file by the output rules of :mod:`arm_plan.files`."""
-    from ..files import atomic_write
-
-    return atomic_write(path, figure_png(figure))
 
 
 def curve_times(plan: Plan) -> Any:
@@ -113,7 +90,7 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
     Raises:
         OutputError: ``out_dir`` is a file, or a folder where files cannot be created.
     """
-    from ..files import Output, check_outputs, write_outputs
+    from arm_plan.output_files import Output, check_outputs, write_outputs
 
     check_outputs([Output("--out-dir", str(out_dir), "folder")])
     figures = render_figures(plan, instants)
@@ -124,11 +101,11 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        from ..files import OutputError
+        from arm_plan.output_files import OutputError
 
         raise OutputError(f"--out-dir {out_dir}: cannot create the folder: {exc.strerror}") from None
     write_outputs(outputs)
-    from .joint_plots import plot_joint_limits  # dynamics hook: joint speeds and torques against the limits
+    from arm_plan.viz.joint_plots import plot_joint_limits
 
     return [Path(o.path) for o, _ in outputs] + plot_joint_limits(plan, out)
 
@@ -141,7 +118,7 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
     written: dict[str, bytes] = {}
 
     for name, derivative, unit, title in (("positions", 0, "m", "Displacement"), ("velocities", 1, "m/s", "Velocity")):
-        figure = _figure()
+        figure = new_figure()
         ax = figure.subplots()
         values = trajectory.evaluate(t, derivative)
         at_knots = trajectory.evaluate(knots, derivative)
@@ -158,7 +135,7 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
         ax.grid(True, alpha=0.3)
         written[f"{name}.png"] = figure_png(figure)
 
-    figure = _figure(7, 6)
+    figure = new_figure(7, 6)
     ax = figure.subplots()
     draw_scene(ax, plan)
     indices = np.linspace(0, plan.profile.times.size - 1, instants).astype(int)
@@ -169,7 +146,7 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
 
     profile = plan.profile
     if profile.clearances.shape[2]:  # without obstacles there is no clearance to draw: no figure
-        figure = _figure()
+        figure = new_figure()
         ax = figure.subplots()
         for b, body in enumerate(profile.bodies):
             ax.plot(profile.times, profile.clearances[:, b, :].min(axis=1), label=body)
@@ -184,7 +161,7 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
         written["clearance.png"] = figure_png(figure)
 
     if plan.arm is not None and profile.q is not None:
-        figure = _figure(7, 6)
+        figure = new_figure(7, 6)
         top, bottom = figure.subplots(2, 1, sharex=True)
         qdot = plan.arm.joint_velocities(profile.q, trajectory.velocity(profile.times))
         for j in range(2):

@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from ..sweeps.grid import Grid, SweepError
-from ..sweeps.result import SweepResult
-from .plots import save_figure
+from arm_plan.sweeps.grid import Grid, SweepError
+from arm_plan.sweeps.result import SweepResult
+from arm_plan.viz.figures import save_figure
 
 __all__ = ["plot_sweep", "plotted_axes"]
 

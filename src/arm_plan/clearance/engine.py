@@ -1,0 +1,350 @@
+"""Exact signed clearances between the arm (or a point) and circular obstacles, through coal.
+
+Clearance is the signed distance in metres between a body and an obstacle, negative when they
+overlap (the penetration depth). Obstacles are vertical cylinders, so a body's clearance is the
+planar signed distance between its shadow (projection on z = 0) and the obstacle's circle.
+
+Bodies are every collision geometry of every link of the URDF, the base link's included, and the
+tip (a point). :mod:`arm_plan.robot.shadows` replaces each geometry at load time by a coal shape lying
+in z = 0 that measures its shadow exactly; the obstacles are coal **spheres** of the circle's
+radius centred in z = 0. The signed distance between such a shape and such a sphere equals the
+planar one, penetration included. (A tall ``coal.Cylinder`` obstacle would go through GJK/EPA
+for every shape, whose penetration depths are not exact: ``benchmarks/bodies.py`` measures it
+for coal 3.0.3.) Bodies moving with a joint are answered per configuration by
+``pin.computeDistances`` over one Pinocchio geometry model; the base's bodies are measured once;
+the tip's ``|p - c| - R`` is computed in closed form. Viewers still draw the URDF's shapes.
+
+A trajectory is *clear* when its minimum clearance over the sampled times is greater than the
+margin (default 0: touching counts as a collision, the report's "within or on" rule).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from arm_plan.clearance.pinocchio_pairs import PairModel
+from arm_plan.errors import ArmPlanError
+from arm_plan.geometry.obstacles import Obstacle
+from arm_plan.robot.arm import Arm
+from arm_plan.robot.shadows import equivalent_shape
+from arm_plan.trajectory.polynomial import Trajectory
+
+__all__ = ["GJK_TOLERANCE", "TIP", "ClearanceEngine", "ClearanceProfile", "Minimum", "Worst", "assert_clear"]
+
+FloatArray = NDArray[np.float64]
+
+#: GJK tolerance of every distance request (the default 1e-6 gives errors near 6e-6 m).
+GJK_TOLERANCE = 1e-10
+#: Name of the end-effector body in profiles and CSV columns.
+TIP = "tip"
+#: Configurations per ``pin.computeDistances`` call in :meth:`ClearanceEngine.distances`.
+BATCH = 16
+#: Up to this many moving (body, obstacle) pairs, :meth:`ClearanceEngine.minimum` reads them all
+#: through the batched model (cheaper than one call per configuration).
+FEW_PAIRS = 4
+
+
+class Worst(NamedTuple):
+    """Where a clearance is smallest.
+
+    Attributes:
+        time: seconds.
+        body: a URDF link name or ``"tip"``.
+        obstacle: index of the obstacle in the scenario.
+        clearance: signed distance in metres.
+        point: tip position ``(x, y)`` in metres at that time.
+    """
+
+    time: float
+    body: str
+    obstacle: int
+    clearance: float
+    point: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class ClearanceProfile:
+    """Clearances of every body to every obstacle at sampled times.
+
+    Attributes:
+        times: ``(n,)`` seconds.
+        points: ``(n, 2)`` tip positions in metres.
+        q: ``(n, 2)`` joint angles in radians, or None for a point end-effector.
+        bodies: body names, URDF links first, then ``"tip"``.
+        clearances: ``(n, len(bodies), n_obstacles)`` signed distances in metres.
+        elbow: the elbow sign held throughout, or None for a point.
+    """
+
+    times: FloatArray
+    points: FloatArray
+    q: FloatArray | None
+    bodies: tuple[str, ...]
+    clearances: FloatArray
+    elbow: int | None = None
+
+    @property
+    def by_time(self) -> FloatArray:
+        """``(n,)`` smallest clearance over all bodies and obstacles at each time, metres."""
+        if self.clearances.shape[2] == 0:
+            return np.full(self.times.shape, np.inf)
+        return np.asarray(self.clearances.min(axis=(1, 2)), dtype=float)
+
+    @property
+    def min_clearance(self) -> float:
+        """Smallest clearance over the whole profile in metres (``inf`` without obstacles)."""
+        return float(self.by_time.min())
+
+    def _worst_of(self, values: FloatArray, body_index: int | None = None) -> Worst | None:
+        if values.size == 0:
+            return None
+        i, b, o = np.unravel_index(int(np.argmin(values)), values.shape)
+        body = self.bodies[int(b) if body_index is None else int(body_index)]
+        return Worst(float(self.times[i]), body, int(o), float(values[i, b, o]),
+                     (float(self.points[i, 0]), float(self.points[i, 1])))
+
+    @property
+    def worst(self) -> Worst | None:
+        """The time, body and obstacle of the smallest clearance; None without obstacles."""
+        return self._worst_of(self.clearances)
+
+    def worst_per_body(self) -> dict[str, Worst | None]:
+        """The smallest clearance of each body, with its time and obstacle."""
+        return {name: self._worst_of(self.clearances[:, b : b + 1, :], b) for b, name in enumerate(self.bodies)}
+
+    def is_clear(self, margin: float = 0.0) -> bool:
+        """True when every clearance is greater than ``margin`` metres."""
+        return self.min_clearance > margin
+
+
+def assert_clear(profile: ClearanceProfile, margin: float = 0.0) -> None:
+    """Pytest-friendly check that a profile stays more than ``margin`` metres from every obstacle.
+
+    Raises:
+        AssertionError: naming the worst time, body, obstacle, clearance and tip point.
+    """
+    worst = profile.worst
+    if worst is not None and not worst.clearance > margin:
+        raise AssertionError(
+            f"clearance {worst.clearance:.9g} m is not above the margin {margin:g} m: body {worst.body!r} vs "
+            f"obstacle {worst.obstacle} at t = {worst.time:.6g} s (tip at ({worst.point[0]:.6g}, {worst.point[1]:.6g}) m)"
+        )
+
+
+class Minimum(NamedTuple):
+    """The smallest clearance at each configuration, and of which pair.
+
+    Attributes:
+        clearance: ``(n,)`` signed distances in metres (``inf`` without obstacles).
+        body: ``(n,)`` body indices into :attr:`ClearanceEngine.bodies`.
+        obstacle: ``(n,)`` obstacle indices.
+    """
+
+    clearance: FloatArray
+    body: NDArray[np.intp]
+    obstacle: NDArray[np.intp]
+
+
+class ClearanceEngine:
+    """Distance queries of a point or an arm against circular obstacles.
+
+    Bodies (see :mod:`arm_plan.robot.shadows` for why each is exact):
+
+    - every collision geometry of the arm's URDF, the base link's included (:attr:`Arm.collision_bodies`),
+      replaced at load time by a coal shape in z = 0 that measures its shadow exactly. The bodies
+      moving with a joint are paired with every obstacle in one Pinocchio geometry model and
+      ``pin.computeDistances`` answers them per configuration; the base's bodies do not move and
+      are measured once, when the engine is built;
+    - the tip, a point: its clearance ``|p - c| - R`` is computed in closed form, vectorised.
+
+    Args:
+        obstacles: circles in the plane.
+        arm: the arm, or None for a point end-effector (the tip alone, as in the report's Task 2).
+
+    Attributes:
+        bodies: body names, the URDF's (``<link>`` or ``<link>:<geometry>``, the base's first) then
+            ``"tip"``.
+        body_joints: per body, 0 fixed to the world, 1 moves with joint1, 2 with joint2 (and the tip).
+        levers: ``(len(bodies), 2)`` metres: every point of body b moves at most
+            ``levers[b, 0] |w1| + levers[b, 1] |w2|`` m/s, w1 and w2 the absolute angular speeds
+            (rad/s) of link 1 and link 2 in the plane (``[[0, 0]]`` for a point end-effector).
+        queries: number of (body, obstacle) distances answered so far.
+    """
+
+    def __init__(self, obstacles: Sequence[Obstacle], arm: Arm | None = None):
+        import coal
+
+        self.obstacles = tuple(obstacles)
+        self.arm = arm
+        self._centres = np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
+        self._radii = np.array([o.radius for o in self.obstacles], dtype=float)
+        bodies = () if arm is None else arm.collision_bodies
+        self.bodies: tuple[str, ...] = (*(b.name for b in bodies), TIP)
+        self.body_joints: tuple[int, ...] = (*(b.joint for b in bodies), 2)
+        levers = [b.lever for b in bodies] + ([arm.link_lengths] if arm is not None else [(0.0, 0.0)])
+        self.levers: FloatArray = np.array(levers, dtype=float).reshape(len(self.bodies), 2)
+        self.levers.setflags(write=False)
+        self._signs = np.ones(2) if arm is None else np.array(arm.axis_signs, dtype=float)
+        # The base's bodies do not move: measured once.
+        self._fixed = np.array([b for b, body in enumerate(bodies) if body.joint == 0], dtype=np.intp)
+        self._fixed_values = np.empty((self._fixed.size, len(self.obstacles)))
+        request = coal.DistanceRequest()
+        request.gjk_tolerance = GJK_TOLERANCE
+        result = coal.DistanceResult()
+        for row, b in enumerate(self._fixed):
+            shape, rotation, translation = equivalent_shape(bodies[b].shadow)
+            for k, o in enumerate(self.obstacles):
+                result.clear()
+                self._fixed_values[row, k] = coal.distance(
+                    shape, coal.Transform3s(rotation, translation), coal.Sphere(float(o.radius)),
+                    coal.Transform3s(np.eye(3), np.array([o.center[0], o.center[1], 0.0])), request, result)
+        moving = [(b, body) for b, body in enumerate(bodies) if body.joint != 0]
+        spheres = [(o.center, o.radius) for o in self.obstacles]
+        self._single: PairModel | None = None
+        self._batch: PairModel | None = None  # built when first needed
+        self._moving_bodies = moving
+        if arm is not None and moving and spheres:
+            self._single = PairModel(arm, moving, spheres, GJK_TOLERANCE)
+        #: Number of (body, obstacle) distances answered so far.
+        self.queries = 0
+
+    @property
+    def pair_count(self) -> int:
+        """Number of (body, obstacle) pairs answered per configuration."""
+        return len(self.bodies) * len(self.obstacles)
+
+    def _tip_clearances(self, tips: FloatArray, out: FloatArray | None = None) -> FloatArray:
+        """``(n, obstacles)`` the tip's ``|p - c| - R`` in metres for tip positions ``tips`` (n, 2)."""
+        if out is None:
+            out = np.empty((tips.shape[0], len(self.obstacles)))
+        x, y = tips[:, 0], tips[:, 1]
+        for k, ((cx, cy), radius) in enumerate(zip(self._centres, self._radii, strict=True)):
+            out[:, k] = np.hypot(x - cx, y - cy) - radius
+        return out
+
+    def distances(self, q: ArrayLike) -> FloatArray:
+        """Signed distances ``(n, len(bodies), n_obstacles)`` in metres for configurations ``q`` (n, 2).
+
+        For an arm, ``q`` holds joint angles in radians; for a point, tip positions in metres.
+        """
+        configurations = np.atleast_2d(np.asarray(q, dtype=float))
+        return self._distances(configurations, configurations if self.arm is None else self.arm.positions(configurations)[1])
+
+    def _distances(self, configurations: FloatArray, tips: FloatArray) -> FloatArray:
+        """:meth:`distances` with the tip positions ``tips`` (n, 2) already known (metres)."""
+        n = configurations.shape[0]
+        out = np.empty((n, len(self.bodies), len(self.obstacles)))
+        if self._single is not None and self.arm is not None:
+            planar = configurations * self._signs
+            full = n - n % BATCH
+            pairs = np.empty((n, self._single.pair_body.size))
+            if full:
+                if self._batch is None:
+                    spheres = [(o.center, o.radius) for o in self.obstacles]
+                    self._batch = PairModel(self.arm, self._moving_bodies, spheres, GJK_TOLERANCE, copies=BATCH)
+                pairs[:full] = self._batch.all(planar[:full])
+            pairs[full:] = self._single.all(planar[full:])
+            out[:, self._single.pair_body, self._single.pair_obstacle] = pairs
+        if self._fixed.size:
+            out[:, self._fixed, :] = self._fixed_values
+        tip = np.empty((n, len(self.obstacles)))
+        out[:, -1, :] = self._tip_clearances(tips, tip)
+        self.queries += n * self.pair_count
+        return out
+
+    def minimum(self, q: ArrayLike) -> Minimum:
+        """The smallest clearance at each configuration ``q`` (n, 2) and its pair: equal to the
+        minimum of :meth:`distances` at a fraction of its cost (``pin.computeDistances`` returns the
+        closest pair's index, and only that result is read). With few moving pairs, reading them all
+        through the batched model costs less than a call per configuration: that is done instead."""
+        configurations = np.atleast_2d(np.asarray(q, dtype=float))
+        n, count = configurations.shape[0], len(self.obstacles)
+        tip_body = len(self.bodies) - 1
+        if count == 0:
+            return Minimum(np.full(n, np.inf), np.full(n, tip_body, dtype=np.intp), np.zeros(n, dtype=np.intp))
+        if self._single is not None and self._single.pair_body.size <= FEW_PAIRS and n >= BATCH:
+            flat = self.distances(configurations).reshape(n, -1)  # counts the queries
+            pair = np.argmin(flat, axis=1)
+            return Minimum(flat[np.arange(n), pair], (pair // count).astype(np.intp), (pair % count).astype(np.intp))
+        tip = self._tip_clearances(configurations if self.arm is None else self.arm.positions(configurations)[1])
+        obstacle = np.argmin(tip, axis=1).astype(np.intp)
+        best = tip[np.arange(n), obstacle]
+        body = np.full(n, tip_body, dtype=np.intp)
+        if self._fixed.size:
+            f = int(np.argmin(self._fixed_values))
+            better = self._fixed_values.flat[f] < best
+            best[better], body[better], obstacle[better] = self._fixed_values.flat[f], self._fixed[f // count], f % count
+        if self._single is not None:
+            pairs, values = self._single.smallest(configurations * self._signs)
+            better = values < best
+            best[better] = values[better]
+            body[better] = self._single.pair_body[pairs[better]]
+            obstacle[better] = self._single.pair_obstacle[pairs[better]]
+        self.queries += n * self.pair_count
+        return Minimum(best, body, obstacle)
+
+    # The Pinocchio objects answering one configuration per call (benchmarks time them bare).
+    @property
+    def model(self) -> Any:
+        """The planar Pinocchio model of the moving bodies' pairs (None without any)."""
+        return None if self._single is None else self._single.model
+
+    @property
+    def data(self) -> Any:
+        """Its data."""
+        return None if self._single is None else self._single.data
+
+    @property
+    def geometry_model(self) -> Any:
+        """Its geometry model: the moving bodies and the obstacles, every pair between them."""
+        return None if self._single is None else self._single.geometry_model
+
+    @property
+    def geometry_data(self) -> Any:
+        """Its geometry data."""
+        return None if self._single is None else self._single.geometry_data
+
+    def configurations(self, points: ArrayLike, elbow: int | None, times: ArrayLike | None = None) -> FloatArray | None:
+        """Joint angles for tip ``points`` with one elbow sign (None for a point end-effector).
+
+        Raises:
+            UnreachableError: see :meth:`Arm.inverse_kinematics`.
+        """
+        if self.arm is None:
+            return None
+        if elbow is None:
+            raise ArmPlanError("an arm needs an elbow sign, +1 or -1")
+        # With times, IK unwraps the angles in time order (a continuous joint path); without, each
+        # point is solved on its own.
+        return self.arm.inverse_kinematics(points, elbow, times)
+
+    def at_points(
+        self, points: ArrayLike, elbow: int | None = None, times: ArrayLike | None = None
+    ) -> tuple[FloatArray | None, FloatArray]:
+        """Joint angles (None for a point) and signed distances ``(n, bodies, obstacles)`` with the
+        tip at ``points`` (n, 2), metres; ``times`` (seconds) order the IK and name failures.
+
+        Raises:
+            UnreachableError: see :meth:`Arm.inverse_kinematics`.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        q = self.configurations(p, elbow, times)
+        return q, self._distances(p if q is None else q, p)  # the tip is at the points (IK residual ~1e-15 m)
+
+    def profile_at(self, times: ArrayLike, points: ArrayLike, elbow: int | None = None) -> ClearanceProfile:
+        """Clearance profile of the tip passing through ``points`` (n, 2) at ``times`` (n,) seconds."""
+        t = np.array(times, dtype=float).reshape(-1)  # copies: the profile freezes its own arrays
+        p = np.array(points, dtype=float).reshape(-1, 2)
+        q, clearances = self.at_points(p, elbow, t)
+        for array in (t, p, clearances) + (() if q is None else (q,)):
+            array.setflags(write=False)
+        return ClearanceProfile(t, p, q, self.bodies, clearances, elbow if self.arm is not None else None)
+
+    def profile(self, trajectory: Trajectory, dt: float = 1e-3, elbow: int | None = None) -> ClearanceProfile:
+        """Clearance profile of a trajectory sampled every ``dt`` seconds (its end included)."""
+        times = trajectory.sample_times(dt)
+        return self.profile_at(times, trajectory.position(times), elbow)

@@ -1,0 +1,124 @@
+"""The (moving body, obstacle) pairs of a clearance engine as a Pinocchio geometry model.
+
+The model is the arm's *planar* kinematics, not the URDF's: two joints about +z placed in z = 0 at
+the arm's base and elbow, turning by ``s_j q_j`` (``s_j`` = +1 or -1, the URDF joint's axis
+direction), so the bodies' coal shapes (:func:`arm_plan.robot.shadows.equivalent_shape`) stay in z = 0
+whatever heights and frames the URDF uses. Obstacles are spheres centred in z = 0.
+
+A call from Python costs more than the distances themselves, so a model may hold ``copies``
+independent copies of the chain and its bodies: one ``pin.computeDistances`` call then answers
+``copies`` configurations (the configuration vector is theirs, concatenated).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.robot.arm import Arm, Body
+from arm_plan.robot.shadows import equivalent_shape
+
+__all__ = ["PairModel"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _pose(angle: float, x: float, y: float) -> Any:
+    import pinocchio as pin
+
+    c, s = math.cos(angle), math.sin(angle)
+    return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([x, y, 0.0]))
+
+
+class PairModel:
+    """Moving bodies x obstacles, ``copies`` configurations per ``pin.computeDistances`` call.
+
+    Args:
+        arm: the arm (its planar constants place the joints).
+        bodies: ``(index, body)`` of every body moving with a joint; ``index`` is the engine's.
+        obstacles: ``(centre (x, y), radius)`` in metres.
+        gjk_tolerance: of every distance request.
+        copies: configurations per call.
+
+    Attributes:
+        pair_body, pair_obstacle: ``(pairs,)`` the engine's body index and the obstacle index of
+            each pair of one copy, in the order of :meth:`all`'s columns.
+    """
+
+    def __init__(self, arm: Arm, bodies: Sequence[tuple[int, Body]], obstacles: Sequence[tuple[tuple[float, float], float]],
+                 gjk_tolerance: float, copies: int = 1):
+        import coal
+        import pinocchio as pin
+
+        (phi1, phi2), (l1, _), base = arm.link_offsets, arm.link_lengths, arm.base
+        elbow = base + l1 * np.array([math.cos(phi1), math.sin(phi1)])
+        at_zero = {1: _pose(phi1, base[0], base[1]), 2: _pose(phi2, elbow[0], elbow[1])}  # joint poses at q = 0
+        model = pin.Model()
+        geometry = pin.GeometryModel()
+        shapes = [(equivalent_shape(body.shadow), body) for _, body in bodies]
+        for copy in range(copies):
+            first = model.addJoint(0, pin.JointModelRZ(), _pose(phi1, base[0], base[1]), f"joint1_{copy}")
+            second = model.addJoint(first, pin.JointModelRZ(), _pose(phi2 - phi1, l1, 0.0), f"joint2_{copy}")
+            for (shape, rotation, translation), body in shapes:
+                placement = at_zero[body.joint].actInv(pin.SE3(rotation, translation))
+                geometry.addGeometryObject(pin.GeometryObject(f"{body.name}_{copy}", first if body.joint == 1 else second,
+                                                              placement, shape))
+        moving = geometry.ngeoms
+        spheres = [geometry.addGeometryObject(pin.GeometryObject(
+            f"obstacle_{k}", 0, pin.SE3(np.eye(3), np.array([c[0], c[1], 0.0])), coal.Sphere(float(r))))
+            for k, (c, r) in enumerate(obstacles)]
+        for g in range(moving):
+            for o in spheres:
+                geometry.addCollisionPair(pin.CollisionPair(g, o))
+        self.copies = copies
+        self.model = model
+        self.data = model.createData()
+        self.geometry_model = geometry
+        self.geometry_data = pin.GeometryData(geometry)
+        for request in self.geometry_data.distanceRequests:
+            request.gjk_tolerance = gjk_tolerance
+        self._results = list(self.geometry_data.distanceResults)  # keep references: iterating costs ~5 us
+        self.pair_body = np.repeat(np.array([index for index, _ in bodies], dtype=np.intp), len(obstacles))
+        self.pair_obstacle = np.tile(np.arange(len(obstacles), dtype=np.intp), len(bodies))
+
+    def all(self, configurations: FloatArray) -> FloatArray:
+        """``(m, pairs)`` signed distances, metres, for planar configurations ``(m, 2)`` (``s_j q_j``,
+        radians), ``m`` a multiple of ``copies``."""
+        import pinocchio as pin
+
+        results = self._results
+        m = configurations.shape[0]
+        if not results or m == 0:
+            return np.empty((m, self.pair_body.size))
+        # Reading a DistanceResult through the bindings costs more than a sphere-capsule query:
+        # one flat list for every call, bound names, one array at the end.
+        compute, read = pin.computeDistances, type(results[0]).min_distance.fget
+        model, data, geometry, geometry_data = self.model, self.data, self.geometry_model, self.geometry_data
+        flat: list[float] = []
+        extend = flat.extend
+        for batch in np.ascontiguousarray(configurations).reshape(m // self.copies, 2 * self.copies):
+            compute(model, data, geometry, geometry_data, batch)
+            extend(map(read, results))
+        return np.array(flat, dtype=float).reshape(m, self.pair_body.size)
+
+    def smallest(self, configurations: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+        """The closest pair's index and signed distance (metres) at each planar configuration
+        ``(m, 2)``: ``pin.computeDistances`` returns the index, one result is read (one copy only)."""
+        import pinocchio as pin
+
+        if self.copies != 1:
+            raise ValueError("smallest() needs a model with one copy")
+        results = self._results
+        compute, read = pin.computeDistances, type(results[0]).min_distance.fget
+        model, data, geometry, geometry_data = self.model, self.data, self.geometry_model, self.geometry_data
+        index: list[int] = []
+        values: list[float] = []
+        for configuration in configurations:
+            pair = compute(model, data, geometry, geometry_data, configuration)
+            index.append(pair)
+            values.append(read(results[pair]))
+        return np.array(index, dtype=np.intp), np.array(values, dtype=float)

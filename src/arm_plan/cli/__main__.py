@@ -1,0 +1,5 @@
+"""``python -m arm_plan.cli``: the ``arm-plan`` command."""
+
+from arm_plan.cli.commands import main
+
+raise SystemExit(main())

@@ -1,0 +1,364 @@
+"""The ``arm-plan`` command line: each command's run function and the error handling (the parser's
+declarations are in :mod:`arm_plan.cli.parser`).
+
+Exit codes: 0 success; 2 bad input (scenario, URDF, option, plan file, output path); 3 a valid
+problem with no feasible plan (the message names what blocks); either with one line
+``error: ...`` on stderr and no traceback; 130 interrupted (Ctrl-C); 1 only for a bug.
+SCENARIO is a path or a bundled scenario's name; with none, the report's Task 3. Warnings from
+libraries (numpy, matplotlib, ...) never reach stderr, unless Python runs with ``-W``.
+
+Every output path is checked before any work (:mod:`arm_plan.output_files`); ``-`` means stdout for the
+JSON and CSV outputs (the summary then goes to stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+import sys
+import warnings
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, TextIO
+
+from arm_plan.cli.parser import DEFAULT_DT
+from arm_plan.errors import ArmPlanError
+
+if TYPE_CHECKING:
+    from arm_plan.output_files import Output
+    from arm_plan.planner import Plan
+    from arm_plan.robot.arm import Arm
+    from arm_plan.scenario import Scenario
+    from arm_plan.trajectory.polynomial import Trajectory
+
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(ArmPlanError, ValueError):
+    """Options that do not go together, or a value out of bounds (exit code 2)."""
+
+
+def max_samples() -> int:
+    """Most samples any command may make (:data:`arm_plan.trajectory.polynomial.MAX_SAMPLES`, 2,000,000)."""
+    from arm_plan.trajectory.polynomial import MAX_SAMPLES
+
+    return MAX_SAMPLES
+
+
+def check_samples(duration: float, dt: float, option: str) -> None:
+    """Refuse a sampling period that would make more than :func:`max_samples` samples (counted
+    like :meth:`arm_plan.trajectory.polynomial.Trajectory.sample_times`), before any work.
+
+    Raises:
+        UsageError: naming ``option``, the count and the limit.
+    """
+    ratio = duration / dt
+    limit = max_samples()
+    if not math.isfinite(ratio) or math.ceil(ratio - 1e-9) + 1 > limit:
+        count = f"{math.ceil(ratio - 1e-9) + 1:,}" if math.isfinite(ratio) else "infinitely many"
+        raise UsageError(f"{option} {dt:g} s over {duration:g} s makes {count} samples, more than the limit {limit:,}; "
+                         f"use {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Shared pieces
+
+
+def _load(args: argparse.Namespace) -> Scenario:
+    from arm_plan.io.scenario_file import load_scenario
+
+    return load_scenario(args.scenario)
+
+
+def _arm_for(scenario: Scenario, robot: str | None) -> Arm | None:
+    from arm_plan.robot.arm import Arm
+
+    reference = scenario.robot if robot is None else robot
+    if reference is None or reference == "none":
+        return None
+    return Arm(reference)
+
+
+def _check_outputs(*outputs: Output | None, args: argparse.Namespace | None = None) -> None:
+    """Check the outputs before any work; none may overwrite SCENARIO or --plan."""
+    from arm_plan.output_files import check_outputs
+
+    inputs = {} if args is None else {"SCENARIO": getattr(args, "scenario", None), "--plan": getattr(args, "plan", None)}
+    check_outputs(outputs, inputs)
+
+
+def _output(option: str, path: str | None, stdout: bool = False, kind: str = "file") -> Output | None:
+    from arm_plan.output_files import Output
+
+    if path is None:
+        return None
+    return Output(option, path, "folder" if kind == "folder" else "file", stdout)
+
+
+def _info(*outputs: Output | None) -> TextIO:
+    """Where human-readable lines go: stderr when an output is stdout, else stdout."""
+    return sys.stderr if any(o is not None and o.reaches_stdout for o in outputs) else sys.stdout
+
+
+def _say(stream: TextIO, text: str) -> None:
+    stream.write(text + "\n")
+
+
+def _wrote(stream: TextIO, output: Output | None, note: str = "") -> None:
+    if output is not None and not output.reaches_stdout:
+        _say(stream, f"wrote {output.path}{note}")
+
+
+def _exclusive_with_plan(args: argparse.Namespace) -> None:
+    if args.plan is None:
+        return
+    given = [name for name, value in (("SCENARIO", args.scenario), ("--mode", getattr(args, "mode", None)),
+                                      ("--robot", args.robot)) if value is not None]
+    if given:
+        raise UsageError(f"--plan cannot be combined with {', '.join(given)}: the plan file fixes the scenario, mode and robot")
+
+
+# ---------------------------------------------------------------------------------------------
+# Commands
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from arm_plan.io.scenario_file import bundled_scenarios
+
+    scenarios = bundled_scenarios()
+    width = max(len(name) for name in scenarios)
+    for name, scenario in scenarios.items():
+        print(f"{name:<{width}}  {scenario.description or scenario.name}")
+    return 0
+
+
+def _cmd_traj(args: argparse.Namespace) -> int:
+    from arm_plan.io.plan_outputs import coefficient_table, to_json, trajectory_to_dict
+    from arm_plan.output_files import write_outputs
+    from arm_plan.planner import given_trajectory
+
+    out = _output("--out", args.out, stdout=True)
+    _check_outputs(out, args=args)
+    info = _info(out)
+    scenario = _load(args)
+    trajectory, derivatives = given_trajectory(scenario)
+    _say(info, f"trajectory: {scenario.name or scenario.source} (order {trajectory.order}, {len(trajectory.durations)} segments, "
+               f"{trajectory.duration:g} s, mode {scenario.mode} for adjustable velocities)")
+    _say(info, coefficient_table(trajectory))
+    if out is not None:
+        write_outputs([(out, to_json(trajectory_to_dict(scenario, trajectory, derivatives, scenario.mode)))])
+        _wrote(info, out)
+    return 0
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from arm_plan.io.plan_outputs import plan_summary, plan_to_dict, profile_csv, to_json
+    from arm_plan.output_files import write_outputs
+    from arm_plan.planner import PlanOptions, plan
+
+    out, csv = _output("--out", args.out, stdout=True), _output("--csv", args.csv, stdout=True)
+    _check_outputs(out, csv, args=args)
+    info = _info(out, csv)
+    scenario = _load(args)
+    check_samples(sum(scenario.durations), args.dt, "--dt")
+    arm = _arm_for(scenario, args.robot)
+    result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt,
+                                                 objective=args.objective))
+    from arm_plan.retime.scaling import describe, retime  # dynamics hook: joint limits and retiming (design.md 6.1)
+
+    retimed = retime(result, args.retime)
+    result = retimed.plan
+    _say(info, "\n".join([plan_summary(result), *describe(retimed)]))
+    items: list[tuple[Output, str | bytes]] = []
+    if out is not None:
+        items.append((out, to_json(plan_to_dict(result))))
+    if csv is not None:
+        from arm_plan.io.joint_outputs import plan_csv_columns
+
+        items.append((csv, profile_csv(result.profile, extra=plan_csv_columns(result))))
+    write_outputs(items)
+    _wrote(info, out)
+    _wrote(info, csv)
+    return 0
+
+
+def _subject(args: argparse.Namespace) -> tuple[str, Trajectory, Scenario, Arm | None, list[int | None], float]:
+    """What ``clearance`` examines: (label, trajectory, scenario, arm, elbows, margin)."""
+    from arm_plan.planner import given_trajectory
+
+    elbow_choice: list[int | None] = [args.elbow] if args.elbow else []
+    if args.plan is not None:
+        from arm_plan.io.plan_file import load_plan
+
+        saved = load_plan(args.plan)
+        elbows = elbow_choice or [saved.elbow]
+        return f"the saved plan {args.plan} (no planning)", saved.trajectory, saved.scenario, saved.arm, elbows, saved.margin
+    scenario = _load(args)
+    arm = _arm_for(scenario, args.robot)
+    trajectory, _ = given_trajectory(scenario)
+    elbows = [None] if arm is None else (elbow_choice or [1, -1])
+    return "the waypoints as given (no planning)", trajectory, scenario, arm, elbows, scenario.margin
+
+
+def _cmd_clearance(args: argparse.Namespace) -> int:
+    from arm_plan.clearance.certify import Certification, certify
+    from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile
+    from arm_plan.errors import UnreachableError
+    from arm_plan.io.plan_outputs import profile_csv, profile_summary
+    from arm_plan.output_files import write_outputs
+
+    _exclusive_with_plan(args)
+    csv = _output("--csv", args.csv, stdout=True)
+    _check_outputs(csv, args=args)
+    info = _info(csv)
+    what, trajectory, scenario, arm, elbows, margin = _subject(args)
+    check_samples(trajectory.duration, args.dt, "--dt")
+    engine = ClearanceEngine(scenario.obstacles, arm)
+    if arm is None:
+        elbows = [None]
+    profiles: dict[str, ClearanceProfile | str] = {}
+    certified: dict[str, Certification | str | None] = {}
+    failures: list[str] = []
+    for elbow in elbows:
+        label = "point end-effector" if elbow is None else f"elbow {elbow:+d}"
+        try:
+            profiles[label] = engine.profile(trajectory, args.dt, elbow)
+        except UnreachableError as exc:
+            profiles[label] = f"unreachable: {exc}"
+            failures.append(str(exc))
+            continue
+        if not scenario.obstacles:
+            certified[label] = None
+            continue
+        try:
+            certified[label] = certify(engine, trajectory, elbow, margin, tightness=1e-4)
+        except UnreachableError as exc:
+            certified[label] = f"unreachable between samples: {exc}"
+    if len(failures) == len(elbows):
+        raise UnreachableError(failures[0])
+    _say(info, f"clearance of {what}, sampled every {args.dt:g} s; certified over the whole continuous trajectory:")
+    _say(info, profile_summary(profiles, margin, certified))
+    if csv is not None:
+        usable = {k: v for k, v in profiles.items() if isinstance(v, ClearanceProfile)}
+        label, chosen = max(usable.items(), key=lambda item: item[1].min_clearance)
+        write_outputs([(csv, profile_csv(chosen))])
+        _wrote(info, csv, f" ({label})")
+    return 0
+
+
+def _plan_for_view(args: argparse.Namespace) -> Plan:
+    """The plan a viewer shows: the saved one (--plan), or planned now."""
+    _exclusive_with_plan(args)
+    if args.plan is not None:
+        from arm_plan.io.plan_file import load_plan
+
+        return load_plan(args.plan)
+    from arm_plan.planner import PlanOptions, plan
+
+    scenario = _load(args)
+    check_samples(sum(scenario.durations), DEFAULT_DT, "the profile's sampling period")
+    return plan(scenario, _arm_for(scenario, args.robot), PlanOptions(mode=args.mode))
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from arm_plan.viz.plots import plot_plan
+
+    folder = _output("--out-dir", args.out_dir, kind="folder")
+    _check_outputs(folder, args=args)
+    for path in plot_plan(_plan_for_view(args), args.out_dir):
+        print(f"wrote {path}")
+    return 0
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from arm_plan.viz.animation import animate_plan, check_fps, frame_rate, frame_times_count
+
+    check_fps(args.fps)
+    out = _output("--out", args.out)
+    _check_outputs(out, args=args)
+    view = _plan_for_view(args)
+    frame_times_count(view.trajectory.duration, args.fps)  # refuses too many frames before rendering
+    effective = frame_rate(args.fps)
+    note = "" if effective == args.fps else f" (--fps {args.fps:g} -> {effective:g}: GIF frame delays are whole 1/100 s, at least 2/100 s)"
+    print(f"wrote {animate_plan(view, args.out, fps=args.fps)} at {effective:g} fps{note}")
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from arm_plan.viz.meshcat_view import show_plan
+
+    html = _output("--html", args.html)
+    _check_outputs(html, args=args)
+    written = show_plan(_plan_for_view(args), html=args.html, out=sys.stdout)
+    if written is not None:
+        print(f"wrote {written}")
+    return 0
+
+
+def _cmd_make_urdf(args: argparse.Namespace) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from arm_plan.output_files import write_outputs
+    from arm_plan.robot.arm import Arm
+    from arm_plan.robot.urdf_writer import make_two_link_urdf
+
+    out = _output("--out", args.out)
+    assert out is not None  # --out is required
+    _check_outputs(out)
+    # Built and verified in a private folder, then written by the output rules: the summary reads
+    # that copy, never the target (a device or a FIFO cannot be read back).
+    with tempfile.TemporaryDirectory(prefix="arm-plan-urdf.") as folder:
+        staged = make_two_link_urdf(Path(folder) / (Path(args.out).name or "two_link.urdf"), args.l1, args.l2, args.radius,
+                                    mass=args.mass, density=args.density, inertia=args.inertia,
+                                    velocity_limit=args.velocity_limit, effort_limit=args.effort_limit)
+        arm = Arm(staged)
+        write_outputs([(out, staged.read_bytes())])
+    path = args.out
+    masses = ", ".join(f"{arm.model.inertias[j].mass:g}" for j in (1, 2))
+    print(f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m, "
+          f"masses {masses} kg ({args.inertia} inertia)")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# Parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``arm-plan`` (declared in :mod:`arm_plan.cli.parser`)."""
+    from arm_plan.cli.parser import build_parser as declare
+
+    return declare({"plan": _cmd_plan, "traj": _cmd_traj, "clearance": _cmd_clearance, "plot": _cmd_plot,
+                    "animate": _cmd_animate, "show": _cmd_show, "make-urdf": _cmd_make_urdf, "scenarios": _cmd_scenarios})
+
+
+def _run(run: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
+    try:
+        return run(args)
+    except ArmPlanError as exc:
+        message = " ".join(str(exc).split())
+        sys.stderr.write(f"error: {message}\n")
+        return exc.exit_code
+    except BrokenPipeError:  # the reader went away (`| head`): stop quietly, and silence the final flush
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        sys.stderr.write("error: interrupted\n")
+        return EXIT_INTERRUPTED
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``arm-plan``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "dt", None) is not None and not (args.dt > 0 and args.dt < float("inf")):
+        parser.error(f"--dt must be a finite number of seconds > 0, got {args.dt}")
+    run: Callable[[argparse.Namespace], int] = args.run
+    with warnings.catch_warnings():
+        if not sys.warnoptions:  # `python -W ...` still shows what was asked for
+            warnings.simplefilter("ignore")
+        return _run(run, args)
+

@@ -1,0 +1,193 @@
+"""A plan's joint profile and how it is reported: JSON ``joints``, CSV columns and the ``limits`` line.
+
+The formatting of design.md 6.1 lives here so that :mod:`arm_plan.io.plan_outputs` and :mod:`arm_plan.cli.commands`
+only call it. The joint profile itself is :attr:`arm_plan.planner.Plan.joint_profile` (computed
+once per plan).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
+from arm_plan.dynamics.peaks import QUANTITIES, UNITS
+
+if TYPE_CHECKING:
+    from arm_plan.planner import Plan
+    from arm_plan.robot.arm import Arm
+    from arm_plan.trajectory.polynomial import Trajectory
+
+__all__ = [
+    "JOINT_COLUMNS",
+    "csv_columns",
+    "insert_joint_columns",
+    "joint_columns",
+    "joint_csv",
+    "joints_to_dict",
+    "limit_ratio_readout",
+    "limits_lines",
+    "motion_columns",
+    "peak_velocity_ratio",
+    "plan_csv_columns",
+]
+
+#: CSV columns the joint profile adds after ``min_clearance`` (design.md 6.1).
+JOINT_COLUMNS: tuple[str, ...] = ("dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2")
+_SHORT = {"velocity": "speed", "acceleration": "accel", "effort": "torque"}
+
+
+
+
+def _numbers(values: Any) -> list[float | None]:
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float)]
+
+
+def joints_to_dict(plan: Plan) -> dict[str, Any] | None:
+    """The plan JSON's ``joints`` (design.md 6.1, extra keys after the contract's); None for a point."""
+    profile = plan.joint_profile
+    if profile is None:
+        return None
+    out: dict[str, Any] = {"names": list(profile.names)}
+    for c, quantity in enumerate(QUANTITIES):
+        out[f"peak_{quantity}"] = _numbers(profile.peaks[c])
+        out[f"peak_{quantity}_time"] = _numbers(profile.peak_times[c])
+    for quantity, limit in zip(QUANTITIES, profile.limits.matrix(), strict=True):
+        out[f"{quantity}_limit"] = _numbers(limit)
+    worst = profile.worst
+    out.update({
+        "within_limits": profile.within_limits,
+        "time_scale": profile.time_scale,
+        "worst": None if worst is None else {"quantity": worst[0], "joint": profile.names[worst[1]],
+                                             "ratio": worst[2] if math.isfinite(worst[2]) else None, "time": worst[3]},
+        "gravity": list(profile.gravity),
+        "singular_time": profile.singular_time,
+        "min_sin_elbow": profile.min_sin_elbow,
+        "min_sin_elbow_time": profile.min_sin_time,
+        "has_inertia": profile.has_inertia,
+    })
+    return out
+
+
+def limits_lines(plan: Plan) -> list[str]:
+    """The summary's ``limits`` line: each joint's peak over its limit, the worst named; [] for a point."""
+    profile = plan.joint_profile
+    if profile is None:
+        return []
+    ratios = profile.ratios
+    parts = []
+    for j, name in enumerate(profile.names):
+        items = [f"{_SHORT[q]} {ratios[c, j]:.4g}" for c, q in enumerate(QUANTITIES) if not math.isnan(ratios[c, j])]
+        parts.append(f"{name} " + (", ".join(items) if items else "no limits"))
+    worst = profile.worst
+    if profile.singular_time is not None:
+        verdict = (f"SINGULAR at t = {profile.singular_time:.6f} s (arm stretched or folded): joint speeds are unbounded")
+    elif worst is None:
+        verdict = "no limits given (URDF <limit velocity effort> or the scenario's [limits])"
+    else:
+        quantity, j, _, time = worst
+        c = QUANTITIES.index(quantity)
+        verdict = (f"worst {profile.names[j]} {_SHORT[quantity]} {profile.peaks[c, j]:.6g} {UNITS[quantity]} over "
+                   f"{profile.limits.matrix()[c, j]:.6g} at t = {time:.6f} s: "
+                   f"{'within limits' if profile.within_limits else 'BEYOND limits'}")
+    scale = "" if profile.time_scale == 1.0 else f", time scale {profile.time_scale:.6f}"
+    massless = "" if profile.has_inertia else " (the URDF has no <inertial>: every torque is 0)"
+    return [f"  limits     peak/limit {'; '.join(parts)}; {verdict}{scale}{massless}"]
+
+
+def motion_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float],
+                   times: np.ndarray) -> np.ndarray | None:
+    """``(n, 6)`` dq1, dq2 (rad/s), ddq1, ddq2 (rad/s^2), tau1, tau2 (N m) at ``times`` (s); None for a point.
+
+    At a knot the segment starting there is used (as everywhere in the profiles); NaN at a
+    singular sample.
+    """
+    if arm is None or elbow is None:
+        return None
+    planar = PlanarModel.from_arm(arm)
+    motion = joint_motion(planar, elbow, trajectory.position(times), trajectory.velocity(times), trajectory.acceleration(times))
+    finite: np.ndarray = np.all(np.isfinite(motion.qdot), axis=1) & np.all(np.isfinite(motion.qddot), axis=1)
+    tau = torques(planar, motion.q, np.where(finite[:, None], motion.qdot, 0.0), np.where(finite[:, None], motion.qddot, 0.0),
+                  gravity)
+    tau[~finite] = np.nan
+    return np.concatenate([motion.qdot, motion.qddot, tau], axis=1)
+
+
+def joint_columns(plan: Plan, times: np.ndarray) -> np.ndarray | None:
+    """:func:`motion_columns` of a plan (its arm, trajectory, elbow and scenario gravity)."""
+    return motion_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, times)
+
+
+def insert_joint_columns(text: str, columns: np.ndarray | None) -> str:
+    """The clearance CSV ``text`` with ``dq1,dq2,ddq1,ddq2,tau1,tau2`` inserted after ``min_clearance``.
+
+    ``columns`` holds one row per CSV row (None: empty cells, for a point end-effector).
+    """
+    lines = text.rstrip("\n").split("\n")
+    header = lines[0].split(",")
+    at = header.index("min_clearance") + 1 if "min_clearance" in header else len(header)
+    if columns is not None and len(lines) - 1 != columns.shape[0]:
+        raise ValueError(f"the CSV has {len(lines) - 1} rows but there are {columns.shape[0]} timesteps")
+    out = [",".join(header[:at] + list(JOINT_COLUMNS) + header[at:])]
+    for i, line in enumerate(lines[1:]):
+        cells = line.split(",")
+        extra = [""] * 6 if columns is None else [f"{v:.12g}" if math.isfinite(v) else "" for v in columns[i]]
+        out.append(",".join(cells[:at] + extra + cells[at:]))
+    return "\n".join(out) + "\n"
+
+
+def joint_csv(plan: Plan, text: str) -> str:
+    """The plan's clearance CSV ``text`` (one row per ``plan.profile`` timestep) with the joint columns."""
+    return insert_joint_columns(text, joint_columns(plan, plan.profile.times))
+
+
+
+
+def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
+    """Per time, a readout line ``"\\nlimit 0.83 joint2 torque"``: the largest |value| over its limit
+    at that instant; empty strings for a point end-effector or an arm without limits."""
+    profile = plan.joint_profile
+    columns = joint_columns(plan, times)
+    if profile is None or columns is None or not profile.limits.any:
+        return [""] * len(times)
+    limits = profile.limits.matrix().reshape(-1)  # dq1, dq2, ddq1, ddq2, tau1, tau2 order
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratios = np.abs(columns) / limits
+    ratios = np.where(np.isnan(ratios), -np.inf, ratios)
+    out = []
+    for row in ratios:
+        k = int(np.argmax(row))
+        quantity = QUANTITIES[k // 2]
+        out.append(f"\nlimit {row[k]:.2f} {profile.names[k % 2]} {_SHORT[quantity]}" if np.isfinite(row[k]) else "\nlimit singular")
+    return out
+
+
+
+
+def csv_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float],
+                times: np.ndarray) -> dict[str, np.ndarray]:
+    """The joint columns by name (``dq1`` .. ``tau2``), NaN for a point end-effector, for a CSV writer
+    that takes extra columns (``report.profile_csv(profile, extra=...)``)."""
+    columns = motion_columns(arm, trajectory, elbow, gravity, times)
+    if columns is None:
+        columns = np.full((np.size(times), 6), np.nan)
+    return {name: columns[:, k] for k, name in enumerate(JOINT_COLUMNS)}
+
+
+def plan_csv_columns(plan: Plan) -> dict[str, np.ndarray]:
+    """:func:`csv_columns` of a plan at its profile's times."""
+    return csv_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, plan.profile.times)
+
+
+def peak_velocity_ratio(plan: Plan) -> float | None:
+    """Largest joint-speed peak over its velocity limit (dimensionless; ``inf`` at a singularity),
+    None for a point end-effector or an arm without velocity limits (the sweep's column)."""
+    profile = plan.joint_profile
+    if profile is None:
+        return None
+    velocity = profile.ratios[0]
+    limited = velocity[~np.isnan(velocity)]
+    return float(limited.max()) if limited.size else None

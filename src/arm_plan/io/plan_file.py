@@ -1,0 +1,263 @@
+"""Plan files in: :func:`load_plan` reads a plan JSON back into a :class:`arm_plan.planner.Plan`.
+
+The file is validated against the JSON Schema shipped with the package
+(``arm_plan/data/schema/plan.schema.json``, :func:`plan_schema`), then checked for consistency
+(as many knots as durations plus one, P + 1 coefficients per segment, ...). Nothing is planned
+again:
+
+* the trajectory is rebuilt from the saved coefficients and durations, exactly (floats are
+  written at full precision, so the loaded polynomial is the saved one bit for bit);
+* the scenario from the saved ``scenario`` table (waypoints, durations, obstacles, order, mode,
+  margin, robot), validated like a scenario file;
+* the arm from ``robot.urdf``: ``urdf/NAME.urdf`` names a bundled URDF, any other relative path is
+  taken relative to the plan file's folder; its link lengths must match the saved ones;
+* the clearance profile is recomputed every ``sample_dt`` seconds; the minimum clearances,
+  certified bound and search counters are the saved ones.
+
+Errors are one line naming the file and the field (:class:`PlanFileError`, exit code 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+
+from arm_plan.errors import ArmPlanError, RobotError, ScenarioError
+from arm_plan.io.plan_outputs import SCHEMA_VERSION
+from arm_plan.io.scenario_file import parse_scenario
+from arm_plan.planner import Plan, ViaPoint
+from arm_plan.robot.arm import Arm, bundled_urdfs
+from arm_plan.trajectory.polynomial import MAX_SAMPLES, Trajectory
+
+__all__ = ["PlanFileError", "load_plan", "plan_schema", "read_plan_file", "validate_plan_dict"]
+
+#: Largest relative difference accepted between saved and loaded link lengths.
+LINK_LENGTH_TOLERANCE = 1e-9
+
+
+class PlanFileError(ArmPlanError, ValueError):
+    """A plan file that is missing, not JSON, of another schema version, or inconsistent (exit 2)."""
+
+
+@lru_cache(maxsize=1)
+def plan_schema() -> dict[str, Any]:
+    """The JSON Schema of the plan file (draft 2020-12), as shipped in the package."""
+    text = (resources.files("arm_plan") / "data" / "schema" / "plan.schema.json").read_text(encoding="utf-8")
+    return cast(dict[str, Any], json.loads(text))
+
+
+def _field(path: Any) -> str:
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def validate_plan_dict(data: Any, source: str = "plan") -> None:
+    """Check a parsed plan file: schema version, JSON Schema, then consistency between fields.
+
+    Raises:
+        PlanFileError: one line naming ``source`` and the offending field.
+    """
+    import jsonschema
+
+    if not isinstance(data, dict):
+        raise PlanFileError(f"{source}: a plan file is a JSON object, got {type(data).__name__}")
+    version = data.get("schema_version")
+    if version is None:
+        raise PlanFileError(f"{source}: schema_version is missing: an unversioned plan file is version 1 (numbers rounded to "
+                            f"12 decimals), which cannot reproduce its plan; plan again to write version {SCHEMA_VERSION}")
+    if version != SCHEMA_VERSION:
+        raise PlanFileError(f"{source}: schema_version is {version!r}; this arm_plan reads version {SCHEMA_VERSION}")
+    validator = jsonschema.Draft202012Validator(plan_schema())
+    error = jsonschema.exceptions.best_match(validator.iter_errors(data))
+    if error is not None:
+        message = " ".join(error.message.split())
+        if len(message) > 200:
+            message = message[:200] + "..."
+        raise PlanFileError(f"{source}: {_field(error.absolute_path)}: {message}")
+    _check_consistency(data, source)
+
+
+def _check_consistency(data: dict[str, Any], source: str) -> None:
+    segments = len(data["durations"])
+    order = data["order"]
+    if order % 2 == 0:
+        raise PlanFileError(f"{source}: order must be odd, got {order}")
+    for key, count in (("waypoints", segments + 1), ("knot_is_via", segments + 1), ("velocities", segments + 1),
+                       ("knot_times", segments + 1)):
+        if len(data[key]) != count:
+            raise PlanFileError(f"{source}: {key} has {len(data[key])} entries; {segments} durations need {count}")
+    for axis in ("x", "y"):
+        rows = data["coefficients"][axis]
+        if len(rows) != segments:
+            raise PlanFileError(f"{source}: coefficients.{axis} has {len(rows)} segments; durations has {segments}")
+        for k, row in enumerate(rows):
+            if len(row) != order + 1:
+                raise PlanFileError(f"{source}: coefficients.{axis}[{k}] has {len(row)} coefficients; order {order} needs {order + 1}")
+    derivatives = data["knot_derivatives"]
+    if len(derivatives) != (order + 1) // 2 - 1 or any(len(d) != segments + 1 for d in derivatives):
+        raise PlanFileError(f"{source}: knot_derivatives must hold {(order + 1) // 2 - 1} lists of {segments + 1} [x, y] pairs "
+                            f"(velocity upwards) for order {order}")
+    if sum(data["knot_is_via"]) != len(data["via_points"]) or len(data["via_details"]) != len(data["via_points"]):
+        raise PlanFileError(f"{source}: knot_is_via, via_points and via_details disagree on the number of via points")
+    if (data["robot"] is None) != (data["elbow"] is None):
+        raise PlanFileError(f"{source}: elbow must be 1 or -1 with a robot and null without one")
+    if data["scenario"]["order"] != order:
+        raise PlanFileError(f"{source}: scenario.order is {data['scenario']['order']} but order is {order}")
+
+
+def read_plan_file(path: str | Path) -> dict[str, Any]:
+    """Read and validate a plan file; returns the parsed JSON object.
+
+    Raises:
+        PlanFileError: missing, unreadable, not JSON, or invalid (see :func:`validate_plan_dict`).
+    """
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise PlanFileError(f"cannot read plan file {source}: {reason}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PlanFileError(f"{source}: not JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}") from None
+    validate_plan_dict(data, source)
+    return cast(dict[str, Any], data)
+
+
+def _arm(robot: dict[str, Any] | None, folder: Path, source: str) -> Arm | None:
+    if robot is None:
+        return None
+    reference = str(robot["urdf"])
+    name = Path(reference).stem
+    if reference == f"urdf/{name}.urdf" and name in bundled_urdfs() and not (folder / reference).is_file():
+        where: str | Path = name
+    else:
+        path = Path(reference).expanduser()
+        where = path if path.is_absolute() else folder / path
+    try:
+        arm = Arm(where)
+    except RobotError as exc:
+        raise PlanFileError(f"{source}: robot.urdf: {exc}") from None
+    saved = tuple(float(v) for v in robot["link_lengths"])
+    if not np.allclose(arm.link_lengths, saved, rtol=LINK_LENGTH_TOLERANCE, atol=0.0):
+        raise PlanFileError(f"{source}: robot.urdf {where} has link lengths {arm.link_lengths} m, but the plan was made for "
+                            f"{saved} m")
+    return arm
+
+
+def _finite(value: float | None, default: float) -> float:
+    return default if value is None else float(value)
+
+
+def _saved_minimum(data: dict[str, Any], profile: Any) -> tuple[float, float | None, str | None, int | None]:
+    """The saved minimum clearance and where; a ``traj`` file has none: the profile's then."""
+    if data["kind"] == "trajectory":
+        worst = profile.worst
+        return (math.inf, None, None, None) if worst is None else (worst.clearance, worst.time, worst.body, worst.obstacle)
+    return (_finite(data["min_clearance"], math.inf), data["min_clearance_time"], data["min_clearance_body"],
+            data["min_clearance_obstacle"])
+
+
+def load_plan(path: str | Path) -> Plan:
+    """Read a plan file (``arm-plan plan --out`` or ``arm-plan traj --out``) back into a Plan.
+
+    Args:
+        path: the JSON file.
+
+    Returns:
+        A :class:`Plan` whose trajectory is the saved one exactly and whose profile is recomputed
+        every ``sample_dt`` seconds (1 ms for a ``traj`` file).
+
+    Raises:
+        PlanFileError: the file is missing, not JSON, of another schema version, inconsistent, or
+            its robot's URDF is missing or differs from the saved link lengths.
+        UnreachableError: the recomputed profile leaves the arm's reach.
+    """
+    from arm_plan.clearance.engine import ClearanceEngine
+
+    source = str(path)
+    data = read_plan_file(path)
+    folder = Path(path).resolve().parent
+    try:
+        scenario = parse_scenario(data["scenario"], base_dir=folder, source=source)
+    except ScenarioError as exc:
+        raise PlanFileError(f"{source}: scenario: {exc}") from None
+    durations = np.array(data["durations"], dtype=float)
+    trajectory = Trajectory.from_coefficients(
+        durations, np.array(data["coefficients"]["x"], dtype=float).T, np.array(data["coefficients"]["y"], dtype=float).T
+    )
+    arm = _arm(data["robot"], folder, source)
+    dt = _finite(data["sample_dt"], 1e-3)
+    ratio = trajectory.duration / dt
+    if not (math.isfinite(ratio) and math.ceil(ratio - 1e-9) + 1 <= MAX_SAMPLES):
+        raise PlanFileError(f"{source}: sample_dt = {dt!r} s would make more than {MAX_SAMPLES} samples over {trajectory.duration:g} s")
+    engine = ClearanceEngine(scenario.obstacles, arm)
+    profile = engine.profile(trajectory, dt, data["elbow"])
+    knots = np.array(data["waypoints"], dtype=float)
+    order = int(data["order"])
+    derivatives = np.array(data["knot_derivatives"], dtype=float).reshape((order + 1) // 2 - 1, knots.shape[0], 2)
+    vias = tuple(
+        ViaPoint((float(p[0]), float(p[1])), (float(d["tangent"][0]), float(d["tangent"][1])), int(d["obstacle"]),
+                 int(d["segment"]), 1 if d["side"] == "left" else -1)
+        for p, d in zip(data["via_points"], data["via_details"], strict=True)
+    )
+    for k, o in enumerate(d.obstacle for d in vias):
+        if o >= len(scenario.obstacles):
+            raise PlanFileError(f"{source}: via_details[{k}].obstacle is {o}, but there are {len(scenario.obstacles)} obstacles")
+    for array in (knots, derivatives):
+        array.setflags(write=False)
+    minimum = _saved_minimum(data, profile)
+    is_via = np.array(data["knot_is_via"], dtype=bool)
+    is_via.setflags(write=False)
+    fields: dict[str, Any] = {
+        "scenario": scenario,
+        "mode": data["mode"],
+        "margin": float(data["margin"]),
+        "shift_strategy": data["shift_strategy"] or "bisect",
+        "knots": knots,
+        "knot_is_via": is_via,
+        "derivatives": derivatives,
+        "trajectory": trajectory,
+        "via_points": vias,
+        "arm": arm,
+        "elbow": data["elbow"],
+        "profile_dt": dt,
+        "check": data["check"] or "sampled",
+        "certified_min_clearance": None if data["certified_min_clearance"] is None else float(data["certified_min_clearance"]),
+        "shift": float(data["shift"]),
+        "shift_iterations": int(data["shift_iterations"] or 0),
+        "evaluations": int(data.get("evaluations", 0)),
+        "queries": int(data.get("distance_queries", 0)),
+        "rejected": tuple(data.get("rejected", ())),
+        "objective": data.get("objective") or "path",  # files before the key: the path length
+    }
+    plan = _construct(fields, minimum, trajectory)
+    plan.keep_profile(profile)
+    return plan
+
+
+def _construct(fields: dict[str, Any], minimum: tuple[float, float | None, str | None, int | None], trajectory: Trajectory) -> Plan:
+    """``Plan(**fields)`` plus the minimum clearance in the shape Plan takes: one ``worst``
+    (:class:`arm_plan.clearance.engine.Worst`) or four ``min_clearance*`` fields."""
+    from arm_plan.clearance.engine import Worst
+
+    clearance, time, body, obstacle = minimum
+    if "worst" in {f.name for f in dataclasses.fields(Plan)}:
+        if time is None or body is None or obstacle is None:
+            fields["worst"] = None
+        else:
+            tip = trajectory.position(np.array([time]))[0]
+            fields["worst"] = Worst(time, body, obstacle, clearance, (float(tip[0]), float(tip[1])))
+    else:
+        fields.update(min_clearance=clearance, min_clearance_time=time, min_clearance_body=body, min_clearance_obstacle=obstacle)
+    return Plan(**fields)

@@ -1,0 +1,348 @@
+"""Retiming a plan to its joint limits: one time scale (``uniform``) or one duration per segment.
+
+**Uniform.** Every duration is multiplied by one factor k. Re-planning through the same knots with
+durations k T gives exactly :math:`p(t/k)` when every adjustable knot derivative scales like
+:math:`k^{-j}`: straight mode's zeros and smooth mode's mean of average velocities do; prescribed
+non-zero waypoint derivatives do not (the path then changes and is re-certified). Along a
+time-scaled path :math:`\\dot q \\propto 1/k`, :math:`\\ddot q \\propto 1/k^2` and
+:math:`\\tau = (M(q)q'' + C(q, q')q')/k^2 + g(q)`: with :math:`x = 1/k^2` every
+:math:`|\\tau_j|` is the maximum over the path of :math:`|a(s) x + g(s)|`, convex in x, so the set of
+x meeting every limit is an interval :math:`[0, x^*]` (empty when gravity alone, x = 0, exceeds an
+effort limit: :class:`RetimeError`). k is bracketed around the guess from the velocity and
+acceleration peaks, then bisected on the true (refined) peaks until the bracket is 1e-10
+relative; the feasible end is kept, so the binding limit is met to that tolerance from below.
+
+**Segments.** Start from the uniform durations (feasible) and, sweeping over the segments, shrink
+each duration to the smallest value (bisection to 1e-9 relative) at which every segment its change
+touches stays within the limits; repeat the sweep while the total shrinks (smooth-mode knot
+velocities depend on the neighbouring durations). Every accepted step is feasible, so the result
+is never slower than uniform. The trajectory is re-planned through the same knots
+(:func:`arm_plan.planner.knot_derivatives`, :meth:`Trajectory.through`) and re-certified
+(:func:`arm_plan.clearance.certify.certify`). If it is no longer clear, the durations back off along the
+straight line towards the uniform ones, :math:`T(\\lambda) = T_u + \\lambda (T_s - T_u)`, to the
+largest :math:`\\lambda \\in [0, 1]` (bisection, 16 steps) that is clear and within the limits.
+
+A retimed plan is always certified (``check = "certified"``); its clearance profile is sampled at
+the plan's sampling period (coarsened if it would exceed a million samples).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.clearance.certify import certify
+from arm_plan.clearance.engine import ClearanceEngine, Worst
+from arm_plan.dynamics.model import PlanarModel
+from arm_plan.dynamics.peaks import SAMPLES_PER_SEGMENT, JointLimits, JointProfile, joint_profile, resolve_limits
+from arm_plan.errors import ArmPlanError, PlanningError, UnreachableError
+from arm_plan.planner import Plan, knot_derivatives
+from arm_plan.trajectory.polynomial import Trajectory
+
+__all__ = ["RETIMES", "Retime", "RetimeError", "RetimeInputError", "Retimed", "describe", "retime"]
+
+FloatArray = NDArray[np.float64]
+Retime = Literal["none", "uniform", "segments"]
+RETIMES: tuple[str, ...] = ("none", "uniform", "segments")
+#: Relative width at which the uniform bisection stops.
+UNIFORM_TOLERANCE = 1e-10
+#: Relative width at which each segment's bisection stops.
+SEGMENT_TOLERANCE = 1e-9
+MAX_SWEEPS = 12
+#: Samples per segment of the peak searches while retiming (the final profile uses the default).
+RETIME_SAMPLES = 128
+BACKOFF_STEPS = 16
+MAX_PROFILE_SAMPLES = 1_000_000
+#: Certification tightness of the retimed plan's bound, metres (as the planner's final check).
+CERTIFIED_TIGHTNESS = 1e-4
+
+
+class RetimeError(PlanningError):
+    """No timing meets the joint limits (gravity alone needs more torque, or a singular path)."""
+
+
+class RetimeInputError(ArmPlanError, ValueError):
+    """Retiming was asked for a plan it cannot apply to (no arm, no limits, unknown method)."""
+
+
+@dataclass(frozen=True)
+class Retimed:
+    """A retimed plan and its joint profile.
+
+    Attributes:
+        plan: the plan with the new durations (the same knots; in smooth mode a new path).
+        joints: its joint peaks against the limits.
+        method: ``"none"``, ``"uniform"`` or ``"segments"``.
+        scale: the uniform factor found (total new duration over the old for ``segments``).
+        backoff: for ``segments``, the fraction lambda of the way from the uniform durations that
+            stayed clear (1 when no back-off was needed).
+    """
+
+    plan: Plan
+    joints: JointProfile | None
+    method: str
+    scale: float
+    backoff: float = 1.0
+
+
+class _Problem:
+    """The fixed parts of one retiming: knots, prescribed derivatives, arm constants and limits."""
+
+    def __init__(self, plan: Plan, limits: JointLimits):
+        assert plan.arm is not None and plan.elbow is not None
+        self.plan, self.arm, self.elbow, self.limits = plan, plan.arm, plan.elbow, limits
+        self.planar = PlanarModel.from_arm(plan.arm)
+        waypoints = iter(plan.scenario.waypoints)
+        self.fixed = [() if via else next(waypoints).derivatives for via in np.asarray(plan.knot_is_via)]
+        self.scenario_duration = math.fsum(plan.scenario.durations)
+
+    def trajectory(self, durations: FloatArray) -> tuple[Trajectory, FloatArray]:
+        derivatives = knot_derivatives(self.plan.knots, durations, self.fixed, self.plan.scenario.matched_derivatives, self.plan.mode)
+        return Trajectory.through(self.plan.knots, durations, derivatives), derivatives
+
+    def profile(self, trajectory: Trajectory, segments: Sequence[int] | None = None, samples: int = RETIME_SAMPLES) -> JointProfile:
+        return joint_profile(self.arm, trajectory, self.elbow, self.plan.scenario.gravity, self.limits, segments=segments,
+                             planar=self.planar, time_scale=trajectory.duration / self.scenario_duration, samples=samples)
+
+    def ratio(self, durations: FloatArray, segments: Sequence[int] | None = None) -> float:
+        """Largest peak over its limit (inf when singular) with these durations."""
+        profile = self.profile(self.trajectory(durations)[0], segments)
+        return math.inf if profile.singular_time is not None else profile.worst_ratio
+
+
+def _gravity_check(problem: _Problem) -> None:
+    """RetimeError when holding the arm still somewhere on the path already needs too much torque."""
+    static = joint_profile(problem.arm, problem.plan.trajectory, problem.elbow, problem.plan.scenario.gravity, problem.limits,
+                           planar=problem.planar, static=True)
+    effort = problem.limits.effort
+    for j in range(2):
+        if math.isfinite(effort[j]) and static.peaks[2, j] >= effort[j]:
+            raise RetimeError(
+                f"no timing meets the effort limit of {static.names[j]}: gravity alone needs {static.peaks[2, j]:.6g} N m "
+                f"at t = {static.peak_times[2, j]:.6g} s (limit {effort[j]:.6g} N m)"
+            )
+
+
+def _smallest_feasible(ratio: Callable[[float], float], lo: float, r_lo: float, hi: float, r_hi: float, tol: float) -> float:
+    """Smallest value in ``[lo, hi]`` with ``ratio(value) <= 1``, to ``tol`` relative, keeping the feasible end.
+
+    ``ratio(lo) > 1 >= ratio(hi)``. Each step takes the secant root in x = 1/value^2 (acceleration
+    and inertial-torque ratios are linear in it for a time scaling) and probes just either side of
+    it; a step that does not halve the bracket is followed by a plain bisection.
+    """
+    secant = True
+    while hi / lo - 1 > tol:
+        width = hi - lo
+        guess = math.sqrt(lo * hi)
+        if secant and math.isfinite(r_lo):
+            x_lo, x_hi = lo**-2, hi**-2
+            x = x_hi + (x_lo - x_hi) * (1 - r_hi) / (r_lo - r_hi) if r_lo > r_hi else 0.0
+            if x > 0:
+                guess = min(max(x**-0.5, lo + 1e-3 * width), hi - 1e-3 * width)
+        probes = [min(guess * (1 + tol / 3), hi), max(guess * (1 - tol / 3), lo)] if secant else [guess]
+        for probe in probes:
+            if not lo < probe < hi:
+                continue
+            r = ratio(probe)
+            if r <= 1.0:
+                hi, r_hi = probe, r
+            else:
+                lo, r_lo = probe, r
+                break
+        secant = hi - lo <= width / 2 or not secant
+    return hi
+
+
+def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
+    """The smallest k at which every peak of the trajectory with durations k T is within its limit."""
+    first = problem.profile(problem.trajectory(durations)[0])
+    if first.singular_time is not None:
+        raise RetimeError(f"no timing helps: the arm is singular (stretched or folded) at t = {first.singular_time:.6g} s")
+    ratios = np.nan_to_num(first.ratios, nan=0.0)
+    guess = max(float(ratios[0].max()), math.sqrt(float(ratios[1].max())), math.sqrt(float(ratios[2].max())), 1e-12)
+
+    def ratio(k: float) -> float:
+        return problem.ratio(k * durations)
+
+    step = 1.0 + 1e-6
+    r_guess = ratio(guess)
+    if r_guess <= 1.0:
+        hi, r_hi, lo = guess, r_guess, guess / step
+        while (r_lo := ratio(lo)) <= 1.0:
+            hi, r_hi, lo, step = lo, r_lo, lo / step, step * step
+            if lo < 1e-12:
+                raise RetimeInputError("--retime: no limit binds at any speed (torques are 0 and only effort is limited)")
+    else:
+        lo, r_lo, hi = guess, r_guess, guess * step
+        while (r_hi := ratio(hi)) > 1.0:
+            lo, r_lo, hi, step = hi, r_hi, hi * step, step * step
+            if hi > 1e12:
+                worst = first.worst
+                name = "" if worst is None else f" ({first.names[worst[1]]} {worst[0]})"
+                raise RetimeError(f"no time scale up to 1e12 meets the limits{name}")
+    return _smallest_feasible(ratio, lo, r_lo, hi, r_hi, UNIFORM_TOLERANCE)
+
+
+def _changed_segments(a: Trajectory, b: Trajectory) -> list[int]:
+    same = np.all(a.x.coefficients == b.x.coefficients, axis=1) & np.all(a.y.coefficients == b.y.coefficients, axis=1)
+    return [int(k) for k in np.flatnonzero(~same)]
+
+
+def _shrink_segments(problem: _Problem, durations: FloatArray) -> FloatArray:
+    """Per-segment durations no longer than ``durations`` (feasible), each as short as its own peaks allow."""
+    durations = durations.copy()
+    current = problem.trajectory(durations)[0]
+    for _ in range(MAX_SWEEPS):
+        before = math.fsum(durations)
+        for i in range(durations.size):
+
+            def ratio(value: float, i: int = i, current: Trajectory = current) -> float:
+                trial = durations.copy()
+                trial[i] = value
+                touched = _changed_segments(current, problem.trajectory(trial)[0])
+                return problem.ratio(trial, touched) if touched else 0.0
+
+            hi = durations[i]
+            lo = hi * (1 - SEGMENT_TOLERANCE)
+            r_lo = ratio(lo)
+            if r_lo > 1.0:
+                continue  # already as short as it can be
+            own = problem.profile(current, [i])  # time-scaling guess from the segment's own peaks
+            own_ratio = np.nan_to_num(own.ratios, nan=0.0)
+            guess = hi * max(float(own_ratio[0].max()), math.sqrt(float(own_ratio[1].max())),
+                             math.sqrt(float(own_ratio[2].max())), 1e-3)
+            hi, r_hi = lo, r_lo
+            lo = min(guess, hi * (1 - 1e-6))
+            while (r_lo := ratio(lo)) <= 1.0:
+                hi, r_hi = lo, r_lo
+                lo = hi / 2
+                if lo < durations[i] * 1e-9:
+                    break
+            if r_lo > 1.0:
+                hi = _smallest_feasible(ratio, lo, r_lo, hi, r_hi, SEGMENT_TOLERANCE)
+            durations[i] = hi
+            current = problem.trajectory(durations)[0]
+        if math.fsum(durations) > before * (1 - 1e-12):
+            break
+    return durations
+
+
+def _field_names(plan: Plan) -> set[str]:
+    return {f.name for f in dataclasses.fields(plan)}
+
+
+def _clear(problem: _Problem, durations: FloatArray) -> bool:
+    """Whether the trajectory with ``durations`` is certified clear (the quick certification)."""
+    plan = problem.plan
+    try:
+        return certify(ClearanceEngine(plan.scenario.obstacles, plan.arm), problem.trajectory(durations)[0], plan.elbow,
+                       plan.margin).is_clear
+    except UnreachableError:
+        return False
+
+
+def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
+    """The plan re-planned with ``durations``, certified; or why it is not clear."""
+    plan = problem.plan
+    trajectory, derivatives = problem.trajectory(durations)
+    engine = ClearanceEngine(plan.scenario.obstacles, plan.arm)
+    try:
+        certification = certify(engine, trajectory, plan.elbow, plan.margin, tightness=CERTIFIED_TIGHTNESS)
+        dt = max(plan.profile_dt, trajectory.duration / MAX_PROFILE_SAMPLES)
+        profile = engine.profile(trajectory, dt, plan.elbow)
+    except UnreachableError as exc:
+        return str(exc)
+    if not certification.is_clear:
+        return (f"certification {certification.status}: {certification.sampled_min_body} is {certification.sampled_min:.6g} m "
+                f"from obstacle {certification.sampled_min_obstacle} at t = {certification.sampled_min_time:.6g} s")
+    worst = profile.worst
+    if worst is not None and certification.sampled_min < worst.clearance and certification.sampled_min_body is not None:
+        time = certification.sampled_min_time
+        point = trajectory.position(time)
+        worst = Worst(time, certification.sampled_min_body, int(certification.sampled_min_obstacle or 0),
+                      certification.sampled_min, (float(point[0]), float(point[1])))
+    values: dict[str, object] = {"trajectory": trajectory, "derivatives": derivatives, "profile_dt": dt, "check": "certified",
+                                 "certified_min_clearance": certification.lower_bound, "worst": worst}
+    if worst is not None:  # a Plan that stores the minimum as separate fields rather than one Worst
+        values.update({"min_clearance": worst.clearance, "min_clearance_time": worst.time, "min_clearance_body": worst.body,
+                       "min_clearance_obstacle": worst.obstacle})
+    names = _field_names(plan)
+    new = dataclasses.replace(plan, **{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
+    new.keep_profile(profile)
+    return new
+
+
+def retime(plan: Plan, method: str = "uniform") -> Retimed:
+    """Retime ``plan`` to its joint limits (module docstring); ``"none"`` only computes the profile.
+
+    Raises:
+        RetimeInputError: unknown method, a point end-effector, or no limit at all (exit 2).
+        RetimeError: no timing meets the limits: gravity alone exceeds an effort limit, the path
+            is singular, or the retimed path can no longer be made clear (exit 3).
+    """
+    if method not in RETIMES:
+        raise RetimeInputError(f"--retime must be one of {', '.join(RETIMES)}, got {method!r}")
+    if plan.arm is None or plan.elbow is None:
+        if method == "none":
+            return Retimed(plan, None, method, 1.0)
+        raise RetimeInputError(f"--retime {method} needs an arm with joint limits; this plan has a point end-effector")
+    limits = resolve_limits(plan.arm, plan.scenario.limits)
+    problem = _Problem(plan, limits)
+    if method == "none":
+        profile = problem.profile(plan.trajectory, samples=SAMPLES_PER_SEGMENT)
+        plan.keep_joint_profile(profile)
+        return Retimed(plan, profile, method, 1.0)
+    if not limits.any:
+        raise RetimeInputError(f"--retime {method}: no joint limits (give the URDF <limit velocity effort> or the scenario's [limits])")
+    _gravity_check(problem)
+    base = np.asarray(plan.trajectory.durations, dtype=float)
+    scale = _uniform_scale(problem, base)
+    uniform = scale * base
+    backoff = 1.0
+    if method == "uniform":
+        outcome = _certified_plan(problem, uniform)
+        if isinstance(outcome, str):
+            raise RetimeError(f"uniform retiming by {scale:.6g} changes the path (prescribed waypoint derivatives) "
+                              f"and it is no longer clear: {outcome}")
+        new = outcome
+    else:
+        shrunk = _shrink_segments(problem, uniform)
+        outcome = _certified_plan(problem, shrunk)
+        if isinstance(outcome, str):
+            fallback = _certified_plan(problem, uniform)
+            if isinstance(fallback, str):
+                raise RetimeError(f"segment retiming: neither the segment nor the uniform durations stay clear: {fallback}")
+            lo, hi = 0.0, 1.0
+            for _ in range(BACKOFF_STEPS):
+                mid = (lo + hi) / 2
+                durations = uniform + mid * (shrunk - uniform)
+                if problem.ratio(durations) <= 1.0 and _clear(problem, durations):
+                    lo = mid
+                else:
+                    hi = mid
+            backoff = lo
+            new = fallback  # lambda = 0: the uniform durations, clear
+            if lo > 0:
+                final = _certified_plan(problem, uniform + lo * (shrunk - uniform))
+                new, backoff = (fallback, 0.0) if isinstance(final, str) else (final, lo)
+        else:
+            new = outcome
+        scale = new.trajectory.duration / plan.trajectory.duration
+    profile = problem.profile(new.trajectory, samples=SAMPLES_PER_SEGMENT)
+    new.keep_joint_profile(profile)
+    return Retimed(new, profile, method, scale, backoff)
+
+
+def describe(retimed: Retimed) -> list[str]:
+    """Summary lines of a retiming (none for ``"none"``)."""
+    if retimed.method == "none":
+        return []
+    durations = ", ".join(f"{d:.4f}" for d in retimed.plan.trajectory.durations)
+    extra = "" if retimed.backoff == 1.0 else f", backed off to {retimed.backoff:.4f} of the way from uniform to stay clear"
+    return [f"  retime     {retimed.method}: durations {durations} s (x{retimed.scale:.6f} overall{extra})"]

@@ -1,0 +1,141 @@
+"""The command line: help texts, usage errors, and the main job as a separate process."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import assert_one_line_error, run_process
+
+COMMANDS = {
+    "plan": ["--mode", "--robot", "--margin", "--shift", "--check", "--dt", "--out", "--csv"],
+    "traj": ["--out"],
+    "clearance": ["--robot", "--elbow", "--dt", "--csv", "--plan"],
+    "plot": ["--out-dir", "--mode", "--robot", "--plan"],
+    "animate": ["--out", "--fps", "--plan"],
+    "show": ["--html", "--plan"],
+    "make-urdf": ["--l1", "--l2", "--radius", "--out", "--mass", "--density", "--velocity-limit", "--effort-limit"],
+    "sweep": ["--vary", "--robot", "--mode", "--workers", "--scheduler", "--out", "--plot", "--resume"],
+    "scenarios": [],
+}
+
+
+def test_top_level_help_lists_every_command(cli):
+    result = cli("--help")
+    assert result.code == 0
+    for command in COMMANDS:
+        assert command in result.out
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_each_command_describes_its_options(cli, command):
+    result = cli(command, "--help")
+    assert result.code == 0
+    for option in COMMANDS[command]:
+        assert option in result.out, option
+
+
+def test_usage_errors_are_one_line(cli):
+    assert_one_line_error(cli(), "required")
+    assert_one_line_error(cli("fly"), "invalid choice")
+    assert_one_line_error(cli("clearance", "--elbow", "2"), "--elbow")
+
+
+def test_main_job_as_a_process_from_another_folder(tmp_path):
+    result = run_process("plan", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "elbow +1" in result.stdout and "clear" in result.stdout
+    bad = run_process("plan", "no-such-scenario", cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.startswith("error: ") and "Traceback" not in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
+
+
+WALLED_IN = """
+name = "Goal walled in"
+durations = [10.0]
+
+[[waypoints]]
+position = [0.0, 0.0]
+
+[[waypoints]]
+position = [10.0, 0.0]
+"""
+
+
+def _walled_in(path):
+    """The goal C = (10, 0) inside a ring of eight discs of radius 1.2 m centred 2 m from it:
+    neighbouring centres are 2 * 2 sin(22.5 deg) = 1.53 m apart < 2.4 m, so the discs overlap
+    and close the ring, yet C itself is 0.8 m clear of every disc: a valid scenario, no plan."""
+    ring = "".join(
+        f"\n[[obstacles]]\ncenter = [{10.0 + 2.0 * math.cos(k * math.pi / 4)!r}, {2.0 * math.sin(k * math.pi / 4)!r}]\nradius = 1.2\n"
+        for k in range(8)
+    )
+    path.write_text(WALLED_IN + ring)
+    for k in range(8):  # the oracle: the ring is closed and C is outside every disc
+        a = (2.0 * math.cos(k * math.pi / 4), 2.0 * math.sin(k * math.pi / 4))
+        b = (2.0 * math.cos((k + 1) * math.pi / 4), 2.0 * math.sin((k + 1) * math.pi / 4))
+        assert math.dist(a, b) < 2 * 1.2 and math.hypot(*a) > 1.2
+    return path
+
+
+def test_exit_3_for_a_goal_walled_in_and_2_for_a_typo(cli, tmp_path):
+    result = cli("plan", str(_walled_in(tmp_path / "walled.toml")))
+    assert result.code == 3, (result.code, result.out, result.err)
+    lines = result.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "obstacle" in lines[0]
+    typo = tmp_path / "typo.toml"
+    typo.write_text((tmp_path / "walled.toml").read_text().replace("[[obstacles]]", "[[obstacle]]"))
+    assert_one_line_error(cli("plan", str(typo)), "obstacle", "did you mean")
+
+
+def test_help_documents_exit_codes_and_outputs(cli):
+    text = " ".join(cli("--help").out.split())
+    assert "3 a valid problem with no feasible plan" in text and "2 bad input" in text
+    assert "'-' is stdout" in text
+    for command in ("plot", "animate", "show", "clearance"):
+        assert "--plan" in cli(command, "--help").out, command
+
+
+def test_library_warnings_never_reach_stderr(tmp_path):
+    code = ("import warnings, numpy as np, arm_plan.cli.commands as cli\n"
+            "def noisy(args):\n"
+            "    np.log(np.zeros(1)); np.ones(1) / np.zeros(1)\n"
+            "    warnings.warn('from a library', UserWarning); warnings.warn('old', DeprecationWarning)\n"
+            "    return 0\n"
+            "cli._cmd_scenarios = noisy\n"
+            "raise SystemExit(cli.main(['scenarios']))\n")
+    quiet = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
+    loud = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert "from a library" in loud.stderr  # the filter is what silences them, and -W still shows them
+
+
+def test_plot_without_obstacles_is_quiet_and_skips_the_clearance_figure(tmp_path):
+    result = run_process("plot", "report-task1", "--out-dir", "f", cwd=tmp_path)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == ["path.png", "positions.png", "velocities.png"]
+
+
+def test_sampled_results_say_so(cli):
+    result = cli("plan", "report-case3", "--mode", "straight", "--check", "sampled", "--dt", "2")
+    assert result.code == 0, result.err
+    assert "clear at samples every 2 s (local minima refined), not certified" in result.out
+    assert "certified  clearance" not in result.out
+    result = cli("clearance", "--dt", "4")
+    assert result.code == 0, result.err
+    out = result.out
+    assert "clear at samples every 4 s, not certified" in out
+    # The certification sees what the 4 s samples miss: elbow +1 passes 1.25 m inside the obstacle.
+    assert out.count("certified  NOT clear") == 2, out
+
+
+@pytest.mark.parametrize("script", ["swap_urdf.py", "clearance_report.py"])
+def test_scripts_give_one_line_errors(script, tmp_path):
+    path = Path(__file__).resolve().parents[2] / "scripts" / script
+    result = subprocess.run([sys.executable, str(path), "nosuch"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("error: ")

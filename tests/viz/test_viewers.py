@@ -1,0 +1,275 @@
+"""Figures, the GIF, the meshcat page in a real browser, and what planning does not import."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from arm_plan import Arm, load_scenario, plan
+
+from conftest import assert_one_line_error, interactive_cli
+
+
+@pytest.fixture(scope="module")
+def task3_plan():
+    return plan(load_scenario("report-task3"), Arm("two_link"))
+
+
+def _meshcat_servers() -> list[int]:
+    """meshcat server processes started by this test process (its children), by pid."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                command = (entry / "cmdline").read_bytes()
+                status = (entry / "status").read_text()
+            except OSError:
+                continue
+            parent = next((int(line.split()[1]) for line in status.splitlines() if line.startswith("PPid:")), -1)
+            if parent == os.getpid() and (b"meshcat-server" in command or b"meshcat.servers" in command):
+                pids.append(int(entry.name))
+    return pids
+
+
+def test_plot_writes_non_trivial_pngs(cli, tmp_path):
+    result = cli("plot", "--out-dir", str(tmp_path / "fig"))
+    assert result.code == 0, result.err
+    names = {p.name for p in (tmp_path / "fig").iterdir()}
+    assert names == {"positions.png", "velocities.png", "path.png", "clearance.png", "joints.png", "joint_limits.png"}
+    for name in names:
+        pixels = np.asarray(Image.open(tmp_path / "fig" / name).convert("RGB"), dtype=float)
+        assert pixels.shape[0] > 300 and pixels.std() > 10, name
+    path = np.asarray(Image.open(tmp_path / "fig" / "path.png").convert("RGB"), dtype=int)
+    reddish = (path[..., 0] > 200) & (path[..., 1] < 200) & (path[..., 2] < 200) & (path[..., 0] - path[..., 1] > 40)
+    assert reddish.sum() > 2000  # the obstacle is drawn
+
+
+def test_plot_for_a_point(cli, tmp_path):
+    assert cli("plot", "report-task2", "--out-dir", str(tmp_path)).code == 0
+    assert not (tmp_path / "joints.png").exists() and (tmp_path / "path.png").exists()
+
+
+def test_gif_has_the_expected_number_of_frames(cli, tmp_path):
+    out = tmp_path / "arm.gif"
+    result = cli("animate", "--out", str(out), "--fps", "4")
+    assert result.code == 0, result.err
+    gif = Image.open(out)
+    assert gif.n_frames == 8 * 4 + 1  # 0 s to 8 s every 0.25 s
+    assert "33/33" in result.err  # the progress bar reached the end
+    gif.seek(0)
+    first = np.asarray(gif.convert("RGB"), dtype=float)
+    gif.seek(gif.n_frames - 1)
+    last = np.asarray(gif.convert("RGB"), dtype=float)
+    assert first.std() > 10 and np.abs(last - first).mean() > 0.5  # the arm moved
+    assert oct(out.stat().st_mode & 0o777) != oct(0o600)
+
+
+def test_animate_rejects_bad_fps(cli, tmp_path):
+    assert_one_line_error(cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", "0"), "--fps")
+    assert not (tmp_path / "a.gif").exists()
+
+
+def _chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _screenshot(browser: str, html: Path, shot: Path) -> np.ndarray:
+    command = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+               "--disable-background-networking", "--disable-component-update", "--disable-sync",
+               "--enable-unsafe-swiftshader", f"--user-data-dir={tempfile.mkdtemp()}", f"--screenshot={shot}",
+               "--window-size=800,600", "--virtual-time-budget=5000", html.resolve().as_uri()]
+    subprocess.run(command, capture_output=True, timeout=120)
+    return np.asarray(Image.open(shot).convert("RGB"), dtype=int)
+
+
+def test_html_page_is_a_top_view_framed_on_the_scene(cli, tmp_path):
+    """The page's camera looks straight down, x to the right and y up, with every obstacle in view:
+    the red blobs' centres must map to the obstacles' centres by one scale and one shift (no
+    rotation, no mirror, no stretch), and no blob may touch the image border."""
+    from scipy import ndimage
+
+    browser = _chromium()
+    if browser is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is missing under CI: .ci/run should install it")
+        pytest.skip("chromium is not installed")
+    before = set(_meshcat_servers())
+    html = tmp_path / "scene.html"
+    result = cli("show", "three-obstacles-arm", "--html", str(html))
+    assert result.code == 0, result.err
+    assert set(_meshcat_servers()) - before == set()  # the server was stopped
+    text = html.read_text()
+    assert "<html" in text.lower() and "src=\"http" not in text  # self-contained: no external scripts
+    pixels = _screenshot(browser, html, tmp_path / "shot.png")
+    assert pixels.std() > 10  # not blank
+    r, g, b = (pixels[..., k] for k in range(3))
+    red = (r > 90) & (r > 2.5 * g) & (r > 2.5 * b)  # the obstacles' colour, under Lambert shading
+    labels, count = ndimage.label(red)
+    sizes = ndimage.sum(red, labels, range(1, count + 1))
+    blobs = [k + 1 for k in np.argsort(sizes)[::-1][:3] if sizes[k] > 200]
+    obstacles = load_scenario("three-obstacles-arm").obstacles
+    assert len(blobs) == len(obstacles) == 3, sizes
+    centres = np.array([ndimage.center_of_mass(red, labels, k) for k in blobs])  # (row, column)
+    for k in blobs:
+        rows, cols = np.nonzero(labels == k)
+        assert rows.min() > 0 and cols.min() > 0 and rows.max() < red.shape[0] - 1 and cols.max() < red.shape[1] - 1
+    world = np.array([o.center for o in obstacles])
+    # Match blobs to obstacles by the order of their x then fit column = c0 + sx x, row = r0 - sy y.
+    order_px, order_world = np.argsort(centres[:, 1]), np.argsort(world[:, 0])
+    cols, rows = centres[order_px, 1], centres[order_px, 0]
+    x, y = world[order_world, 0], world[order_world, 1]
+    sx, c0 = np.polyfit(x, cols, 1)
+    sy, r0 = np.polyfit(y, rows, 1)
+    assert sx > 5 and -sy > 5, (sx, sy)  # x to the right, y up (rows grow downwards)
+    assert abs(sx + sy) < 0.1 * sx, (sx, sy)  # the same scale on both axes: straight down, not oblique
+    np.testing.assert_allclose(cols, c0 + sx * x, atol=0.15 * sx)  # within 0.15 m of the fitted spot
+    np.testing.assert_allclose(rows, r0 + sy * y, atol=0.15 * sx)
+    # Every waypoint of the path lands inside the picture too.
+    waypoints = np.array(load_scenario("three-obstacles-arm").positions)
+    u, v = c0 + sx * waypoints[:, 0], r0 + sy * waypoints[:, 1]
+    assert np.all((u > 0) & (u < red.shape[1]) & (v > 0) & (v < red.shape[0])), (u, v)
+
+
+def test_no_meshcat_server_is_left_behind():
+    assert _meshcat_servers() == []
+
+
+def test_plan_imports_neither_matplotlib_nor_meshcat(tmp_path):
+    code = ("import sys; from arm_plan.cli.commands import main; code = main(['plan']); "
+            "print(code, 'matplotlib' in sys.modules, 'meshcat' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "0 False False", out.stdout + out.stderr
+
+
+def test_plot_never_loads_pyplot_or_a_gui_backend(tmp_path):
+    code = ("import sys; from arm_plan.cli.commands import main; main(['plot', '--out-dir', 'f']); "
+            "print('matplotlib.pyplot' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "MPLBACKEND")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120, env=env)
+    assert out.stdout.strip().splitlines()[-1] == "False", out.stdout + out.stderr
+
+
+def _gif_delays(data: bytes) -> list[int]:
+    """Frame delays in 1/100 s read from the GIF's Graphic Control Extensions (GIF89a spec)."""
+    assert data[:6] in (b"GIF87a", b"GIF89a")
+    flags = data[10]
+    i = 13 + (3 * 2 ** ((flags & 7) + 1) if flags & 0x80 else 0)
+    delays = []
+    while data[i] != 0x3B:  # trailer
+        if data[i] == 0x21:  # extension: label, then sub-blocks
+            if data[i + 1] == 0xF9:
+                delays.append(data[i + 4] | data[i + 5] << 8)
+            i += 2
+        elif data[i] == 0x2C:  # image descriptor, optional local colour table, LZW code size
+            local = data[i + 9]
+            i += 10 + (3 * 2 ** ((local & 7) + 1) if local & 0x80 else 0) + 1
+        else:
+            raise AssertionError(f"unexpected GIF block 0x{data[i]:02x} at byte {i}")
+        while data[i]:  # sub-blocks up to the terminator
+            i += data[i] + 1
+        i += 1
+    return delays
+
+
+@pytest.mark.parametrize(("fps", "delay", "frames"), [(60.0, 2, 51), (30.0, 3, 35), (4.0, 25, 5)])
+def test_gif_frame_delays_are_whole_hundredths_that_browsers_honour(fps, delay, frames):
+    from arm_plan.scenario import Scenario, Waypoint
+    from arm_plan.viz.animation import render_gif
+
+    one_second = plan(Scenario(waypoints=(Waypoint((0.0, 0.0)), Waypoint((1.0, 1.0))), durations=(1.0,)))
+    delays = _gif_delays(render_gif(one_second, fps, progress=None))
+    # 1 s at 100/delay fps: frames at 0, delay/100, 2 delay/100, ... and the end.
+    assert len(delays) == frames and set(delays) == {delay}, delays
+
+
+def test_plot_without_obstacles_makes_no_clearance_figure_and_no_warning():
+    import warnings
+
+    from arm_plan.viz.plots import render_figures
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a matplotlib warning would fail here
+        figures = render_figures(plan(load_scenario("report-task1")))
+    assert sorted(figures) == ["path.png", "positions.png", "velocities.png"]
+
+
+def _children(parent: int) -> list[int]:
+    """Live meshcat server processes whose parent is ``parent``, by pid."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                command = (entry / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if int(fields[1]) == parent and fields[0] != "Z" and b"meshcat" in command:
+                pids.append(int(entry.name))
+    return pids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("when", ["server starting", "serving"])
+def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
+    """meshcat starts its server in a session of its own, so Ctrl-C reaches only arm-plan, which
+    must stop the server itself. Sent the moment the server process appears (while meshcat waits
+    for it to start), arm-plan must stop it and exit 130 with "error: interrupted"; sent while
+    serving, it ends the session (exit 0). Either way the server is gone and no traceback shows."""
+    import signal
+    import time
+
+    process = subprocess.Popen(interactive_cli("show", "report-task2"), cwd=tmp_path,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    servers: list[int] = []
+    try:
+        if when == "serving":
+            assert "meshcat at" in process.stdout.readline()
+            servers = _children(process.pid)
+        else:
+            deadline = time.monotonic() + 240
+            while not servers:  # until the server is spawned
+                assert process.poll() is None and time.monotonic() < deadline, "no meshcat server appeared"
+                time.sleep(0.005)
+                servers = _children(process.pid)
+        assert len(servers) == 1
+        os.killpg(process.pid, signal.SIGINT)  # what a terminal does: the foreground process group
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        for pid in servers:  # never leave a server behind, even when the test fails
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+                time.sleep(0.2)
+                raise AssertionError(f"the meshcat server {pid} outlived arm-plan")
+    assert "Traceback" not in err, err
+    expected = 0 if when == "serving" else 130
+    assert process.returncode == expected, (process.returncode, out, err)
+    if expected == 130:
+        assert err.strip().splitlines()[-1] == "error: interrupted"
+
+
+def test_animate_says_when_it_rounds_the_frame_rate(cli, tmp_path):
+    short = tmp_path / "short.toml"
+    short.write_text("durations = [1.0]\n[[waypoints]]\nposition = [0.0, 0.0]\n[[waypoints]]\nposition = [1.0, 1.0]\n")
+    result = cli("animate", str(short), "--out", str(tmp_path / "a.gif"), "--fps", "60")
+    assert result.code == 0, result.err
+    assert "at 50 fps (--fps 60 -> 50" in result.out
+    assert Image.open(tmp_path / "a.gif").n_frames == 51  # 1 s at 50 fps, both ends
+    result = cli("animate", str(short), "--out", str(tmp_path / "b.gif"), "--fps", "25")
+    assert result.out.strip().endswith("at 25 fps")  # nothing rounded, nothing said
