@@ -131,8 +131,10 @@ def interactive_cli(*args: str) -> list[str]:
     Ctrl-C (SIGINT) raising KeyboardInterrupt. A shell's background job - as a test run or CI may
     be - starts with SIGINT ignored, Python then keeps it ignored, and a Ctrl-C test would test
     nothing (or hang)."""
-    code = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-            "sys.argv = ['arm-plan', *sys.argv[1:]]; runpy.run_module('arm_plan.cli', run_name='__main__')")
+    code = (
+        "import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "sys.argv = ['arm-plan', *sys.argv[1:]]; runpy.run_module('arm_plan.cli', run_name='__main__')"
+    )
     return [sys.executable, "-c", code, *args]
 
 

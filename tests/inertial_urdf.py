@@ -63,9 +63,11 @@ def _f(v: float) -> str:
 
 def _inertial(link: LinkInertial) -> str:
     ixx, ixy, ixz, iyy, iyz, izz = link.inertia
-    return (f'    <inertial><origin xyz="{" ".join(map(_f, link.com))}" rpy="{" ".join(map(_f, link.rpy))}"/>'
-            f'<mass value="{_f(link.mass)}"/>'
-            f'<inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" iyy="{_f(iyy)}" iyz="{_f(iyz)}" izz="{_f(izz)}"/></inertial>\n')
+    return (
+        f'    <inertial><origin xyz="{" ".join(map(_f, link.com))}" rpy="{" ".join(map(_f, link.rpy))}"/>'
+        f'<mass value="{_f(link.mass)}"/>'
+        f'<inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" iyy="{_f(iyy)}" iyz="{_f(iyz)}" izz="{_f(izz)}"/></inertial>\n'
+    )
 
 
 def _limit(spec: ArmSpec, j: int) -> str:
@@ -78,10 +80,13 @@ def _limit(spec: ArmSpec, j: int) -> str:
 
 def _link(name: str, length: float, inertial: LinkInertial | None) -> str:
     half = length / 2
-    return (f'  <link name="{name}">\n' + (_inertial(inertial) if inertial else "") +
-            f'    <collision name="{name}_capsule"><origin xyz="{_f(half)} 0 0" rpy="0 1.5707963267948966 0"/>'
-            f'<geometry><cylinder radius="0.0" length="{_f(length)}"/></geometry></collision>\n'
-            f'    <collision_checking><capsule name="{name}_capsule"/></collision_checking>\n  </link>\n')
+    return (
+        f'  <link name="{name}">\n'
+        + (_inertial(inertial) if inertial else "")
+        + f'    <collision name="{name}_capsule"><origin xyz="{_f(half)} 0 0" rpy="0 1.5707963267948966 0"/>'
+        f'<geometry><cylinder radius="0.0" length="{_f(length)}"/></geometry></collision>\n'
+        f'    <collision_checking><capsule name="{name}_capsule"/></collision_checking>\n  </link>\n'
+    )
 
 
 def urdf_text(spec: ArmSpec) -> str:

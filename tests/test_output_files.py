@@ -187,7 +187,7 @@ def test_sample_counts_are_bounded(cli, here, args):
 
 def test_frame_counts_are_bounded(cli, here):
     long = here / "long.toml"
-    long.write_text('durations = [1500.0]\n[[waypoints]]\nposition = [0.0, 0.0]\n[[waypoints]]\nposition = [1.0, 0.0]\n')
+    long.write_text("durations = [1500.0]\n[[waypoints]]\nposition = [0.0, 0.0]\n[[waypoints]]\nposition = [1.0, 0.0]\n")
     assert_one_line_error(cli("animate", str(long), "--out", "a.gif", "--fps", "50"), "--fps", "10,000")
     assert not (here / "a.gif").exists()
 
@@ -196,14 +196,21 @@ def test_dev_stdout_is_written_through_pipe_or_file(tmp_path):
     import subprocess
     import sys
 
-    piped = subprocess.run([sys.executable, "-m", "arm_plan.cli", "traj", "--out", "/dev/stdout"], capture_output=True,
-                           text=True, cwd=tmp_path, timeout=120)
+    piped = subprocess.run(
+        [sys.executable, "-m", "arm_plan.cli", "traj", "--out", "/dev/stdout"], capture_output=True, text=True, cwd=tmp_path, timeout=120
+    )
     assert piped.returncode == 0, piped.stderr
     assert json.loads(piped.stdout)["kind"] == "trajectory" and "xtCoeff" in piped.stderr  # people's text on stderr
     target = tmp_path / "redirected.json"
     with open(target, "w") as stream:  # `arm-plan traj --out /dev/stdout > redirected.json`
-        done = subprocess.run([sys.executable, "-m", "arm_plan.cli", "traj", "--out", "/dev/stdout"], stdout=stream,
-                              stderr=subprocess.PIPE, text=True, cwd=tmp_path, timeout=120)
+        done = subprocess.run(
+            [sys.executable, "-m", "arm_plan.cli", "traj", "--out", "/dev/stdout"],
+            stdout=stream,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+            timeout=120,
+        )
     assert done.returncode == 0, done.stderr
     assert json.loads(target.read_text())["kind"] == "trajectory"
 
@@ -213,8 +220,9 @@ def test_a_reader_that_goes_away_is_not_an_error(tmp_path):
     import sys
 
     # `arm-plan plan --csv - | head -1`: the CSV is larger than a pipe's buffer, the reader stops.
-    process = subprocess.Popen([sys.executable, "-m", "arm_plan.cli", "plan", "--csv", "-"], cwd=tmp_path,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "arm_plan.cli", "plan", "--csv", "-"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
     assert process.stdout is not None
     assert process.stdout.readline().startswith(b"t,x,y,q1,q2,")
     process.stdout.close()

@@ -45,8 +45,12 @@ def run() -> None:
     elbow: ElbowSign = 2
     print(elbow, arm_plan.no_such_name)
 """
-BAD_ERRORS = {9: '"Plan" has no attribute "no_such_attribute"', 10: '"Trajectory" has no attribute "no_such_attribute"',
-              11: "Incompatible types in assignment", 12: 'Module has no attribute "no_such_name"'}
+BAD_ERRORS = {
+    9: '"Plan" has no attribute "no_such_attribute"',
+    10: '"Trajectory" has no attribute "no_such_attribute"',
+    11: "Incompatible types in assignment",
+    12: 'Module has no attribute "no_such_name"',
+}
 
 
 def test_mypy_sees_the_real_types_of_the_public_api(tmp_path):
@@ -57,8 +61,19 @@ def test_mypy_sees_the_real_types_of_the_public_api(tmp_path):
     package_root = Path(arm_plan.__file__).resolve().parent.parent
     if package_root.name != "site-packages":  # a source checkout (PYTHONPATH=src): point mypy at it
         env["MYPYPATH"] = str(package_root)
-    command = [sys.executable, "-m", "mypy", "--strict", "--follow-imports=silent", "--ignore-missing-imports",
-               "--no-error-summary", "--cache-dir", str(tmp_path / "cache"), "good.py", "bad.py"]
+    command = [
+        sys.executable,
+        "-m",
+        "mypy",
+        "--strict",
+        "--follow-imports=silent",
+        "--ignore-missing-imports",
+        "--no-error-summary",
+        "--cache-dir",
+        str(tmp_path / "cache"),
+        "good.py",
+        "bad.py",
+    ]
     result = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     lines = [line for line in result.stdout.splitlines() if ": error:" in line]
     assert result.returncode == 1, result.stdout + result.stderr
@@ -72,7 +87,9 @@ def test_mypy_sees_the_real_types_of_the_public_api(tmp_path):
 def test_exports_type_checking_imports_and_all_agree():
     tree = ast.parse(Path(arm_plan.__file__).read_text())
     block = next(node for node in tree.body if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING")
-    typed = {alias.name: node.module.removeprefix("arm_plan.") for node in block.body if isinstance(node, ast.ImportFrom) for alias in node.names}
+    typed = {
+        alias.name: node.module.removeprefix("arm_plan.") for node in block.body if isinstance(node, ast.ImportFrom) for alias in node.names
+    }
     exports = arm_plan._EXPORTS  # type: ignore[attr-defined]
     assert typed == exports
     assert set(arm_plan.__all__) == set(exports) | {"__version__"}
@@ -81,9 +98,11 @@ def test_exports_type_checking_imports_and_all_agree():
 
 
 def test_import_is_cheap_and_lazy():
-    code = ("import sys, arm_plan; heavy = ('pinocchio', 'coal', 'matplotlib', 'meshcat', 'dask'); "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy)); arm_plan.Trajectory; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))")
+    code = (
+        "import sys, arm_plan; heavy = ('pinocchio', 'coal', 'matplotlib', 'meshcat', 'dask'); "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy)); arm_plan.Trajectory; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))"
+    )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert result.stdout.split("\n")[:2] == ["[]", "[]"], result.stdout
 
@@ -98,12 +117,14 @@ def test_no_public_name_is_also_a_submodule_name():
     submodules = {info.name for info in pkgutil.iter_modules(arm_plan.__path__)}
     exports = set(arm_plan._EXPORTS)  # type: ignore[attr-defined]
     assert "retime" in submodules and not exports & submodules, exports & submodules
-    code = ("import importlib, pkgutil, types, arm_plan\n"
-            "for info in pkgutil.iter_modules(arm_plan.__path__):\n"
-            "    importlib.import_module(f'arm_plan.{info.name}')\n"
-            "for name, module in arm_plan._EXPORTS.items():\n"
-            "    value = getattr(arm_plan, name)\n"
-            "    real = getattr(importlib.import_module(f'arm_plan.{module}'), name)\n"
-            "    assert not isinstance(value, types.ModuleType) and value is real, name\n")
+    code = (
+        "import importlib, pkgutil, types, arm_plan\n"
+        "for info in pkgutil.iter_modules(arm_plan.__path__):\n"
+        "    importlib.import_module(f'arm_plan.{info.name}')\n"
+        "for name, module in arm_plan._EXPORTS.items():\n"
+        "    value = getattr(arm_plan, name)\n"
+        "    real = getattr(importlib.import_module(f'arm_plan.{module}'), name)\n"
+        "    assert not isinstance(value, types.ModuleType) and value is real, name\n"
+    )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr

@@ -32,8 +32,18 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Geometry", "Member", "family", "oracle_clearances", "oracle_levers", "oracle_positions", "planar_description",
-           "polygon_signed_distance", "segment_distance", "write_family"]
+__all__ = [
+    "Geometry",
+    "Member",
+    "family",
+    "oracle_clearances",
+    "oracle_levers",
+    "oracle_positions",
+    "planar_description",
+    "polygon_signed_distance",
+    "segment_distance",
+    "write_family",
+]
 
 TWO_PI = 2 * math.pi
 
@@ -99,6 +109,7 @@ class Member:
 
 # -- URDF text ----------------------------------------------------------------------------------
 
+
 def _f(values: tuple[float, ...]) -> str:
     return " ".join(repr(float(v)) for v in values)
 
@@ -110,8 +121,10 @@ def _collision(g: Geometry) -> str:
         shape = f'<cylinder radius="{g.radius!r}" length="{g.length!r}"/>'
     else:
         shape = f'<box size="{_f(g.size)}"/>'
-    return (f'    <collision name="{g.name}">\n      <origin xyz="{_f(g.xyz)}" rpy="{_f(g.rpy)}"/>\n'
-            f"      <geometry>{shape}</geometry>\n    </collision>\n")
+    return (
+        f'    <collision name="{g.name}">\n      <origin xyz="{_f(g.xyz)}" rpy="{_f(g.rpy)}"/>\n'
+        f"      <geometry>{shape}</geometry>\n    </collision>\n"
+    )
 
 
 def _link(name: str, geometries: list[Geometry], mass: float | None) -> str:
@@ -120,8 +133,10 @@ def _link(name: str, geometries: list[Geometry], mass: float | None) -> str:
     if capsules:
         body += "    <collision_checking>" + "".join(f'<capsule name="{g.name}"/>' for g in capsules) + "</collision_checking>\n"
     if mass is not None:
-        body += (f'    <inertial><origin xyz="0 0 0"/><mass value="{mass!r}"/>'
-                 '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>\n')
+        body += (
+            f'    <inertial><origin xyz="0 0 0"/><mass value="{mass!r}"/>'
+            '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>\n'
+        )
     return f'  <link name="{name}">\n{body}  </link>\n'
 
 
@@ -136,17 +151,25 @@ def _urdf_text(m: Member) -> str:
     if m.gripper is not None:
         text += _link("gripper", by_link["gripper"], 0.5)
     text += '  <link name="tip"/>\n'
-    text += (f'  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>'
-             f'<origin xyz="{_f(m.base)}" rpy="0 0 {m.yaw!r}"/><axis xyz="0 0 {m.signs[0]}"/>'
-             f'<limit lower="{lo1!r}" upper="{hi1!r}" effort="100" velocity="10"/></joint>\n')
-    text += (f'  <joint name="joint2" type="revolute"><parent link="link1"/><child link="link2"/>'
-             f'<origin xyz="{m.lengths[0]!r} 0 0"/><axis xyz="0 0 {m.signs[1]}"/>'
-             f'<limit lower="{lo2!r}" upper="{hi2!r}" effort="100" velocity="10"/></joint>\n')
+    text += (
+        f'  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>'
+        f'<origin xyz="{_f(m.base)}" rpy="0 0 {m.yaw!r}"/><axis xyz="0 0 {m.signs[0]}"/>'
+        f'<limit lower="{lo1!r}" upper="{hi1!r}" effort="100" velocity="10"/></joint>\n'
+    )
+    text += (
+        f'  <joint name="joint2" type="revolute"><parent link="link1"/><child link="link2"/>'
+        f'<origin xyz="{m.lengths[0]!r} 0 0"/><axis xyz="0 0 {m.signs[1]}"/>'
+        f'<limit lower="{lo2!r}" upper="{hi2!r}" effort="100" velocity="10"/></joint>\n'
+    )
     if m.gripper is not None:
-        text += (f'  <joint name="gripper_joint" type="fixed"><parent link="link2"/><child link="gripper"/>'
-                 f'<origin xyz="{_f(m.gripper)}"/></joint>\n')
-    text += (f'  <joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/>'
-             f'<origin xyz="{m.lengths[1]!r} 0 0"/></joint>\n</robot>\n')
+        text += (
+            f'  <joint name="gripper_joint" type="fixed"><parent link="link2"/><child link="gripper"/>'
+            f'<origin xyz="{_f(m.gripper)}"/></joint>\n'
+        )
+    text += (
+        f'  <joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/>'
+        f'<origin xyz="{m.lengths[1]!r} 0 0"/></joint>\n</robot>\n'
+    )
     return text
 
 
@@ -163,42 +186,68 @@ def _scenario(m: Member, obstacle_shift: float = 0.0) -> str:
     points = [place(2.0, 5.0), place(5.0, 8.0), place(14.0, 7.0)]
     centre = place(10.0, 7.0 + obstacle_shift)
     waypoints = "".join(f"[[waypoints]]\nposition = [{x!r}, {y!r}]\n\n" for x, y in points)
-    return (f'name = "{m.name}: report-task3-like"\norder = 3\nmode = "smooth"\nrobot = "{{urdf}}"\n'
-            f"durations = [3.0, 5.0]\n\n{waypoints}[[obstacles]]\ncenter = [{centre[0]!r}, {centre[1]!r}]\n"
-            f"radius = {1.5 * scale!r}\n")
+    return (
+        f'name = "{m.name}: report-task3-like"\norder = 3\nmode = "smooth"\nrobot = "{{urdf}}"\n'
+        f"durations = [3.0, 5.0]\n\n{waypoints}[[obstacles]]\ncenter = [{centre[0]!r}, {centre[1]!r}]\n"
+        f"radius = {1.5 * scale!r}\n"
+    )
 
 
 def _capsules(radius: float, lengths: tuple[float, float]) -> tuple[Geometry, Geometry]:
     half_pi = math.pi / 2
-    return (Geometry("link1", "link1", "link1_capsule", "capsule", (lengths[0] / 2, 0, 0), (0, half_pi, 0), radius, lengths[0]),
-            Geometry("link2", "link2", "link2_capsule", "capsule", (lengths[1] / 2, 0, 0), (0, half_pi, 0), radius, lengths[1]))
+    return (
+        Geometry("link1", "link1", "link1_capsule", "capsule", (lengths[0] / 2, 0, 0), (0, half_pi, 0), radius, lengths[0]),
+        Geometry("link2", "link2", "link2_capsule", "capsule", (lengths[1] / 2, 0, 0), (0, half_pi, 0), radius, lengths[1]),
+    )
 
 
 def family() -> dict[str, Member]:
     """Every member, by name."""
     half_pi = math.pi / 2
     members = [
-        Member("base_cylinder", (Geometry("base_link", "base_link", "pedestal", "cylinder", (0, 0, -0.2), radius=0.6, length=0.4),
-                                 *_capsules(0.05, (9.0, 9.0)))),
-        Member("gripper", (Geometry("base_link", "base_link", "dome", "sphere", (0, 0, 0.1), radius=0.5),
-                           *_capsules(0.05, (9.0, 9.0)),
-                           Geometry("gripper", "gripper", "palm", "sphere", radius=0.4)),
-               gripper=(9.0, 0.0, 0.2)),
-        Member("long_capsule", (_capsules(0.05, (9.0, 9.0))[0],
-                                Geometry("link2", "link2", "tool", "capsule", (5.5, 0, 0), (0, half_pi, 0), 0.05, 13.0))),
+        Member(
+            "base_cylinder",
+            (
+                Geometry("base_link", "base_link", "pedestal", "cylinder", (0, 0, -0.2), radius=0.6, length=0.4),
+                *_capsules(0.05, (9.0, 9.0)),
+            ),
+        ),
+        Member(
+            "gripper",
+            (
+                Geometry("base_link", "base_link", "dome", "sphere", (0, 0, 0.1), radius=0.5),
+                *_capsules(0.05, (9.0, 9.0)),
+                Geometry("gripper", "gripper", "palm", "sphere", radius=0.4),
+            ),
+            gripper=(9.0, 0.0, 0.2),
+        ),
+        Member(
+            "long_capsule",
+            (_capsules(0.05, (9.0, 9.0))[0], Geometry("link2", "link2", "tool", "capsule", (5.5, 0, 0), (0, half_pi, 0), 0.05, 13.0)),
+        ),
         Member("fat", _capsules(0.3, (9.0, 9.0))),
-        Member("moved_base", (Geometry("base_link", "base_link", "plate", "box", (2.0, -1.0, 0.0), (0, 0, 0.3), size=(1.0, 0.8, 0.5)),
-                              *_capsules(0.05, (9.0, 9.0))),
-               base=(2.0, -1.0, 0.5), yaw=0.7),
+        Member(
+            "moved_base",
+            (
+                Geometry("base_link", "base_link", "plate", "box", (2.0, -1.0, 0.0), (0, 0, 0.3), size=(1.0, 0.8, 0.5)),
+                *_capsules(0.05, (9.0, 9.0)),
+            ),
+            base=(2.0, -1.0, 0.5),
+            yaw=0.7,
+        ),
         Member("short", _capsules(0.05, (7.0, 5.5)), lengths=(7.0, 5.5)),
-        Member("shapes", (
-            Geometry("base_link", "base_link", "column", "cylinder", (0, 0, 0.5), radius=0.4, length=1.0),
-            Geometry("link1", "link1", "beam", "box", (4.5, 0, 0), (0, 0, 0), size=(9.0, 0.3, 0.2)),
-            Geometry("link2:rod", "link2", "rod", "cylinder", (4.0, 0, 0.1), (0, half_pi, 0), radius=0.1, length=8.0),
-            Geometry("link2:strut", "link2", "strut", "capsule", (6.0, 0.2, 0.3), (0.4, 1.2, 0.0), 0.08, 2.0),
-            Geometry("link2:hand", "link2", "hand", "box", (8.6, 0, 0.05), (0.3, 0.5, 0.2), size=(0.6, 0.4, 0.3)),
-            Geometry("link2:knuckle", "link2", "knuckle", "cylinder", (0, 0, 0.2), radius=0.25, length=0.3),
-        ), signs=(-1, 1)),
+        Member(
+            "shapes",
+            (
+                Geometry("base_link", "base_link", "column", "cylinder", (0, 0, 0.5), radius=0.4, length=1.0),
+                Geometry("link1", "link1", "beam", "box", (4.5, 0, 0), (0, 0, 0), size=(9.0, 0.3, 0.2)),
+                Geometry("link2:rod", "link2", "rod", "cylinder", (4.0, 0, 0.1), (0, half_pi, 0), radius=0.1, length=8.0),
+                Geometry("link2:strut", "link2", "strut", "capsule", (6.0, 0.2, 0.3), (0.4, 1.2, 0.0), 0.08, 2.0),
+                Geometry("link2:hand", "link2", "hand", "box", (8.6, 0, 0.05), (0.3, 0.5, 0.2), size=(0.6, 0.4, 0.3)),
+                Geometry("link2:knuckle", "link2", "knuckle", "cylinder", (0, 0, 0.2), radius=0.25, length=0.3),
+            ),
+            signs=(-1, 1),
+        ),
     ]
     outcomes = {"long_capsule": "exit 3: tool"}
     out = {}
@@ -222,6 +271,7 @@ def write_family(folder: str | Path) -> dict[str, Path]:
 
 
 # -- the oracle ---------------------------------------------------------------------------------
+
 
 def _rotation(rpy: tuple[float, float, float]) -> np.ndarray:
     """URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll)."""
@@ -302,8 +352,10 @@ def oracle_clearances(m: Member, q: np.ndarray, obstacles: list[tuple[tuple[floa
     base = np.asarray(m.base[:2], dtype=float)
     rank = {"base_link": 0, "link1": 1, "link2": 2, "gripper": 2}
     ordered = sorted(m.geometries, key=lambda g: rank[g.link])
-    circles = [(np.asarray(o.center, dtype=float), float(o.radius)) if hasattr(o, "center") else
-               (np.asarray(o[0], dtype=float), float(o[1])) for o in obstacles]
+    circles = [
+        (np.asarray(o.center, dtype=float), float(o.radius)) if hasattr(o, "center") else (np.asarray(o[0], dtype=float), float(o[1]))
+        for o in obstacles
+    ]
     out = np.empty((n, len(ordered) + 1, len(circles)))
     for b, g in enumerate(ordered):
         kind, points, radius = planar_description(m, g)
@@ -313,8 +365,13 @@ def oracle_clearances(m: Member, q: np.ndarray, obstacles: list[tuple[tuple[floa
         else:
             angle, origin = (a1, np.broadcast_to(base, (n, 2))) if joint == 1 else (a2, elbow)
             cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
-            world = np.stack([origin[:, None, 0] + cos * points[:, 0] - sin * points[:, 1],
-                              origin[:, None, 1] + sin * points[:, 0] + cos * points[:, 1]], axis=2)
+            world = np.stack(
+                [
+                    origin[:, None, 0] + cos * points[:, 0] - sin * points[:, 1],
+                    origin[:, None, 1] + sin * points[:, 0] + cos * points[:, 1],
+                ],
+                axis=2,
+            )
         for k, (centre, obstacle_radius) in enumerate(circles):
             c = np.broadcast_to(centre, (n, 2))
             if kind == "disc":

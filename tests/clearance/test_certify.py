@@ -232,8 +232,12 @@ def _graze(trajectory, distance, gap):
     d = distance(t)
     i = int(np.argmin(d))
     step = t[1] - t[0]
-    found = minimize_scalar(lambda s: float(distance(np.array([s]))[0]), bounds=(t[max(i - 2, 0)], t[min(i + 2, t.size - 1)]),
-                            method="bounded", options={"xatol": 1e-13})
+    found = minimize_scalar(
+        lambda s: float(distance(np.array([s]))[0]),
+        bounds=(t[max(i - 2, 0)], t[min(i + 2, t.size - 1)]),
+        method="bounded",
+        options={"xatol": 1e-13},
+    )
     return float(min(found.fun, d.min())) - gap, float(found.x), step
 
 
@@ -243,6 +247,7 @@ def _link_distance(trajectory, centre, l1, l2, which):
         elbow_point, tip = oracle_elbow(p, l1, l2, 1)
         a, b = (np.zeros_like(p), elbow_point) if which == 1 else (elbow_point, tip)
         return oracle_point_segment(np.broadcast_to(centre, p.shape), a, b)
+
     return distance
 
 
@@ -267,8 +272,11 @@ def test_near_miss_is_certified_with_few_queries(kind, two_link):
     """+1e-7 m at the closest approach: clear, with fewer than 8,000 distance queries (issue 12)."""
     trajectory, obstacles, _ = _near_miss_arm(1e-7) if kind == "arm" else _near_miss_point(1e-7)
     arm, elbow = (two_link, 1) if kind == "arm" else (None, None)
-    dense = oracle_arm_clearance(trajectory.position(np.linspace(0, trajectory.duration, 400_001)), obstacles, 9.0, 9.0, 1) \
-        if kind == "arm" else oracle_point_clearance(trajectory.position(np.linspace(0, trajectory.duration, 400_001)), obstacles)
+    dense = (
+        oracle_arm_clearance(trajectory.position(np.linspace(0, trajectory.duration, 400_001)), obstacles, 9.0, 9.0, 1)
+        if kind == "arm"
+        else oracle_point_clearance(trajectory.position(np.linspace(0, trajectory.duration, 400_001)), obstacles)
+    )
     assert 0 < dense.min() < 2e-7  # the oracle agrees it is a near miss
     result = certify(ClearanceEngine(obstacles, arm), trajectory, elbow, 0.0)
     assert result.status == "clear"
@@ -324,8 +332,9 @@ def test_body_speed_and_acceleration_bounds_hold(arms):
             continue
         edges = np.linspace(0, trajectory.duration, 21)
         lo, hi = edges[:-1], edges[1:]
-        kin = interval_kinematics(trajectory, np.zeros(20, dtype=int), lo, hi, trajectory.position(lo), trajectory.position(hi),
-                                  arm.link_lengths, arm.base)
+        kin = interval_kinematics(
+            trajectory, np.zeros(20, dtype=int), lo, hi, trajectory.position(lo), trajectory.position(hi), arm.link_lengths, arm.base
+        )
         speed, accel = body_bounds(kin, engine.levers, engine.body_joints, shadows, arm.link_lengths)
         for i in np.flatnonzero(np.isfinite(accel[:, 1])):
             checked += 1
@@ -450,8 +459,12 @@ def test_certificate_is_sound_for_the_urdf_family(tmp_path):
             lo_r, hi_r = arm.min_reach + 0.5, arm.reach - 0.5
             trajectory = _random_trajectory(rng, (lo_r, hi_r), int(rng.choice([3, 5])), 1, (0.3, 1.0))
             trajectory = Trajectory.from_coefficients(  # around the arm's base
-                trajectory.durations, *(m + np.array([[arm.base[i]], [0], [0], [0], [0], [0]])[: m.shape[0]]
-                                        for i, m in enumerate(trajectory.coefficient_matrices())))
+                trajectory.durations,
+                *(
+                    m + np.array([[arm.base[i]], [0], [0], [0], [0], [0]])[: m.shape[0]]
+                    for i, m in enumerate(trajectory.coefficient_matrices())
+                ),
+            )
             if not _reachable_from(trajectory, arm, 0.3):
                 continue
             obstacles = _obstacles_near(rng, trajectory, 2)
@@ -486,10 +499,20 @@ def test_certificate_is_sound_for_the_urdf_family_property(tmp_path_factory):
     arms = {name: Arm(paths[name]) for name in members}
     checked: dict[str, int] = {}
 
-    @settings(max_examples=40, derandomize=True, database=None, deadline=None,
-              suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-    @given(name=st.sampled_from(sorted(members)), seed=st.integers(0, 2**32 - 1), order=st.sampled_from([1, 3, 5, 7, 9]),
-           segments=st.integers(1, 2), loose=st.booleans())
+    @settings(
+        max_examples=40,
+        derandomize=True,
+        database=None,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    )
+    @given(
+        name=st.sampled_from(sorted(members)),
+        seed=st.integers(0, 2**32 - 1),
+        order=st.sampled_from([1, 3, 5, 7, 9]),
+        segments=st.integers(1, 2),
+        loose=st.booleans(),
+    )
     def check(name: str, seed: int, order: int, segments: int, loose: bool) -> None:
         arm, member = arms[name], members[name]
         rng = np.random.default_rng(seed)
@@ -538,10 +561,20 @@ def test_combine_finds_the_crossing_when_the_curvatures_nearly_agree():
     ba, bb = rng.normal(0, 3, n), rng.normal(0, 3, n)
     ka = rng.normal(0, 10, n)
     kind = np.arange(n) % 4
-    kb = np.select([kind == 0, kind == 1, kind == 2], [ka, ka * (1 + rng.normal(0, 1e-14, n)), ka + rng.normal(0, 1e-12, n)],
-                   rng.normal(0, 10, n))
-    cases = [(0.5009170921365532, -2.5975152437841453, 1.0077810674077878, 0.5293019839635359, 6.339732327940014,
-              1.0077810674077856, 0.6918044488666316)]  # the case that exposed it
+    kb = np.select(
+        [kind == 0, kind == 1, kind == 2], [ka, ka * (1 + rng.normal(0, 1e-14, n)), ka + rng.normal(0, 1e-12, n)], rng.normal(0, 10, n)
+    )
+    cases = [
+        (
+            0.5009170921365532,
+            -2.5975152437841453,
+            1.0077810674077878,
+            0.5293019839635359,
+            6.339732327940014,
+            1.0077810674077856,
+            0.6918044488666316,
+        )
+    ]  # the case that exposed it
     columns = [np.concatenate([v, [c[i] for c in cases]]) for i, v in enumerate((ca, ba, ka, cb, bb, kb, tau))]
     ca, ba, ka, cb, bb, kb, tau = (v[:, np.newaxis] for v in columns)
     out = combine(ca, ba, ka, cb, bb, kb, tau)[:, 0]

@@ -28,8 +28,10 @@ def test_coal_matches_the_analytic_distance(which, fat_arm):
     l1, l2 = arm.link_lengths
     radius = arm.link_radii[0]
     rng = np.random.default_rng(42)
-    obstacles = [Obstacle((float(x), float(y)), float(r)) for x, y, r in
-                 zip(rng.uniform(-10, 10, 4), rng.uniform(-10, 10, 4), rng.uniform(0.5, 3, 4), strict=True)]
+    obstacles = [
+        Obstacle((float(x), float(y)), float(r))
+        for x, y, r in zip(rng.uniform(-10, 10, 4), rng.uniform(-10, 10, 4), rng.uniform(0.5, 3, 4), strict=True)
+    ]
     engine = ClearanceEngine(obstacles, arm)
     q = rng.uniform(-np.pi, np.pi, size=(10000, 2))  # 10,000 configurations per arm
     got = engine.distances(q)  # (n, bodies, obstacles)
@@ -40,11 +42,14 @@ def test_coal_matches_the_analytic_distance(which, fat_arm):
     penetrating = 0
     for k, o in enumerate(obstacles):
         c = np.broadcast_to(np.array(o.center), tip.shape)
-        expected = np.stack([
-            oracle_point_segment(c, base, elbow) - o.radius - radius,
-            oracle_point_segment(c, elbow, tip) - o.radius - radius,
-            np.hypot(*(tip - c).T) - o.radius,
-        ], axis=1)
+        expected = np.stack(
+            [
+                oracle_point_segment(c, base, elbow) - o.radius - radius,
+                oracle_point_segment(c, elbow, tip) - o.radius - radius,
+                np.hypot(*(tip - c).T) - o.radius,
+            ],
+            axis=1,
+        )
         worst = max(worst, float(np.max(np.abs(got[:, :, k] - expected))))
         penetrating += int(np.sum(expected < 0))
     assert penetrating > 1000  # the sample really includes overlapping configurations
@@ -107,8 +112,10 @@ def shadow_points(member, b, q):
 def test_a_cylinder_a_rounding_off_horizontal_is_enclosed(tmp_path):
     """rpy 1.5707963 (pi/2 to 7 decimals) tilts a flat cylinder 2.7e-8 rad: it loads, measured by the
     rectangle enclosing its shadow, within 1e-8 m of the horizontal one's planar distance."""
-    text = family()["shapes"].urdf.replace('rpy="0.0 1.5707963267948966 0.0"/>\n      <geometry><cylinder radius="0.1"',
-                                           'rpy="0.0 1.5707963 0.0"/>\n      <geometry><cylinder radius="0.1"')
+    text = family()["shapes"].urdf.replace(
+        'rpy="0.0 1.5707963267948966 0.0"/>\n      <geometry><cylinder radius="0.1"',
+        'rpy="0.0 1.5707963 0.0"/>\n      <geometry><cylinder radius="0.1"',
+    )
     assert "1.5707963 0.0" in text
     path = tmp_path / "rounded.urdf"
     path.write_text(text)
@@ -179,8 +186,10 @@ def test_clearance_out_of_reach_and_bad_obstacle(cli, tmp_path):
     np.testing.assert_allclose(trajectory.position(t), [x, y], atol=1e-4)  # the named point is at the named time
     assert np.hypot(x, y) > 7.0 and np.hypot(*trajectory.position(t - 1e-3)) <= 7.0  # the first sample out of reach
     scenario = tmp_path / "bad.toml"
-    scenario.write_text('durations = [1.0]\n[[waypoints]]\nposition = [1.0, 1.0]\n[[waypoints]]\nposition = [2.0, 1.0]\n'
-                        '[[obstacles]]\ncenter = [5.0, 5.0]\nradius = -0.5\n')
+    scenario.write_text(
+        "durations = [1.0]\n[[waypoints]]\nposition = [1.0, 1.0]\n[[waypoints]]\nposition = [2.0, 1.0]\n"
+        "[[obstacles]]\ncenter = [5.0, 5.0]\nradius = -0.5\n"
+    )
     assert_one_line_error(cli("clearance", str(scenario)), "obstacles[0].radius")
 
 

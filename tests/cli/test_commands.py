@@ -101,13 +101,15 @@ def test_help_documents_exit_codes_and_outputs(cli):
 
 
 def test_library_warnings_never_reach_stderr(tmp_path):
-    code = ("import warnings, numpy as np, arm_plan.cli.commands as cli\n"
-            "def noisy(args):\n"
-            "    np.log(np.zeros(1)); np.ones(1) / np.zeros(1)\n"
-            "    warnings.warn('from a library', UserWarning); warnings.warn('old', DeprecationWarning)\n"
-            "    return 0\n"
-            "cli._cmd_scenarios = noisy\n"
-            "raise SystemExit(cli.main(['scenarios']))\n")
+    code = (
+        "import warnings, numpy as np, arm_plan.cli.commands as cli\n"
+        "def noisy(args):\n"
+        "    np.log(np.zeros(1)); np.ones(1) / np.zeros(1)\n"
+        "    warnings.warn('from a library', UserWarning); warnings.warn('old', DeprecationWarning)\n"
+        "    return 0\n"
+        "cli._cmd_scenarios = noisy\n"
+        "raise SystemExit(cli.main(['scenarios']))\n"
+    )
     quiet = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
     loud = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)

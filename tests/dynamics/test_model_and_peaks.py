@@ -187,8 +187,7 @@ def _dense(arm: Arm, trajectory: Trajectory, elbow: int, gravity, dt: float = 1e
     if knots.size:
         k = np.arange(knots.size)
         for segment in (k, k + 1):
-            side = [np.stack([axis.in_segment(segment, knots, d) for axis in (trajectory.x, trajectory.y)], axis=-1)
-                    for d in (0, 1, 2)]
+            side = [np.stack([axis.in_segment(segment, knots, d) for axis in (trajectory.x, trajectory.y)], axis=-1) for d in (0, 1, 2)]
             m = joint_motion(planar, elbow, *side)
             tau = torques(planar, m.q, m.qdot, m.qddot, gravity)
             best = np.maximum(best, np.abs(np.stack([m.qdot, m.qddot, tau], axis=1)).max(axis=0))
@@ -285,8 +284,14 @@ radius = 1.5
 
 
 def test_scenario_reads_gravity_and_limits():
-    s = parse_scenario({"waypoints": [{"position": [0, 1]}, {"position": [1, 1]}], "durations": [1.0],
-                        "gravity": [0, -9.81, 0], "limits": {"velocity": [2, 3.5], "effort": [10, 20]}})
+    s = parse_scenario(
+        {
+            "waypoints": [{"position": [0, 1]}, {"position": [1, 1]}],
+            "durations": [1.0],
+            "gravity": [0, -9.81, 0],
+            "limits": {"velocity": [2, 3.5], "effort": [10, 20]},
+        }
+    )
     assert s.gravity == (0.0, -9.81, 0.0)
     assert s.limits == Limits(velocity=(2.0, 3.5), effort=(10.0, 20.0))
     default = parse_scenario({"waypoints": [{"position": [0, 1]}, {"position": [1, 1]}], "durations": [1.0]})
@@ -332,16 +337,29 @@ def test_limits_dataclass_validates_directly():
 def test_plan_outputs_joints(cli, tmp_path, urdfs):
     scenario = tmp_path / "vertical.toml"
     # joint 2's effort limit is the tight one by far
-    scenario.write_text(_scenario_text(str(urdfs["plain"]), 'gravity = [0.0, -9.81, 0.0]\n').replace(
-        "\n[[waypoints]]", "\n[limits]\neffort = [1e6, 80.0]\n\n[[waypoints]]", 1))
+    scenario.write_text(
+        _scenario_text(str(urdfs["plain"]), "gravity = [0.0, -9.81, 0.0]\n").replace(
+            "\n[[waypoints]]", "\n[limits]\neffort = [1e6, 80.0]\n\n[[waypoints]]", 1
+        )
+    )
     out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
     result = cli("plan", str(scenario), "--out", str(out), "--csv", str(csv))
     assert result.code == 0, result.err
     line = next(x for x in result.out.splitlines() if x.strip().startswith("limits"))
     assert "worst joint2 torque" in line and "BEYOND limits" in line
     joints = json.loads(out.read_text())["joints"]
-    for key in ("names", "peak_velocity", "peak_velocity_time", "peak_acceleration", "peak_effort", "velocity_limit",
-                "acceleration_limit", "effort_limit", "within_limits", "time_scale"):
+    for key in (
+        "names",
+        "peak_velocity",
+        "peak_velocity_time",
+        "peak_acceleration",
+        "peak_effort",
+        "velocity_limit",
+        "acceleration_limit",
+        "effort_limit",
+        "within_limits",
+        "time_scale",
+    ):
         assert key in joints
     assert joints["names"] == ["joint1", "joint2"]
     assert joints["acceleration_limit"] == [None, None] and joints["effort_limit"] == [1e6, 80.0]

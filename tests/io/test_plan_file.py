@@ -78,8 +78,9 @@ def test_round_trip_is_exact_for_every_order_and_duration(order, tmp_path):
     loaded = load_plan(path)
     for derivative in range(order + 1):
         scale = np.abs(result.trajectory.evaluate(times, derivative)).max()
-        np.testing.assert_allclose(loaded.trajectory.evaluate(times, derivative), result.trajectory.evaluate(times, derivative),
-                                   rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            loaded.trajectory.evaluate(times, derivative), result.trajectory.evaluate(times, derivative), rtol=1e-12, atol=1e-12 * scale
+        )
     np.testing.assert_allclose(loaded.trajectory.position(result.trajectory.knots), np.array(positions), rtol=1e-12, atol=0)
     assert dataclasses.replace(loaded.scenario, source=None) == dataclasses.replace(scenario, source=None)
 
@@ -140,17 +141,20 @@ def _edit(data: dict, **changes) -> dict:
     return out
 
 
-@pytest.mark.parametrize(("change", "fragment", "schema_catches"), [
-    ({"schema_version": None}, "version 1", True),
-    ({"schema_version": 3}, "schema_version is 3", True),
-    ({"order": "three"}, "order", True),
-    ({"durations": [3.0, -1.0, 2.0]}, "durations[1]", True),
-    ({"elbow": 2}, "elbow", True),
-    # Consistency rules a JSON Schema cannot express: load_plan checks them itself.
-    ({"coefficients": {"x": [[1.0, 2.0]], "y": [[1.0, 2.0]]}}, "coefficients.x", False),
-    ({"waypoints": [[0.0, 0.0], [1.0, 1.0]]}, "waypoints", False),
-    ({"sample_dt": 1e-320}, "sample_dt", False),  # would size the recomputed profile beyond MAX_SAMPLES
-])
+@pytest.mark.parametrize(
+    ("change", "fragment", "schema_catches"),
+    [
+        ({"schema_version": None}, "version 1", True),
+        ({"schema_version": 3}, "schema_version is 3", True),
+        ({"order": "three"}, "order", True),
+        ({"durations": [3.0, -1.0, 2.0]}, "durations[1]", True),
+        ({"elbow": 2}, "elbow", True),
+        # Consistency rules a JSON Schema cannot express: load_plan checks them itself.
+        ({"coefficients": {"x": [[1.0, 2.0]], "y": [[1.0, 2.0]]}}, "coefficients.x", False),
+        ({"waypoints": [[0.0, 0.0], [1.0, 1.0]]}, "waypoints", False),
+        ({"sample_dt": 1e-320}, "sample_dt", False),  # would size the recomputed profile beyond MAX_SAMPLES
+    ],
+)
 def test_invalid_plan_files_are_one_line_errors_naming_the_field(saved, change, fragment, schema_catches):
     folder, data = saved
     edited = _edit(data, **change)

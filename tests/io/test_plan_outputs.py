@@ -46,13 +46,16 @@ def test_csv_for_a_point_without_obstacles_and_with_extra_columns():
         profile_csv(profile, extra={"speed": speed[:-1]})
 
 
-@pytest.mark.parametrize(("value", "text"), [
-    (0.157595433, "0.157595433"),
-    (1.3e-13, "1.3e-13"),
-    (-2.5e-9, "-2.5e-09"),
-    (0.0, "0.000000000"),
-    (12.5, "12.500000000"),
-])
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [
+        (0.157595433, "0.157595433"),
+        (1.3e-13, "1.3e-13"),
+        (-2.5e-9, "-2.5e-09"),
+        (0.0, "0.000000000"),
+        (12.5, "12.500000000"),
+    ],
+)
 def test_small_lengths_print_in_scientific_notation(value, text):
     assert metres(value) == text
     assert math.isclose(float(metres(value)), value, rel_tol=0.05, abs_tol=1e-12)  # never rounds a bound to 0

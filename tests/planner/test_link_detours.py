@@ -89,8 +89,14 @@ def planned_only_with_link_moves(scenario: Scenario, arm: Arm, body: str, radius
 
 def task3_with(center, radius, mode="smooth", margin=0.0) -> Scenario:
     base = load_scenario("report-task3")
-    return Scenario(waypoints=base.waypoints, durations=base.durations, obstacles=(Obstacle(center, radius),),
-                    order=base.order, mode=mode, margin=margin)
+    return Scenario(
+        waypoints=base.waypoints,
+        durations=base.durations,
+        obstacles=(Obstacle(center, radius),),
+        order=base.order,
+        mode=mode,
+        margin=margin,
+    )
 
 
 @pytest.mark.parametrize("mode", ["straight", "smooth"])

@@ -41,8 +41,10 @@ def hermite_smooth(points: np.ndarray, durations: np.ndarray, samples: int = 400
     velocity[1:-1] = (average[:-1] + average[1:]) / 2
     s = np.linspace(0.0, 1.0, samples)[:, None]
     h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-    out = [h00 * points[k] + h10 * durations[k] * velocity[k] + h01 * points[k + 1] + h11 * durations[k] * velocity[k + 1]
-           for k in range(len(durations))]
+    out = [
+        h00 * points[k] + h10 * durations[k] * velocity[k] + h01 * points[k + 1] + h11 * durations[k] * velocity[k + 1]
+        for k in range(len(durations))
+    ]
     return np.vstack(out)
 
 
@@ -67,6 +69,7 @@ def task2_clearance(via: np.ndarray) -> float:
 
 def upper_corner() -> np.ndarray:
     """Where the tangents from B and from C above the Task 2 disc meet (Thales construction)."""
+
     def tangent_point(p: np.ndarray, sign: int) -> np.ndarray:
         d = p - CENTRE
         angle = math.atan2(d[1], d[0]) + sign * math.acos(RADIUS / math.hypot(*d))
@@ -164,12 +167,12 @@ def test_sliding_along_the_tangent_helps_and_optimal_finds_it(task2_plans):
 @st.composite
 def smooth_clusters(draw):
     n = draw(st.integers(1, 4))
-    obstacles = tuple(Obstacle((draw(st.floats(3.5, 8.5)), draw(st.floats(-2.0, 2.0))), draw(st.floats(0.5, 1.6)))
-                      for _ in range(n))
+    obstacles = tuple(Obstacle((draw(st.floats(3.5, 8.5)), draw(st.floats(-2.0, 2.0))), draw(st.floats(0.5, 1.6))) for _ in range(n))
     a, b = (0.0, draw(st.floats(-1.0, 1.0))), (12.0, draw(st.floats(-1.0, 1.0)))
     margin = draw(st.sampled_from([0.0, 0.05]))
-    return Scenario(waypoints=(Waypoint(a), Waypoint(b)), durations=(draw(st.floats(5.0, 10.0)),), obstacles=obstacles,
-                    mode="smooth", margin=margin)
+    return Scenario(
+        waypoints=(Waypoint(a), Waypoint(b)), durations=(draw(st.floats(5.0, 10.0)),), obstacles=obstacles, mode="smooth", margin=margin
+    )
 
 
 def test_optimal_is_never_longer_than_bisect_in_smooth_mode():
@@ -201,8 +204,10 @@ def test_optimal_is_never_longer_than_bisect_in_smooth_mode():
 @pytest.fixture(scope="module")
 def task3_arm_plans():
     s, arm = load_scenario("report-task3"), Arm("two_link")
-    return {key: plan(s, arm, PlanOptions(mode="smooth", **options)) for key, options in
-            (("bisect", {"shift": "bisect"}), ("path", {}), ("joint-motion", {"objective": "joint-motion"}))}
+    return {
+        key: plan(s, arm, PlanOptions(mode="smooth", **options))
+        for key, options in (("bisect", {"shift": "bisect"}), ("path", {}), ("joint-motion", {"objective": "joint-motion"}))
+    }
 
 
 def test_arm_smooth_optimal_is_shorter_than_bisect_and_clear(task3_arm_plans):
@@ -307,12 +312,21 @@ def _placements(scenario: Scenario, vias: list[ViaPoint], count: int, seed: int)
 def test_model_matches_the_built_trajectory(order, mode):
     """Knots, time split, velocities (a hold and a prescribed velocity included) and
     coefficients of the fast model equal the exact builder's; its length equals arc_length."""
-    waypoints = (Waypoint((0.0, 0.0)), Waypoint((4.0, 1.0), ((1.0, 0.2),) if order > 1 else ()),
-                 Waypoint((9.0, -1.0)), Waypoint((9.0, -1.0)), Waypoint((12.0, 2.0)))
-    scenario = Scenario(waypoints=waypoints, durations=(3.0, 4.0, 1.0, 2.5), order=order,
-                        obstacles=(Obstacle((6.5, 0.3), 0.8), Obstacle((10.0, 0.5), 0.6)))
-    vias = [ViaPoint((5.5, 1.6), (5.5, 1.6), 0, 1, 1), ViaPoint((7.5, 1.0), (7.5, 1.0), 0, 1, 1),
-            ViaPoint((10.8, 0.0), (10.8, 0.0), 1, 3, -1)]
+    waypoints = (
+        Waypoint((0.0, 0.0)),
+        Waypoint((4.0, 1.0), ((1.0, 0.2),) if order > 1 else ()),
+        Waypoint((9.0, -1.0)),
+        Waypoint((9.0, -1.0)),
+        Waypoint((12.0, 2.0)),
+    )
+    scenario = Scenario(
+        waypoints=waypoints, durations=(3.0, 4.0, 1.0, 2.5), order=order, obstacles=(Obstacle((6.5, 0.3), 0.8), Obstacle((10.0, 0.5), 0.6))
+    )
+    vias = [
+        ViaPoint((5.5, 1.6), (5.5, 1.6), 0, 1, 1),
+        ViaPoint((7.5, 1.0), (7.5, 1.0), 0, 1, 1),
+        ViaPoint((10.8, 0.0), (10.8, 0.0), 1, 3, -1),
+    ]
     model = Model(scenario, vias, mode)
     batch = _placements(scenario, vias, 4, order)
     b, durations = model.coefficients(batch)

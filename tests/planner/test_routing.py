@@ -66,8 +66,9 @@ def clusters(draw):
     a = (0.0, round(draw(st.floats(-1.5, 1.5)), 3))
     b = (12.0, round(draw(st.floats(-1.5, 1.5)), 3))
     margin = draw(st.sampled_from([0.0, 0.05]))
-    return Scenario(waypoints=(Waypoint(a), Waypoint(b)), durations=(round(draw(st.floats(4.0, 12.0)), 3),),
-                    obstacles=tuple(obstacles), margin=margin)
+    return Scenario(
+        waypoints=(Waypoint(a), Waypoint(b)), durations=(round(draw(st.floats(4.0, 12.0)), 3),), obstacles=tuple(obstacles), margin=margin
+    )
 
 
 def _blocked(scenario) -> bool:
@@ -137,13 +138,17 @@ def test_routes_over_many_segments_are_the_best_combinations_in_order():
     for (ax, ay), (bx, by) in itertools.pairwise(waypoints):
         for _ in range(5):
             s = rng.uniform(0.3, 0.7)
-            obstacles.append(Obstacle((ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)),
-                                      float(rng.uniform(0.5, 1.2))))
+            obstacles.append(
+                Obstacle(
+                    (ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)), float(rng.uniform(0.5, 1.2))
+                )
+            )
     scenario = Scenario(waypoints=tuple(Waypoint(p) for p in waypoints), durations=(5.0,) * 8, obstacles=tuple(obstacles))
     found = routes(scenario, [0.0] * len(obstacles), 8, math.radians(30))
     assert len(found) == 8
     lengths = [r.polyline for r in found]
     assert lengths == sorted(lengths)
+
     def near(a, b):  # the discs within 4 m of segment a-b (fewer discs: the oracle's length can only drop)
         s = np.linspace(0, 1, 200)[:, None]
         line = np.asarray(a) + s * (np.asarray(b) - np.asarray(a))

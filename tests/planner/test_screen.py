@@ -25,6 +25,7 @@ from conftest import dense_times, oracle_arm_clearance, oracle_point_clearance
 
 def _oracle_minimum(result) -> float:
     """Smallest clearance of the plan: dense analytic samples, then golden section around the smallest."""
+
     def clearance(t: np.ndarray) -> np.ndarray:
         points = result.trajectory.position(np.atleast_1d(t))
         if result.arm is None:
@@ -48,13 +49,16 @@ def _oracle_minimum(result) -> float:
     return best
 
 
-@pytest.mark.parametrize(("name", "robot", "mode", "shift"), [
-    ("report-task2", None, "straight", "bisect"),
-    ("report-task2", None, "smooth", "optimal"),
-    ("report-task3", "two_link", "straight", "bisect"),
-    ("report-task3", "two_link", "smooth", "optimal"),
-    ("report-task3", "two_link_r005", "straight", "seed"),
-])
+@pytest.mark.parametrize(
+    ("name", "robot", "mode", "shift"),
+    [
+        ("report-task2", None, "straight", "bisect"),
+        ("report-task2", None, "smooth", "optimal"),
+        ("report-task3", "two_link", "straight", "bisect"),
+        ("report-task3", "two_link", "smooth", "optimal"),
+        ("report-task3", "two_link_r005", "straight", "seed"),
+    ],
+)
 def test_the_screen_finds_the_true_minimum(name, robot, mode, shift):
     arm = None if robot is None else Arm(robot)
     result = plan(load_scenario(name), arm, PlanOptions(mode=mode, shift=shift))

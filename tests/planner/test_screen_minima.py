@@ -85,11 +85,15 @@ def test_the_plans_minimum_is_never_above_its_profiles_with_a_moving_end():
     # The arm's last waypoint has a velocity: link 2's closest approach is in the screen's last
     # sample interval, 2 ms before the end.
     scenario = Scenario(
-        waypoints=(Waypoint((9.675421502684596, 5.488293739229718), ((0.0, 0.0),)),
-                   Waypoint((11.546952799707574, -0.9366016124700711), ((2.2633470859301372, 2.8982264999926133),))),
+        waypoints=(
+            Waypoint((9.675421502684596, 5.488293739229718), ((0.0, 0.0),)),
+            Waypoint((11.546952799707574, -0.9366016124700711), ((2.2633470859301372, 2.8982264999926133),)),
+        ),
         durations=(6.509305866684251,),
-        obstacles=(Obstacle((12.420572262424379, -6.903981965252807), 0.5489168571249978),
-                   Obstacle((-9.367399683830422, -11.546176518695606), 0.5575419375917502)),
+        obstacles=(
+            Obstacle((12.420572262424379, -6.903981965252807), 0.5489168571249978),
+            Obstacle((-9.367399683830422, -11.546176518695606), 0.5575419375917502),
+        ),
     )
     arm = Arm("two_link_r005")
     result = plan(scenario, arm, PlanOptions(mode="straight", shift="seed"))

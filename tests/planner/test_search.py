@@ -116,8 +116,21 @@ def test_plan_json_contract(cli, tmp_path):
     result = cli("plan", "--out", str(out), "--csv", str(csv))
     assert result.code == 0, result.err
     data = json.loads(out.read_text())
-    for key in ("order", "mode", "margin", "waypoints", "via_points", "velocities", "durations", "coefficients",
-                "robot", "elbow", "min_clearance", "min_clearance_time", "shift_iterations"):
+    for key in (
+        "order",
+        "mode",
+        "margin",
+        "waypoints",
+        "via_points",
+        "velocities",
+        "durations",
+        "coefficients",
+        "robot",
+        "elbow",
+        "min_clearance",
+        "min_clearance_time",
+        "shift_iterations",
+    ):
         assert key in data
     vias = len(data["via_points"])
     assert vias >= 1 and len(data["waypoints"]) == 3 + vias and data["elbow"] == 1
@@ -148,6 +161,7 @@ def test_traj_json_shape(cli, tmp_path):
 
 
 # ----- bad input --------------------------------------------------------------------------------
+
 
 def _scenario_file(tmp_path, waypoints, obstacles, robot=None, durations=None):
     lines = []
@@ -222,15 +236,18 @@ def test_plan_rejects_bad_options(cli):
 
 # ----- properties -------------------------------------------------------------------------------
 
+
 @st.composite
 def scenarios(draw):
     arm = draw(st.booleans())
     n_obstacles = draw(st.integers(1, 3))
     mode = draw(st.sampled_from(["straight", "smooth"]))
+
     def point():
         r = draw(st.floats(4.0, 16.0))
         a = draw(st.floats(-1.2, 2.6))
         return (round(r * math.cos(a), 3), round(r * math.sin(a), 3))
+
     waypoints = [point() for _ in range(draw(st.integers(2, 4)))]
     obstacles = []
     for _ in range(n_obstacles):
@@ -245,7 +262,9 @@ def scenarios(draw):
     return Scenario(
         waypoints=tuple(Waypoint(p, () if v is None else (v,)) for p, v in zip(waypoints, velocities, strict=True)),
         durations=tuple(draw(st.floats(1.0, 6.0)) for _ in range(len(waypoints) - 1)),
-        obstacles=tuple(obstacles), mode=mode, robot="two_link" if arm else None,
+        obstacles=tuple(obstacles),
+        mode=mode,
+        robot="two_link" if arm else None,
         order=draw(st.sampled_from([3, 3, 5])),
     )
 
@@ -253,8 +272,7 @@ def scenarios(draw):
 def test_every_returned_plan_is_clear_and_meets_its_constraints(two_link):
     outcomes = {"planned": 0, "infeasible": 0}
 
-    @settings(max_examples=25, derandomize=True, deadline=None, database=None,
-              suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=25, derandomize=True, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
     @given(scenario=scenarios())
     def run(scenario):
         try:
@@ -314,11 +332,18 @@ def test_quintic_plan_matches_accelerations(two_link):
 
 # ----- placement and the arm --------------------------------------------------------------------
 
-@pytest.mark.parametrize("name, robot, mode", [
-    ("report-task2", False, "straight"), ("report-task2", False, "smooth"),
-    ("report-task3", True, "straight"), ("report-task3", True, "smooth"),
-    ("two-obstacles-point", False, "straight"), ("report-case3", True, "straight"),
-])
+
+@pytest.mark.parametrize(
+    "name, robot, mode",
+    [
+        ("report-task2", False, "straight"),
+        ("report-task2", False, "smooth"),
+        ("report-task3", True, "straight"),
+        ("report-task3", True, "smooth"),
+        ("two-obstacles-point", False, "straight"),
+        ("report-case3", True, "straight"),
+    ],
+)
 def test_optimal_is_never_longer_than_bisect(name, robot, mode, two_link):
     scenario = load_scenario(name)
     arm = two_link if robot else None
@@ -364,9 +389,19 @@ def test_no_feasible_plan_names_the_body_obstacle_and_time(cli, tmp_path):
 def test_plan_from_trajectory_rebuilds_the_same_plan(two_link):
     # The documented constructor for saved plans: same trajectory, profile and bounds recomputed.
     result = plan(load_scenario("report-task3"), two_link)
-    rebuilt = Plan.from_trajectory(result.scenario, result.trajectory, knots=result.knots, knot_is_via=result.knot_is_via,
-                                   derivatives=result.derivatives, via_points=result.via_points, arm=two_link,
-                                   elbow=result.elbow, mode=result.mode, margin=result.margin, shift=result.shift)
+    rebuilt = Plan.from_trajectory(
+        result.scenario,
+        result.trajectory,
+        knots=result.knots,
+        knot_is_via=result.knot_is_via,
+        derivatives=result.derivatives,
+        via_points=result.via_points,
+        arm=two_link,
+        elbow=result.elbow,
+        mode=result.mode,
+        margin=result.margin,
+        shift=result.shift,
+    )
     np.testing.assert_array_equal(rebuilt.profile.clearances, result.profile.clearances)
     assert rebuilt.min_clearance == pytest.approx(result.min_clearance, abs=1e-9)
     assert rebuilt.certified_min_clearance == pytest.approx(result.certified_min_clearance, abs=1e-12)
@@ -385,7 +420,8 @@ def test_smooth_curve_bulging_into_an_obstacle_gets_a_via_point():
         waypoints=(Waypoint((7.3629322, 10.8867935)), Waypoint((2.0555860, 12.8555754)), Waypoint((-4.3490002, 3.7221870))),
         durations=(4.3193051, 3.1885724),
         obstacles=(Obstacle((0.9881354, 11.1039429), 0.7114993), Obstacle((6.8898421, 11.7854216), 0.5802530)),
-        mode="smooth", margin=0.05,
+        mode="smooth",
+        margin=0.05,
     )
     result = plan(scenario)
     t = dense_times(result.trajectory, 1e-4)

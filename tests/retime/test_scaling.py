@@ -60,8 +60,9 @@ def _limits_matrix(velocity, acceleration, effort) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def vertical_smooth(arm):
-    scenario = dataclasses.replace(load_scenario("report-task3"), gravity=VERTICAL,
-                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    scenario = dataclasses.replace(
+        load_scenario("report-task3"), gravity=VERTICAL, limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0))
+    )
     original = plan(scenario, arm)
     return original, retime(original, "uniform"), retime(original, "segments")
 
@@ -101,8 +102,9 @@ def test_segments_never_slower_than_uniform_and_still_clear(arm, vertical_smooth
 
 def test_straight_mode_segments_make_every_segment_binding(arm):
     """Rest at every knot: segments are independent, so each one's own peak meets a limit."""
-    scenario = dataclasses.replace(load_scenario("report-task3"), mode="straight", gravity=VERTICAL,
-                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    scenario = dataclasses.replace(
+        load_scenario("report-task3"), mode="straight", gravity=VERTICAL, limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0))
+    )
     original = plan(scenario, arm)
     result = retime(original, "segments")
     uniform = retime(original, "uniform")
@@ -120,8 +122,9 @@ def test_velocity_only_limits_scale_as_one_over_k(arm):
     """No gravity torque and only speed limits: k is the dense peak over the limit, exactly."""
     scenario = dataclasses.replace(load_scenario("report-task3"), limits=Limits(velocity=(0.05, 0.08), effort=(1e9, 1e9)))
     original = plan(scenario, arm)
-    expected = dense_ratio(arm, original.trajectory, original.elbow, (0.0, 0.0, -9.81),
-                           _limits_matrix((0.05, 0.08), (math.nan, math.nan), (1e9, 1e9)))
+    expected = dense_ratio(
+        arm, original.trajectory, original.elbow, (0.0, 0.0, -9.81), _limits_matrix((0.05, 0.08), (math.nan, math.nan), (1e9, 1e9))
+    )
     result = retime(original, "uniform")
     assert result.scale == pytest.approx(expected, rel=1e-6)
     assert result.scale > 1  # slower: the limits are tight
@@ -208,8 +211,9 @@ def test_retime_none_changes_nothing(arm):
 def test_segments_back_off_when_the_new_path_is_not_clear(arm):
     """Shrinking segments in smooth mode moves the path toward the obstacle: with a margin just
     below the planned clearance the durations must back off toward uniform (which keeps the path)."""
-    scenario = dataclasses.replace(load_scenario("report-task3"), margin=0.5, gravity=VERTICAL,
-                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    scenario = dataclasses.replace(
+        load_scenario("report-task3"), margin=0.5, gravity=VERTICAL, limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0))
+    )
     planned = plan(scenario, arm, PlanOptions(shift="bisect"))  # its closest approach is not at a knot
     free = retime(planned, "segments")  # the same durations problem without a tight margin
     assert free.backoff == 1.0 and free.plan.min_clearance < planned.min_clearance - 1e-3  # the path moved closer
@@ -234,10 +238,12 @@ def test_quintic_speed_limits_of_a_massless_arm(cli, tmp_path):
     assert max(joints["peak_velocity"]) == pytest.approx(10.0, rel=1e-9)
     arm = Arm(urdf)
     data = json.loads(out.read_text())
-    trajectory = Trajectory.from_coefficients(data["durations"], np.array(data["coefficients"]["x"]).T,
-                                              np.array(data["coefficients"]["y"]).T)
-    ratio = dense_ratio(arm, trajectory, data["elbow"], (0.0, 0.0, -9.81),
-                        _limits_matrix((10.0, 10.0), (math.nan, math.nan), (math.nan, math.nan)))
+    trajectory = Trajectory.from_coefficients(
+        data["durations"], np.array(data["coefficients"]["x"]).T, np.array(data["coefficients"]["y"]).T
+    )
+    ratio = dense_ratio(
+        arm, trajectory, data["elbow"], (0.0, 0.0, -9.81), _limits_matrix((10.0, 10.0), (math.nan, math.nan), (math.nan, math.nan))
+    )
     assert 0.999 <= ratio <= 1 + 1e-6
 
 
@@ -246,8 +252,12 @@ def test_uniform_keeps_prescribed_waypoint_velocities(arm):
     certifies the new path."""
     base = load_scenario("report-task3")
     given = dataclasses.replace(base.waypoints[1], derivatives=((1.0, -0.5),))
-    scenario = dataclasses.replace(base, waypoints=(base.waypoints[0], given, base.waypoints[2]), gravity=VERTICAL,
-                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    scenario = dataclasses.replace(
+        base,
+        waypoints=(base.waypoints[0], given, base.waypoints[2]),
+        gravity=VERTICAL,
+        limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)),
+    )
     original = plan(scenario, arm)
     result = retime(original, "uniform")
     knot = int(np.flatnonzero(np.all(np.isclose(result.plan.knots, given.position), axis=1))[0])
@@ -265,8 +275,9 @@ def test_segments_that_cannot_back_off_at_all_fall_back_to_uniform(arm, monkeypa
     """When no fraction of the way from the uniform durations is clear, the result is the uniform plan."""
     import arm_plan.retime.scaling as retime_module
 
-    scenario = dataclasses.replace(load_scenario("report-task3"), margin=0.5, gravity=VERTICAL,
-                                   limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0)))
+    scenario = dataclasses.replace(
+        load_scenario("report-task3"), margin=0.5, gravity=VERTICAL, limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0))
+    )
     planned = plan(scenario, arm, PlanOptions(shift="bisect"))
     free = retime(planned, "segments")
     tight = dataclasses.replace(planned, margin=(planned.min_clearance + free.plan.min_clearance) / 2)

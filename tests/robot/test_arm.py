@@ -31,10 +31,7 @@ def without_element(text: str, opening: str, tag: str) -> str:
 @pytest.fixture(scope="module")
 def arms(tmp_path_factory):
     folder = tmp_path_factory.mktemp("arms")
-    return {
-        (l1, l2): Arm(make_two_link_urdf(folder / f"arm_{l1}_{l2}.urdf", l1, l2))
-        for l1, l2 in ((9.0, 9.0), (7.0, 5.0), (12.0, 4.0))
-    }
+    return {(l1, l2): Arm(make_two_link_urdf(folder / f"arm_{l1}_{l2}.urdf", l1, l2)) for l1, l2 in ((9.0, 9.0), (7.0, 5.0), (12.0, 4.0))}
 
 
 @pytest.fixture(scope="module")
@@ -118,9 +115,9 @@ def test_jacobian_matches_finite_differences_of_pinocchio_fk(arms, family_arms):
     for arm in (*arms.values(), *family_arms.values()):
         for q in rng.uniform(-3, 3, size=(50, 2)):
             jacobian = arm.jacobian(q)
-            fd = np.column_stack([
-                (arm.forward_kinematics(q + h * e)[1] - arm.forward_kinematics(q - h * e)[1]) / (2 * h) for e in np.eye(2)
-            ])
+            fd = np.column_stack(
+                [(arm.forward_kinematics(q + h * e)[1] - arm.forward_kinematics(q - h * e)[1]) / (2 * h) for e in np.eye(2)]
+            )
             np.testing.assert_allclose(jacobian, fd, atol=1e-6)
             np.testing.assert_allclose(arm.jacobians(q), jacobian, atol=1e-12)
 
@@ -243,8 +240,11 @@ def test_axis_signs_and_base_pose(family_arms):
     assert shapes.axis_signs == (-1, 1) and moved.axis_signs == (1, 1)
     q = np.array([0.3, 0.4])
     np.testing.assert_allclose(shapes.positions(q)[0], 9.0 * np.array([math.cos(-0.3), math.sin(-0.3)]), atol=1e-12)
-    np.testing.assert_allclose(moved.positions(q)[1], np.array([2.0, -1.0]) + 9.0 * np.array([math.cos(1.0), math.sin(1.0)])
-                               + 9.0 * np.array([math.cos(1.4), math.sin(1.4)]), atol=1e-12)
+    np.testing.assert_allclose(
+        moved.positions(q)[1],
+        np.array([2.0, -1.0]) + 9.0 * np.array([math.cos(1.0), math.sin(1.0)]) + 9.0 * np.array([math.cos(1.4), math.sin(1.4)]),
+        atol=1e-12,
+    )
 
 
 def test_a_bundled_urdf_can_be_named_with_its_suffix(cli):
@@ -279,8 +279,11 @@ def test_limits_are_read_from_the_urdf(tmp_path, family_arms):
 def test_a_missing_visual_mesh_does_not_stop_planning(tmp_path):
     """Real URDFs draw links with package:// meshes: collisions and kinematics need none of them."""
     path = tmp_path / "visual.urdf"
-    path.write_text(two_link_text().replace(
-        '<link name="link1">', '<link name="link1"><visual><geometry><mesh filename="package://no_such/link1.stl"/></geometry></visual>'))
+    path.write_text(
+        two_link_text().replace(
+            '<link name="link1">', '<link name="link1"><visual><geometry><mesh filename="package://no_such/link1.stl"/></geometry></visual>'
+        )
+    )
     arm = Arm(path)
     assert [b.name for b in arm.collision_bodies] == ["link1", "link2"]
     assert len(arm.visual_model.geometryObjects) == 2  # the viewers draw the collision shapes instead

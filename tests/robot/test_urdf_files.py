@@ -52,8 +52,10 @@ def test_member_loads_with_its_bodies_and_kinematics(name, arms):
 def test_member_clearances_match_the_analytic_shadows(name, arms):
     member, arm = MEMBERS[name], arms[name]
     rng = np.random.default_rng(sum(map(ord, name)))
-    obstacles = [Obstacle((float(x), float(y)), float(r)) for x, y, r in
-                 zip(rng.uniform(-14, 14, 8), rng.uniform(-14, 14, 8), rng.uniform(0.2, 3.0, 8), strict=True)]
+    obstacles = [
+        Obstacle((float(x), float(y)), float(r))
+        for x, y, r in zip(rng.uniform(-14, 14, 8), rng.uniform(-14, 14, 8), rng.uniform(0.2, 3.0, 8), strict=True)
+    ]
     engine = ClearanceEngine(obstacles, arm)
     q = rng.uniform(-math.pi, math.pi, (4000, 2))
     got = engine.distances(q)
@@ -112,8 +114,12 @@ def test_member_plans_a_task3_like_scenario(name, paths):
 def test_an_obstacle_on_a_base_body_is_infeasible_naming_it(paths, cli, tmp_path):
     """The base cylinder (radius 0.6 m at the origin) overlaps an obstacle at (0.9, 0) of radius
     0.5 m by 0.2 m; the waypoints and the first link's axis are clear of it."""
-    text = paths["base_cylinder"].with_suffix(".toml").read_text().replace('robot = "base_cylinder.urdf"',
-                                                                            f'robot = "{paths["base_cylinder"]}"')
+    text = (
+        paths["base_cylinder"]
+        .with_suffix(".toml")
+        .read_text()
+        .replace('robot = "base_cylinder.urdf"', f'robot = "{paths["base_cylinder"]}"')
+    )
     scenario = tmp_path / "base.toml"
     scenario.write_text(text + "\n[[obstacles]]\ncenter = [0.9, 0.0]\nradius = 0.5\n")
     result = cli("plan", str(scenario))
@@ -126,6 +132,7 @@ def test_an_obstacle_on_a_base_body_is_infeasible_naming_it(paths, cli, tmp_path
 
 # -- bad URDFs: exit 2, one line naming the element ----------------------------------------------
 
+
 def _variant(old: str, new: str, member: str = "gripper") -> str:
     text = MEMBERS[member].urdf
     assert old in text, old
@@ -133,34 +140,61 @@ def _variant(old: str, new: str, member: str = "gripper") -> str:
 
 
 BAD = {
-    "prismatic": (_variant('<joint name="joint2" type="revolute">', '<joint name="joint2" type="prismatic">'),
-                  ("joint 'joint2'", "prismatic")),
-    "three revolute": (_variant('<joint name="gripper_joint" type="fixed"><parent link="link2"/><child link="gripper"/>',
-                                '<joint name="wrist" type="revolute"><parent link="link2"/><child link="gripper"/>'
-                                '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'),
-                       ("found 3", "'joint1', 'joint2', 'wrist'")),
-    "joint about x": (_variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="9.0 0 0"/><axis xyz="1 0 0"/>'),
-                      ("joint 'joint2'", "not about +z or -z")),
-    "tilted chain": (_variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="9.0 0 0" rpy="0.2 0 0"/><axis xyz="0 0 1"/>'),
-                     ("joint 'joint2'", "leave the plane")),
-    "mesh collision": (_variant('<geometry><sphere radius="0.4"/></geometry>', '<geometry><mesh filename="palm.stl"/></geometry>'),
-                       ("link 'gripper'", "collision 'palm'", "mesh")),
-    "zero-length link": (_variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>'),
-                         ("joint 'joint2'", "link 'link1'", "length 0 m")),
-    "tip on the elbow": (_variant('<child link="tip"/><origin xyz="9.0 0 0"/>', '<child link="tip"/><origin xyz="0 0 0.5"/>'),
-                         ("tip frame 'tip'", "link 'link2'", "length 0 m")),
-    "tilted cylinder": (_variant('<geometry><sphere radius="0.4"/></geometry>', '<geometry><cylinder radius="0.2" length="1"/></geometry>')
-                        .replace('<origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>\n      <geometry><cylinder',
-                                 '<origin xyz="0 0 0" rpy="0.5 0 0"/>\n      <geometry><cylinder'),
-                        ("link 'gripper'", "collision 'palm'", "tilted 28.6479 deg")),
-    "negative sphere radius": (_variant('<geometry><sphere radius="0.4"/></geometry>', '<geometry><sphere radius="-0.4"/></geometry>'),
-                               ("link 'gripper'", "collision 'palm'", "radius -0.4")),
-    "negative capsule radius": (_variant('<cylinder radius="0.05" length="9.0"/>', '<cylinder radius="-1.0" length="9.0"/>'),
-                                ("link 'link1'", "collision 'link1_capsule'", "radius -1")),
-    "negative capsule length": (_variant('<cylinder radius="0.05" length="9.0"/>', '<cylinder radius="0.05" length="-9.0"/>'),
-                                ("link 'link1'", "collision 'link1_capsule'", "length -9")),
-    "negative box size": (_variant('<box size="1.0 0.8 0.5"/>', '<box size="1.0 -0.8 0.5"/>', member="moved_base"),
-                          ("link 'base_link'", "collision 'plate'", "size")),
+    "prismatic": (
+        _variant('<joint name="joint2" type="revolute">', '<joint name="joint2" type="prismatic">'),
+        ("joint 'joint2'", "prismatic"),
+    ),
+    "three revolute": (
+        _variant(
+            '<joint name="gripper_joint" type="fixed"><parent link="link2"/><child link="gripper"/>',
+            '<joint name="wrist" type="revolute"><parent link="link2"/><child link="gripper"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>',
+        ),
+        ("found 3", "'joint1', 'joint2', 'wrist'"),
+    ),
+    "joint about x": (
+        _variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="9.0 0 0"/><axis xyz="1 0 0"/>'),
+        ("joint 'joint2'", "not about +z or -z"),
+    ),
+    "tilted chain": (
+        _variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="9.0 0 0" rpy="0.2 0 0"/><axis xyz="0 0 1"/>'),
+        ("joint 'joint2'", "leave the plane"),
+    ),
+    "mesh collision": (
+        _variant('<geometry><sphere radius="0.4"/></geometry>', '<geometry><mesh filename="palm.stl"/></geometry>'),
+        ("link 'gripper'", "collision 'palm'", "mesh"),
+    ),
+    "zero-length link": (
+        _variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>'),
+        ("joint 'joint2'", "link 'link1'", "length 0 m"),
+    ),
+    "tip on the elbow": (
+        _variant('<child link="tip"/><origin xyz="9.0 0 0"/>', '<child link="tip"/><origin xyz="0 0 0.5"/>'),
+        ("tip frame 'tip'", "link 'link2'", "length 0 m"),
+    ),
+    "tilted cylinder": (
+        _variant('<geometry><sphere radius="0.4"/></geometry>', '<geometry><cylinder radius="0.2" length="1"/></geometry>').replace(
+            '<origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>\n      <geometry><cylinder',
+            '<origin xyz="0 0 0" rpy="0.5 0 0"/>\n      <geometry><cylinder',
+        ),
+        ("link 'gripper'", "collision 'palm'", "tilted 28.6479 deg"),
+    ),
+    "negative sphere radius": (
+        _variant('<geometry><sphere radius="0.4"/></geometry>', '<geometry><sphere radius="-0.4"/></geometry>'),
+        ("link 'gripper'", "collision 'palm'", "radius -0.4"),
+    ),
+    "negative capsule radius": (
+        _variant('<cylinder radius="0.05" length="9.0"/>', '<cylinder radius="-1.0" length="9.0"/>'),
+        ("link 'link1'", "collision 'link1_capsule'", "radius -1"),
+    ),
+    "negative capsule length": (
+        _variant('<cylinder radius="0.05" length="9.0"/>', '<cylinder radius="0.05" length="-9.0"/>'),
+        ("link 'link1'", "collision 'link1_capsule'", "length -9"),
+    ),
+    "negative box size": (
+        _variant('<box size="1.0 0.8 0.5"/>', '<box size="1.0 -0.8 0.5"/>', member="moved_base"),
+        ("link 'base_link'", "collision 'plate'", "size"),
+    ),
 }
 
 
@@ -194,19 +228,41 @@ def test_random_boxes_capsules_and_spheres_anywhere_are_exact(tmp_path):
     for k in range(20):
         geometries = (
             Geometry("link1", "link1", "link1_capsule", "capsule", (4.5, 0, 0), (0, math.pi / 2, 0), 0.05, 9.0),
-            Geometry("link2:block", "link2", "block", "box", tuple(rng.uniform(-2, 10, 3)), tuple(rng.uniform(-math.pi, math.pi, 3)),
-                     size=tuple(rng.uniform(0.05, 2.0, 3))),
-            Geometry("link2:pin", "link2", "pin", "capsule", tuple(rng.uniform(-2, 10, 3)), tuple(rng.uniform(-math.pi, math.pi, 3)),
-                     float(rng.uniform(0.0, 0.5)), float(rng.uniform(0.0, 4.0))),
+            Geometry(
+                "link2:block",
+                "link2",
+                "block",
+                "box",
+                tuple(rng.uniform(-2, 10, 3)),
+                tuple(rng.uniform(-math.pi, math.pi, 3)),
+                size=tuple(rng.uniform(0.05, 2.0, 3)),
+            ),
+            Geometry(
+                "link2:pin",
+                "link2",
+                "pin",
+                "capsule",
+                tuple(rng.uniform(-2, 10, 3)),
+                tuple(rng.uniform(-math.pi, math.pi, 3)),
+                float(rng.uniform(0.0, 0.5)),
+                float(rng.uniform(0.0, 4.0)),
+            ),
             Geometry("link2:ball", "link2", "ball", "sphere", tuple(rng.uniform(-2, 10, 3)), radius=float(rng.uniform(0.0, 1.0))),
         )
-        member = Member(f"random_{k}", geometries, base=(*rng.uniform(-3, 3, 2), float(rng.uniform(-1, 1))),
-                        yaw=float(rng.uniform(-math.pi, math.pi)), signs=(int(rng.choice([-1, 1])), int(rng.choice([-1, 1]))))
+        member = Member(
+            f"random_{k}",
+            geometries,
+            base=(*rng.uniform(-3, 3, 2), float(rng.uniform(-1, 1))),
+            yaw=float(rng.uniform(-math.pi, math.pi)),
+            signs=(int(rng.choice([-1, 1])), int(rng.choice([-1, 1]))),
+        )
         path = tmp_path / f"{member.name}.urdf"
         path.write_text(member.urdf)
         arm = Arm(path)
-        obstacles = [Obstacle((float(x), float(y)), float(r)) for x, y, r in
-                     zip(rng.uniform(-15, 15, 6), rng.uniform(-15, 15, 6), rng.uniform(0.1, 3.0, 6), strict=True)]
+        obstacles = [
+            Obstacle((float(x), float(y)), float(r))
+            for x, y, r in zip(rng.uniform(-15, 15, 6), rng.uniform(-15, 15, 6), rng.uniform(0.1, 3.0, 6), strict=True)
+        ]
         engine = ClearanceEngine(obstacles, arm)
         assert engine.bodies == member.bodies
         q = rng.uniform(-math.pi, math.pi, (500, 2))

@@ -109,8 +109,25 @@ def test_make_urdf_output_loads_in_drake(tmp_path):
 
 def test_make_urdf_cli_options(tmp_path, cli):
     out = tmp_path / "arm.urdf"
-    result = cli("make-urdf", "--l1", "7", "--l2", "5", "--radius", "0.05", "--mass", "2", "--inertia", "cylinder",
-                 "--velocity-limit", "3", "--effort-limit", "50", "--out", str(out))
+    result = cli(
+        "make-urdf",
+        "--l1",
+        "7",
+        "--l2",
+        "5",
+        "--radius",
+        "0.05",
+        "--mass",
+        "2",
+        "--inertia",
+        "cylinder",
+        "--velocity-limit",
+        "3",
+        "--effort-limit",
+        "50",
+        "--out",
+        str(out),
+    )
     assert result.code == 0, result.err
     assert "masses 2, 2 kg" in result.out
     arm = Arm(out)

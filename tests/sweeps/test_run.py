@@ -144,8 +144,11 @@ def test_peak_velocity_ratio_with_the_real_dynamics_matches_finite_differences()
     from arm_plan.robot.arm import resolve_urdf
 
     row = sweep(TASK3, ["durations[1]=5:5:1"], workers=1, options=FAST).rows[0]
-    limits = [float(j.find("limit").get("velocity")) for j in ElementTree.parse(resolve_urdf("two_link")).getroot().iter("joint")
-              if j.get("type") == "revolute"]
+    limits = [
+        float(j.find("limit").get("velocity"))
+        for j in ElementTree.parse(resolve_urdf("two_link")).getroot().iter("joint")
+        if j.get("type") == "revolute"
+    ]
     expected = plan(TASK3, Arm("two_link"), FAST)
     t = np.linspace(0.0, expected.trajectory.duration, 80001)
     x, y = expected.trajectory.position(t).T
@@ -231,8 +234,9 @@ def test_outputs_are_checked_before_any_plan(cli, tmp_path):
 
 def _cli_process(*args: str, cwd: Path) -> subprocess.Popen[str]:
     """The CLI in a session of its own, so a signal can go to its whole process group (as Ctrl-C does)."""
-    return subprocess.Popen(interactive_cli("sweep", *args), cwd=cwd, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    return subprocess.Popen(
+        interactive_cli("sweep", *args), cwd=cwd, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+    )
 
 
 def _wait_for_rows(journal: Path, process: subprocess.Popen[str], rows: int) -> None:

@@ -87,8 +87,7 @@ def test_against_bpoly_from_derivatives(order, duration_scale):
 
 
 @settings(max_examples=max_examples(60), deadline=None)
-@given(order=st.sampled_from(ORDERS), seed=st.integers(0, 2**32 - 1),
-       log_t=st.floats(-3, 3), segments=st.integers(1, 4))
+@given(order=st.sampled_from(ORDERS), seed=st.integers(0, 2**32 - 1), log_t=st.floats(-3, 3), segments=st.integers(1, 4))
 def test_against_bpoly_hypothesis(order, seed, log_t, segments):
     rng = np.random.default_rng(seed)
     durations = 10.0**log_t * rng.uniform(0.5, 2.0, size=segments)
@@ -178,10 +177,7 @@ def _chebyshev_integral(order: int, times: int) -> list[Fraction]:
 def _exact_end_data(tau_coefficients: list[Fraction], n: int, duration: Fraction) -> list[list[Fraction]]:
     """Derivatives 0 .. n-1 in seconds at tau = 0 and tau = 1 of a polynomial given in tau."""
     start = [math.factorial(j) * tau_coefficients[j] / duration**j for j in range(n)]
-    end = [
-        sum((c * math.perm(i, j) for i, c in enumerate(tau_coefficients) if i >= j), Fraction(0)) / duration**j
-        for j in range(n)
-    ]
+    end = [sum((c * math.perm(i, j) for i, c in enumerate(tau_coefficients) if i >= j), Fraction(0)) / duration**j for j in range(n)]
     return [start, end]
 
 

@@ -82,10 +82,23 @@ def _chromium() -> str | None:
 
 
 def _screenshot(browser: str, html: Path, shot: Path) -> np.ndarray:
-    command = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-               "--disable-background-networking", "--disable-component-update", "--disable-sync",
-               "--enable-unsafe-swiftshader", f"--user-data-dir={tempfile.mkdtemp()}", f"--screenshot={shot}",
-               "--window-size=800,600", "--virtual-time-budget=5000", html.resolve().as_uri()]
+    command = [
+        browser,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--enable-unsafe-swiftshader",
+        f"--user-data-dir={tempfile.mkdtemp()}",
+        f"--screenshot={shot}",
+        "--window-size=800,600",
+        "--virtual-time-budget=5000",
+        html.resolve().as_uri(),
+    ]
     subprocess.run(command, capture_output=True, timeout=120)
     return np.asarray(Image.open(shot).convert("RGB"), dtype=int)
 
@@ -107,7 +120,7 @@ def test_html_page_is_a_top_view_framed_on_the_scene(cli, tmp_path):
     assert result.code == 0, result.err
     assert set(_meshcat_servers()) - before == set()  # the server was stopped
     text = html.read_text()
-    assert "<html" in text.lower() and "src=\"http" not in text  # self-contained: no external scripts
+    assert "<html" in text.lower() and 'src="http' not in text  # self-contained: no external scripts
     pixels = _screenshot(browser, html, tmp_path / "shot.png")
     assert pixels.std() > 10  # not blank
     r, g, b = (pixels[..., k] for k in range(3))
@@ -143,15 +156,16 @@ def test_no_meshcat_server_is_left_behind():
 
 
 def test_plan_imports_neither_matplotlib_nor_meshcat(tmp_path):
-    code = ("import sys; from arm_plan.cli.commands import main; code = main(['plan']); "
-            "print(code, 'matplotlib' in sys.modules, 'meshcat' in sys.modules)")
+    code = (
+        "import sys; from arm_plan.cli.commands import main; code = main(['plan']); "
+        "print(code, 'matplotlib' in sys.modules, 'meshcat' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert out.stdout.strip().splitlines()[-1] == "0 False False", out.stdout + out.stderr
 
 
 def test_plot_never_loads_pyplot_or_a_gui_backend(tmp_path):
-    code = ("import sys; from arm_plan.cli.commands import main; main(['plot', '--out-dir', 'f']); "
-            "print('matplotlib.pyplot' in sys.modules)")
+    code = "import sys; from arm_plan.cli.commands import main; main(['plot', '--out-dir', 'f']); print('matplotlib.pyplot' in sys.modules)"
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "MPLBACKEND")}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120, env=env)
     assert out.stdout.strip().splitlines()[-1] == "False", out.stdout + out.stderr
@@ -233,8 +247,14 @@ def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
     import signal
     import time
 
-    process = subprocess.Popen(interactive_cli("show", "report-task2"), cwd=tmp_path,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    process = subprocess.Popen(
+        interactive_cli("show", "report-task2"),
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     servers: list[int] = []
     try:
         if when == "serving":

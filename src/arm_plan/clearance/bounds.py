@@ -28,7 +28,14 @@ from arm_plan.robot.link_shadows import Shadow, nearest, perp, world_ends
 from arm_plan.trajectory.polynomial import Trajectory
 
 __all__ = [
-    "Kinematics", "State", "arm_state", "body_bounds", "combine", "derivative_bounds", "interval_kinematics", "second_order",
+    "Kinematics",
+    "State",
+    "arm_state",
+    "body_bounds",
+    "combine",
+    "derivative_bounds",
+    "interval_kinematics",
+    "second_order",
     "velocity_in_segment",
 ]
 
@@ -191,8 +198,9 @@ def arm_state(base: FloatArray, elbow: FloatArray, tip: FloatArray, velocity: Fl
     return State(tip, velocity, elbow, w1, w2)
 
 
-def _expansion(shadow: Shadow, base: FloatArray, state: State, centres: FloatArray, radii: FloatArray,
-               accel: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _expansion(
+    shadow: Shadow, base: FloatArray, state: State, centres: FloatArray, radii: FloatArray, accel: FloatArray, tau: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``(c0, β, K)`` each ``(n, k)``: ``c(t0 + s) >= c0 + β s - K s² / 2`` for ``|s| <= tau``."""
     ends = world_ends(shadow, base, state.e, state.p)  # (n, m, 2)
     o = centres[np.newaxis, :, :]  # (1, k, 2)
@@ -222,8 +230,17 @@ def _expansion(shadow: Shadow, base: FloatArray, state: State, centres: FloatArr
     return c0 - 1e-13 * scale, beta, k
 
 
-def second_order(shadow: Shadow, base: FloatArray, at_lo: State, at_hi: State, centres: FloatArray, radii: FloatArray,
-                 accel: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+def second_order(
+    shadow: Shadow,
+    base: FloatArray,
+    at_lo: State,
+    at_hi: State,
+    centres: FloatArray,
+    radii: FloatArray,
+    accel: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+) -> FloatArray:
     """``(n, k)`` lower bounds on the shadow's clearance to each disc over ``[lo, hi]``:
     ``min_t max(Q_lo(t - lo), Q_hi(t - hi))`` of the two one-sided quadratic models."""
     tau = hi - lo
@@ -237,6 +254,7 @@ def combine(ca: FloatArray, ba: FloatArray, ka: FloatArray, cb: FloatArray, bb: 
     """``min_{u in [0, tau]} max(qa(u), qb(u))`` with ``qa = ca + ba u - ka u²/2`` and
     ``qb = cb + bb (u - tau) - kb (u - tau)²/2``; at a crossing the smaller of the two is taken,
     so a rounded crossing point can only lower the result."""
+
     def qa(u: FloatArray) -> FloatArray:
         return ca + ba * u - ka * u**2 / 2
 

@@ -192,10 +192,17 @@ class _Samples:
         return _Samples(np.concatenate([first.p, second.p]), q, np.concatenate([first.c, second.c]))
 
 
-def _split(lo: FloatArray, hi: FloatArray, segment: NDArray[np.intp], ends_lo: _Samples, ends_hi: _Samples,
-           tip_lower: FloatArray, tip_hit: NDArray[np.bool_], pieces: NDArray[np.int_],
-           evaluate: Callable[[FloatArray], _Samples]
-           ) -> tuple[FloatArray, FloatArray, NDArray[np.intp], _Samples, _Samples, FloatArray, NDArray[np.bool_]]:
+def _split(
+    lo: FloatArray,
+    hi: FloatArray,
+    segment: NDArray[np.intp],
+    ends_lo: _Samples,
+    ends_hi: _Samples,
+    tip_lower: FloatArray,
+    tip_hit: NDArray[np.bool_],
+    pieces: NDArray[np.int_],
+    evaluate: Callable[[FloatArray], _Samples],
+) -> tuple[FloatArray, FloatArray, NDArray[np.intp], _Samples, _Samples, FloatArray, NDArray[np.bool_]]:
     """Every interval ``i`` cut into ``pieces[i]`` equal ones; new samples at the inner cuts.
     Split intervals inherit the tip's exact bound of their parent (a subset's minimum is larger)."""
     parent = np.repeat(np.arange(lo.size), pieces)
@@ -212,8 +219,7 @@ def _split(lo: FloatArray, hi: FloatArray, segment: NDArray[np.intp], ends_lo: _
     lo_index = np.where(inner, lo.size + cut_index, parent)
     last = j == pieces[parent] - 1
     hi_index = np.where(last, parent, lo.size + cut_index + 1)  # the next piece's lo cut
-    return (new_lo, new_hi, segment[parent], samples_lo.take(lo_index), samples_hi.take(hi_index),
-            tip_lower[parent], tip_hit[parent])
+    return (new_lo, new_hi, segment[parent], samples_lo.take(lo_index), samples_hi.take(hi_index), tip_lower[parent], tip_hit[parent])
 
 
 def _state(engine: ClearanceEngine, trajectory: Trajectory, segment: NDArray[np.intp], t: FloatArray, q: FloatArray) -> State:
@@ -328,8 +334,13 @@ def certify(
         rows = np.flatnonzero(pair_bound.min(axis=1) <= target)
         if shadows and rows.size:
             assert arm is not None and ends_lo.q is not None and ends_hi.q is not None and base is not None
-            both = _state(engine, trajectory, np.concatenate([segment[rows]] * 2), np.concatenate([lo[rows], hi[rows]]),
-                          np.concatenate([ends_lo.q[rows], ends_hi.q[rows]]))
+            both = _state(
+                engine,
+                trajectory,
+                np.concatenate([segment[rows]] * 2),
+                np.concatenate([lo[rows], hi[rows]]),
+                np.concatenate([ends_lo.q[rows], ends_hi.q[rows]]),
+            )
             state_lo, state_hi = both.half(0), both.half(1)
             second: dict[int, FloatArray] = {}
             for sh in shadows:
@@ -367,7 +378,8 @@ def certify(
         room = np.maximum(ends_min - target, 1e-300)
         pieces = np.clip(np.ceil(4 * np.sqrt(np.maximum(ends_min - bound[todo], 0.0) / room)), 2, MAX_PIECES).astype(int)
         lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit = _split(
-            lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit, pieces, evaluate)
+            lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit, pieces, evaluate
+        )
     else:
         status = "uncertain"
         done.append((lo, hi, np.full(lo.size, -math.inf)))

@@ -104,8 +104,7 @@ class ClearanceProfile:
             return None
         i, b, o = np.unravel_index(int(np.argmin(values)), values.shape)
         body = self.bodies[int(b) if body_index is None else int(body_index)]
-        return Worst(float(self.times[i]), body, int(o), float(values[i, b, o]),
-                     (float(self.points[i, 0]), float(self.points[i, 1])))
+        return Worst(float(self.times[i]), body, int(o), float(values[i, b, o]), (float(self.points[i, 0]), float(self.points[i, 1])))
 
     @property
     def worst(self) -> Worst | None:
@@ -200,8 +199,13 @@ class ClearanceEngine:
             for k, o in enumerate(self.obstacles):
                 result.clear()
                 self._fixed_values[row, k] = coal.distance(
-                    shape, coal.Transform3s(rotation, translation), coal.Sphere(float(o.radius)),
-                    coal.Transform3s(np.eye(3), np.array([o.center[0], o.center[1], 0.0])), request, result)
+                    shape,
+                    coal.Transform3s(rotation, translation),
+                    coal.Sphere(float(o.radius)),
+                    coal.Transform3s(np.eye(3), np.array([o.center[0], o.center[1], 0.0])),
+                    request,
+                    result,
+                )
         moving = [(b, body) for b, body in enumerate(bodies) if body.joint != 0]
         spheres = [(o.center, o.radius) for o in self.obstacles]
         self._single: PairModel | None = None

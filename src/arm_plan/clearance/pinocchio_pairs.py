@@ -49,8 +49,14 @@ class PairModel:
             each pair of one copy, in the order of :meth:`all`'s columns.
     """
 
-    def __init__(self, arm: Arm, bodies: Sequence[tuple[int, Body]], obstacles: Sequence[tuple[tuple[float, float], float]],
-                 gjk_tolerance: float, copies: int = 1):
+    def __init__(
+        self,
+        arm: Arm,
+        bodies: Sequence[tuple[int, Body]],
+        obstacles: Sequence[tuple[tuple[float, float], float]],
+        gjk_tolerance: float,
+        copies: int = 1,
+    ):
         import coal
         import pinocchio as pin
 
@@ -65,12 +71,16 @@ class PairModel:
             second = model.addJoint(first, pin.JointModelRZ(), _pose(phi2 - phi1, l1, 0.0), f"joint2_{copy}")
             for (shape, rotation, translation), body in shapes:
                 placement = at_zero[body.joint].actInv(pin.SE3(rotation, translation))
-                geometry.addGeometryObject(pin.GeometryObject(f"{body.name}_{copy}", first if body.joint == 1 else second,
-                                                              placement, shape))
+                geometry.addGeometryObject(
+                    pin.GeometryObject(f"{body.name}_{copy}", first if body.joint == 1 else second, placement, shape)
+                )
         moving = geometry.ngeoms
-        spheres = [geometry.addGeometryObject(pin.GeometryObject(
-            f"obstacle_{k}", 0, pin.SE3(np.eye(3), np.array([c[0], c[1], 0.0])), coal.Sphere(float(r))))
-            for k, (c, r) in enumerate(obstacles)]
+        spheres = [
+            geometry.addGeometryObject(
+                pin.GeometryObject(f"obstacle_{k}", 0, pin.SE3(np.eye(3), np.array([c[0], c[1], 0.0])), coal.Sphere(float(r)))
+            )
+            for k, (c, r) in enumerate(obstacles)
+        ]
         for g in range(moving):
             for o in spheres:
                 geometry.addCollisionPair(pin.CollisionPair(g, o))

@@ -197,14 +197,16 @@ def point_minima(
             break
         np.minimum.at(bound, owner[~loose], cell[~loose])
         a, b, owner, f, magnitude, start_of, group, sufficient = (
-            x[loose] for x in (a, b, owner, f, magnitude, start_of, group, sufficient))
+            x[loose] for x in (a, b, owner, f, magnitude, start_of, group, sufficient)
+        )
         if _ == rounds - 1:
             np.minimum.at(bound, owner, cell[loose])
             break
         mid = (a + b) / 2
         a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
         owner, f, magnitude, start_of, group, sufficient = (
-            np.concatenate([x, x]) for x in (owner, f, magnitude, start_of, group, sufficient))
+            np.concatenate([x, x]) for x in (owner, f, magnitude, start_of, group, sufficient)
+        )
     root = np.sqrt(np.maximum(bound, 0.0))
     radius = np.tile(radii, n)
     lower = root - radius - 4 * _EPS * (root + radius)

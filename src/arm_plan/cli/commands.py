@@ -57,8 +57,10 @@ def check_samples(duration: float, dt: float, option: str) -> None:
     limit = max_samples()
     if not math.isfinite(ratio) or math.ceil(ratio - 1e-9) + 1 > limit:
         count = f"{math.ceil(ratio - 1e-9) + 1:,}" if math.isfinite(ratio) else "infinitely many"
-        raise UsageError(f"{option} {dt:g} s over {duration:g} s makes {count} samples, more than the limit {limit:,}; "
-                         f"use {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}")
+        raise UsageError(
+            f"{option} {dt:g} s over {duration:g} s makes {count} samples, more than the limit {limit:,}; "
+            f"use {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}"
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -113,8 +115,11 @@ def _wrote(stream: TextIO, output: Output | None, note: str = "") -> None:
 def _exclusive_with_plan(args: argparse.Namespace) -> None:
     if args.plan is None:
         return
-    given = [name for name, value in (("SCENARIO", args.scenario), ("--mode", getattr(args, "mode", None)),
-                                      ("--robot", args.robot)) if value is not None]
+    given = [
+        name
+        for name, value in (("SCENARIO", args.scenario), ("--mode", getattr(args, "mode", None)), ("--robot", args.robot))
+        if value is not None
+    ]
     if given:
         raise UsageError(f"--plan cannot be combined with {', '.join(given)}: the plan file fixes the scenario, mode and robot")
 
@@ -143,8 +148,11 @@ def _cmd_traj(args: argparse.Namespace) -> int:
     info = _info(out)
     scenario = _load(args)
     trajectory, derivatives = given_trajectory(scenario)
-    _say(info, f"trajectory: {scenario.name or scenario.source} (order {trajectory.order}, {len(trajectory.durations)} segments, "
-               f"{trajectory.duration:g} s, mode {scenario.mode} for adjustable velocities)")
+    _say(
+        info,
+        f"trajectory: {scenario.name or scenario.source} (order {trajectory.order}, {len(trajectory.durations)} segments, "
+        f"{trajectory.duration:g} s, mode {scenario.mode} for adjustable velocities)",
+    )
     _say(info, coefficient_table(trajectory))
     if out is not None:
         write_outputs([(out, to_json(trajectory_to_dict(scenario, trajectory, derivatives, scenario.mode)))])
@@ -163,8 +171,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     scenario = _load(args)
     check_samples(sum(scenario.durations), args.dt, "--dt")
     arm = _arm_for(scenario, args.robot)
-    result = plan(scenario, arm, PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt,
-                                                 objective=args.objective))
+    result = plan(
+        scenario,
+        arm,
+        PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt, objective=args.objective),
+    )
     from arm_plan.retime.scaling import describe, retime  # dynamics hook: joint limits and retiming (design.md 6.1)
 
     retimed = retime(result, args.retime)
@@ -310,15 +321,25 @@ def _cmd_make_urdf(args: argparse.Namespace) -> int:
     # Built and verified in a private folder, then written by the output rules: the summary reads
     # that copy, never the target (a device or a FIFO cannot be read back).
     with tempfile.TemporaryDirectory(prefix="arm-plan-urdf.") as folder:
-        staged = make_two_link_urdf(Path(folder) / (Path(args.out).name or "two_link.urdf"), args.l1, args.l2, args.radius,
-                                    mass=args.mass, density=args.density, inertia=args.inertia,
-                                    velocity_limit=args.velocity_limit, effort_limit=args.effort_limit)
+        staged = make_two_link_urdf(
+            Path(folder) / (Path(args.out).name or "two_link.urdf"),
+            args.l1,
+            args.l2,
+            args.radius,
+            mass=args.mass,
+            density=args.density,
+            inertia=args.inertia,
+            velocity_limit=args.velocity_limit,
+            effort_limit=args.effort_limit,
+        )
         arm = Arm(staged)
         write_outputs([(out, staged.read_bytes())])
     path = args.out
     masses = ", ".join(f"{arm.model.inertias[j].mass:g}" for j in (1, 2))
-    print(f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m, "
-          f"masses {masses} kg ({args.inertia} inertia)")
+    print(
+        f"wrote {path}: L1 = {arm.link_lengths[0]:g} m, L2 = {arm.link_lengths[1]:g} m, capsule radii {arm.link_radii} m, "
+        f"masses {masses} kg ({args.inertia} inertia)"
+    )
     return 0
 
 
@@ -330,8 +351,18 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``arm-plan`` (declared in :mod:`arm_plan.cli.parser`)."""
     from arm_plan.cli.parser import build_parser as declare
 
-    return declare({"plan": _cmd_plan, "traj": _cmd_traj, "clearance": _cmd_clearance, "plot": _cmd_plot,
-                    "animate": _cmd_animate, "show": _cmd_show, "make-urdf": _cmd_make_urdf, "scenarios": _cmd_scenarios})
+    return declare(
+        {
+            "plan": _cmd_plan,
+            "traj": _cmd_traj,
+            "clearance": _cmd_clearance,
+            "plot": _cmd_plot,
+            "animate": _cmd_animate,
+            "show": _cmd_show,
+            "make-urdf": _cmd_make_urdf,
+            "scenarios": _cmd_scenarios,
+        }
+    )
 
 
 def _run(run: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -361,4 +392,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not sys.warnoptions:  # `python -W ...` still shows what was asked for
             warnings.simplefilter("ignore")
         return _run(run, args)
-

@@ -28,69 +28,101 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _scenario_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", nargs="?", default=None,
-                        help="a scenario file or a bundled scenario's name (default: report-task3); see 'arm-plan scenarios'")
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default=None,
+        help="a scenario file or a bundled scenario's name (default: report-task3); see 'arm-plan scenarios'",
+    )
 
 
 def _robot_option(parser: argparse.ArgumentParser, none_allowed: bool) -> None:
     extra = "; 'none' plans for a point end-effector" if none_allowed else ""
-    parser.add_argument("--robot", metavar="URDF", default=None,
-                        help=f"a URDF file or a bundled URDF's name, instead of the scenario's robot{extra}")
+    parser.add_argument(
+        "--robot", metavar="URDF", default=None, help=f"a URDF file or a bundled URDF's name, instead of the scenario's robot{extra}"
+    )
 
 
 def _plan_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--plan", metavar="PLAN.json", default=None,
-                        help="use a saved plan (arm-plan plan --out) instead of planning; excludes SCENARIO, --mode and --robot")
+    parser.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        default=None,
+        help="use a saved plan (arm-plan plan --out) instead of planning; excludes SCENARIO, --mode and --robot",
+    )
 
 
 def _planning_options(parser: argparse.ArgumentParser, saved: bool = False) -> None:
     """SCENARIO, --mode and --robot: what every command that plans takes (and --plan for viewers)."""
     _scenario_argument(parser)
-    parser.add_argument("--mode", choices=("straight", "smooth"),
-                        help="velocity mode for adjustable velocities (default: the scenario's)")
+    parser.add_argument("--mode", choices=("straight", "smooth"), help="velocity mode for adjustable velocities (default: the scenario's)")
     _robot_option(parser, none_allowed=True)
     if saved:
         _plan_option(parser)
 
 
 def _dt_option(parser: argparse.ArgumentParser, what: str) -> None:
-    parser.add_argument("--dt", type=float, default=DEFAULT_DT,
-                        help=f"{what} in seconds (default 0.001; at most 2,000,000 samples)")
+    parser.add_argument("--dt", type=float, default=DEFAULT_DT, help=f"{what} in seconds (default 0.001; at most 2,000,000 samples)")
 
 
 def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
     """Every subcommand of ``arm-plan``; ``runs`` maps a command's name to the function that runs it."""
-    p = sub.add_parser("plan", help="insert via points around obstacles and print the clear plan",
-                       description="Plan the scenario: via points around obstacles, the shortest clear trajectory. "
-                                   "Exit 3 when the problem is valid but no feasible plan exists.")
+    p = sub.add_parser(
+        "plan",
+        help="insert via points around obstacles and print the clear plan",
+        description="Plan the scenario: via points around obstacles, the shortest clear trajectory. "
+        "Exit 3 when the problem is valid but no feasible plan exists.",
+    )
     _planning_options(p)
     p.add_argument("--margin", type=float, help="clearance to exceed in metres (default: the scenario's)")
-    p.add_argument("--shift", choices=("optimal", "bisect", "seed"), default="optimal",
-                   help="optimal: via points moved in the plane to shorten the path (or --objective), certified clear (default); "
-                        "bisect: smallest common outward shift to 1e-6 m; seed: steps of R/50 (the report)")
-    p.add_argument("--objective", choices=("path", "joint-motion"), default="path",
-                   help="what --shift optimal and the choice among clear routes minimise: path = the tip path length "
-                        "(default), joint-motion = the total joint motion sum |dq1| + |dq2| (needs an arm)")
-    p.add_argument("--check", choices=("certified", "sampled"), default="certified",
-                   help="certified: clear means a lower bound valid between samples exceeds the margin (default); "
-                        "sampled: samples every --dt, local minima refined (not certified)")
+    p.add_argument(
+        "--shift",
+        choices=("optimal", "bisect", "seed"),
+        default="optimal",
+        help="optimal: via points moved in the plane to shorten the path (or --objective), certified clear (default); "
+        "bisect: smallest common outward shift to 1e-6 m; seed: steps of R/50 (the report)",
+    )
+    p.add_argument(
+        "--objective",
+        choices=("path", "joint-motion"),
+        default="path",
+        help="what --shift optimal and the choice among clear routes minimise: path = the tip path length "
+        "(default), joint-motion = the total joint motion sum |dq1| + |dq2| (needs an arm)",
+    )
+    p.add_argument(
+        "--check",
+        choices=("certified", "sampled"),
+        default="certified",
+        help="certified: clear means a lower bound valid between samples exceeds the margin (default); "
+        "sampled: samples every --dt, local minima refined (not certified)",
+    )
     _dt_option(p, "clearance sampling period")
     p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON (lossless, schema_version 2); '-' for stdout")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV; '-' for stdout")
-    p.add_argument("--retime", choices=("none", "uniform", "segments"), default="none",
-                   help="fit the timing to the joint limits: uniform scales every duration by one factor, segments "
-                        "chooses each segment's duration (default none: report the limits only)")
+    p.add_argument(
+        "--retime",
+        choices=("none", "uniform", "segments"),
+        default="none",
+        help="fit the timing to the joint limits: uniform scales every duration by one factor, segments "
+        "chooses each segment's duration (default none: report the limits only)",
+    )
     p.set_defaults(run=runs["plan"])
 
-    p = sub.add_parser("traj", help="the trajectory through the waypoints as given, coefficients in the report's layout",
-                       description="No planning: the piecewise polynomial through the waypoints as given.")
+    p = sub.add_parser(
+        "traj",
+        help="the trajectory through the waypoints as given, coefficients in the report's layout",
+        description="No planning: the piecewise polynomial through the waypoints as given.",
+    )
     _scenario_argument(p)
     p.add_argument("--out", metavar="TRAJ.json", help="write the trajectory in the plan JSON shape; '-' for stdout")
     p.set_defaults(run=runs["traj"])
 
-    p = sub.add_parser("clearance", help="clearance of the waypoints as given (or a saved plan), per body, sampled and certified",
-                       description="No planning: clearance of every body along the trajectory through the waypoints as given "
-                                   "(or of a saved plan with --plan), sampled every --dt and certified per elbow.")
+    p = sub.add_parser(
+        "clearance",
+        help="clearance of the waypoints as given (or a saved plan), per body, sampled and certified",
+        description="No planning: clearance of every body along the trajectory through the waypoints as given "
+        "(or of a saved plan with --plan), sampled every --dt and certified per elbow.",
+    )
     _scenario_argument(p)
     _robot_option(p, none_allowed=True)
     _plan_option(p)
@@ -99,39 +131,63 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     p.add_argument("--csv", metavar="C.csv", help="write the clearance CSV (with both elbows, the clearer one); '-' for stdout")
     p.set_defaults(run=runs["clearance"])
 
-    p = sub.add_parser("plot", help="PNG figures of the plan", description="Plan (or load --plan), then write PNG figures: "
-                       "positions, velocities, the x-y path with obstacles, tangents and the arm, clearance (only with "
-                       "obstacles), joints (only for an arm).")
+    p = sub.add_parser(
+        "plot",
+        help="PNG figures of the plan",
+        description="Plan (or load --plan), then write PNG figures: "
+        "positions, velocities, the x-y path with obstacles, tangents and the arm, clearance (only with "
+        "obstacles), joints (only for an arm).",
+    )
     _planning_options(p, saved=True)
     p.add_argument("--out-dir", default="figures", help="folder for the PNG files, created if missing (default: figures)")
     p.set_defaults(run=runs["plot"])
 
-    p = sub.add_parser("animate", help="a GIF of the arm following the plan",
-                       description="Plan (or load --plan), then write a GIF of the arm with its trail and a clearance readout.")
+    p = sub.add_parser(
+        "animate",
+        help="a GIF of the arm following the plan",
+        description="Plan (or load --plan), then write a GIF of the arm with its trail and a clearance readout.",
+    )
     _planning_options(p, saved=True)
     p.add_argument("--out", default="arm.gif", help="the GIF to write (default: arm.gif)")
-    p.add_argument("--fps", type=float, default=10.0,
-                   help="frames per second, in (0, 100]; rounded to 100/n (whole 1/100 s delays), at most 50 (default 10)")
+    p.add_argument(
+        "--fps",
+        type=float,
+        default=10.0,
+        help="frames per second, in (0, 100]; rounded to 100/n (whole 1/100 s delays), at most 50 (default 10)",
+    )
     p.set_defaults(run=runs["animate"])
 
-    p = sub.add_parser("show", help="the plan in meshcat, live or as a self-contained HTML page",
-                       description="Plan (or load --plan), then show it in meshcat: live until Ctrl-C, or with --html write "
-                                   "a page and exit.")
+    p = sub.add_parser(
+        "show",
+        help="the plan in meshcat, live or as a self-contained HTML page",
+        description="Plan (or load --plan), then show it in meshcat: live until Ctrl-C, or with --html write a page and exit.",
+    )
     _planning_options(p, saved=True)
     p.add_argument("--html", metavar="SCENE.html", help="write a self-contained page instead of serving live")
     p.set_defaults(run=runs["show"])
 
-    p = sub.add_parser("make-urdf", help="write a two-link URDF with capsule collisions",
-                       description="Write a planar two-link URDF (yourdfpy) and check it loads in Pinocchio with capsules.")
+    p = sub.add_parser(
+        "make-urdf",
+        help="write a two-link URDF with capsule collisions",
+        description="Write a planar two-link URDF (yourdfpy) and check it loads in Pinocchio with capsules.",
+    )
     p.add_argument("--l1", type=float, required=True, help="first link length in metres")
     p.add_argument("--l2", type=float, required=True, help="second link length in metres")
-    p.add_argument("--radius", type=float, default=0.0,
-                   help="collision capsule radius in metres (default 0, the report's line skeleton; Drake needs > 0)")
+    p.add_argument(
+        "--radius",
+        type=float,
+        default=0.0,
+        help="collision capsule radius in metres (default 0, the report's line skeleton; Drake needs > 0)",
+    )
     weight = p.add_mutually_exclusive_group()
     weight.add_argument("--mass", type=float, help="mass of each link in kg (default 1)")
     weight.add_argument("--density", type=float, help="density in kg/m^3 of the cylinder of the collision radius (needs --radius > 0)")
-    p.add_argument("--inertia", choices=("rod", "cylinder"), default="rod",
-                   help="each link's inertia: a uniform rod (default) or a solid cylinder of the collision radius")
+    p.add_argument(
+        "--inertia",
+        choices=("rod", "cylinder"),
+        default="rod",
+        help="each link's inertia: a uniform rod (default) or a solid cylinder of the collision radius",
+    )
     p.add_argument("--velocity-limit", type=float, default=10.0, help="joint speed limit in rad/s (default 10)")
     p.add_argument("--effort-limit", type=float, default=100.0, help="joint torque limit in N m (default 100)")
     p.add_argument("--out", required=True, metavar="FILE.urdf", help="where to write the URDF")
@@ -145,17 +201,18 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     p.set_defaults(run=runs["scenarios"])
 
 
-EPILOG = ("exit codes: 0 success; 2 bad input (scenario, URDF, option, plan file, output path); 3 a valid problem "
-          "with no feasible plan; 130 interrupted; 1 a bug. Errors are one line 'error: ...' on stderr. Outputs are "
-          "checked before any work and written all-or-nothing; '-' is stdout for JSON and CSV.")
+EPILOG = (
+    "exit codes: 0 success; 2 bad input (scenario, URDF, option, plan file, output path); 3 a valid problem "
+    "with no feasible plan; 130 interrupted; 1 a bug. Errors are one line 'error: ...' on stderr. Outputs are "
+    "checked before any work and written all-or-nothing; '-' is stdout for JSON and CSV."
+)
 
 
 def build_parser(runs: Mapping[str, Run]) -> argparse.ArgumentParser:
     """The argument parser of ``arm-plan``, each command's ``run`` default taken from ``runs``."""
     from arm_plan import __version__
 
-    parser = _Parser(prog="arm-plan", description="Plan trajectories of a planar two-link arm around circular obstacles.",
-                     epilog=EPILOG)
+    parser = _Parser(prog="arm-plan", description="Plan trajectories of a planar two-link arm around circular obstacles.", epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"arm-plan {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True

@@ -146,9 +146,7 @@ def _safe_divide(numerator: FloatArray, denominator: FloatArray) -> FloatArray:
         return numerator / denominator
 
 
-def joint_motion(
-    planar: PlanarModel, elbow: int, points: ArrayLike, velocities: ArrayLike, accelerations: ArrayLike
-) -> JointMotion:
+def joint_motion(planar: PlanarModel, elbow: int, points: ArrayLike, velocities: ArrayLike, accelerations: ArrayLike) -> JointMotion:
     """Closed-form, vectorised q, q̇, q̈ for tip positions (m), velocities (m/s), accelerations (m/s²), each ``(n, 2)``.
 
     Points out of reach are clipped to the workspace boundary (``sin_elbow`` is then 0).

@@ -233,8 +233,12 @@ def evaluate(
 
 def _parabolic_maxima(
     function: Callable[[FloatArray], FloatArray],
-    a: FloatArray, b: FloatArray, c: FloatArray,
-    fa: FloatArray, fb: FloatArray, fc: FloatArray,
+    a: FloatArray,
+    b: FloatArray,
+    c: FloatArray,
+    fa: FloatArray,
+    fb: FloatArray,
+    fc: FloatArray,
     tolerance: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """Vectorised safeguarded parabolic-interpolation maximisation (Brent's idea, golden fallback).
@@ -342,8 +346,10 @@ def joint_profile(
         ends = np.flatnonzero(~inner)
         keep = inner.copy()
         if ends.size:
-            lo_end, hi_end = np.minimum(b[ends], np.where(cols[ends] == 0, c[ends], a[ends])), np.maximum(
-                b[ends], np.where(cols[ends] == 0, c[ends], a[ends]))
+            lo_end, hi_end = (
+                np.minimum(b[ends], np.where(cols[ends] == 0, c[ends], a[ends])),
+                np.maximum(b[ends], np.where(cols[ends] == 0, c[ends], a[ends])),
+            )
             f_lo = np.where(cols[ends] == 0, fb[ends], fa[ends])
             f_hi = np.where(cols[ends] == 0, fc[ends], fb[ends])
             mid = (lo_end + hi_end) / 2
@@ -354,8 +360,16 @@ def joint_profile(
             keep[ends] = rise
         index = np.flatnonzero(keep)
         if index.size:
-            refined, at = _parabolic_maxima(lambda t: value(t, index), a[index], b[index], c[index], fa[index], fb[index],
-                                            fc[index], REFINE_TOLERANCE * trajectory.durations[seg[index]])
+            refined, at = _parabolic_maxima(
+                lambda t: value(t, index),
+                a[index],
+                b[index],
+                c[index],
+                fa[index],
+                fb[index],
+                fc[index],
+                REFINE_TOLERANCE * trajectory.durations[seg[index]],
+            )
             for i, r, t_at in zip(index, refined, at, strict=True):
                 k, ch = rows[i], channels[i]
                 if r > best[k, ch]:
@@ -371,5 +385,6 @@ def joint_profile(
     min_s, min_s_time = min(seen_s)
     singular_time = min_s_time if min_s <= SINGULAR_SIN else None
     names = (str(arm.model.names[1]), str(arm.model.names[2]))
-    return JointProfile(names, peaks, peak_times, segment_peaks, limits, gravity, min_s, min_s_time, singular_time, time_scale,
-                        planar.has_inertia)
+    return JointProfile(
+        names, peaks, peak_times, segment_peaks, limits, gravity, min_s, min_s_time, singular_time, time_scale, planar.has_inertia
+    )

@@ -40,8 +40,6 @@ JOINT_COLUMNS: tuple[str, ...] = ("dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2")
 _SHORT = {"velocity": "speed", "acceleration": "accel", "effort": "torque"}
 
 
-
-
 def _numbers(values: Any) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float)]
 
@@ -58,17 +56,25 @@ def joints_to_dict(plan: Plan) -> dict[str, Any] | None:
     for quantity, limit in zip(QUANTITIES, profile.limits.matrix(), strict=True):
         out[f"{quantity}_limit"] = _numbers(limit)
     worst = profile.worst
-    out.update({
-        "within_limits": profile.within_limits,
-        "time_scale": profile.time_scale,
-        "worst": None if worst is None else {"quantity": worst[0], "joint": profile.names[worst[1]],
-                                             "ratio": worst[2] if math.isfinite(worst[2]) else None, "time": worst[3]},
-        "gravity": list(profile.gravity),
-        "singular_time": profile.singular_time,
-        "min_sin_elbow": profile.min_sin_elbow,
-        "min_sin_elbow_time": profile.min_sin_time,
-        "has_inertia": profile.has_inertia,
-    })
+    out.update(
+        {
+            "within_limits": profile.within_limits,
+            "time_scale": profile.time_scale,
+            "worst": None
+            if worst is None
+            else {
+                "quantity": worst[0],
+                "joint": profile.names[worst[1]],
+                "ratio": worst[2] if math.isfinite(worst[2]) else None,
+                "time": worst[3],
+            },
+            "gravity": list(profile.gravity),
+            "singular_time": profile.singular_time,
+            "min_sin_elbow": profile.min_sin_elbow,
+            "min_sin_elbow_time": profile.min_sin_time,
+            "has_inertia": profile.has_inertia,
+        }
+    )
     return out
 
 
@@ -84,22 +90,25 @@ def limits_lines(plan: Plan) -> list[str]:
         parts.append(f"{name} " + (", ".join(items) if items else "no limits"))
     worst = profile.worst
     if profile.singular_time is not None:
-        verdict = (f"SINGULAR at t = {profile.singular_time:.6f} s (arm stretched or folded): joint speeds are unbounded")
+        verdict = f"SINGULAR at t = {profile.singular_time:.6f} s (arm stretched or folded): joint speeds are unbounded"
     elif worst is None:
         verdict = "no limits given (URDF <limit velocity effort> or the scenario's [limits])"
     else:
         quantity, j, _, time = worst
         c = QUANTITIES.index(quantity)
-        verdict = (f"worst {profile.names[j]} {_SHORT[quantity]} {profile.peaks[c, j]:.6g} {UNITS[quantity]} over "
-                   f"{profile.limits.matrix()[c, j]:.6g} at t = {time:.6f} s: "
-                   f"{'within limits' if profile.within_limits else 'BEYOND limits'}")
+        verdict = (
+            f"worst {profile.names[j]} {_SHORT[quantity]} {profile.peaks[c, j]:.6g} {UNITS[quantity]} over "
+            f"{profile.limits.matrix()[c, j]:.6g} at t = {time:.6f} s: "
+            f"{'within limits' if profile.within_limits else 'BEYOND limits'}"
+        )
     scale = "" if profile.time_scale == 1.0 else f", time scale {profile.time_scale:.6f}"
     massless = "" if profile.has_inertia else " (the URDF has no <inertial>: every torque is 0)"
     return [f"  limits     peak/limit {'; '.join(parts)}; {verdict}{scale}{massless}"]
 
 
-def motion_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float],
-                   times: np.ndarray) -> np.ndarray | None:
+def motion_columns(
+    arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+) -> np.ndarray | None:
     """``(n, 6)`` dq1, dq2 (rad/s), ddq1, ddq2 (rad/s^2), tau1, tau2 (N m) at ``times`` (s); None for a point.
 
     At a knot the segment starting there is used (as everywhere in the profiles); NaN at a
@@ -110,8 +119,7 @@ def motion_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, g
     planar = PlanarModel.from_arm(arm)
     motion = joint_motion(planar, elbow, trajectory.position(times), trajectory.velocity(times), trajectory.acceleration(times))
     finite: np.ndarray = np.all(np.isfinite(motion.qdot), axis=1) & np.all(np.isfinite(motion.qddot), axis=1)
-    tau = torques(planar, motion.q, np.where(finite[:, None], motion.qdot, 0.0), np.where(finite[:, None], motion.qddot, 0.0),
-                  gravity)
+    tau = torques(planar, motion.q, np.where(finite[:, None], motion.qdot, 0.0), np.where(finite[:, None], motion.qddot, 0.0), gravity)
     tau[~finite] = np.nan
     return np.concatenate([motion.qdot, motion.qddot, tau], axis=1)
 
@@ -144,8 +152,6 @@ def joint_csv(plan: Plan, text: str) -> str:
     return insert_joint_columns(text, joint_columns(plan, plan.profile.times))
 
 
-
-
 def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
     """Per time, a readout line ``"\\nlimit 0.83 joint2 torque"``: the largest |value| over its limit
     at that instant; empty strings for a point end-effector or an arm without limits."""
@@ -165,10 +171,9 @@ def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
     return out
 
 
-
-
-def csv_columns(arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float],
-                times: np.ndarray) -> dict[str, np.ndarray]:
+def csv_columns(
+    arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+) -> dict[str, np.ndarray]:
     """The joint columns by name (``dq1`` .. ``tau2``), NaN for a point end-effector, for a CSV writer
     that takes extra columns (``report.profile_csv(profile, extra=...)``)."""
     columns = motion_columns(arm, trajectory, elbow, gravity, times)

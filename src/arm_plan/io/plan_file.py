@@ -72,8 +72,10 @@ def validate_plan_dict(data: Any, source: str = "plan") -> None:
         raise PlanFileError(f"{source}: a plan file is a JSON object, got {type(data).__name__}")
     version = data.get("schema_version")
     if version is None:
-        raise PlanFileError(f"{source}: schema_version is missing: an unversioned plan file is version 1 (numbers rounded to "
-                            f"12 decimals), which cannot reproduce its plan; plan again to write version {SCHEMA_VERSION}")
+        raise PlanFileError(
+            f"{source}: schema_version is missing: an unversioned plan file is version 1 (numbers rounded to "
+            f"12 decimals), which cannot reproduce its plan; plan again to write version {SCHEMA_VERSION}"
+        )
     if version != SCHEMA_VERSION:
         raise PlanFileError(f"{source}: schema_version is {version!r}; this arm_plan reads version {SCHEMA_VERSION}")
     validator = jsonschema.Draft202012Validator(plan_schema())
@@ -91,8 +93,12 @@ def _check_consistency(data: dict[str, Any], source: str) -> None:
     order = data["order"]
     if order % 2 == 0:
         raise PlanFileError(f"{source}: order must be odd, got {order}")
-    for key, count in (("waypoints", segments + 1), ("knot_is_via", segments + 1), ("velocities", segments + 1),
-                       ("knot_times", segments + 1)):
+    for key, count in (
+        ("waypoints", segments + 1),
+        ("knot_is_via", segments + 1),
+        ("velocities", segments + 1),
+        ("knot_times", segments + 1),
+    ):
         if len(data[key]) != count:
             raise PlanFileError(f"{source}: {key} has {len(data[key])} entries; {segments} durations need {count}")
     for axis in ("x", "y"):
@@ -104,8 +110,10 @@ def _check_consistency(data: dict[str, Any], source: str) -> None:
                 raise PlanFileError(f"{source}: coefficients.{axis}[{k}] has {len(row)} coefficients; order {order} needs {order + 1}")
     derivatives = data["knot_derivatives"]
     if len(derivatives) != (order + 1) // 2 - 1 or any(len(d) != segments + 1 for d in derivatives):
-        raise PlanFileError(f"{source}: knot_derivatives must hold {(order + 1) // 2 - 1} lists of {segments + 1} [x, y] pairs "
-                            f"(velocity upwards) for order {order}")
+        raise PlanFileError(
+            f"{source}: knot_derivatives must hold {(order + 1) // 2 - 1} lists of {segments + 1} [x, y] pairs "
+            f"(velocity upwards) for order {order}"
+        )
     if sum(data["knot_is_via"]) != len(data["via_points"]) or len(data["via_details"]) != len(data["via_points"]):
         raise PlanFileError(f"{source}: knot_is_via, via_points and via_details disagree on the number of via points")
     if (data["robot"] is None) != (data["elbow"] is None):
@@ -150,8 +158,7 @@ def _arm(robot: dict[str, Any] | None, folder: Path, source: str) -> Arm | None:
         raise PlanFileError(f"{source}: robot.urdf: {exc}") from None
     saved = tuple(float(v) for v in robot["link_lengths"])
     if not np.allclose(arm.link_lengths, saved, rtol=LINK_LENGTH_TOLERANCE, atol=0.0):
-        raise PlanFileError(f"{source}: robot.urdf {where} has link lengths {arm.link_lengths} m, but the plan was made for "
-                            f"{saved} m")
+        raise PlanFileError(f"{source}: robot.urdf {where} has link lengths {arm.link_lengths} m, but the plan was made for {saved} m")
     return arm
 
 
@@ -164,8 +171,12 @@ def _saved_minimum(data: dict[str, Any], profile: Any) -> tuple[float, float | N
     if data["kind"] == "trajectory":
         worst = profile.worst
         return (math.inf, None, None, None) if worst is None else (worst.clearance, worst.time, worst.body, worst.obstacle)
-    return (_finite(data["min_clearance"], math.inf), data["min_clearance_time"], data["min_clearance_body"],
-            data["min_clearance_obstacle"])
+    return (
+        _finite(data["min_clearance"], math.inf),
+        data["min_clearance_time"],
+        data["min_clearance_body"],
+        data["min_clearance_obstacle"],
+    )
 
 
 def load_plan(path: str | Path) -> Plan:
@@ -207,8 +218,13 @@ def load_plan(path: str | Path) -> Plan:
     order = int(data["order"])
     derivatives = np.array(data["knot_derivatives"], dtype=float).reshape((order + 1) // 2 - 1, knots.shape[0], 2)
     vias = tuple(
-        ViaPoint((float(p[0]), float(p[1])), (float(d["tangent"][0]), float(d["tangent"][1])), int(d["obstacle"]),
-                 int(d["segment"]), 1 if d["side"] == "left" else -1)
+        ViaPoint(
+            (float(p[0]), float(p[1])),
+            (float(d["tangent"][0]), float(d["tangent"][1])),
+            int(d["obstacle"]),
+            int(d["segment"]),
+            1 if d["side"] == "left" else -1,
+        )
         for p, d in zip(data["via_points"], data["via_details"], strict=True)
     )
     for k, o in enumerate(d.obstacle for d in vias):

@@ -124,8 +124,9 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         out["robot"] = scenario.robot
     out["gravity"] = _vector(scenario.gravity)
     if scenario.limits is not None:
-        out["limits"] = {key: _vector(value) for key in ("velocity", "acceleration", "effort")
-                         if (value := getattr(scenario.limits, key)) is not None}
+        out["limits"] = {
+            key: _vector(value) for key in ("velocity", "acceleration", "effort") if (value := getattr(scenario.limits, key)) is not None
+        }
     return out
 
 
@@ -148,8 +149,9 @@ def _knot_keys(knots: ArrayLike, derivatives: np.ndarray, is_via: Sequence[bool]
     }
 
 
-def trajectory_to_dict(scenario: Scenario, trajectory: Trajectory, derivatives: np.ndarray, mode: str,
-                       extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def trajectory_to_dict(
+    scenario: Scenario, trajectory: Trajectory, derivatives: np.ndarray, mode: str, extra: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """The plan JSON shape for a trajectory through the waypoints as given (``arm-plan traj``).
 
     No robot and no clearance: ``robot``, ``elbow``, ``check`` and the clearances are null.
@@ -317,21 +319,24 @@ def plan_summary(plan: Plan) -> str:
         lines.append("  via point  none needed")
     lines.append("  durations  " + ", ".join(f"{d:.4f}" for d in plan.trajectory.durations) + " s")
     checked = f"{plan.evaluations} {'trajectory' if plan.evaluations == 1 else 'trajectories'} checked"
-    lines.append(f"  shift      {metres(plan.shift, 7)} m after {plan.shift_iterations} iterations "
-                 f"({checked}, {plan.queries} distance queries)")
+    lines.append(
+        f"  shift      {metres(plan.shift, 7)} m after {plan.shift_iterations} iterations ({checked}, {plan.queries} distance queries)"
+    )
     if math.isfinite(plan.min_clearance):
-        where = (f"min {metres(plan.min_clearance)} m at t = {plan.min_clearance_time:.6f} s, "
-                 f"{plan.min_clearance_body} vs obstacle {plan.min_clearance_obstacle}")
+        where = (
+            f"min {metres(plan.min_clearance)} m at t = {plan.min_clearance_time:.6f} s, "
+            f"{plan.min_clearance_body} vs obstacle {plan.min_clearance_obstacle}"
+        )
         if plan.certified_min_clearance is not None:
             lines.append(f"  clearance  {where}")
             verdict = "clear" if plan.is_clear else "NOT certified clear"
-            lines.append(f"  certified  clearance >= {metres(plan.certified_min_clearance)} m over the whole continuous "
-                         f"trajectory: {verdict}")
+            lines.append(
+                f"  certified  clearance >= {metres(plan.certified_min_clearance)} m over the whole continuous trajectory: {verdict}"
+            )
         else:
             dt = _sample_dt(plan.profile)
             every = "" if dt is None else f" every {dt:g} s"
-            verdict = (f"clear at samples{every} (local minima refined), not certified" if plan.is_clear
-                       else "NOT clear")
+            verdict = f"clear at samples{every} (local minima refined), not certified" if plan.is_clear else "NOT clear"
             lines.append(f"  clearance  {where}: {verdict}")
     else:
         lines.append("  clearance  no obstacles")
@@ -347,17 +352,21 @@ def certification_line(result: Certification | str | None, margin: float) -> str
     if isinstance(result, str):
         return f"certified  not checked: {result}"
     if result.status == "clear":
-        return (f"certified  clear: clearance >= {metres(result.lower_bound)} m over the whole continuous trajectory "
-                f"(margin {margin:g} m)")
+        return f"certified  clear: clearance >= {metres(result.lower_bound)} m over the whole continuous trajectory (margin {margin:g} m)"
     if result.status == "collision":
-        return (f"certified  NOT clear: {result.sampled_min_body} is {metres(result.sampled_min)} m from obstacle "
-                f"{result.sampled_min_obstacle} at t = {result.sampled_min_time:.6f} s (margin {margin:g} m)")
-    return (f"certified  undecided: the bound could not be raised above the margin {margin:g} m "
-            f"(smallest sample {metres(result.sampled_min)} m at t = {result.sampled_min_time:.6f} s)")
+        return (
+            f"certified  NOT clear: {result.sampled_min_body} is {metres(result.sampled_min)} m from obstacle "
+            f"{result.sampled_min_obstacle} at t = {result.sampled_min_time:.6f} s (margin {margin:g} m)"
+        )
+    return (
+        f"certified  undecided: the bound could not be raised above the margin {margin:g} m "
+        f"(smallest sample {metres(result.sampled_min)} m at t = {result.sampled_min_time:.6f} s)"
+    )
 
 
-def profile_summary(profiles: Mapping[str, ClearanceProfile | str], margin: float,
-                    certifications: Mapping[str, Certification | str | None] | None = None) -> str:
+def profile_summary(
+    profiles: Mapping[str, ClearanceProfile | str], margin: float, certifications: Mapping[str, Certification | str | None] | None = None
+) -> str:
     """Per-body minimum clearance table for one or more profiles (a string entry is an error).
 
     The sampled verdict says it is only sampled; ``certifications`` (same labels) adds a line per
@@ -373,15 +382,18 @@ def profile_summary(profiles: Mapping[str, ClearanceProfile | str], margin: floa
             if worst is None:
                 lines.append(f"  {body:<8} no obstacles")
                 continue
-            lines.append(f"  {body:<8} min {worst.clearance:+.6g} m at t = {worst.time:.3f} s vs obstacle {worst.obstacle}, "
-                         f"tip at {_point(worst.point)} m")
+            lines.append(
+                f"  {body:<8} min {worst.clearance:+.6g} m at t = {worst.time:.3f} s vs obstacle {worst.obstacle}, "
+                f"tip at {_point(worst.point)} m"
+            )
         overall = profile.worst
         if overall is not None:
             dt = _sample_dt(profile)
             every = "" if dt is None else f" every {dt:g} s"
             verdict = f"clear at samples{every}, not certified" if overall.clearance > margin else "NOT clear"
-            lines.append(f"  overall  min {overall.clearance:+.6g} m ({overall.body}, t = {overall.time:.3f} s): {verdict}"
-                         f" (margin {margin:g} m)")
+            lines.append(
+                f"  overall  min {overall.clearance:+.6g} m ({overall.body}, t = {overall.time:.3f} s): {verdict} (margin {margin:g} m)"
+            )
         if certifications is not None and label in certifications:
             lines.append("  " + certification_line(certifications[label], margin))
     return "\n".join(lines)

@@ -99,9 +99,7 @@ def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source
         _check_keys(raw, _WAYPOINT_KEYS, f"in waypoints[{k}]: ")
         if "position" not in raw:
             raise ScenarioError(f"waypoints[{k}].position is required")
-        derivatives: list[Vec2 | None] = [
-            _vec2(raw[name], f"waypoints[{k}].{name}") if name in raw else None for name in DERIVATIVE_NAMES
-        ]
+        derivatives: list[Vec2 | None] = [_vec2(raw[name], f"waypoints[{k}].{name}") if name in raw else None for name in DERIVATIVE_NAMES]
         while derivatives and derivatives[-1] is None:
             derivatives.pop()
         waypoints.append(Waypoint(_vec2(raw["position"], f"waypoints[{k}].position"), tuple(derivatives)))

@@ -226,12 +226,18 @@ def _sampled_worst(result: Certification, trajectory: Trajectory) -> Worst | Non
     if result.sampled_min_body is None or result.sampled_min_obstacle is None or not math.isfinite(result.sampled_min):
         return None
     p = trajectory.position(float(result.sampled_min_time))
-    return Worst(float(result.sampled_min_time), result.sampled_min_body, int(result.sampled_min_obstacle),
-                 float(result.sampled_min), (float(p[0]), float(p[1])))
+    return Worst(
+        float(result.sampled_min_time),
+        result.sampled_min_body,
+        int(result.sampled_min_obstacle),
+        float(result.sampled_min),
+        (float(p[0]), float(p[1])),
+    )
 
 
 def sampled_judge(engine: ClearanceEngine, elbow: int | None, dt: float, margin: float) -> Judge:
     """Clear when the refined sampled minimum exceeds ``margin``."""
+
     def judge(trajectory: Trajectory) -> Verdict:
         worst = check_trajectory(engine, trajectory, elbow, dt)[1]
         return Verdict(worst is None or worst.clearance > margin, worst)
@@ -242,6 +248,7 @@ def sampled_judge(engine: ClearanceEngine, elbow: int | None, dt: float, margin:
 def screen_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
     """Clear when a screen (:func:`.screen.screen`: samples and refined local minima) stays above
     ``margin``: not a proof of "clear", but a value at or below the margin proves "blocked"."""
+
     def judge(trajectory: Trajectory) -> Verdict:
         worst = screen(engine, trajectory, elbow)
         return Verdict(worst is None or worst.clearance > margin, worst)
@@ -255,6 +262,7 @@ def certified_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -
     finds a clearance at or below the margin the trajectory is blocked and no certificate is
     computed. The certificate is tight (``CERTIFIED_TIGHTNESS``), so the winner's serves as the
     final check; the verdict keeps the smallest clearance evaluated by either."""
+
     def judge(trajectory: Trajectory) -> Verdict:
         screened = screen(engine, trajectory, elbow)
         if screened is not None and screened.clearance <= margin:

@@ -47,8 +47,15 @@ class Stepped(NamedTuple):
     iterations: int
 
 
-def stepped(trial: Trial, options: PlanOptions, radii: Sequence[float], n: int, screen: Judge, margin: float,
-            unshifted: tuple[Candidate, Verdict] | None = None) -> Stepped | str:
+def stepped(
+    trial: Trial,
+    options: PlanOptions,
+    radii: Sequence[float],
+    n: int,
+    screen: Judge,
+    margin: float,
+    unshifted: tuple[Candidate, Verdict] | None = None,
+) -> Stepped | str:
     """``"seed"`` or ``"bisect"`` placement of ``n`` via points around obstacles of ``radii``
     (metres); ``trial(shifts, judge=None)`` builds and judges a candidate (certifying by default),
     ``screen`` judges cheaply against ``margin`` (metres); ``unshifted``: the trial at shift 0
@@ -74,8 +81,9 @@ def stepped(trial: Trial, options: PlanOptions, radii: Sequence[float], n: int, 
     return f"still not clear after shifting {max_steps * step:.6g} m ({options.max_shift:g} radii)"
 
 
-def _bisect(trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: float, iterations: int,
-            seen: dict[float, tuple[Candidate, Verdict]]) -> Stepped | None:
+def _bisect(
+    trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: float, iterations: int, seen: dict[float, tuple[Candidate, Verdict]]
+) -> Stepped | None:
     """Bisect ``[lo, hi]`` (metres; ``lo`` blocked, ``hi`` screened clear); None when not even
     ``hi`` is certified clear (the steps go on, as when a step is blocked)."""
     root = _root(trial, screen, n, margin, lo, hi, seen)
@@ -107,8 +115,9 @@ def _bisect(trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: f
     return Stepped(best[0], best[1], b, iterations)
 
 
-def _root(trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: float,
-          seen: dict[float, tuple[Candidate, Verdict]]) -> tuple[float, float] | None:
+def _root(
+    trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: float, seen: dict[float, tuple[Candidate, Verdict]]
+) -> tuple[float, float] | None:
     """The common shift in ``(lo, hi)`` where the screened minimum clearance crosses the margin,
     and its uncertainty (metres); None when a screen fails or the ends do not bracket a crossing.
     ``seen``: screened trials by shift already made."""
@@ -143,4 +152,3 @@ def _root(trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: flo
         if b - a <= ROOT_TOLERANCE:
             break
     return (a + b) / 2, (b - a) + ROOT_TOLERANCE
-

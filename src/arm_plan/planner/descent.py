@@ -81,8 +81,15 @@ def _objective(evaluation: Evaluation, objective: Objective) -> FloatArray:
     return evaluation.motion
 
 
-def propose(model: Model, start: FloatArray, objective: Objective, margin: float, radii: Sequence[float],
-            slack: float | None = None, iterations: int = DESCENT_ITERATIONS) -> Proposal | None:
+def propose(
+    model: Model,
+    start: FloatArray,
+    objective: Objective,
+    margin: float,
+    radii: Sequence[float],
+    slack: float | None = None,
+    iterations: int = DESCENT_ITERATIONS,
+) -> Proposal | None:
     """The best placement found from ``start`` ``(n, 2)`` (metres), or None if none is better.
 
     Args:
@@ -178,10 +185,16 @@ def propose(model: Model, start: FloatArray, objective: Objective, margin: float
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:  # the iterates are read from the callback; StopIteration ends the run early
-            minimize(lambda z: point(z)[0], z0, jac=lambda z: gradient(z)[0], method="SLSQP",
-                     bounds=list(zip(z0 - half, z0 + half, strict=True)),
-                     constraints=[{"type": "ineq", "fun": lambda z: point(z)[1], "jac": lambda z: gradient(z)[1]}],
-                     options={"maxiter": iterations, "ftol": 1e-10}, callback=iterate)
+            minimize(
+                lambda z: point(z)[0],
+                z0,
+                jac=lambda z: gradient(z)[0],
+                method="SLSQP",
+                bounds=list(zip(z0 - half, z0 + half, strict=True)),
+                constraints=[{"type": "ineq", "fun": lambda z: point(z)[1], "jac": lambda z: gradient(z)[1]}],
+                options={"maxiter": iterations, "ftol": 1e-10},
+                callback=iterate,
+            )
         except StopIteration:  # scipy before about 1.16 lets a callback's StopIteration through SLSQP
             pass
     for z in reversed(iterates[-2:]):  # the last iterate, and the one before if that brings nothing

@@ -236,8 +236,9 @@ def _arcs(graph: _Graph, path: list[_Label]) -> list[Arc]:
     return arcs
 
 
-def shortest_paths(a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray, alternatives: int,
-                   tol: float) -> Iterator[tuple[list[Arc], tuple[int, ...], float]]:
+def shortest_paths(
+    a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray, alternatives: int, tol: float
+) -> Iterator[tuple[list[Arc], tuple[int, ...], float]]:
     """The shortest path from ``a`` to ``b`` of each homotopy class, shortest first: its arcs, its
     class (whole turns about each disc) and its length in metres (tangents and arcs)."""
     graph = _build_graph(a, b, centers, radii, tol)

@@ -71,8 +71,17 @@ from arm_plan.planner.timing import HOLD_TOLERANCE
 from arm_plan.scenario import Scenario
 
 __all__ = [
-    "DIRECTIONS", "GRADIENT_STEP", "MAX_ATTEMPTS", "MAX_POINTS", "MAX_SWEPT", "PIECE_SAMPLES", "REACH_FRACTION", "RINGS", "ROOM",
-    "detour", "insert_link_via",
+    "DIRECTIONS",
+    "GRADIENT_STEP",
+    "MAX_ATTEMPTS",
+    "MAX_POINTS",
+    "MAX_SWEPT",
+    "PIECE_SAMPLES",
+    "REACH_FRACTION",
+    "RINGS",
+    "ROOM",
+    "detour",
+    "insert_link_via",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -172,8 +181,18 @@ class _Choice:
     blocker: _Blocker | None
 
 
-def _detour_point(scenario: Scenario, engine: ClearanceEngine, before: FloatArray, after: FloatArray, blocker: _Blocker,
-                  elbow: int, margin: float, inflated: FloatArray, wrap: float, budget: float) -> _Choice | None:
+def _detour_point(
+    scenario: Scenario,
+    engine: ClearanceEngine,
+    before: FloatArray,
+    after: FloatArray,
+    blocker: _Blocker,
+    elbow: int,
+    margin: float,
+    inflated: FloatArray,
+    wrap: float,
+    budget: float,
+) -> _Choice | None:
     """The via point replacing the blocked tip position between knots ``before`` and ``after``
     (module docstring): the shortest candidate whose pieces sample clear, searched ring by ring
     up to one ring past the first that holds one; failing that, the candidate whose pieces are
@@ -201,8 +220,13 @@ def _detour_point(scenario: Scenario, engine: ClearanceEngine, before: FloatArra
             second = [] if straight_out[i] else _piece(x, after, scenario, inflated, wrap)
             if first is None or second is None:
                 continue
-            path = [before, *[np.asarray(v.position, dtype=float) for v in first], x,
-                    *[np.asarray(v.position, dtype=float) for v in second], after]
+            path = [
+                before,
+                *[np.asarray(v.position, dtype=float) for v in first],
+                x,
+                *[np.asarray(v.position, dtype=float) for v in second],
+                after,
+            ]
             length = float(np.sum(np.hypot(*np.diff(np.array(path), axis=0).T)))
             samples = _samples(path)
             if length < limit and np.all(_reachable(engine, samples)):
@@ -290,9 +314,19 @@ def _seeds(engine: ClearanceEngine, start: FloatArray, end: FloatArray, worst: W
     return seeds
 
 
-def _free(scenario: Scenario, engine: ClearanceEngine, start: FloatArray, end: FloatArray, blocker: _Blocker | None,
-          segment: tuple[FloatArray, FloatArray], elbow: int, margin: float, inflated: FloatArray, wrap: float,
-          budget: float) -> list[RouteVia] | None:
+def _free(
+    scenario: Scenario,
+    engine: ClearanceEngine,
+    start: FloatArray,
+    end: FloatArray,
+    blocker: _Blocker | None,
+    segment: tuple[FloatArray, FloatArray],
+    elbow: int,
+    margin: float,
+    inflated: FloatArray,
+    wrap: float,
+    budget: float,
+) -> list[RouteVia] | None:
     """The via points (and corners) between knots ``start`` and ``end`` that free the arm from
     ``blocker`` and every blocking sample after it, at most :data:`MAX_POINTS` searches, the
     pieces shorter than ``budget`` metres in all; None if that fails."""
@@ -302,8 +336,9 @@ def _free(scenario: Scenario, engine: ClearanceEngine, start: FloatArray, end: F
         points = [start, *[np.asarray(v.position, dtype=float) for v in middle], end]
         i = _nearest_piece(points, blocker.point)
         lengths = np.hypot(*np.diff(np.array(points), axis=0).T)
-        choice = _detour_point(scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap,
-                               budget - float(lengths.sum() - lengths[i]))
+        choice = _detour_point(
+            scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap, budget - float(lengths.sum() - lengths[i])
+        )
         if choice is None:
             return None
         centre = np.asarray(scenario.obstacles[blocker.obstacle].center, dtype=float)
@@ -315,8 +350,17 @@ def _free(scenario: Scenario, engine: ClearanceEngine, start: FloatArray, end: F
     return None
 
 
-def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, worst: Worst, margin: float,
-                    inflation: Sequence[float], wrap: float, limit: float = math.inf) -> Route | None:
+def insert_link_via(
+    scenario: Scenario,
+    engine: ClearanceEngine,
+    route: Route,
+    elbow: int,
+    worst: Worst,
+    margin: float,
+    inflation: Sequence[float],
+    wrap: float,
+    limit: float = math.inf,
+) -> Route | None:
     """``route`` with via points where ``worst`` (a body other than the tip) blocked it, moved to
     where the arm is clear with room, plus any corners their pieces need (module docstring).
 
@@ -364,15 +408,25 @@ def insert_link_via(scenario: Scenario, engine: ClearanceEngine, route: Route, e
     polyline = route.polyline
     if k < len(segments):
         old = segments[k]
-        segments[k] = SegmentRoute(tuple(RouteVia(v.position, v.obstacle, v.side) for v in vias if v.segment == k),
-                                   old.geodesic, length, old.key, ())
+        segments[k] = SegmentRoute(
+            tuple(RouteVia(v.position, v.obstacle, v.side) for v in vias if v.segment == k), old.geodesic, length, old.key, ()
+        )
         polyline += length - old.polyline
     return Route(tuple(vias), route.geodesic, polyline, tuple(segments))
 
 
-def detour(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, outcome: Blocked, attempt: Attempt,
-           margin: float, inflation: Sequence[float], wrap: float,
-           limit: float = math.inf) -> tuple[Route, Placement | Blocked | str]:
+def detour(
+    scenario: Scenario,
+    engine: ClearanceEngine,
+    route: Route,
+    elbow: int,
+    outcome: Blocked,
+    attempt: Attempt,
+    margin: float,
+    inflation: Sequence[float],
+    wrap: float,
+    limit: float = math.inf,
+) -> tuple[Route, Placement | Blocked | str]:
     """Insert link-aware via points (:func:`insert_link_via`, polylines shorter than ``limit``
     metres) while a body other than the tip blocks the attempt, and place the new route with
     ``attempt``, at most :data:`MAX_ATTEMPTS` times.

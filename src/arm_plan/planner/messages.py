@@ -10,7 +10,7 @@ __all__ = ["fmt", "waypoint_names"]
 
 
 def waypoint_names(count: int) -> list[str]:
-    """"A", "B", ... for waypoints (``#i`` beyond Z)."""
+    """ "A", "B", ... for waypoints (``#i`` beyond Z)."""
     return [chr(ord("A") + i) if i < 26 else f"#{i}" for i in range(count)]
 
 

@@ -135,9 +135,21 @@ class _Trial:
         return Blocked(f"{text}: {detail}", worst)
 
 
-def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, mode: Mode, margin: float,
-          counter: Counter, start: Sequence[float] | None = None, probe: bool = False, *,
-          screen: Judge | None = None, engine: ClearanceEngine | None = None, elbow: int | None = None) -> Placement | Blocked:
+def place(
+    scenario: Scenario,
+    route: Route,
+    judge: Judge,
+    options: PlanOptions,
+    mode: Mode,
+    margin: float,
+    counter: Counter,
+    start: Sequence[float] | None = None,
+    probe: bool = False,
+    *,
+    screen: Judge | None = None,
+    engine: ClearanceEngine | None = None,
+    elbow: int | None = None,
+) -> Placement | Blocked:
     """The via points of ``route`` placed by ``options.shift``, or why no placement is clear.
 
     ``margin`` (metres) bounds how far inward a via point may go (it stays outside its obstacle
@@ -175,10 +187,12 @@ def place(scenario: Scenario, route: Route, judge: Judge, options: PlanOptions, 
     return Placement(outcome.candidate, outcome.verdict, outcome.shift, outcome.iterations)
 
 
-def _optimal_outward(trial: _Trial, options: PlanOptions, radii: list[float], initial: list[float],
-                     descent: _Descent) -> Placement | Blocked:
+def _optimal_outward(
+    trial: _Trial, options: PlanOptions, radii: list[float], initial: list[float], descent: _Descent
+) -> Placement | Blocked:
     """The smallest clear common outward shift (doubling, then bisection to
     :data:`OPTIMAL_RELATIVE` of it), then the in-plane descent from there."""
+
     def at(common: float) -> list[float]:
         return [s + common for s in initial]
 
@@ -227,8 +241,9 @@ class _Descent:
     the proposal is checked first, and if it is clear and better the start is never checked (one
     certification instead of two)."""
 
-    def __init__(self, scenario: Scenario, route: Route, options: PlanOptions, margin: float,
-                 engine: ClearanceEngine | None, elbow: int | None):
+    def __init__(
+        self, scenario: Scenario, route: Route, options: PlanOptions, margin: float, engine: ClearanceEngine | None, elbow: int | None
+    ):
         self.scenario, self.route, self.margin = scenario, route, margin
         self.engine = engine if engine is not None and engine.arm is not None else None
         self.elbow = elbow
@@ -255,8 +270,10 @@ class _Descent:
         return self._proposals[key]
 
     def _at(self, trial: _Trial, positions: NDArray[np.float64]) -> tuple[Candidate, Verdict] | None:
-        moved = [ViaPoint((float(p[0]), float(p[1])), v.tangent, v.obstacle, v.segment, v.side)
-                 for p, v in zip(positions, self.route.vias, strict=True)]
+        moved = [
+            ViaPoint((float(p[0]), float(p[1])), v.tangent, v.obstacle, v.segment, v.side)
+            for p, v in zip(positions, self.route.vias, strict=True)
+        ]
         return trial.vias(moved)
 
     def early(self, trial: _Trial, start: Sequence[float]) -> Placement | None:

@@ -140,8 +140,16 @@ class Plan:
             from arm_plan.dynamics.peaks import joint_profile, resolve_limits
 
             time_scale = float(self.trajectory.duration / math.fsum(self.scenario.durations))
-            self.keep_joint_profile(joint_profile(self.arm, self.trajectory, self.elbow, self.scenario.gravity,
-                                                  resolve_limits(self.arm, self.scenario.limits), time_scale=time_scale))
+            self.keep_joint_profile(
+                joint_profile(
+                    self.arm,
+                    self.trajectory,
+                    self.elbow,
+                    self.scenario.gravity,
+                    resolve_limits(self.arm, self.scenario.limits),
+                    time_scale=time_scale,
+                )
+            )
         return self._joint_profile
 
     def keep_joint_profile(self, profile: JointProfile) -> None:
@@ -158,8 +166,9 @@ class Plan:
         if profile is None:
             return
         if profile.times.size == 0 or profile.times[0] != 0.0 or profile.times[-1] != self.trajectory.duration:
-            raise ValueError(f"the profile spans {profile.times[:1]} .. {profile.times[-1:]} s, not this plan's 0 .. "
-                             f"{self.trajectory.duration!r} s")
+            raise ValueError(
+                f"the profile spans {profile.times[:1]} .. {profile.times[-1:]} s, not this plan's 0 .. {self.trajectory.duration!r} s"
+            )
         object.__setattr__(self, "_profile", profile)
 
     @classmethod
@@ -202,10 +211,28 @@ class Plan:
         else:
             profile, worst = check_trajectory(engine, trajectory, elbow, dt)
             bound = None
-        plan = cls(scenario, mode or scenario.mode, used_margin, shift_strategy, np.asarray(knots, dtype=float),
-                   np.asarray(knot_is_via, dtype=bool), np.asarray(derivatives, dtype=float), trajectory, tuple(via_points),
-                   arm, elbow, worst, "certified" if certified else "sampled", bound, shift, shift_iterations, 0,
-                   engine.queries, profile_dt=dt, objective=objective)
+        plan = cls(
+            scenario,
+            mode or scenario.mode,
+            used_margin,
+            shift_strategy,
+            np.asarray(knots, dtype=float),
+            np.asarray(knot_is_via, dtype=bool),
+            np.asarray(derivatives, dtype=float),
+            trajectory,
+            tuple(via_points),
+            arm,
+            elbow,
+            worst,
+            "certified" if certified else "sampled",
+            bound,
+            shift,
+            shift_iterations,
+            0,
+            engine.queries,
+            profile_dt=dt,
+            objective=objective,
+        )
         plan.keep_profile(profile)
         return plan
 

@@ -152,8 +152,17 @@ def route_segment(
     return found
 
 
-def _to_route(arcs: Sequence[Arc], a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray,
-              wrap: float, tol: float, key: tuple[int, ...], geodesic: float) -> SegmentRoute | None:
+def _to_route(
+    arcs: Sequence[Arc],
+    a: FloatArray,
+    b: FloatArray,
+    centers: FloatArray,
+    radii: FloatArray,
+    wrap: float,
+    tol: float,
+    key: tuple[int, ...],
+    geodesic: float,
+) -> SegmentRoute | None:
     """The route through corners for ``arcs``, refined (more corners) until its polyline is clear."""
     for _ in range(5):
         vias = _corners(arcs, centers, radii, wrap)
@@ -179,8 +188,9 @@ def _components(centers: FloatArray, radii: FloatArray) -> NDArray[np.intp]:
     return label
 
 
-def _route_locally(a: Vec2, b: Vec2, centers: FloatArray, radii: FloatArray, clusters: NDArray[np.intp],
-                   alternatives: int, wrap: float) -> list[SegmentRoute]:
+def _route_locally(
+    a: Vec2, b: Vec2, centers: FloatArray, radii: FloatArray, clusters: NDArray[np.intp], alternatives: int, wrap: float
+) -> list[SegmentRoute]:
     """Route a -> b with only the clusters that matter: those the straight segment meets, then any
     cluster a route found so far meets, until no route meets a cluster left out."""
     pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -197,9 +207,16 @@ def _route_locally(a: Vec2, b: Vec2, centers: FloatArray, radii: FloatArray, clu
             near = segment_distances(points[:-1], points[1:], centers) < radii[np.newaxis, :] - tol
             hit |= set(clusters[np.any(near, axis=0)].tolist()) - used
         if not hit:
-            return [SegmentRoute(tuple(RouteVia(v.position, int(subset[v.obstacle]), v.side) for v in r.vias), r.geodesic,
-                                 r.polyline, r.key, tuple(Arc(int(subset[c.disc]), c.orient, c.start, c.sweep) for c in r.arcs))
-                    for r in found]
+            return [
+                SegmentRoute(
+                    tuple(RouteVia(v.position, int(subset[v.obstacle]), v.side) for v in r.vias),
+                    r.geodesic,
+                    r.polyline,
+                    r.key,
+                    tuple(Arc(int(subset[c.disc]), c.orient, c.start, c.sweep) for c in r.arcs),
+                )
+                for r in found
+            ]
         used |= hit
 
 
@@ -229,8 +246,9 @@ def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wr
         found = _route_locally(a, b, centers, radii, clusters, alternatives, wrap)
         if not found:
             pa, pb = np.asarray(a), np.asarray(b)
-            blocking = [m for m in range(len(radii))
-                        if segment_distances(pa[np.newaxis], pb[np.newaxis], centers[m : m + 1])[0, 0] < radii[m]]
+            blocking = [
+                m for m in range(len(radii)) if segment_distances(pa[np.newaxis], pb[np.newaxis], centers[m : m + 1])[0, 0] < radii[m]
+            ]
             raise PlanningError(
                 f"the obstacles leave no gap for segment {names[k]}{names[k + 1]} from {fmt(a)} to {fmt(b)}: no path "
                 f"around obstacles {blocking} clears them by the margin"

@@ -62,8 +62,7 @@ def _values(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, 
     return d.reshape(times.size, -1)
 
 
-def screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None,
-           samples: int = SCREEN_SAMPLES) -> Worst | None:
+def screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, samples: int = SCREEN_SAMPLES) -> Worst | None:
     """The smallest clearance found on ``trajectory`` and where (None without obstacles). The
     last answer is kept (per thread): the same trajectory object screened again, e.g. by the
     certifying judge after a search's screen, costs nothing.
@@ -113,8 +112,16 @@ def _screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, 
     return Worst(time, engine.bodies[pair // k_count], int(pair % k_count), clearance, (float(p[0]), float(p[1])))
 
 
-def _refine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, pairs: NDArray[np.intp],
-            a: FloatArray, b: FloatArray, c: FloatArray, fb: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _refine(
+    engine: ClearanceEngine,
+    trajectory: Trajectory,
+    elbow: int | None,
+    pairs: NDArray[np.intp],
+    a: FloatArray,
+    b: FloatArray,
+    c: FloatArray,
+    fb: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
     """Refine pair ``pairs[j]``'s minimum in ``[a[j], c[j]]`` from the sample ``b[j]`` (value ``fb[j]``):
     parabolas through a stencil ``x - h, x, x + h`` that shrinks with the step (a finite-difference
     Newton step on the derivative). Returns the smallest values found (metres) and their times (s)."""

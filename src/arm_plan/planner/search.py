@@ -97,8 +97,9 @@ def _check_reach(scenario: Scenario, arm: Arm) -> None:
             raise UnreachableError(f"waypoint {names[i]}: {failures[0]}", None, w.position)
 
 
-def _link_aware_start(scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, margin: float,
-                      options: PlanOptions) -> tuple[list[float], str | None]:
+def _link_aware_start(
+    scenario: Scenario, engine: ClearanceEngine, route: Route, elbow: int, margin: float, options: PlanOptions
+) -> tuple[list[float], str | None]:
     """Per via point, the smallest outward shift (0, then R/50 doubling up to ``max_shift`` radii)
     at which the arm is clear with the tip there; or why a via point cannot be freed."""
     shifts = []
@@ -120,8 +121,10 @@ def _link_aware_start(scenario: Scenario, engine: ClearanceEngine, route: Route,
                 break
             shift *= 2
         if not freed:
-            return [], (f"elbow {elbow:+d} is not clear at the via point {fmt(v.position)} ({why}), "
-                        f"nor shifted out by up to {options.max_shift:g} radii")
+            return [], (
+                f"elbow {elbow:+d} is not clear at the via point {fmt(v.position)} ({why}), "
+                f"nor shifted out by up to {options.max_shift:g} radii"
+            )
         shifts.append(shift)
     return shifts, None
 
@@ -154,8 +157,7 @@ def _pinned(scenario: Scenario, route: Route, obstacle: int) -> Route | None:
     return Route(tuple(vias), route.geodesic, route.polyline, route.segments)
 
 
-def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float
-            ) -> tuple[Judge, Judge | None, Judge | None]:
+def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, margin: float) -> tuple[Judge, Judge | None, Judge | None]:
     """The judge of the search, the finer one that verifies a sampled search, and the screen."""
     if options.check == "certified":
         return certified_judge(engine, elbow, margin), None, screen_judge(engine, elbow, margin)
@@ -163,8 +165,18 @@ def _judges(engine: ClearanceEngine, elbow: int | None, options: PlanOptions, ma
     return coarse, sampled_judge(engine, elbow, options.dt, margin), None
 
 
-def _place(scenario: Scenario, route: Route, engine: ClearanceEngine, elbow: int | None, options: PlanOptions, mode: Mode,
-           margin: float, counter: Counter, start: Sequence[float] | None, probe: bool) -> Placement | Blocked:
+def _place(
+    scenario: Scenario,
+    route: Route,
+    engine: ClearanceEngine,
+    elbow: int | None,
+    options: PlanOptions,
+    mode: Mode,
+    margin: float,
+    counter: Counter,
+    start: Sequence[float] | None,
+    probe: bool,
+) -> Placement | Blocked:
     """Placement judged by the check; the sampled check searches coarsely, verifies at ``dt`` and
     searches again at ``dt`` only if that fails."""
     judge, fine, screen = _judges(engine, elbow, options, margin)
@@ -284,8 +296,9 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
             w = outcome.worst
             assert w is not None
             shorter = f" on a path shorter than {best:.6f} m" if math.isfinite(best) else ""
-            rejected.append(f"{_label(route, elbow)}: no link-aware via point frees {w.body} from obstacle {w.obstacle} "
-                            f"at t = {w.time:.6g} s{shorter}")
+            rejected.append(
+                f"{_label(route, elbow)}: no link-aware via point frees {w.body} from obstacle {w.obstacle} at t = {w.time:.6g} s{shorter}"
+            )
         elif isinstance(detoured, str):
             rejected.append(f"{label}: {detoured}")
         elif isinstance(detoured, Blocked):
@@ -312,11 +325,25 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     else:
         worst, bound = final_check(engine, candidate.trajectory, winner.elbow, margin, verdict=winner.placement.verdict)
     result = Plan(
-        scenario=scenario, mode=mode, margin=margin, shift_strategy=options.shift, knots=candidate.knots,
-        knot_is_via=candidate.is_via, derivatives=candidate.derivatives, trajectory=candidate.trajectory,
-        via_points=candidate.vias, arm=arm, elbow=winner.elbow, worst=worst, check=options.check,
-        certified_min_clearance=bound, shift=winner.placement.shift, shift_iterations=winner.placement.iterations,
-        evaluations=counter.evaluations, queries=engine.queries, rejected=tuple(rejected + others),
+        scenario=scenario,
+        mode=mode,
+        margin=margin,
+        shift_strategy=options.shift,
+        knots=candidate.knots,
+        knot_is_via=candidate.is_via,
+        derivatives=candidate.derivatives,
+        trajectory=candidate.trajectory,
+        via_points=candidate.vias,
+        arm=arm,
+        elbow=winner.elbow,
+        worst=worst,
+        check=options.check,
+        certified_min_clearance=bound,
+        shift=winner.placement.shift,
+        shift_iterations=winner.placement.iterations,
+        evaluations=counter.evaluations,
+        queries=engine.queries,
+        rejected=tuple(rejected + others),
         profile_dt=options.dt,
         objective=options.objective,
     )
@@ -330,8 +357,10 @@ def _no_plan_message(rejected: list[str], blocked: list[tuple[str, Blocked]]) ->
         label, best = max(scored, key=lambda item: item[1].worst.clearance if item[1].worst else -math.inf)
         w = best.worst
         assert w is not None
-        head = (f"no feasible plan: the best attempt {label} is blocked by {w.body} against obstacle {w.obstacle} "
-                f"at t = {w.time:.6g} s (clearance {w.clearance:.6g} m)")
+        head = (
+            f"no feasible plan: the best attempt {label} is blocked by {w.body} against obstacle {w.obstacle} "
+            f"at t = {w.time:.6g} s (clearance {w.clearance:.6g} m)"
+        )
     else:
         head = "no feasible plan"
     return head + "; attempts: " + "; ".join(rejected)

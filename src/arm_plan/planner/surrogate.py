@@ -161,8 +161,15 @@ class Model:
     (via points).
     """
 
-    def __init__(self, scenario: Scenario, vias: Sequence[ViaPoint], mode: Mode, engine: ClearanceEngine | None = None,
-                 elbow: int | None = None, motion: bool = False) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        vias: Sequence[ViaPoint],
+        mode: Mode,
+        engine: ClearanceEngine | None = None,
+        elbow: int | None = None,
+        motion: bool = False,
+    ) -> None:
         self.engine = engine if engine is not None and engine.arm is not None else None
         self.elbow = 1 if elbow is None else int(elbow)
         self.motion = motion and self.engine is not None
@@ -313,8 +320,11 @@ class Model:
                 pairs = segments * len(self.engine.bodies) * self._radii.size
                 return Evaluation(length, np.full((1, pairs), -np.inf), np.full(1, np.inf) if self.motion else None)
             parts = [self.evaluate(z) for z in np.asarray(positions, dtype=float).reshape(batch, self.count, 2)]
-            return Evaluation(np.concatenate([p.length for p in parts]), np.concatenate([p.minima for p in parts]),
-                              np.concatenate([p.motion for p in parts if p.motion is not None]) if self.motion else None)
+            return Evaluation(
+                np.concatenate([p.length for p in parts]),
+                np.concatenate([p.minima for p in parts]),
+                np.concatenate([p.motion for p in parts if p.motion is not None]) if self.motion else None,
+            )
         return Evaluation(length, _refined_minima(values).reshape(batch, -1), motion)
 
 

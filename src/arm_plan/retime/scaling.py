@@ -107,8 +107,17 @@ class _Problem:
         return Trajectory.through(self.plan.knots, durations, derivatives), derivatives
 
     def profile(self, trajectory: Trajectory, segments: Sequence[int] | None = None, samples: int = RETIME_SAMPLES) -> JointProfile:
-        return joint_profile(self.arm, trajectory, self.elbow, self.plan.scenario.gravity, self.limits, segments=segments,
-                             planar=self.planar, time_scale=trajectory.duration / self.scenario_duration, samples=samples)
+        return joint_profile(
+            self.arm,
+            trajectory,
+            self.elbow,
+            self.plan.scenario.gravity,
+            self.limits,
+            segments=segments,
+            planar=self.planar,
+            time_scale=trajectory.duration / self.scenario_duration,
+            samples=samples,
+        )
 
     def ratio(self, durations: FloatArray, segments: Sequence[int] | None = None) -> float:
         """Largest peak over its limit (inf when singular) with these durations."""
@@ -118,8 +127,15 @@ class _Problem:
 
 def _gravity_check(problem: _Problem) -> None:
     """RetimeError when holding the arm still somewhere on the path already needs too much torque."""
-    static = joint_profile(problem.arm, problem.plan.trajectory, problem.elbow, problem.plan.scenario.gravity, problem.limits,
-                           planar=problem.planar, static=True)
+    static = joint_profile(
+        problem.arm,
+        problem.plan.trajectory,
+        problem.elbow,
+        problem.plan.scenario.gravity,
+        problem.limits,
+        planar=problem.planar,
+        static=True,
+    )
     effort = problem.limits.effort
     for j in range(2):
         if math.isfinite(effort[j]) and static.peaks[2, j] >= effort[j]:
@@ -215,8 +231,7 @@ def _shrink_segments(problem: _Problem, durations: FloatArray) -> FloatArray:
                 continue  # already as short as it can be
             own = problem.profile(current, [i])  # time-scaling guess from the segment's own peaks
             own_ratio = np.nan_to_num(own.ratios, nan=0.0)
-            guess = hi * max(float(own_ratio[0].max()), math.sqrt(float(own_ratio[1].max())),
-                             math.sqrt(float(own_ratio[2].max())), 1e-3)
+            guess = hi * max(float(own_ratio[0].max()), math.sqrt(float(own_ratio[1].max())), math.sqrt(float(own_ratio[2].max())), 1e-3)
             hi, r_hi = lo, r_lo
             lo = min(guess, hi * (1 - 1e-6))
             while (r_lo := ratio(lo)) <= 1.0:
@@ -241,8 +256,9 @@ def _clear(problem: _Problem, durations: FloatArray) -> bool:
     """Whether the trajectory with ``durations`` is certified clear (the quick certification)."""
     plan = problem.plan
     try:
-        return certify(ClearanceEngine(plan.scenario.obstacles, plan.arm), problem.trajectory(durations)[0], plan.elbow,
-                       plan.margin).is_clear
+        return certify(
+            ClearanceEngine(plan.scenario.obstacles, plan.arm), problem.trajectory(durations)[0], plan.elbow, plan.margin
+        ).is_clear
     except UnreachableError:
         return False
 
@@ -259,19 +275,38 @@ def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
     except UnreachableError as exc:
         return str(exc)
     if not certification.is_clear:
-        return (f"certification {certification.status}: {certification.sampled_min_body} is {certification.sampled_min:.6g} m "
-                f"from obstacle {certification.sampled_min_obstacle} at t = {certification.sampled_min_time:.6g} s")
+        return (
+            f"certification {certification.status}: {certification.sampled_min_body} is {certification.sampled_min:.6g} m "
+            f"from obstacle {certification.sampled_min_obstacle} at t = {certification.sampled_min_time:.6g} s"
+        )
     worst = profile.worst
     if worst is not None and certification.sampled_min < worst.clearance and certification.sampled_min_body is not None:
         time = certification.sampled_min_time
         point = trajectory.position(time)
-        worst = Worst(time, certification.sampled_min_body, int(certification.sampled_min_obstacle or 0),
-                      certification.sampled_min, (float(point[0]), float(point[1])))
-    values: dict[str, object] = {"trajectory": trajectory, "derivatives": derivatives, "profile_dt": dt, "check": "certified",
-                                 "certified_min_clearance": certification.lower_bound, "worst": worst}
+        worst = Worst(
+            time,
+            certification.sampled_min_body,
+            int(certification.sampled_min_obstacle or 0),
+            certification.sampled_min,
+            (float(point[0]), float(point[1])),
+        )
+    values: dict[str, object] = {
+        "trajectory": trajectory,
+        "derivatives": derivatives,
+        "profile_dt": dt,
+        "check": "certified",
+        "certified_min_clearance": certification.lower_bound,
+        "worst": worst,
+    }
     if worst is not None:  # a Plan that stores the minimum as separate fields rather than one Worst
-        values.update({"min_clearance": worst.clearance, "min_clearance_time": worst.time, "min_clearance_body": worst.body,
-                       "min_clearance_obstacle": worst.obstacle})
+        values.update(
+            {
+                "min_clearance": worst.clearance,
+                "min_clearance_time": worst.time,
+                "min_clearance_body": worst.body,
+                "min_clearance_obstacle": worst.obstacle,
+            }
+        )
     names = _field_names(plan)
     new = dataclasses.replace(plan, **{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
     new.keep_profile(profile)
@@ -308,8 +343,9 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
     if method == "uniform":
         outcome = _certified_plan(problem, uniform)
         if isinstance(outcome, str):
-            raise RetimeError(f"uniform retiming by {scale:.6g} changes the path (prescribed waypoint derivatives) "
-                              f"and it is no longer clear: {outcome}")
+            raise RetimeError(
+                f"uniform retiming by {scale:.6g} changes the path (prescribed waypoint derivatives) and it is no longer clear: {outcome}"
+            )
         new = outcome
     else:
         shrunk = _shrink_segments(problem, uniform)

@@ -118,7 +118,8 @@ class Arm:
         pin.framesForwardKinematics(model, self.data, np.zeros(2))
         self._planar = self._read_planar()
         self.collision_bodies: tuple[Body, ...] = read_bodies(
-            model, collision_model, summary.collision_names, self._planar.base, self._planar.elbow, self._label())
+            model, collision_model, summary.collision_names, self._planar.base, self._planar.elbow, self._label()
+        )
         self.link_names: tuple[str, str] = (self._link_of(1), self._link_of(2))
         self.link_radii: tuple[float, float] = (self._radius_of(1), self._radius_of(2))
         self.lower = np.array(model.lowerPositionLimit, dtype=float)

@@ -52,14 +52,14 @@ class Body:
     lever: tuple[float, float]
 
 
-
 def link_of(model: Any, joint: int) -> str:
     """The URDF link that joint ``joint`` of a Pinocchio model moves (its BODY frame)."""
     return str(next(f.name for f in model.frames if f.parentJoint == joint and f.type.name == "BODY"))
 
 
-def read_bodies(model: Any, collision_model: Any, urdf_names: dict[str, tuple[str | None, ...]],
-                base: FloatArray, elbow: FloatArray, label: str) -> tuple[Body, ...]:
+def read_bodies(
+    model: Any, collision_model: Any, urdf_names: dict[str, tuple[str | None, ...]], base: FloatArray, elbow: FloatArray, label: str
+) -> tuple[Body, ...]:
     """The bodies of a loaded arm, base first, then link 1's and link 2's, each in Pinocchio's order.
 
     Args:
@@ -103,9 +103,12 @@ def read_bodies(model: Any, collision_model: Any, urdf_names: dict[str, tuple[st
         single = links.count(link) == 1 and link != TIP
         bodies.append(Body(link if single else f"{link}:{geometry}", link, geometry, type(g.geometry).__name__, joint, shadow, lever))
     if len({b.name for b in bodies}) != len(bodies):  # repeated <collision name>s: Pinocchio's are unique
-        bodies = [b if links.count(b.link) == 1 and b.link != TIP else
-                  Body(f"{b.link}:{objects[i].name}", b.link, str(objects[i].name), b.shape, b.joint, b.shadow, b.lever)
-                  for i, b in enumerate(bodies)]
+        bodies = [
+            b
+            if links.count(b.link) == 1 and b.link != TIP
+            else Body(f"{b.link}:{objects[i].name}", b.link, str(objects[i].name), b.shape, b.joint, b.shadow, b.lever)
+            for i, b in enumerate(bodies)
+        ]
     for joint in (1, 2):
         if not any(b.joint == joint for b in bodies):
             raise RobotError(

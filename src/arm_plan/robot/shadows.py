@@ -169,8 +169,7 @@ def shadow_of(geometry: Any, rotation: FloatArray, translation: FloatArray) -> S
         corners = (signs * half) @ rotation.T + np.asarray(translation, dtype=float)
         return _polygon(corners[:, :2])
     raise ShapeError(
-        f"a {type(geometry).__name__} has no exact planar shadow here (supported: sphere, box, cylinder, "
-        "capsule via <collision_checking>)"
+        f"a {type(geometry).__name__} has no exact planar shadow here (supported: sphere, box, cylinder, capsule via <collision_checking>)"
     )
 
 

@@ -72,7 +72,7 @@ _REFUSED_JOINTS = {
     "prismatic": "a prismatic joint (the arm must have exactly two revolute joints about z and no sliding joint)",
     "floating": "a floating joint (the arm's base must be fixed to the world)",
     "planar": "a planar joint (the arm's base must be fixed to the world)",
-    "continuous": "a continuous joint (give it type=\"revolute\" and <limit lower upper>: the joint limits choose the IK branch)",
+    "continuous": 'a continuous joint (give it type="revolute" and <limit lower upper>: the joint limits choose the IK branch)',
 }
 
 
@@ -103,7 +103,7 @@ def check_urdf(path: Path) -> UrdfSummary:
             if geometry.find("capsule") is not None:
                 raise RobotError(
                     f"{path}: link {link_name!r} collision {label!r} has a <capsule> inside <geometry>, which URDF parsers "
-                    "drop; use a <cylinder> and name its collision in <collision_checking><capsule name=\"...\"/>"
+                    'drop; use a <cylinder> and name its collision in <collision_checking><capsule name="..."/>'
                 )
             mesh = geometry.find("mesh")
             if mesh is not None:

@@ -124,33 +124,63 @@ def two_link_urdf_xml(
     masses = _masses((l1, l2), radius, mass, density)
 
     visual_radius = max(radius, 0.1)
-    links = [yourdfpy.Link(name="base_link", visuals=[yourdfpy.Visual(
-        name="base_visual",
-        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=round(3 * visual_radius, 9), length=round(2 * visual_radius, 9))),
-        material=yourdfpy.Material(name="base_grey", color=yourdfpy.Color(rgba=np.array([0.3, 0.3, 0.3, 1.0]))),
-    )])]
+    links = [
+        yourdfpy.Link(
+            name="base_link",
+            visuals=[
+                yourdfpy.Visual(
+                    name="base_visual",
+                    geometry=yourdfpy.Geometry(
+                        cylinder=yourdfpy.Cylinder(radius=round(3 * visual_radius, 9), length=round(2 * visual_radius, 9))
+                    ),
+                    material=yourdfpy.Material(name="base_grey", color=yourdfpy.Color(rgba=np.array([0.3, 0.3, 0.3, 1.0]))),
+                )
+            ],
+        )
+    ]
     joints = []
     for k, (length, colour) in enumerate(zip((l1, l2), _LINK_COLOURS, strict=True), start=1):
         link = f"link{k}"
         material = yourdfpy.Material(name=f"{link}_colour", color=yourdfpy.Color(rgba=np.array(colour)))
-        links.append(yourdfpy.Link(
-            name=link,
-            inertial=yourdfpy.Inertial(origin=_origin(length / 2), mass=masses[k - 1],
-                                       inertia=link_inertia(length, radius, masses[k - 1], inertia)),
-            visuals=[
-                yourdfpy.Visual(name=f"{link}_visual", origin=_origin(length / 2, math.pi / 2), material=material,
-                                geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=visual_radius, length=length))),
-                yourdfpy.Visual(name=f"{link}_joint_visual", material=material,
-                                geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=round(1.5 * visual_radius, 9)))),
-            ],
-            collisions=[yourdfpy.Collision(name=f"{link}_capsule", origin=_origin(length / 2, math.pi / 2),
-                                           geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=radius, length=length)))],
-        ))
-        joints.append(yourdfpy.Joint(
-            name=f"joint{k}", type="revolute", parent="base_link" if k == 1 else "link1", child=link,
-            origin=_origin(0.0 if k == 1 else l1), axis=np.array([0.0, 0.0, 1.0]),
-            limit=yourdfpy.Limit(effort=effort_limit, velocity=velocity_limit, lower=-joint_limits[k - 1], upper=joint_limits[k - 1]),
-        ))
+        links.append(
+            yourdfpy.Link(
+                name=link,
+                inertial=yourdfpy.Inertial(
+                    origin=_origin(length / 2), mass=masses[k - 1], inertia=link_inertia(length, radius, masses[k - 1], inertia)
+                ),
+                visuals=[
+                    yourdfpy.Visual(
+                        name=f"{link}_visual",
+                        origin=_origin(length / 2, math.pi / 2),
+                        material=material,
+                        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=visual_radius, length=length)),
+                    ),
+                    yourdfpy.Visual(
+                        name=f"{link}_joint_visual",
+                        material=material,
+                        geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=round(1.5 * visual_radius, 9))),
+                    ),
+                ],
+                collisions=[
+                    yourdfpy.Collision(
+                        name=f"{link}_capsule",
+                        origin=_origin(length / 2, math.pi / 2),
+                        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=radius, length=length)),
+                    )
+                ],
+            )
+        )
+        joints.append(
+            yourdfpy.Joint(
+                name=f"joint{k}",
+                type="revolute",
+                parent="base_link" if k == 1 else "link1",
+                child=link,
+                origin=_origin(0.0 if k == 1 else l1),
+                axis=np.array([0.0, 0.0, 1.0]),
+                limit=yourdfpy.Limit(effort=effort_limit, velocity=velocity_limit, lower=-joint_limits[k - 1], upper=joint_limits[k - 1]),
+            )
+        )
     links.append(yourdfpy.Link(name="tip"))
     joints.append(yourdfpy.Joint(name="tip_joint", type="fixed", parent="link2", child="tip", origin=_origin(l2)))
     urdf = yourdfpy.URDF(robot=yourdfpy.Robot(name=name, links=links, joints=joints), build_scene_graph=False, load_meshes=False)
@@ -189,13 +219,25 @@ def make_two_link_urdf(
     from arm_plan.robot.arm import Arm
 
     target = Path(path)
-    xml = two_link_urdf_xml(l1, l2, radius, name=name or target.stem.replace("-", "_") or "two_link", mass=mass,
-                            density=density, inertia=inertia, velocity_limit=velocity_limit, effort_limit=effort_limit)
+    xml = two_link_urdf_xml(
+        l1,
+        l2,
+        radius,
+        name=name or target.stem.replace("-", "_") or "two_link",
+        mass=mass,
+        density=density,
+        inertia=inertia,
+        velocity_limit=velocity_limit,
+        effort_limit=effort_limit,
+    )
     with atomic_path(target) as temporary:
         temporary.write_bytes(xml)
         arm = Arm(temporary)
         shapes = {b.shape for b in arm.collision_bodies}
-        if not np.allclose(arm.link_lengths, (l1, l2), rtol=0, atol=1e-12) or not np.allclose(arm.link_radii, (radius, radius)) \
-                or shapes != {"Capsule"}:
+        if (
+            not np.allclose(arm.link_lengths, (l1, l2), rtol=0, atol=1e-12)
+            or not np.allclose(arm.link_radii, (radius, radius))
+            or shapes != {"Capsule"}
+        ):
             raise RobotError(f"the written URDF loads with lengths {arm.link_lengths}, radii {arm.link_radii} and shapes {shapes}")
     return target

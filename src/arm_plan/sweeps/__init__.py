@@ -30,8 +30,15 @@ if TYPE_CHECKING:
     from arm_plan.sweeps.run import sweep
 
 _EXPORTS = {
-    "ARM_KEYS": "grid", "Axis": "grid", "Grid": "grid", "SweepError": "grid", "parse_vary": "grid",
-    "RESULT_COLUMNS": "result", "SweepResult": "result", "SweepRow": "result", "csv_text": "result",
+    "ARM_KEYS": "grid",
+    "Axis": "grid",
+    "Grid": "grid",
+    "SweepError": "grid",
+    "parse_vary": "grid",
+    "RESULT_COLUMNS": "result",
+    "SweepResult": "result",
+    "SweepRow": "result",
+    "csv_text": "result",
     "sweep": "run",
 }
 

@@ -72,8 +72,9 @@ def executor(workers: int, scheduler: str | None) -> Iterator[tuple[cf.Executor,
     if workers == 1:
         yield InProcess(), 1
         return
-    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init,
-                                  initargs=(os.getpid(),))
+    pool = cf.ProcessPoolExecutor(
+        workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init, initargs=(os.getpid(),)
+    )
     try:
         yield pool, workers
     except BaseException:

@@ -46,8 +46,16 @@ _KEY = re.compile(
     r"|(?P<margin>margin)"
     r"|(?P<robot>robot)\.(?P<rf>l1|l2|radius))$"
 )
-_TEMPLATES = ("obstacles[i].center.x", "obstacles[i].center.y", "obstacles[i].radius", "waypoints[i].position.x",
-              "waypoints[i].position.y", "durations[i]", "margin", *ARM_KEYS)
+_TEMPLATES = (
+    "obstacles[i].center.x",
+    "obstacles[i].center.y",
+    "obstacles[i].radius",
+    "waypoints[i].position.x",
+    "waypoints[i].position.y",
+    "durations[i]",
+    "margin",
+    *ARM_KEYS,
+)
 
 Kind = Literal["obstacle", "waypoint", "duration", "margin", "robot"]
 
@@ -195,8 +203,11 @@ def check_grid(grid: Grid, scenario: Scenario, has_arm: bool) -> None:
         SweepError: an index past the scenario's obstacles, waypoints or durations, or a
             ``robot.*`` key for a point end-effector; the message names the key.
     """
-    counts = {"obstacle": ("obstacles", len(scenario.obstacles)), "waypoint": ("waypoints", len(scenario.waypoints)),
-              "duration": ("durations", len(scenario.durations))}
+    counts = {
+        "obstacle": ("obstacles", len(scenario.obstacles)),
+        "waypoint": ("waypoints", len(scenario.waypoints)),
+        "duration": ("durations", len(scenario.durations)),
+    }
     for key in grid.keys:
         parsed = _parse_key(key)
         assert parsed is not None  # Axis checked it
@@ -288,5 +299,3 @@ def arm_values(keys: Sequence[str], values: Sequence[float], base: tuple[float, 
         if key in ARM_KEYS:
             arm[ARM_KEYS.index(key)] = value
     return (arm[0], arm[1], arm[2])
-
-

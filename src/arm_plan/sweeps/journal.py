@@ -144,8 +144,13 @@ class Journal:
             self._file = open(self.path, "a", encoding="utf-8")
         else:
             self._file = open(self.path, "x", encoding="utf-8")
-            header = {"journal": _FORMAT, "version": _VERSION, "fingerprint": self.fingerprint, "keys": list(self.grid.keys),
-                      "points": self.grid.size}
+            header = {
+                "journal": _FORMAT,
+                "version": _VERSION,
+                "fingerprint": self.fingerprint,
+                "keys": list(self.grid.keys),
+                "points": self.grid.size,
+            }
             self._write([json.dumps(header)])
             _sync_folder(self.path.parent)
         return rows

@@ -26,8 +26,18 @@ Status = Literal["planned", "infeasible", "invalid"]
 STATUSES: tuple[str, ...] = ("planned", "infeasible", "invalid")
 
 #: The columns after the varied keys, in order.
-RESULT_COLUMNS: tuple[str, ...] = ("status", "min_clearance", "certified_min_clearance", "path_length", "duration", "elbow", "shift",
-                                   "peak_velocity_ratio", "error", "seconds")
+RESULT_COLUMNS: tuple[str, ...] = (
+    "status",
+    "min_clearance",
+    "certified_min_clearance",
+    "path_length",
+    "duration",
+    "elbow",
+    "shift",
+    "peak_velocity_ratio",
+    "error",
+    "seconds",
+)
 
 
 @dataclass(frozen=True)

@@ -149,11 +149,12 @@ def _robot(scenario: Scenario, arm: Arm | str | Path | None) -> str | None:
 
 def _chunks(todo: Sequence[int], size: int) -> Iterator[tuple[int, ...]]:
     for start in range(0, len(todo), size):
-        yield tuple(todo[start:start + size])
+        yield tuple(todo[start : start + size])
 
 
-def _drive(executor: cf.Executor, slots: int, job: Job, chunks: Iterator[tuple[int, ...]],
-           finished: Callable[[tuple[SweepRow, ...]], None]) -> None:
+def _drive(
+    executor: cf.Executor, slots: int, job: Job, chunks: Iterator[tuple[int, ...]], finished: Callable[[tuple[SweepRow, ...]], None]
+) -> None:
     """Keep ``2 * slots`` chunks in flight; hand each chunk's rows to ``finished`` as it completes.
 
     On any exception (Ctrl-C included) the chunks not started are cancelled and it propagates.
@@ -237,8 +238,15 @@ def sweep(
             raise SweepError(f"cannot write the journal {journal}: {exc.strerror or exc}") from None
     todo = [i for i in range(grid.size) if i not in done]
     rows = dict(done)
-    bar = tqdm(total=grid.size, initial=len(done), unit="plan", file=sys.stderr, disable=None if progress is None else not progress,
-               dynamic_ncols=True, smoothing=0.1)
+    bar = tqdm(
+        total=grid.size,
+        initial=len(done),
+        unit="plan",
+        file=sys.stderr,
+        disable=None if progress is None else not progress,
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
     tally = {s: sum(row.status == s for row in done.values()) for s in ("infeasible", "invalid")}
 
     def finished(new: tuple[SweepRow, ...]) -> None:

@@ -111,10 +111,10 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
         ax.plot(*arm.base, "k^", ms=8)  # the base, so that autoscaling keeps it in view
         elbows, _ = arm.positions(q)
         ax.plot(elbows[:, 0], elbows[:, 1], alpha=0)  # and every elbow position
-    trail, = ax.plot([], [], color="tab:purple", lw=2)
-    link1, = ax.plot([], [], color=LINK_COLOURS[0], lw=3)
-    link2, = ax.plot([], [], color=LINK_COLOURS[1], lw=3)
-    tip, = ax.plot([], [], "o", color="tab:purple")
+    (trail,) = ax.plot([], [], color="tab:purple", lw=2)
+    (link1,) = ax.plot([], [], color=LINK_COLOURS[0], lw=3)
+    (link2,) = ax.plot([], [], color=LINK_COLOURS[1], lw=3)
+    (tip,) = ax.plot([], [], "o", color="tab:purple")
     readout = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
     from arm_plan.io.joint_outputs import limit_ratio_readout  # dynamics hook: the worst peak-over-limit ratio so far
 

@@ -48,8 +48,9 @@ def plot_joint_limits(plan: Plan, out_dir: str | Path) -> list[Path]:
             speed_ax.axhline(limits.velocity[j], color=colour, ls="--", lw=1, label=f"limit {limits.velocity[j]:g} rad/s")
         if np.isfinite(limits.effort[j]):
             for sign in (1, -1):
-                torque_ax.axhline(sign * limits.effort[j], color=colour, ls="--", lw=1,
-                                  label=f"limit ±{limits.effort[j]:g} N m" if sign > 0 else None)
+                torque_ax.axhline(
+                    sign * limits.effort[j], color=colour, ls="--", lw=1, label=f"limit ±{limits.effort[j]:g} N m" if sign > 0 else None
+                )
     for k in trajectory.knots:
         for ax in (speed_ax, torque_ax):
             ax.axvline(k, color="gray", lw=0.5, ls=":")

@@ -156,8 +156,10 @@ def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
     obstacle, the arm's base and every elbow position along the motion."""
     t = plan.trajectory.sample_times(max(0.02, plan.trajectory.duration / PATH_SAMPLES))
     points = [plan.trajectory.position(t)]
-    points += [np.array([[o.center[0] - o.radius, o.center[1] - o.radius], [o.center[0] + o.radius, o.center[1] + o.radius]])
-               for o in plan.scenario.obstacles]
+    points += [
+        np.array([[o.center[0] - o.radius, o.center[1] - o.radius], [o.center[0] + o.radius, o.center[1] + o.radius]])
+        for o in plan.scenario.obstacles
+    ]
     if plan.arm is not None and plan.elbow is not None:
         points.append(plan.arm.base[np.newaxis])
         elbows, _ = plan.arm.positions(plan.arm.inverse_kinematics(points[0], plan.elbow, t))  # t: in time order

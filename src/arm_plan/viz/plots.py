@@ -61,11 +61,13 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
                     for tp in tangent_points(end, o.center, o.radius + plan.margin):
                         ax.plot([end[0], tp[0]], [end[1], tp[1]], color="tab:gray", lw=0.6, ls="--")
                 reach = 3 * (o.radius + plan.margin)  # between two close via points the tangents are nearly parallel
-                candidates = [c for c in via_candidates(before, after, o.center, o.radius + plan.margin).values()
-                              if c is not None and np.hypot(*(c - np.asarray(o.center))) <= reach]
+                candidates = [
+                    c
+                    for c in via_candidates(before, after, o.center, o.radius + plan.margin).values()
+                    if c is not None and np.hypot(*(c - np.asarray(o.center))) <= reach
+                ]
                 if candidates:
-                    ax.plot(*np.array(candidates).T, "x", color="tab:green", ms=8, mew=2,
-                            label="tangent candidates" if n == 0 else None)
+                    ax.plot(*np.array(candidates).T, "x", color="tab:green", ms=8, mew=2, label="tangent candidates" if n == 0 else None)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -82,8 +82,9 @@ def _heat_map(figure: Any, ax: Any, result: SweepResult, varying: list[int], sta
     finite = grid_c[np.isfinite(grid_c)]
     # A square-root colour scale: small clearances, the interesting ones, get most of the colours.
     top = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
-    mesh = ax.pcolormesh(x_values, y_values, np.ma.masked_invalid(grid_c), shading="nearest", cmap="viridis",
-                         norm=PowerNorm(0.5, vmin=0.0, vmax=top))
+    mesh = ax.pcolormesh(
+        x_values, y_values, np.ma.masked_invalid(grid_c), shading="nearest", cmap="viridis", norm=PowerNorm(0.5, vmin=0.0, vmax=top)
+    )
     figure.colorbar(mesh, ax=ax, label="min clearance (m), square-root scale")
     xx, yy = np.meshgrid(x_values, y_values)
     planned = (grid_status == "planned").astype(float)
