@@ -188,41 +188,40 @@ def cases(draw):
     return kind, order, seed, margin
 
 
-COUNTS = {"examples": 0, "arm": 0, "close": 0}
+def test_bounds_are_sound_on_every_interval(arms):
+    """Every interval's bound is at or below the dense true minimum, on random arms, orders and
+    margins; the examples must include arms and near obstacles often enough to mean something
+    (counted here, in the same test, so running it alone checks the same)."""
+    counts = {"examples": 0, "arm": 0, "close": 0}
 
+    @settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+    @given(case=cases())
+    def check(case):
+        kind, order, seed, margin = case
+        rng = np.random.default_rng(seed)
+        model = None if kind is None else arms[kind]
+        reach = (3.0, 16.0) if model is None else (model.min_reach + 0.3, model.reach - 0.3)
+        trajectory = _random_trajectory(rng, reach, order, int(rng.integers(1, 3)), (0.3, 1.5))
+        if model is not None and not _reachable(trajectory, model):
+            model, kind = None, None
+        obstacles = _obstacles_near(rng, trajectory, int(rng.integers(1, 4)))
+        elbow = None if model is None else 1
+        result = certify(ClearanceEngine(obstacles, model), trajectory, elbow, margin)
+        dense = _dense(result, trajectory, obstacles, kind, elbow)
+        assert np.all(result.bounds <= dense + 1e-9), float(np.max(result.bounds - dense))
+        true_min = dense.min()
+        if result.status == "clear":
+            assert true_min > margin and result.lower_bound <= true_min + 1e-9
+        if true_min <= margin:
+            assert result.status != "clear"
+        counts["examples"] += 1
+        counts["arm"] += model is not None
+        counts["close"] += bool(true_min < 0.5)
 
-@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
-@given(case=cases())
-def test_bounds_are_sound_on_every_interval(case, arms):
-    kind, order, seed, margin = case
-    rng = np.random.default_rng(seed)
-    model = None if kind is None else arms[kind]
-    reach = (3.0, 16.0) if model is None else (model.min_reach + 0.3, model.reach - 0.3)
-    trajectory = _random_trajectory(rng, reach, order, int(rng.integers(1, 3)), (0.3, 1.5))
-    if model is not None and not _reachable(trajectory, model):
-        model, kind = None, None
-    obstacles = _obstacles_near(rng, trajectory, int(rng.integers(1, 4)))
-    elbow = None if model is None else 1
-    result = certify(ClearanceEngine(obstacles, model), trajectory, elbow, margin)
-    dense = _dense(result, trajectory, obstacles, kind, elbow)
-    assert np.all(result.bounds <= dense + 1e-9), float(np.max(result.bounds - dense))
-    true_min = dense.min()
-    if result.status == "clear":
-        assert true_min > margin and result.lower_bound <= true_min + 1e-9
-    if true_min <= margin:
-        assert result.status != "clear"
-    COUNTS["examples"] += 1
-    COUNTS["arm"] += model is not None
-    COUNTS["close"] += bool(true_min < 0.5)
-
-
-def test_soundness_examples_were_meaningful():
-    """The property test above ran on arms and near obstacles often enough to mean something."""
-    if COUNTS["examples"] == 0:
-        pytest.skip("run with test_bounds_are_sound_on_every_interval")
-    assert COUNTS["examples"] >= 50
-    assert COUNTS["arm"] >= 0.4 * COUNTS["examples"], COUNTS
-    assert COUNTS["close"] >= 0.3 * COUNTS["examples"], COUNTS
+    check()
+    assert counts["examples"] >= 50
+    assert counts["arm"] >= 0.4 * counts["examples"], counts
+    assert counts["close"] >= 0.3 * counts["examples"], counts
 
 
 def _graze(trajectory, distance, gap):
