@@ -1,0 +1,35 @@
+"""The README's sample outputs are what the tool prints: each block is compared with a real run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from conftest import run_process
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _block(first_line: str) -> str:
+    """The fenced block of README.md whose first line starts with ``first_line``."""
+    blocks, current = [], None
+    for line in README.read_text(encoding="utf-8").splitlines(keepends=True):
+        if line.startswith("```"):
+            if current is None:
+                current = []
+            else:
+                blocks.append("".join(current))
+                current = None
+        elif current is not None:
+            current.append(line)
+    found = [b for b in blocks if b.startswith(first_line)]
+    assert len(found) == 1, f"{len(found)} README blocks start with {first_line!r}"
+    return found[0]
+
+
+@pytest.mark.parametrize(("argv", "first_line"), [(("plan",), "plan: Report Task 3")])
+def test_the_quick_start_output_is_pasted_from_a_run(argv, first_line, tmp_path):
+    result = run_process(*argv, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == _block(first_line)
