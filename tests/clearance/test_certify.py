@@ -305,9 +305,6 @@ def test_assumptions_are_enforced(two_link):
     engine.levers = np.zeros((2, 2))
     with pytest.raises(CertificationError, match="levers"):
         certify(engine, trajectory, 1)
-    del engine.levers
-    with pytest.raises(CertificationError, match="levers"):
-        certify(engine, trajectory, 1)
     engine = ClearanceEngine(obstacles, two_link)
     engine.body_joints = (1, 3, 2)
     with pytest.raises(CertificationError, match="joint 3"):

@@ -121,11 +121,8 @@ def speed_bounds(trajectory: Trajectory, segment: NDArray[np.intp], lo: FloatArr
 def _check_engine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None) -> None:
     """Refuse what the certificate does not cover (docs/certification.md, "Assumptions")."""
     bodies = tuple(engine.bodies)
-    levers = getattr(engine, "levers", None)
-    joints = getattr(engine, "body_joints", None)
-    if levers is None or joints is None:
-        raise CertificationError("the clearance engine gives no levers/body_joints: body speeds cannot be bounded")
-    levers = np.asarray(levers, dtype=float)
+    levers = np.asarray(engine.levers, dtype=float)
+    joints = engine.body_joints
     if levers.shape != (len(bodies), 2) or len(joints) != len(bodies):
         raise CertificationError(f"levers have shape {levers.shape} and body_joints {len(joints)} entries for {len(bodies)} bodies")
     if not np.all(np.isfinite(levers)) or np.any(levers < 0):

@@ -62,7 +62,7 @@ def shadows_of(engine: Any) -> list[Shadow]:
     frames = {1: (base0, (elbow0 - base0) / np.linalg.norm(elbow0 - base0)), 2: (elbow0, (tip0 - elbow0) / np.linalg.norm(tip0 - elbow0))}
     index = {name: b for b, name in enumerate(engine.bodies)}
     out: list[Shadow] = []
-    for body in getattr(arm, "collision_bodies", ()):
+    for body in arm.collision_bodies:
         if body.joint not in (1, 2) or body.name not in index:
             continue
         origin, u = frames[body.joint]
