@@ -3,8 +3,8 @@
 Run: ``python benchmarks/links.py [--size 13] [--shift optimal]``. The grid is the README's sweep
 (Task 3's obstacle centre over x in [7, 13] m, y in [4, 10] m, ``--size`` values each; the README's
 picture uses 17). It is planned twice in this process with ``arm_plan.sweeps.sweep(workers=1)``:
-once with the link-aware move switched off (``planner.search.detour`` replaced by a function that
-inserts nothing: the planner as it was), once as shipped. Printed: the row counts per status, the
+once with the link-aware move switched off (``LinkDetour.propose`` of ``planner.link_detours``
+replaced by a function that proposes nothing: the planner as it was), once as shipped. Printed: the row counts per status, the
 centres whose status changed and why they were infeasible before, the wall time of each run and
 the plan time of the rescued centres, and the cost of the move elsewhere: ``--sample`` centres
 whose status did not change, planned with ``plan()`` alternately without and with it (so both see
@@ -20,16 +20,16 @@ import statistics
 import time
 from typing import Any
 
-import arm_plan.planner.search as search
 from arm_plan.errors import ArmPlanError
 from arm_plan.io.scenario_file import load_scenario
 from arm_plan.planner import PlanOptions, plan
+from arm_plan.planner.link_detours import LinkDetour
 from arm_plan.robot.arm import Arm
 from arm_plan.sweeps import SweepResult, sweep
 
 
-def _no_link_moves(scenario: Any, engine: Any, route: Any, elbow: Any, outcome: Any, *rest: Any) -> tuple[Any, Any]:
-    return route, outcome
+def _no_link_moves(self: Any, context: Any, attempt: Any, round_: int, limit: float) -> None:
+    return None
 
 
 def _run(size: int, options: PlanOptions) -> tuple[SweepResult, float]:
@@ -47,12 +47,12 @@ def main() -> None:
     parser.add_argument("--sample", type=int, default=24, help="centres of unchanged status timed alternately (default 24)")
     args = parser.parse_args()
     options = PlanOptions(shift=args.shift)
-    shipped = search.detour
-    search.detour = _no_link_moves  # type: ignore[assignment]
+    shipped = LinkDetour.propose
+    LinkDetour.propose = _no_link_moves  # type: ignore[method-assign]
     try:
         before, before_s = _run(args.size, options)
     finally:
-        search.detour = shipped
+        LinkDetour.propose = shipped
     after, after_s = _run(args.size, options)
     counts = [collections.Counter(row.status for row in r.rows) for r in (before, after)]
     points = len(after.rows)
@@ -80,7 +80,7 @@ def main() -> None:
     for index in sample:  # alternately, so both see the same load
         variant = dataclasses.replace(scenario, obstacles=(dataclasses.replace(scenario.obstacles[0], center=after.rows[index].values),))
         for moves in (False, True):
-            search.detour = shipped if moves else _no_link_moves  # type: ignore[assignment]
+            LinkDetour.propose = shipped if moves else _no_link_moves  # type: ignore[method-assign]
             start = time.perf_counter()
             try:
                 plan(variant, arm, options)
@@ -88,7 +88,7 @@ def main() -> None:
                 pass
             elapsed = time.perf_counter() - start
             with_, without = (with_ + elapsed, without) if moves else (with_, without + elapsed)
-    search.detour = shipped
+    LinkDetour.propose = shipped
     print(f"{len(sample)} centres of unchanged status, planned alternately: {without:.2f} s without, {with_:.2f} s with "
           f"link moves (x {with_ / without:.2f})")
 

@@ -162,7 +162,7 @@ def main() -> None:
     print("\nCase 3 is symmetric about x = 6, but the arm's base at the origin is not. Elbow sign per waypoint:\n")
     for name, w in zip("ABC", case3.waypoints, strict=True):
         status = clear_elbows(engine, w.position, case3.margin)
-        print(f"- {name} {fmt(w.position)}: " + ", ".join(f"elbow {e:+d} {'clear' if why is None else 'blocked: ' + why}"
+        print(f"- {name} {fmt(w.position)}: " + ", ".join(f"elbow {e:+d} {'clear' if why is None else 'blocked: ' + why.reason}"
                                                       for e, why in status.items()))
     print("\nSo elbow +1 is held. With elbow +1 the left candidate drags link 2 across the disc on the way to C, "
           "so the right candidate wins, after a shift.")

@@ -4,7 +4,7 @@ The oracle is written here: the bundled arms' inverse kinematics (base at the or
 9 m, law of cosines with the plan's elbow sign), each link a segment (a capsule of the link
 radius for ``two_link_r005``), the clearance of a segment to a disc in closed form, sampled
 every 1e-3 s over the plan's trajectory. "Main's planner" is the same planner with the link-aware
-move switched off (``search.detour`` replaced by a function that inserts nothing).
+move switched off (:class:`~arm_plan.planner.link_detours.LinkDetour` proposing nothing).
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import arm_plan.planner.search as search
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario, plan
+from arm_plan.planner.link_detours import LinkDetour
 
 from conftest import assert_one_line_error, max_examples
 
@@ -72,7 +72,7 @@ def assert_clear(result, radius: float) -> None:
 
 
 def without_link_moves(monkeypatch) -> None:
-    monkeypatch.setattr(search, "detour", lambda scenario, engine, route, elbow, outcome, *rest: (route, outcome))
+    monkeypatch.setattr(LinkDetour, "propose", lambda self, context, attempt, round_, limit: None)
 
 
 def planned_only_with_link_moves(scenario: Scenario, arm: Arm, body: str, radius: float, monkeypatch):
@@ -172,7 +172,9 @@ def test_truly_infeasible_still_exits_3_naming_a_link(cli, tmp_path):
     path = tmp_path / "blocked.toml"
     path.write_text("\n".join(lines) + "\n")
     result = cli("plan", str(path))
-    assert_one_line_error(result, "no feasible plan: the best attempt", "blocked by link1 against obstacle", "t = ", code=3)
+    assert_one_line_error(
+        result, "no plan found with --shift optimal: the best attempt", "blocked by link1 against obstacle", "t = ", code=3
+    )
 
 
 @st.composite

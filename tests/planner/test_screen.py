@@ -15,7 +15,6 @@ import pytest
 
 import arm_plan.planner.checks as checks
 import arm_plan.planner.common_shift as stepping
-import arm_plan.planner.search as search
 from arm_plan import Arm, ClearanceEngine, Obstacle, Scenario, Waypoint, load_scenario, plan
 from arm_plan.planner import PlanOptions
 from arm_plan.planner.screen import screen
@@ -102,7 +101,7 @@ def test_bisect_gives_the_plain_bisections_answer_with_one_certificate(label, sc
     fast = plan(scenario, arm, options)
     fast_certificates = calls["certify"]
     # The plain bisection: every step (and every midpoint) certified, no root-finding.
-    monkeypatch.setattr(search, "screen_judge", lambda engine, elbow, margin: checks.certified_judge(engine, elbow, margin))
+    monkeypatch.setattr(checks.CertifiedJudge, "screen", lambda self, elbow: self.search(elbow))
     monkeypatch.setattr(stepping, "_root", lambda *args: None)
     calls["certify"] = 0
     plain = plan(scenario, arm, options)
@@ -121,7 +120,7 @@ def test_the_profile_is_computed_on_first_use_and_never_stale():
 
     scenario, arm = load_scenario("report-task3"), Arm("two_link")
     result = plan(scenario, arm, PlanOptions(mode="straight", dt=2e-3))
-    assert result._profile is None  # the planner did not sample it
+    assert result._computed.profile is None  # the planner did not sample it
     fresh = ClearanceEngine(scenario.obstacles, arm).profile(result.trajectory, 2e-3, result.elbow)
     profile = result.profile
     np.testing.assert_array_equal(profile.times, fresh.times)

@@ -14,6 +14,8 @@ from hypothesis import strategies as st
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, UnreachableError, Waypoint, load_scenario, plan
 from arm_plan.geometry.tangents import tangent_points, via_candidates
 from arm_plan.planner import SEED_FRACTION, Plan, PlanOptions
+from arm_plan.planner.strategies import make_context
+from arm_plan.planner.timing import Candidate
 
 from conftest import assert_one_line_error, dense_times, oracle_arm_clearance, oracle_point_clearance
 
@@ -380,7 +382,7 @@ def test_no_feasible_plan_names_the_body_obstacle_and_time(cli, tmp_path):
     obstacles = [((5 * math.cos(a), 5 * math.sin(a)), 0.5) for a in (math.radians(-40), math.radians(40))]
     path = _scenario_file(tmp_path, [(12, -6), (12, 6)], obstacles, robot="two_link")
     result = cli("plan", path)
-    assert_one_line_error(result, "no feasible plan", "link1", "obstacle", "t = ", code=3)
+    assert_one_line_error(result, "no plan found with --shift optimal", "link1", "obstacle", "t = ", code=3)
     scenario = load_scenario(path)
     with pytest.raises(PlanningError, match=r"best attempt .* blocked by link1 against obstacle [01] at t = "):
         plan(scenario, Arm("two_link"))
@@ -389,19 +391,13 @@ def test_no_feasible_plan_names_the_body_obstacle_and_time(cli, tmp_path):
 def test_plan_from_trajectory_rebuilds_the_same_plan(two_link):
     # The documented constructor for saved plans: same trajectory, profile and bounds recomputed.
     result = plan(load_scenario("report-task3"), two_link)
-    rebuilt = Plan.from_trajectory(
-        result.scenario,
-        result.trajectory,
-        knots=result.knots,
-        knot_is_via=result.knot_is_via,
-        derivatives=result.derivatives,
-        via_points=result.via_points,
-        arm=two_link,
-        elbow=result.elbow,
-        mode=result.mode,
-        margin=result.margin,
-        shift=result.shift,
+    candidate = Candidate(
+        result.knots, result.knot_is_via, result.trajectory.durations, result.derivatives, result.trajectory, result.via_points
     )
+    context = make_context(result.scenario, two_link, PlanOptions(mode=result.mode, margin=result.margin))
+    rebuilt = Plan.from_trajectory(context, candidate, result.elbow, shift=result.shift)
+    assert rebuilt.evaluations == 0 and rebuilt.queries == context.engine.queries > 0
+    assert rebuilt.shift == result.shift and rebuilt.via_points == result.via_points
     np.testing.assert_array_equal(rebuilt.profile.clearances, result.profile.clearances)
     assert rebuilt.min_clearance == pytest.approx(result.min_clearance, abs=1e-9)
     assert rebuilt.certified_min_clearance == pytest.approx(result.certified_min_clearance, abs=1e-12)

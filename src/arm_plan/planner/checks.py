@@ -1,21 +1,27 @@
 """Checks: waypoints and the arm's base against obstacles, elbow signs, and whether a trajectory is clear.
 
-- A waypoint inside or on an obstacle inflated by the margin has no plan. With an arm, the
-  engine's clearances of every body at the waypoints decide the rest: a body fixed to the world
-  (a base body) or a body about the base joint's axis that an obstacle covers rules out every
-  plan, and an elbow sign is allowed only when every body is clear at every waypoint.
+- A waypoint inside or on an obstacle inflated by the margin, or out of the arm's reach, has no
+  plan. With an arm, the engine's clearances of every body at the waypoints decide the rest: a
+  body fixed to the world (a base body) or a body about the base joint's axis that an obstacle
+  covers rules out every plan, and an elbow sign is allowed only when every body is clear at
+  every waypoint. Each of these failures is a proof, and its message says "no plan can exist".
 - **Sampled check** (:func:`check_trajectory`): clearances every ``dt`` seconds, and every local
   minimum that could be the worst refined by a golden-section search between its neighbouring
   samples, so a tangent that touches an obstacle between two samples is still seen.
 - **Certified check**: :func:`arm_plan.clearance.certify.certify`, a lower bound valid between samples,
   after a screen (:mod:`.screen`) that rejects at once what a sample already shows blocked.
+- **Judges** (the :class:`Judge` protocol): the two ways of deciding "clear", chosen once per plan
+  from ``PlanOptions.check`` (:func:`make_judge`): :class:`CertifiedJudge` and :class:`SampledJudge`.
+  Each gives, per elbow sign, the function that decides during the search, a cheap screen for the
+  report's shift steps, an optional finer verification (:class:`Judges`), and the final check of
+  the winner (:class:`FinalCheck`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,31 +30,45 @@ from arm_plan.clearance.certify import Certification, certify
 from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile, Worst
 from arm_plan.errors import PlanningError, UnreachableError
 from arm_plan.planner.messages import fmt, waypoint_names
-from arm_plan.planner.options import CERTIFIED_TIGHTNESS, SEARCH_MIN_INTERVAL
-from arm_plan.planner.screen import screen
+from arm_plan.planner.options import CERTIFIED_TIGHTNESS, COARSE_FACTOR, SEARCH_MIN_INTERVAL, Check
+from arm_plan.planner.outcome import Rejection
+from arm_plan.planner.screen import Screener, screen
 from arm_plan.planner.verdict import Verdict
 from arm_plan.scenario import Scenario
 from arm_plan.trajectory.polynomial import Trajectory
-from arm_plan.types import ElbowSign
+from arm_plan.types import ElbowSign, FloatArray
 
 if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
 
 __all__ = [
+    "ELBOWS",
+    "NO_PLAN",
+    "CertifiedJudge",
+    "FinalCheck",
     "Judge",
+    "JudgeFn",
+    "Judges",
+    "SampledJudge",
     "allowed_elbows",
     "certified_judge",
     "check_base",
+    "check_reach",
     "check_trajectory",
     "check_waypoints",
     "clear_elbows",
     "final_check",
+    "make_judge",
     "sampled_judge",
     "screen_judge",
 ]
 
-FloatArray = NDArray[np.float64]
-Judge = Callable[[Trajectory], Verdict]
+#: Both elbow signs, +1 first.
+ELBOWS: tuple[ElbowSign, ElbowSign] = (1, -1)
+#: Decides whether one trajectory is clear.
+JudgeFn = Callable[[Trajectory], Verdict]
+#: What every proof that no plan exists says first.
+NO_PLAN = "no plan can exist"
 
 
 def check_waypoints(scenario: Scenario, margin: float) -> None:
@@ -63,17 +83,28 @@ def check_waypoints(scenario: Scenario, margin: float) -> None:
             gap = math.hypot(w.position[0] - o.center[0], w.position[1] - o.center[1]) - o.radius
             if gap <= margin:
                 raise PlanningError(
-                    f"waypoint {names[i]} {fmt(w.position)} is inside or on obstacle {k} (centre {fmt(o.center)}, "
+                    f"{NO_PLAN}: waypoint {names[i]} {fmt(w.position)} is inside or on obstacle {k} (centre {fmt(o.center)}, "
                     f"radius {o.radius:g} m, margin {margin:g} m): its clearance is {gap:.6g} m"
                 )
 
 
-def _body_joints(engine: ClearanceEngine) -> tuple[int, ...]:
-    joints = getattr(engine, "body_joints", None)
-    if joints is not None:
-        return tuple(int(j) for j in joints)
-    # Older engines: links in order (link 1 about the base joint), then the tip.
-    return (*(min(b + 1, 2) for b in range(len(engine.bodies) - 1)), 2)
+def check_reach(scenario: Scenario, arm: Arm) -> None:
+    """Every waypoint within the arm's reach with either elbow (joint limits may favour one).
+
+    Raises:
+        UnreachableError: naming the waypoint.
+    """
+    names = waypoint_names(len(scenario.waypoints))
+    for i, w in enumerate(scenario.waypoints):
+        failures = []
+        for elbow in ELBOWS:
+            try:
+                arm.inverse_kinematics(np.asarray(w.position), elbow)
+                break
+            except UnreachableError as exc:
+                failures.append(exc)
+        if len(failures) == 2:
+            raise UnreachableError(f"{NO_PLAN}: waypoint {names[i]}: {failures[0]}", None, w.position)
 
 
 def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: float) -> None:
@@ -85,10 +116,10 @@ def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: fl
     Raises:
         PlanningError: naming the obstacle and the body.
     """
-    joints = _body_joints(engine)
+    joints = engine.body_joints
     point = scenario.waypoints[0].position
     distances: list[FloatArray] = []
-    for elbow in (1, -1):
+    for elbow in ELBOWS:
         try:
             distances.append(engine.at_points(point, elbow)[1][0])
         except UnreachableError:
@@ -104,23 +135,24 @@ def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: fl
                 if d[b, k] <= margin:
                     where = "a body fixed to the world" if joints[b] == 0 else f"turning about the base joint at {fmt(base)}"
                     raise PlanningError(
-                        f"obstacle {k} (centre {fmt(o.center)}, radius {o.radius:g} m) covers {name} ({where}): "
+                        f"{NO_PLAN}: obstacle {k} (centre {fmt(o.center)}, radius {o.radius:g} m) covers {name} ({where}): "
                         f"{name} is {d[b, k]:.6g} m from obstacle {k} in every configuration"
                     )
 
 
-def clear_elbows(engine: ClearanceEngine, point: Sequence[float], margin: float) -> dict[int, str | None]:
-    """For each elbow sign, None if the arm is clear with the tip at ``point``, else why not (naming the body)."""
-    out: dict[int, str | None] = {}
-    for elbow in (1, -1):
+def clear_elbows(engine: ClearanceEngine, point: Sequence[float], margin: float) -> dict[ElbowSign, Rejection | None]:
+    """For each elbow sign, None if the arm is clear with the tip at ``point`` (metres), else why not
+    (naming the body; no :class:`~arm_plan.clearance.engine.Worst`: a lone point has no time)."""
+    out: dict[ElbowSign, Rejection | None] = {}
+    for elbow in ELBOWS:
         try:
             d = engine.at_points(point, elbow)[1][0]
         except UnreachableError as exc:
-            out[elbow] = str(exc)
+            out[elbow] = Rejection(str(exc))
             continue
         if d.size and d.min() <= margin:
             b, o = np.unravel_index(int(np.argmin(d)), d.shape)
-            out[elbow] = f"{engine.bodies[b]} is {d[b, o]:.6g} m from obstacle {o}"
+            out[elbow] = Rejection(f"{engine.bodies[b]} is {d[b, o]:.6g} m from obstacle {o}")
         else:
             out[elbow] = None
     return out
@@ -133,25 +165,26 @@ def allowed_elbows(scenario: Scenario, engine: ClearanceEngine, margin: float) -
         PlanningError: no elbow at some waypoint, or no single elbow at all of them.
     """
     names = waypoint_names(len(scenario.waypoints))
-    allowed: set[ElbowSign] = {1, -1}
-    reasons: dict[int, str] = {}
+    allowed: set[ElbowSign] = set(ELBOWS)
+    reasons: dict[ElbowSign, str] = {}
     for i, w in enumerate(scenario.waypoints):
         status = clear_elbows(engine, w.position, margin)
-        ok: set[ElbowSign] = {e for e in (1, -1) if status[e] is None}
+        ok: set[ElbowSign] = {e for e in ELBOWS if status[e] is None}
         if not ok:
-            detail = "; ".join(f"elbow {e:+d}: {why}" for e, why in status.items())
-            raise PlanningError(f"no elbow is clear at waypoint {names[i]} {fmt(w.position)}: {detail}")
+            detail = "; ".join(f"elbow {e:+d}: {why.reason}" for e, why in status.items() if why is not None)
+            raise PlanningError(f"{NO_PLAN}: no elbow is clear at waypoint {names[i]} {fmt(w.position)}: {detail}")
         for e in allowed - ok:
-            reasons.setdefault(e, f"not clear at waypoint {names[i]} {fmt(w.position)} ({status[e]})")
+            why = status[e]
+            reasons.setdefault(e, f"not clear at waypoint {names[i]} {fmt(w.position)} ({why.reason if why else ''})")
         allowed &= ok
     if not allowed:
         detail = "; ".join(f"elbow {e:+d} {r}" for e, r in sorted(reasons.items()))
-        raise PlanningError(f"no single elbow is clear at every waypoint: {detail}")
+        raise PlanningError(f"{NO_PLAN} with one elbow sign held throughout: no single elbow is clear at every waypoint: {detail}")
     return sorted(allowed, reverse=True)
 
 
 def check_trajectory(
-    engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, dt: float
+    engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | None, dt: float
 ) -> tuple[ClearanceProfile, Worst | None]:
     """Sampled clearance profile every ``dt`` seconds, and its minimum with every local minimum
     refined between its neighbouring samples (None without obstacles).
@@ -184,7 +217,7 @@ def check_trajectory(
 def _golden_minima(
     engine: ClearanceEngine,
     trajectory: Trajectory,
-    elbow: int | None,
+    elbow: ElbowSign | None,
     pairs: NDArray[np.intp],
     lo: FloatArray,
     hi: FloatArray,
@@ -219,24 +252,8 @@ def _golden_minima(
     return np.where(take_first, f1, f2), np.where(take_first, x1, x2)
 
 
-def _sampled_worst(result: Certification, trajectory: Trajectory) -> Worst | None:
-    sampled = getattr(result, "sampled", None)  # certify's own Worst, when it provides one
-    if isinstance(sampled, Worst) or (sampled is None and hasattr(result, "sampled")):
-        return sampled
-    if result.sampled_min_body is None or result.sampled_min_obstacle is None or not math.isfinite(result.sampled_min):
-        return None
-    p = trajectory.position(float(result.sampled_min_time))
-    return Worst(
-        float(result.sampled_min_time),
-        result.sampled_min_body,
-        int(result.sampled_min_obstacle),
-        float(result.sampled_min),
-        (float(p[0]), float(p[1])),
-    )
-
-
-def sampled_judge(engine: ClearanceEngine, elbow: int | None, dt: float, margin: float) -> Judge:
-    """Clear when the refined sampled minimum exceeds ``margin``."""
+def sampled_judge(engine: ClearanceEngine, elbow: ElbowSign | None, dt: float, margin: float) -> JudgeFn:
+    """Clear when the refined sampled minimum (samples every ``dt`` seconds) exceeds ``margin`` metres."""
 
     def judge(trajectory: Trajectory) -> Verdict:
         worst = check_trajectory(engine, trajectory, elbow, dt)[1]
@@ -245,30 +262,32 @@ def sampled_judge(engine: ClearanceEngine, elbow: int | None, dt: float, margin:
     return judge
 
 
-def screen_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
+def screen_judge(engine: ClearanceEngine, elbow: ElbowSign | None, margin: float, screener: Screener | None = None) -> JudgeFn:
     """Clear when a screen (:func:`.screen.screen`: samples and refined local minima) stays above
     ``margin``: not a proof of "clear", but a value at or below the margin proves "blocked"."""
+    screened = screener or Screener(engine)
 
     def judge(trajectory: Trajectory) -> Verdict:
-        worst = screen(engine, trajectory, elbow)
+        worst = screened(trajectory, elbow)
         return Verdict(worst is None or worst.clearance > margin, worst)
 
     return judge
 
 
-def certified_judge(engine: ClearanceEngine, elbow: int | None, margin: float) -> Judge:
+def certified_judge(engine: ClearanceEngine, elbow: ElbowSign | None, margin: float, screener: Screener | None = None) -> JudgeFn:
     """Clear when certification proves the clearance exceeds ``margin`` everywhere; an interval
     still undecided at ``SEARCH_MIN_INTERVAL`` counts as not clear. A screen runs first: when it
     finds a clearance at or below the margin the trajectory is blocked and no certificate is
     computed. The certificate is tight (``CERTIFIED_TIGHTNESS``), so the winner's serves as the
     final check; the verdict keeps the smallest clearance evaluated by either."""
+    screened = screener or Screener(engine)
 
     def judge(trajectory: Trajectory) -> Verdict:
-        screened = screen(engine, trajectory, elbow)
-        if screened is not None and screened.clearance <= margin:
-            return Verdict(False, screened, sampled=screened)
+        first = screened(trajectory, elbow)
+        if first is not None and first.clearance <= margin:
+            return Verdict(False, first, sampled=first)
         result = certify(engine, trajectory, elbow, margin, min_interval=SEARCH_MIN_INTERVAL, tightness=CERTIFIED_TIGHTNESS)
-        worst = _smaller(_sampled_worst(result, trajectory), screened)
+        worst = _smaller(result.sampled, first)
         if result.is_clear:
             deciding = None if worst is None else worst._replace(clearance=float(result.lower_bound))
             return Verdict(True, deciding, result, worst, trajectory)
@@ -286,18 +305,108 @@ def _smaller(first: Worst | None, second: Worst | None) -> Worst | None:
 def final_check(
     engine: ClearanceEngine,
     trajectory: Trajectory,
-    elbow: int | None,
+    elbow: ElbowSign | None,
     margin: float,
     certifier: Callable[..., Certification] = certify,
     verdict: Verdict | None = None,
+    screener: Screener | None = None,
 ) -> tuple[Worst | None, float]:
     """The smallest clearance found (the smaller of the certification's own samples, dense where
     the clearance is smallest, and a screen's refined minima) and the tight certified bound in
     metres. ``verdict``: a certified judge's verdict on ``trajectory``, whose certificate (when
-    computed with ``tightness=CERTIFIED_TIGHTNESS``) and samples are used instead of new ones."""
+    computed with ``tightness=CERTIFIED_TIGHTNESS``) and samples are used instead of new ones.
+    ``screener``: the plan's screener (its last answer is reused), else a plain screen."""
     certified = None if verdict is None or verdict.trajectory is not trajectory else verdict.certification
     if verdict is not None and certified is not None and certified.tightness == CERTIFIED_TIGHTNESS:
         return verdict.sampled, float(certified.lower_bound)
     certified = certifier(engine, trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
-    worst = _smaller(_sampled_worst(certified, trajectory), screen(engine, trajectory, elbow))
-    return worst, float(certified.lower_bound)
+    screened = screener(trajectory, elbow) if screener is not None else screen(engine, trajectory, elbow)
+    return _smaller(certified.sampled, screened), float(certified.lower_bound)
+
+
+class FinalCheck(NamedTuple):
+    """The winner's final check: the smallest clearance found and where (None without obstacles),
+    the certified lower bound in metres (None for the sampled check), and the clearance profile
+    when the check sampled it anyway (the sampled check), else None (computed on first use)."""
+
+    worst: Worst | None
+    bound: float | None
+    profile: ClearanceProfile | None
+
+
+class Judges(NamedTuple):
+    """One elbow's judges: ``search`` decides "clear" while placing, ``screen`` tries the report's
+    shift steps cheaply first (None: ``search`` itself), ``verify`` re-judges a placement found
+    (None: no second look)."""
+
+    search: JudgeFn
+    screen: JudgeFn | None
+    verify: JudgeFn | None
+
+
+class Judge(Protocol):
+    """How "clear" is decided, chosen once per plan (``PlanOptions.check``)."""
+
+    check: Check
+
+    def judges(self, elbow: ElbowSign | None) -> Judges:
+        """The judges of one elbow sign (None: a point end-effector)."""
+        ...
+
+    def final(self, trajectory: Trajectory, elbow: ElbowSign | None, verdict: Verdict | None) -> FinalCheck:
+        """The final check of the chosen trajectory; ``verdict``: its search verdict, if any."""
+        ...
+
+
+class CertifiedJudge:
+    """Certification (:func:`certified_judge`) decides; a screen first (:func:`screen_judge`),
+    sharing the plan's :class:`~.screen.Screener` so a trajectory screened is not screened again."""
+
+    check: Check = "certified"
+
+    def __init__(self, engine: ClearanceEngine, margin: float, screener: Screener) -> None:
+        self.engine, self.margin, self.screener = engine, margin, screener
+
+    def search(self, elbow: ElbowSign | None) -> JudgeFn:
+        """The certifying judge."""
+        return certified_judge(self.engine, elbow, self.margin, self.screener)
+
+    def screen(self, elbow: ElbowSign | None) -> JudgeFn | None:
+        """The screen that the report's shift steps try first."""
+        return screen_judge(self.engine, elbow, self.margin, self.screener)
+
+    def judges(self, elbow: ElbowSign | None) -> Judges:
+        """Certify while placing, screen the shift steps first, no second look."""
+        return Judges(self.search(elbow), self.screen(elbow), None)
+
+    def final(self, trajectory: Trajectory, elbow: ElbowSign | None, verdict: Verdict | None) -> FinalCheck:
+        """:func:`final_check`, reusing the winner's certificate."""
+        worst, bound = final_check(self.engine, trajectory, elbow, self.margin, verdict=verdict, screener=self.screener)
+        return FinalCheck(worst, bound, None)
+
+
+class SampledJudge:
+    """Samples decide (:func:`sampled_judge`): the search samples :data:`COARSE_FACTOR` times more
+    coarsely than ``dt`` seconds, a placement found is verified at ``dt``."""
+
+    check: Check = "sampled"
+
+    def __init__(self, engine: ClearanceEngine, margin: float, dt: float) -> None:
+        self.engine, self.margin, self.dt = engine, margin, dt
+
+    def judges(self, elbow: ElbowSign | None) -> Judges:
+        """The coarse judge, no separate screen, the fine verification."""
+        coarse = sampled_judge(self.engine, elbow, COARSE_FACTOR * self.dt, self.margin)
+        return Judges(coarse, None, sampled_judge(self.engine, elbow, self.dt, self.margin))
+
+    def final(self, trajectory: Trajectory, elbow: ElbowSign | None, verdict: Verdict | None) -> FinalCheck:
+        """The profile every ``dt`` and its refined minimum (:func:`check_trajectory`)."""
+        profile, worst = check_trajectory(self.engine, trajectory, elbow, self.dt)
+        return FinalCheck(worst, None, profile)
+
+
+def make_judge(check: Check, engine: ClearanceEngine, margin: float, dt: float, screener: Screener) -> Judge:
+    """The judge for ``check`` (``"certified"`` or ``"sampled"``)."""
+    if check == "certified":
+        return CertifiedJudge(engine, margin, screener)
+    return SampledJudge(engine, margin, dt)

@@ -19,15 +19,16 @@ every step, as it did before the screen.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from collections.abc import Sequence
 
-from arm_plan.planner.checks import Judge
-from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
+from arm_plan.planner.checks import JudgeFn
+from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION
+from arm_plan.planner.outcome import Placement, Rejection
 from arm_plan.planner.timing import Candidate
+from arm_plan.planner.trial import Trial
 from arm_plan.planner.verdict import Verdict
 
-__all__ = ["Stepped", "stepped"]
+__all__ = ["stepped"]
 
 #: Illinois iterations at most.
 ROOT_ITERATIONS = 30
@@ -35,42 +36,32 @@ ROOT_ITERATIONS = 30
 #: ``BISECT_TOLERANCE`` apart), so at most a midpoint or two fall inside and need a screen.
 ROOT_TOLERANCE = 0.1 * BISECT_TOLERANCE
 
-Trial = Callable[..., "tuple[Candidate, Verdict] | None"]
-
-
-class Stepped(NamedTuple):
-    """A clear common shift: the candidate, its verdict, the shift (metres) and the steps tried."""
-
-    candidate: Candidate
-    verdict: Verdict
-    shift: float
-    iterations: int
-
 
 def stepped(
     trial: Trial,
-    options: PlanOptions,
     radii: Sequence[float],
-    n: int,
-    screen: Judge,
+    screen: JudgeFn,
     margin: float,
+    max_shift: float,
+    bisect: bool,
     unshifted: tuple[Candidate, Verdict] | None = None,
-) -> Stepped | str:
-    """``"seed"`` or ``"bisect"`` placement of ``n`` via points around obstacles of ``radii``
-    (metres); ``trial(shifts, judge=None)`` builds and judges a candidate (certifying by default),
-    ``screen`` judges cheaply against ``margin`` (metres); ``unshifted``: the trial at shift 0
-    already made, if any.
+) -> Placement | Rejection:
+    """``"seed"`` (``bisect`` False) or ``"bisect"`` placement of the route's via points around
+    obstacles of ``radii`` (metres), shifted by up to ``max_shift`` radii; ``trial(shifts,
+    judge=None)`` builds and judges a candidate (certifying by default), ``screen`` judges cheaply
+    against ``margin`` (metres); ``unshifted``: the trial at shift 0 already made, if any.
     Returns the placement, or why none is clear."""
+    n = len(radii)
     step = SEED_FRACTION * min(radii)
-    max_steps = round(options.max_shift / SEED_FRACTION)
+    max_steps = round(max_shift / SEED_FRACTION)
     for k in range(1, max_steps + 1):
         screened = trial([k * step] * n, screen)
         if screened is None or not screened[1].clear:
             continue
-        if options.shift == "seed":
+        if not bisect:
             confirmed = trial([k * step] * n)
             if confirmed is not None and confirmed[1].clear:
-                return Stepped(confirmed[0], confirmed[1], k * step, k)
+                return Placement(confirmed[0], confirmed[1], k * step, k)
             continue
         seen = {k * step: screened}
         if k == 1 and unshifted is not None and unshifted[1].sampled is not None:
@@ -78,12 +69,19 @@ def stepped(
         found = _bisect(trial, screen, n, margin, (k - 1) * step, k * step, k, seen)
         if found is not None:
             return found
-    return f"still not clear after shifting {max_steps * step:.6g} m ({options.max_shift:g} radii)"
+    return trial.blocked(f"still not clear after shifting {max_steps * step:.6g} m ({max_shift:g} radii)")
 
 
 def _bisect(
-    trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: float, iterations: int, seen: dict[float, tuple[Candidate, Verdict]]
-) -> Stepped | None:
+    trial: Trial,
+    screen: JudgeFn,
+    n: int,
+    margin: float,
+    lo: float,
+    hi: float,
+    iterations: int,
+    seen: dict[float, tuple[Candidate, Verdict]],
+) -> Placement | None:
     """Bisect ``[lo, hi]`` (metres; ``lo`` blocked, ``hi`` screened clear); None when not even
     ``hi`` is certified clear (the steps go on, as when a step is blocked)."""
     root = _root(trial, screen, n, margin, lo, hi, seen)
@@ -99,7 +97,7 @@ def _bisect(
         a, b = (a, mid) if clear else (mid, b)
     confirmed = trial([b] * n)
     if confirmed is not None and confirmed[1].clear:
-        return Stepped(confirmed[0], confirmed[1], b, iterations)
+        return Placement(confirmed[0], confirmed[1], b, iterations)
     # Not certified at the screened answer: bisect on upward with the certifying judge.
     a, b, best = b, hi, trial([hi] * n)
     if best is None or not best[1].clear:
@@ -112,11 +110,11 @@ def _bisect(
             b, best = mid, attempt
         else:
             a = mid
-    return Stepped(best[0], best[1], b, iterations)
+    return Placement(best[0], best[1], b, iterations)
 
 
 def _root(
-    trial: Trial, screen: Judge, n: int, margin: float, lo: float, hi: float, seen: dict[float, tuple[Candidate, Verdict]]
+    trial: Trial, screen: JudgeFn, n: int, margin: float, lo: float, hi: float, seen: dict[float, tuple[Candidate, Verdict]]
 ) -> tuple[float, float] | None:
     """The common shift in ``(lo, hi)`` where the screened minimum clearance crosses the margin,
     and its uncertainty (metres); None when a screen fails or the ends do not bracket a crossing.

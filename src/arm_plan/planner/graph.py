@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Arc", "segment_distances", "shortest_paths"]
+from arm_plan.types import FloatArray
 
-FloatArray = NDArray[np.float64]
+__all__ = ["Arc", "segment_distances", "shortest_paths"]
 TWO_PI = 2.0 * math.pi
 #: Arcs are cut into chords at most this wide (radians) to measure winding about other centres.
 _WINDING_PIECE = math.radians(5.0)

@@ -1,10 +1,10 @@
 """Link-aware detours: via points where a link, not the tip, sweeps into an obstacle mid-segment.
 
 The routes of :mod:`.routing` go around the obstacles the *tip* meets. A link (any body of the
-arm) may still cross an obstacle between two knots while the tip's path is clear. Then
-:func:`detour` inserts via points where that happened and the route is placed and judged again
-(:func:`~.search.plan`'s ``attempt``), up to :data:`MAX_ATTEMPTS` times: each placement may reveal
-the next blocking instant.
+arm) may still cross an obstacle between two knots while the tip's path is clear. Then the
+refinement :class:`LinkDetour` (:mod:`.refinements`) proposes the route with via points where
+that happened (:func:`insert_link_via`); the search places and judges it again, up to
+:data:`MAX_ATTEMPTS` times: each placement may reveal the next blocking instant.
 
 **Candidates.** Let the blocked attempt have body :math:`b` at clearance :math:`d_{bk} \\le m`
 (margin :math:`m`) from obstacle :math:`k` (radius :math:`R`) at time :math:`t`, the tip at
@@ -36,7 +36,7 @@ that would make the route's polyline at least ``limit`` (the best plan found so 
 **The new route.** The via points go into the scenario segment that holds :math:`t`, between
 ``P`` and ``N``. Each :class:`~.result.ViaPoint` names the obstacle it was placed for, its
 segment, and the side of that obstacle the tip passes (+1 left, seen along the scenario segment,
-as for :func:`~.search._pinned`'s); ``position == tangent`` as for every routed via point, so
+as for :func:`~.refinements.pinned`'s); ``position == tangent`` as for every routed via point, so
 placement moves it along the ray from that obstacle's centre if needed. The
 :class:`~.routing.Route` keeps the parent's ``geodesic`` (a lower bound, used only to prune) and
 gets its new polyline length and the changed segment's :class:`~.routing.SegmentRoute` (no
@@ -54,8 +54,9 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,11 +65,16 @@ from arm_plan.clearance.engine import TIP, ClearanceEngine, Worst
 from arm_plan.errors import UnreachableError
 from arm_plan.planner.graph import segment_distances
 from arm_plan.planner.options import TANGENT_TOLERANCE
-from arm_plan.planner.placement import Blocked, Placement
-from arm_plan.planner.result import ViaPoint
+from arm_plan.planner.outcome import Attempt
+from arm_plan.planner.refinements import Refinement
 from arm_plan.planner.routing import Route, RouteVia, SegmentRoute, route_segment
 from arm_plan.planner.timing import HOLD_TOLERANCE
+from arm_plan.planner.via import ViaPoint
 from arm_plan.scenario import Scenario
+from arm_plan.types import ElbowSign, FloatArray
+
+if TYPE_CHECKING:
+    from arm_plan.planner.context import Context
 
 __all__ = [
     "DIRECTIONS",
@@ -80,11 +86,9 @@ __all__ = [
     "REACH_FRACTION",
     "RINGS",
     "ROOM",
-    "detour",
+    "LinkDetour",
     "insert_link_via",
 ]
-
-FloatArray = NDArray[np.float64]
 
 #: Most placements one :func:`detour` tries for one route and elbow (one insertion before each).
 MAX_ATTEMPTS = 3
@@ -107,10 +111,8 @@ MAX_SWEPT = 64
 #: Finite-difference step of the gradient, metres.
 GRADIENT_STEP = 1e-5
 
-Attempt = Callable[[Route], "Placement | Blocked | str"]
 
-
-def _many(engine: ClearanceEngine, points: FloatArray, elbow: int) -> FloatArray:
+def _many(engine: ClearanceEngine, points: FloatArray, elbow: ElbowSign) -> FloatArray:
     """``(n, bodies, obstacles)`` clearances in metres with the tip at each of ``points`` (n, 2);
     ``-inf`` for a point out of reach (one batch, point by point only if the batch fails)."""
     try:
@@ -125,7 +127,7 @@ def _many(engine: ClearanceEngine, points: FloatArray, elbow: int) -> FloatArray
         return out
 
 
-def _gradient(engine: ClearanceEngine, point: FloatArray, elbow: int, body: int, obstacle: int) -> FloatArray | None:
+def _gradient(engine: ClearanceEngine, point: FloatArray, elbow: ElbowSign, body: int, obstacle: int) -> FloatArray | None:
     """Central-difference gradient of body ``body``'s clearance to ``obstacle`` w.r.t. the tip point."""
     steps = GRADIENT_STEP * np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
     d = _many(engine, point + steps, elbow)[:, body, obstacle]
@@ -187,7 +189,7 @@ def _detour_point(
     before: FloatArray,
     after: FloatArray,
     blocker: _Blocker,
-    elbow: int,
+    elbow: ElbowSign,
     margin: float,
     inflated: FloatArray,
     wrap: float,
@@ -300,7 +302,7 @@ def _nearest_piece(points: Sequence[FloatArray], p: FloatArray) -> int:
     return int(np.argmin(segment_distances(np.array(points[:-1]), np.array(points[1:]), p[np.newaxis])[:, 0]))
 
 
-def _seeds(engine: ClearanceEngine, start: FloatArray, end: FloatArray, worst: Worst, elbow: int, margin: float) -> list[_Blocker]:
+def _seeds(engine: ClearanceEngine, start: FloatArray, end: FloatArray, worst: Worst, elbow: ElbowSign, margin: float) -> list[_Blocker]:
     """Where to start: the blocking instant ``worst``, then where the straight piece ``start -> end``
     enters and leaves the blocked stretch (sampled; the deepest point need not be the best place)."""
     body = engine.bodies.index(worst.body)
@@ -321,7 +323,7 @@ def _free(
     end: FloatArray,
     blocker: _Blocker | None,
     segment: tuple[FloatArray, FloatArray],
-    elbow: int,
+    elbow: ElbowSign,
     margin: float,
     inflated: FloatArray,
     wrap: float,
@@ -350,28 +352,16 @@ def _free(
     return None
 
 
-def insert_link_via(
-    scenario: Scenario,
-    engine: ClearanceEngine,
-    route: Route,
-    elbow: int,
-    worst: Worst,
-    margin: float,
-    inflation: Sequence[float],
-    wrap: float,
-    limit: float = math.inf,
-) -> Route | None:
+def insert_link_via(context: Context, route: Route, elbow: ElbowSign, worst: Worst, limit: float = math.inf) -> Route | None:
     """``route`` with via points where ``worst`` (a body other than the tip) blocked it, moved to
     where the arm is clear with room, plus any corners their pieces need (module docstring).
 
     Args:
-        scenario: the scenario planned.
-        engine: distances of the arm's bodies; the arm holds ``elbow`` (+1 or -1).
+        context: the plan's scenario, engine (the arm holds ``elbow``, +1 or -1), margin (metres),
+            inflation (per obstacle, metres added to its radius for routing the new pieces) and
+            wrap (largest arc per corner of those pieces, radians).
         route: the route whose placement was blocked.
         worst: the blocking clearance: time (s), body, obstacle, tip point (m).
-        margin: clearance to exceed, metres.
-        inflation: per obstacle, metres added to its radius for routing the new pieces.
-        wrap: largest arc per corner of those pieces, radians.
         limit: metres; no new route whose polyline is this long or longer (a shorter plan is
             known already).
 
@@ -379,6 +369,7 @@ def insert_link_via(
         The new route, or None when no candidate frees the arm within ``limit``, a new piece has
         no route, or the pieces still sample blocked after :data:`MAX_POINTS` via points.
     """
+    scenario, engine, margin, wrap = context.scenario, context.engine, context.margin, context.wrap
     if worst.body == TIP or not scenario.obstacles or engine.arm is None:
         return None
     k = _segment_of(scenario, worst.time)
@@ -391,7 +382,7 @@ def insert_link_via(
     chain = [a, *[np.asarray(v.position, dtype=float) for v in inside], b]
     p = np.asarray(worst.point, dtype=float)
     j = _nearest_piece(chain, p)  # the new via points go between chain[j] and chain[j + 1]
-    inflated = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(inflation, dtype=float)
+    inflated = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(context.inflation, dtype=float)
     rest = route.polyline - float(np.hypot(*(chain[j + 1] - chain[j])))  # the route's polyline outside that piece
     middle: list[RouteVia] | None = None
     for blocker in _seeds(engine, chain[j], chain[j + 1], worst, elbow, margin):
@@ -415,31 +406,30 @@ def insert_link_via(
     return Route(tuple(vias), route.geodesic, polyline, tuple(segments))
 
 
-def detour(
-    scenario: Scenario,
-    engine: ClearanceEngine,
-    route: Route,
-    elbow: int,
-    outcome: Blocked,
-    attempt: Attempt,
-    margin: float,
-    inflation: Sequence[float],
-    wrap: float,
-    limit: float = math.inf,
-) -> tuple[Route, Placement | Blocked | str]:
-    """Insert link-aware via points (:func:`insert_link_via`, polylines shorter than ``limit``
-    metres) while a body other than the tip blocks the attempt, and place the new route with
-    ``attempt``, at most :data:`MAX_ATTEMPTS` times.
+class LinkDetour(Refinement):
+    """The last resort of ``"optimal"`` with an arm: while a body other than the tip blocks the
+    attempt, the route with link-aware via points (:func:`insert_link_via`, polylines shorter than
+    the best plan found), at most :data:`MAX_ATTEMPTS` times."""
 
-    Returns the last route tried and its outcome (``route`` itself and ``outcome`` when no via
-    point could be inserted)."""
-    current: Route = route
-    result: Placement | Blocked | str = outcome
-    for _ in range(MAX_ATTEMPTS):
-        if not isinstance(result, Blocked) or result.worst is None or result.worst.body == TIP:
-            break
-        new = insert_link_via(scenario, engine, current, elbow, result.worst, margin, inflation, wrap, limit)
-        if new is None:
-            break
-        current, result = new, attempt(new)
-    return current, result
+    rounds = MAX_ATTEMPTS
+
+    def applies(self, attempt: Attempt) -> bool:
+        """A body other than the tip blocked an arm's attempt."""
+        rejection = attempt.rejection
+        return attempt.elbow is not None and rejection is not None and rejection.worst is not None and rejection.worst.body != TIP
+
+    def propose(self, context: Context, attempt: Attempt, round_: int, limit: float) -> Route | None:
+        """The route with link-aware via points where the link was blocked, or None."""
+        assert attempt.elbow is not None and attempt.rejection is not None and attempt.rejection.worst is not None
+        return insert_link_via(context, attempt.route, attempt.elbow, attempt.rejection.worst, limit)
+
+    def describe(self, label: str, before: Attempt, after: Attempt) -> str:
+        """``label`` saying how many via points were added for the arm."""
+        return label[:-1] + f"; {len(after.route.vias) - len(before.route.vias)} more via points for the arm]"
+
+    def unchanged(self, label: str, attempt: Attempt, limit: float) -> str:
+        """No link-aware via point frees the blocked body (on a path shorter than ``limit`` metres)."""
+        assert attempt.rejection is not None and attempt.rejection.worst is not None
+        w = attempt.rejection.worst
+        shorter = f" on a path shorter than {limit:.6f} m" if math.isfinite(limit) else ""
+        return f"{label}: no link-aware via point frees {w.body} from obstacle {w.obstacle} at t = {w.time:.6g} s{shorter}"

@@ -95,7 +95,6 @@ class PlanOptions:
         max_shift: largest outward shift tried, in obstacle radii.
         alternatives: most routes (distinct homotopy: which side of each obstacle) tried per plan,
             shortest first.
-        max_depth: kept for compatibility; the graph router needs no nesting limit (ignored).
         objective: ``"path"`` (default; tip path length, metres) or ``"joint-motion"`` (total
             joint motion sum |dq1| + |dq2|, radians; needs an arm, else :func:`plan` raises
             ScenarioError): what ``"optimal"`` placement minimises and which clear route wins.
@@ -108,7 +107,6 @@ class PlanOptions:
     dt: float = 1e-3
     max_shift: float = 2.0
     alternatives: int = 8
-    max_depth: int = 4
     objective: Objective = "path"
 
     def __post_init__(self) -> None:

@@ -5,7 +5,7 @@
   by one common shift :math:`s = n R_{min}/50`, the first clear ``n`` (the report's rule).
 - ``"bisect"``: after the first clear seed step, bisect between the last blocked and the first
   clear common shift down to :data:`~arm_plan.planner.options.BISECT_TOLERANCE`. Both step in
-  :mod:`.stepping`.
+  :mod:`.common_shift`; this module places ``"optimal"`` (:func:`place_optimal`).
 - ``"optimal"``: routing already put the via points on the tangents of the discs inflated by the
   margin plus a slack, so in straight mode a point's tip path is the shortest polyline of its
   homotopy class with that clearance and nothing moves. Otherwise (smooth mode's curves, a link,
@@ -33,25 +33,25 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
-from arm_plan.clearance.engine import Worst
 from arm_plan.errors import UnreachableError
-from arm_plan.planner.checks import Judge
-from arm_plan.planner.common_shift import stepped
+from arm_plan.planner.checks import Judges
 from arm_plan.planner.descent import Proposal, propose
-from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION, PlanOptions
-from arm_plan.planner.result import ViaPoint
+from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION
+from arm_plan.planner.outcome import Placement, Rejection
 from arm_plan.planner.routing import Route
 from arm_plan.planner.surrogate import Model, motion_or_inf
 from arm_plan.planner.timing import Candidate, build_candidate
+from arm_plan.planner.trial import Trial, moved
 from arm_plan.planner.verdict import Verdict
-from arm_plan.scenario import Mode, Scenario
+from arm_plan.planner.via import ViaPoint
+from arm_plan.scenario import Mode
+from arm_plan.types import ElbowSign, FloatArray
 
 if TYPE_CHECKING:
-    from arm_plan.clearance.engine import ClearanceEngine
+    from arm_plan.planner.context import Context
 
-__all__ = ["Blocked", "Counter", "Placement", "place"]
+__all__ = ["place_optimal"]
 
 #: Most trajectories the in-plane descent of ``"optimal"`` checks: the proposal, then placements
 #: halfway and a quarter of the way from the start to it.
@@ -60,113 +60,22 @@ OPTIMAL_BUDGET = 3
 OPTIMAL_RELATIVE = 0.05
 
 
-@dataclass
-class Counter:
-    """Trajectories checked so far (all candidates)."""
+def place_optimal(
+    context: Context, route: Route, elbow: ElbowSign | None, judges: Judges, start: Sequence[float] | None, probe: bool
+) -> Placement | Rejection:
+    """The via points of ``route`` placed by ``"optimal"``, or why no placement is clear.
 
-    evaluations: int = 0
-
-
-@dataclass(frozen=True)
-class Placement:
-    """A clear placement: the candidate, its verdict, the largest shift (metres) and the steps tried."""
-
-    candidate: Candidate
-    verdict: Verdict
-    shift: float
-    iterations: int
-
-
-@dataclass(frozen=True)
-class Blocked:
-    """No clear placement: why, and the smallest clearance of the best attempt (None if unreachable)."""
-
-    reason: str
-    worst: Worst | None
-
-
-def _moved(scenario: Scenario, vias: Sequence[ViaPoint], shifts: Sequence[float]) -> list[ViaPoint]:
-    out = []
-    for v, s in zip(vias, shifts, strict=True):
-        c = np.asarray(scenario.obstacles[v.obstacle].center, dtype=float)
-        ray = np.asarray(v.tangent, dtype=float) - c
-        distance = float(np.hypot(*ray))
-        p = c + ray / distance * (distance + s)
-        out.append(ViaPoint((float(p[0]), float(p[1])), v.tangent, v.obstacle, v.segment, v.side))
-    return out
-
-
-class _Trial:
-    """Builds and judges placements of one route, remembering the best blocked attempt."""
-
-    def __init__(self, scenario: Scenario, route: Route, mode: Mode, judge: Judge, counter: Counter):
-        self.scenario, self.route, self.mode, self.judge, self.counter = scenario, route, mode, judge, counter
-        self.best_blocked: Worst | None = None
-        self.unreachable: str | None = None
-        self._last: tuple[tuple[ViaPoint, ...], Candidate] | None = None  # a screened one, certified next
-
-    def __call__(self, shifts: Sequence[float], judge: Judge | None = None) -> tuple[Candidate, Verdict] | None:
-        """Build the placement with these shifts (metres) and judge it (by ``judge`` if given)."""
-        return self.vias(_moved(self.scenario, self.route.vias, shifts), judge)
-
-    def vias(self, vias: Sequence[ViaPoint], judge: Judge | None = None) -> tuple[Candidate, Verdict] | None:
-        """Build and judge the trajectory through ``vias``; None if the arm cannot follow it. The
-        same via points as the last call's are not built again (nor counted as another trajectory)."""
-        key = tuple(vias)
-        if self._last is not None and self._last[0] == key:
-            candidate = self._last[1]
-        else:
-            self.counter.evaluations += 1
-            candidate = build_candidate(self.scenario, vias, self.mode)
-            self._last = (key, candidate)
-        try:
-            verdict = (judge or self.judge)(candidate.trajectory)
-        except UnreachableError as exc:
-            self.unreachable = str(exc)
-            return None
-        if not verdict.clear and verdict.worst is not None:
-            if self.best_blocked is None or verdict.worst.clearance > self.best_blocked.clearance:
-                self.best_blocked = verdict.worst
-        return candidate, verdict
-
-    def blocked(self, text: str) -> Blocked:
-        worst = self.best_blocked
-        detail = Verdict(False, worst).reason() if worst is not None else (self.unreachable or "unreachable")
-        return Blocked(f"{text}: {detail}", worst)
-
-
-def place(
-    scenario: Scenario,
-    route: Route,
-    judge: Judge,
-    options: PlanOptions,
-    mode: Mode,
-    margin: float,
-    counter: Counter,
-    start: Sequence[float] | None = None,
-    probe: bool = False,
-    *,
-    screen: Judge | None = None,
-    engine: ClearanceEngine | None = None,
-    elbow: int | None = None,
-) -> Placement | Blocked:
-    """The via points of ``route`` placed by ``options.shift``, or why no placement is clear.
-
-    ``margin`` (metres) bounds how far inward a via point may go (it stays outside its obstacle
-    inflated by the margin); ``judge`` decides "clear". ``start``: per via point, the shift (metres)
-    ``"optimal"`` starts from (e.g. where the arm is clear at the via point); zero by default.
-    ``probe``: give up at once if the starting placement is blocked (no outward search).
-    ``screen``: a cheap judge ``"seed"``/``"bisect"`` try each step with before ``judge``
-    (:mod:`.stepping`); ``judge`` itself by default.
-    ``engine`` and ``elbow``: the arm's clearance engine and elbow sign, for the in-plane descent
-    of ``"optimal"`` (its model measures the links, and the joint motion); without them the model
-    measures the tip only (exact for a point end-effector) and the objective is the path length."""
-    descent = _Descent(scenario, route, options, margin, engine, elbow)
-    trial = _Trial(scenario, route, mode, judge, counter)
+    ``judges.search`` decides "clear". ``start``: per via point, the outward shift (metres) to
+    start from (where the arm is clear at the via point); zero by default. ``probe``: give up at
+    once if the starting placement is blocked (no outward search). With an arm, the descent's
+    model measures the links and the joint motion; without, the tip only (exact for a point
+    end-effector) and the objective is the path length."""
+    descent = _Descent(context, route, elbow)
+    trial = Trial(context, route, judges.search)
     n = len(route.vias)
-    radii = [scenario.obstacles[v.obstacle].radius for v in route.vias]
-    initial = [0.0] * n if start is None or options.shift != "optimal" else [float(s) for s in start]
-    descend = options.shift == "optimal" and n > 0 and (mode == "smooth" or any(initial) or descent.objective != "path")
+    radii = [context.scenario.obstacles[v.obstacle].radius for v in route.vias]
+    initial = [0.0] * n if start is None else [float(s) for s in start]
+    descend = n > 0 and (context.mode == "smooth" or any(initial) or descent.objective != "path")
     if descend:
         early = descent.early(trial, initial)
         if early is not None:
@@ -179,24 +88,17 @@ def place(
         return trial.blocked("no obstacle blocks the tip's straight path, yet it is not clear; no via point to move")
     if probe:
         return trial.blocked("blocked where routing put the via points")
-    if options.shift == "optimal":
-        return _optimal_outward(trial, options, radii, initial, descent)
-    outcome = stepped(trial, options, radii, n, screen or judge, margin, first if not any(initial) else None)
-    if isinstance(outcome, str):
-        return trial.blocked(outcome)
-    return Placement(outcome.candidate, outcome.verdict, outcome.shift, outcome.iterations)
+    return _optimal_outward(trial, context.options.max_shift, radii, initial, descent)
 
 
-def _optimal_outward(
-    trial: _Trial, options: PlanOptions, radii: list[float], initial: list[float], descent: _Descent
-) -> Placement | Blocked:
+def _optimal_outward(trial: Trial, max_shift: float, radii: list[float], initial: list[float], descent: _Descent) -> Placement | Rejection:
     """The smallest clear common outward shift (doubling, then bisection to
     :data:`OPTIMAL_RELATIVE` of it), then the in-plane descent from there."""
 
     def at(common: float) -> list[float]:
         return [s + common for s in initial]
 
-    limit = options.max_shift * max(radii)
+    limit = max_shift * max(radii)
     step = SEED_FRACTION * min(radii)
     lo, hi, found = 0.0, step, None
     iterations = 0
@@ -208,7 +110,7 @@ def _optimal_outward(
             break
         lo, hi = hi, min(2 * hi, limit) if hi < limit else 2 * hi
     if found is None:
-        return trial.blocked(f"still not clear after shifting {limit:.6g} m ({options.max_shift:g} radii)")
+        return trial.blocked(f"still not clear after shifting {limit:.6g} m ({max_shift:g} radii)")
     while hi - lo > max(BISECT_TOLERANCE, OPTIMAL_RELATIVE * hi):
         mid = (lo + hi) / 2
         iterations += 1
@@ -226,7 +128,7 @@ class _Proposed:
     """A start (``(n, 2)`` via positions, metres), the model's proposal from it, and whether the
     proposal itself has been checked."""
 
-    start: NDArray[np.float64]
+    start: FloatArray
     proposal: Proposal | None
     tried: bool = False
 
@@ -241,13 +143,11 @@ class _Descent:
     the proposal is checked first, and if it is clear and better the start is never checked (one
     certification instead of two)."""
 
-    def __init__(
-        self, scenario: Scenario, route: Route, options: PlanOptions, margin: float, engine: ClearanceEngine | None, elbow: int | None
-    ):
-        self.scenario, self.route, self.margin = scenario, route, margin
-        self.engine = engine if engine is not None and engine.arm is not None else None
+    def __init__(self, context: Context, route: Route, elbow: ElbowSign | None) -> None:
+        self.scenario, self.route, self.margin = context.scenario, route, context.margin
+        self.engine = context.engine if context.engine.arm is not None else None
         self.elbow = elbow
-        self.objective = options.objective if self.engine is not None else "path"
+        self.objective = context.options.objective if self.engine is not None else "path"
         self._proposals: dict[tuple[float, ...], _Proposed] = {}
 
     def value(self, candidate: Candidate) -> float:
@@ -261,7 +161,7 @@ class _Descent:
         the model finds the start itself blocked."""
         key = tuple(float(s) for s in start)
         if key not in self._proposals:
-            z0 = np.array([v.position for v in _moved(self.scenario, self.route.vias, start)], dtype=float)
+            z0 = np.array([v.position for v in moved(self.scenario, self.route.vias, start)], dtype=float)
             model = Model(self.scenario, self.route.vias, mode, self.engine, self.elbow, motion=self.objective != "path")
             if only_if_clear and not np.min(model.evaluate(z0).minima, initial=np.inf) > self.margin:
                 return None
@@ -269,24 +169,24 @@ class _Descent:
             self._proposals[key] = _Proposed(z0, propose(model, z0, self.objective, self.margin, radii))
         return self._proposals[key]
 
-    def _at(self, trial: _Trial, positions: NDArray[np.float64]) -> tuple[Candidate, Verdict] | None:
+    def _at(self, trial: Trial, positions: FloatArray) -> tuple[Candidate, Verdict] | None:
         moved = [
             ViaPoint((float(p[0]), float(p[1])), v.tangent, v.obstacle, v.segment, v.side)
             for p, v in zip(positions, self.route.vias, strict=True)
         ]
         return trial.vias(moved)
 
-    def early(self, trial: _Trial, start: Sequence[float]) -> Placement | None:
+    def early(self, trial: Trial, start: Sequence[float]) -> Placement | None:
         """The proposal, if the model finds ``start`` clear and the proposal is clear and better
         than the start; else None (then the start is checked as usual)."""
-        proposed = self._proposal(trial.mode, start, only_if_clear=True)
+        proposed = self._proposal(trial.context.mode, start, only_if_clear=True)
         if proposed is None or proposed.proposal is None:
             return None
         proposed.tried = True
         attempt = self._at(trial, proposed.proposal.positions)
         if attempt is None or not attempt[1].clear:
             return None
-        reference = build_candidate(self.scenario, _moved(self.scenario, self.route.vias, start), trial.mode)
+        reference = build_candidate(self.scenario, moved(self.scenario, self.route.vias, start), trial.context.mode)
         try:
             better = self.value(attempt[0]) < self.value(reference)
         except UnreachableError:  # the unchecked start leaves the arm's reach between the model's samples
@@ -295,9 +195,9 @@ class _Descent:
             return None
         return Placement(attempt[0], attempt[1], self._shift(proposed.proposal.positions), 1)
 
-    def __call__(self, trial: _Trial, placement: Placement, start: Sequence[float]) -> Placement:
+    def __call__(self, trial: Trial, placement: Placement, start: Sequence[float]) -> Placement:
         """From the clear ``placement`` at ``start`` (per via point, metres along its ray)."""
-        proposed = self._proposal(trial.mode, start, only_if_clear=False)
+        proposed = self._proposal(trial.context.mode, start, only_if_clear=False)
         iterations = placement.iterations
         if proposed is None or proposed.proposal is None:
             return placement
@@ -312,7 +212,7 @@ class _Descent:
                 return Placement(attempt[0], attempt[1], self._shift(z), iterations)
         return Placement(placement.candidate, placement.verdict, placement.shift, iterations)
 
-    def _shift(self, positions: NDArray[np.float64]) -> float:
+    def _shift(self, positions: FloatArray) -> float:
         """The largest outward move of a via point from where routing put it, metres (>= 0)."""
         out = 0.0
         for p, v in zip(positions, self.route.vias, strict=True):

@@ -1,4 +1,4 @@
-"""What the planner returns: :class:`Plan`, :class:`ViaPoint`, and a check's :class:`Verdict`.
+"""What the planner returns: :class:`Plan` (and :class:`~.via.ViaPoint`, re-exported here).
 
 "A minimum clearance and where it is" has one type throughout: :class:`arm_plan.clearance.engine.Worst`
 (time in seconds, body, obstacle index, clearance in metres, tip point in metres).
@@ -14,10 +14,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.clearance.engine import ClearanceProfile, Worst
+from arm_plan.planner.checks import FinalCheck
+from arm_plan.planner.context import Context
 from arm_plan.planner.options import Check, Objective, Shift
+from arm_plan.planner.timing import Candidate
+from arm_plan.planner.via import ViaPoint
 from arm_plan.scenario import Mode, Scenario
 from arm_plan.trajectory.polynomial import Trajectory
-from arm_plan.types import ElbowSign
+from arm_plan.types import ElbowSign, FloatArray
 
 if TYPE_CHECKING:
     from arm_plan.dynamics.peaks import JointProfile
@@ -25,39 +29,28 @@ if TYPE_CHECKING:
 
 __all__ = ["Plan", "ViaPoint", "knot_velocities"]
 
-FloatArray = NDArray[np.float64]
-
 
 def knot_velocities(derivatives: FloatArray) -> FloatArray:
     """``(m, 2)`` knot velocities in m/s from ``(n - 1, m, 2)`` knot derivatives; zeros when P = 1."""
     return derivatives[0] if derivatives.shape[0] else np.zeros(derivatives.shape[1:])
 
 
-@dataclass(frozen=True)
-class ViaPoint:
-    """A via point inserted around an obstacle.
+class _Computed:
+    """What a plan computes on first use, owned by the plan (never shared with a copy)."""
 
-    Attributes:
-        position: ``(x, y)`` in metres, after any shift.
-        tangent: where routing put it before any shift (the tangent intersection), metres.
-        obstacle: index of the obstacle it goes around.
-        segment: index of the scenario segment it was inserted into.
-        side: +1 when the path passes left of the obstacle (seen along the segment), -1 right.
-    """
+    __slots__ = ("joint_profile", "profile")
 
-    position: tuple[float, float]
-    tangent: tuple[float, float]
-    obstacle: int
-    segment: int
-    side: int
+    def __init__(self) -> None:
+        self.profile: ClearanceProfile | None = None
+        self.joint_profile: JointProfile | None = None
 
 
 @dataclass(frozen=True)
 class Plan:
     """A planned trajectory and how it was found.
 
-    Build one with :func:`arm_plan.planner.plan`, or from a saved plan with
-    :meth:`Plan.from_trajectory` (which recomputes the clearance profile).
+    Build one with :func:`arm_plan.planner.plan`, or for a given trajectory with
+    :meth:`Plan.from_trajectory` (which recomputes the minimum clearance).
 
     Attributes:
         scenario: the scenario planned.
@@ -87,8 +80,9 @@ class Plan:
         profile_dt: sampling period in seconds of :attr:`profile`.
 
     :attr:`profile` (the clearances every ``profile_dt`` seconds) is computed on first use, not
-    by the planner: a search or a sweep that needs only the plan pays nothing for it. A copy
-    made with :func:`dataclasses.replace` computes its own.
+    by the planner: a search or a sweep that needs only the plan pays nothing for it; so is
+    :attr:`joint_profile`. Both are kept in a small cache the plan owns (the plan's fields never
+    change); a copy made with :func:`dataclasses.replace` computes its own.
     """
 
     scenario: Scenario
@@ -112,8 +106,7 @@ class Plan:
     rejected: tuple[str, ...] = field(default=())
     profile_dt: float = 1e-3
     objective: Objective = "path"
-    _profile: ClearanceProfile | None = field(default=None, init=False, repr=False, compare=False)
-    _joint_profile: JointProfile | None = field(default=None, init=False, repr=False, compare=False)
+    _computed: _Computed = field(default_factory=_Computed, init=False, repr=False, compare=False)
 
     @property
     def profile(self) -> ClearanceProfile:
@@ -123,12 +116,12 @@ class Plan:
             UnreachableError: the arm cannot follow the trajectory with ``elbow`` (a plan from the
                 planner always can).
         """
-        if self._profile is None:
+        if self._computed.profile is None:
             from arm_plan.clearance.engine import ClearanceEngine
 
             self.keep_profile(ClearanceEngine(self.scenario.obstacles, self.arm).profile(self.trajectory, self.profile_dt, self.elbow))
-        assert self._profile is not None
-        return self._profile
+        assert self._computed.profile is not None
+        return self._computed.profile
 
     @property
     def joint_profile(self) -> JointProfile | None:
@@ -136,7 +129,7 @@ class Plan:
         a point end-effector."""
         if self.arm is None or self.elbow is None:
             return None
-        if self._joint_profile is None:
+        if self._computed.joint_profile is None:
             from arm_plan.dynamics.peaks import joint_profile, resolve_limits
 
             time_scale = float(self.trajectory.duration / math.fsum(self.scenario.durations))
@@ -150,11 +143,11 @@ class Plan:
                     time_scale=time_scale,
                 )
             )
-        return self._joint_profile
+        return self._computed.joint_profile
 
     def keep_joint_profile(self, profile: JointProfile) -> None:
         """Use ``profile``, already computed for this plan (retiming does), as :attr:`joint_profile`."""
-        object.__setattr__(self, "_joint_profile", profile)
+        self._computed.joint_profile = profile
 
     def keep_profile(self, profile: ClearanceProfile | None) -> None:
         """Use ``profile``, already computed on this trajectory every ``profile_dt`` seconds, as
@@ -169,72 +162,61 @@ class Plan:
             raise ValueError(
                 f"the profile spans {profile.times[:1]} .. {profile.times[-1:]} s, not this plan's 0 .. {self.trajectory.duration!r} s"
             )
-        object.__setattr__(self, "_profile", profile)
+        self._computed.profile = profile
+
+    @classmethod
+    def build(
+        cls,
+        context: Context,
+        candidate: Candidate,
+        elbow: ElbowSign | None,
+        final: FinalCheck,
+        shift: float = 0.0,
+        shift_iterations: int = 0,
+        rejected: tuple[str, ...] = (),
+    ) -> Plan:
+        """The plan of ``candidate`` in ``context`` (its options, counters and queries so far),
+        with the final check ``final``; its profile kept when the check sampled it."""
+        plan = cls(
+            scenario=context.scenario,
+            mode=context.mode,
+            margin=context.margin,
+            shift_strategy=context.options.shift,
+            knots=candidate.knots,
+            knot_is_via=candidate.is_via,
+            derivatives=candidate.derivatives,
+            trajectory=candidate.trajectory,
+            via_points=candidate.vias,
+            arm=context.arm,
+            elbow=elbow,
+            worst=final.worst,
+            check=context.options.check,
+            certified_min_clearance=final.bound,
+            shift=shift,
+            shift_iterations=shift_iterations,
+            evaluations=context.counter.evaluations,
+            queries=context.engine.queries,
+            rejected=rejected,
+            profile_dt=context.options.dt,
+            objective=context.options.objective,
+        )
+        plan.keep_profile(final.profile)
+        return plan
 
     @classmethod
     def from_trajectory(
-        cls,
-        scenario: Scenario,
-        trajectory: Trajectory,
-        *,
-        knots: FloatArray,
-        knot_is_via: NDArray[np.bool_],
-        derivatives: FloatArray,
-        via_points: tuple[ViaPoint, ...] = (),
-        arm: Arm | None = None,
-        elbow: ElbowSign | None = None,
-        mode: Mode | None = None,
-        margin: float | None = None,
-        shift_strategy: Shift = "optimal",
-        shift: float = 0.0,
-        shift_iterations: int = 0,
-        dt: float = 1e-3,
-        certified: bool = True,
-        objective: Objective = "path",
+        cls, context: Context, candidate: Candidate, elbow: ElbowSign | None, shift: float = 0.0, shift_iterations: int = 0
     ) -> Plan:
-        """A plan for a given trajectory (e.g. read back from a plan file): its minimum clearance is
-        recomputed, certified when ``certified`` (else sampled every ``dt`` seconds and refined);
-        the profile every ``dt`` seconds on first use. Counters other than ``queries`` are zero.
+        """A plan for a given trajectory (e.g. read back from a plan file) in ``context``
+        (:func:`arm_plan.planner.strategies.make_context`): its minimum clearance is recomputed by
+        the context's judge (certified, or sampled every ``dt`` seconds and refined); the profile
+        every ``dt`` seconds on first use. ``shift`` (metres) and ``shift_iterations`` are recorded.
 
         Raises:
             UnreachableError: the arm cannot follow the trajectory with ``elbow``.
         """
-        from arm_plan.clearance.certify import certify
-        from arm_plan.clearance.engine import ClearanceEngine
-        from arm_plan.planner.checks import check_trajectory, final_check
-
-        engine = ClearanceEngine(scenario.obstacles, arm)
-        used_margin = scenario.margin if margin is None else margin
-        profile: ClearanceProfile | None = None
-        if certified:
-            worst, bound = final_check(engine, trajectory, elbow, used_margin, certify)
-        else:
-            profile, worst = check_trajectory(engine, trajectory, elbow, dt)
-            bound = None
-        plan = cls(
-            scenario,
-            mode or scenario.mode,
-            used_margin,
-            shift_strategy,
-            np.asarray(knots, dtype=float),
-            np.asarray(knot_is_via, dtype=bool),
-            np.asarray(derivatives, dtype=float),
-            trajectory,
-            tuple(via_points),
-            arm,
-            elbow,
-            worst,
-            "certified" if certified else "sampled",
-            bound,
-            shift,
-            shift_iterations,
-            0,
-            engine.queries,
-            profile_dt=dt,
-            objective=objective,
-        )
-        plan.keep_profile(profile)
-        return plan
+        final = context.judge.final(candidate.trajectory, elbow, None)
+        return cls.build(context, candidate, elbow, final, shift, shift_iterations)
 
     @property
     def min_clearance(self) -> float:

@@ -30,12 +30,11 @@ from arm_plan.errors import PlanningError
 from arm_plan.planner.graph import Arc, segment_distances, shortest_paths
 from arm_plan.planner.messages import fmt, waypoint_names
 from arm_plan.planner.options import TANGENT_TOLERANCE
-from arm_plan.planner.result import ViaPoint
+from arm_plan.planner.via import ViaPoint
 from arm_plan.scenario import Obstacle, Scenario, Vec2
+from arm_plan.types import FloatArray
 
 __all__ = ["Arc", "Route", "RouteVia", "SegmentRoute", "fmt", "recorner", "route_segment", "routes", "waypoint_names"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -31,16 +31,15 @@ Units: seconds, metres.
 from __future__ import annotations
 
 import itertools
-import threading
 
 import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.clearance.engine import ClearanceEngine, Worst
 from arm_plan.trajectory.polynomial import Trajectory
-from arm_plan.types import FloatArray
+from arm_plan.types import ElbowSign, FloatArray
 
-__all__ = ["REFINE_STEPS", "SCREEN_SAMPLES", "screen"]
+__all__ = ["REFINE_STEPS", "SCREEN_SAMPLES", "Screener", "screen"]
 
 #: Sample intervals per polynomial segment.
 SCREEN_SAMPLES = 48
@@ -53,33 +52,41 @@ SETTLED = 1e-7
 MAX_CANDIDATES = 16
 
 
-_last = threading.local()  # the last screen's arguments and answer
-
-
-def _values(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, times: FloatArray) -> FloatArray:
+def _values(engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | None, times: FloatArray) -> FloatArray:
     """``(n, pairs)`` clearances in metres at ``times`` (seconds)."""
     d = engine.at_points(trajectory.position(times), elbow)[1]
     return d.reshape(times.size, -1)
 
 
-def screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, samples: int = SCREEN_SAMPLES) -> Worst | None:
-    """The smallest clearance found on ``trajectory`` and where (None without obstacles). The
-    last answer is kept (per thread): the same trajectory object screened again, e.g. by the
-    certifying judge after a search's screen, costs nothing.
+def screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | None, samples: int = SCREEN_SAMPLES) -> Worst | None:
+    """The smallest clearance found on ``trajectory`` and where (None without obstacles).
 
     Raises:
         UnreachableError: a sample is out of the arm's reach.
     """
-    last = getattr(_last, "value", None)
-    if last is not None and last[0] is engine and last[1] is trajectory and last[2:4] == (elbow, samples):
-        found: Worst | None = last[4]
+    return _screen(engine, trajectory, elbow, samples)
+
+
+class Screener:
+    """:func:`screen` with one engine, keeping its last answer: the same trajectory object screened
+    again (e.g. by the certifying judge after a search's screen, or by the final check) costs
+    nothing. One per plan, owned by the planner's context (no state outside it)."""
+
+    def __init__(self, engine: ClearanceEngine) -> None:
+        self.engine = engine
+        self._last: tuple[Trajectory, ElbowSign | None, int, Worst | None] | None = None
+
+    def __call__(self, trajectory: Trajectory, elbow: ElbowSign | None, samples: int = SCREEN_SAMPLES) -> Worst | None:
+        """The smallest clearance found on ``trajectory`` (metres) and where; see :func:`screen`."""
+        last = self._last
+        if last is not None and last[0] is trajectory and last[1:3] == (elbow, samples):
+            return last[3]
+        found = _screen(self.engine, trajectory, elbow, samples)
+        self._last = (trajectory, elbow, samples, found)
         return found
-    found = _screen(engine, trajectory, elbow, samples)
-    _last.value = (engine, trajectory, elbow, samples, found)
-    return found
 
 
-def _screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, samples: int) -> Worst | None:
+def _screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | None, samples: int) -> Worst | None:
     if len(engine.obstacles) == 0:
         return None
     knots = trajectory.knots
@@ -115,7 +122,7 @@ def _screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, 
 def _refine(
     engine: ClearanceEngine,
     trajectory: Trajectory,
-    elbow: int | None,
+    elbow: ElbowSign | None,
     pairs: NDArray[np.intp],
     a: FloatArray,
     b: FloatArray,

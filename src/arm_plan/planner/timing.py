@@ -19,13 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from arm_plan.planner.result import ViaPoint
+from arm_plan.planner.via import ViaPoint
 from arm_plan.scenario import Mode, Scenario, Vec2
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = ["HOLD_TOLERANCE", "Candidate", "build_candidate", "given_trajectory", "knot_derivatives"]
-
-FloatArray = NDArray[np.float64]
 
 #: Consecutive knots closer than this (metres) make a zero-length segment: a hold.
 HOLD_TOLERANCE = 1e-12
