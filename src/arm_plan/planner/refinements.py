@@ -14,7 +14,7 @@ refinement never places anything itself and never calls back into the search.
   the obstacle that blocked the tip: a via point at the segment's point nearest it pins the curve.
 - :class:`TangentPin` (``"seed"``, ``"bisect"``): a straight segment without via points that is
   tangent to an obstacle inflated by the margin (touching it, or within :data:`TANGENT_BAND` of it
-  either side), whose tip the judge found blocked there, goes around it: a via point at the
+  either side), when the judge found that obstacle blocking, goes around it: a via point at the
   intersection of the tangents from the segment's ends to that circle widened by twice the band.
 - :class:`~.link_detours.LinkDetour` (``"optimal"`` with an arm, a last resort once every route and
   elbow has been tried): via points where a link, not the tip, was blocked.
@@ -41,7 +41,7 @@ if TYPE_CHECKING:
 __all__ = ["TANGENT_BAND", "FullPlacement", "Pin", "Recorner", "Refinement", "Tactics", "TangentPin", "refine"]
 
 #: ``"seed"`` and ``"bisect"`` treat a straight segment passing within this of an obstacle inflated
-#: by the margin (either side) as blocked by it when the tip is found blocked there, metres: the
+#: by the margin (either side) as blocked by it when that obstacle blocks the attempt, metres: the
 #: bisection's own resolution.
 TANGENT_BAND = 1e-6
 
@@ -186,9 +186,10 @@ class TangentPin(Refinement):
     rounds = 2
 
     def applies(self, attempt: Attempt) -> bool:
-        """A tip blocked by an obstacle."""
+        """Blocked by an obstacle (by any body: with an arm, the last link ends at the tip, and its
+        clearance is the tip's or less)."""
         rejection = attempt.rejection
-        return rejection is not None and rejection.worst is not None and rejection.worst.body == TIP
+        return rejection is not None and rejection.worst is not None
 
     def propose(self, context: Context, attempt: Attempt, round_: int, limit: float) -> Route | None:
         """The route with a via point around the blocking obstacle on the tangent segment, or None."""
