@@ -135,6 +135,14 @@ def test_the_profile_is_computed_on_first_use_and_never_stale():
     short = ClearanceEngine(scenario.obstacles, arm).profile_at([0.0, 1.0], result.trajectory.position(np.array([0.0, 1.0])), 1)
     with pytest.raises(ValueError, match="spans"):
         result.keep_profile(short)
+    # The cache is the plan's own: a copy has its own, the joint profile is computed once, the
+    # plan's fields stay frozen.
+    assert copy._computed is not result._computed
+    joints = result.joint_profile
+    assert joints is not None and result.joint_profile is joints
+    assert dataclasses.replace(result).joint_profile is not joints
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.shift = 1.0  # type: ignore[misc]
 
 
 def test_a_wrong_root_is_caught_by_the_certificate_and_the_bisection_goes_on(monkeypatch):
@@ -149,3 +157,27 @@ def test_a_wrong_root_is_caught_by_the_certificate_and_the_bisection_goes_on(mon
     t = dense_times(wrong.trajectory, 1e-4)
     l1, l2 = arm.link_lengths
     assert oracle_arm_clearance(wrong.trajectory.position(t), scenario.obstacles, l1, l2, wrong.elbow).min() > 0
+
+
+def test_a_screener_keeps_its_last_answer_and_nothing_is_kept_outside_it():
+    import arm_plan.planner.screen as screen_module
+    from arm_plan.planner.screen import Screener
+
+    assert not hasattr(screen_module, "_last")  # no module-level cache
+    scenario, arm = load_scenario("report-task3"), Arm("two_link")
+    result = plan(scenario, arm)
+    other = plan(scenario, arm, PlanOptions(mode="straight"))
+    engine = ClearanceEngine(scenario.obstacles, arm)
+    screener = Screener(engine)
+    first = screener(result.trajectory, result.elbow)
+    spent = engine.queries
+    assert spent > 0 and first == screen(ClearanceEngine(scenario.obstacles, arm), result.trajectory, result.elbow)
+    assert screener(result.trajectory, result.elbow) == first and engine.queries == spent  # the same object: free
+    assert screener(other.trajectory, other.elbow) != first and engine.queries > spent  # another: computed
+    fresh = Screener(engine)  # a second screener shares nothing with the first
+    before = engine.queries
+    assert fresh(other.trajectory, other.elbow) == screener(other.trajectory, other.elbow)
+    assert engine.queries > before
+    again = engine.queries
+    screener(other.trajectory, other.elbow)
+    assert engine.queries == again

@@ -11,7 +11,7 @@
 - **Certified check**: :func:`arm_plan.clearance.certify.certify`, a lower bound valid between samples,
   after a screen (:mod:`.screen`) that rejects at once what a sample already shows blocked.
 - **Judges** (the :class:`Judge` protocol): the two ways of deciding "clear", chosen once per plan
-  from ``PlanOptions.check`` (:func:`make_judge`): :class:`CertifiedJudge` and :class:`SampledJudge`.
+  from ``PlanOptions.check`` (:data:`JUDGES`): :class:`CertifiedJudge` and :class:`SampledJudge`.
   Each gives, per elbow sign, the function that decides during the search, a cheap screen for the
   report's shift steps, an optional finer verification (:class:`Judges`), and the final check of
   the winner (:class:`FinalCheck`).
@@ -43,6 +43,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ELBOWS",
+    "JUDGES",
     "NO_PLAN",
     "CertifiedJudge",
     "FinalCheck",
@@ -405,8 +406,14 @@ class SampledJudge:
         return FinalCheck(worst, None, profile)
 
 
+#: The judge of every ``PlanOptions.check``, from the engine, the margin (metres), the sampling
+#: period ``dt`` (seconds) and the plan's screener.
+JUDGES: dict[Check, Callable[[ClearanceEngine, float, float, Screener], Judge]] = {
+    "certified": lambda engine, margin, dt, screener: CertifiedJudge(engine, margin, screener),
+    "sampled": lambda engine, margin, dt, screener: SampledJudge(engine, margin, dt),
+}
+
+
 def make_judge(check: Check, engine: ClearanceEngine, margin: float, dt: float, screener: Screener) -> Judge:
-    """The judge for ``check`` (``"certified"`` or ``"sampled"``)."""
-    if check == "certified":
-        return CertifiedJudge(engine, margin, screener)
-    return SampledJudge(engine, margin, dt)
+    """The judge for ``check`` (``"certified"`` or ``"sampled"``, :data:`JUDGES`)."""
+    return JUDGES[check](engine, margin, dt, screener)
