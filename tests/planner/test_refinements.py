@@ -186,3 +186,26 @@ def test_proofs_say_no_plan_can_exist(cli, tmp_path):
     far = tmp_path / "far.toml"
     far.write_text('robot = "two_link"\ndurations = [3.0]\n[[waypoints]]\nposition = [2.0, 5.0]\n[[waypoints]]\nposition = [19.0, 1.0]\n')
     assert_one_line_error(cli("plan", str(far)), "no plan can exist: waypoint B", code=3)
+
+
+def _pocket(gap: float) -> Scenario:
+    """B at the centre of a ring of 11 discs (radius 1.2 m, 12 places at radius 2.4 m + ``gap``,
+    the one facing A left out): neighbours overlap, and the two beside the missing one leave a gap
+    of ``gap`` metres (negative: they overlap) on the straight line from A."""
+    rho, r = 2.4 + gap, 1.2
+    angles = [2 * math.pi * k / 12 for k in range(12) if k != 6]
+    discs = tuple(Obstacle((10.0 + rho * math.cos(a), rho * math.sin(a)), r) for a in angles)
+    return Scenario(waypoints=(Waypoint((0.0, 0.0)), Waypoint((10.0, 0.0))), durations=(5.0,), obstacles=discs, mode="straight")
+
+
+@pytest.mark.parametrize("shift", ["optimal", "bisect"])
+def test_a_gap_narrower_than_optimals_slack_is_still_a_gap(shift):
+    # A gap of 1e-7 m: optimal routes around discs grown by 1e-7 m and sees none, but a plan exists
+    # (the straight line passes 5e-8 m from both discs); it must plan, not claim that none can exist.
+    scenario = _pocket(1e-7)
+    result = plan(scenario, None, PlanOptions(shift=shift))
+    truth = true_minimum(result.trajectory, lambda p: oracle_point_clearance(p, scenario.obstacles))
+    assert truth == pytest.approx(5e-8, abs=1e-12)
+    assert 0.0 < result.certified_min_clearance <= truth + 1e-12
+    with pytest.raises(PlanningError, match=r"^no plan can exist: the obstacles leave no gap"):
+        plan(_pocket(-1e-7), None, PlanOptions(shift=shift))

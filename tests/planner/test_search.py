@@ -272,7 +272,9 @@ def scenarios(draw):
 
 
 def test_every_returned_plan_is_clear_and_meets_its_constraints(two_link):
-    outcomes = {"planned": 0, "infeasible": 0}
+    # A proof that no plan exists ("no plan can exist": a waypoint in an obstacle, no elbow clear)
+    # is not the search's failure; the meaningful examples are those it planned or failed to plan.
+    outcomes = {"planned": 0, "proven": 0, "not found": 0}
 
     @settings(max_examples=25, derandomize=True, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
     @given(scenario=scenarios())
@@ -282,11 +284,13 @@ def test_every_returned_plan_is_clear_and_meets_its_constraints(two_link):
             outcomes["planned"] += 1
         except (PlanningError, UnreachableError) as exc:
             assert str(exc) and "\n" not in str(exc)
-            outcomes["infeasible"] += 1
+            assert str(exc).startswith(("no plan can exist", "no plan found with --shift optimal")), exc
+            outcomes["proven" if str(exc).startswith("no plan can exist") else "not found"] += 1
 
     run()
-    total = sum(outcomes.values())
-    assert total >= 20 and outcomes["planned"] >= 0.6 * total, outcomes
+    meaningful = outcomes["planned"] + outcomes["not found"]
+    assert sum(outcomes.values()) == 25 and meaningful >= 12, outcomes
+    assert outcomes["planned"] >= 0.8 * meaningful, outcomes
 
 
 def _check_returned_plan(scenario, two_link):

@@ -44,7 +44,8 @@ from arm_plan.planner.options import (
 )
 from arm_plan.planner.result import Plan, knot_velocities
 from arm_plan.planner.search import plan
-from arm_plan.planner.timing import given_trajectory, knot_derivatives
+from arm_plan.planner.strategies import make_context
+from arm_plan.planner.timing import Candidate, given_trajectory, knot_derivatives
 from arm_plan.planner.verdict import Verdict
 from arm_plan.planner.via import ViaPoint
 
@@ -55,6 +56,7 @@ __all__ = [
     "SEED_FRACTION",
     "SHIFTS",
     "TANGENT_TOLERANCE",
+    "Candidate",
     "Check",
     "Plan",
     "PlanOptions",
@@ -66,5 +68,6 @@ __all__ = [
     "given_trajectory",
     "knot_derivatives",
     "knot_velocities",
+    "make_context",
     "plan",
 ]

@@ -154,7 +154,7 @@ class _Descent:
         """The objective of a built trajectory: tip path length (m) or joint motion (rad)."""
         if self.objective == "path" or self.engine is None or self.engine.arm is None:
             return candidate.trajectory.arc_length()
-        return motion_or_inf(self.engine.arm, candidate.trajectory, int(self.elbow or 1))
+        return motion_or_inf(self.engine.arm, candidate.trajectory, self.elbow or 1)
 
     def _proposal(self, mode: Mode, start: Sequence[float], only_if_clear: bool) -> _Proposed | None:
         """The model's proposal from ``start`` (once per start); None when ``only_if_clear`` and

@@ -208,7 +208,7 @@ class Plan:
         cls, context: Context, candidate: Candidate, elbow: ElbowSign | None, shift: float = 0.0, shift_iterations: int = 0
     ) -> Plan:
         """A plan for a given trajectory (e.g. read back from a plan file) in ``context``
-        (:func:`arm_plan.planner.strategies.make_context`): its minimum clearance is recomputed by
+        (:func:`arm_plan.planner.make_context`): its minimum clearance is recomputed by
         the context's judge (certified, or sampled every ``dt`` seconds and refined); the profile
         every ``dt`` seconds on first use. ``shift`` (metres) and ``shift_iterations`` are recorded.
 
