@@ -184,22 +184,15 @@ class _Choice:
 
 
 def _detour_point(
-    scenario: Scenario,
-    engine: ClearanceEngine,
-    before: FloatArray,
-    after: FloatArray,
-    blocker: _Blocker,
-    elbow: ElbowSign,
-    margin: float,
-    inflated: FloatArray,
-    wrap: float,
-    budget: float,
+    context: Context, before: FloatArray, after: FloatArray, blocker: _Blocker, elbow: ElbowSign, inflated: FloatArray, budget: float
 ) -> _Choice | None:
     """The via point replacing the blocked tip position between knots ``before`` and ``after``
     (module docstring): the shortest candidate whose pieces sample clear, searched ring by ring
     up to one ring past the first that holds one; failing that, the candidate whose pieces are
     clearest if that halves the shortfall of ``blocker``. Pieces ``budget`` metres long or longer
-    are not considered, nor more than :data:`MAX_SWEPT` candidates' pieces sampled. None: no candidate."""
+    are not considered, nor more than :data:`MAX_SWEPT` candidates' pieces sampled. None: no candidate.
+    ``inflated``: per obstacle, its radius for routing the pieces, metres."""
+    scenario, engine, margin, wrap = context.scenario, context.engine, context.margin, context.wrap
     radius = scenario.obstacles[blocker.obstacle].radius
     need = margin + ROOM * radius
     assert engine.arm is not None
@@ -317,16 +310,13 @@ def _seeds(engine: ClearanceEngine, start: FloatArray, end: FloatArray, worst: W
 
 
 def _free(
-    scenario: Scenario,
-    engine: ClearanceEngine,
+    context: Context,
     start: FloatArray,
     end: FloatArray,
     blocker: _Blocker | None,
     segment: tuple[FloatArray, FloatArray],
     elbow: ElbowSign,
-    margin: float,
     inflated: FloatArray,
-    wrap: float,
     budget: float,
 ) -> list[RouteVia] | None:
     """The via points (and corners) between knots ``start`` and ``end`` that free the arm from
@@ -338,12 +328,10 @@ def _free(
         points = [start, *[np.asarray(v.position, dtype=float) for v in middle], end]
         i = _nearest_piece(points, blocker.point)
         lengths = np.hypot(*np.diff(np.array(points), axis=0).T)
-        choice = _detour_point(
-            scenario, engine, points[i], points[i + 1], blocker, elbow, margin, inflated, wrap, budget - float(lengths.sum() - lengths[i])
-        )
+        choice = _detour_point(context, points[i], points[i + 1], blocker, elbow, inflated, budget - float(lengths.sum() - lengths[i]))
         if choice is None:
             return None
-        centre = np.asarray(scenario.obstacles[blocker.obstacle].center, dtype=float)
+        centre = np.asarray(context.scenario.obstacles[blocker.obstacle].center, dtype=float)
         x = RouteVia((float(choice.x[0]), float(choice.x[1])), blocker.obstacle, _side(*segment, choice.x, centre))
         middle[i:i] = [*choice.first, x, *choice.second]
         blocker = choice.blocker
@@ -369,7 +357,7 @@ def insert_link_via(context: Context, route: Route, elbow: ElbowSign, worst: Wor
         The new route, or None when no candidate frees the arm within ``limit``, a new piece has
         no route, or the pieces still sample blocked after :data:`MAX_POINTS` via points.
     """
-    scenario, engine, margin, wrap = context.scenario, context.engine, context.margin, context.wrap
+    scenario, engine = context.scenario, context.engine
     if worst.body == TIP or not scenario.obstacles or engine.arm is None:
         return None
     k = _segment_of(scenario, worst.time)
@@ -385,8 +373,8 @@ def insert_link_via(context: Context, route: Route, elbow: ElbowSign, worst: Wor
     inflated = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(context.inflation, dtype=float)
     rest = route.polyline - float(np.hypot(*(chain[j + 1] - chain[j])))  # the route's polyline outside that piece
     middle: list[RouteVia] | None = None
-    for blocker in _seeds(engine, chain[j], chain[j + 1], worst, elbow, margin):
-        middle = _free(scenario, engine, chain[j], chain[j + 1], blocker, (a, b), elbow, margin, inflated, wrap, limit - rest)
+    for blocker in _seeds(engine, chain[j], chain[j + 1], worst, elbow, context.margin):
+        middle = _free(context, chain[j], chain[j + 1], blocker, (a, b), elbow, inflated, limit - rest)
         if middle is not None:
             break
     if middle is None:

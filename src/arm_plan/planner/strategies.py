@@ -10,7 +10,7 @@ tactics run when a placement fails (:meth:`tactics`, :mod:`.refinements`).
   a via point where the arm is not clear is pushed out first; placed by :func:`.placement.place_optimal`.
   In smooth mode the first placement is a probe, then re-cornering, the full outward search and
   pinning; with an arm, link detours last.
-- :class:`Stepped` (``"bisect"`` and ``"seed"``, the report's rules): one via point per obstacle
+- :class:`CommonShift` (``"bisect"`` and ``"seed"``, the report's rules): one via point per obstacle
   unless the wrap is wider than :data:`~.options.LEGACY_WRAP`; a via point where the arm is not clear
   rejects the route; one common outward shift (:func:`.common_shift.stepped`); a segment tangent to
   an obstacle gets a via point (:class:`~.refinements.TangentPin`).
@@ -40,7 +40,7 @@ from arm_plan.types import ElbowSign
 if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
 
-__all__ = ["STRATEGIES", "Optimal", "Stepped", "Strategy", "make_context"]
+__all__ = ["STRATEGIES", "CommonShift", "Optimal", "Strategy", "make_context"]
 
 
 class Strategy:
@@ -116,7 +116,7 @@ class Optimal(Strategy):
         return Tactics(smooth, refinements, (LinkDetour(),) if context.arm is not None else ())
 
 
-class Stepped(Strategy):
+class CommonShift(Strategy):
     """``"bisect"`` (``bisect`` True) or ``"seed"``: one common outward shift for every via point."""
 
     def __init__(self, bisect: bool) -> None:
@@ -153,7 +153,7 @@ class Stepped(Strategy):
 
 
 #: The strategy of every ``PlanOptions.shift``.
-STRATEGIES: dict[Shift, Strategy] = {"optimal": Optimal(), "bisect": Stepped(bisect=True), "seed": Stepped(bisect=False)}
+STRATEGIES: dict[Shift, Strategy] = {"optimal": Optimal(), "bisect": CommonShift(bisect=True), "seed": CommonShift(bisect=False)}
 
 
 def make_context(scenario: Scenario, arm: Arm | None, options: PlanOptions) -> Context:
