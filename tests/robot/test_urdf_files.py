@@ -191,6 +191,46 @@ BAD = {
         _variant('<cylinder radius="0.05" length="9.0"/>', '<cylinder radius="0.05" length="-9.0"/>'),
         ("link 'link1'", "collision 'link1_capsule'", "length -9"),
     ),
+    "zero axis": (
+        _variant('rpy="0 0 0.0"/><axis xyz="0 0 1"/>', 'rpy="0 0 0.0"/><axis xyz="0 0 0"/>'),
+        ("joint 'joint1' <axis>", "xyz='0 0 0'", "non-zero"),
+    ),
+    "nan axis": (
+        _variant('rpy="0 0 0.0"/><axis xyz="0 0 1"/>', 'rpy="0 0 0.0"/><axis xyz="0 0 nan"/>'),
+        ("joint 'joint1' <axis>", "finite"),
+    ),
+    "axis of two numbers": (
+        _variant('rpy="0 0 0.0"/><axis xyz="0 0 1"/>', 'rpy="0 0 0.0"/><axis xyz="0 1"/>'),
+        ("joint 'joint1' <axis>", "3 number(s)"),
+    ),
+    "negative mass": (
+        _variant('<mass value="2.0"/>', '<mass value="-1"/>'),
+        ("link 'link1' <mass>", "value='-1'", ">= 0 kg"),
+    ),
+    "nan mass": (
+        _variant('<mass value="1.5"/>', '<mass value="nan"/>'),
+        ("link 'link2' <mass>", "value='nan'", "finite"),
+    ),
+    "infinite mass": (
+        _variant('<mass value="0.5"/>', '<mass value="inf"/>'),
+        ("link 'gripper' <mass>", "finite"),
+    ),
+    "negative inertia": (
+        _variant('<mass value="2.0"/><inertia ixx="0.1"', '<mass value="2.0"/><inertia ixx="-0.1"'),
+        ("link 'link1' <inertia>", "ixx='-0.1' is negative", "positive semi-definite"),
+    ),
+    "indefinite inertia": (
+        _variant('<mass value="2.0"/><inertia ixx="0.1" ixy="0"', '<mass value="2.0"/><inertia ixx="0.1" ixy="0.5"'),
+        ("link 'link1' <inertia>", "smallest principal moment is -0.4", "positive semi-definite"),
+    ),
+    "infinite inertia": (
+        _variant('<mass value="1.5"/><inertia ixx="0.1"', '<mass value="1.5"/><inertia ixx="inf"'),
+        ("link 'link2' <inertia>", "ixx='inf'", "finite"),
+    ),
+    "inertia not a number": (
+        _variant('<mass value="1.5"/><inertia ixx="0.1"', '<mass value="1.5"/><inertia ixx="heavy"'),
+        ("link 'link2' <inertia>", "ixx='heavy'", "not 1 number"),
+    ),
     "negative box size": (
         _variant('<box size="1.0 0.8 0.5"/>', '<box size="1.0 -0.8 0.5"/>', member="moved_base"),
         ("link 'base_link'", "collision 'plate'", "size"),
@@ -204,6 +244,8 @@ def test_bad_urdf_exits_2_with_one_line_naming_the_element(label, tmp_path, cli)
     path = tmp_path / "bad.urdf"
     path.write_text(text)
     assert_one_line_error(cli("clearance", "report-task3", "--robot", str(path)), *fragments)
+    assert_one_line_error(cli("plan", "report-task3", "--robot", str(path), "--out", str(tmp_path / "p.json")), *fragments)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.urdf"]  # nothing written
 
 
 def test_body_names_reach_the_csv_and_the_json(paths, cli, tmp_path):

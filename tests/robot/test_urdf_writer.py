@@ -141,3 +141,37 @@ def test_make_urdf_cli_options(tmp_path, cli):
     assert_one_line_error(cli("make-urdf", "--l1", "7", "--l2", "5", "--mass", "-1", "--out", str(x)), "--mass")
     assert_one_line_error(cli("make-urdf", "--l1", "7", "--l2", "5", "--velocity-limit", "0", "--out", str(x)), "--velocity-limit")
     assert not x.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (("--l1", "1e300", "--l2", "1"), ("--l1", "[1e-06, 1e+06] metres", "1e+300")),
+        (("--l1", "1e-300", "--l2", "1"), ("--l1", "[1e-06, 1e+06] metres", "1e-300")),
+        (("--l1", "1", "--l2", "1e154"), ("--l2", "1e+154")),
+        (("--l1", "1", "--l2", "nan"), ("--l2", "nan")),
+        (("--l1", "1", "--l2", "1", "--radius", "1e7"), ("--radius", "[0, 1e+06]")),
+        (("--l1", "1", "--l2", "1", "--radius", "1", "--density", "1e308"), ("--density", "mass of inf kg")),
+        (("--l1", "1e6", "--l2", "1", "--mass", "1e300"), ("--mass", "--l1", "infinite inertia")),
+    ],
+)
+def test_make_urdf_refuses_values_that_overflow_or_vanish(tmp_path, cli, args, fragments):
+    """Issue 23 item 4: lengths whose tip would lose the shorter link to rounding, and masses or
+    inertias that overflow, are one line naming the option (never a traceback, never a temporary
+    file's name), and nothing is written."""
+    assert_one_line_error(cli("make-urdf", *args, "--out", str(tmp_path / "a.urdf")), *fragments)
+    assert list(tmp_path.iterdir()) == []
+    assert 1e6 * 1e300 / 12 * 1e6 == math.inf  # the oracle of the last case: m L^2 / 12 overflows
+
+
+def test_a_urdf_make_urdf_cannot_load_is_named_by_its_target(tmp_path, monkeypatch):
+    """The temporary neighbour the URDF is verified in never reaches a message."""
+    from arm_plan.errors import RobotError
+    from arm_plan.robot import urdf_writer
+
+    monkeypatch.setattr(urdf_writer, "two_link_urdf_xml", lambda *a, **k: b"<robot name='x'/>")
+    target = tmp_path / "arm.urdf"
+    with pytest.raises(RobotError) as caught:
+        urdf_writer.make_two_link_urdf(target, 1.0, 1.0)
+    assert str(target) in str(caught.value) and ".tmp" not in str(caught.value) and "arm.urdf." not in str(caught.value)
+    assert list(tmp_path.iterdir()) == []

@@ -311,6 +311,7 @@ def _cmd_make_urdf(args: argparse.Namespace) -> int:
     import tempfile
     from pathlib import Path
 
+    from arm_plan.errors import RobotError
     from arm_plan.output_files import write_outputs
     from arm_plan.robot.arm import Arm
     from arm_plan.robot.urdf_writer import make_two_link_urdf
@@ -321,18 +322,22 @@ def _cmd_make_urdf(args: argparse.Namespace) -> int:
     # Built and verified in a private folder, then written by the output rules: the summary reads
     # that copy, never the target (a device or a FIFO cannot be read back).
     with tempfile.TemporaryDirectory(prefix="arm-plan-urdf.") as folder:
-        staged = make_two_link_urdf(
-            Path(folder) / (Path(args.out).name or "two_link.urdf"),
-            args.l1,
-            args.l2,
-            args.radius,
-            mass=args.mass,
-            density=args.density,
-            inertia=args.inertia,
-            velocity_limit=args.velocity_limit,
-            effort_limit=args.effort_limit,
-        )
-        arm = Arm(staged)
+        staged = Path(folder) / (Path(args.out).name or "two_link.urdf")
+        try:
+            make_two_link_urdf(
+                staged,
+                args.l1,
+                args.l2,
+                args.radius,
+                mass=args.mass,
+                density=args.density,
+                inertia=args.inertia,
+                velocity_limit=args.velocity_limit,
+                effort_limit=args.effort_limit,
+            )
+            arm = Arm(staged)
+        except RobotError as exc:  # name the file the user asked for, never the private copy
+            raise RobotError(str(exc).replace(str(staged), args.out)) from None
         write_outputs([(out, staged.read_bytes())])
     path = args.out
     masses = ", ".join(f"{arm.model.inertias[j].mass:g}" for j in (1, 2))

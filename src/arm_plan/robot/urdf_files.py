@@ -4,7 +4,11 @@
 element what Pinocchio would load silently wrong or what the planar two-link model cannot handle:
 a ``<capsule>`` tag inside ``<geometry>`` (parsers drop it), a ``<collision_checking>`` capsule
 naming no collision of its link (the cylinder would load flat-ended), mesh collision geometry,
-prismatic, floating, planar and continuous joints, and any number of revolute joints but two.
+prismatic, floating, planar and continuous joints, and any number of revolute joints but two;
+and values no arm can have (:func:`check_values`): a joint ``<axis>`` of zero length or with
+non-finite numbers (Pinocchio would build a joint that does not rotate), a ``<mass>`` that is
+negative or not finite, an ``<inertia>`` with non-finite entries or that is not positive
+semi-definite (a negative moment of inertia).
 :func:`load_models` runs Pinocchio's parser with the process's C-level stderr (file descriptor 2)
 sent to a temporary file, so urdfdom's own messages never reach the terminal: the one ``error:``
 line says what is wrong, with urdfdom's first error.
@@ -13,6 +17,7 @@ line says what is wrong, with urdfdom's first error.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import tempfile
@@ -25,7 +30,7 @@ from typing import Any
 
 from arm_plan.errors import RobotError
 
-__all__ = ["UrdfSummary", "bundled_urdfs", "captured_stderr", "check_urdf", "load_models", "resolve_urdf"]
+__all__ = ["UrdfSummary", "bundled_urdfs", "captured_stderr", "check_urdf", "check_values", "load_models", "resolve_urdf"]
 
 
 def _urdf_dir() -> Any:
@@ -119,6 +124,7 @@ def check_urdf(path: Path) -> UrdfSummary:
                     f"{path}: link {link_name!r}: <collision_checking><capsule name={wanted!r}/> names no <collision> of the "
                     f"link (its collisions: {given}); the cylinder would load flat-ended"
                 )
+    check_values(root, path)
     revolute = []
     for joint in root.findall("joint"):
         kind = joint.get("type", "")
@@ -130,6 +136,85 @@ def check_urdf(path: Path) -> UrdfSummary:
         found = ", ".join(repr(n) for n in revolute) or "none"
         raise RobotError(f"{path}: need exactly two revolute joints about z; found {len(revolute)} ({found})")
     return UrdfSummary(names, tuple(revolute))
+
+
+def _numbers(element: ElementTree.Element, attribute: str, count: int, where: str) -> tuple[float, ...]:
+    """The ``count`` numbers of an attribute (``xyz="0 0 1"``, ``value="2.5"``).
+
+    Raises:
+        RobotError: the attribute is missing, has another count of numbers, or a word that is not one.
+    """
+    text = element.get(attribute)
+    if text is None:
+        raise RobotError(f"{where} has no {attribute} attribute")
+    words = text.split()
+    try:
+        values = tuple(float(w) for w in words)
+    except ValueError:
+        raise RobotError(f"{where}: {attribute}={text!r} is not {count} number(s)") from None
+    if len(values) != count:
+        raise RobotError(f"{where}: {attribute}={text!r} must hold {count} number(s), got {len(values)}")
+    return values
+
+
+#: Smallest eigenvalue accepted for an inertia matrix, relative to its largest entry (rounding).
+_INERTIA_TOLERANCE = 1e-12
+
+
+def _check_inertial(link: ElementTree.Element, path: Path) -> None:
+    name = link.get("name", "")
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    mass = inertial.find("mass")
+    if mass is not None:
+        where = f"{path}: link {name!r} <mass>"
+        (value,) = _numbers(mass, "value", 1, where)
+        if not (math.isfinite(value) and value >= 0):
+            raise RobotError(f"{where}: value={mass.get('value')!r} must be a finite mass >= 0 kg")
+    inertia = inertial.find("inertia")
+    if inertia is None:
+        return
+    where = f"{path}: link {name!r} <inertia>"
+    entries = {}
+    for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+        (entries[key],) = _numbers(inertia, key, 1, where) if inertia.get(key) is not None else (0.0,)
+        if not math.isfinite(entries[key]):
+            raise RobotError(f"{where}: {key}={inertia.get(key)!r} must be a finite number of kg m^2")
+    import numpy as np
+
+    matrix = np.array(
+        [
+            [entries["ixx"], entries["ixy"], entries["ixz"]],
+            [entries["ixy"], entries["iyy"], entries["iyz"]],
+            [entries["ixz"], entries["iyz"], entries["izz"]],
+        ]
+    )
+    scale = float(np.max(np.abs(matrix)))
+    smallest = float(np.linalg.eigvalsh(matrix).min()) if scale > 0 else 0.0
+    if smallest < -_INERTIA_TOLERANCE * scale:
+        negative = [k for k in ("ixx", "iyy", "izz") if entries[k] < 0]
+        what = f"{negative[0]}={inertia.get(negative[0])!r} is negative" if negative else f"its smallest principal moment is {smallest:g}"
+        raise RobotError(f"{where}: {what}: an inertia must be positive semi-definite (kg m^2)")
+
+
+def check_values(root: ElementTree.Element, path: Path) -> None:
+    """Refuse numbers no arm can have: zero or non-finite joint axes, negative or non-finite
+    masses, non-finite or not positive semi-definite inertias.
+
+    Raises:
+        RobotError: one line naming the file, the joint or link and the element.
+    """
+    for joint in root.findall("joint"):
+        axis = joint.find("axis")
+        if axis is None or joint.get("type") == "fixed":
+            continue
+        where = f"{path}: joint {joint.get('name')!r} <axis>"
+        xyz = _numbers(axis, "xyz", 3, where)
+        if not all(math.isfinite(v) for v in xyz) or math.hypot(*xyz) == 0.0:
+            raise RobotError(f"{where}: xyz={axis.get('xyz')!r} must be a finite, non-zero direction (the joint would not rotate)")
+    for link in root.findall("link"):
+        _check_inertial(link, path)
 
 
 @contextlib.contextmanager

@@ -26,14 +26,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from arm_plan.errors import RobotError
 from arm_plan.output_files import atomic_path
 
-__all__ = ["DEFAULT_MASS", "link_inertia", "make_two_link_urdf", "two_link_urdf_xml"]
+__all__ = ["DEFAULT_MASS", "LENGTH_RANGE", "link_inertia", "make_two_link_urdf", "two_link_urdf_xml"]
+
+InertiaKind = Literal["rod", "cylinder"]
 
 _LINK_COLOURS = ((0.20, 0.40, 0.80, 1.0), (0.95, 0.55, 0.10, 1.0))
 
@@ -74,6 +76,83 @@ def _masses(lengths: tuple[float, float], radius: float, mass: float | None, den
     return (value, value)
 
 
+#: Link lengths make-urdf accepts, metres: beyond them a tip position loses the shorter link to
+#: rounding (1e154 + 1 - 1e154 == 0) or an inertia overflows.
+LENGTH_RANGE = (1e-6, 1e6)
+
+
+def _checked_values(
+    l1: float,
+    l2: float,
+    radius: float,
+    joint_limits: tuple[float, float],
+    mass: float | None,
+    density: float | None,
+    inertia: InertiaKind,
+    velocity_limit: float,
+    effort_limit: float,
+) -> tuple[float, float]:
+    """Check every value of :func:`two_link_urdf_xml`; returns the two link masses (kg).
+
+    Raises:
+        RobotError: naming the option and the range it must be in.
+    """
+    low, high = LENGTH_RANGE
+    for label, value in (("l1", l1), ("l2", l2)):
+        if not (math.isfinite(value) and low <= value <= high):
+            raise RobotError(f"--{label} must be a finite length in [{low:g}, {high:g}] metres, got {value!r}")
+    if not (math.isfinite(radius) and 0 <= radius <= high):
+        raise RobotError(f"--radius must be finite and in [0, {high:g}] metres, got {radius!r}")
+    if not all(math.isfinite(v) and v > 0 for v in joint_limits):
+        raise RobotError(f"joint limits must be finite and > 0 radians, got {joint_limits!r}")
+    for label, value, unit in (("velocity-limit", velocity_limit, "rad/s"), ("effort-limit", effort_limit, "N m")):
+        if not (math.isfinite(value) and value > 0):
+            raise RobotError(f"--{label} must be a finite number of {unit} > 0, got {value!r}")
+    if inertia not in ("rod", "cylinder"):
+        raise RobotError(f"--inertia must be 'rod' or 'cylinder', got {inertia!r}")
+    masses = _masses((l1, l2), radius, mass, density)
+    option = "--mass" if density is None else "--density"
+    for k, length in enumerate((l1, l2)):
+        if not math.isfinite(masses[k]):
+            raise RobotError(f"{option} gives link{k + 1} a mass of {masses[k]:g} kg, which is not finite: give a smaller {option}")
+        moments = link_inertia(length, radius, masses[k], inertia)
+        if not np.all(np.isfinite(moments)):
+            raise RobotError(f"{option} and --l{k + 1} give link{k + 1} an infinite inertia: give smaller values")
+    return masses
+
+
+def _link(k: int, length: float, radius: float, visual_radius: float, mass: float, inertia: InertiaKind) -> Any:
+    """``link{k}`` of the arm: its inertial, visuals (a cylinder and a joint sphere) and collision cylinder."""
+    import yourdfpy
+
+    link = f"link{k}"
+    material = yourdfpy.Material(name=f"{link}_colour", color=yourdfpy.Color(rgba=np.array(_LINK_COLOURS[k - 1])))
+    return yourdfpy.Link(
+        name=link,
+        inertial=yourdfpy.Inertial(origin=_origin(length / 2), mass=mass, inertia=link_inertia(length, radius, mass, inertia)),
+        visuals=[
+            yourdfpy.Visual(
+                name=f"{link}_visual",
+                origin=_origin(length / 2, math.pi / 2),
+                material=material,
+                geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=visual_radius, length=length)),
+            ),
+            yourdfpy.Visual(
+                name=f"{link}_joint_visual",
+                material=material,
+                geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=round(1.5 * visual_radius, 9))),
+            ),
+        ],
+        collisions=[
+            yourdfpy.Collision(
+                name=f"{link}_capsule",
+                origin=_origin(length / 2, math.pi / 2),
+                geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=radius, length=length)),
+            )
+        ],
+    )
+
+
 def two_link_urdf_xml(
     l1: float,
     l2: float,
@@ -90,9 +169,9 @@ def two_link_urdf_xml(
     """The URDF document of a planar two-link arm, as bytes.
 
     Args:
-        l1: first link length in metres, > 0.
-        l2: second link length in metres, > 0.
-        radius: collision capsule radius in metres, >= 0 (0 = a line segment).
+        l1: first link length in metres, in :data:`LENGTH_RANGE`.
+        l2: second link length in metres, in :data:`LENGTH_RANGE`.
+        radius: collision capsule radius in metres, in [0, 1e6] (0 = a line segment).
         name: the robot's name.
         joint_limits: joint k turns within ``[-joint_limits[k], joint_limits[k]]`` radians. The
             default lets the shoulder pass through pi (a path may cross the -x axis) and the
@@ -109,20 +188,7 @@ def two_link_urdf_xml(
     import yourdfpy
     from lxml import etree
 
-    for label, value, low in (("l1", l1, 0.0), ("l2", l2, 0.0)):
-        if not (math.isfinite(value) and value > low):
-            raise RobotError(f"--{label} must be a finite length > 0 metres, got {value!r}")
-    if not (math.isfinite(radius) and radius >= 0):
-        raise RobotError(f"--radius must be finite and >= 0 metres, got {radius!r}")
-    if not all(math.isfinite(v) and v > 0 for v in joint_limits):
-        raise RobotError(f"joint limits must be finite and > 0 radians, got {joint_limits!r}")
-    for label, value, unit in (("velocity-limit", velocity_limit, "rad/s"), ("effort-limit", effort_limit, "N m")):
-        if not (math.isfinite(value) and value > 0):
-            raise RobotError(f"--{label} must be a finite number of {unit} > 0, got {value!r}")
-    if inertia not in ("rod", "cylinder"):
-        raise RobotError(f"--inertia must be 'rod' or 'cylinder', got {inertia!r}")
-    masses = _masses((l1, l2), radius, mass, density)
-
+    masses = _checked_values(l1, l2, radius, joint_limits, mass, density, inertia, velocity_limit, effort_limit)
     visual_radius = max(radius, 0.1)
     links = [
         yourdfpy.Link(
@@ -139,43 +205,14 @@ def two_link_urdf_xml(
         )
     ]
     joints = []
-    for k, (length, colour) in enumerate(zip((l1, l2), _LINK_COLOURS, strict=True), start=1):
-        link = f"link{k}"
-        material = yourdfpy.Material(name=f"{link}_colour", color=yourdfpy.Color(rgba=np.array(colour)))
-        links.append(
-            yourdfpy.Link(
-                name=link,
-                inertial=yourdfpy.Inertial(
-                    origin=_origin(length / 2), mass=masses[k - 1], inertia=link_inertia(length, radius, masses[k - 1], inertia)
-                ),
-                visuals=[
-                    yourdfpy.Visual(
-                        name=f"{link}_visual",
-                        origin=_origin(length / 2, math.pi / 2),
-                        material=material,
-                        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=visual_radius, length=length)),
-                    ),
-                    yourdfpy.Visual(
-                        name=f"{link}_joint_visual",
-                        material=material,
-                        geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=round(1.5 * visual_radius, 9))),
-                    ),
-                ],
-                collisions=[
-                    yourdfpy.Collision(
-                        name=f"{link}_capsule",
-                        origin=_origin(length / 2, math.pi / 2),
-                        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=radius, length=length)),
-                    )
-                ],
-            )
-        )
+    for k, length in enumerate((l1, l2), start=1):
+        links.append(_link(k, length, radius, visual_radius, masses[k - 1], inertia))
         joints.append(
             yourdfpy.Joint(
                 name=f"joint{k}",
                 type="revolute",
                 parent="base_link" if k == 1 else "link1",
-                child=link,
+                child=f"link{k}",
                 origin=_origin(0.0 if k == 1 else l1),
                 axis=np.array([0.0, 0.0, 1.0]),
                 limit=yourdfpy.Limit(effort=effort_limit, velocity=velocity_limit, lower=-joint_limits[k - 1], upper=joint_limits[k - 1]),
@@ -232,7 +269,10 @@ def make_two_link_urdf(
     )
     with atomic_path(target) as temporary:
         temporary.write_bytes(xml)
-        arm = Arm(temporary)
+        try:
+            arm = Arm(temporary)
+        except RobotError as exc:  # name the target, not its temporary neighbour
+            raise RobotError(str(exc).replace(str(temporary), str(target))) from None
         shapes = {b.shape for b in arm.collision_bodies}
         if (
             not np.allclose(arm.link_lengths, (l1, l2), rtol=0, atol=1e-12)
