@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import select
 import stat
 import threading
 from pathlib import Path
@@ -111,12 +112,37 @@ def test_devices_are_written_through_and_stay_devices(cli, here):
     assert sorted(p.name for p in here.iterdir()) == ["a_file.txt", "folder", "null", "null2"]  # no temporary left
 
 
+def _fifo_reader(fifo: Path) -> tuple[threading.Thread, list[bytes]]:
+    """A reader of ``fifo`` that exists before this returns (its end is open, without blocking),
+    and reads everything the first writer writes; the joined bytes land in the list."""
+    fd = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    received: list[bytes] = []
+
+    def read() -> None:
+        chunks = []
+        try:
+            while True:
+                select.select([fd], [], [])  # Linux: no end-of-file before a first writer has come
+                try:
+                    chunk = os.read(fd, 1 << 16)
+                except BlockingIOError:
+                    continue
+                if not chunk:
+                    break
+                chunks.append(chunk)
+        finally:
+            os.close(fd)
+            received.append(b"".join(chunks))
+
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+    return thread, received
+
+
 def test_a_fifo_is_written_through_and_stays_a_fifo(cli, here):
     fifo = here / "pipe.json"
     os.mkfifo(fifo)
-    received: list[bytes] = []
-    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()), daemon=True)
-    reader.start()
+    reader, received = _fifo_reader(fifo)
     result = cli("traj", "--out", str(fifo))
     reader.join(timeout=60)
     assert result.code == 0, result.err
@@ -129,9 +155,7 @@ def test_make_urdf_writes_through_a_device_and_a_fifo(cli, here):
     # reads as empty, a FIFO would block or give nothing): exit 0, the target stays what it was.
     fifo = here / "arm.urdf"
     os.mkfifo(fifo)
-    received: list[bytes] = []
-    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()), daemon=True)
-    reader.start()
+    reader, received = _fifo_reader(fifo)
     result = cli("make-urdf", "--l1", "7", "--l2", "5", "--out", str(fifo))
     reader.join(timeout=60)
     assert result.code == 0, result.err
@@ -152,6 +176,43 @@ def test_a_failing_device_leaves_no_other_output(cli, here):
     assert not (here / "ok.json").exists()
     assert stat.S_ISCHR((here / "full").lstat().st_mode)
     assert sorted(p.name for p in here.iterdir()) == ["a_file.txt", "folder", "full"]
+
+
+def test_a_fifo_without_a_reader_is_refused_without_hanging(cli, here):
+    """Issue 18 item 12: a FIFO is opened without blocking; nobody reading is one line, exit 2,
+    and no other output is left (the JSON is staged, never renamed into place)."""
+    fifo = here / "pipe.csv"
+    os.mkfifo(fifo)
+    result = cli("plan", "--out", "ok.json", "--csv", str(fifo))
+    assert_one_line_error(result, "--csv", "no process is reading", "start the reader first")
+    assert sorted(p.name for p in here.iterdir()) == ["a_file.txt", "folder", "pipe.csv"]
+    assert stat.S_ISFIFO(fifo.lstat().st_mode)
+
+
+def test_dev_full_is_refused_before_any_work(cli, here):
+    """Issue 23 item 9: /dev/full refuses every write; that is known before rendering, so
+    ``animate`` says so at once: one line, no progress, nothing rendered or written."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    for args in (("animate", "--out", "/dev/full"), ("plan", "--out", "ok.json", "--csv", "/dev/full")):
+        result = cli(*args)
+        assert_one_line_error(result, "/dev/full", "refuses every write")
+        assert result.out == ""
+    assert sorted(p.name for p in here.iterdir()) == ["a_file.txt", "folder"]
+
+
+@pytest.mark.parametrize(
+    ("path", "fragment"),
+    [("n" * 300 + ".json", "a file name of 305 bytes is over the limit 255"), ("d/" * 2100 + "p.json", "over the limit 4,095")],
+)
+def test_too_long_names_and_paths_are_one_line(cli, here, path, fragment):
+    """Issue 23 items 7-8: a 300-character file name, a path over 4096 bytes: one line naming the
+    limit (os.pathconf's), no traceback, nothing written."""
+    assert os.pathconf(here, "PC_NAME_MAX") == 255 and os.pathconf(here, "PC_PATH_MAX") == 4096  # the oracle's limits
+    before = _listing(here)
+    assert_one_line_error(cli("plan", "--out", path), "--out", fragment)
+    assert_one_line_error(cli("make-urdf", "--l1", "1", "--l2", "1", "--out", path), "--out", fragment)
+    assert _listing(here) == before
 
 
 def test_dash_is_stdout_for_json_and_csv(cli, here):

@@ -4,15 +4,18 @@ Rules (README "Output files"):
 
 * **Checked first.** :func:`check_outputs` refuses, with one line naming the option and the path,
   a folder where a file is wanted, a file where a folder is wanted, a missing parent folder, a
-  folder we cannot create files in, and two outputs that are the same file. Commands call it
-  before they plan or render anything.
+  folder we cannot create files in, a file name or path longer than the system allows
+  (``NAME_MAX``, ``PATH_MAX``: 255 and 4096 bytes on Linux), a device known to refuse every write
+  (``/dev/full``), and two outputs that are the same file. Commands call it before they plan or
+  render anything.
 * **Regular files** are written to a temporary neighbour and renamed into place (a reader never
   sees half a file); new files get the usual ``0666 & ~umask`` permissions, an existing file keeps
   its mode.
 * **Symbolic links** are followed: the link stays, its target is replaced.
 * **Anything else** (``/dev/null``, a character device, a FIFO) and every path that names an
   open descriptor (``/dev/stdout``, ``/dev/fd/N``, ``/proc/self/fd/N``) is opened and written
-  through (appending), never replaced or renamed over.
+  through (appending), never replaced or renamed over. A FIFO is opened without blocking: with no
+  process reading it, the write is refused at once (start the reader first) instead of hanging.
 * ``-`` means standard output, for the outputs that allow it (JSON and CSV).
 * **All or nothing.** :func:`write_outputs` writes every regular output to its temporary file
   first, then writes through the non-regular ones, and only then renames: if one output fails, no
@@ -22,6 +25,7 @@ Rules (README "Output files"):
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import stat
 import sys
@@ -127,12 +131,48 @@ def _nearest_existing(path: Path) -> Path:
     return Path("/")
 
 
+#: Fallbacks where ``os.pathconf`` cannot say: the longest file name and path, in bytes (Linux's).
+NAME_MAX = 255
+PATH_MAX = 4096
+#: Character devices (major, minor) that refuse every write: Linux's /dev/full.
+_FULL_DEVICES = ((1, 7),) if sys.platform == "linux" else ()
+
+
+def _limit(folder: Path, name: str, fallback: int) -> int:
+    try:
+        return int(os.pathconf(folder, name))
+    except (OSError, ValueError):
+        return fallback
+
+
+def _check_length(output: Output) -> None:
+    """Refuse a file name or path longer than the file system allows, naming the limit."""
+    where = f"{output.option} {output.path[:60]}{'...' if len(output.path) > 60 else ''}"
+    absolute = os.path.abspath(output.path)
+    existing = _nearest_existing(Path(absolute))
+    folder = existing if existing.is_dir() else existing.parent
+    path_max = _limit(folder, "PC_PATH_MAX", PATH_MAX)
+    if len(os.fsencode(absolute)) >= path_max:
+        raise OutputError(f"{where}: the path is {len(os.fsencode(absolute)):,} bytes long, over the limit {path_max - 1:,}")
+    name_max = _limit(folder, "PC_NAME_MAX", NAME_MAX)
+    for part in Path(absolute).parts:
+        if len(os.fsencode(part)) > name_max:
+            raise OutputError(f"{where}: a file name of {len(os.fsencode(part)):,} bytes is over the limit {name_max} ({part[:20]}...)")
+
+
 def check_output(output: Output) -> None:
     """Check one output before any work.
 
     Raises:
         OutputError: the path cannot receive this output; one line names the option and path.
     """
+    try:
+        _check_output(output)
+    except OSError as exc:  # whatever else the system says about this path: one line
+        raise OutputError(f"{output.option} {output.path[:60]}: {exc.strerror or exc}") from None
+
+
+def _check_output(output: Output) -> None:
     where = f"{output.option} {output.path}"
     if output.path == "":
         raise OutputError(f"{output.option}: the path is empty")
@@ -140,6 +180,7 @@ def check_output(output: Output) -> None:
         if output.stdout:
             return
         raise OutputError(f"{where}: '-' (standard output) is only for the JSON and CSV outputs")
+    _check_length(output)
     if output.kind == "file" and _is_stream(output.path):
         if not os.access(output.path, os.W_OK):
             raise OutputError(f"{where}: permission denied")
@@ -160,6 +201,8 @@ def check_output(output: Output) -> None:
             raise OutputError(f"{where} is a socket, which cannot be written as a file")
         if not os.access(target, os.W_OK):
             raise OutputError(f"{where}: permission denied")
+        if stat.S_ISCHR(mode) and (os.major(target.stat().st_rdev), os.minor(target.stat().st_rdev)) in _FULL_DEVICES:
+            raise OutputError(f"{where}: the device refuses every write (no space left on device)")
         return  # a device or a FIFO: written through
     folder = target.parent
     if not folder.exists():
@@ -217,7 +260,14 @@ def _write_through(target: Path, data: bytes) -> None:
     """Open and write: appending, so that a descriptor redirected to a file keeps what is already
     there (for a device or a FIFO appending is the same as writing)."""
     sys.stdout.flush()
-    with open(target, "ab") as stream:
+    try:
+        fd = os.open(target, os.O_WRONLY | os.O_APPEND | os.O_NONBLOCK)
+    except OSError as exc:
+        if exc.errno == errno.ENXIO:  # a FIFO nobody reads: refuse rather than wait forever
+            raise OSError(exc.errno, "a FIFO that no process is reading (start the reader first)") from None
+        raise
+    os.set_blocking(fd, True)  # opened: now write all of it, waiting for a slow reader
+    with open(fd, "ab") as stream:
         stream.write(data)
 
 
