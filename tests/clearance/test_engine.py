@@ -157,7 +157,9 @@ def test_profile_and_assert_clear(task3_profiles):
 def test_clearance_command_reports_collisions_for_both_elbows(cli, tmp_path):
     out = tmp_path / "c.csv"
     result = cli("clearance", "report-task3", "--csv", str(out))
-    assert result.code == 0, result.err
+    assert_one_line_error(
+        result, "not clear at margin 0 m", "elbow +1 NOT clear", "elbow -1 NOT clear", code=3
+    )  # the CSV is still the report
     assert "elbow +1" in result.out and "elbow -1" in result.out
     assert result.out.count("NOT clear") == 4  # each elbow: sampled and certified
     rows = list(csv.reader(io.StringIO(out.read_text())))
@@ -170,7 +172,7 @@ def test_clearance_command_reports_collisions_for_both_elbows(cli, tmp_path):
 
 def test_clearance_csv_for_a_point_has_empty_joint_columns(cli, tmp_path):
     out = tmp_path / "p.csv"
-    assert cli("clearance", "report-task2", "--csv", str(out)).code == 0
+    assert cli("clearance", "report-task2", "--csv", str(out)).code == 3  # not clear; the CSV is written all the same
     rows = list(csv.reader(io.StringIO(out.read_text())))
     assert rows[0] == ["t", "x", "y", "q1", "q2", "clearance_tip_0", "min_clearance"]
     assert rows[1][3] == "nan" and rows[1][4] == "nan"  # np.loadtxt reads nan, not empty cells

@@ -128,7 +128,7 @@ def test_sampled_results_say_so(cli):
     assert "clear at samples every 2 s (local minima refined), not certified" in result.out
     assert "certified  clearance" not in result.out
     result = cli("clearance", "--dt", "4")
-    assert result.code == 0, result.err
+    assert result.code == 3, result.err  # not clear: the exit status says it
     out = result.out
     assert "clear at samples every 4 s, not certified" in out
     # The certification sees what the 4 s samples miss: elbow +1 passes 1.25 m inside the obstacle.

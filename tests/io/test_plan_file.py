@@ -221,7 +221,7 @@ def test_clearance_of_a_saved_plan_uses_its_trajectory(cli, tmp_path):
     assert "elbow +1" in result.out and "elbow -1" not in result.out  # the plan's elbow only
     assert "certified  clear" in result.out  # the planned trajectory is certified clear
     given = cli("clearance")
-    assert "certified  NOT clear" in given.out  # the waypoints as given hit the obstacle
+    assert given.code == 3 and "certified  NOT clear" in given.out  # the waypoints as given hit the obstacle
 
 
 def _scenario_file(folder: Path, extra: str) -> Path:
@@ -257,3 +257,58 @@ def test_a_saved_file_reproduces_itself_through_load_plan(cli, tmp_path, case):
         assert saved["joints"]["time_scale"] != 1.0 and saved["joints"]["gravity"] == [0.0, -9.81, 0.0]
         assert loaded.scenario.gravity == (0.0, -9.81, 0.0) and loaded.scenario.limits is not None
     assert json.loads(to_json(plan_to_dict(loaded))) == saved
+
+
+def _edited_files(data: dict) -> dict[str, tuple[str, tuple[str, ...]]]:
+    """Plan files edited by hand (issue 23's warnings, items 11-14): text and the message's fragments."""
+    out: dict[str, tuple[str, tuple[str, ...]]] = {}
+    plus_one = _edit(data)
+    plus_one["coefficients"]["x"][1][0] += 1.0
+    expected = float(_horner(plus_one["coefficients"]["x"][1], np.array([0.0]))[0])  # the oracle: the edited polynomial at its start
+    out["coefficient + 1"] = (json.dumps(plus_one), ("waypoints[1] x is 5.0", f"coefficients give {expected!r}"))
+    moved = _edit(data)
+    moved["waypoints"][2] = [moved["waypoints"][2][0] + 0.5, moved["waypoints"][2][1]]
+    out["waypoint moved"] = (json.dumps(moved), ("via_points[0]", "waypoints[2]"))
+    via = _edit(data)
+    via["via_points"][1] = [via["via_points"][1][0], via["via_points"][1][1] - 0.25]
+    out["via point moved"] = (json.dumps(via), ("via_points[1]", "waypoints[3]"))
+    both = _edit(data)
+    both["waypoints"][2] = both["via_points"][0] = [both["waypoints"][2][0] + 0.5, both["waypoints"][2][1]]
+    out["via point and its knot moved"] = (json.dumps(both), ("waypoints[2] x", "coefficients give"))
+    velocity = _edit(data)
+    velocity["velocities"][2][1] += 1e-3
+    out["velocity"] = (json.dumps(velocity), ("velocities[2] y",))
+    times = _edit(data)
+    times["knot_times"][3] += 0.01
+    out["knot time"] = (json.dumps(times), ("knot_times[3]", "durations sum to"))
+    nan = _edit(data)
+    nan["waypoints"][0][0] = float("nan")
+    out["NaN waypoint"] = (json.dumps(nan), ("waypoints[0][0] is nan", "finite numbers only"))
+    infinite = _edit(data)
+    infinite["coefficients"]["y"][0][2] = float("inf")
+    out["infinite coefficient"] = (json.dumps(infinite), ("coefficients.y[0][2] is inf",))
+    huge = json.dumps(_edit(data)).replace('"margin": 0.0', '"margin": 1e400')
+    out["1e400"] = (huge, ("margin is inf",))
+    out["nested 100,000 deep"] = ("[" * 100_000, ("not a plan file", "nested too deep"))
+    out["100,000 digits"] = (
+        json.dumps(_edit(data)).replace('"schema_version": 2', '"schema_version": ' + "9" * 100_000),
+        ("not a plan file",),
+    )
+    return out
+
+
+def test_edited_plan_files_are_refused_naming_what_disagrees(saved, cli, tmp_path):
+    """A plan file whose numbers disagree with each other or are not finite, or a text no plan
+    file can be: exit 2, one line, from every command that reads plan files, nothing written."""
+    _, data = saved
+    cases = _edited_files(data)
+    assert len(cases) == 11
+    for label, (text, fragments) in cases.items():
+        path = tmp_path / "edited.json"
+        path.write_text(text)
+        assert_one_line_error(cli("clearance", "--plan", str(path)), *fragments), label
+        assert_one_line_error(cli("plot", "--plan", str(path), "--out-dir", str(tmp_path / "figures")), *fragments)
+        assert_one_line_error(cli("animate", "--plan", str(path), "--out", str(tmp_path / "a.gif")), *fragments)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["edited.json"], label
+    path.write_text(json.dumps(data))  # the unedited file loads
+    assert cli("clearance", "--plan", str(path)).code == 0

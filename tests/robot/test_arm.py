@@ -250,7 +250,7 @@ def test_axis_signs_and_base_pose(family_arms):
 def test_a_bundled_urdf_can_be_named_with_its_suffix(cli):
     assert Arm("two_link.urdf").urdf_path == Arm("two_link").urdf_path
     result = cli("clearance", "report-task3", "--robot", "two_link.urdf", "--elbow", "1", "--dt", "0.01")
-    assert result.code == 0, result.err
+    assert result.code == 3 and "elbow +1" in result.out, result.err  # loaded; the waypoints as given are not clear
     assert_one_line_error(cli("clearance", "report-task3", "--robot", "no_such_arm.urdf"), "not found", "two_link")
 
 

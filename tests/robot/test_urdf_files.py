@@ -251,7 +251,7 @@ def test_bad_urdf_exits_2_with_one_line_naming_the_element(label, tmp_path, cli)
 def test_body_names_reach_the_csv_and_the_json(paths, cli, tmp_path):
     csv_path, json_path = tmp_path / "c.csv", tmp_path / "p.json"
     scenario = str(paths["shapes"].with_suffix(".toml"))
-    assert cli("clearance", scenario, "--dt", "0.01", "--csv", str(csv_path)).code == 0
+    assert cli("clearance", scenario, "--dt", "0.01", "--csv", str(csv_path)).code == 3  # not clear as given; the CSV is written
     header = csv_path.read_text().splitlines()[0].split(",")
     assert header[5:-1] == [f"clearance_{body}_0" for body in MEMBERS["shapes"].bodies]
     result = cli("plan", scenario, "--out", str(json_path))

@@ -19,7 +19,7 @@ import math
 import os
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, TextIO
 
 from arm_plan.cli.parser import DEFAULT_DT
@@ -255,7 +255,34 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
         label, chosen = max(usable.items(), key=lambda item: item[1].min_clearance)
         write_outputs([(csv, profile_csv(chosen))])
         _wrote(info, csv, f" ({label})")
+    _clear_or_exit_3(profiles, certified, margin)
     return 0
+
+
+def _clear_or_exit_3(profiles: Mapping[str, object], certified: Mapping[str, object], margin: float) -> None:
+    """``clearance`` exits 0 when some elbow (or the point) is clear - certified clear, or with no
+    obstacle at all - and 3 otherwise, the line saying each one's smallest clearance.
+
+    Raises:
+        InfeasibleError: no examined elbow is certified clear (exit code 3).
+    """
+    from arm_plan.clearance.certify import Certification
+    from arm_plan.clearance.engine import ClearanceProfile
+    from arm_plan.errors import InfeasibleError
+
+    reasons = []
+    for label, profile in profiles.items():
+        if not isinstance(profile, ClearanceProfile):
+            reasons.append(f"{label} unreachable")
+            continue
+        verdict = certified.get(label)
+        if verdict is None or (isinstance(verdict, Certification) and verdict.is_clear):
+            return
+        worst = profile.worst
+        smallest = "" if worst is None else f" (min {worst.clearance:+.6g} m, {worst.body}, t = {worst.time:.3f} s)"
+        state = verdict.status if isinstance(verdict, Certification) else "not certified"
+        reasons.append(f"{label} {'NOT clear' if state == 'collision' else state}{smallest}")
+    raise InfeasibleError(f"the trajectory is not clear at margin {margin:g} m: {'; '.join(reasons)}")
 
 
 def _plan_for_view(args: argparse.Namespace) -> Plan:

@@ -2,8 +2,12 @@
 
 The file is validated against the JSON Schema shipped with the package
 (``arm_plan/data/schema/plan.schema.json``, :func:`plan_schema`), then checked for consistency
-(as many knots as durations plus one, P + 1 coefficients per segment, ...). Nothing is planned
-again:
+(as many knots as durations plus one, P + 1 coefficients per segment, ...), then for numbers
+(:func:`check_numbers`: every number finite; the coefficients reproduce the file's own
+waypoints, knot times, via points and, from order 3 up, its knot velocities and derivatives, to
+:data:`REPRODUCE_TOLERANCE` of the size of the terms summed). A text that is not a JSON object a
+plan file can be (nested 100,000 deep, an integer of 100,000 digits) is "not a plan file".
+Nothing is planned again:
 
 * the trajectory is rebuilt from the saved coefficients and durations, exactly (floats are
   written at full precision, so the loaded polynomial is the saved one bit for bit);
@@ -40,6 +44,10 @@ __all__ = ["PlanFileError", "load_plan", "plan_schema", "read_plan_file", "valid
 
 #: Largest relative difference accepted between saved and loaded link lengths.
 LINK_LENGTH_TOLERANCE = 1e-9
+#: Largest difference accepted between a value the coefficients give at a knot and the value the
+#: file states there, relative to 1 + the sum of the magnitudes of the polynomial's terms (the
+#: rounding of a Horner evaluation is about order x 1e-16 of that sum).
+REPRODUCE_TOLERANCE = 1e-9
 
 
 class PlanFileError(ArmPlanError, ValueError):
@@ -77,7 +85,8 @@ def validate_plan_dict(data: Any, source: str = "plan") -> None:
             f"12 decimals), which cannot reproduce its plan; plan again to write version {SCHEMA_VERSION}"
         )
     if version != SCHEMA_VERSION:
-        raise PlanFileError(f"{source}: schema_version is {version!r}; this arm_plan reads version {SCHEMA_VERSION}")
+        shown = repr(version) if len(repr(version)) <= 40 else repr(version)[:40] + "..."
+        raise PlanFileError(f"{source}: schema_version is {shown}; this arm_plan reads version {SCHEMA_VERSION}")
     validator = jsonschema.Draft202012Validator(plan_schema())
     error = jsonschema.exceptions.best_match(validator.iter_errors(data))
     if error is not None:
@@ -86,6 +95,84 @@ def validate_plan_dict(data: Any, source: str = "plan") -> None:
             message = message[:200] + "..."
         raise PlanFileError(f"{source}: {_field(error.absolute_path)}: {message}")
     _check_consistency(data, source)
+    check_numbers(data, source)
+
+
+def _non_finite(data: Any) -> str | None:
+    """The field of the first non-finite number in a parsed JSON document, or None (iterative:
+    no recursion limit)."""
+    stack: list[tuple[tuple[str | int, ...], Any]] = [((), data)]
+    while stack:
+        path, value = stack.pop()
+        if isinstance(value, float) and not math.isfinite(value):
+            return f"{_field(path)} is {value!r}"
+        if isinstance(value, dict):
+            stack.extend(((*path, k), v) for k, v in reversed(list(value.items())))
+        elif isinstance(value, list):
+            stack.extend(((*path, k), v) for k, v in reversed(list(enumerate(value))))
+    return None
+
+
+def _terms(coefficients: np.ndarray, t: float, derivative: int) -> np.ndarray:
+    """The terms of the ``derivative``-th derivative of sum c_i t^i at local time ``t`` (seconds)."""
+    out = np.zeros(coefficients.size)
+    for i in range(derivative, coefficients.size):
+        out[i] = coefficients[i] * math.perm(i, derivative) * t ** (i - derivative)
+    return out
+
+
+def _disagreement(rows: np.ndarray, durations: np.ndarray, knots: np.ndarray, derivative: int) -> tuple[int, float, float] | None:
+    """The first knot where a segment's ``derivative`` (0 = position) differs from ``knots``
+    (NaN: not stated, skipped): (knot, the coefficients' value, the stated value), or None."""
+    for k, duration in enumerate(durations):
+        for knot, t in ((k, 0.0), (k + 1, float(duration))):
+            if math.isnan(knots[knot]):
+                continue
+            terms = _terms(rows[k], t, derivative)
+            value = float(np.sum(terms))
+            scale = 1.0 + float(np.sum(np.abs(terms))) + abs(float(knots[knot]))
+            if not abs(value - float(knots[knot])) <= REPRODUCE_TOLERANCE * scale:
+                return knot, value, float(knots[knot])
+    return None
+
+
+def check_numbers(data: dict[str, Any], source: str) -> None:
+    """Every number is finite, and the coefficients reproduce the file's own knots: waypoints,
+    via points, knot times and (order >= 3, where velocities are continuous) velocities and knot
+    derivatives. Run after the schema and :func:`_check_consistency` (shapes are right).
+
+    Raises:
+        PlanFileError: naming the field and what disagrees.
+    """
+    bad = _non_finite(data)
+    if bad is not None:
+        raise PlanFileError(f"{source}: {bad}: a plan file holds finite numbers only (none is written non-finite)")
+    durations = np.array(data["durations"], dtype=float)
+    times = np.concatenate([[0.0], np.cumsum(durations)])
+    stated = np.array(data["knot_times"], dtype=float)
+    worst = int(np.argmax(np.abs(times - stated)))
+    if abs(times[worst] - stated[worst]) > REPRODUCE_TOLERANCE * (1.0 + abs(times[worst])):
+        raise PlanFileError(f"{source}: knot_times[{worst}] is {stated[worst]!r} s, but the durations sum to {times[worst]!r} s there")
+    waypoints = np.array(data["waypoints"], dtype=float)
+    vias = [k for k, flag in enumerate(data["knot_is_via"]) if flag]
+    for j, (k, point) in enumerate(zip(vias, data["via_points"], strict=True)):
+        if not np.allclose(point, waypoints[k], rtol=REPRODUCE_TOLERANCE, atol=REPRODUCE_TOLERANCE):
+            raise PlanFileError(f"{source}: via_points[{j}] is {point}, but waypoints[{k}] (its knot) is {waypoints[k].tolist()}")
+    checks: list[tuple[str, int, np.ndarray]] = [("waypoints", 0, waypoints)]
+    if data["order"] >= 3:  # at order 1 the velocity jumps at the knots: no one value to compare
+        derivatives = data["knot_derivatives"]
+        checks.append(("velocities", 1, np.array([[np.nan, np.nan] if v is None else v for v in data["velocities"]], dtype=float)))
+        checks += [(f"knot_derivatives[{j}]", j + 1, np.array(d, dtype=float)) for j, d in enumerate(derivatives)]
+    for axis, name in enumerate("xy"):
+        rows = np.array(data["coefficients"][name], dtype=float)
+        for label, derivative, values in checks:
+            found = _disagreement(rows, durations, values[:, axis], derivative)
+            if found is not None:
+                knot, value, expected = found
+                raise PlanFileError(
+                    f"{source}: {label}[{knot}] {name} is {expected!r}, but the coefficients give {value!r} there "
+                    "(coefficients, durations and knots disagree: the file was edited?)"
+                )
 
 
 def _check_consistency(data: dict[str, Any], source: str) -> None:
@@ -138,6 +225,9 @@ def read_plan_file(path: str | Path) -> dict[str, Any]:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise PlanFileError(f"{source}: not JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}") from None
+    except (ValueError, RecursionError) as exc:  # nested too deep, an integer of too many digits
+        reason = "nested too deep" if isinstance(exc, RecursionError) else " ".join(str(exc).split())[:120]
+        raise PlanFileError(f"{source}: not a plan file: {reason}") from None
     validate_plan_dict(data, source)
     return cast(dict[str, Any], data)
 
@@ -179,6 +269,24 @@ def _saved_minimum(data: dict[str, Any], profile: Any) -> tuple[float, float | N
     )
 
 
+def _via_points(data: dict[str, Any], obstacles: int, source: str) -> tuple[ViaPoint, ...]:
+    """The saved via points; each names one of the scenario's ``obstacles``."""
+    vias = tuple(
+        ViaPoint(
+            (float(p[0]), float(p[1])),
+            (float(d["tangent"][0]), float(d["tangent"][1])),
+            int(d["obstacle"]),
+            int(d["segment"]),
+            1 if d["side"] == "left" else -1,
+        )
+        for p, d in zip(data["via_points"], data["via_details"], strict=True)
+    )
+    for k, o in enumerate(d.obstacle for d in vias):
+        if o >= obstacles:
+            raise PlanFileError(f"{source}: via_details[{k}].obstacle is {o}, but there are {obstacles} obstacles")
+    return vias
+
+
 def load_plan(path: str | Path) -> Plan:
     """Read a plan file (``arm-plan plan --out`` or ``arm-plan traj --out``) back into a Plan.
 
@@ -217,19 +325,7 @@ def load_plan(path: str | Path) -> Plan:
     knots = np.array(data["waypoints"], dtype=float)
     order = int(data["order"])
     derivatives = np.array(data["knot_derivatives"], dtype=float).reshape((order + 1) // 2 - 1, knots.shape[0], 2)
-    vias = tuple(
-        ViaPoint(
-            (float(p[0]), float(p[1])),
-            (float(d["tangent"][0]), float(d["tangent"][1])),
-            int(d["obstacle"]),
-            int(d["segment"]),
-            1 if d["side"] == "left" else -1,
-        )
-        for p, d in zip(data["via_points"], data["via_details"], strict=True)
-    )
-    for k, o in enumerate(d.obstacle for d in vias):
-        if o >= len(scenario.obstacles):
-            raise PlanFileError(f"{source}: via_details[{k}].obstacle is {o}, but there are {len(scenario.obstacles)} obstacles")
+    vias = _via_points(data, len(scenario.obstacles), source)
     for array in (knots, derivatives):
         array.setflags(write=False)
     minimum = _saved_minimum(data, profile)
