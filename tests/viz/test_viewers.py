@@ -63,7 +63,7 @@ def test_gif_has_the_expected_number_of_frames(cli, tmp_path):
     assert result.code == 0, result.err
     gif = Image.open(out)
     assert gif.n_frames == 8 * 4 + 1  # 0 s to 8 s every 0.25 s
-    assert "33/33" in result.err  # the progress bar reached the end
+    assert result.err == ""  # stderr is not a terminal here: no progress bar (tqdm's disable=None)
     gif.seek(0)
     first = np.asarray(gif.convert("RGB"), dtype=float)
     gif.seek(gif.n_frames - 1)
@@ -72,9 +72,66 @@ def test_gif_has_the_expected_number_of_frames(cli, tmp_path):
     assert oct(out.stat().st_mode & 0o777) != oct(0o600)
 
 
-def test_animate_rejects_bad_fps(cli, tmp_path):
-    assert_one_line_error(cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", "0"), "--fps")
-    assert not (tmp_path / "a.gif").exists()
+@pytest.mark.parametrize("fps", ["0", "1e-9", "0.001", "0.0015258", "100.5", "nan", "inf"])
+def test_animate_rejects_bad_fps(cli, tmp_path, fps):
+    """Issue 23 item 3: below 100/65535 fps a GIF frame delay (16 bits of 1/100 s) overflows."""
+    assert 100 / 65535 > 0.0015258  # the oracle of the limit
+    assert_one_line_error(cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", fps), "--fps", "[0.0015259, 100]")
+    assert list(tmp_path.iterdir()) == []
+
+
+def _terminal_lines(raw: bytes) -> list[str]:
+    """What a terminal shows of ``raw``: per line, the text after its last carriage return, with
+    trailing blanks dropped (a tqdm bar cleared by leave=False is blank)."""
+    text = raw.decode("utf-8", "replace").replace("\r\n", "\n")
+    shown = [line.rsplit("\r", 1)[-1].rstrip() for line in text.split("\n")]
+    return [line for line in shown if line]
+
+
+def test_ctrl_c_in_animate_leaves_one_line_on_a_terminal(tmp_path):
+    """Issue 23 item 19: with stderr a terminal the progress bar shows; Ctrl-C while it runs (sent
+    once the bar has shown a frame: synchronised on what the process prints) leaves exactly
+    'error: interrupted' on the screen, exit 130, no GIF."""
+    import fcntl
+    import pty
+    import signal
+    import struct
+    import termios
+
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a terminal 100 columns wide
+    process = subprocess.Popen(
+        interactive_cli("animate", "--fps", "50", "--out", str(tmp_path / "a.gif")),
+        cwd=tmp_path,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=follower,
+        start_new_session=True,
+    )
+    os.close(follower)
+    seen = b""
+    try:
+        while b"frame/s" not in seen and b"s/frame" not in seen:  # tqdm's rate: a frame was rendered
+            chunk = os.read(leader, 4096)
+            assert chunk, seen
+            seen += chunk
+        os.killpg(process.pid, signal.SIGINT)
+        process.wait(timeout=120)
+        while True:
+            try:
+                chunk = os.read(leader, 4096)
+            except OSError:  # EIO: the terminal's last writer is gone
+                break
+            if not chunk:
+                break
+            seen += chunk
+    finally:
+        if process.poll() is None:
+            process.kill()
+        os.close(leader)
+    assert process.returncode == 130, seen
+    assert _terminal_lines(seen) == ["error: interrupted"], seen
+    assert list(tmp_path.iterdir()) == []
 
 
 def _chromium() -> str | None:

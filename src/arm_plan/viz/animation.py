@@ -7,7 +7,12 @@ then written by the output rules of :mod:`arm_plan.output_files`.
 delays below 2/100 s as 10/100 s (a 60 fps GIF would play 6x slow). So the delay is
 ``n = max(2, round(100 / fps))`` hundredths and the effective rate ``100 / n`` fps (at most 50):
 :func:`frame_rate`. Frames are ``plan.trajectory.sample_times(n / 100)``, one per delay from 0 and
-the final instant, so the GIF plays in real time.
+the final instant, so the GIF plays in real time. The longest delay a GIF holds is 65535/100 s, so
+``fps`` must be at least 100/65535 (:data:`MIN_FPS`).
+
+**Progress.** A tqdm bar on stderr, only when stderr is a terminal (``disable=None``); it is
+cleared when it closes (also on Ctrl-C), so the only line left after an interruption is the
+command's ``error: interrupted``.
 """
 
 from __future__ import annotations
@@ -26,22 +31,27 @@ from arm_plan.output_files import Output, check_outputs, write_outputs
 from arm_plan.planner import Plan
 from arm_plan.viz.plots import LINK_COLOURS, draw_scene
 
-__all__ = ["MAX_FRAMES", "animate_plan", "check_fps", "frame_delay", "frame_rate", "frame_times_count", "render_gif"]
+__all__ = ["MAX_FRAMES", "MIN_FPS", "animate_plan", "check_fps", "frame_delay", "frame_rate", "frame_times_count", "render_gif"]
 
 #: Most frames a GIF may have.
 MAX_FRAMES = 10_000
 #: Shortest GIF frame delay that browsers honour, in 1/100 s.
 MIN_DELAY = 2
+#: Longest GIF frame delay (a 16-bit field), in 1/100 s, and the smallest frame rate it allows.
+MAX_DELAY = 65535
+MIN_FPS = 100.0 / MAX_DELAY
 
 
 def check_fps(fps: float) -> None:
-    """Refuse a frame rate outside (0, 100] frames per second.
+    """Refuse a frame rate outside [:data:`MIN_FPS`, 100] frames per second.
 
     Raises:
         ArmPlanError: naming ``--fps``.
     """
-    if not (math.isfinite(fps) and 0 < fps <= 100):
-        raise ArmPlanError(f"--fps must be in (0, 100], got {fps!r}")
+    if not (math.isfinite(fps) and MIN_FPS <= fps <= 100):
+        raise ArmPlanError(
+            f"--fps must be in [{MIN_FPS:.6g}, 100] frames per second (a GIF frame lasts at most {MAX_DELAY / 100:g} s), got {fps!r}"
+        )
 
 
 def frame_delay(fps: float) -> int:
@@ -67,7 +77,8 @@ def frame_times_count(duration: float, fps: float) -> int:
     return count
 
 
-#: ``progress="stderr"``: the progress bar goes to ``sys.stderr`` as it is when called.
+#: ``progress="stderr"``: a progress bar on ``sys.stderr`` (as it is when called) when it is a
+#: terminal; a stream: a bar on it always; None: no bar.
 Progress = TextIO | None | Literal["stderr"]
 
 
@@ -84,14 +95,15 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Prog
 
 
 def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> bytes:
-    """The animation GIF's bytes; a progress bar goes to ``progress`` (a stream, ``"stderr"`` for
-    the current ``sys.stderr``, None for silence).
+    """The animation GIF's bytes; a progress bar goes to ``progress`` (a stream; ``"stderr"`` for
+    the current ``sys.stderr`` when it is a terminal; None for silence).
 
     ``fps`` is rounded to whole 1/100 s frame delays, at least 2/100 s (:func:`frame_rate`).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from PIL import Image
+    from tqdm import tqdm
 
     stream = sys.stderr if progress == "stderr" else progress
     delay = frame_delay(fps)
@@ -120,23 +132,27 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
 
     limit_ratio = limit_ratio_readout(plan, times)
     frames = []
-    for i, t in enumerate(times):
-        trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
-        tip.set_data([points[i, 0]], [points[i, 1]])
-        if arm is not None and q is not None:
-            elbow, end = arm.positions(q[i])
-            base = arm.base
-            link1.set_data([base[0], elbow[0]], [base[1], elbow[1]])
-            link2.set_data([elbow[0], end[0]], [elbow[1], end[1]])
-        readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m" + limit_ratio[i])
-        canvas.draw()  # type: ignore[no-untyped-call]
-        frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))  # type: ignore[no-untyped-call]
-        if stream is not None:
-            done = int(30 * (i + 1) / count)
-            stream.write(f"\rframes [{'#' * done}{'.' * (30 - done)}] {i + 1}/{count}")
-            stream.flush()
-    if stream is not None:
-        stream.write("\n")
+    bar = tqdm(
+        total=count,
+        unit="frame",
+        file=stream,
+        disable=True if stream is None else (None if progress == "stderr" else False),
+        leave=False,
+        dynamic_ncols=True,
+    )
+    with bar:
+        for i, t in enumerate(times):
+            trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
+            tip.set_data([points[i, 0]], [points[i, 1]])
+            if arm is not None and q is not None:
+                elbow, end = arm.positions(q[i])
+                base = arm.base
+                link1.set_data([base[0], elbow[0]], [base[1], elbow[1]])
+                link2.set_data([elbow[0], end[0]], [elbow[1], end[1]])
+            readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m" + limit_ratio[i])
+            canvas.draw()  # type: ignore[no-untyped-call]
+            frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))  # type: ignore[no-untyped-call]
+            bar.update(1)
     palette = [f.quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames]
     buffer = io.BytesIO()
     palette[0].save(buffer, format="GIF", save_all=True, append_images=palette[1:], duration=10 * delay, loop=0)
