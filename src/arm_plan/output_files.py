@@ -37,7 +37,17 @@ from typing import Literal
 
 from arm_plan.errors import ArmPlanError
 
-__all__ = ["STDOUT", "Output", "OutputError", "atomic_path", "atomic_write", "check_output", "check_outputs", "write_outputs"]
+__all__ = [
+    "STDOUT",
+    "Output",
+    "OutputError",
+    "atomic_path",
+    "atomic_write",
+    "check_output",
+    "check_outputs",
+    "is_regular_output",
+    "write_outputs",
+]
 
 #: The path that means standard output.
 STDOUT = "-"
@@ -82,6 +92,14 @@ class Output:
             return os.path.samestat(os.stat(self.path), os.fstat(sys.stdout.fileno()))
         except (OSError, ValueError, AttributeError):
             return False
+
+
+def is_regular_output(path: str) -> bool:
+    """True when ``path`` would be written as a regular file (a regular file, a symbolic link to
+    one, or nothing yet); False for a device, a FIFO, a socket, ``-`` or an open descriptor."""
+    if path == STDOUT or _is_stream(path):
+        return False
+    return _is_regular_or_missing(_target(path))
 
 
 def _umask() -> int:

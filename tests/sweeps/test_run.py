@@ -34,7 +34,7 @@ from conftest import assert_one_line_error, interactive_cli
 TASK3 = load_scenario("report-task3")
 # The report's shift strategy: quick, and the one whose Task 3 clearance the report and README quote.
 FAST = PlanOptions(shift="bisect")
-# Obstacle positions with all three statuses: (8, 6) infeasible, (13, y) swallows C = (14, 7): invalid.
+# Obstacle positions planned and infeasible: (8, 6) blocks, (13, y) swallows C = (14, 7) (infeasible, as plan says).
 POSITIONS = ("obstacles[0].center.x=8:13:3", "obstacles[0].center.y=6:8:3")  # x: 8, 10.5, 13; y: 6, 7, 8
 
 
@@ -60,9 +60,11 @@ def test_rows_are_in_grid_order_with_every_status(serial):
     assert [row.values for row in serial.rows] == list(itertools.product(xs, ys))
     for row in serial.rows:
         inside = any(math.hypot(w.position[0] - row.values[0], w.position[1] - row.values[1]) <= 1.5 for w in TASK3.waypoints)
-        assert (row.status == "invalid") == inside, row
+        if inside:  # as `arm-plan plan` says for this scenario: exit 3, not 2 (issue 18 item 11)
+            assert row.status == "infeasible" and "is inside or on obstacle 0" in row.error, row
         assert (row.error == "") == (row.status == "planned")
-    assert all(n > 0 for n in serial.counts().values()), serial.counts()
+    counts = serial.counts()
+    assert counts["planned"] > 0 and counts["infeasible"] > 3 and counts["invalid"] == 0, counts
     assert serial.evaluated == 9
     assert serial.base == (10.0, 7.0)
 

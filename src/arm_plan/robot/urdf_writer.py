@@ -24,16 +24,21 @@ load in yourdfpy, Pinocchio and Drake; Drake refuses radius 0 (a zero-radius cyl
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from arm_plan.errors import RobotError
 from arm_plan.output_files import atomic_path
 
-__all__ = ["DEFAULT_MASS", "LENGTH_RANGE", "link_inertia", "make_two_link_urdf", "two_link_urdf_xml"]
+if TYPE_CHECKING:
+    from arm_plan.robot.arm import Arm
+
+__all__ = ["DEFAULT_MASS", "LENGTH_RANGE", "MadeArm", "link_inertia", "made_arm", "make_two_link_urdf", "two_link_urdf_xml"]
 
 InertiaKind = Literal["rod", "cylinder"]
 
@@ -61,9 +66,15 @@ def link_inertia(length: float, radius: float, mass: float, inertia: Literal["ro
     return np.diag([along, across, across])
 
 
-def _masses(lengths: tuple[float, float], radius: float, mass: float | None, density: float | None) -> tuple[float, float]:
-    if mass is not None and density is not None:
+def _masses(
+    lengths: tuple[float, float], radius: float, mass: float | None, density: float | None, masses: tuple[float, float] | None = None
+) -> tuple[float, float]:
+    if sum(v is not None for v in (mass, density, masses)) > 1:
         raise RobotError("--mass and --density are exclusive: give one")
+    if masses is not None:
+        if not all(math.isfinite(m) and m > 0 for m in masses):
+            raise RobotError(f"link masses must be finite numbers of kg > 0, got {masses!r}")
+        return (float(masses[0]), float(masses[1]))
     if density is not None:
         if not (math.isfinite(density) and density > 0):
             raise RobotError(f"--density must be a finite number of kg/m^3 > 0, got {density!r}")
@@ -91,6 +102,7 @@ def _checked_values(
     inertia: InertiaKind,
     velocity_limit: float,
     effort_limit: float,
+    masses: tuple[float, float] | None = None,
 ) -> tuple[float, float]:
     """Check every value of :func:`two_link_urdf_xml`; returns the two link masses (kg).
 
@@ -110,7 +122,8 @@ def _checked_values(
             raise RobotError(f"--{label} must be a finite number of {unit} > 0, got {value!r}")
     if inertia not in ("rod", "cylinder"):
         raise RobotError(f"--inertia must be 'rod' or 'cylinder', got {inertia!r}")
-    masses = _masses((l1, l2), radius, mass, density)
+    given = masses
+    masses = _masses((l1, l2), radius, mass, density, given)
     option = "--mass" if density is None else "--density"
     for k, length in enumerate((l1, l2)):
         if not math.isfinite(masses[k]):
@@ -165,6 +178,7 @@ def two_link_urdf_xml(
     inertia: Literal["rod", "cylinder"] = "rod",
     velocity_limit: float = DEFAULT_VELOCITY_LIMIT,
     effort_limit: float = DEFAULT_EFFORT_LIMIT,
+    masses: tuple[float, float] | None = None,
 ) -> bytes:
     """The URDF document of a planar two-link arm, as bytes.
 
@@ -181,6 +195,7 @@ def two_link_urdf_xml(
         inertia: ``"rod"`` (default) or ``"cylinder"`` of radius ``radius``, about the centre of mass.
         velocity_limit: rad/s, > 0, written into each joint's ``<limit>``.
         effort_limit: N m, > 0, written into each joint's ``<limit>``.
+        masses: kg of link1 and link2 (exclusive with ``mass`` and ``density``; :func:`remake` uses it).
 
     Raises:
         RobotError: a bad value; the message names the option.
@@ -188,7 +203,7 @@ def two_link_urdf_xml(
     import yourdfpy
     from lxml import etree
 
-    masses = _checked_values(l1, l2, radius, joint_limits, mass, density, inertia, velocity_limit, effort_limit)
+    masses = _checked_values(l1, l2, radius, joint_limits, mass, density, inertia, velocity_limit, effort_limit, masses)
     visual_radius = max(radius, 0.1)
     links = [
         yourdfpy.Link(
@@ -281,3 +296,120 @@ def make_two_link_urdf(
         ):
             raise RobotError(f"the written URDF loads with lengths {arm.link_lengths}, radii {arm.link_radii} and shapes {shapes}")
     return target
+
+
+# ---------------------------------------------------------------------------------------------
+# Remaking an arm with other lengths (sweeps over robot.l1, robot.l2, robot.radius)
+
+#: Relative difference up to which a reloaded number counts as the same (URDF text rounding).
+REMAKE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class MadeArm:
+    """What :func:`two_link_urdf_xml` needs to write an arm again: its make-urdf parameters.
+
+    Attributes:
+        l1, l2, radius: link lengths and capsule radius, metres.
+        masses: link1's and link2's masses, kg (kept when a length changes; the inertia follows).
+        inertia: ``"rod"`` or ``"cylinder"``.
+        joint_limits: joint k turns within ``[-joint_limits[k], joint_limits[k]]``, radians.
+        velocity_limit, effort_limit: rad/s and N m, both joints.
+    """
+
+    l1: float
+    l2: float
+    radius: float
+    masses: tuple[float, float]
+    inertia: InertiaKind
+    joint_limits: tuple[float, float]
+    velocity_limit: float
+    effort_limit: float
+
+    def xml(self, name: str = "two_link") -> bytes:
+        """The URDF of this arm (:func:`two_link_urdf_xml`)."""
+        return two_link_urdf_xml(
+            self.l1,
+            self.l2,
+            self.radius,
+            name=name,
+            joint_limits=self.joint_limits,
+            masses=self.masses,
+            inertia=self.inertia,
+            velocity_limit=self.velocity_limit,
+            effort_limit=self.effort_limit,
+        )
+
+    def with_values(self, l1: float, l2: float, radius: float) -> MadeArm:
+        """The same arm with other lengths and radius (metres)."""
+        return dataclasses.replace(self, l1=l1, l2=l2, radius=radius)
+
+
+def _same(a: Any, b: Any) -> bool:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a.shape == b.shape and bool(np.allclose(a, b, rtol=REMAKE_TOLERANCE, atol=REMAKE_TOLERANCE * 1e-3))
+
+
+def _difference(arm: Arm, other: Arm) -> str | None:
+    """The first thing in which two arms' Pinocchio models differ, or None."""
+    a, b = arm.model, other.model
+    for j in (1, 2):
+        name = a.names[j]
+        if not _same(a.jointPlacements[j].homogeneous, b.jointPlacements[j].homogeneous):
+            return f"joint {name!r} is placed otherwise (base offset, heading or height)"
+        if not (_same(a.inertias[j].mass, b.inertias[j].mass) and _same(a.inertias[j].lever, b.inertias[j].lever)):
+            return f"the mass or centre of mass moved by joint {name!r} is not a make-urdf link's"
+        if not _same(a.inertias[j].inertia, b.inertias[j].inertia):
+            return f"the inertia moved by joint {name!r} is neither a rod's nor a cylinder's"
+    if not (_same(a.lowerPositionLimit, b.lowerPositionLimit) and _same(a.upperPositionLimit, b.upperPositionLimit)):
+        return "its joint limits are not symmetric about 0"
+    if not (_same(a.velocityLimit, b.velocityLimit) and _same(a.effortLimit, b.effortLimit)):
+        return "its joints have different velocity or effort limits"
+    if not _same(a.frames[arm.tip_frame_id].placement.homogeneous, b.frames[other.tip_frame_id].placement.homogeneous):
+        return f"its tip frame {arm.tip_frame!r} is not at the end of link2"
+    mine, theirs = arm.collision_model.geometryObjects, other.collision_model.geometryObjects
+    if len(mine) != len(theirs):
+        return f"it has {len(mine)} collision geometries, a make-urdf arm {len(theirs)} (one capsule per link)"
+    for g, h in zip(mine, theirs, strict=True):
+        shape, made = g.geometry, h.geometry
+        if type(shape) is not type(made) or g.parentJoint != h.parentJoint or not _same(g.placement.homogeneous, h.placement.homogeneous):
+            return f"its collision geometry {g.name!r} is not a make-urdf capsule along its link"
+        if not (_same(shape.radius, made.radius) and _same(shape.halfLength, made.halfLength)):
+            return f"its capsule {g.name!r} is not as long as its link (or its radius differs from the other link's)"
+    return None
+
+
+def made_arm(arm: Arm) -> MadeArm | str:
+    """The make-urdf parameters of ``arm``, or why it cannot be remade with other lengths.
+
+    The parameters are read from the model (lengths, the larger capsule radius, masses, the
+    inertia kind from link1's moment about its axis, limits); the arm counts as made by make-urdf
+    when the URDF those parameters write loads into the same Pinocchio model, to
+    :data:`REMAKE_TOLERANCE` (joint placements, inertias, limits, tip frame, capsules).
+    """
+    import tempfile
+
+    from arm_plan.robot.arm import Arm
+
+    model = arm.model
+    radius = max(arm.link_radii)
+    along = float(model.inertias[1].inertia[0, 0])
+    try:
+        made = MadeArm(
+            l1=arm.link_lengths[0],
+            l2=arm.link_lengths[1],
+            radius=radius,
+            masses=(float(model.inertias[1].mass), float(model.inertias[2].mass)),
+            inertia="rod" if along == 0.0 or radius == 0.0 else "cylinder",
+            joint_limits=(float(model.upperPositionLimit[0]), float(model.upperPositionLimit[1])),
+            velocity_limit=float(model.velocityLimit[0]),
+            effort_limit=float(model.effortLimit[0]),
+        )
+        with tempfile.TemporaryDirectory(prefix="arm_plan_remake_") as folder:
+            path = Path(folder) / "arm.urdf"
+            path.write_bytes(made.xml())
+            again = Arm(path)
+    except RobotError as exc:
+        return f"its values are not make-urdf's ({' '.join(str(exc).split())})"
+    difference = _difference(arm, again)
+    return made if difference is None else difference

@@ -1,7 +1,8 @@
 """Where a sweep's tasks run: one :class:`concurrent.futures.Executor` interface for all of them.
 
 - ``workers=1``: :class:`InProcess`, each task runs at once in the calling thread.
-- ``workers=N``: a :class:`~concurrent.futures.ProcessPoolExecutor` of N ``spawn``-ed processes
+- ``workers=N``: a :class:`~concurrent.futures.ProcessPoolExecutor` of N ``spawn``-ed processes,
+  N never more than the cores (``os.cpu_count()``) nor the grid's points (:func:`capped_workers`)
   (nothing of Pinocchio or coal crosses a fork). Workers ignore SIGINT and die with their parent
   (Linux ``PR_SET_PDEATHSIG``); on any exception, Ctrl-C included, the parent terminates them.
 - ``scheduler="tcp://host:8786"``: ``distributed.Client(address).get_executor(pure=False)``;
@@ -22,7 +23,23 @@ from typing import Any
 
 from arm_plan.sweeps.grid import SweepError
 
-__all__ = ["InProcess", "executor"]
+__all__ = ["InProcess", "capped_workers", "cores", "executor"]
+
+
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity where the platform tells, else
+    ``os.cpu_count()``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def capped_workers(workers: int | None, points: int) -> int:
+    """Local processes for ``points`` grid points: ``workers`` (None: the cores), at most the
+    cores and at most the points (more processes would only wait), at least 1."""
+    wanted = cores() if workers is None else workers
+    return max(1, min(wanted, cores(), points))
 
 
 class InProcess(cf.Executor):

@@ -13,10 +13,12 @@ product of the axes in the order given, the last one varying fastest (C order): 
 has the values ``axis_k.values[j_k]`` with ``(j_0, j_1, ...) = numpy.unravel_index(i, shape)``.
 
 A key the scenario lacks (``obstacles[3]`` with one obstacle, ``robot.l1`` for a point
-end-effector) or a malformed range is a :class:`SweepError` (bad input, exit code 2). A grid point
-whose scenario breaks a rule (a radius <= 0, a waypoint inside or on a moved obstacle) is not an
-error of the sweep: :func:`variant` raises :class:`~arm_plan.errors.ScenarioError` and the row is
-``invalid``.
+end-effector), a malformed range, or a grid of more than :data:`MAX_POINTS` points is a
+:class:`SweepError` (bad input, exit code 2), refused before anything is computed or written.
+A grid point is judged as ``arm-plan plan`` judges the same scenario: one that breaks a rule of
+the scenario file (a radius <= 0) makes :func:`variant` raise
+:class:`~arm_plan.errors.ScenarioError` (the row is ``invalid``, as plan exits 2); a waypoint
+inside or on a moved obstacle is the planner's to find (``infeasible``, as plan exits 3).
 """
 
 from __future__ import annotations
@@ -34,7 +36,10 @@ import numpy as np
 from arm_plan.errors import ArmPlanError, ScenarioError
 from arm_plan.scenario import Obstacle, Scenario
 
-__all__ = ["ARM_KEYS", "Axis", "Grid", "SweepError", "arm_values", "base_values", "check_grid", "parse_vary", "variant"]
+__all__ = ["ARM_KEYS", "MAX_POINTS", "Axis", "Grid", "SweepError", "arm_values", "base_values", "check_grid", "parse_vary", "variant"]
+
+#: Most points a sweep grid may have (each is a plan: at about 0.1 s a plan, a day on 2 cores).
+MAX_POINTS = 1_000_000
 
 #: Keys that make an arm per value, in the order of :func:`make_two_link_urdf`'s parameters.
 ARM_KEYS: tuple[str, ...] = ("robot.l1", "robot.l2", "robot.radius")
@@ -125,6 +130,9 @@ class Grid:
         for key in keys:
             if keys.count(key) > 1:
                 raise SweepError(f"--vary {key}: the key is given twice")
+        if self.size > MAX_POINTS:
+            shape = " x ".join(f"{n:,}" for n in self.shape)
+            raise SweepError(f"--vary: the grid has {self.size:,} points ({shape}), more than the limit {MAX_POINTS:,}")
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -180,12 +188,18 @@ def parse_vary(text: str) -> Axis:
         if not math.isfinite(value):
             raise SweepError(f"--vary {text!r}: {name} must be finite, got {part.strip()!r}")
         bounds.append(value)
+    digits = parts[2].strip()
+    shown = digits if len(digits) <= 20 else digits[:20] + "..."
+    if len(digits) > 20 and digits.isdigit():  # beyond any limit; int() of 5,000 digits would refuse
+        raise SweepError(f"--vary {key}: COUNT {shown} is more than the limit of {MAX_POINTS:,} points")
     try:
-        count = int(parts[2])
+        count = int(digits)
     except ValueError:
-        raise SweepError(f"--vary {text!r}: COUNT {parts[2].strip()!r} is not an integer") from None
+        raise SweepError(f"--vary {key}: COUNT {shown!r} is not an integer") from None
     if count < 1:
         raise SweepError(f"--vary {text!r}: COUNT must be >= 1, got {count}")
+    if count > MAX_POINTS:
+        raise SweepError(f"--vary {key}: COUNT {count:,} is more than the limit of {MAX_POINTS:,} points")
     return Axis(key, tuple(float(v) for v in np.linspace(bounds[0], bounds[1], count)))
 
 
@@ -247,7 +261,8 @@ def variant(scenario: Scenario, keys: Sequence[str], values: Sequence[float]) ->
 
     Raises:
         ScenarioError: the new scenario breaks a rule of scenario.py (a radius or duration <= 0, a
-            negative margin), or a waypoint lies inside or on an obstacle.
+            negative margin). A waypoint inside or on an obstacle is not refused here: the
+            planner finds it (infeasible, as for ``arm-plan plan``).
     """
     obstacles = list(scenario.obstacles)
     waypoints = list(scenario.waypoints)
@@ -271,16 +286,7 @@ def variant(scenario: Scenario, keys: Sequence[str], values: Sequence[float]) ->
             durations[parsed.index] = value
         elif parsed.kind == "margin":
             margin = value
-    out = dataclasses.replace(scenario, obstacles=tuple(obstacles), waypoints=tuple(waypoints), durations=tuple(durations), margin=margin)
-    for i, w in enumerate(out.waypoints):
-        for k, o in enumerate(out.obstacles):
-            gap = math.hypot(w.position[0] - o.center[0], w.position[1] - o.center[1]) - o.radius
-            if gap <= 0:
-                raise ScenarioError(
-                    f"waypoints[{i}] ({w.position[0]:.6g}, {w.position[1]:.6g}) is inside or on obstacles[{k}] "
-                    f"(centre ({o.center[0]:.6g}, {o.center[1]:.6g}), radius {o.radius:.6g} m)"
-                )
-    return out
+    return dataclasses.replace(scenario, obstacles=tuple(obstacles), waypoints=tuple(waypoints), durations=tuple(durations), margin=margin)
 
 
 def _replaced(obstacle: Obstacle, key: str, **changes: object) -> Obstacle:

@@ -1,13 +1,19 @@
 """The sweep journal: finished rows on disk as they arrive, so an interrupted sweep loses none.
 
 Format: JSON lines (UTF-8). The first line is the header
-``{"journal": "arm-plan sweep", "version": 1, "fingerprint": "<sha256>", "keys": [...], "points": N}``;
+``{"journal": "arm-plan sweep", "version": 2, "fingerprint": "<sha256>", "keys": [...], "points": N}``;
 every further line is one :class:`~arm_plan.sweeps.result.SweepRow` as an object (non-finite
 floats as the strings ``"inf"``, ``"-inf"``, ``"nan"``; finite floats as JSON numbers, which
-Python writes with ``repr`` and reads back exactly). Rows are appended a chunk at a time, then
-flushed and ``fsync``-ed. A line cut short by a kill is dropped (and cut off the file) on resume;
-an intact last row missing only its newline is kept (the newline added); a file without a complete
-header line (killed as it was created) is started afresh.
+Python writes with ``repr`` and reads back exactly) plus ``"sha256"``, the checksum of the row's
+other fields (:func:`row_checksum`). Rows are appended a chunk at a time, then flushed and
+``fsync``-ed.
+
+On resume every row is checked: a line that is not a row, a row whose checksum does not match
+(a value edited by hand), a row of a point outside the grid or with other values is **discarded
+and computed again**, and :attr:`Journal.discarded` counts them (the command says so on one
+line). The journal is then rewritten (atomically) with the good rows only. A line cut short by a
+kill is one such row; an intact last row missing only its newline is kept; a file without a
+complete header line (killed as it was created) is started afresh.
 
 The fingerprint is the SHA-256 of everything that decides the rows: the scenario's content (every
 field but its name, description and source), the URDF's bytes, the axes (keys and values, exact),
@@ -30,10 +36,10 @@ from arm_plan import __version__
 from arm_plan.sweeps.grid import Grid, SweepError
 from arm_plan.sweeps.result import SweepRow
 
-__all__ = ["Journal", "fingerprint", "journal_path"]
+__all__ = ["Journal", "fingerprint", "journal_path", "row_checksum"]
 
 _FORMAT = "arm-plan sweep"
-_VERSION = 1
+_VERSION = 2
 _SKIP = ("name", "description", "source")
 
 
@@ -73,8 +79,15 @@ def _decode_float(value: Any) -> float | None:
     return float(value)
 
 
+def row_checksum(fields: dict[str, Any]) -> str:
+    """SHA-256 (hex) of a journal row's fields (every one but ``sha256``), keys sorted."""
+    content = {k: v for k, v in fields.items() if k != "sha256"}
+    return hashlib.sha256(json.dumps(content, sort_keys=True, allow_nan=False).encode()).hexdigest()
+
+
 def _row_to_json(row: SweepRow) -> str:
-    return json.dumps({f.name: _encode(getattr(row, f.name)) for f in dataclasses.fields(row)}, allow_nan=False)
+    fields = {f.name: _encode(getattr(row, f.name)) for f in dataclasses.fields(row)}
+    return json.dumps({**fields, "sha256": row_checksum(fields)}, allow_nan=False)
 
 
 def _row_from_json(data: dict[str, Any]) -> SweepRow:
@@ -124,23 +137,23 @@ class Journal:
         self.fingerprint = fingerprint
         self.grid = grid
         self._file: IO[str] | None = None
+        #: Rows of the file that were unreadable or failed their checksum (set by :meth:`open`).
+        self.discarded = 0
 
     def open(self) -> dict[int, SweepRow]:
-        """Open for appending; returns the rows an earlier run of the same command finished.
+        """Open for appending; returns the rows an earlier run of the same command finished
+        (:attr:`discarded` counts the rows that could not be trusted).
 
         Raises:
             SweepError: the file is not a sweep journal, or belongs to another command.
         """
         rows: dict[int, SweepRow] = {}
+        self.discarded = 0
         if self.path.exists() and _torn_header(self.path.read_bytes()):
             self.path.unlink()  # killed before its header line was complete: no row was ever journaled
         if self.path.exists():
-            rows, keep = self._read()
-            with open(self.path, "r+b") as handle:
-                handle.truncate(keep)
-                handle.seek(keep - 1)
-                if handle.read(1) != b"\n":
-                    handle.write(b"\n")  # an intact last row cut just before its newline
+            first, rows = self._read()
+            self._rewrite(first, rows)
             self._file = open(self.path, "a", encoding="utf-8")
         else:
             self._file = open(self.path, "x", encoding="utf-8")
@@ -155,36 +168,54 @@ class Journal:
             _sync_folder(self.path.parent)
         return rows
 
-    def _read(self) -> tuple[dict[int, SweepRow], int]:
-        """The finished rows, and the byte length of the file's intact part."""
-        data = self.path.read_bytes()
-        lines = data.split(b"\n")
+    def _row(self, line: bytes) -> SweepRow | None:
+        """The row of a journal line, or None when it cannot be trusted."""
+        try:
+            fields = json.loads(line)
+            if not isinstance(fields, dict) or fields.get("sha256") != row_checksum(fields):
+                return None
+            row = _row_from_json(fields)
+        except (ValueError, KeyError, TypeError, RecursionError):
+            return None
+        if not 0 <= row.index < self.grid.size or row.values != self.grid.point(row.index):
+            return None
+        return row
+
+    def _read(self) -> tuple[str, dict[int, SweepRow]]:
+        """The header line and the trusted rows; :attr:`discarded` counts the others."""
+        lines = self.path.read_bytes().split(b"\n")
         try:
             header = json.loads(lines[0])
             ok = header.get("journal") == _FORMAT and header.get("version") == _VERSION
-        except (ValueError, AttributeError):
+        except (ValueError, AttributeError, RecursionError):
             ok = False
         if not ok:
             raise SweepError(f"{self.path} is not an arm-plan sweep journal (version {_VERSION}); move it away or delete it")
         if header.get("fingerprint") != self.fingerprint:
             raise SweepError(
-                f"{self.path} is the journal of another sweep (keys {', '.join(header.get('keys', []))}, other scenario, "
-                "ranges or options): resume with the same command, or delete the journal"
+                f"{self.path} is the journal of another sweep (keys {', '.join(map(str, header.get('keys', [])))}, other "
+                "scenario, ranges or options): resume with the same command, or delete the journal"
             )
         rows: dict[int, SweepRow] = {}
-        keep = len(lines[0]) + 1
         for line in lines[1:]:
-            if not line.endswith(b"}"):  # a line cut short by a kill: drop it and what follows
-                break
-            try:
-                row = _row_from_json(json.loads(line))
-            except (ValueError, KeyError, TypeError):
-                break
-            if not 0 <= row.index < self.grid.size or row.values != self.grid.point(row.index):
-                break
-            rows[row.index] = row
-            keep += len(line) + 1
-        return rows, min(keep, len(data))
+            if not line.strip():
+                continue
+            row = self._row(line)
+            if row is None:
+                self.discarded += 1
+            else:
+                rows[row.index] = row
+        return lines[0].decode("utf-8"), rows
+
+    def _rewrite(self, header: str, rows: dict[int, SweepRow]) -> None:
+        """Replace the journal by its header and the trusted rows (a temporary file renamed over it)."""
+        temporary = self.path.with_name(f".{self.path.name}.tmp")
+        with open(temporary, "w", encoding="utf-8") as stream:
+            stream.write(header + "\n" + "".join(_row_to_json(rows[i]) + "\n" for i in sorted(rows)))
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, self.path)
+        _sync_folder(self.path.parent)
 
     def append(self, rows: Iterable[SweepRow]) -> None:
         """Write rows, flush and fsync: on disk before this returns."""

@@ -90,6 +90,7 @@ class SweepResult:
         base: the original scenario's values of the varied keys (for marking it in a plot).
         margin: the margin of the original scenario (or the plan options' override), metres.
         evaluated: grid points computed by this call; the others came from the journal.
+        discarded: journal rows that were unreadable or failed their checksum (computed again).
     """
 
     grid: Grid
@@ -97,6 +98,7 @@ class SweepResult:
     base: tuple[float, ...]
     margin: float
     evaluated: int
+    discarded: int = 0
 
     def column(self, name: str) -> NDArray[np.float64]:
         """A numeric column (a key or a float field) as a float array in grid order; NaN where empty."""

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
-import os
 import sys
 import tempfile
 import threading
@@ -28,8 +27,9 @@ from arm_plan.errors import ArmPlanError, InfeasibleError
 from arm_plan.io.joint_outputs import peak_velocity_ratio
 from arm_plan.planner import PlanOptions, plan
 from arm_plan.robot.arm import Arm, resolve_urdf
+from arm_plan.robot.urdf_writer import MadeArm, made_arm
 from arm_plan.scenario import Scenario
-from arm_plan.sweeps.executors import executor
+from arm_plan.sweeps.executors import capped_workers, executor
 from arm_plan.sweeps.grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
 from arm_plan.sweeps.journal import Journal, fingerprint
 from arm_plan.sweeps.result import Status, SweepResult, SweepRow
@@ -54,6 +54,8 @@ class Job:
             or None for a point end-effector.
         base_arm: ``(L1, L2, radius)`` in metres of the scenario's arm, for ``robot.*`` keys.
         options: plan options.
+        made: the make-urdf parameters of the scenario's arm, remade at every point that varies a
+            ``robot.*`` key (everything not varied is kept: masses, inertia kind, limits).
     """
 
     scenario: Scenario
@@ -61,6 +63,7 @@ class Job:
     robot: str | None
     base_arm: tuple[float, float, float] | None
     options: PlanOptions
+    made: MadeArm | None = None
 
 
 _cache = threading.local()
@@ -75,18 +78,20 @@ def _cached_arm(key: tuple[Any, ...], build: Callable[[], Arm]) -> Arm:
     return arms[key]
 
 
-def _made_arm(l1: float, l2: float, radius: float) -> Arm:
-    """An arm like ``arm-plan make-urdf --l1 l1 --l2 l2 --radius radius``, from a folder removed at once."""
-    from arm_plan.robot.urdf_writer import make_two_link_urdf
-
+def _made_arm(made: MadeArm) -> Arm:
+    """The arm make-urdf writes for ``made``, loaded from a folder removed at once."""
     with tempfile.TemporaryDirectory(prefix="arm_plan_sweep_") as folder:
-        return Arm(make_two_link_urdf(Path(folder) / "arm.urdf", l1, l2, radius))
+        path = Path(folder) / "arm.urdf"
+        path.write_bytes(made.xml())
+        return Arm(path)
 
 
 def _arm_at(job: Job, values: Sequence[float]) -> Arm | None:
-    made = arm_values(job.grid.keys, values, job.base_arm)
-    if made is not None:
-        return _cached_arm(("made", *made), lambda: _made_arm(*made))
+    lengths = arm_values(job.grid.keys, values, job.base_arm)
+    if lengths is not None:
+        assert job.made is not None  # sweep() refuses robot.* keys for an arm it cannot remake
+        made = job.made.with_values(*lengths)
+        return _cached_arm(("made", made), lambda: _made_arm(made))
     if job.robot is None:
         return None
     path = resolve_urdf(job.robot)
@@ -175,6 +180,47 @@ def _drive(
         raise
 
 
+def _checked_workers(workers: int | None, scheduler: str | None, chunk_size: int | None, points: int) -> int:
+    """The local processes to run (capped at the cores and the points), after checking the options."""
+    if scheduler is not None and workers is not None:
+        raise SweepError("give workers (local processes) or scheduler (a Dask cluster), not both")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise SweepError(f"--workers must be an integer >= 1, got {workers!r}")
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise SweepError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    return capped_workers(workers, points)
+
+
+def _job(scenario: Scenario, grid: Grid, arm: Arm | str | Path | None, options: PlanOptions) -> Job:
+    """The job of a sweep; ``robot.*`` keys need an arm make-urdf can write again.
+
+    Raises:
+        SweepError: a key the scenario lacks, or ``robot.*`` keys for an arm that cannot be remade.
+    """
+    robot = _robot(scenario, arm)
+    check_grid(grid, scenario, has_arm=robot is not None)
+    varied = [k for k in grid.keys if k in ARM_KEYS]
+    if robot is None or not varied:
+        return Job(scenario, grid, robot, None, options)
+    made = made_arm(Arm(robot))
+    if isinstance(made, str):
+        raise SweepError(
+            f"--vary {varied[0]}: the arm {robot} cannot be remade with other values: {made} (robot.* keys vary arms written by make-urdf)"
+        )
+    return Job(scenario, grid, robot, (made.l1, made.l2, made.radius), options, made)
+
+
+def _open_journal(journal: str | Path | None, job: Job) -> tuple[Journal | None, dict[int, SweepRow]]:
+    if journal is None:
+        return None, {}
+    urdf = None if job.robot is None else resolve_urdf(job.robot).read_bytes()
+    book = Journal(journal, fingerprint(job.scenario, job.grid, job.robot, urdf, job.made or job.base_arm, job.options), job.grid)
+    try:
+        return book, book.open()
+    except OSError as exc:
+        raise SweepError(f"cannot write the journal {journal}: {exc.strerror or exc}") from None
+
+
 def sweep(
     scenario: Scenario,
     grid: Grid | Sequence[Axis | str],
@@ -194,60 +240,63 @@ def sweep(
         arm: None for the scenario's robot; a URDF (bundled name or path) or an :class:`Arm` (its
             file is read again by every worker); ``"none"`` for a point end-effector.
         options: plan options for every point (default :class:`PlanOptions`).
-        workers: local processes; None = ``os.cpu_count()``; 1 runs in this process.
+        workers: local processes; None = ``os.cpu_count()``; 1 runs in this process; never more
+            than the cores nor the grid's points (:func:`~arm_plan.sweeps.executors.capped_workers`).
         scheduler: a Dask scheduler address (``tcp://host:8786``) to run on instead.
         journal: a file for finished rows; if it holds rows of the same sweep they are reused,
-            not recomputed. It is left in place: delete it once the result is saved.
+            not recomputed. It is left in place: delete it once the result is saved. It is
+            opened only once the executor is up (a scheduler that cannot be reached leaves none).
         progress: a tqdm bar on stderr; None shows it only when stderr is a terminal.
         chunk_size: grid points per task (default: up to 8, about four tasks per worker at least).
 
     Raises:
         SweepError: a key the scenario lacks, bad workers/chunk size, a journal of another sweep,
-            an unreachable scheduler.
+            an unreachable scheduler, ``robot.*`` keys for an arm make-urdf cannot write again.
         KeyboardInterrupt: the sweep was interrupted; the journal keeps every finished row.
     """
-    from tqdm import tqdm
-
     grid = _as_grid(grid)
     options = options or PlanOptions()
-    if scheduler is not None and workers is not None:
-        raise SweepError("give workers (local processes) or scheduler (a Dask cluster), not both")
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise SweepError(f"--workers must be an integer >= 1, got {workers!r}")
-    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
-        raise SweepError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    robot = _robot(scenario, arm)
-    check_grid(grid, scenario, has_arm=robot is not None)
-    base_arm = None
-    if robot is not None and any(k in ARM_KEYS for k in grid.keys):
-        loaded = Arm(robot)
-        base_arm = (*loaded.link_lengths, max(loaded.link_radii))
-    base = base_values(grid, scenario, base_arm)
-    job = Job(scenario, grid, robot, base_arm, options)
+    workers = _checked_workers(workers, scheduler, chunk_size, grid.size)
+    job = _job(scenario, grid, arm, options)
+    base = base_values(grid, scenario, job.base_arm)
     margin = scenario.margin if options.margin is None else options.margin
-
-    book = None
-    done: dict[int, SweepRow] = {}
-    if journal is not None:
-        urdf = None if robot is None else resolve_urdf(robot).read_bytes()
-        book = Journal(journal, fingerprint(scenario, grid, robot, urdf, base_arm, options), grid)
+    with executor(workers, scheduler) as (pool, slots):
+        book, done = _open_journal(journal, job)
         try:
-            done = book.open()
-        except OSError as exc:
-            raise SweepError(f"cannot write the journal {journal}: {exc.strerror or exc}") from None
-    todo = [i for i in range(grid.size) if i not in done]
+            todo = [i for i in range(grid.size) if i not in done]
+            rows = _run(pool, slots, job, todo, done, book, progress, chunk_size)
+        finally:
+            if book is not None:
+                book.close()
+    discarded = 0 if book is None else book.discarded
+    return SweepResult(grid, tuple(rows[i] for i in range(grid.size)), base, margin, len(todo), discarded)
+
+
+def _run(
+    pool: cf.Executor,
+    slots: int,
+    job: Job,
+    todo: list[int],
+    done: dict[int, SweepRow],
+    book: Journal | None,
+    progress: bool | None,
+    chunk_size: int | None,
+) -> dict[int, SweepRow]:
+    """Run the points ``todo`` on ``pool``, journaling each chunk; returns every row by index."""
+    from tqdm import tqdm
+
     rows = dict(done)
+    tally = {s: sum(row.status == s for row in done.values()) for s in ("infeasible", "invalid")}
     bar = tqdm(
-        total=grid.size,
+        total=job.grid.size,
         initial=len(done),
         unit="plan",
         file=sys.stderr,
         disable=None if progress is None else not progress,
         dynamic_ncols=True,
         smoothing=0.1,
+        leave=False,
     )
-    tally = {s: sum(row.status == s for row in done.values()) for s in ("infeasible", "invalid")}
 
     def finished(new: tuple[SweepRow, ...]) -> None:
         if book is not None:
@@ -259,13 +308,8 @@ def sweep(
         bar.update(len(new))
         bar.set_postfix(tally, refresh=False)
 
-    try:
+    with bar:
         if todo:
-            with executor(workers, scheduler) as (pool, slots):
-                size = chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * slots))))
-                _drive(pool, slots, job, _chunks(todo, size), finished)
-    finally:
-        bar.close()
-        if book is not None:
-            book.close()
-    return SweepResult(grid=grid, rows=tuple(rows[i] for i in range(grid.size)), base=base, margin=margin, evaluated=len(todo))
+            size = chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * slots))))
+            _drive(pool, slots, job, _chunks(todo, size), finished)
+    return rows
