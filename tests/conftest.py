@@ -155,3 +155,66 @@ def assert_one_line_error(result, *fragments: str, code: int = 2) -> None:
     assert "Traceback" not in result.err
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
+
+
+class TerminalProcess:
+    """``arm-plan ARGS`` (as :func:`interactive_cli`) with stderr on a pseudo-terminal 100 columns
+    wide, so that progress bars show; in a session of its own, so that a signal can go to its whole
+    process group (as a terminal's Ctrl-C does). Tests synchronise on what it prints, never on time."""
+
+    def __init__(self, *args: str, cwd: str | Path):
+        import fcntl
+        import pty
+        import struct
+        import termios
+
+        self._leader, follower = pty.openpty()
+        fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+        self.process = subprocess.Popen(
+            interactive_cli(*args),
+            cwd=cwd,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=follower,
+            start_new_session=True,
+        )
+        os.close(follower)
+        self.seen = b""
+
+    def wait_for(self, done) -> bytes:
+        """Read stderr until ``done(bytes so far)`` holds; fails if the process ends first."""
+        while not done(self.seen):
+            try:
+                chunk = os.read(self._leader, 4096)
+            except OSError:  # EIO: the process closed the terminal
+                chunk = b""
+            assert chunk, f"the process ended first: {self.seen[-400:]!r}"
+            self.seen += chunk
+        return self.seen
+
+    def finish(self, timeout: float = 120) -> tuple[int, str, list[str]]:
+        """Wait for the end: (exit code, stdout, the lines a terminal shows of stderr)."""
+        out, _ = self.process.communicate(timeout=timeout)
+        while True:
+            try:
+                chunk = os.read(self._leader, 4096)
+            except OSError:
+                break
+            if not chunk:
+                break
+            self.seen += chunk
+        os.close(self._leader)
+        return self.process.returncode, out.decode(), terminal_lines(self.seen)
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+
+
+def terminal_lines(raw: bytes) -> list[str]:
+    """What a terminal shows of ``raw``: per line, the text after its last carriage return, trailing
+    blanks dropped, blank lines left out (a tqdm bar cleared by ``leave=False`` is blank)."""
+    text = raw.decode("utf-8", "replace").replace("\r\n", "\n")
+    shown = [line.rsplit("\r", 1)[-1].rstrip() for line in text.split("\n")]
+    return [line for line in shown if line]

@@ -13,10 +13,9 @@ import itertools
 import json
 import math
 import os
+import re
 import signal
-import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +28,7 @@ from arm_plan.robot.arm import Arm
 from arm_plan.robot.urdf_writer import make_two_link_urdf
 from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, csv_text, parse_vary, sweep
 
-from conftest import assert_one_line_error, interactive_cli
+from conftest import TerminalProcess, assert_one_line_error
 
 TASK3 = load_scenario("report-task3")
 # The report's shift strategy: quick, and the one whose Task 3 clearance the report and README quote.
@@ -234,20 +233,11 @@ def test_outputs_are_checked_before_any_plan(cli, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def _cli_process(*args: str, cwd: Path) -> subprocess.Popen[str]:
-    """The CLI in a session of its own, so a signal can go to its whole process group (as Ctrl-C does)."""
-    return subprocess.Popen(
-        interactive_cli("sweep", *args), cwd=cwd, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
-    )
-
-
-def _wait_for_rows(journal: Path, process: subprocess.Popen[str], rows: int) -> None:
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and process.poll() is None:
-        if journal.exists() and journal.read_text().count("\n") > rows:
-            return
-        time.sleep(0.02)
-    raise AssertionError(f"no {rows} journaled rows before the sweep ended ({process.poll()})")
+def _rows_shown(total: int):
+    """A predicate on a sweep's terminal output: its progress bar shows at least one finished row
+    of ``total`` (a row is journaled, flushed and fsync-ed before the bar counts it)."""
+    pattern = re.compile(rb"\b([0-9]+)/" + str(total).encode() + rb"\b")
+    return lambda seen: any(int(n) >= 1 for n in pattern.findall(seen))
 
 
 def _csv_rows(text: str) -> list[dict[str, str]]:
@@ -268,16 +258,19 @@ INTERRUPT_ARGS = ["--vary", "obstacles[0].center.x=9:11:8", "--vary", "obstacles
 
 def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
     psutil = pytest.importorskip("psutil")
-    process = _cli_process(*KILL_ARGS[:-1], "2", cwd=tmp_path)  # killed on 2 workers, resumed on 1: the same sweep
+    total = 4 * 6  # KILL_GRID
+    terminal = TerminalProcess("sweep", *KILL_ARGS[:-1], "2", cwd=tmp_path)  # killed on 2 workers, resumed on 1: the same sweep
     journal = tmp_path / "sweep.csv.journal"
-    _wait_for_rows(journal, process, 1)
-    children = [psutil.Process(pid) for pid in _children(process.pid)]
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    try:
+        terminal.wait_for(_rows_shown(total))
+        children = [psutil.Process(pid) for pid in _children(terminal.process.pid)]
+        terminal.process.send_signal(signal.SIGKILL)
+        terminal.finish()
+    finally:
+        terminal.kill()
     _, alive = psutil.wait_procs(children, timeout=20)  # the workers die with their parent
     assert alive == []
     kept = [json.loads(line) for line in journal.read_text().splitlines()[1:] if line.endswith("}")]
-    total = 4 * 6  # KILL_GRID
     assert 0 < len(kept) < total and not (tmp_path / "sweep.csv").exists()
 
     out = str(tmp_path / "sweep.csv")
@@ -297,15 +290,18 @@ def test_sigkill_then_resume_equals_an_uninterrupted_sweep(tmp_path, cli):
 
 def test_ctrl_c_stops_the_workers_and_keeps_the_journal(tmp_path):
     psutil = pytest.importorskip("psutil")
-    process = _cli_process(*INTERRUPT_ARGS, cwd=tmp_path)
+    terminal = TerminalProcess("sweep", *INTERRUPT_ARGS, cwd=tmp_path)
     journal = tmp_path / "sweep.csv.journal"
-    _wait_for_rows(journal, process, 1)
-    children = _children(process.pid)
-    assert len(children) >= 2
-    os.killpg(process.pid, signal.SIGINT)  # a terminal's Ctrl-C: the parent and its workers
-    _, err = process.communicate(timeout=60)
-    assert process.returncode == 130, err
-    assert err.strip().splitlines() == [err.strip()] and err.startswith("error: interrupted") and "--resume" in err
+    try:
+        terminal.wait_for(_rows_shown(64))
+        children = _children(terminal.process.pid)
+        assert len(children) >= 2
+        os.killpg(terminal.process.pid, signal.SIGINT)  # a terminal's Ctrl-C: the parent and its workers
+        code, _, lines = terminal.finish(timeout=60)
+    finally:
+        terminal.kill()
+    assert code == 130, terminal.seen
+    assert len(lines) == 1 and lines[0].startswith("error: interrupted") and "--resume" in lines[0], terminal.seen  # the bar is cleared
     _, alive = psutil.wait_procs([psutil.Process(c) for c in children if psutil.pid_exists(c)], timeout=10)
     assert [p for p in alive if p.status() != psutil.STATUS_ZOMBIE] == []
     assert journal.read_text().count("\n") >= 2
@@ -346,3 +342,147 @@ def test_a_file_that_is_not_a_journal_is_never_deleted(tmp_path):
     with pytest.raises(SweepError, match="not an arm-plan sweep journal"):
         sweep(TASK3, ["obstacles[0].radius=1:1.5:2"], workers=1, journal=journal, options=FAST)
     assert journal.read_text() == "my notes"
+
+
+# -- issue 23 / issue 18 items 11, 12: a sweep agrees with plan, refuses up front, trusts no edit --
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:1", "not an address"])
+def test_a_sweep_that_never_starts_writes_nothing(cli, tmp_path, address):
+    """Issue 23 items 5-6: an unreachable or malformed scheduler leaves no journal, so the next
+    run without --resume is not refused because of it."""
+    out = str(tmp_path / "s.csv")
+    assert_one_line_error(cli("sweep", "--vary", "margin=0:0:1", "--scheduler", address, "--out", out), "--scheduler")
+    assert list(tmp_path.iterdir()) == []
+    result = cli("sweep", "--vary", "margin=0:0:1", "--workers", "1", "--shift", "bisect", "--out", out)
+    assert result.code == 0, result.err
+
+
+def test_no_journal_goes_beside_a_device(cli, tmp_path, monkeypatch):
+    """Issue 23 item 10: --out /dev/null or /dev/full never creates /dev/*.journal: without
+    --journal it is refused (one line, naming --journal), /dev/full before any work; with
+    --journal the journal goes there and is removed once the rows are written through."""
+    monkeypatch.chdir(tmp_path)
+    before = sorted(os.listdir("/dev"))
+    assert_one_line_error(cli("sweep", "--vary", "margin=0:0:1", "--out", "/dev/null"), "--out /dev/null", "--journal FILE")
+    assert_one_line_error(cli("sweep", "--vary", "margin=0:0:1", "--out", "/dev/full"), "--out /dev/full", "refuses every write")
+    assert_one_line_error(
+        cli("sweep", "--vary", "margin=0:0:1", "--out", "s.csv", "--journal", "/dev/null"), "--journal", "a journal is a regular file"
+    )
+    result = cli("sweep", "--vary", "margin=0:0:1", "--workers", "1", "--shift", "bisect", "--out", "/dev/null", "--journal", "j")
+    assert result.code == 0, result.err
+    assert sorted(os.listdir("/dev")) == before and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("vary", "fragments"),
+    [
+        (["margin=0:1:1000000000000000000000000000000"], ("--vary margin", "COUNT 10000000000000000000...", "limit of 1,000,000")),
+        (["margin=0:1:" + "9" * 100_000], ("--vary margin", "limit of 1,000,000")),
+        (["margin=0:1:1000001"], ("COUNT 1,000,001 is more than the limit of 1,000,000",)),
+        (["margin=0:1:100000", "durations[0]=1:2:100000"], ("10,000,000,000 points (100,000 x 100,000)", "limit 1,000,000")),
+    ],
+)
+def test_grids_over_the_limit_are_refused_before_any_work(cli, tmp_path, vary, fragments):
+    """Issue 23 items 15-16: a huge COUNT or a 10^10-point grid: one line naming the limit, at
+    once (no memory is taken: the values are never made), nothing written."""
+    import resource
+
+    args = [arg for v in vary for arg in ("--vary", v)]
+    assert_one_line_error(cli("sweep", *args, "--out", str(tmp_path / "s.csv")), *fragments)
+    assert list(tmp_path.iterdir()) == []
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 4 * 1024 * 1024  # KiB: well under 4 GiB
+
+
+def test_workers_are_capped_at_the_cores_and_the_points(cli, tmp_path):
+    from arm_plan.sweeps.executors import capped_workers, cores
+
+    assert cores() == len(os.sched_getaffinity(0))
+    assert capped_workers(1000, 40) == min(len(os.sched_getaffinity(0)), 40)
+    assert capped_workers(1000, 1) == 1 and capped_workers(None, 3) == min(cores(), 3) and capped_workers(1, 40) == 1
+    result = cli("sweep", "--vary", "margin=0:0:1", "--workers", "1000", "--shift", "bisect", "--out", str(tmp_path / "s.csv"))
+    assert result.code == 0, result.err
+    assert result.err == "note: --workers 1000 capped at 1 (the grid's 1 points)\n"
+
+
+def test_untrusted_journal_rows_are_computed_again_and_said(cli, tmp_path, monkeypatch):
+    """Issue 23's warning: a value edited in a journal row fails the row's SHA-256, and a garbage
+    line is no row: both are computed again (never copied into the CSV), and the command says so
+    on one line; the CSV equals an uninterrupted sweep's."""
+    monkeypatch.chdir(tmp_path)
+    axis = ["obstacles[0].radius=1:1.5:3"]
+    options = PlanOptions(mode=None, shift="bisect")  # what the command line builds from --shift bisect
+    reference = sweep(load_scenario(None), axis, workers=1, journal="sweep.csv.journal", chunk_size=1, options=options)
+    lines = Path("sweep.csv.journal").read_text().splitlines()
+    edited = json.loads(lines[2])
+    edited["min_clearance"] = 123.0
+    Path("sweep.csv.journal").write_text("\n".join([lines[0], lines[1], json.dumps(edited), "garbage {", lines[3]]) + "\n")
+    result = cli("sweep", "--vary", axis[0], "--shift", "bisect", "--workers", "1", "--resume")
+    assert result.code == 0, result.err
+    assert result.err == "note: 2 row(s) of sweep.csv.journal were unreadable or failed their checksum (edited?): computed again\n"
+    assert "1 computed now, 2 taken from the journal" in result.out
+    rows = _csv_rows(Path("sweep.csv").read_text())
+    assert "123.0" not in Path("sweep.csv").read_text()
+    strip = [{k: v for k, v in row.items() if k != "seconds"} for row in rows]
+    assert strip == [{k: v for k, v in row.items() if k != "seconds"} for row in _csv_rows(csv_text(reference))]
+
+
+def _toml(scenario, **values) -> str:
+    """A scenario file (report-task3's shape) with obstacle 0's centre x, its radius and waypoint 1's x replaced."""
+    w = [list(p.position) for p in scenario.waypoints]
+    w[1][0] = values["x"]
+    o = scenario.obstacles[0]
+    text = f'order = {scenario.order}\nmode = "{scenario.mode}"\nrobot = "{scenario.robot}"\ndurations = {list(scenario.durations)!r}\n'
+    text += "".join(f"[[waypoints]]\nposition = [{p[0]!r}, {p[1]!r}]\n" for p in w)
+    return text + f"[[obstacles]]\ncenter = [{values['cx']!r}, {o.center[1]!r}]\nradius = {values['r']!r}\n"
+
+
+def test_every_row_status_is_what_plan_says_for_that_point(cli, tmp_path):
+    """Issue 18 item 11: each row's status is plan's exit code for the same scenario written as a
+    file (0 planned, 3 infeasible, 2 invalid): a waypoint inside the obstacle included."""
+    grid = ["obstacles[0].center.x=6:10:3", "obstacles[0].radius=-1:1.5:2", "waypoints[1].position.x=5:9:2"]
+    result = sweep(TASK3, grid, workers=1, options=FAST)
+    code = {"planned": 0, "infeasible": 3, "invalid": 2}
+    seen = set()
+    for row in result.rows:
+        cx, r, x = row.values
+        path = tmp_path / f"point{row.index}.toml"
+        path.write_text(_toml(TASK3, cx=cx, r=r, x=x))
+        planned = cli("plan", str(path), "--shift", "bisect")
+        assert planned.code == code[row.status], (row, planned.err)
+        seen.add(row.status)
+        if row.status == "infeasible":  # the planner's own words
+            assert " ".join(planned.err.removeprefix("error: ").split()) == row.error, (row.error, planned.err)
+        elif row.status == "invalid":  # both name the field
+            assert "obstacles[0].radius" in row.error and "obstacles[0].radius" in planned.err, (row.error, planned.err)
+    inside = [row for row in result.rows if math.hypot(row.values[2] - row.values[0], 8.0 - 7.0) < row.values[1]]
+    assert inside and all(row.status == "infeasible" for row in inside)  # (6, 7) swallows (5, 8): as plan, exit 3
+    assert seen == {"planned", "infeasible", "invalid"}
+
+
+def test_robot_keys_keep_everything_of_the_arm_not_varied(tmp_path):
+    """Issue 18 item 11: varying robot.l1 on an arm with its own masses, inertia and limits keeps
+    them: the row equals plan() with that arm made by make-urdf with the new L1 (the oracle)."""
+    urdf = make_two_link_urdf(tmp_path / "own.urdf", 9.0, 9.0, 0.1, mass=2.5, inertia="cylinder", velocity_limit=0.7, effort_limit=40.0)
+    result = sweep(TASK3, ["robot.l1=8.5:9:2"], arm=str(urdf), workers=1, options=FAST)
+    for row in result.rows:
+        oracle = tmp_path / f"oracle{row.index}.urdf"
+        make_two_link_urdf(oracle, row.values[0], 9.0, 0.1, mass=2.5, inertia="cylinder", velocity_limit=0.7, effort_limit=40.0)
+        expected = plan(TASK3, Arm(oracle), FAST)
+        assert row.status == "planned" and row.min_clearance == expected.min_clearance, row
+        from arm_plan.io.joint_outputs import peak_velocity_ratio
+
+        assert row.peak_velocity_ratio == peak_velocity_ratio(expected)
+        default = plan(TASK3, Arm(make_two_link_urdf(tmp_path / "default.urdf", row.values[0], 9.0, 0.1)), FAST)
+        assert row.peak_velocity_ratio == pytest.approx(peak_velocity_ratio(default) * 10.0 / 0.7, rel=1e-9)  # 0.7 rad/s kept, not 10
+
+
+def test_robot_keys_refuse_an_arm_make_urdf_cannot_write_again(cli, tmp_path):
+    """An arm not made by make-urdf (an offset base, a capsule longer than its link): one line."""
+    from urdf_family import write_family
+
+    paths = write_family(tmp_path)
+    for name, fragment in (("moved_base", "placed otherwise"), ("long_capsule", "not a make-urdf link")):
+        result = cli("sweep", "--robot", str(paths[name]), "--vary", "robot.l1=9:9:1", "--out", str(tmp_path / "s.csv"))
+        assert_one_line_error(result, "--vary robot.l1", "cannot be remade", fragment)
+    assert not (tmp_path / "s.csv").exists() and not (tmp_path / "s.csv.journal").exists()

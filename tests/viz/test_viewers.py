@@ -15,7 +15,7 @@ from PIL import Image
 
 from arm_plan import Arm, load_scenario, plan
 
-from conftest import assert_one_line_error, interactive_cli
+from conftest import TerminalProcess, assert_one_line_error, interactive_cli
 
 
 @pytest.fixture(scope="module")
@@ -80,57 +80,21 @@ def test_animate_rejects_bad_fps(cli, tmp_path, fps):
     assert list(tmp_path.iterdir()) == []
 
 
-def _terminal_lines(raw: bytes) -> list[str]:
-    """What a terminal shows of ``raw``: per line, the text after its last carriage return, with
-    trailing blanks dropped (a tqdm bar cleared by leave=False is blank)."""
-    text = raw.decode("utf-8", "replace").replace("\r\n", "\n")
-    shown = [line.rsplit("\r", 1)[-1].rstrip() for line in text.split("\n")]
-    return [line for line in shown if line]
-
-
 def test_ctrl_c_in_animate_leaves_one_line_on_a_terminal(tmp_path):
     """Issue 23 item 19: with stderr a terminal the progress bar shows; Ctrl-C while it runs (sent
-    once the bar has shown a frame: synchronised on what the process prints) leaves exactly
+    once the bar is up: synchronised on what the process prints) leaves exactly
     'error: interrupted' on the screen, exit 130, no GIF."""
-    import fcntl
-    import pty
     import signal
-    import struct
-    import termios
 
-    leader, follower = pty.openpty()
-    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a terminal 100 columns wide
-    process = subprocess.Popen(
-        interactive_cli("animate", "--fps", "50", "--out", str(tmp_path / "a.gif")),
-        cwd=tmp_path,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=follower,
-        start_new_session=True,
-    )
-    os.close(follower)
-    seen = b""
+    terminal = TerminalProcess("animate", "--fps", "50", "--out", str(tmp_path / "a.gif"), cwd=tmp_path)
     try:
-        while b"frame/s" not in seen and b"s/frame" not in seen:  # tqdm's rate: a frame was rendered
-            chunk = os.read(leader, 4096)
-            assert chunk, seen
-            seen += chunk
-        os.killpg(process.pid, signal.SIGINT)
-        process.wait(timeout=120)
-        while True:
-            try:
-                chunk = os.read(leader, 4096)
-            except OSError:  # EIO: the terminal's last writer is gone
-                break
-            if not chunk:
-                break
-            seen += chunk
+        terminal.wait_for(lambda seen: b"frame/s" in seen or b"s/frame" in seen)  # tqdm's bar is up
+        os.killpg(terminal.process.pid, signal.SIGINT)
+        code, out, lines = terminal.finish()
     finally:
-        if process.poll() is None:
-            process.kill()
-        os.close(leader)
-    assert process.returncode == 130, seen
-    assert _terminal_lines(seen) == ["error: interrupted"], seen
+        terminal.kill()
+    assert code == 130 and out == "", (code, out, terminal.seen)
+    assert lines == ["error: interrupted"], terminal.seen
     assert list(tmp_path.iterdir()) == []
 
 

@@ -296,6 +296,7 @@ def _run(
         dynamic_ncols=True,
         smoothing=0.1,
         leave=False,
+        delay=0.05,  # the constructor prints nothing: a Ctrl-C cannot leave a bar it did not clear
     )
 
     def finished(new: tuple[SweepRow, ...]) -> None:
@@ -308,8 +309,13 @@ def _run(
         bar.update(len(new))
         bar.set_postfix(tally, refresh=False)
 
-    with bar:
+    try:
         if todo:
             size = chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * slots))))
             _drive(pool, slots, job, _chunks(todo, size), finished)
+    except BaseException:
+        bar.clear()  # also when the signal came as the bar was drawn, before tqdm knew it had drawn it
+        raise
+    finally:
+        bar.close()
     return rows

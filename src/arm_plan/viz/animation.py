@@ -139,8 +139,9 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
         disable=True if stream is None else (None if progress == "stderr" else False),
         leave=False,
         dynamic_ncols=True,
+        delay=0.05,  # the constructor prints nothing: a Ctrl-C cannot leave a bar it did not clear
     )
-    with bar:
+    try:
         for i, t in enumerate(times):
             trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
             tip.set_data([points[i, 0]], [points[i, 1]])
@@ -153,6 +154,11 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
             canvas.draw()  # type: ignore[no-untyped-call]
             frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))  # type: ignore[no-untyped-call]
             bar.update(1)
+    except BaseException:
+        bar.clear()  # also when the signal came as the bar was drawn, before tqdm knew it had drawn it
+        raise
+    finally:
+        bar.close()
     palette = [f.quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames]
     buffer = io.BytesIO()
     palette[0].save(buffer, format="GIF", save_all=True, append_images=palette[1:], duration=10 * delay, loop=0)
