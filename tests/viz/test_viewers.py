@@ -236,38 +236,38 @@ def test_plot_without_obstacles_makes_no_clearance_figure_and_no_warning():
     assert sorted(figures) == ["path.png", "positions.png", "velocities.png"]
 
 
-def _children(parent: int) -> list[int]:
-    """Live meshcat server processes whose parent is ``parent``, by pid."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-                command = (entry / "cmdline").read_bytes()
-            except OSError:
-                continue
-            if int(fields[1]) == parent and fields[0] != "Z" and b"meshcat" in command:
-                pids.append(int(entry.name))
-    return pids
+def _marked(mark: str) -> list:
+    """Every live process whose environment carries ``ARM_PLAN_TEST_MARK=mark``: arm-plan and
+    whatever it started, wherever it was reparented (a server in its own session included)."""
+    psutil = pytest.importorskip("psutil")
+    found = []
+    for process in psutil.process_iter():
+        try:
+            if process.environ().get("ARM_PLAN_TEST_MARK") == mark and process.status() != psutil.STATUS_ZOMBIE:
+                found.append(process)
+        except psutil.Error:
+            continue
+    return found
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+#: What ``show`` prints as it goes: the test sends its signal after the n-th line.
+SHOW_STAGES = ("starting the meshcat server", "meshcat server at", "meshcat at")
 
 
-@pytest.mark.parametrize("when", ["server starting", "serving"])
-def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
-    """meshcat starts its server in a session of its own, so Ctrl-C reaches only arm-plan, which
-    must stop the server itself. Sent the moment the server process appears (while meshcat waits
-    for it to start), arm-plan must stop it and exit 130 with "error: interrupted"; sent while
-    serving, it ends the session (exit 0). Either way the server is gone and no traceback shows."""
+@pytest.mark.parametrize(
+    ("stage", "how"),
+    [(1, "SIGINT"), (2, "SIGINT"), (3, "SIGINT"), (3, "SIGTERM"), (2, "SIGKILL"), (3, "SIGKILL")],
+)
+def test_one_signal_at_any_moment_of_show_stops_everything(stage, how, tmp_path):
+    """Issue 23 items 17-18: one Ctrl-C (to the process group, as a terminal sends it) as the
+    server starts, while the scene is built, or while serving: exit 130, one line
+    'error: interrupted', no process left; SIGKILL of arm-plan alone: its server dies with it.
+    Synchronised on the lines ``show`` prints (never on time)."""
     import signal
-    import time
+    import uuid
 
+    psutil = pytest.importorskip("psutil")
+    mark = uuid.uuid4().hex
     process = subprocess.Popen(
         interactive_cli("show", "report-task2"),
         cwd=tmp_path,
@@ -275,34 +275,34 @@ def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        env={**os.environ, "ARM_PLAN_TEST_MARK": mark},
     )
-    servers: list[int] = []
     try:
-        if when == "serving":
-            assert "meshcat at" in process.stdout.readline()
-            servers = _children(process.pid)
+        for expected in SHOW_STAGES[:stage]:
+            line = process.stdout.readline()
+            assert line.startswith(expected), (line, process.stderr.read() if not line else "")
+        family = _marked(mark)
+        if stage >= 2:
+            assert any(b"meshcat.servers.zmqserver" in " ".join(p.cmdline()).encode() for p in family), family
+        if how == "SIGKILL":
+            process.kill()  # arm-plan alone, not its group: nothing of it can clean up
         else:
-            deadline = time.monotonic() + 240
-            while not servers:  # until the server is spawned
-                assert process.poll() is None and time.monotonic() < deadline, "no meshcat server appeared"
-                time.sleep(0.005)
-                servers = _children(process.pid)
-        assert len(servers) == 1
-        os.killpg(process.pid, signal.SIGINT)  # what a terminal does: the foreground process group
+            os.killpg(process.pid, getattr(signal, how))
         out, err = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
             process.kill()
-        for pid in servers:  # never leave a server behind, even when the test fails
-            if _alive(pid):
-                os.kill(pid, signal.SIGKILL)
-                time.sleep(0.2)
-                raise AssertionError(f"the meshcat server {pid} outlived arm-plan")
-    assert "Traceback" not in err, err
-    expected = 0 if when == "serving" else 130
-    assert process.returncode == expected, (process.returncode, out, err)
-    if expected == 130:
-        assert err.strip().splitlines()[-1] == "error: interrupted"
+            process.wait()
+        _, alive = psutil.wait_procs(_marked(mark), timeout=20)
+        for left in alive:  # never leave one behind, even when the test fails
+            left.kill()
+    assert alive == [], "a process outlived arm-plan"
+    if how == "SIGKILL":
+        assert process.returncode == -signal.SIGKILL
+        return
+    assert process.returncode == 130, (process.returncode, out, err)
+    assert err == "error: interrupted\n", err
+    assert out == "" and tmp_path.exists() and list(tmp_path.iterdir()) == []
 
 
 def test_animate_says_when_it_rounds_the_frame_rate(cli, tmp_path):

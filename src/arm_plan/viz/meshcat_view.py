@@ -2,8 +2,17 @@
 cylinders, the tip path as a line, the via points as spheres and the motion as a meshcat animation.
 
 ``show_plan(plan, html=path)`` writes a self-contained page (meshcat's static HTML, no network)
-and exits; without ``html`` it serves live until Ctrl-C. The meshcat server is a child process;
-it is always stopped on the way out, even after a Ctrl-C during its start (:func:`viewer_session`).
+and exits; without ``html`` it serves live until Ctrl-C, saying what it does on ``out`` as it
+goes (``starting the meshcat server``, ``meshcat server at URL: building the scene``,
+``meshcat at URL (Ctrl-C to stop)``).
+
+The meshcat server is a child process started here (:func:`start_server`), in a session of its
+own, that **dies with its parent**: it asks the kernel for SIGKILL when arm-plan ends
+(``PR_SET_PDEATHSIG`` on Linux; elsewhere it watches its stdin, a pipe from arm-plan, and exits
+at its end of file), so even ``kill -9`` of arm-plan leaves no server. One Ctrl-C (or SIGTERM) at
+any moment stops everything: the signal is recorded as well as raised, so one that a library
+swallows is still acted on at the next step; the session ends with KeyboardInterrupt (exit 130)
+and the server is stopped on the way out (:func:`viewer_session`).
 
 The camera looks straight down on the plane (x to the right, y up), framed on the whole tip path,
 the obstacles, the base and every elbow position of the motion (:func:`scene_box`).
@@ -13,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import signal
 import time
 from collections.abc import Iterator
@@ -22,10 +32,11 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
+from arm_plan.errors import ArmPlanError
 from arm_plan.output_files import atomic_write
 from arm_plan.planner import Plan
 
-__all__ = ["CAMERA_FOV", "OBSTACLE_RGB", "camera_height", "scene_box", "show_plan", "viewer_session"]
+__all__ = ["CAMERA_FOV", "OBSTACLE_RGB", "camera_height", "scene_box", "show_plan", "start_server", "viewer_session"]
 
 #: Colour of the obstacles in the 3D scene (the browser test looks for it).
 OBSTACLE_RGB = (214, 39, 40)
@@ -40,63 +51,145 @@ MAX_FRAMES = 10_000
 FloatArray = NDArray[np.float64]
 
 
-def _stop(viewer: Any) -> None:
-    process = getattr(viewer.window, "server_proc", None)
-    if process is not None and process.poll() is None:
+#: Run in the server's own Python: die with the parent, then meshcat's server. ``{parent}`` is
+#: arm-plan's pid (a parent that died before the request was made is noticed at once).
+_SERVER_CODE = (
+    "import os, signal, sys, threading\n"
+    "if sys.platform == 'linux':\n"
+    "    import ctypes\n"
+    "    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG\n"
+    "else:\n"
+    "    threading.Thread(target=lambda: (sys.stdin.buffer.read(), os._exit(1)), daemon=True).start()\n"
+    "if os.getppid() != {parent}:\n"
+    "    os._exit(1)\n"
+    "import runpy\n"
+    "sys.argv = ['meshcat.servers.zmqserver']\n"
+    "runpy.run_module('meshcat.servers.zmqserver', run_name='__main__')\n"
+)
+
+
+def start_server() -> tuple[Any, str, str]:
+    """Start meshcat's server as a child that dies with this process; returns (the
+    :class:`subprocess.Popen`, the ZMQ URL, the web URL).
+
+    Raises:
+        ArmPlanError: the server exited before saying where it listens.
+    """
+    import subprocess
+    import sys
+    import tempfile
+
+    from meshcat.servers.zmqserver import match_web_url, match_zmq_url
+
+    errors = tempfile.TemporaryFile()
+    process = subprocess.Popen(
+        [sys.executable, "-u", "-c", _SERVER_CODE.format(parent=os.getpid())],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=errors,
+        start_new_session=True,  # a terminal's Ctrl-C reaches arm-plan only, which stops it
+    )
+    stdout = process.stdout
+    assert stdout is not None  # stdout=PIPE
+    try:
+        line = ""
+        while "zmq_url" not in line:
+            raw = stdout.readline()
+            if not raw:
+                errors.seek(0)
+                last = errors.read().decode("utf-8", "replace").strip().splitlines()[-1:] or ["no message"]
+                raise ArmPlanError(f"the meshcat server exited at start: {last[0]}")
+            line = raw.decode("utf-8", "replace").strip()
+        zmq_url = match_zmq_url(line)
+        web_url = match_web_url(stdout.readline().decode("utf-8", "replace").strip())
+    except BaseException:
+        _kill(process)
+        raise
+    finally:
+        errors.close()
+    return process, zmq_url, web_url
+
+
+def _kill(process: Any) -> None:
+    if process.poll() is None:
         process.kill()
-        process.wait(timeout=10)
-    socket = getattr(viewer.window, "zmq_socket", None)
+    process.wait()
+    for stream in (process.stdin, process.stdout):
+        if stream is not None:
+            with contextlib.suppress(OSError):
+                stream.close()
+
+
+def _stop(viewer: Any, process: Any) -> None:
+    if process is not None:
+        _kill(process)
+    socket = getattr(getattr(viewer, "window", None), "zmq_socket", None)
     if socket is not None:  # no message may wait for the dead server: nothing blocks at exit
         socket.close(linger=0)
 
 
-@contextlib.contextmanager
-def _deferred_signals() -> Iterator[list[int]]:
-    """Within the block, SIGINT and SIGTERM are only recorded (in the yielded list), not raised.
+class _Signals:
+    """SIGINT and SIGTERM raise KeyboardInterrupt and are recorded in :attr:`received`, so one
+    that library code catches is still seen by :meth:`check`."""
 
-    Python runs signal handlers in the main thread between bytecodes, whichever thread the kernel
-    picked, so recording is reliable where blocking the signal in one thread is not.
-    """
-    received: list[int] = []
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self._previous: dict[int, Any] = {}
 
-    def record(signum: int, frame: object) -> None:
-        received.append(signum)
+    def _handler(self, signum: int, frame: object) -> None:
+        self.received.append(signum)
+        raise KeyboardInterrupt
 
-    previous = {s: signal.signal(s, record) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield received
-    finally:
-        for s, handler in previous.items():
+    def __enter__(self) -> _Signals:
+        with contextlib.suppress(ValueError):  # not the main thread: the caller's handlers stay
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._previous[s] = signal.signal(s, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._previous.items():
             signal.signal(s, handler)
 
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a signal came (even one that was caught on the way)."""
+        if self.received:
+            raise KeyboardInterrupt
+
+
+def _say(out: TextIO | None, text: str) -> None:
+    if out is not None:
+        out.write(text + "\n")
+        out.flush()
+
 
 @contextlib.contextmanager
-def viewer_session() -> Iterator[Any]:
-    """A ``meshcat.Visualizer`` whose server process is stopped when the block ends.
+def viewer_session(out: TextIO | None = None) -> Iterator[Any]:
+    """A ``meshcat.Visualizer`` on a server (:func:`start_server`) stopped when the block ends.
 
-    meshcat starts its server in a session of its own (a terminal's Ctrl-C never reaches it), so
-    arm-plan must stop it. Ctrl-C (SIGINT) and SIGTERM are deferred while the server starts and
-    while it is stopped: one that arrives then is raised as KeyboardInterrupt as soon as the
-    server's handle is known, so it neither orphans the server nor gets lost. SIGTERM is turned
-    into KeyboardInterrupt for the whole session.
+    Ctrl-C or SIGTERM at any moment, during the start included, ends the block with
+    KeyboardInterrupt after the server is stopped; should the process die first, the server
+    dies with it. ``out`` receives the start's progress lines.
     """
     import meshcat
+    from meshcat.visualizer import ViewerWindow
 
-    previous = signal.signal(signal.SIGTERM, _interrupt)
-    try:
-        with _deferred_signals() as received, contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
-            viewer = meshcat.Visualizer()
+    process = None
+    viewer = None
+    with _Signals() as signals:
         try:
-            if received:
-                raise KeyboardInterrupt
+            _say(out, "starting the meshcat server")
+            process, zmq_url, web_url = start_server()
+            signals.check()
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+                window = ViewerWindow(zmq_url=zmq_url, start_server=False, server_args=[])
+            window.server_proc, window.web_url = process, web_url
+            viewer = meshcat.Visualizer(window=window)
+            signals.check()
             yield viewer
+            signals.check()
         finally:
-            with _deferred_signals() as late:
-                _stop(viewer)
-            if late:
-                raise KeyboardInterrupt
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+            _stop(viewer, process)
+        signals.check()
 
 
 def _colour(rgb: tuple[int, int, int]) -> int:
@@ -201,24 +294,26 @@ def _aim_camera(viewer: Any, plan: Plan) -> None:
     viewer["/Axes"].set_property("visible", False)
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+def _wait_for_a_signal() -> None:
+    """Sleep until a signal's handler raises (no polling where ``signal.pause`` exists)."""
+    while True:
+        if hasattr(signal, "pause"):
+            signal.pause()
+        else:  # pragma: no cover - Windows
+            time.sleep(1.0)
 
 
 def show_plan(plan: Plan, html: str | Path | None = None, fps: float = 20.0, out: TextIO | None = None) -> Path | None:
-    """Show a plan in meshcat: write a static page to ``html``, or serve live until Ctrl-C."""
-    with viewer_session() as viewer:
+    """Show a plan in meshcat: write a static page to ``html``, or serve live until Ctrl-C (which
+    ends it with KeyboardInterrupt: ``arm-plan show`` exits 130); ``out`` receives the live
+    session's progress lines and URL."""
+    live = out if html is None else None
+    with viewer_session(live) as viewer:
+        if html is None:
+            _say(live, f"meshcat server at {viewer.url()}: building the scene")
         _build_scene(viewer, plan, fps)
         if html is not None:
             return atomic_write(html, viewer.static_html(), option="--html")
-        url = viewer.url()
-        # Ctrl-C (or SIGTERM) from here on is the normal stop (exit 0). The URL line is written
-        # inside the block: a reader that signals as soon as it sees the line may interrupt the
-        # write's return, and that must not count as an interruption.
-        with contextlib.suppress(KeyboardInterrupt):
-            if out is not None:
-                out.write(f"meshcat at {url} (Ctrl-C to stop)\n")
-                out.flush()
-            while True:
-                time.sleep(1.0)
+        _say(live, f"meshcat at {viewer.url()} (Ctrl-C to stop)")
+        _wait_for_a_signal()
     return None
