@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -141,3 +142,48 @@ def test_scripts_give_one_line_errors(script, tmp_path):
     result = subprocess.run([sys.executable, str(path), "nosuch"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("error: ")
+
+
+def _task3_text(**replace: str) -> str:
+    from importlib import resources
+
+    text = (resources.files("arm_plan") / "data" / "scenarios" / "report-task3.toml").read_text(encoding="utf-8")
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    return text
+
+
+def test_messages_blame_what_the_user_gave(cli, tmp_path):
+    """Issue 23's warnings: 1e12 s of durations with the default --dt blames the durations (and
+    says which --dt would do); with --dt given, --dt; viewers, whose sampling is fixed, the durations."""
+    long = tmp_path / "long.toml"
+    long.write_text(_task3_text(**{"durations = [3.0, 5.0]": "durations = [3.0, 1e12]"}))
+    samples = f"{math.ceil((3.0 + 1e12) / 1e-3 - 1e-9) + 1:,}"  # the oracle's count
+    assert_one_line_error(cli("plan", str(long)), "scenario's durations (total 1e+12 s) at the default --dt 0.001 s", samples)
+    assert_one_line_error(cli("plan", str(long), "--dt", "0.001"), "--dt 0.001 s over 1e+12 s", samples)
+    assert_one_line_error(cli("animate", str(long), "--out", str(tmp_path / "a.gif")), "scenario's durations", "2000 s in total")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
+
+
+def test_scenario_robot_none_order_and_pipes(cli, tmp_path):
+    """``robot = "none"`` in a file is what ``--robot none`` is; ``order = 3.0`` is refused like
+    3.5 (integers only); a scenario read from a pipe (``<(...)``) plans."""
+    none = tmp_path / "none.toml"
+    none.write_text(_task3_text(**{'robot = "two_link"': 'robot = "none"'}))
+    by_file, by_option = cli("plan", str(none)), cli("plan", "report-task3", "--robot", "none")
+    assert by_file.code == by_option.code == 0 and "point end-effector" in by_file.out
+    assert by_file.out.splitlines()[1:] == by_option.out.splitlines()[1:]
+    for order in ("3.0", "3.5"):
+        path = tmp_path / "order.toml"
+        path.write_text(_task3_text(**{"order = 3": f"order = {order}"}))
+        assert_one_line_error(cli("plan", str(path)), "order must be an odd integer", "integers only", order)
+    read, write = os.pipe()
+    os.write(write, _task3_text().encode())
+    os.close(write)
+    try:
+        piped = cli("plan", f"/dev/fd/{read}")
+    finally:
+        os.close(read)
+    assert piped.code == 0, piped.err
+    assert piped.out.splitlines()[1:] == cli("plan", "report-task3").out.splitlines()[1:]

@@ -46,21 +46,44 @@ def max_samples() -> int:
     return MAX_SAMPLES
 
 
-def check_samples(duration: float, dt: float, option: str) -> None:
+def check_samples(duration: float, dt: float, option: str | None, given: bool = True) -> None:
     """Refuse a sampling period that would make more than :func:`max_samples` samples (counted
     like :meth:`arm_plan.trajectory.polynomial.Trajectory.sample_times`), before any work.
 
+    Args:
+        duration: the trajectory's total time, seconds.
+        dt: the sampling period, seconds.
+        option: the option that sets ``dt`` (``"--dt"``), or None when ``dt`` is a fixed default
+            the user cannot change here: the message then blames the durations.
+        given: False when ``option`` was not given (its default): the message blames the
+            durations first and says which ``option`` would do.
+
     Raises:
-        UsageError: naming ``option``, the count and the limit.
+        UsageError: naming the option (or the durations), the count and the limit.
     """
     ratio = duration / dt
     limit = max_samples()
     if not math.isfinite(ratio) or math.ceil(ratio - 1e-9) + 1 > limit:
         count = f"{math.ceil(ratio - 1e-9) + 1:,}" if math.isfinite(ratio) else "infinitely many"
+        if option is not None and not given:
+            raise UsageError(
+                f"the scenario's durations (total {duration:g} s) at the default {option} {dt:g} s make {count} samples, "
+                f"more than the limit {limit:,}: shorten the durations, or give {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}"
+            )
+        if option is None:
+            raise UsageError(
+                f"the scenario's durations (total {duration:g} s) make {count} samples of its {dt:g} s clearance "
+                f"profile, more than the limit {limit:,}: give durations of at most {dt * (limit - 1):g} s in total"
+            )
         raise UsageError(
             f"{option} {dt:g} s over {duration:g} s makes {count} samples, more than the limit {limit:,}; "
             f"use {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}"
         )
+
+
+def _dt_given(args: argparse.Namespace) -> bool:
+    """True when the user gave ``--dt`` (else a sample-count message blames the durations)."""
+    return any(a == "--dt" or a.startswith("--dt=") for a in getattr(args, "given_options", ()))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -169,7 +192,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     _check_outputs(out, csv, args=args)
     info = _info(out, csv)
     scenario = _load(args)
-    check_samples(sum(scenario.durations), args.dt, "--dt")
+    check_samples(sum(scenario.durations), args.dt, "--dt", _dt_given(args))
     arm = _arm_for(scenario, args.robot)
     result = plan(
         scenario,
@@ -224,7 +247,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     _check_outputs(csv, args=args)
     info = _info(csv)
     what, trajectory, scenario, arm, elbows, margin = _subject(args)
-    check_samples(trajectory.duration, args.dt, "--dt")
+    check_samples(trajectory.duration, args.dt, "--dt", _dt_given(args))
     engine = ClearanceEngine(scenario.obstacles, arm)
     if arm is None:
         elbows = [None]
@@ -295,7 +318,7 @@ def _plan_for_view(args: argparse.Namespace) -> Plan:
     from arm_plan.planner import PlanOptions, plan
 
     scenario = _load(args)
-    check_samples(sum(scenario.durations), DEFAULT_DT, "the profile's sampling period")
+    check_samples(sum(scenario.durations), DEFAULT_DT, None)
     return plan(scenario, _arm_for(scenario, args.robot), PlanOptions(mode=args.mode))
 
 
@@ -416,7 +439,9 @@ def _run(run: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``arm-plan``; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(arguments)
+    args.given_options = tuple(a for a in arguments if a.startswith("--"))
     if getattr(args, "dt", None) is not None and not (args.dt > 0 and args.dt < float("inf")):
         parser.error(f"--dt must be a finite number of seconds > 0, got {args.dt}")
     run: Callable[[argparse.Namespace], int] = args.run

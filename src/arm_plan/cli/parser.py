@@ -65,8 +65,7 @@ def _dt_option(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument("--dt", type=float, default=DEFAULT_DT, help=f"{what} in seconds (default 0.001; at most 2,000,000 samples)")
 
 
-def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
-    """Every subcommand of ``arm-plan``; ``runs`` maps a command's name to the function that runs it."""
+def _add_plan(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
     p = sub.add_parser(
         "plan",
         help="insert via points around obstacles and print the clear plan",
@@ -108,6 +107,8 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     )
     p.set_defaults(run=runs["plan"])
 
+
+def _add_traj_and_clearance(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
     p = sub.add_parser(
         "traj",
         help="the trajectory through the waypoints as given, coefficients in the report's layout",
@@ -121,7 +122,8 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
         "clearance",
         help="clearance of the waypoints as given (or a saved plan), per body, sampled and certified",
         description="No planning: clearance of every body along the trajectory through the waypoints as given "
-        "(or of a saved plan with --plan), sampled every --dt and certified per elbow.",
+        "(or of a saved plan with --plan), sampled every --dt and certified per elbow. Exit 0 when some elbow is "
+        "certified clear, 3 when none is (the CSV is written either way).",
     )
     _scenario_argument(p)
     _robot_option(p, none_allowed=True)
@@ -131,6 +133,9 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     p.add_argument("--csv", metavar="C.csv", help="write the clearance CSV (with both elbows, the clearer one); '-' for stdout")
     p.set_defaults(run=runs["clearance"])
 
+
+def _add_viewers(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
+    """plot, animate and show: they plan (or load --plan), then draw."""
     p = sub.add_parser(
         "plot",
         help="PNG figures of the plan",
@@ -160,12 +165,15 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     p = sub.add_parser(
         "show",
         help="the plan in meshcat, live or as a self-contained HTML page",
-        description="Plan (or load --plan), then show it in meshcat: live until Ctrl-C, or with --html write a page and exit.",
+        description="Plan (or load --plan), then show it in meshcat: live until Ctrl-C (exit 130; the server "
+        "stops with arm-plan), or with --html write a page and exit.",
     )
     _planning_options(p, saved=True)
     p.add_argument("--html", metavar="SCENE.html", help="write a self-contained page instead of serving live")
     p.set_defaults(run=runs["show"])
 
+
+def _add_make_urdf(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
     p = sub.add_parser(
         "make-urdf",
         help="write a two-link URDF with capsule collisions",
@@ -193,6 +201,13 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     p.add_argument("--out", required=True, metavar="FILE.urdf", help="where to write the URDF")
     p.set_defaults(run=runs["make-urdf"])
 
+
+def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
+    """Every subcommand of ``arm-plan``; ``runs`` maps a command's name to the function that runs it."""
+    _add_plan(sub, runs)
+    _add_traj_and_clearance(sub, runs)
+    _add_viewers(sub, runs)
+    _add_make_urdf(sub, runs)
     from arm_plan.cli.sweep import add_sweep_command
 
     add_sweep_command(sub)
@@ -203,7 +218,8 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
 
 EPILOG = (
     "exit codes: 0 success; 2 bad input (scenario, URDF, option, plan file, output path); 3 a valid problem "
-    "with no feasible plan; 130 interrupted; 1 a bug. Errors are one line 'error: ...' on stderr. Outputs are "
+    "with no feasible plan, or a trajectory 'clearance' finds not clear; 130 interrupted (Ctrl-C, also the end of "
+    "a live 'show'); 1 a bug. Errors are one line 'error: ...' on stderr. Outputs are "
     "checked before any work and written all-or-nothing; '-' is stdout for JSON and CSV."
 )
 

@@ -77,19 +77,8 @@ def _gravity(value: Any) -> tuple[float, float, float]:
     return (_number(value[0], "gravity[0]"), _number(value[1], "gravity[1]"), _number(value[2], "gravity[2]"))
 
 
-def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source: str | None = None) -> Scenario:
-    """Validate a parsed TOML table and build a :class:`Scenario`.
-
-    Args:
-        data: the TOML document as a mapping.
-        base_dir: folder a relative ``robot`` path is resolved against.
-        source: where the data came from, kept for messages.
-    """
-    _check_keys(data, _TOP_KEYS, "")
-    for key in ("waypoints", "durations"):
-        if key not in data:
-            raise ScenarioError(f"missing required key {key!r}")
-    raw_waypoints = data["waypoints"]
+def _waypoints(raw_waypoints: Any) -> list[Waypoint]:
+    """``[[waypoints]]``: each a table with a position and optional derivatives."""
     if not isinstance(raw_waypoints, list):
         raise ScenarioError("waypoints must be an array of tables ([[waypoints]])")
     waypoints = []
@@ -103,11 +92,37 @@ def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source
         while derivatives and derivatives[-1] is None:
             derivatives.pop()
         waypoints.append(Waypoint(_vec2(raw["position"], f"waypoints[{k}].position"), tuple(derivatives)))
+    return waypoints
 
-    raw_durations = data["durations"]
+
+def _durations(raw_durations: Any) -> tuple[float, ...]:
+    """``durations``: seconds per segment."""
     if not isinstance(raw_durations, list):
         raise ScenarioError(f"durations must be an array of seconds, got {raw_durations!r}")
-    durations = tuple(_number(d, f"durations[{k}]") for k, d in enumerate(raw_durations))
+    return tuple(_number(d, f"durations[{k}]") for k, d in enumerate(raw_durations))
+
+
+def _order(value: Any) -> int:
+    """``order``: an integer (3.0 is refused like 3.5: integers only; the model checks it is odd)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ScenarioError(f"order must be an odd integer such as 3 (integers only, no decimal point), got {value!r}")
+    return value
+
+
+def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source: str | None = None) -> Scenario:
+    """Validate a parsed TOML table and build a :class:`Scenario`.
+
+    Args:
+        data: the TOML document as a mapping.
+        base_dir: folder a relative ``robot`` path is resolved against.
+        source: where the data came from, kept for messages.
+    """
+    _check_keys(data, _TOP_KEYS, "")
+    for key in ("waypoints", "durations"):
+        if key not in data:
+            raise ScenarioError(f"missing required key {key!r}")
+    waypoints = _waypoints(data["waypoints"])
+    durations = _durations(data["durations"])
 
     obstacles = []
     raw_obstacles = data.get("obstacles", [])
@@ -128,12 +143,10 @@ def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source
     robot = data.get("robot")
     if robot is not None:
         if not isinstance(robot, str) or not robot:
-            raise ScenarioError(f"robot must be a bundled URDF name or a path, got {robot!r}")
-        robot = resolve_robot_reference(robot, base_dir)
+            raise ScenarioError(f"robot must be a bundled URDF name, a path or 'none', got {robot!r}")
+        robot = None if robot == "none" else resolve_robot_reference(robot, base_dir)  # 'none': a point, as --robot none
 
-    order = data.get("order", 3)
-    if isinstance(order, float) and order.is_integer():
-        order = int(order)
+    order = _order(data.get("order", 3))
     mode = data.get("mode", "straight")
     margin = _number(data.get("margin", 0.0), "margin")
     name = data.get("name", "")
@@ -206,12 +219,13 @@ def load_scenario(reference: str | Path | None = None) -> Scenario:
     stem = text_reference[: -len(".toml")] if text_reference.endswith(".toml") else text_reference
     bundled = _bundled_dir() / f"{stem}.toml"
     path = Path(text_reference).expanduser()
-    if path.is_file():
+    if path.is_file() or (path.exists() and not path.is_dir()):  # a file, or a pipe: <(...), /dev/stdin
         try:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"cannot read scenario {text_reference}: {exc}") from None
-        return _parse_text(text, path.resolve().parent, text_reference)
+        folder = path.resolve().parent if path.is_file() else Path.cwd()  # a pipe's robot path: from here
+        return _parse_text(text, folder, text_reference)
     if "/" not in text_reference and bundled.is_file():
         return _parse_text(bundled.read_text(encoding="utf-8"), None, f"bundled scenario {stem}")
     names = ", ".join(sorted(e.name[:-5] for e in _bundled_dir().iterdir() if e.name.endswith(".toml")))
