@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import subprocess
@@ -187,3 +188,39 @@ def test_scenario_robot_none_order_and_pipes(cli, tmp_path):
         os.close(read)
     assert piped.code == 0, piped.err
     assert piped.out.splitlines()[1:] == cli("plan", "report-task3").out.splitlines()[1:]
+
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def _fenced_blocks(text: str) -> list[str]:
+    return text.split("```")[1::2]
+
+
+def test_the_readme_sample_outputs_are_what_the_tool_prints(cli):
+    """Issue 23's warning: the quick start's output and the --retime example are pasted from a
+    run; a change of the output must re-paste them (from `arm-plan plan` and
+    `arm-plan plan --retime uniform`, at the repository's root)."""
+    blocks = [b.strip("\n") for b in _fenced_blocks(README.read_text(encoding="utf-8"))]
+    quick = next(b for b in blocks if b.startswith("plan: Report Task 3"))
+    retime = next(b for b in blocks if b.startswith("$ arm-plan plan --retime uniform")).split("\n", 1)[1]
+    assert cli("plan").out.rstrip("\n") == quick
+    assert cli("plan", "--retime", "uniform").out.rstrip("\n") == retime
+
+
+def test_readme_examples_write_only_where_they_are_run(tmp_path):
+    """Issue 23: no README command writes into the package (urdf/ is the package's data) or the
+    repository's pictures; the make-urdf example run from another folder writes there."""
+    text = README.read_text(encoding="utf-8")
+    commands = [line for block in _fenced_blocks(text) for line in block.splitlines() if "arm-plan" in line]
+    blocks = [block for block in _fenced_blocks(text) if "arm-plan " in block]  # continuation lines included
+    words = [block.replace("[", " ").replace("]", " ").split() for block in blocks]
+    options = ("--out", "--plot", "--csv", "--html", "--out-dir")
+    outputs = [word for line in words for option, word in itertools.pairwise(line) if option in options]
+    assert len(outputs) >= 8, outputs
+    assert [o for o in outputs if o.startswith(("urdf/", "docs/", "src/")) or "/img/" in o] == []
+    line = next(line for line in commands if line.startswith("arm-plan make-urdf"))
+    args = [word for word in line.split("#")[0].split()[1:] if not word.startswith("[") and not word.endswith("]")]
+    result = run_process(*args, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arm_7_5.urdf"]
