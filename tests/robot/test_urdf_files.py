@@ -203,6 +203,10 @@ BAD = {
         _variant('rpy="0 0 0.0"/><axis xyz="0 0 1"/>', 'rpy="0 0 0.0"/><axis xyz="0 1"/>'),
         ("joint 'joint1' <axis>", "3 number(s)"),
     ),
+    "1e12 m link": (
+        _variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="1e12 0 0"/><axis xyz="0 0 1"/>'),
+        ("joint 'joint2' <origin>", "xyz='1e12 0 0'", "within 1e+06 m"),
+    ),
     "negative mass": (
         _variant('<mass value="2.0"/>', '<mass value="-1"/>'),
         ("link 'link1' <mass>", "value='-1'", ">= 0 kg"),

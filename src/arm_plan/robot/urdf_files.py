@@ -5,7 +5,8 @@ element what Pinocchio would load silently wrong or what the planar two-link mod
 a ``<capsule>`` tag inside ``<geometry>`` (parsers drop it), a ``<collision_checking>`` capsule
 naming no collision of its link (the cylinder would load flat-ended), mesh collision geometry,
 prismatic, floating, planar and continuous joints, and any number of revolute joints but two;
-and values no arm can have (:func:`check_values`): a joint ``<axis>`` of zero length or with
+and values no arm can have (:func:`check_values`): a joint ``<origin>`` beyond 1e6 m or not
+finite, a joint ``<axis>`` of zero length or with
 non-finite numbers (Pinocchio would build a joint that does not rotate), a ``<mass>`` that is
 negative or not finite, an ``<inertia>`` with non-finite entries or that is not positive
 semi-definite (a negative moment of inertia).
@@ -157,6 +158,8 @@ def _numbers(element: ElementTree.Element, attribute: str, count: int, where: st
     return values
 
 
+#: Largest joint origin coordinate accepted, metres (make-urdf's longest link).
+MAX_COORDINATE = 1e6
 #: Smallest eigenvalue accepted for an inertia matrix, relative to its largest entry (rounding).
 _INERTIA_TOLERANCE = 1e-12
 
@@ -199,13 +202,23 @@ def _check_inertial(link: ElementTree.Element, path: Path) -> None:
 
 
 def check_values(root: ElementTree.Element, path: Path) -> None:
-    """Refuse numbers no arm can have: zero or non-finite joint axes, negative or non-finite
-    masses, non-finite or not positive semi-definite inertias.
+    """Refuse numbers no arm can have: joint origins that are not finite or farther than
+    :data:`MAX_COORDINATE`, zero or non-finite joint axes, negative or non-finite masses,
+    non-finite or not positive semi-definite inertias.
 
     Raises:
         RobotError: one line naming the file, the joint or link and the element.
     """
     for joint in root.findall("joint"):
+        origin = joint.find("origin")
+        if origin is not None and origin.get("xyz") is not None:
+            where = f"{path}: joint {joint.get('name')!r} <origin>"
+            xyz = _numbers(origin, "xyz", 3, where)
+            if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE for v in xyz):
+                raise RobotError(
+                    f"{where}: xyz={origin.get('xyz')!r} must be finite and within {MAX_COORDINATE:g} m (farther, the "
+                    "tip's position loses the links to rounding)"
+                )
         axis = joint.find("axis")
         if axis is None or joint.get("type") == "fixed":
             continue
