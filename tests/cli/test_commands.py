@@ -224,3 +224,39 @@ def test_readme_examples_write_only_where_they_are_run(tmp_path):
     result = run_process(*args, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["arm_7_5.urdf"]
+
+
+@pytest.mark.parametrize("after", ["arm_plan.cli.parser", "arm_plan.cli.commands", "numpy", "pinocchio", "arm_plan.planner"])
+def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, tmp_path):
+    """Issue 18 item 12: a Ctrl-C in the first fraction of a second (the modules still loading)
+    is 'error: interrupted', exit 130, not a traceback. Synchronised on Python's own -X importtime
+    lines (the module named has loaded), never on time; those lines are left out of the check."""
+    import signal
+
+    from conftest import interactive_cli
+
+    argv = interactive_cli("plan", "--out", str(tmp_path / "p.json"))
+    process = subprocess.Popen(
+        [argv[0], "-X", "importtime", *argv[1:]],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        lines = []
+        while not lines or lines[-1].rsplit("|", 1)[-1].strip() != after:
+            line = process.stderr.readline()
+            assert line, ("the process ended first", lines[-5:])
+            lines.append(line)
+        os.killpg(process.pid, signal.SIGINT)
+        out, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    rest = [line for line in err.splitlines() if not line.startswith("import time:")]
+    assert process.returncode == 130, (process.returncode, rest)
+    assert rest == ["error: interrupted"] and out == ""
+    assert list(tmp_path.iterdir()) == []
