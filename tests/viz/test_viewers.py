@@ -172,7 +172,14 @@ def test_html_page_is_a_top_view_framed_on_the_scene(cli, tmp_path):
     assert np.all((u > 0) & (u < red.shape[1]) & (v > 0) & (v < red.shape[0])), (u, v)
 
 
-def test_no_meshcat_server_is_left_behind():
+def test_an_html_page_leaves_no_server(task3_plan, tmp_path):
+    """``show --html`` starts a meshcat server (a child of this process) and stops it: none is
+    left once the page is written (replaces a test that passed whenever it ran first)."""
+    from arm_plan.viz.meshcat_view import show_plan
+
+    assert _meshcat_servers() == []
+    page = show_plan(task3_plan, html=tmp_path / "scene.html")
+    assert page is not None and page.read_bytes().lstrip().startswith(b"<!DOCTYPE html>")
     assert _meshcat_servers() == []
 
 
