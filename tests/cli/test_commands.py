@@ -197,14 +197,12 @@ def _fenced_blocks(text: str) -> list[str]:
     return text.split("```")[1::2]
 
 
-def test_the_readme_sample_outputs_are_what_the_tool_prints(cli):
-    """Issue 23's warning: the quick start's output and the --retime example are pasted from a
-    run; a change of the output must re-paste them (from `arm-plan plan` and
-    `arm-plan plan --retime uniform`, at the repository's root)."""
+def test_the_readme_retime_example_is_what_the_tool_prints(cli):
+    """Issue 23's warning: the --retime example is pasted from a run of ``arm-plan plan --retime
+    uniform`` (the quick start's block has its own test, tests/test_readme.py on main); a change
+    of the output must re-paste it."""
     blocks = [b.strip("\n") for b in _fenced_blocks(README.read_text(encoding="utf-8"))]
-    quick = next(b for b in blocks if b.startswith("plan: Report Task 3"))
     retime = next(b for b in blocks if b.startswith("$ arm-plan plan --retime uniform")).split("\n", 1)[1]
-    assert cli("plan").out.rstrip("\n") == quick
     assert cli("plan", "--retime", "uniform").out.rstrip("\n") == retime
 
 
