@@ -19,7 +19,7 @@ import math
 import os
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, TextIO
 
 from arm_plan.cli.parser import DEFAULT_DT
@@ -46,21 +46,44 @@ def max_samples() -> int:
     return MAX_SAMPLES
 
 
-def check_samples(duration: float, dt: float, option: str) -> None:
+def check_samples(duration: float, dt: float, option: str | None, given: bool = True) -> None:
     """Refuse a sampling period that would make more than :func:`max_samples` samples (counted
     like :meth:`arm_plan.trajectory.polynomial.Trajectory.sample_times`), before any work.
 
+    Args:
+        duration: the trajectory's total time, seconds.
+        dt: the sampling period, seconds.
+        option: the option that sets ``dt`` (``"--dt"``), or None when ``dt`` is a fixed default
+            the user cannot change here: the message then blames the durations.
+        given: False when ``option`` was not given (its default): the message blames the
+            durations first and says which ``option`` would do.
+
     Raises:
-        UsageError: naming ``option``, the count and the limit.
+        UsageError: naming the option (or the durations), the count and the limit.
     """
     ratio = duration / dt
     limit = max_samples()
     if not math.isfinite(ratio) or math.ceil(ratio - 1e-9) + 1 > limit:
         count = f"{math.ceil(ratio - 1e-9) + 1:,}" if math.isfinite(ratio) else "infinitely many"
+        if option is not None and not given:
+            raise UsageError(
+                f"the scenario's durations (total {duration:g} s) at the default {option} {dt:g} s make {count} samples, "
+                f"more than the limit {limit:,}: shorten the durations, or give {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}"
+            )
+        if option is None:
+            raise UsageError(
+                f"the scenario's durations (total {duration:g} s) make {count} samples of its {dt:g} s clearance "
+                f"profile, more than the limit {limit:,}: give durations of at most {dt * (limit - 1):g} s in total"
+            )
         raise UsageError(
             f"{option} {dt:g} s over {duration:g} s makes {count} samples, more than the limit {limit:,}; "
             f"use {option} >= {duration / (limit - 1) * (1 + 1e-6):.6g}"
         )
+
+
+def _dt_given(args: argparse.Namespace) -> bool:
+    """True when the user gave ``--dt`` (else a sample-count message blames the durations)."""
+    return any(a == "--dt" or a.startswith("--dt=") for a in getattr(args, "given_options", ()))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -169,7 +192,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     _check_outputs(out, csv, args=args)
     info = _info(out, csv)
     scenario = _load(args)
-    check_samples(sum(scenario.durations), args.dt, "--dt")
+    check_samples(sum(scenario.durations), args.dt, "--dt", _dt_given(args))
     arm = _arm_for(scenario, args.robot)
     result = plan(
         scenario,
@@ -224,7 +247,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     _check_outputs(csv, args=args)
     info = _info(csv)
     what, trajectory, scenario, arm, elbows, margin = _subject(args)
-    check_samples(trajectory.duration, args.dt, "--dt")
+    check_samples(trajectory.duration, args.dt, "--dt", _dt_given(args))
     engine = ClearanceEngine(scenario.obstacles, arm)
     if arm is None:
         elbows = [None]
@@ -255,7 +278,34 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
         label, chosen = max(usable.items(), key=lambda item: item[1].min_clearance)
         write_outputs([(csv, profile_csv(chosen))])
         _wrote(info, csv, f" ({label})")
+    _clear_or_exit_3(profiles, certified, margin)
     return 0
+
+
+def _clear_or_exit_3(profiles: Mapping[str, object], certified: Mapping[str, object], margin: float) -> None:
+    """``clearance`` exits 0 when some elbow (or the point) is clear - certified clear, or with no
+    obstacle at all - and 3 otherwise, the line saying each one's smallest clearance.
+
+    Raises:
+        InfeasibleError: no examined elbow is certified clear (exit code 3).
+    """
+    from arm_plan.clearance.certify import Certification
+    from arm_plan.clearance.engine import ClearanceProfile
+    from arm_plan.errors import InfeasibleError
+
+    reasons = []
+    for label, profile in profiles.items():
+        if not isinstance(profile, ClearanceProfile):
+            reasons.append(f"{label} unreachable")
+            continue
+        verdict = certified.get(label)
+        if verdict is None or (isinstance(verdict, Certification) and verdict.is_clear):
+            return
+        worst = profile.worst
+        smallest = "" if worst is None else f" (min {worst.clearance:+.6g} m, {worst.body}, t = {worst.time:.3f} s)"
+        state = verdict.status if isinstance(verdict, Certification) else "not certified"
+        reasons.append(f"{label} {'NOT clear' if state == 'collision' else state}{smallest}")
+    raise InfeasibleError(f"the trajectory is not clear at margin {margin:g} m: {'; '.join(reasons)}")
 
 
 def _plan_for_view(args: argparse.Namespace) -> Plan:
@@ -268,7 +318,7 @@ def _plan_for_view(args: argparse.Namespace) -> Plan:
     from arm_plan.planner import PlanOptions, plan
 
     scenario = _load(args)
-    check_samples(sum(scenario.durations), DEFAULT_DT, "the profile's sampling period")
+    check_samples(sum(scenario.durations), DEFAULT_DT, None)
     return plan(scenario, _arm_for(scenario, args.robot), PlanOptions(mode=args.mode))
 
 
@@ -311,6 +361,7 @@ def _cmd_make_urdf(args: argparse.Namespace) -> int:
     import tempfile
     from pathlib import Path
 
+    from arm_plan.errors import RobotError
     from arm_plan.output_files import write_outputs
     from arm_plan.robot.arm import Arm
     from arm_plan.robot.urdf_writer import make_two_link_urdf
@@ -321,18 +372,22 @@ def _cmd_make_urdf(args: argparse.Namespace) -> int:
     # Built and verified in a private folder, then written by the output rules: the summary reads
     # that copy, never the target (a device or a FIFO cannot be read back).
     with tempfile.TemporaryDirectory(prefix="arm-plan-urdf.") as folder:
-        staged = make_two_link_urdf(
-            Path(folder) / (Path(args.out).name or "two_link.urdf"),
-            args.l1,
-            args.l2,
-            args.radius,
-            mass=args.mass,
-            density=args.density,
-            inertia=args.inertia,
-            velocity_limit=args.velocity_limit,
-            effort_limit=args.effort_limit,
-        )
-        arm = Arm(staged)
+        staged = Path(folder) / (Path(args.out).name or "two_link.urdf")
+        try:
+            make_two_link_urdf(
+                staged,
+                args.l1,
+                args.l2,
+                args.radius,
+                mass=args.mass,
+                density=args.density,
+                inertia=args.inertia,
+                velocity_limit=args.velocity_limit,
+                effort_limit=args.effort_limit,
+            )
+            arm = Arm(staged)
+        except RobotError as exc:  # name the file the user asked for, never the private copy
+            raise RobotError(str(exc).replace(str(staged), args.out)) from None
         write_outputs([(out, staged.read_bytes())])
     path = args.out
     masses = ", ".join(f"{arm.model.inertias[j].mass:g}" for j in (1, 2))
@@ -382,9 +437,19 @@ def _run(run: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``arm-plan``; returns the exit code."""
+    """Run ``arm-plan``; returns the exit code (130 for a Ctrl-C at any moment, parsing included)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        sys.stderr.write("error: interrupted\n")
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(arguments)
+    args.given_options = tuple(a for a in arguments if a.startswith("--"))
     if getattr(args, "dt", None) is not None and not (args.dt > 0 and args.dt < float("inf")):
         parser.error(f"--dt must be a finite number of seconds > 0, got {args.dt}")
     run: Callable[[argparse.Namespace], int] = args.run
