@@ -22,7 +22,7 @@ from scipy.optimize import minimize_scalar
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario, plan
 from arm_plan.planner import PlanOptions
 
-from conftest import assert_one_line_error, dense_times, max_examples, oracle_arm_clearance, oracle_point_clearance
+from conftest import assert_one_line_error, dense_times, max_examples, oracle_arm_clearance, oracle_point_clearance, oracle_point_segment
 
 R = 1.5
 
@@ -209,3 +209,55 @@ def test_a_gap_narrower_than_optimals_slack_is_still_a_gap(shift):
     assert 0.0 < result.certified_min_clearance <= truth + 1e-12
     with pytest.raises(PlanningError, match=r"^no plan can exist: the obstacles leave no gap"):
         plan(_pocket(-1e-7), None, PlanOptions(shift=shift))
+
+
+def _walled_gap(gap: float) -> Scenario:
+    """A below a wall of unit discs along y = 0 (centres -12 .. 0 m, then 2 + ``gap`` .. 14 + ``gap``
+    m, 1.5 m apart: neighbours overlap), the wall closed into a U below A, so the only way out is
+    the ``gap`` metres between the discs at 0 and 2 + ``gap``; B above the wall, up and to the left:
+    the way through the gap wraps about 140 degrees around the disc at the origin."""
+
+    def line(p: tuple[float, float], q: tuple[float, float]) -> list[tuple[float, float]]:
+        n = math.ceil(math.hypot(q[0] - p[0], q[1] - p[1]) / 1.5)
+        return [(p[0] + (q[0] - p[0]) * k / n, p[1] + (q[1] - p[1]) * k / n) for k in range(n + 1)]
+
+    right = 14.0 + gap
+    centres = [(-12.0 + 1.5 * k, 0.0) for k in range(9)] + [(2.0 + gap + 1.5 * k, 0.0) for k in range(9)]
+    centres += line((-12.0, 0.0), (-12.0, -8.0)) + line((-12.0, -8.0), (right, -8.0)) + line((right, -8.0), (right, 0.0))
+    discs = tuple(Obstacle(c, 1.0) for c in dict.fromkeys(centres))
+    return Scenario(waypoints=(Waypoint((-3.0, -2.5)), Waypoint((-4.0, 2.2))), durations=(5.0,), obstacles=discs, mode="straight")
+
+
+def _witness_through_the_gap(scenario: Scenario, gap: float) -> np.ndarray:
+    """This file's own polyline from A to B through the gap: the tangents from A and B to the circle
+    of radius 1 + gap/2 about the origin, and that circle's arc between them (counter-clockwise
+    through angle 0, between the two discs) as 4000 chords, each well beyond radius 1 + gap/4."""
+    rho = 1.0 + gap / 2
+    a, b = (np.array(w.position) for w in scenario.waypoints)
+    # The tangent points' angles about the origin: A's below the wall, B's above it.
+    start = math.atan2(a[1], a[0]) + math.acos(rho / math.hypot(*a))
+    end = math.atan2(b[1], b[0]) - math.acos(rho / math.hypot(*b))
+    assert -math.pi / 2 < start < 0 < end < math.pi / 2
+    angles = np.linspace(start, end, 4001)
+    return np.vstack([a, rho * np.stack([np.cos(angles), np.sin(angles)], axis=1), b])
+
+
+@pytest.mark.parametrize("shift", ["optimal", "seed"])
+def test_a_gap_too_narrow_for_the_routers_via_points_is_not_a_proof(shift):
+    # A gap of 1e-5 m: the router's corners around the disc at the origin, even cut to 1/16 of the
+    # usual arc, stick out further than that, so it finds no route; but a path exists (the witness,
+    # clear of every disc by this file's exact point-segment distance), so the planner must not
+    # claim that none can exist.
+    gap = 1e-5
+    scenario = _walled_gap(gap)
+    witness = _witness_through_the_gap(scenario, gap)
+    a, b = witness[:-1], witness[1:]
+    clearance = min(float(np.min(oracle_point_segment(np.broadcast_to(o.center, a.shape), a, b))) - o.radius for o in scenario.obstacles)
+    assert 0.0 < clearance <= gap / 2 + 1e-12
+    with pytest.raises(PlanningError) as caught:
+        plan(scenario, None, PlanOptions(shift=shift))
+    assert str(caught.value).startswith(f"no plan found with --shift {shift}: "), caught.value
+    assert "no plan can exist" not in str(caught.value)
+    # A gap that is not there: the discs at 0 and 2 - 1e-5 m overlap, and that is a proof.
+    with pytest.raises(PlanningError, match=r"^no plan can exist: the obstacles leave no gap"):
+        plan(_walled_gap(-gap), None, PlanOptions(shift=shift))

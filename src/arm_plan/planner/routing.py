@@ -22,6 +22,7 @@ import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +35,11 @@ from arm_plan.planner.via import ViaPoint
 from arm_plan.scenario import Obstacle, Scenario, Vec2
 from arm_plan.types import FloatArray
 
-__all__ = ["Arc", "Route", "RouteVia", "SegmentRoute", "fmt", "recorner", "route_segment", "routes", "waypoint_names"]
+__all__ = ["Arc", "NoGap", "Route", "RouteVia", "SegmentRoute", "fmt", "recorner", "route_segment", "routes", "waypoint_names"]
+
+
+class NoGap(PlanningError):
+    """No path at all around the (inflated) discs between two waypoints: the obstacles leave no gap."""
 
 
 @dataclass(frozen=True)
@@ -232,7 +237,8 @@ def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wr
         wrap: largest arc per corner, radians.
 
     Raises:
-        PlanningError: a segment has no route at all ("the obstacles leave no gap").
+        NoGap: a segment has no path at all ("the obstacles leave no gap").
+        PlanningError: a segment has paths, but none whose via points clear the obstacles.
     """
     obstacles: Sequence[Obstacle] = scenario.obstacles
     centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 2)
@@ -244,16 +250,31 @@ def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wr
         a, b = scenario.positions[k], scenario.positions[k + 1]
         found = _route_locally(a, b, centers, radii, clusters, alternatives, wrap)
         if not found:
-            pa, pb = np.asarray(a), np.asarray(b)
-            blocking = [
-                m for m in range(len(radii)) if segment_distances(pa[np.newaxis], pb[np.newaxis], centers[m : m + 1])[0, 0] < radii[m]
-            ]
-            raise PlanningError(
-                f"the obstacles leave no gap for segment {names[k]}{names[k + 1]} from {fmt(a)} to {fmt(b)}: no path "
-                f"around obstacles {blocking} clears them by the margin"
-            )
+            _no_route(a, b, centers, radii, f"segment {names[k]}{names[k + 1]} from {fmt(a)} to {fmt(b)}")
         per_segment.append(found)
     return [_combine(per_segment, choice) for choice in _best_combinations([[r.polyline for r in s] for s in per_segment], alternatives)]
+
+
+def _no_route(a: Vec2, b: Vec2, centers: FloatArray, radii: FloatArray, segment: str) -> NoReturn:
+    """Why ``segment`` has no route: no path at all (:class:`NoGap`), or paths whose via points
+    (corners of at most 1/16 of the usual arc) never clear the discs (a plain PlanningError: a gap
+    narrower than the corners stick out is still a gap).
+
+    Raises:
+        NoGap: no path around the discs ``(centers, radii)`` (metres, inflated) from ``a`` to ``b``.
+        PlanningError: a path exists, but no polyline of via points along it is clear.
+    """
+    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(np.concatenate([pa, pb, centers.ravel()])))))
+    shortest = next(shortest_paths(pa, pb, centers, radii, 1, TANGENT_TOLERANCE * scale), None)
+    if shortest is not None:
+        along = sorted({arc.disc for arc in shortest[0]})
+        raise PlanningError(
+            f"no route for {segment}: the shortest path ({shortest[2]:.6f} m, along obstacles {along}) passes a gap "
+            "too narrow for via points that clear the obstacles by the margin"
+        )
+    blocking = [m for m in range(len(radii)) if segment_distances(pa[np.newaxis], pb[np.newaxis], centers[m : m + 1])[0, 0] < radii[m]]
+    raise NoGap(f"the obstacles leave no gap for {segment}: no path around obstacles {blocking} clears them by the margin")
 
 
 def _best_combinations(lengths: list[list[float]], count: int) -> list[tuple[int, ...]]:

@@ -37,7 +37,7 @@ from arm_plan.planner.options import PlanOptions
 from arm_plan.planner.outcome import Attempt, Placement, Rejection
 from arm_plan.planner.refinements import Tactics, refine
 from arm_plan.planner.result import Plan
-from arm_plan.planner.routing import Route, routes
+from arm_plan.planner.routing import NoGap, Route, routes
 from arm_plan.planner.strategies import STRATEGIES
 from arm_plan.planner.surrogate import motion_or_inf
 from arm_plan.scenario import Scenario
@@ -91,18 +91,23 @@ def _checks(context: Context) -> list[ElbowSign | None]:
 
 def _routes(context: Context) -> list[Route]:
     """The routes to place. When the strategy's slack closes the only gap, the routes around the
-    obstacles inflated by the margin alone; when those leave no gap either, no plan can exist."""
+    obstacles inflated by the margin alone; when those leave no gap either, no plan can exist (a
+    gap too narrow for the router's via points is not a proof: no plan found)."""
     scenario, options = context.scenario, context.options
     try:
         return routes(scenario, context.inflation, options.alternatives, context.wrap)
     except PlanningError as exc:
-        bare = [context.margin] * len(scenario.obstacles)
-        if list(context.inflation) != bare:
-            try:
-                return routes(scenario, bare, options.alternatives, context.wrap)
-            except PlanningError:
-                pass
-        raise PlanningError(f"{NO_PLAN}: {exc}") from None
+        error = exc
+    bare = [context.margin] * len(scenario.obstacles)
+    if list(context.inflation) != bare:
+        try:
+            return routes(scenario, bare, options.alternatives, context.wrap)
+        except NoGap as exc:  # the proof is at the margin
+            error = error if isinstance(error, NoGap) else exc
+        except PlanningError as exc:
+            error = exc
+    head = NO_PLAN if isinstance(error, NoGap) else f"no plan found with --shift {options.shift}"
+    raise PlanningError(f"{head}: {error}") from None
 
 
 def _label(route: Route, elbow: ElbowSign | None) -> str:
