@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from arm_plan.clearance.certify import Certification, certify
+from arm_plan.clearance.certify import certify
 from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile, Worst
 from arm_plan.errors import PlanningError, UnreachableError
 from arm_plan.planner.messages import fmt, waypoint_names
@@ -308,7 +308,6 @@ def final_check(
     trajectory: Trajectory,
     elbow: ElbowSign | None,
     margin: float,
-    certifier: Callable[..., Certification] = certify,
     verdict: Verdict | None = None,
     screener: Screener | None = None,
 ) -> tuple[Worst | None, float]:
@@ -320,7 +319,7 @@ def final_check(
     certified = None if verdict is None or verdict.trajectory is not trajectory else verdict.certification
     if verdict is not None and certified is not None and certified.tightness == CERTIFIED_TIGHTNESS:
         return verdict.sampled, float(certified.lower_bound)
-    certified = certifier(engine, trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
+    certified = certify(engine, trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
     screened = screener(trajectory, elbow) if screener is not None else screen(engine, trajectory, elbow)
     return _smaller(certified.sampled, screened), float(certified.lower_bound)
 
