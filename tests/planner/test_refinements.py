@@ -85,7 +85,7 @@ def test_a_segment_tangent_to_a_disc_is_planned_around_it(delta, margin, mode, s
     assert result.min_clearance == pytest.approx(truth, abs=1e-9)
     if delta <= 0:  # touching or overlapping: a via point goes around, on the right of the disc seen along AB
         assert [(v.segment, v.side, v.obstacle) for v in result.via_points] == [(0, -1, 0)]
-        assert result.via_points[0].position[1] < 1e-5  # a hair below the axis: the path stays nearly straight
+        assert -1e-5 < result.via_points[0].position[1] < 0.0  # a hair below the axis: the path stays nearly straight
         assert result.path_length == pytest.approx(10.0, abs=1e-5)
 
 
