@@ -64,4 +64,6 @@ class UnreachableError(InfeasibleError, ValueError):
 
 
 class PlanningError(InfeasibleError):
-    """No feasible plan exists for the scenario; the message says which check failed and where."""
+    """No plan for the scenario: ``no plan can exist: ...`` when a check proves it (a waypoint in an
+    obstacle, no clear elbow, no gap), else ``no plan found with --shift X: ...`` naming what blocked
+    the best attempt."""

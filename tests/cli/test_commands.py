@@ -96,7 +96,7 @@ def test_exit_3_for_a_goal_walled_in_and_2_for_a_typo(cli, tmp_path):
 
 def test_help_documents_exit_codes_and_outputs(cli):
     text = " ".join(cli("--help").out.split())
-    assert "3 a valid problem with no feasible plan" in text and "2 bad input" in text
+    assert "3 a valid problem with no plan found" in text and "2 bad input" in text
     assert "'-' is stdout" in text
     for command in ("plot", "animate", "show", "clearance"):
         assert "--plan" in cli(command, "--help").out, command

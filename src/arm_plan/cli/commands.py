@@ -2,7 +2,8 @@
 declarations are in :mod:`arm_plan.cli.parser`).
 
 Exit codes: 0 success; 2 bad input (scenario, URDF, option, plan file, output path); 3 a valid
-problem with no feasible plan (the message names what blocks); either with one line
+problem with no plan found (the message names what blocks, and says
+"no plan can exist" only when a check proves it); either with one line
 ``error: ...`` on stderr and no traceback; 130 interrupted (Ctrl-C); 1 only for a bug.
 SCENARIO is a path or a bundled scenario's name; with none, the report's Task 3. Warnings from
 libraries (numpy, matplotlib, ...) never reach stderr, unless Python runs with ``-W``.

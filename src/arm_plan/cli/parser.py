@@ -70,7 +70,7 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run])
         "plan",
         help="insert via points around obstacles and print the clear plan",
         description="Plan the scenario: via points around obstacles, the shortest clear trajectory. "
-        "Exit 3 when the problem is valid but no feasible plan exists.",
+        "Exit 3 when the problem is valid but no plan was found (the line says whether one can exist).",
     )
     _planning_options(p)
     p.add_argument("--margin", type=float, help="clearance to exceed in metres (default: the scenario's)")
@@ -218,7 +218,8 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
 
 EPILOG = (
     "exit codes: 0 success; 2 bad input (scenario, URDF, option, plan file, output path); 3 a valid problem "
-    "with no feasible plan, or a trajectory 'clearance' finds not clear; 130 interrupted (Ctrl-C, also the end of "
+    "with no plan found ('no plan can exist' only with a proof), or a trajectory 'clearance' finds not clear; "
+    "130 interrupted (Ctrl-C, also the end of "
     "a live 'show'); 1 a bug. Errors are one line 'error: ...' on stderr. Outputs are "
     "checked before any work and written all-or-nothing; '-' is stdout for JSON and CSV."
 )
