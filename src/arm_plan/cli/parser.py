@@ -101,10 +101,11 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV; '-' for stdout")
     p.add_argument(
         "--retime",
-        choices=("none", "uniform", "segments"),
+        choices=("none", "uniform", "optimal", "segments"),
         default="none",
-        help="fit the timing to the joint limits: uniform scales every duration by one factor, segments "
-        "chooses each segment's duration (default none: report the limits only)",
+        help="fit the timing to the joint limits: uniform scales every duration by one factor, optimal is the "
+        "fastest time law along the same path, segments (deprecated) chooses each segment's duration "
+        "(default none: report the limits only)",
     )
     p.set_defaults(run=runs["plan"])
 

@@ -18,6 +18,17 @@ Two maxima closer than one sample step could hide one another; at the default 51
 segment that needs features far finer than a polynomial of order <= 9 through an arm of bounded
 curvature produces away from the singularity.
 
+**Under a time law** (:class:`~arm_plan.trajectory.time_law.TimedPath`, a retimed plan) the
+pieces are the law's grid intervals: inside one the path acceleration is constant and the path is
+one polynomial, so everything is smooth there; each interval is searched the same way with
+``SAMPLES_PER_INTERVAL`` samples (it is a short piece of one segment), its ends one-sided. Its
+peaks count towards the path segment it lies in.
+
+**Order 1.** The tip's velocity is constant on each segment, so it jumps at every knot where it
+changes, and at both ends (the arm is at rest before and after). A jump needs an unbounded
+acceleration, and the torque impulse M(q)Δq̇ is unbounded torque: such peaks are ``inf`` at the
+first jump (:class:`VelocityJump` in ``jumps``), so a limit on them is never met.
+
 **Singularity.** Where :math:`|\\sin(a_2 - a_1)| \\le` ``SINGULAR_SIN`` (arm stretched or folded, or a
 point out of reach) the joint rates are unbounded: such values count as infinite peaks and the
 profile records the time (``singular_time``) instead of dividing by zero.
@@ -31,6 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,14 +51,17 @@ from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
 from arm_plan.robot.arm import Arm
 from arm_plan.scenario import DEFAULT_GRAVITY, Limits
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.trajectory.time_law import TimedPath
 
 __all__ = [
     "QUANTITIES",
+    "SAMPLES_PER_INTERVAL",
     "SAMPLES_PER_SEGMENT",
     "SINGULAR_SIN",
     "UNITS",
     "JointLimits",
     "JointProfile",
+    "VelocityJump",
     "evaluate",
     "joint_profile",
     "resolve_limits",
@@ -67,6 +82,8 @@ REFINE_TOLERANCE = 1e-6
 MAX_REFINE_STEPS = 80
 #: Samples per polynomial segment before refinement.
 SAMPLES_PER_SEGMENT = 512
+#: Samples per interval of a time law (short pieces of one polynomial segment) before refinement.
+SAMPLES_PER_INTERVAL = 16
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
@@ -118,6 +135,17 @@ def resolve_limits(arm: Arm, limits: Limits | None = None) -> JointLimits:
     return JointLimits(velocity, acceleration, effort)
 
 
+class VelocityJump(NamedTuple):
+    """A jump of the joint velocities (order 1 only): at ``time`` (s) they go from ``before`` to
+    ``after`` (rad/s; zeros outside the motion, where the arm is at rest). ``loaded[j]``: the jump's
+    torque impulse M(q)Δq̇ is not 0 in joint j, so its torque is unbounded there (with inertia)."""
+
+    time: float
+    before: tuple[float, float]
+    after: tuple[float, float]
+    loaded: tuple[bool, bool]
+
+
 @dataclass(frozen=True)
 class JointProfile:
     """Peaks of |q̇|, |q̈| and |τ| per joint over a whole trajectory, against the limits.
@@ -134,6 +162,8 @@ class JointProfile:
         singular_time: a time at which the arm is singular (joint rates unbounded), or None.
         time_scale: the plan's total duration over the scenario's (1 unless retimed).
         has_inertia: False when the URDF gives no mass or inertia (every torque is then 0).
+        jumps: where the joint velocities jump (order 1): the acceleration there is unbounded,
+            and so is the torque of every joint the jump loads (with inertia); empty otherwise.
     """
 
     names: tuple[str, str]
@@ -147,6 +177,7 @@ class JointProfile:
     singular_time: float | None
     time_scale: float = 1.0
     has_inertia: bool = True
+    jumps: tuple[VelocityJump, ...] = ()
 
     @property
     def ratios(self) -> FloatArray:
@@ -207,7 +238,7 @@ class _TipPolynomials:
 def evaluate(
     planar: PlanarModel,
     elbow: int,
-    trajectory: Trajectory | _TipPolynomials,
+    trajectory: Trajectory | Callable[[NDArray[np.intp], FloatArray], FloatArray],
     gravity: Sequence[float],
     segment: NDArray[np.intp],
     times: FloatArray,
@@ -216,7 +247,7 @@ def evaluate(
     """``(n, 3, 2)`` absolute joint speeds, accelerations and torques at ``times`` (s), each in ``segment``;
     and ``(n,)`` |sin(a2 - a1)|. Singular points give ``inf``. ``static``: the arm held still at each
     point (q̇ = q̈ = 0), so the torques are gravity's alone."""
-    tip = trajectory if isinstance(trajectory, _TipPolynomials) else _TipPolynomials(trajectory)
+    tip = _TipPolynomials(trajectory) if isinstance(trajectory, Trajectory) else trajectory
     position, velocity, acceleration = tip(np.asarray(segment), np.asarray(times, dtype=float))
     if static:
         velocity = acceleration = np.zeros_like(position)
@@ -278,29 +309,167 @@ def _parabolic_maxima(
     return fb, b
 
 
+class _Pieces(NamedTuple):
+    """The smooth pieces a motion is searched on: polynomial segments, or a time law's intervals.
+
+    ``starts``/``spans`` (``(K,)`` s) where each piece begins and how long it lasts; ``tip(piece,
+    times)`` the tip's ``(3, n, 2)`` position, velocity, acceleration in that piece; ``segment``
+    the path segment of each piece (``(K,)``) and ``segments`` how many the path has.
+    """
+
+    starts: FloatArray
+    spans: FloatArray
+    tip: Callable[[NDArray[np.intp], FloatArray], FloatArray]
+    segment: NDArray[np.intp]
+    segments: int
+
+
+def _pieces(motion: Trajectory | TimedPath) -> _Pieces:
+    if isinstance(motion, TimedPath):
+        times = motion.law.times
+        return _Pieces(times[:-1], np.diff(times), motion.tip, motion.segment, len(motion.path.durations))
+    count = len(motion.durations)
+    return _Pieces(motion.knots[:-1], motion.durations, _TipPolynomials(motion), np.arange(count), count)
+
+
+class _Search:
+    """One peak search: the arm, the pieces, and the smallest |sin(a2 - a1)| seen so far."""
+
+    def __init__(self, planar: PlanarModel, elbow: int, pieces: _Pieces, gravity: Sequence[float], static: bool):
+        self.planar, self.elbow, self.pieces, self.gravity, self.static = planar, elbow, pieces, gravity, static
+        self.seen_s: list[tuple[float, float]] = []
+
+    def values(self, piece: NDArray[np.intp], times: FloatArray) -> FloatArray:
+        """``(n, 6)`` |q̇|, |q̈|, |τ| (channel = quantity * 2 + joint) at ``times``, each in ``piece``."""
+        v, s = evaluate(self.planar, self.elbow, self.pieces.tip, self.gravity, piece, times, self.static)
+        if s.size:
+            self.seen_s.append((float(s.min()), float(times[int(np.argmin(s))])))
+        return v.reshape(times.size, 6)
+
+
+def _brackets(values: FloatArray, times: FloatArray, best: FloatArray, samples: int) -> tuple[NDArray[np.intp], ...]:
+    """Sample indices (piece row, column, channel) that bracket a local maximum worth refining."""
+    left = np.concatenate([np.full(values[:, :1].shape, -np.inf), values[:, :-1]], axis=1)
+    right = np.concatenate([values[:, 1:], np.full(values[:, :1].shape, -np.inf)], axis=1)
+    candidate = (values >= left) & (values >= right) & np.isfinite(values) & (values >= 0.5 * best[:, np.newaxis, :]) & (values > 0)
+    return tuple(np.nonzero(candidate))
+
+
+def _refine(search: _Search, chosen: NDArray[np.intp], times: FloatArray, values: FloatArray, best: FloatArray, best_time: FloatArray) -> None:
+    """Refine every bracketed local maximum (module docstring); raises ``best``/``best_time`` in place."""
+    samples = times.shape[1] - 1
+    rows, cols, channels = _brackets(values, times, best, samples)
+    if not rows.size:
+        return
+    piece = chosen[rows]
+    a = times[rows, np.maximum(cols - 1, 0)]
+    c = times[rows, np.minimum(cols + 1, samples)]
+    b = times[rows, cols]
+    fa = values[rows, np.maximum(cols - 1, 0), channels]
+    fb = values[rows, cols, channels]
+    fc = values[rows, np.minimum(cols + 1, samples), channels]
+
+    def value(t: FloatArray, index: NDArray[np.intp]) -> FloatArray:
+        return search.values(piece[index], t)[np.arange(t.size), channels[index]]
+
+    # a sample at a piece's end brackets [end, neighbour]: its midpoint makes the triple, if it is
+    # higher than the end (else the end itself is the local maximum)
+    inner = (cols > 0) & (cols < samples)
+    ends = np.flatnonzero(~inner)
+    keep = inner.copy()
+    if ends.size:
+        first = cols[ends] == 0
+        other = np.where(first, c[ends], a[ends])
+        lo_end, hi_end = np.minimum(b[ends], other), np.maximum(b[ends], other)
+        f_lo = np.where(first, fb[ends], fa[ends])
+        f_hi = np.where(first, fc[ends], fb[ends])
+        mid = (lo_end + hi_end) / 2
+        f_mid = value(mid, ends)
+        a[ends], b[ends], c[ends] = lo_end, mid, hi_end
+        fa[ends], fb[ends], fc[ends] = f_lo, f_mid, f_hi
+        keep[ends] = f_mid > np.maximum(f_lo, f_hi)
+    index = np.flatnonzero(keep)
+    if not index.size:
+        return
+    tolerance = REFINE_TOLERANCE * search.pieces.spans[piece[index]]
+    refined, at = _parabolic_maxima(lambda t: value(t, index), a[index], b[index], c[index], fa[index], fb[index], fc[index], tolerance)
+    for i, r, t_at in zip(index, refined, at, strict=True):
+        k, ch = rows[i], channels[i]
+        if r > best[k, ch]:
+            best[k, ch], best_time[k, ch] = r, t_at
+
+
+def _velocity_jumps(search: _Search, order: int) -> tuple[VelocityJump, ...]:
+    """Where the joint velocities jump (order 1 only: its tip velocity is piecewise constant).
+
+    Compared at every boundary between pieces and at both ends, where the arm is at rest outside
+    the motion. A jump of Δq̇ needs an unbounded acceleration and, with inertia, the impulse
+    M(q)Δq̇ of torque (unbounded torque) in every joint it loads.
+    """
+    if order != 1:
+        return ()
+    pieces = search.pieces
+    count = pieces.starts.size
+    ends = pieces.starts + pieces.spans
+    before = np.arange(count)
+    v_start, _ = _joint_velocities(search, before, pieces.starts)
+    v_end, q_end = _joint_velocities(search, before, ends)
+    v_before = np.vstack([np.zeros((1, 2)), v_end])  # (K + 1, 2) at boundaries 0 .. K
+    v_after = np.vstack([v_start, np.zeros((1, 2))])
+    q_at = np.vstack([_joint_velocities(search, before[:1], pieces.starts[:1])[1], q_end])
+    times = np.concatenate([pieces.starts[:1], ends])
+    jumps = []
+    for k in range(count + 1):
+        delta = v_after[k] - v_before[k]
+        scale = max(float(np.abs(v_before[k]).max()), float(np.abs(v_after[k]).max()), 1e-300)
+        if float(np.abs(delta).max()) <= 1e-9 * scale:
+            continue
+        impulse = torques(search.planar, q_at[k : k + 1], np.zeros((1, 2)), delta[np.newaxis], (0.0, 0.0, 0.0))[0]
+        loaded = tuple(bool(abs(impulse[j]) > 1e-12 * float(np.abs(impulse).max() or 1.0)) for j in range(2))
+        jumps.append(VelocityJump(float(times[k]), tuple(map(float, v_before[k])), tuple(map(float, v_after[k])), loaded))  # type: ignore[arg-type]
+    return tuple(jumps)
+
+
+def _joint_velocities(search: _Search, piece: NDArray[np.intp], times: FloatArray) -> tuple[FloatArray, FloatArray]:
+    position, velocity, acceleration = search.pieces.tip(piece, times)
+    motion = joint_motion(search.planar, search.elbow, position, velocity, np.zeros_like(acceleration))
+    return motion.qdot, motion.q
+
+
+def _apply_jumps(jumps: tuple[VelocityJump, ...], peaks: FloatArray, peak_times: FloatArray, has_inertia: bool) -> None:
+    """Infinite acceleration (and effort, with inertia) peaks at the first jump of each joint, in place."""
+    for c, affected in ((1, lambda jump, j: jump.before[j] != jump.after[j]), (2, lambda jump, j: has_inertia and jump.loaded[j])):
+        for j in range(2):
+            first = next((jump for jump in jumps if affected(jump, j)), None)
+            if first is not None:
+                peaks[c, j], peak_times[c, j] = math.inf, first.time
+
+
 def joint_profile(
     arm: Arm,
-    trajectory: Trajectory,
+    trajectory: Trajectory | TimedPath,
     elbow: int,
     gravity: Sequence[float] = DEFAULT_GRAVITY,
     limits: JointLimits | None = None,
     *,
     segments: Sequence[int] | None = None,
-    samples: int = SAMPLES_PER_SEGMENT,
+    samples: int | None = None,
     time_scale: float = 1.0,
     planar: PlanarModel | None = None,
     static: bool = False,
 ) -> JointProfile:
-    """Peaks of |q̇|, |q̈| and |τ| per joint over the whole continuous trajectory (module docstring).
+    """Peaks of |q̇|, |q̈| and |τ| per joint over the whole continuous motion (module docstring).
 
     Args:
         arm: the arm (its URDF inertias and limits).
-        trajectory: the tip trajectory, metres and seconds.
+        trajectory: the tip trajectory (metres, seconds), or a path under a time law (the
+            executed motion, searched interval by interval of its law).
         elbow: the elbow sign held throughout.
         gravity: world gravity in m/s^2.
         limits: limits to compare against; None reads the URDF's.
-        segments: only these segments (the others' ``segment_peaks`` are 0); None for all.
-        samples: samples per segment before refinement.
+        segments: only these pieces (polynomial segments, or law intervals); None for all.
+        samples: samples per piece before refinement (default :data:`SAMPLES_PER_SEGMENT` for a
+            trajectory, :data:`SAMPLES_PER_INTERVAL` for a time law's intervals).
         time_scale: recorded in the profile (plan duration over scenario duration).
         planar: the arm's constants if already read (saves reading the model again).
         static: the torques of the arm held still at every point of the path (gravity alone).
@@ -308,83 +477,58 @@ def joint_profile(
     planar = planar or PlanarModel.from_arm(arm)
     limits = limits or resolve_limits(arm)
     gravity = (float(gravity[0]), float(gravity[1]), float(gravity[2]))
-    knots = trajectory.knots
-    chosen = np.arange(len(trajectory.durations)) if segments is None else np.asarray(sorted(set(segments)), dtype=np.intp)
-    fraction = np.linspace(0.0, 1.0, samples + 1)
-    times = knots[chosen, np.newaxis] + fraction * trajectory.durations[chosen, np.newaxis]  # (K, N+1)
-    segment = np.broadcast_to(chosen[:, np.newaxis], times.shape)
-    tip = _TipPolynomials(trajectory)
-    values, s = evaluate(planar, elbow, tip, gravity, segment.reshape(-1), times.reshape(-1), static)
-    values = values.reshape((*times.shape, 6))  # (K, N+1, channel = quantity * 2 + joint)
-    s = s.reshape(times.shape)
-    seen_s = [(float(s.min()), float(times.reshape(-1)[int(np.argmin(s))]))]
-
+    pieces = _pieces(trajectory)
+    if samples is None:
+        samples = SAMPLES_PER_INTERVAL if isinstance(trajectory, TimedPath) else SAMPLES_PER_SEGMENT
+    search = _Search(planar, elbow, pieces, gravity, static)
+    chosen = np.arange(pieces.starts.size) if segments is None else np.asarray(sorted(set(segments)), dtype=np.intp)
+    times = pieces.starts[chosen, np.newaxis] + np.linspace(0.0, 1.0, samples + 1) * pieces.spans[chosen, np.newaxis]  # (K, N+1)
+    piece = np.broadcast_to(chosen[:, np.newaxis], times.shape).reshape(-1)
+    values = search.values(piece, times.reshape(-1)).reshape((*times.shape, 6))
     best = values.max(axis=1)  # (K, 6)
-    best_time = np.take_along_axis(times, values.argmax(axis=1), axis=1)  # (K, 6)
-    left = np.concatenate([np.full(values[:, :1].shape, -np.inf), values[:, :-1]], axis=1)
-    right = np.concatenate([values[:, 1:], np.full(values[:, :1].shape, -np.inf)], axis=1)
-    candidate = (values >= left) & (values >= right) & np.isfinite(values) & (values >= 0.5 * best[:, np.newaxis, :]) & (values > 0)
-    rows, cols, channels = np.nonzero(candidate)
-    if rows.size:
-        seg = chosen[rows]
-        n_last = samples
-        inner = (cols > 0) & (cols < n_last)
-        a = times[rows, np.maximum(cols - 1, 0)]
-        c = times[rows, np.minimum(cols + 1, n_last)]
-        b = times[rows, cols]
-        fa = values[rows, np.maximum(cols - 1, 0), channels]
-        fb = values[rows, cols, channels]
-        fc = values[rows, np.minimum(cols + 1, n_last), channels]
+    best_time = np.take_along_axis(times, values.argmax(axis=1), axis=1)
+    _refine(search, chosen, times, values, best, best_time)
+    order = trajectory.path.order if isinstance(trajectory, TimedPath) else trajectory.order
+    jumps = () if static else _velocity_jumps(search, order)
+    return _assemble(arm, search, chosen, best, best_time, jumps, limits, time_scale)
 
-        def value(t: FloatArray, index: NDArray[np.intp]) -> FloatArray:
-            v, sv = evaluate(planar, elbow, tip, gravity, seg[index], t, static)
-            seen_s.append((float(sv.min()), float(t[int(np.argmin(sv))])))
-            return v.reshape(t.size, 6)[np.arange(t.size), channels[index]]
 
-        # a sample at a segment's end brackets [end, neighbour]: its midpoint makes the triple, if
-        # it is higher than the end (else the end itself is the local maximum)
-        ends = np.flatnonzero(~inner)
-        keep = inner.copy()
-        if ends.size:
-            lo_end, hi_end = (
-                np.minimum(b[ends], np.where(cols[ends] == 0, c[ends], a[ends])),
-                np.maximum(b[ends], np.where(cols[ends] == 0, c[ends], a[ends])),
-            )
-            f_lo = np.where(cols[ends] == 0, fb[ends], fa[ends])
-            f_hi = np.where(cols[ends] == 0, fc[ends], fb[ends])
-            mid = (lo_end + hi_end) / 2
-            f_mid = value(mid, ends)
-            rise = f_mid > np.maximum(f_lo, f_hi)
-            a[ends], b[ends], c[ends] = lo_end, mid, hi_end
-            fa[ends], fb[ends], fc[ends] = f_lo, f_mid, f_hi
-            keep[ends] = rise
-        index = np.flatnonzero(keep)
-        if index.size:
-            refined, at = _parabolic_maxima(
-                lambda t: value(t, index),
-                a[index],
-                b[index],
-                c[index],
-                fa[index],
-                fb[index],
-                fc[index],
-                REFINE_TOLERANCE * trajectory.durations[seg[index]],
-            )
-            for i, r, t_at in zip(index, refined, at, strict=True):
-                k, ch = rows[i], channels[i]
-                if r > best[k, ch]:
-                    best[k, ch], best_time[k, ch] = r, t_at
-
-    segment_peaks = np.zeros((len(trajectory.durations), 3, 2))
+def _assemble(
+    arm: Arm,
+    search: _Search,
+    chosen: NDArray[np.intp],
+    best: FloatArray,
+    best_time: FloatArray,
+    jumps: tuple[VelocityJump, ...],
+    limits: JointLimits,
+    time_scale: float,
+) -> JointProfile:
+    """The profile from each piece's peaks: per path segment, overall, and the velocity jumps."""
+    pieces = search.pieces
+    segment_peaks = np.zeros((pieces.segments, 3, 2))
     segment_times = np.zeros_like(segment_peaks)
-    segment_peaks[chosen] = best.reshape(-1, 3, 2)
-    segment_times[chosen] = best_time.reshape(-1, 3, 2)
+    for row, k in enumerate(pieces.segment[chosen]):
+        piece_peaks, piece_times = best[row].reshape(3, 2), best_time[row].reshape(3, 2)
+        higher = piece_peaks > segment_peaks[k]
+        segment_peaks[k][higher], segment_times[k][higher] = piece_peaks[higher], piece_times[higher]
     top = segment_peaks.argmax(axis=0)
     peaks = np.take_along_axis(segment_peaks, top[np.newaxis], axis=0)[0]
     peak_times = np.take_along_axis(segment_times, top[np.newaxis], axis=0)[0]
-    min_s, min_s_time = min(seen_s)
+    _apply_jumps(jumps, peaks, peak_times, search.planar.has_inertia)
+    min_s, min_s_time = min(search.seen_s)
     singular_time = min_s_time if min_s <= SINGULAR_SIN else None
     names = (str(arm.model.names[1]), str(arm.model.names[2]))
     return JointProfile(
-        names, peaks, peak_times, segment_peaks, limits, gravity, min_s, min_s_time, singular_time, time_scale, planar.has_inertia
+        names,
+        peaks,
+        peak_times,
+        segment_peaks,
+        limits,
+        search.gravity,  # type: ignore[arg-type]
+        min_s,
+        min_s_time,
+        singular_time,
+        time_scale,
+        search.planar.has_inertia,
+        jumps,
     )

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from arm_plan.planner import Plan
     from arm_plan.robot.arm import Arm
     from arm_plan.trajectory.polynomial import Trajectory
+    from arm_plan.trajectory.time_law import TimedPath
 
 __all__ = [
     "JOINT_COLUMNS",
@@ -107,12 +108,12 @@ def limits_lines(plan: Plan) -> list[str]:
 
 
 def motion_columns(
-    arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+    arm: Arm | None, trajectory: Trajectory | TimedPath, elbow: int | None, gravity: Sequence[float], times: np.ndarray
 ) -> np.ndarray | None:
     """``(n, 6)`` dq1, dq2 (rad/s), ddq1, ddq2 (rad/s^2), tau1, tau2 (N m) at ``times`` (s); None for a point.
 
-    At a knot the segment starting there is used (as everywhere in the profiles); NaN at a
-    singular sample.
+    ``trajectory`` may be a path under a time law (the executed motion, times executed). At a knot
+    the segment starting there is used (as everywhere in the profiles); NaN at a singular sample.
     """
     if arm is None or elbow is None:
         return None
@@ -126,7 +127,7 @@ def motion_columns(
 
 def joint_columns(plan: Plan, times: np.ndarray) -> np.ndarray | None:
     """:func:`motion_columns` of a plan (its arm, trajectory, elbow and scenario gravity)."""
-    return motion_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, times)
+    return motion_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, times)
 
 
 def insert_joint_columns(text: str, columns: np.ndarray | None) -> str:
@@ -172,7 +173,7 @@ def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
 
 
 def csv_columns(
-    arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+    arm: Arm | None, trajectory: Trajectory | TimedPath, elbow: int | None, gravity: Sequence[float], times: np.ndarray
 ) -> dict[str, np.ndarray]:
     """The joint columns by name (``dq1`` .. ``tau2``), NaN for a point end-effector, for a CSV writer
     that takes extra columns (``report.profile_csv(profile, extra=...)``)."""
@@ -184,7 +185,7 @@ def csv_columns(
 
 def plan_csv_columns(plan: Plan) -> dict[str, np.ndarray]:
     """:func:`csv_columns` of a plan at its profile's times."""
-    return csv_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, plan.profile.times)
+    return csv_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, plan.profile.times)
 
 
 def peak_velocity_ratio(plan: Plan) -> float | None:

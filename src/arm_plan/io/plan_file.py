@@ -11,7 +11,9 @@ again:
   margin, robot), validated like a scenario file;
 * the arm from ``robot.urdf``: ``urdf/NAME.urdf`` names a bundled URDF, any other relative path is
   taken relative to the plan file's folder; its link lengths must match the saved ones;
-* the clearance profile is recomputed every ``sample_dt`` seconds; the minimum clearances,
+* the time law (``time_law``, ``--retime optimal``) from its grid and speeds, exactly; the plan
+  then executes its path under it, and every time in the file is executed time;
+* the clearance profile is recomputed every ``sample_dt`` seconds (of executed time); the minimum clearances,
   certified bound and search counters are the saved ones.
 
 Errors are one line naming the file and the field (:class:`PlanFileError`, exit code 2).
@@ -29,14 +31,15 @@ from typing import Any, cast
 
 import numpy as np
 
-from arm_plan.errors import ArmPlanError, RobotError, ScenarioError
+from arm_plan.errors import ArmPlanError, RobotError, ScenarioError, TrajectoryError
 from arm_plan.io.plan_outputs import SCHEMA_VERSION
 from arm_plan.io.scenario_file import parse_scenario
 from arm_plan.planner import Plan, ViaPoint
 from arm_plan.robot.arm import Arm, bundled_urdfs
 from arm_plan.trajectory.polynomial import MAX_SAMPLES, Trajectory
+from arm_plan.trajectory.time_law import TimedPath, TimeLaw
 
-__all__ = ["PlanFileError", "load_plan", "plan_schema", "read_plan_file", "validate_plan_dict"]
+__all__ = ["PlanFileError", "load_plan", "plan_schema", "read_plan_file", "time_law_from_dict", "validate_plan_dict"]
 
 #: Largest relative difference accepted between saved and loaded link lengths.
 LINK_LENGTH_TOLERANCE = 1e-9
@@ -76,8 +79,12 @@ def validate_plan_dict(data: Any, source: str = "plan") -> None:
             f"{source}: schema_version is missing: an unversioned plan file is version 1 (numbers rounded to "
             f"12 decimals), which cannot reproduce its plan; plan again to write version {SCHEMA_VERSION}"
         )
-    if version != SCHEMA_VERSION:
-        raise PlanFileError(f"{source}: schema_version is {version!r}; this arm_plan reads version {SCHEMA_VERSION}")
+    if version == 2 and isinstance(data.get("durations"), list):  # version 2: no time law, velocities never null
+        data.update(schema_version=SCHEMA_VERSION, time_law=None)
+        data.setdefault("duration", math.fsum(d for d in data["durations"] if isinstance(d, (int, float))) or 1.0)
+        data.setdefault("knot_velocities_one_sided", {"before": [None] * len(data.get("waypoints") or [0, 0]), "after": [None] * len(data.get("waypoints") or [0, 0])})
+    elif version != SCHEMA_VERSION:
+        raise PlanFileError(f"{source}: schema_version is {version!r}; this arm_plan reads version {SCHEMA_VERSION} (and 2)")
     validator = jsonschema.Draft202012Validator(plan_schema())
     error = jsonschema.exceptions.best_match(validator.iter_errors(data))
     if error is not None:
@@ -120,6 +127,37 @@ def _check_consistency(data: dict[str, Any], source: str) -> None:
         raise PlanFileError(f"{source}: elbow must be 1 or -1 with a robot and null without one")
     if data["scenario"]["order"] != order:
         raise PlanFileError(f"{source}: scenario.order is {data['scenario']['order']} but order is {order}")
+    _check_time_law(data, source)
+
+
+def _check_time_law(data: dict[str, Any], source: str) -> None:
+    """``time_law`` rebuilds (its grid, speeds and derived times agree) and ``duration`` matches."""
+    law = time_law_from_dict(data["time_law"], source)
+    expected = math.fsum(data["durations"]) if law is None else law.duration
+    if law is not None:
+        knots = np.array(data["knot_times"], dtype=float)
+        if law.s[-1] != knots[-1] or np.setdiff1d(knots, law.s).size:
+            raise PlanFileError(f"{source}: time_law.s must end at the path's duration and hold every knot_times value")
+    if not math.isclose(float(data["duration"]), expected, rel_tol=1e-12, abs_tol=0.0):
+        raise PlanFileError(f"{source}: duration is {data['duration']!r} s but the {'time law' if law else 'durations'} give {expected!r} s")
+
+
+def time_law_from_dict(value: dict[str, Any] | None, source: str = "plan") -> TimeLaw | None:
+    """The :class:`TimeLaw` of a plan file's ``time_law`` (None for null).
+
+    Raises:
+        PlanFileError: the grid or speeds are not a time law, or the written times are not theirs.
+    """
+    if value is None:
+        return None
+    try:
+        law = TimeLaw.from_grid(value["s"], value["sdot"])
+    except TrajectoryError as exc:
+        raise PlanFileError(f"{source}: time_law: {exc}") from None
+    written = np.array(value["t"], dtype=float)
+    if written.shape != law.times.shape or not np.allclose(written, law.times, rtol=1e-12, atol=0.0):
+        raise PlanFileError(f"{source}: time_law.t is not the times its s and sdot give (t[i+1] = t[i] + 2 ds / (sdot[i] + sdot[i+1]))")
+    return law
 
 
 def read_plan_file(path: str | Path) -> dict[str, Any]:
@@ -209,11 +247,14 @@ def load_plan(path: str | Path) -> Plan:
     )
     arm = _arm(data["robot"], folder, source)
     dt = _finite(data["sample_dt"], 1e-3)
-    ratio = trajectory.duration / dt
+    law = time_law_from_dict(data["time_law"], source)
+    motion = trajectory if law is None else TimedPath.of(trajectory, law)
+    ratio = motion.duration / dt
     if not (math.isfinite(ratio) and math.ceil(ratio - 1e-9) + 1 <= MAX_SAMPLES):
-        raise PlanFileError(f"{source}: sample_dt = {dt!r} s would make more than {MAX_SAMPLES} samples over {trajectory.duration:g} s")
+        raise PlanFileError(f"{source}: sample_dt = {dt!r} s would make more than {MAX_SAMPLES} samples over {motion.duration:g} s")
     engine = ClearanceEngine(scenario.obstacles, arm)
-    profile = engine.profile(trajectory, dt, data["elbow"])
+    times = motion.sample_times(dt)
+    profile = engine.profile_at(times, motion.position(times), data["elbow"])
     knots = np.array(data["waypoints"], dtype=float)
     order = int(data["order"])
     derivatives = np.array(data["knot_derivatives"], dtype=float).reshape((order + 1) // 2 - 1, knots.shape[0], 2)
@@ -256,13 +297,16 @@ def load_plan(path: str | Path) -> Plan:
         "queries": int(data.get("distance_queries", 0)),
         "rejected": tuple(data.get("rejected", ())),
         "objective": data.get("objective") or "path",  # files before the key: the path length
+        "time_law": law,
     }
-    plan = _construct(fields, minimum, trajectory)
+    plan = _construct(fields, minimum, motion)
     plan.keep_profile(profile)
     return plan
 
 
-def _construct(fields: dict[str, Any], minimum: tuple[float, float | None, str | None, int | None], trajectory: Trajectory) -> Plan:
+def _construct(
+    fields: dict[str, Any], minimum: tuple[float, float | None, str | None, int | None], trajectory: Trajectory | TimedPath
+) -> Plan:
     """``Plan(**fields)`` plus the minimum clearance in the shape Plan takes: one ``worst``
     (:class:`arm_plan.clearance.engine.Worst`) or four ``min_clearance*`` fields."""
     from arm_plan.clearance.engine import Worst

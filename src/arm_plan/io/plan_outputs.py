@@ -29,6 +29,7 @@ from arm_plan.planner import Plan, knot_velocities
 from arm_plan.robot.arm import Arm, bundled_urdfs, resolve_urdf
 from arm_plan.scenario import DERIVATIVE_NAMES, Scenario
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.trajectory.time_law import TimeLaw
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -39,16 +40,19 @@ __all__ = [
     "profile_csv",
     "profile_summary",
     "scenario_to_dict",
+    "time_law_to_dict",
     "to_json",
     "trajectory_to_dict",
     "write_csv",
     "write_json",
 ]
 
-#: Version of the plan file's shape. 2: lossless floats, ``schema_version``, ``scenario``,
-#: ``knot_derivatives``, ``knot_is_via``. The unversioned files written before (coefficients
-#: rounded to 12 decimals) are version 1.
-SCHEMA_VERSION = 2
+#: Version of the plan file's shape. 3: ``time_law`` (``--retime optimal``), ``duration``,
+#: ``knot_velocities_one_sided``, and null ``velocities`` at order 1 (its velocity jumps at knots).
+#: 2: lossless floats, ``schema_version``, ``scenario``, ``knot_derivatives``, ``knot_is_via``
+#: (still read: no time law). The unversioned files written before (coefficients rounded to 12
+#: decimals) are version 1.
+SCHEMA_VERSION = 3
 
 
 def _number(value: float | None) -> float | None:
@@ -140,13 +144,36 @@ def _trajectory_keys(trajectory: Trajectory) -> dict[str, Any]:
     }
 
 
-def _knot_keys(knots: ArrayLike, derivatives: np.ndarray, is_via: Sequence[bool]) -> dict[str, Any]:
+def _one_sided_velocities(trajectory: Trajectory) -> dict[str, list[list[float] | None]]:
+    """The tip's velocity at each knot from the segment ending there and the one starting there (m/s)."""
+    knots = trajectory.knots
+    count = len(trajectory.durations)
+    ending, starting = np.arange(count), np.arange(count)
+    end = np.stack([a.in_segment(ending, knots[1:], 1) for a in (trajectory.x, trajectory.y)], axis=-1)
+    start = np.stack([a.in_segment(starting, knots[:-1], 1) for a in (trajectory.x, trajectory.y)], axis=-1)
+    before: list[list[float] | None] = [None, *_matrix(end)]
+    after: list[list[float] | None] = [*_matrix(start), None]
+    return {"before": before, "after": after}
+
+
+def _knot_keys(knots: ArrayLike, derivatives: np.ndarray, is_via: Sequence[bool], trajectory: Trajectory) -> dict[str, Any]:
+    """Knot keys; at order 1 (no derivative matched) ``velocities`` are null: they jump at the knots."""
+    positions = np.asarray(knots, dtype=float)
+    velocities: list[list[float] | None] = [None] * positions.shape[0] if derivatives.shape[0] == 0 else list(_matrix(knot_velocities(derivatives)))
     return {
-        "waypoints": _matrix(np.asarray(knots, dtype=float)),
+        "waypoints": _matrix(positions),
         "knot_is_via": [bool(v) for v in is_via],
-        "velocities": _matrix(knot_velocities(derivatives)),
+        "velocities": velocities,
+        "knot_velocities_one_sided": _one_sided_velocities(trajectory),
         "knot_derivatives": [_matrix(d) for d in derivatives],
     }
+
+
+def time_law_to_dict(law: TimeLaw | None) -> dict[str, Any] | None:
+    """The plan JSON's ``time_law`` (schema: grid ``s``, speeds ``sdot``, derived times ``t``); None stays None."""
+    if law is None:
+        return None
+    return {"kind": "piecewise-constant-acceleration", "s": _vector(law.s), "sdot": _vector(law.sdot), "t": _vector(law.times)}
 
 
 def trajectory_to_dict(
@@ -164,9 +191,11 @@ def trajectory_to_dict(
         "order": trajectory.order,
         "mode": mode,
         "margin": float(scenario.margin),
-        **_knot_keys(scenario.positions, derivatives, [False] * len(scenario.positions)),
+        **_knot_keys(scenario.positions, derivatives, [False] * len(scenario.positions), trajectory),
         "via_points": [],
         **_trajectory_keys(trajectory),
+        "duration": float(trajectory.duration),
+        "time_law": None,
         "obstacles": [{"center": _vector(o.center), "radius": float(o.radius)} for o in scenario.obstacles],
         "robot": None,
         "elbow": None,
@@ -200,9 +229,11 @@ def plan_to_dict(plan: Plan, extra: Mapping[str, Any] | None = None) -> dict[str
         "order": plan.trajectory.order,
         "mode": plan.mode,
         "margin": float(plan.margin),
-        **_knot_keys(plan.knots, plan.derivatives, plan.knot_is_via.tolist()),
+        **_knot_keys(plan.knots, plan.derivatives, plan.knot_is_via.tolist(), plan.trajectory),
         "via_points": [_vector(v.position) for v in plan.via_points],
         **_trajectory_keys(plan.trajectory),
+        "duration": float(plan.duration),
+        "time_law": time_law_to_dict(plan.time_law),
         "obstacles": [{"center": _vector(o.center), "radius": float(o.radius)} for o in scenario.obstacles],
         "robot": _robot_dict(plan.arm),
         "elbow": plan.elbow,
@@ -317,7 +348,10 @@ def plan_summary(plan: Plan) -> str:
             lines.append(f"  via point  {_point(v.position)} m, {side} of obstacle {v.obstacle} (tangent {_point(v.tangent)})")
     else:
         lines.append("  via point  none needed")
-    lines.append("  durations  " + ", ".join(f"{d:.4f}" for d in plan.trajectory.durations) + " s")
+    durations = "  durations  " + ", ".join(f"{d:.4f}" for d in plan.trajectory.durations) + " s"
+    if plan.time_law is not None:
+        durations += f" along the path, executed under a time law in {plan.duration:.6f} s (times below are executed)"
+    lines.append(durations)
     checked = f"{plan.evaluations} {'trajectory' if plan.evaluations == 1 else 'trajectories'} checked"
     lines.append(
         f"  shift      {metres(plan.shift, 7)} m after {plan.shift_iterations} iterations ({checked}, {plan.queries} distance queries)"
@@ -340,7 +374,7 @@ def plan_summary(plan: Plan) -> str:
             lines.append(f"  clearance  {where}: {verdict}")
     else:
         lines.append("  clearance  no obstacles")
-    lines.append(f"  path       {plan.path_length:.6f} m over {plan.trajectory.duration:g} s")
+    lines.append(f"  path       {plan.path_length:.6f} m over {plan.duration:g} s")
     lines.extend(limits_lines(plan))
     return "\n".join(lines)
 

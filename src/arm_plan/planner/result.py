@@ -17,6 +17,7 @@ from arm_plan.clearance.engine import ClearanceProfile, Worst
 from arm_plan.planner.options import Check, Objective, Shift
 from arm_plan.scenario import Mode, Scenario
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.trajectory.time_law import TimedPath, TimeLaw
 from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
@@ -85,6 +86,9 @@ class Plan:
         objective: what ``"optimal"`` placement and the choice among clear routes minimised:
             ``"path"`` (tip path length) or ``"joint-motion"`` (total joint motion, an arm).
         profile_dt: sampling period in seconds of :attr:`profile`.
+        time_law: None, or the time law s(t) of ``--retime optimal``: the plan then executes
+            ``trajectory`` (its path) as :attr:`motion`, p(s(t)); ``worst.time`` and the profiles
+            are in executed time (:mod:`arm_plan.trajectory.time_law`).
 
     :attr:`profile` (the clearances every ``profile_dt`` seconds) is computed on first use, not
     by the planner: a search or a sweep that needs only the plan pays nothing for it. A copy
@@ -112,6 +116,7 @@ class Plan:
     rejected: tuple[str, ...] = field(default=())
     profile_dt: float = 1e-3
     objective: Objective = "path"
+    time_law: TimeLaw | None = None
     _profile: ClearanceProfile | None = field(default=None, init=False, repr=False, compare=False)
     _joint_profile: JointProfile | None = field(default=None, init=False, repr=False, compare=False)
 
@@ -126,7 +131,10 @@ class Plan:
         if self._profile is None:
             from arm_plan.clearance.engine import ClearanceEngine
 
-            self.keep_profile(ClearanceEngine(self.scenario.obstacles, self.arm).profile(self.trajectory, self.profile_dt, self.elbow))
+            motion = self.motion
+            times = motion.sample_times(self.profile_dt)
+            engine = ClearanceEngine(self.scenario.obstacles, self.arm)
+            self.keep_profile(engine.profile_at(times, motion.position(times), self.elbow))
         assert self._profile is not None
         return self._profile
 
@@ -139,11 +147,11 @@ class Plan:
         if self._joint_profile is None:
             from arm_plan.dynamics.peaks import joint_profile, resolve_limits
 
-            time_scale = float(self.trajectory.duration / math.fsum(self.scenario.durations))
+            time_scale = float(self.duration / math.fsum(self.scenario.durations))
             self.keep_joint_profile(
                 joint_profile(
                     self.arm,
-                    self.trajectory,
+                    self.motion,
                     self.elbow,
                     self.scenario.gravity,
                     resolve_limits(self.arm, self.scenario.limits),
@@ -165,10 +173,8 @@ class Plan:
         """
         if profile is None:
             return
-        if profile.times.size == 0 or profile.times[0] != 0.0 or profile.times[-1] != self.trajectory.duration:
-            raise ValueError(
-                f"the profile spans {profile.times[:1]} .. {profile.times[-1:]} s, not this plan's 0 .. {self.trajectory.duration!r} s"
-            )
+        if profile.times.size == 0 or profile.times[0] != 0.0 or profile.times[-1] != self.duration:
+            raise ValueError(f"the profile spans {profile.times[:1]} .. {profile.times[-1:]} s, not this plan's 0 .. {self.duration!r} s")
         object.__setattr__(self, "_profile", profile)
 
     @classmethod
@@ -235,6 +241,16 @@ class Plan:
         )
         plan.keep_profile(profile)
         return plan
+
+    @property
+    def motion(self) -> Trajectory | TimedPath:
+        """What the plan executes: ``trajectory``, or its path under ``time_law`` (executed time)."""
+        return self.trajectory if self.time_law is None else TimedPath.of(self.trajectory, self.time_law)
+
+    @property
+    def duration(self) -> float:
+        """The executed duration in seconds (the time law's, when there is one)."""
+        return self.trajectory.duration if self.time_law is None else self.time_law.duration
 
     @property
     def min_clearance(self) -> float:

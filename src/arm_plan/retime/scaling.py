@@ -1,4 +1,15 @@
-"""Retiming a plan to its joint limits: one time scale (``uniform``) or one duration per segment.
+"""Retiming a plan to its joint limits: one time scale (``uniform``), the fastest time law along the
+path (``optimal``, :mod:`arm_plan.retime.optimal`), or one duration per segment (``segments``,
+deprecated: ``optimal`` is faster on every case measured, ``benchmarks/retime.py``).
+
+**Optimal.** The path is kept and a time law s(t) replaces its timing
+(:class:`~arm_plan.trajectory.time_law.TimeLaw`, in ``Plan.time_law``): the set of configurations
+is the same, so the certified clearance bound carries over unchanged, and the minimum clearance's
+time is mapped to executed time. The plan's profiles are computed on the executed motion.
+
+**Order 1.** Its joint velocities jump at the knots and ends (:class:`~arm_plan.dynamics.peaks.VelocityJump`):
+no timing can bound the acceleration or the torque there, so any retime with an acceleration or
+effort limit refuses (:class:`RetimeError`, naming the first jump).
 
 **Uniform.** Every duration is multiplied by one factor k. Re-planning through the same knots with
 durations k T gives exactly :math:`p(t/k)` when every adjustable knot derivative scales like
@@ -48,8 +59,10 @@ from arm_plan.trajectory.polynomial import Trajectory
 __all__ = ["RETIMES", "Retime", "RetimeError", "RetimeInputError", "Retimed", "describe", "retime"]
 
 FloatArray = NDArray[np.float64]
-Retime = Literal["none", "uniform", "segments"]
-RETIMES: tuple[str, ...] = ("none", "uniform", "segments")
+Retime = Literal["none", "uniform", "optimal", "segments"]
+RETIMES: tuple[str, ...] = ("none", "uniform", "optimal", "segments")
+#: What ``--retime segments`` says (it stays for one release).
+SEGMENTS_DEPRECATED = "--retime segments is deprecated and will be removed: --retime optimal is faster on every plan measured"
 #: Relative width at which the uniform bisection stops.
 UNIFORM_TOLERANCE = 1e-10
 #: Relative width at which each segment's bisection stops.
@@ -78,8 +91,9 @@ class Retimed:
     Attributes:
         plan: the plan with the new durations (the same knots; in smooth mode a new path).
         joints: its joint peaks against the limits.
-        method: ``"none"``, ``"uniform"`` or ``"segments"``.
-        scale: the uniform factor found (total new duration over the old for ``segments``).
+        method: ``"none"``, ``"uniform"``, ``"optimal"`` or ``"segments"``.
+        scale: the uniform factor found (total new duration over the old for ``segments`` and
+            ``optimal``).
         backoff: for ``segments``, the fraction lambda of the way from the uniform durations that
             stayed clear (1 when no back-off was needed).
     """
@@ -89,6 +103,7 @@ class Retimed:
     method: str
     scale: float
     backoff: float = 1.0
+    slowdown: float = 1.0
 
 
 class _Problem:
@@ -327,6 +342,10 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
         if method == "none":
             return Retimed(plan, None, method, 1.0)
         raise RetimeInputError(f"--retime {method} needs an arm with joint limits; this plan has a point end-effector")
+    if plan.time_law is not None:
+        if method == "none":
+            return Retimed(plan, plan.joint_profile, method, 1.0)
+        raise RetimeInputError(f"--retime {method}: this plan is already retimed optimally (it has a time law); retime the original plan")
     limits = resolve_limits(plan.arm, plan.scenario.limits)
     problem = _Problem(plan, limits)
     if method == "none":
@@ -335,7 +354,10 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
         return Retimed(plan, profile, method, 1.0)
     if not limits.any:
         raise RetimeInputError(f"--retime {method}: no joint limits (give the URDF <limit velocity effort> or the scenario's [limits])")
+    _jump_check(plan, limits)
     _gravity_check(problem)
+    if method == "optimal":
+        return _optimal(problem)
     base = np.asarray(plan.trajectory.durations, dtype=float)
     scale = _uniform_scale(problem, base)
     uniform = scale * base
@@ -375,10 +397,64 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
     return Retimed(new, profile, method, scale, backoff)
 
 
+def _jump_check(plan: Plan, limits: JointLimits) -> None:
+    """RetimeError at order 1 with an acceleration or effort limit: its velocity jumps (module docstring)."""
+    if plan.trajectory.order != 1 or not (np.any(np.isfinite(limits.acceleration)) or np.any(np.isfinite(limits.effort))):
+        return
+    profile = plan.joint_profile
+    if profile is None or not profile.jumps:
+        return
+    jump = profile.jumps[0]
+    before = ", ".join(f"{v:.6g}" for v in jump.before)
+    after = ", ".join(f"{v:.6g}" for v in jump.after)
+    raise RetimeError(
+        f"order 1: the joint velocities jump from ({before}) to ({after}) rad/s at t = {jump.time:.6g} s, so acceleration "
+        "and torque are unbounded there and no timing meets an acceleration or effort limit; plan with order >= 3"
+    )
+
+
+def _optimal(problem: _Problem) -> Retimed:
+    """The plan with the fastest time law along its path (:mod:`arm_plan.retime.optimal`)."""
+    from arm_plan.retime.optimal import TimeLawError, optimal_time_law
+
+    plan = problem.plan
+    velocities = plan.velocities
+    try:
+        found = optimal_time_law(
+            problem.arm,
+            plan.trajectory,
+            problem.elbow,
+            plan.scenario.gravity,
+            problem.limits,
+            (velocities[0], velocities[-1]),
+            planar=problem.planar,
+        )
+    except TimeLawError as exc:
+        raise RetimeError(f"--retime optimal: {exc}") from None
+    law = found.law
+    worst = plan.worst
+    if worst is not None:
+        worst = worst._replace(time=float(law.time_of(np.array([worst.time]))[0]))
+    new = dataclasses.replace(plan, time_law=law, worst=worst)
+    profile = dataclasses.replace(found.profile, time_scale=law.duration / problem.scenario_duration)
+    new.keep_joint_profile(profile)
+    return Retimed(new, profile, "optimal", law.duration / plan.trajectory.duration, slowdown=found.slowdown)
+
+
 def describe(retimed: Retimed) -> list[str]:
     """Summary lines of a retiming (none for ``"none"``)."""
     if retimed.method == "none":
         return []
+    law = retimed.plan.time_law
+    if retimed.method == "optimal" and law is not None:
+        slowed = "" if retimed.slowdown == 1.0 else f", slowed x{retimed.slowdown:.9f} to keep the continuous peaks"
+        return [
+            f"  retime     optimal: {law.duration:.6f} s along the same path (x{retimed.scale:.6f} of "
+            f"{retimed.plan.trajectory.duration:g} s; time law on {law.s.size - 1} intervals{slowed})"
+        ]
     durations = ", ".join(f"{d:.4f}" for d in retimed.plan.trajectory.durations)
     extra = "" if retimed.backoff == 1.0 else f", backed off to {retimed.backoff:.4f} of the way from uniform to stay clear"
-    return [f"  retime     {retimed.method}: durations {durations} s (x{retimed.scale:.6f} overall{extra})"]
+    lines = [f"  retime     {retimed.method}: durations {durations} s (x{retimed.scale:.6f} overall{extra})"]
+    if retimed.method == "segments":
+        lines.append(f"  retime     note: {SEGMENTS_DEPRECATED}")
+    return lines

@@ -6,7 +6,7 @@ then written by the output rules of :mod:`arm_plan.output_files`.
 **Frame rate.** A GIF frame delay is a whole number of hundredths of a second, and browsers play
 delays below 2/100 s as 10/100 s (a 60 fps GIF would play 6x slow). So the delay is
 ``n = max(2, round(100 / fps))`` hundredths and the effective rate ``100 / n`` fps (at most 50):
-:func:`frame_rate`. Frames are ``plan.trajectory.sample_times(n / 100)``, one per delay from 0 and
+:func:`frame_rate`. Frames are ``plan.motion.sample_times(n / 100)``, one per delay from 0 and
 the final instant, so the GIF plays in real time.
 """
 
@@ -95,10 +95,10 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
 
     stream = sys.stderr if progress == "stderr" else progress
     delay = frame_delay(fps)
-    frame_times_count(plan.trajectory.duration, fps)
-    times = plan.trajectory.sample_times(delay / 100.0)
+    frame_times_count(plan.motion.duration, fps)
+    times = plan.motion.sample_times(delay / 100.0)
     count = times.size
-    points = plan.trajectory.position(times)
+    points = plan.motion.position(times)
     profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow)
     q, clearance = profile.q, profile.by_time
 

@@ -1,7 +1,7 @@
 """Joint speed and torque against time with the limits drawn (PNG through the Agg canvas).
 
 ``plot_joint_limits(plan, out_dir)`` writes ``joint_limits.png``: |q̇_j| (rad/s) and τ_j (N m)
-against time (s) for both joints, the limits as dashed lines (±effort, +velocity), each peak marked
+against executed time (s; under the time law of a plan retimed ``optimal``) for both joints, the limits as dashed lines (±effort, +velocity), each peak marked
 where :mod:`arm_plan.dynamics` found it over the continuous trajectory. Nothing for a point
 end-effector.
 """
@@ -30,7 +30,7 @@ def plot_joint_limits(plan: Plan, out_dir: str | Path) -> list[Path]:
     profile = plan.joint_profile
     if profile is None:
         return []
-    trajectory = plan.trajectory
+    trajectory = plan.motion  # executed time (a time law's, when retimed optimally)
     times = trajectory.sample_times(min(0.01, trajectory.duration / 400))
     columns = joint_columns(plan, times)
     assert columns is not None

@@ -114,16 +114,16 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
         pose = tf.translation_matrix([o.center[0], o.center[1], 0.0]) @ tf.rotation_matrix(np.pi / 2, [1, 0, 0])
         viewer[f"obstacles/{k}"].set_object(g.Cylinder(OBSTACLE_HEIGHT, o.radius), g.MeshLambertMaterial(color=_colour(OBSTACLE_RGB)))
         viewer[f"obstacles/{k}"].set_transform(pose)
-    t = plan.trajectory.sample_times(max(0.02, plan.trajectory.duration / PATH_SAMPLES))
-    path = np.vstack([plan.trajectory.position(t).T, np.zeros(t.size)])
+    t = plan.motion.sample_times(max(0.02, plan.motion.duration / PATH_SAMPLES))
+    path = np.vstack([plan.motion.position(t).T, np.zeros(t.size)])
     viewer["path"].set_object(g.Line(g.PointsGeometry(path.astype(np.float32)), g.LineBasicMaterial(color=0x000000)))
     for k, v in enumerate(plan.via_points):
         viewer[f"via/{k}"].set_object(g.Sphere(0.25), g.MeshLambertMaterial(color=0x2CA02C))
         viewer[f"via/{k}"].set_transform(tf.translation_matrix([v.position[0], v.position[1], 0.0]))
 
-    fps = min(fps, MAX_FRAMES / plan.trajectory.duration)  # long plans: fewer frames per second
-    times = plan.trajectory.sample_times(1.0 / fps)
-    points = plan.trajectory.position(times)
+    fps = min(fps, MAX_FRAMES / plan.motion.duration)  # long plans: fewer frames per second
+    times = plan.motion.sample_times(1.0 / fps)
+    points = plan.motion.position(times)
     animation = meshcat.animation.Animation(default_framerate=fps)
     if plan.arm is None or plan.elbow is None:
         viewer["tip"].set_object(g.Sphere(0.3), g.MeshLambertMaterial(color=0x9467BD))
@@ -154,8 +154,8 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
 def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
     """``(lower, upper)`` corners in metres of what the page must show: the whole tip path, every
     obstacle, the arm's base and every elbow position along the motion."""
-    t = plan.trajectory.sample_times(max(0.02, plan.trajectory.duration / PATH_SAMPLES))
-    points = [plan.trajectory.position(t)]
+    t = plan.motion.sample_times(max(0.02, plan.motion.duration / PATH_SAMPLES))
+    points = [plan.motion.position(t)]
     points += [
         np.array([[o.center[0] - o.radius, o.center[1] - o.radius], [o.center[0] + o.radius, o.center[1] + o.radius]])
         for o in plan.scenario.obstacles

@@ -1,0 +1,307 @@
+"""Time-optimal retiming along the planned path (``--retime optimal``, design.md 9; issue 22).
+
+The path p(s) (the plan's trajectory, s its own time in seconds) is kept; a new monotone time law
+s(t) (:class:`~arm_plan.trajectory.time_law.TimeLaw`) makes it as fast as every joint's velocity,
+acceleration and effort limit allow.
+
+**Path constraints.** With :math:`x = \\dot s^2` and :math:`u = \\ddot s`, and q', q'' the joint
+path's derivatives in s (the closed-form inverse kinematics of p', p'',
+:func:`arm_plan.dynamics.model.joint_motion`):
+
+.. math::
+
+    \\dot q = q' \\dot s, \\qquad \\ddot q = q' u + q'' x, \\qquad
+    \\tau = \\underbrace{M q'}_{a(s)} u + \\underbrace{(M q'' + C(q, q') q')}_{b(s)} x + \\underbrace{g(q)}_{c(s)},
+
+each computed by :func:`arm_plan.dynamics.model.torques` (a = τ(q, 0, q') and b = τ(q, q', q'')
+without gravity, c = τ(q, 0, 0)). Velocity limits bound :math:`q'^2 x`; acceleration and effort
+limits are linear in (u, x).
+
+**Discretisation.** The grid holds every knot of the path and splits each segment evenly
+(``GRID_POINTS`` over the whole path, at least ``MIN_PER_SEGMENT`` per segment). On grid interval
+i the law has constant u and :math:`x(s) = x_i + 2 u (s - s_i)` (the law's own structure, so what
+is optimised is exactly what is executed), and every constraint is imposed at ``LAMBDAS`` (five
+points, both ends included) of the interval, each evaluated with the interval's own polynomial
+segment: one-sided values at the knots. That is TOPP-RA's reachability analysis (Pham and Pham,
+2018) with constraints on whole intervals rather than only at grid points; the 2-D linear
+programmes of its backward (controllable sets) and forward (greedy) passes are solved by
+``toppra`` 0.6 (its Seidel solver, Cython), fed these arrays through a custom constraint. The
+result is the grid and the path speeds, a :class:`TimeLaw` exactly as stored.
+
+**Limits really kept.** Between the five points of an interval a constraint can still be exceeded
+by a little (second order in the interval). The executed motion's peaks are then found over the
+whole continuous motion, interval by interval (:func:`arm_plan.dynamics.peaks.joint_profile` on a
+:class:`~arm_plan.trajectory.time_law.TimedPath`); while the worst is above its limit the law is
+slowed uniformly (every speed divided by a factor k: velocities scale by 1/k, accelerations and
+inertial torques by 1/k^2), so the returned law meets every limit on the continuous motion.
+
+**Ends.** Where the path starts or ends at rest (zero knot velocity) the law starts or ends at
+:math:`\\dot s = 0`; where the scenario prescribes a non-zero velocity, at :math:`\\dot s = 1`, so
+the prescribed velocity is kept (higher prescribed derivatives are not: the law's acceleration is
+piecewise constant).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
+from arm_plan.dynamics.peaks import SINGULAR_SIN, JointLimits, JointProfile, joint_profile
+from arm_plan.errors import PlanningError
+from arm_plan.robot.arm import Arm
+from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.trajectory.time_law import TimedPath, TimeLaw
+from arm_plan.types import FloatArray
+
+__all__ = ["GRID_POINTS", "LAMBDAS", "OptimalLaw", "TimeLawError", "optimal_time_law", "path_grid"]
+
+#: Grid intervals over the whole path (split among segments by duration).
+GRID_POINTS = 400
+#: Fewest grid intervals per polynomial segment.
+MIN_PER_SEGMENT = 8
+#: Where in each grid interval the constraints are imposed (fractions of its length).
+LAMBDAS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Most uniform slow-downs tried to bring the continuous peaks within the limits.
+MAX_SLOWDOWNS = 40
+#: A row's u coefficient this small relative to the largest counts as 0 (it bounds x alone).
+TINY_ROW = 1e-13
+
+
+class TimeLawError(PlanningError):
+    """No time law along this path meets the limits (exit 3)."""
+
+
+@dataclass(frozen=True)
+class OptimalLaw:
+    """The optimal law and how it was obtained.
+
+    Attributes:
+        law: the time law (grid in path seconds, speeds).
+        profile: the executed motion's joint peaks against the limits.
+        slowdown: the uniform factor (>= 1) applied after the reachability analysis to keep the
+            continuous peaks within the limits (1 when none was needed).
+        grid_ratio: the worst peak over its limit straight from the reachability analysis.
+    """
+
+    law: TimeLaw
+    profile: JointProfile
+    slowdown: float
+    grid_ratio: float
+
+
+def path_grid(path: Trajectory, points: int = GRID_POINTS) -> FloatArray:
+    """The grid in path seconds: every knot, each segment split evenly (``points`` in all)."""
+    knots = path.knots
+    parts = [knots[:1]]
+    for k, span in enumerate(path.durations):
+        n = max(MIN_PER_SEGMENT, math.ceil(points * span / path.duration))
+        inner = knots[k] + span * np.arange(1, n) / n
+        parts.append(inner[(inner > knots[k]) & (inner < knots[k + 1])])
+        parts.append(knots[k + 1 : k + 2])
+    grid: FloatArray = np.concatenate(parts)
+    return grid
+
+
+class _Rows:
+    """Constraint rows ``a u + b x_i + c <= 1`` per grid point (``(N + 1, m)`` each; module docstring)."""
+
+    def __init__(self, planar: PlanarModel, elbow: int, path: Trajectory, grid: FloatArray, limits: JointLimits, gravity: Any):
+        n = grid.size - 1
+        lam = np.asarray(LAMBDAS)
+        span = np.diff(grid)
+        s = (grid[:-1, None] + lam * span[:, None]).reshape(-1)  # (n * L,)
+        s[lam.size - 1 :: lam.size] = grid[1:]  # interval ends exactly at the next grid point
+        segment = np.repeat(path.x.segment_index((grid[:-1] + grid[1:]) / 2), lam.size)
+        offset = np.tile(2.0 * lam, n) * np.repeat(span, lam.size)  # 2 (s - s_i)
+        q, dq, ddq = self._joint_path(planar, elbow, path, segment, s)
+        zero = np.zeros_like(dq)
+        a_tau = torques(planar, q, zero, dq, (0.0, 0.0, 0.0))
+        b_tau = torques(planar, q, dq, ddq, (0.0, 0.0, 0.0))
+        c_tau = torques(planar, q, zero, zero, gravity)
+        a, b, c = [], [], []
+        for j in range(2):
+            if math.isfinite(limits.velocity[j]):
+                weight = dq[:, j] ** 2 / limits.velocity[j] ** 2
+                a.append(offset * weight), b.append(weight), c.append(0.0 * weight)
+            for limit, (ua, xb, cc) in (
+                (limits.acceleration[j], (dq[:, j], ddq[:, j], np.zeros(s.size))),
+                (limits.effort[j], (a_tau[:, j], b_tau[:, j], c_tau[:, j])),
+            ):
+                if math.isfinite(limit):
+                    for sign in (1.0, -1.0):
+                        a.append(sign * (ua + offset * xb) / limit), b.append(sign * xb / limit), c.append(sign * cc / limit)
+        self.m = len(a) * lam.size
+        shape = (n, len(a) * lam.size)
+        self.a, self.b, self.c = (np.zeros((n + 1, shape[1])) for _ in range(3))
+        if a:
+            for target, rows in ((self.a, a), (self.b, b), (self.c, c)):
+                target[:n] = np.stack(rows, axis=-1).reshape(n, lam.size, len(rows)).reshape(shape)
+            self._last_point(planar, elbow, path, limits, gravity, len(a), lam.size)
+
+    @staticmethod
+    def _joint_path(planar: PlanarModel, elbow: int, path: Trajectory, segment: Any, s: FloatArray) -> tuple[FloatArray, ...]:
+        p, dp, ddp = (np.stack([axis.in_segment(segment, s, d) for axis in (path.x, path.y)], axis=-1) for d in range(3))
+        motion = joint_motion(planar, elbow, p, dp, ddp)
+        singular = np.abs(motion.sin_elbow) <= SINGULAR_SIN
+        if np.any(singular):
+            where = float(s[int(np.argmax(singular))])
+            raise TimeLawError(f"no time law helps: the arm is singular (stretched or folded) at path time s = {where:.6g} s")
+        return motion.q, motion.qdot, motion.qddot
+
+    def _last_point(self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, rows: int, points: int) -> None:
+        """Rows at the last grid point: velocity on x_N and gravity's torque (u is not used there)."""
+        end = np.array([path.duration])
+        q, dq, _ = self._joint_path(planar, elbow, path, np.array([len(path.durations) - 1]), end)
+        c_tau = torques(planar, q, np.zeros_like(dq), np.zeros_like(dq), gravity)[0]
+        column = 0
+        for j in range(2):
+            if math.isfinite(limits.velocity[j]):
+                self.b[-1, column] = dq[0, j] ** 2 / limits.velocity[j] ** 2
+                column += 1
+            if math.isfinite(limits.acceleration[j]):
+                column += 2
+            if math.isfinite(limits.effort[j]):
+                self.c[-1, column : column + 2] = (c_tau[j] / limits.effort[j], -c_tau[j] / limits.effort[j])
+                column += 2
+        assert column == rows and points >= 1
+
+
+class _Stages:
+    """Each stage's constraints on (u, x) in the form used by both passes (module docstring).
+
+    Row r of stage i reads :math:`\alpha u + \beta x \le \gamma`. Rows with :math:`\alpha > 0`
+    bound u from above by :math:`g - h x` (``g = γ/α``, ``h = β/α``), rows with :math:`\alpha < 0`
+    from below, rows with :math:`\alpha = 0` bound x alone. ``feasible`` is each stage's set of x
+    for which some u meets every row (pairs of a lower and an upper row, and the x-only rows).
+    """
+
+    def __init__(self, rows: _Rows, grid: FloatArray):
+        alpha, beta, gamma = rows.a.copy(), rows.b, 1.0 - rows.c
+        tiny = TINY_ROW * max(float(np.abs(alpha).max(initial=0.0)), 1e-300)
+        alpha[np.abs(alpha) <= tiny] = 0.0
+        self.upper, self.lower = alpha > 0, alpha < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.g = np.where(alpha != 0, gamma / alpha, 0.0)
+            self.h = np.where(alpha != 0, beta / alpha, 0.0)
+        self.half = 0.5 / np.append(np.diff(grid), np.inf)  # 1 / (2 delta_i)
+        lo = np.zeros(grid.size)
+        hi = np.full(grid.size, np.inf)
+        flat = alpha == 0
+        lo, hi = _x_range(lo, hi, np.where(flat, beta, 0.0), np.where(flat, gamma, 0.0))
+        pair = self.lower[:, :, None] & self.upper[:, None, :]  # (N + 1, lower k, upper l)
+        p = np.where(pair, self.h[:, None, :] - self.h[:, :, None], 0.0)
+        r = np.where(pair, self.g[:, None, :] - self.g[:, :, None], 0.0)
+        self.feasible = _x_range(lo, hi, p.reshape(grid.size, -1), r.reshape(grid.size, -1))
+
+    def controllable(self, end: tuple[float, float]) -> FloatArray:
+        """``(N + 1, 2)`` controllable sets of x (backward pass); NaN from the first empty one down."""
+        n = self.g.shape[0] - 1
+        sets = np.full((n + 1, 2), np.nan)
+        sets[n] = (max(end[0], self.feasible[0][n]), min(end[1], self.feasible[1][n]))
+        for i in range(n - 1, -1, -1):
+            lo_next, hi_next = sets[i + 1]
+            if not lo_next <= hi_next:
+                break
+            k, l, w = self.lower[i], self.upper[i], self.half[i]
+            p = np.concatenate([w - self.h[i, k], self.h[i, l] - w])
+            r = np.concatenate([hi_next * w - self.g[i, k], self.g[i, l] - lo_next * w, [hi_next * w - lo_next * w]])
+            p = np.append(p, 0.0)
+            lo, hi = _x_range(np.array([self.feasible[0][i]]), np.array([self.feasible[1][i]]), p[None], r[None])
+            sets[i] = (lo[0], hi[0])
+        return sets
+
+    def forward(self, sets: FloatArray, x_start: float) -> FloatArray:
+        """Squared path speeds at the grid points: from ``x_start``, the largest u at every stage
+        that keeps the next x controllable (forward pass)."""
+        n = self.g.shape[0] - 1
+        xs = np.empty(n + 1)
+        xs[0] = x_start
+        for i in range(n):
+            x, w = xs[i], self.half[i]
+            caps = self.g[i, self.upper[i]] - self.h[i, self.upper[i]] * x
+            u = min(float(caps.min(initial=np.inf)), (sets[i + 1, 1] - x) * w)
+            xs[i + 1] = min(max(x + u / w, sets[i + 1, 0], 0.0), sets[i + 1, 1])
+        return xs
+
+
+def _x_range(lo: FloatArray, hi: FloatArray, p: FloatArray, r: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per row i, ``[lo, hi]`` cut by every ``p x <= r`` of that row (empty: lo > hi)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = r / p
+    upper = np.where(p > 0, bound, np.inf).min(axis=1, initial=np.inf)
+    lower = np.where(p < 0, bound, -np.inf).max(axis=1, initial=-np.inf)
+    impossible = np.any((p == 0) & (r < 0), axis=1)
+    new_lo = np.maximum(lo, lower)
+    new_hi = np.where(impossible, -np.inf, np.minimum(hi, upper))
+    return new_lo, new_hi
+
+
+def _solve(rows: _Rows, grid: FloatArray, sd_start: float, sd_end: float) -> FloatArray:
+    """Path speeds at the grid points from TOPP-RA's two passes (module docstring)."""
+    stages = _Stages(rows, grid)
+    sets = stages.controllable((sd_end**2, sd_end**2))
+    x_start = sd_start**2
+    if not (sets[0, 0] <= x_start <= sets[0, 1] * (1 + 1e-12) + 1e-300):
+        bad = np.flatnonzero(~(sets[:, 0] <= sets[:, 1]))
+        where = f" near path time s = {float(grid[bad[-1]]):.6g} s" if bad.size else " at the start"
+        raise TimeLawError(f"no time law along the path meets the limits{where}")
+    xs = stages.forward(sets, min(x_start, sets[0, 1]))
+    speeds: FloatArray = np.sqrt(np.maximum(xs, 0.0))
+    return speeds
+
+
+def _end_speed(velocity: FloatArray) -> float:
+    return 0.0 if not np.any(velocity) else 1.0
+
+
+def optimal_time_law(
+    arm: Arm,
+    path: Trajectory,
+    elbow: int,
+    gravity: Any,
+    limits: JointLimits,
+    end_velocities: tuple[FloatArray, FloatArray],
+    *,
+    points: int = GRID_POINTS,
+    planar: PlanarModel | None = None,
+) -> OptimalLaw:
+    """The fastest time law along ``path`` within ``limits`` (module docstring).
+
+    Args:
+        arm, path, elbow, gravity: the arm, its tip path (metres over path seconds), elbow sign,
+            world gravity (m/s^2).
+        limits: per-joint limits (NaN = none).
+        end_velocities: the path's prescribed tip velocities (m/s) at its start and end: zero
+            means rest (the law starts or ends at ṡ = 0), else ṡ = 1 keeps it.
+        points: grid intervals over the path.
+
+    Raises:
+        TimeLawError: a singular path, gravity alone beyond an effort limit, or no law meets
+            the limits (exit 3).
+    """
+    planar = planar or PlanarModel.from_arm(arm)
+    grid = path_grid(path, points)
+    rows = _Rows(planar, elbow, path, grid, limits, gravity)
+    speeds = _solve(rows, grid, _end_speed(end_velocities[0]), _end_speed(end_velocities[1]))
+    law = TimeLaw.from_grid(grid, speeds)
+
+    def profile_of(candidate: TimeLaw) -> JointProfile:
+        return joint_profile(arm, TimedPath.of(path, candidate), elbow, gravity, limits, planar=planar)
+
+    profile = profile_of(law)
+    first = profile.worst_ratio
+    factor = 1.0
+    for _ in range(MAX_SLOWDOWNS):
+        ratio = profile.worst_ratio
+        if not ratio > 1.0:
+            return OptimalLaw(law.scaled(factor) if factor != 1.0 else law, profile, factor, first)
+        worst = profile.worst
+        assert worst is not None
+        step = ratio if worst[0] == "velocity" else math.sqrt(ratio)
+        factor *= max(step, 1.0 + 1e-12) * (1.0 + 1e-12)
+        profile = profile_of(law.scaled(factor))
+    raise TimeLawError(f"no time law along the path meets the limits: slowing down does not help ({profile.worst})")
