@@ -158,7 +158,7 @@ def test_dash_is_stdout_for_json_and_csv(cli, here):
     result = cli("plan", "--out", "-")
     assert result.code == 0, result.err
     data = json.loads(result.out)  # stdout is the JSON alone; the summary went to stderr
-    assert data["schema_version"] == 2 and "plan: Report Task 3" in result.err
+    assert data["schema_version"] == 3 and "plan: Report Task 3" in result.err
     result = cli("plan", "report-task2", "--csv", "-")
     assert result.code == 0, result.err
     table = np.loadtxt(io.StringIO(result.out), delimiter=",", skiprows=1)

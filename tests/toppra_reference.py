@@ -10,6 +10,8 @@ Pinocchio's RNEA (:func:`arm_plan.dynamics.torques_rnea`), limits through toppra
 
 from __future__ import annotations
 
+import itertools
+import math
 import time
 from dataclasses import dataclass
 
@@ -28,7 +30,8 @@ class Reference:
 
 def toppra_duration(plan: Plan, gridpoints: int = 2000) -> Reference:
     """toppra's optimal duration (s) of ``plan``'s path under its limits, on ``gridpoints`` even points
-    of path time plus the knots, and the seconds toppra's own work took (constraints and solve)."""
+    of path time plus the knots, and the seconds toppra's own work took (constraints and solve);
+    duration NaN when toppra finds no parametrisation."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -56,16 +59,19 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000) -> Reference:
         def dof(self):
             return 2
 
+        def __init__(self, interval=(0.0, trajectory.duration)):
+            self.interval = np.array(interval, dtype=float)
+
         @property
         def path_interval(self):
-            return np.array([0.0, trajectory.duration])
+            return self.interval
 
     def inverse_dynamics(q, qd, qdd):
         return torques_rnea(arm, q, qd, qdd, gravity)[0]
 
-    constraints = []
-    if np.all(np.isfinite(limits.velocity)):
-        constraints.append(toppra.constraint.JointVelocityConstraint(np.stack([-limits.velocity, limits.velocity], axis=1)))
+    # without a velocity limit toppra's Seidel steps meet unbounded x and fail: 1e4 rad/s never binds
+    velocity = np.where(np.isfinite(limits.velocity), limits.velocity, 1e4)
+    constraints = [toppra.constraint.JointVelocityConstraint(np.stack([-velocity, velocity], axis=1))]
     if np.all(np.isfinite(limits.acceleration)):
         constraints.append(toppra.constraint.JointAccelerationConstraint(np.stack([-limits.acceleration, limits.acceleration], axis=1)))
     if np.all(np.isfinite(limits.effort)):
@@ -76,12 +82,25 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000) -> Reference:
         )
     grid = np.unique(np.concatenate([np.linspace(0.0, trajectory.duration, gridpoints + 1), trajectory.knots]))
     toppra.setup_logging("CRITICAL")
-    start = time.perf_counter()
-    algorithm = toppra.algorithm.TOPPRA(constraints, JointPath(), gridpoints=grid, solver_wrapper="seidel")
-    _, sd, _ = algorithm.compute_parameterization(0.0, 0.0)
-    seconds = time.perf_counter() - start
-    assert sd is not None, "toppra found no parametrisation"
     from toppra.parametrizer import ParametrizeConstAccel
 
-    law = ParametrizeConstAccel(JointPath(), grid, np.maximum(sd, 0.0))
-    return Reference(float(law.path_interval[1]), seconds, int(grid.size))
+    # toppra's controllable sets fail where the path stops (zero velocity at an interior knot, straight
+    # mode): there it is solved piece by piece, at rest at those knots, as a robot would stop there
+    stops = [0.0] + [float(t) for t, v in zip(trajectory.knots[1:-1], plan.velocities[1:-1], strict=True) if not np.any(v)]
+    stops.append(trajectory.duration)
+    duration = seconds = 0.0
+    for a, b in itertools.pairwise(stops):
+        piece = grid[(grid >= a) & (grid <= b)].copy()
+        # where the path rests, its derivatives vanish and every row of toppra's last stage is 0:
+        # its Seidel step fails there, so the piece stops 1e-9 of its length short of each end
+        piece[0], piece[-1] = a + 1e-9 * (b - a), b - 1e-9 * (b - a)
+        a, b = piece[0], piece[-1]
+        start = time.perf_counter()
+        algorithm = toppra.algorithm.TOPPRA(constraints, JointPath((a, b)), gridpoints=piece, solver_wrapper="seidel")
+        _, sd, _ = algorithm.compute_parameterization(0.0, 0.0)
+        seconds += time.perf_counter() - start
+        if sd is None:
+            return Reference(math.nan, seconds, int(grid.size))
+        law = ParametrizeConstAccel(JointPath((a, b)), piece, np.maximum(sd, 0.0))
+        duration += float(law.path_interval[1] - law.path_interval[0])
+    return Reference(duration, seconds, int(grid.size))

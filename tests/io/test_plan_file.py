@@ -69,7 +69,7 @@ def test_round_trip_is_exact_for_every_order_and_duration(order, tmp_path):
     path.write_text(to_json(plan_to_dict(result)))
     data = json.loads(path.read_text())
     _validate(data)
-    assert data["schema_version"] == 2
+    assert data["schema_version"] == 3
     times = _samples(result.trajectory.knots)
     expected = result.trajectory.position(times)
     # The JSON's own numbers, evaluated without arm_plan, reproduce the plan...
@@ -145,7 +145,7 @@ def _edit(data: dict, **changes) -> dict:
     ("change", "fragment", "schema_catches"),
     [
         ({"schema_version": None}, "version 1", True),
-        ({"schema_version": 3}, "schema_version is 3", True),
+        ({"schema_version": 4}, "schema_version is 4", True),
         ({"order": "three"}, "order", True),
         ({"durations": [3.0, -1.0, 2.0]}, "durations[1]", True),
         ({"elbow": 2}, "elbow", True),

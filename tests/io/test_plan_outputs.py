@@ -69,7 +69,7 @@ def test_a_tiny_certified_bound_is_not_printed_as_zero(task3):
 
 def test_plan_dict_takes_extra_keys_and_full_precision(task3):
     data = plan_to_dict(task3, extra={"joints": None})
-    assert "joints" in data and data["schema_version"] == 2
+    assert "joints" in data and data["schema_version"] == 3
     x, _ = task3.trajectory.coefficient_matrices()
     assert data["coefficients"]["x"] == x.T.tolist()  # exactly the in-memory floats
     assert data["certified_min_clearance"] == task3.certified_min_clearance

@@ -355,7 +355,9 @@ def _brackets(values: FloatArray, times: FloatArray, best: FloatArray, samples: 
     return tuple(np.nonzero(candidate))
 
 
-def _refine(search: _Search, chosen: NDArray[np.intp], times: FloatArray, values: FloatArray, best: FloatArray, best_time: FloatArray) -> None:
+def _refine(
+    search: _Search, chosen: NDArray[np.intp], times: FloatArray, values: FloatArray, best: FloatArray, best_time: FloatArray
+) -> None:
     """Refine every bracketed local maximum (module docstring); raises ``best``/``best_time`` in place."""
     samples = times.shape[1] - 1
     rows, cols, channels = _brackets(values, times, best, samples)
@@ -438,11 +440,12 @@ def _joint_velocities(search: _Search, piece: NDArray[np.intp], times: FloatArra
 
 def _apply_jumps(jumps: tuple[VelocityJump, ...], peaks: FloatArray, peak_times: FloatArray, has_inertia: bool) -> None:
     """Infinite acceleration (and effort, with inertia) peaks at the first jump of each joint, in place."""
-    for c, affected in ((1, lambda jump, j: jump.before[j] != jump.after[j]), (2, lambda jump, j: has_inertia and jump.loaded[j])):
-        for j in range(2):
-            first = next((jump for jump in jumps if affected(jump, j)), None)
-            if first is not None:
-                peaks[c, j], peak_times[c, j] = math.inf, first.time
+    for j in range(2):
+        moved = [jump for jump in jumps if jump.before[j] != jump.after[j]]
+        loaded = [jump for jump in jumps if has_inertia and jump.loaded[j]]
+        for c, found in ((1, moved), (2, loaded)):
+            if found:
+                peaks[c, j], peak_times[c, j] = math.inf, found[0].time
 
 
 def joint_profile(

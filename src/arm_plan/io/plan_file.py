@@ -82,7 +82,10 @@ def validate_plan_dict(data: Any, source: str = "plan") -> None:
     if version == 2 and isinstance(data.get("durations"), list):  # version 2: no time law, velocities never null
         data.update(schema_version=SCHEMA_VERSION, time_law=None)
         data.setdefault("duration", math.fsum(d for d in data["durations"] if isinstance(d, (int, float))) or 1.0)
-        data.setdefault("knot_velocities_one_sided", {"before": [None] * len(data.get("waypoints") or [0, 0]), "after": [None] * len(data.get("waypoints") or [0, 0])})
+        data.setdefault(
+            "knot_velocities_one_sided",
+            {"before": [None] * len(data.get("waypoints") or [0, 0]), "after": [None] * len(data.get("waypoints") or [0, 0])},
+        )
     elif version != SCHEMA_VERSION:
         raise PlanFileError(f"{source}: schema_version is {version!r}; this arm_plan reads version {SCHEMA_VERSION} (and 2)")
     validator = jsonschema.Draft202012Validator(plan_schema())
@@ -139,7 +142,9 @@ def _check_time_law(data: dict[str, Any], source: str) -> None:
         if law.s[-1] != knots[-1] or np.setdiff1d(knots, law.s).size:
             raise PlanFileError(f"{source}: time_law.s must end at the path's duration and hold every knot_times value")
     if not math.isclose(float(data["duration"]), expected, rel_tol=1e-12, abs_tol=0.0):
-        raise PlanFileError(f"{source}: duration is {data['duration']!r} s but the {'time law' if law else 'durations'} give {expected!r} s")
+        raise PlanFileError(
+            f"{source}: duration is {data['duration']!r} s but the {'time law' if law else 'durations'} give {expected!r} s"
+        )
 
 
 def time_law_from_dict(value: dict[str, Any] | None, source: str = "plan") -> TimeLaw | None:
@@ -200,6 +205,15 @@ def _arm(robot: dict[str, Any] | None, folder: Path, source: str) -> Arm | None:
     return arm
 
 
+def _profile(engine: Any, motion: Trajectory | TimedPath, dt: float, elbow: int | None, source: str) -> Any:
+    """The clearance profile of the executed motion every ``dt`` seconds (refused above MAX_SAMPLES)."""
+    ratio = motion.duration / dt
+    if not (math.isfinite(ratio) and math.ceil(ratio - 1e-9) + 1 <= MAX_SAMPLES):
+        raise PlanFileError(f"{source}: sample_dt = {dt!r} s would make more than {MAX_SAMPLES} samples over {motion.duration:g} s")
+    times = motion.sample_times(dt)
+    return engine.profile_at(times, motion.position(times), elbow)
+
+
 def _finite(value: float | None, default: float) -> float:
     return default if value is None else float(value)
 
@@ -249,12 +263,7 @@ def load_plan(path: str | Path) -> Plan:
     dt = _finite(data["sample_dt"], 1e-3)
     law = time_law_from_dict(data["time_law"], source)
     motion = trajectory if law is None else TimedPath.of(trajectory, law)
-    ratio = motion.duration / dt
-    if not (math.isfinite(ratio) and math.ceil(ratio - 1e-9) + 1 <= MAX_SAMPLES):
-        raise PlanFileError(f"{source}: sample_dt = {dt!r} s would make more than {MAX_SAMPLES} samples over {motion.duration:g} s")
-    engine = ClearanceEngine(scenario.obstacles, arm)
-    times = motion.sample_times(dt)
-    profile = engine.profile_at(times, motion.position(times), data["elbow"])
+    profile = _profile(ClearanceEngine(scenario.obstacles, arm), motion, dt, data["elbow"], source)
     knots = np.array(data["waypoints"], dtype=float)
     order = int(data["order"])
     derivatives = np.array(data["knot_derivatives"], dtype=float).reshape((order + 1) // 2 - 1, knots.shape[0], 2)

@@ -159,7 +159,9 @@ def _one_sided_velocities(trajectory: Trajectory) -> dict[str, list[list[float] 
 def _knot_keys(knots: ArrayLike, derivatives: np.ndarray, is_via: Sequence[bool], trajectory: Trajectory) -> dict[str, Any]:
     """Knot keys; at order 1 (no derivative matched) ``velocities`` are null: they jump at the knots."""
     positions = np.asarray(knots, dtype=float)
-    velocities: list[list[float] | None] = [None] * positions.shape[0] if derivatives.shape[0] == 0 else list(_matrix(knot_velocities(derivatives)))
+    velocities: list[list[float] | None] = (
+        [None] * positions.shape[0] if derivatives.shape[0] == 0 else list(_matrix(knot_velocities(derivatives)))
+    )
     return {
         "waypoints": _matrix(positions),
         "knot_is_via": [bool(v) for v in is_via],

@@ -126,14 +126,18 @@ class _Rows:
         for j in range(2):
             if math.isfinite(limits.velocity[j]):
                 weight = dq[:, j] ** 2 / limits.velocity[j] ** 2
-                a.append(offset * weight), b.append(weight), c.append(0.0 * weight)
+                a.append(offset * weight)
+                b.append(weight)
+                c.append(0.0 * weight)
             for limit, (ua, xb, cc) in (
                 (limits.acceleration[j], (dq[:, j], ddq[:, j], np.zeros(s.size))),
                 (limits.effort[j], (a_tau[:, j], b_tau[:, j], c_tau[:, j])),
             ):
                 if math.isfinite(limit):
                     for sign in (1.0, -1.0):
-                        a.append(sign * (ua + offset * xb) / limit), b.append(sign * xb / limit), c.append(sign * cc / limit)
+                        a.append(sign * (ua + offset * xb) / limit)
+                        b.append(sign * xb / limit)
+                        c.append(sign * cc / limit)
         self.m = len(a) * lam.size
         shape = (n, len(a) * lam.size)
         self.a, self.b, self.c = (np.zeros((n + 1, shape[1])) for _ in range(3))
@@ -152,7 +156,9 @@ class _Rows:
             raise TimeLawError(f"no time law helps: the arm is singular (stretched or folded) at path time s = {where:.6g} s")
         return motion.q, motion.qdot, motion.qddot
 
-    def _last_point(self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, rows: int, points: int) -> None:
+    def _last_point(
+        self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, rows: int, points: int
+    ) -> None:
         """Rows at the last grid point: velocity on x_N and gravity's torque (u is not used there)."""
         end = np.array([path.duration])
         q, dq, _ = self._joint_path(planar, elbow, path, np.array([len(path.durations) - 1]), end)
@@ -171,7 +177,7 @@ class _Rows:
 
 
 class _Stages:
-    """Each stage's constraints on (u, x) in the form used by both passes (module docstring).
+    r"""Each stage's constraints on (u, x) in the form used by both passes (module docstring).
 
     Row r of stage i reads :math:`\alpha u + \beta x \le \gamma`. Rows with :math:`\alpha > 0`
     bound u from above by :math:`g - h x` (``g = γ/α``, ``h = β/α``), rows with :math:`\alpha < 0`
@@ -206,9 +212,9 @@ class _Stages:
             lo_next, hi_next = sets[i + 1]
             if not lo_next <= hi_next:
                 break
-            k, l, w = self.lower[i], self.upper[i], self.half[i]
-            p = np.concatenate([w - self.h[i, k], self.h[i, l] - w])
-            r = np.concatenate([hi_next * w - self.g[i, k], self.g[i, l] - lo_next * w, [hi_next * w - lo_next * w]])
+            low, up, w = self.lower[i], self.upper[i], self.half[i]
+            p = np.concatenate([w - self.h[i, low], self.h[i, up] - w])
+            r = np.concatenate([hi_next * w - self.g[i, low], self.g[i, up] - lo_next * w, [hi_next * w - lo_next * w]])
             p = np.append(p, 0.0)
             lo, hi = _x_range(np.array([self.feasible[0][i]]), np.array([self.feasible[1][i]]), p[None], r[None])
             sets[i] = (lo[0], hi[0])

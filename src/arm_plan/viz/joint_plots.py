@@ -1,9 +1,9 @@
 """Joint speed and torque against time with the limits drawn (PNG through the Agg canvas).
 
 ``plot_joint_limits(plan, out_dir)`` writes ``joint_limits.png``: |q̇_j| (rad/s) and τ_j (N m)
-against executed time (s; under the time law of a plan retimed ``optimal``) for both joints, the limits as dashed lines (±effort, +velocity), each peak marked
-where :mod:`arm_plan.dynamics` found it over the continuous trajectory. Nothing for a point
-end-effector.
+against executed time (s; the time law's for a plan retimed ``optimal``) for both joints, the
+limits as dashed lines (±effort, +velocity), each peak marked where :mod:`arm_plan.dynamics`
+found it over the continuous motion. Nothing for a point end-effector.
 """
 
 from __future__ import annotations
