@@ -4,8 +4,8 @@ The same geometric path: q(s) from the arm's own inverse kinematics of the plan'
 derivatives by Pinocchio's Jacobian (:func:`arm_plan.dynamics.joint_motion_pinocchio`), torques by
 Pinocchio's RNEA (:func:`arm_plan.dynamics.torques_rnea`), limits through toppra's own
 ``JointVelocityConstraint``, ``JointAccelerationConstraint`` and ``SecondOrderConstraint``
-(collocation), toppra's Seidel solver and its ``ParametrizeConstAccel``. Nothing of
-:mod:`arm_plan.retime.optimal` is used.
+(collocation), toppra's Seidel solver, its two passes (``_passes``: with one round-off guard) and
+its ``ParametrizeConstAccel``. Nothing of :mod:`arm_plan.retime.optimal` is used.
 """
 
 from __future__ import annotations
@@ -19,6 +19,12 @@ import numpy as np
 
 from arm_plan.dynamics import joint_motion_pinocchio, resolve_limits, torques_rnea
 from arm_plan.planner import Plan
+
+#: Cap on the squared path speed x handed to toppra (ds/dt <= 100): 1e6 and more make its Seidel LPs
+#: fail where the path rests with vanishing derivatives (orders >= 5). It binds only there, within a
+#: few hundredths of a second of path time from a rest, where the arm barely moves; it can only make
+#: toppra's duration longer, by the time it costs there.
+X_CAP = 1e4
 
 
 @dataclass(frozen=True)
@@ -69,9 +75,18 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000) -> Reference:
     def inverse_dynamics(q, qd, qdd):
         return torques_rnea(arm, q, qd, qdd, gravity)[0]
 
-    # without a velocity limit toppra's Seidel steps meet unbounded x and fail: 1e4 rad/s never binds
-    velocity = np.where(np.isfinite(limits.velocity), limits.velocity, 1e4)
-    constraints = [toppra.constraint.JointVelocityConstraint(np.stack([-velocity, velocity], axis=1))]
+    class CappedVelocity(toppra.constraint.LinearConstraint):
+        """toppra's joint velocity bound x <= min_j (v_j / |q_j'|)^2, capped at X_CAP: where the path
+        rests q' -> 0 and the uncapped bound (1e10 and more) makes its Seidel LPs return NaN."""
+
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            dq = np.abs(path(gridpoints, 1))
+            with np.errstate(divide="ignore"):
+                bound = np.min(np.where(np.isfinite(limits.velocity), limits.velocity**2 / dq**2, np.inf), axis=1)
+            xbound = np.stack([np.zeros(gridpoints.size), np.minimum(bound, X_CAP)], axis=1)
+            return None, None, None, None, None, None, xbound
+
+    constraints = [CappedVelocity()]
     if np.all(np.isfinite(limits.acceleration)):
         constraints.append(toppra.constraint.JointAccelerationConstraint(np.stack([-limits.acceleration, limits.acceleration], axis=1)))
     if np.all(np.isfinite(limits.effort)):
@@ -97,10 +112,44 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000) -> Reference:
         a, b = piece[0], piece[-1]
         start = time.perf_counter()
         algorithm = toppra.algorithm.TOPPRA(constraints, JointPath((a, b)), gridpoints=piece, solver_wrapper="seidel")
-        _, sd, _ = algorithm.compute_parameterization(0.0, 0.0)
+        sd = _passes(algorithm, piece)
         seconds += time.perf_counter() - start
         if sd is None:
             return Reference(math.nan, seconds, int(grid.size))
         law = ParametrizeConstAccel(JointPath((a, b)), piece, np.maximum(sd, 0.0))
         duration += float(law.path_interval[1] - law.path_interval[0])
     return Reference(duration, seconds, int(grid.size))
+
+
+def _passes(algorithm, grid):
+    """toppra's two passes (its ``_one_step`` and ``_forward_step``, Seidel LPs) from rest to rest, as
+    ``compute_parameterization(0, 0)`` runs them, except that a controllable set's lower end below
+    1e-9 of its upper end is taken as 0: toppra's own loop keeps such round-off (2.8e-14 where the
+    path starts at rest with vanishing derivatives, orders >= 5) and then finds the next stage
+    uncontrollable. None when a set is empty."""
+    n = grid.size - 1
+    sets = np.zeros((n + 1, 2))
+    algorithm.solver_wrapper.setup_solver()
+    for i in range(n - 1, -1, -1):
+        sets[i] = algorithm._one_step(i, sets[i + 1])
+        if np.isnan(sets[i]).any() or sets[i, 0] > sets[i, 1]:
+            return None
+        if sets[i, 0] < 1e-9 * max(sets[i, 1], 1.0):
+            sets[i, 0] = 0.0
+    from toppra.constants import TINY
+
+    xs = np.zeros(n + 1)
+    i = tries = 0
+    while i < n:  # toppra's forward loop, its round-off handling included
+        result = algorithm._forward_step(i, xs[i], sets[i + 1])
+        if np.isnan(result[0]):
+            if tries == 100:
+                return None
+            xs[i], tries = max(xs[i] - TINY, 0.999 * xs[i]), tries + 1
+            continue
+        x_next = xs[i] + 2 * (grid[i + 1] - grid[i]) * result[0]
+        x_next = max(x_next - TINY, 0.9999 * x_next)
+        xs[i + 1] = min(sets[i + 1, 1], max(sets[i + 1, 0], x_next))
+        i, tries = i + 1, 0
+    algorithm.solver_wrapper.close_solver()
+    return np.sqrt(np.maximum(xs, 0.0))

@@ -59,10 +59,9 @@ def check_optimal(original, reference_grid: int = FINE_GRID, need_reference: boo
     with np.errstate(invalid="ignore"):
         ratio = float(np.nanmax(peaks / limits))
     assert ratio <= 1 + 1e-6, ratio
-    # some limit binds (it is not merely slow): on the continuous motion exactly; at 1e-4 s samples
-    # nearly (orders 7-9 bind in a narrow spike within the first 1e-3 s, between samples)
+    # some limit binds (it is not merely slow)
     assert retimed.joints is not None and retimed.joints.worst_ratio >= 1 - 1e-9
-    assert ratio >= 0.97, ratio
+    assert ratio >= 0.999, ratio
     reference = toppra_duration(original, reference_grid)
     if need_reference or math.isfinite(reference.duration):
         assert new.duration <= 1.02 * reference.duration, (new.duration, reference.duration)
@@ -117,15 +116,16 @@ RANDOM_CASES = ((3, "smooth", 0), (3, "straight", 1), (7, "smooth", 2), (9, "str
 
 def test_random_arm_plans_within_toppra_and_limits(heavy_arm):
     """Orders 3-9, both modes, three limit combinations: limits kept on every case; within 1.02x of
-    toppra (1000 even grid intervals) on every case toppra parametrises (it fails on some paths that
-    rest with vanishing derivatives at their ends: its last Seidel stage has only zero rows)."""
+    toppra (1000 even grid intervals plus the knots) on every case toppra parametrises: 4 of these 6
+    (measured 1.003-1.008x); it fails on the two order-9 paths, which rest with vanishing
+    derivatives (its Seidel LPs return NaN there)."""
     compared = 0
     for order, mode, limits in RANDOM_CASES:
         rng = np.random.default_rng(1000 + order * 10 + limits)
         original = plan(_random_scenario(rng, order, mode, LIMIT_SETS[limits]), heavy_arm)
         _, reference = check_optimal(original, reference_grid=1000, need_reference=False)
         compared += math.isfinite(reference.duration)
-    assert compared >= 2, compared
+    assert compared >= 4, compared
 
 
 def test_a_path_toppra_cannot_parametrise_is_retimed_within_the_limits(heavy_arm):
@@ -262,3 +262,30 @@ def test_cli_order_1_retime_exits_3_naming_the_jump(cli, tmp_path):
     )
     scenario.write_text(text, encoding="utf-8")
     assert_one_line_error(cli("plan", str(scenario), "--retime", "optimal"), "jump", code=3)
+
+
+def test_executed_profile_peaks_are_never_below_dense_samples(heavy_arm):
+    """The peak search on a time law's intervals against 2,001 samples per interval, in units of the
+    limit, on the order-9 case whose acceleration peaks just inside an interval's end. Near the
+    path's rests the order-9 polynomials' derivatives carry round-off of ~1e-6 relative
+    (cancellation): a sample can exceed a refined peak by ~1e-7 of the limit there (measured), so
+    the bound is the 1e-6 of the limits' contract; it does not resolve the 2e-7 that the end
+    bracket's midpoint probe alone missed (fixed with the probe just inside the end)."""
+    from arm_plan.dynamics.model import PlanarModel
+    from arm_plan.dynamics.peaks import evaluate
+
+    rng = np.random.default_rng(1000 + 9 * 10 + 0)
+    new = retime(plan(_random_scenario(rng, 9, "straight", LIMIT_SETS[0]), heavy_arm), "optimal").plan
+    profile, motion = new.joint_profile, new.motion
+    assert profile is not None and profile.piece_peaks is not None and isinstance(motion, TimedPath)
+    law, planar = motion.law, PlanarModel.from_arm(heavy_arm)
+    limits = profile.limits.matrix()
+    fraction = np.linspace(0.0, 1.0, 2001)
+    worst = 0.0
+    for chunk in np.array_split(np.arange(law.s.size - 1), 8):
+        times = (law.times[chunk, None] + fraction * np.diff(law.times)[chunk, None]).reshape(-1)
+        values, _ = evaluate(planar, new.elbow, motion.tip, new.scenario.gravity, np.repeat(chunk, fraction.size), times)
+        dense = values.reshape(chunk.size, fraction.size, 3, 2).max(axis=1)
+        with np.errstate(invalid="ignore"):
+            worst = max(worst, float(np.nanmax((dense - profile.piece_peaks[chunk]) / limits)))
+    assert worst <= 1e-6, worst

@@ -164,6 +164,8 @@ class JointProfile:
         has_inertia: False when the URDF gives no mass or inertia (every torque is then 0).
         jumps: where the joint velocities jump (order 1): the acceleration there is unbounded,
             and so is the torque of every joint the jump loads (with inertia); empty otherwise.
+        piece_peaks: ``(K, 3, 2)`` the peaks per piece searched: the polynomial segments, or a
+            time law's intervals (0 for pieces not searched); None when not recorded.
     """
 
     names: tuple[str, str]
@@ -178,6 +180,7 @@ class JointProfile:
     time_scale: float = 1.0
     has_inertia: bool = True
     jumps: tuple[VelocityJump, ...] = ()
+    piece_peaks: FloatArray | None = None
 
     @property
     def ratios(self) -> FloatArray:
@@ -374,22 +377,9 @@ def _refine(
     def value(t: FloatArray, index: NDArray[np.intp]) -> FloatArray:
         return search.values(piece[index], t)[np.arange(t.size), channels[index]]
 
-    # a sample at a piece's end brackets [end, neighbour]: its midpoint makes the triple, if it is
-    # higher than the end (else the end itself is the local maximum)
     inner = (cols > 0) & (cols < samples)
-    ends = np.flatnonzero(~inner)
     keep = inner.copy()
-    if ends.size:
-        first = cols[ends] == 0
-        other = np.where(first, c[ends], a[ends])
-        lo_end, hi_end = np.minimum(b[ends], other), np.maximum(b[ends], other)
-        f_lo = np.where(first, fb[ends], fa[ends])
-        f_hi = np.where(first, fc[ends], fb[ends])
-        mid = (lo_end + hi_end) / 2
-        f_mid = value(mid, ends)
-        a[ends], b[ends], c[ends] = lo_end, mid, hi_end
-        fa[ends], fb[ends], fc[ends] = f_lo, f_mid, f_hi
-        keep[ends] = f_mid > np.maximum(f_lo, f_hi)
+    _end_brackets(np.flatnonzero(~inner), cols == 0, value, (a, b, c), (fa, fb, fc), keep, search.pieces.spans[piece])
     index = np.flatnonzero(keep)
     if not index.size:
         return
@@ -399,6 +389,41 @@ def _refine(
         k, ch = rows[i], channels[i]
         if r > best[k, ch]:
             best[k, ch], best_time[k, ch] = r, t_at
+
+
+def _end_brackets(
+    ends: NDArray[np.intp],
+    first: NDArray[np.bool_],
+    value: Callable[[FloatArray, NDArray[np.intp]], FloatArray],
+    points: tuple[FloatArray, FloatArray, FloatArray],
+    values: tuple[FloatArray, FloatArray, FloatArray],
+    keep: NDArray[np.bool_],
+    spans: FloatArray,
+) -> None:
+    """Brackets for maxima next to a piece's end sample (in place).
+
+    The end sample is a candidate when it is above its neighbour; a maximum may still lie between
+    them. The midpoint makes the triple (neighbour, mid, end) when it is higher than both; else a
+    probe just inside the end (``2 * REFINE_TOLERANCE`` of the piece) does when it is higher than
+    the end (the function falls into the end: the maximum is inside). Otherwise the end itself is
+    the local maximum (already a sample).
+    """
+    if not ends.size:
+        return
+    (a, b, c), (fa, fb, fc) = points, values
+    start = first[ends]
+    other = np.where(start, c[ends], a[ends])
+    end, f_end, f_other = b[ends].copy(), fb[ends].copy(), np.where(start, fc[ends], fa[ends])
+    mid = (end + other) / 2
+    f_mid = value(mid, ends)
+    near = end + np.where(start, 1.0, -1.0) * 2 * REFINE_TOLERANCE * spans[ends]
+    f_near = value(near, ends)
+    use_mid = f_mid > np.maximum(f_end, f_other)
+    middle, f_middle = np.where(use_mid, mid, near), np.where(use_mid, f_mid, f_near)
+    a[ends], c[ends] = np.minimum(end, other), np.maximum(end, other)
+    fa[ends], fc[ends] = np.where(start, f_end, f_other), np.where(start, f_other, f_end)
+    b[ends], fb[ends] = middle, f_middle
+    keep[ends] = use_mid | (f_near > f_end)
 
 
 def _velocity_jumps(search: _Search, order: int) -> tuple[VelocityJump, ...]:
@@ -518,6 +543,8 @@ def _assemble(
     peaks = np.take_along_axis(segment_peaks, top[np.newaxis], axis=0)[0]
     peak_times = np.take_along_axis(segment_times, top[np.newaxis], axis=0)[0]
     _apply_jumps(jumps, peaks, peak_times, search.planar.has_inertia)
+    per_piece = np.zeros((pieces.starts.size, 3, 2))
+    per_piece[chosen] = best.reshape(-1, 3, 2)
     min_s, min_s_time = min(search.seen_s)
     singular_time = min_s_time if min_s <= SINGULAR_SIN else None
     names = (str(arm.model.names[1]), str(arm.model.names[2]))
@@ -534,4 +561,5 @@ def _assemble(
         time_scale,
         search.planar.has_inertia,
         jumps,
+        per_piece,
     )

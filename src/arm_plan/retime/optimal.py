@@ -48,6 +48,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
 from arm_plan.dynamics.peaks import SINGULAR_SIN, JointLimits, JointProfile, joint_profile
@@ -65,6 +66,8 @@ GRID_POINTS = 400
 MIN_PER_SEGMENT = 8
 #: Where in each grid interval the constraints are imposed (fractions of its length).
 LAMBDAS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Rounds of tightening the intervals that exceed a limit before slowing the whole law.
+REPAIR_ROUNDS = 4
 #: Most uniform slow-downs tried to bring the continuous peaks within the limits.
 MAX_SLOWDOWNS = 40
 #: A row's u coefficient this small relative to the largest counts as 0 (it bounds x alone).
@@ -179,45 +182,68 @@ class _Rows:
 class _Stages:
     r"""Each stage's constraints on (u, x) in the form used by both passes (module docstring).
 
-    Row r of stage i reads :math:`\alpha u + \beta x \le \gamma`. Rows with :math:`\alpha > 0`
-    bound u from above by :math:`g - h x` (``g = γ/α``, ``h = β/α``), rows with :math:`\alpha < 0`
-    from below, rows with :math:`\alpha = 0` bound x alone. ``feasible`` is each stage's set of x
-    for which some u meets every row (pairs of a lower and an upper row, and the x-only rows).
+    Row r of stage i reads :math:`\alpha u + \beta x \le \gamma` with :math:`\gamma` the stage's
+    bound (1, or less where tightened) minus c. A row with :math:`\alpha > 0` bounds u from above by
+    :math:`g - h x` (``g = γ/α``, ``h = β/α``), one with :math:`\alpha < 0` from below, one with
+    :math:`\alpha = 0` bounds x alone. A stage's feasible x (some u meets every row) is cut by every
+    pair of a lower and an upper row and by the x-only rows.
+
+    **Backward step.** With the next set :math:`[l, h_+]`, :math:`x + u / w \in [l, h_+]`
+    (:math:`w = 1 / 2\Delta`) pairs with every row: a lower row needs
+    :math:`(w - h) x \le w h_+ - g`, an upper row :math:`(h - w) x \le g - w l`. Each is a bound
+    on x affine in :math:`h_+` or :math:`l`, tabulated per stage by its sign (``_Affine``), so a
+    step is a few vector operations.
     """
 
     def __init__(self, rows: _Rows, grid: FloatArray):
-        alpha, beta, gamma = rows.a.copy(), rows.b, 1.0 - rows.c
+        alpha = rows.a.copy()
         tiny = TINY_ROW * max(float(np.abs(alpha).max(initial=0.0)), 1e-300)
         alpha[np.abs(alpha) <= tiny] = 0.0
+        self.alpha, self.beta, self.c = alpha, rows.b, rows.c
         self.upper, self.lower = alpha > 0, alpha < 0
         with np.errstate(divide="ignore", invalid="ignore"):
-            self.g = np.where(alpha != 0, gamma / alpha, 0.0)
-            self.h = np.where(alpha != 0, beta / alpha, 0.0)
-        self.half = 0.5 / np.append(np.diff(grid), np.inf)  # 1 / (2 delta_i)
-        lo = np.zeros(grid.size)
-        hi = np.full(grid.size, np.inf)
+            self.h = np.where(alpha != 0, rows.b / alpha, 0.0)
+        self.w = 0.5 / np.append(np.diff(grid), np.inf)  # 1 / (2 delta_i); the last stage has none
+        self.bound = np.full(grid.size, np.nan)
+        self.g = np.zeros_like(alpha)
+        self.feasible = np.zeros((grid.size, 2))
+
+    def set_bound(self, bound: FloatArray) -> None:
+        """Hold stage i's rows to ``bound[i]``; only stages whose bound changed are recomputed."""
+        changed = np.flatnonzero(bound != self.bound)
+        if not changed.size:
+            return
+        alpha, gamma = self.alpha[changed], bound[changed, np.newaxis] - self.c[changed]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.g[changed] = np.where(alpha != 0, gamma / alpha, 0.0)
         flat = alpha == 0
-        lo, hi = _x_range(lo, hi, np.where(flat, beta, 0.0), np.where(flat, gamma, 0.0))
-        pair = self.lower[:, :, None] & self.upper[:, None, :]  # (N + 1, lower k, upper l)
-        p = np.where(pair, self.h[:, None, :] - self.h[:, :, None], 0.0)
-        r = np.where(pair, self.g[:, None, :] - self.g[:, :, None], 0.0)
-        self.feasible = _x_range(lo, hi, p.reshape(grid.size, -1), r.reshape(grid.size, -1))
+        lo, hi = _x_range(
+            np.zeros(changed.size), np.full(changed.size, np.inf), np.where(flat, self.beta[changed], 0.0), np.where(flat, gamma, 0.0)
+        )
+        lower, upper, g, h = self.lower[changed], self.upper[changed], self.g[changed], self.h[changed]
+        pair = lower[:, :, None] & upper[:, None, :]  # (stages, lower k, upper l)
+        p = np.where(pair, h[:, None, :] - h[:, :, None], 0.0).reshape(changed.size, -1)
+        r = np.where(pair, g[:, None, :] - g[:, :, None], 0.0).reshape(changed.size, -1)
+        self.feasible[changed] = np.stack(_x_range(lo, hi, p, r), axis=1)
+        self.bound = bound.copy()
+        w = self.w[:-1, np.newaxis]
+        self.by_high = _Affine(self.lower[:-1], w - self.h[:-1], w, -self.g[:-1])  # w h_next - g
+        self.by_low = _Affine(self.upper[:-1], self.h[:-1] - w, -w, self.g[:-1])  # g - w l_next
 
     def controllable(self, end: tuple[float, float]) -> FloatArray:
         """``(N + 1, 2)`` controllable sets of x (backward pass); NaN from the first empty one down."""
         n = self.g.shape[0] - 1
         sets = np.full((n + 1, 2), np.nan)
-        sets[n] = (max(end[0], self.feasible[0][n]), min(end[1], self.feasible[1][n]))
+        lo_next, hi_next = max(end[0], self.feasible[n, 0]), min(end[1], self.feasible[n, 1])
+        sets[n] = lo_next, hi_next
         for i in range(n - 1, -1, -1):
-            lo_next, hi_next = sets[i + 1]
             if not lo_next <= hi_next:
                 break
-            low, up, w = self.lower[i], self.upper[i], self.half[i]
-            p = np.concatenate([w - self.h[i, low], self.h[i, up] - w])
-            r = np.concatenate([hi_next * w - self.g[i, low], self.g[i, up] - lo_next * w, [hi_next * w - lo_next * w]])
-            p = np.append(p, 0.0)
-            lo, hi = _x_range(np.array([self.feasible[0][i]]), np.array([self.feasible[1][i]]), p[None], r[None])
-            sets[i] = (lo[0], hi[0])
+            lo_a, hi_a = self.by_high.cut(i, hi_next)
+            lo_b, hi_b = self.by_low.cut(i, lo_next)
+            lo_next = max(self.feasible[i, 0], lo_a, lo_b)
+            hi_next = min(self.feasible[i, 1], hi_a, hi_b)
+            sets[i] = lo_next, hi_next
         return sets
 
     def forward(self, sets: FloatArray, x_start: float) -> FloatArray:
@@ -226,12 +252,34 @@ class _Stages:
         n = self.g.shape[0] - 1
         xs = np.empty(n + 1)
         xs[0] = x_start
+        caps_g = np.where(self.upper, self.g, np.inf)
+        caps_h = np.where(self.upper, self.h, 0.0)
         for i in range(n):
-            x, w = xs[i], self.half[i]
-            caps = self.g[i, self.upper[i]] - self.h[i, self.upper[i]] * x
-            u = min(float(caps.min(initial=np.inf)), (sets[i + 1, 1] - x) * w)
+            x, w = xs[i], self.w[i]
+            u = min((sets[i + 1, 1] - x) * w, float(np.min(caps_g[i] - caps_h[i] * x)))
             xs[i + 1] = min(max(x + u / w, sets[i + 1, 0], 0.0), sets[i + 1, 1])
         return xs
+
+
+class _Affine:
+    """Bounds ``p x <= a y + b`` per stage (``mask`` picks its rows), tabulated by the sign of p:
+    ``cut(i, y)`` gives stage i's ``(lowest, highest)`` x for a value y of the next set's end."""
+
+    def __init__(self, mask: NDArray[np.bool_], p: FloatArray, a: FloatArray, b: FloatArray):
+        a = np.broadcast_to(a, p.shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope, offset = a / p, b / p
+        up, down, flat = mask & (p > 0), mask & (p < 0), mask & (p == 0)
+        self.up_slope, self.up_offset = np.where(up, slope, 0.0), np.where(up, offset, np.inf)
+        self.down_slope, self.down_offset = np.where(down, slope, 0.0), np.where(down, offset, -np.inf)
+        self.flat_a, self.flat_b = np.where(flat, a, 0.0), np.where(flat, b, 0.0)
+
+    def cut(self, i: int, y: float) -> tuple[float, float]:
+        highest = float(np.min(self.up_slope[i] * y + self.up_offset[i]))
+        lowest = float(np.max(self.down_slope[i] * y + self.down_offset[i]))
+        if np.any(self.flat_a[i] * y + self.flat_b[i] < 0):
+            return lowest, -math.inf
+        return lowest, highest
 
 
 def _x_range(lo: FloatArray, hi: FloatArray, p: FloatArray, r: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -246,9 +294,10 @@ def _x_range(lo: FloatArray, hi: FloatArray, p: FloatArray, r: FloatArray) -> tu
     return new_lo, new_hi
 
 
-def _solve(rows: _Rows, grid: FloatArray, sd_start: float, sd_end: float) -> FloatArray:
-    """Path speeds at the grid points from TOPP-RA's two passes (module docstring)."""
-    stages = _Stages(rows, grid)
+def _solve(stages: _Stages, grid: FloatArray, sd_start: float, sd_end: float, bound: FloatArray) -> FloatArray:
+    """Path speeds at the grid points from TOPP-RA's two passes (module docstring); stage i's rows
+    are held to ``bound[i]`` (1, or less where an interval is tightened)."""
+    stages.set_bound(bound)
     sets = stages.controllable((sd_end**2, sd_end**2))
     x_start = sd_start**2
     if not (sets[0, 0] <= x_start <= sets[0, 1] * (1 + 1e-12) + 1e-300):
@@ -291,23 +340,33 @@ def optimal_time_law(
     """
     planar = planar or PlanarModel.from_arm(arm)
     grid = path_grid(path, points)
-    rows = _Rows(planar, elbow, path, grid, limits, gravity)
-    speeds = _solve(rows, grid, _end_speed(end_velocities[0]), _end_speed(end_velocities[1]))
-    law = TimeLaw.from_grid(grid, speeds)
+    stages = _Stages(_Rows(planar, elbow, path, grid, limits, gravity), grid)
+    ends = _end_speed(end_velocities[0]), _end_speed(end_velocities[1])
 
     def profile_of(candidate: TimeLaw) -> JointProfile:
         return joint_profile(arm, TimedPath.of(path, candidate), elbow, gravity, limits, planar=planar)
 
-    profile = profile_of(law)
-    first = profile.worst_ratio
+    bound = np.ones(grid.size)
+    first = math.nan
+    for _ in range(REPAIR_ROUNDS):  # tighten the intervals whose continuous peaks exceed a limit
+        law = TimeLaw.from_grid(grid, _solve(stages, grid, *ends, bound))
+        profile = profile_of(law)
+        first = profile.worst_ratio if math.isnan(first) else first
+        assert profile.piece_peaks is not None
+        with np.errstate(invalid="ignore"):
+            ratio = np.nanmax(np.nan_to_num(profile.piece_peaks / limits.matrix(), nan=0.0), axis=(1, 2))
+        over = ratio > 1.0
+        if not np.any(over):
+            return OptimalLaw(law, profile, 1.0, first)
+        bound[:-1][over] /= ratio[over] ** 2 * (1.0 + 1e-9)  # ** 2: a speed ratio is sqrt(x)'s
     factor = 1.0
-    for _ in range(MAX_SLOWDOWNS):
-        ratio = profile.worst_ratio
-        if not ratio > 1.0:
+    for _ in range(MAX_SLOWDOWNS):  # what tightening left over: slow the whole law down
+        ratio_all = profile.worst_ratio
+        if not ratio_all > 1.0:
             return OptimalLaw(law.scaled(factor) if factor != 1.0 else law, profile, factor, first)
         worst = profile.worst
         assert worst is not None
-        step = ratio if worst[0] == "velocity" else math.sqrt(ratio)
+        step = ratio_all if worst[0] == "velocity" else math.sqrt(ratio_all)
         factor *= max(step, 1.0 + 1e-12) * (1.0 + 1e-12)
         profile = profile_of(law.scaled(factor))
     raise TimeLawError(f"no time law along the path meets the limits: slowing down does not help ({profile.worst})")
