@@ -289,3 +289,12 @@ def test_executed_profile_peaks_are_never_below_dense_samples(heavy_arm):
         with np.errstate(invalid="ignore"):
             worst = max(worst, float(np.nanmax((dense - profile.piece_peaks[chunk]) / limits)))
     assert worst <= 1e-6, worst
+
+
+def test_sweep_retime_option_gives_the_retimed_duration():
+    from arm_plan.sweeps.run import sweep
+
+    scenario = dataclasses.replace(load_scenario("report-task3"), limits=Limits(acceleration=(5.0, 5.0)))
+    result = sweep(scenario, ["margin=0:0.001:2"], arm="two_link", workers=1, retime="optimal")
+    expected = [retime(plan(dataclasses.replace(scenario, margin=m), Arm("two_link")), "optimal").plan.duration for m in (0.0, 0.001)]
+    assert [row.duration for row in result.rows] == expected

@@ -70,6 +70,12 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         "--workers", type=int, default=None, metavar="N", help="local worker processes (default: the cores; 1 = in this process)"
     )
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786 (needs arm_plan[cluster])")
+    p.add_argument(
+        "--retime",
+        choices=("none", "uniform", "optimal", "segments"),
+        default="none",
+        help="retime every planned point to the joint limits, as plan --retime (the duration column is then the retimed one)",
+    )
     p.add_argument("--out", default="sweep.csv", metavar="SWEEP.csv", help="the CSV to write (default: sweep.csv)")
     p.add_argument("--plot", metavar="MAP.png", help="a heat map (two keys) or line plot (one key) of the minimum clearance")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep of the same command from its journal")
@@ -135,6 +141,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 scheduler=args.scheduler,
                 journal=journal,
                 progress=None,
+                retime=args.retime,
             )
     except KeyboardInterrupt:
         raise SweepInterrupted(f"interrupted: finished rows are kept in {journal}; the same command with --resume continues") from None

@@ -447,7 +447,7 @@ def describe(retimed: Retimed) -> list[str]:
         return []
     law = retimed.plan.time_law
     if retimed.method == "optimal" and law is not None:
-        slowed = "" if retimed.slowdown == 1.0 else f", slowed x{retimed.slowdown:.9f} to keep the continuous peaks"
+        slowed = "" if retimed.slowdown <= 1.0 + 1e-9 else f", slowed x{retimed.slowdown:.9f} to keep the continuous peaks"
         return [
             f"  retime     optimal: {law.duration:.6f} s along the same path (x{retimed.scale:.6f} of "
             f"{retimed.plan.trajectory.duration:g} s; time law on {law.s.size - 1} intervals{slowed})"

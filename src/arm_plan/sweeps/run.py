@@ -54,6 +54,7 @@ class Job:
             or None for a point end-effector.
         base_arm: ``(L1, L2, radius)`` in metres of the scenario's arm, for ``robot.*`` keys.
         options: plan options.
+        retime: ``--retime`` for every planned point (``"none"``: the planned timing).
     """
 
     scenario: Scenario
@@ -61,6 +62,7 @@ class Job:
     robot: str | None
     base_arm: tuple[float, float, float] | None
     options: PlanOptions
+    retime: str = "none"
 
 
 _cache = threading.local()
@@ -101,6 +103,10 @@ def evaluate(job: Job, index: int) -> SweepRow:
     try:
         scenario = variant(job.scenario, job.grid.keys, values)
         result = plan(scenario, _arm_at(job, values), job.options)
+        if job.retime != "none":
+            from arm_plan.retime.scaling import retime
+
+            result = retime(result, job.retime).plan
     except ArmPlanError as exc:
         status: Status = "infeasible" if isinstance(exc, InfeasibleError) else "invalid"
         return SweepRow(index, values, status, error=" ".join(str(exc).split()), seconds=time.perf_counter() - start)
@@ -111,7 +117,7 @@ def evaluate(job: Job, index: int) -> SweepRow:
         min_clearance=float(result.min_clearance),
         certified_min_clearance=None if result.certified_min_clearance is None else float(result.certified_min_clearance),
         path_length=float(result.path_length),
-        duration=float(result.trajectory.duration),
+        duration=float(result.duration),
         elbow=result.elbow,
         shift=float(result.shift),
         peak_velocity_ratio=peak_velocity_ratio(result),
@@ -185,6 +191,7 @@ def sweep(
     journal: str | Path | None = None,
     progress: bool | None = False,
     chunk_size: int | None = None,
+    retime: str = "none",
 ) -> SweepResult:
     """Plan every point of a grid of scenario variants (design.md 6.2).
 
@@ -194,6 +201,7 @@ def sweep(
         arm: None for the scenario's robot; a URDF (bundled name or path) or an :class:`Arm` (its
             file is read again by every worker); ``"none"`` for a point end-effector.
         options: plan options for every point (default :class:`PlanOptions`).
+        retime: ``--retime`` applied to every planned point (``duration`` is then the retimed one).
         workers: local processes; None = ``os.cpu_count()``; 1 runs in this process.
         scheduler: a Dask scheduler address (``tcp://host:8786``) to run on instead.
         journal: a file for finished rows; if it holds rows of the same sweep they are reused,
@@ -224,14 +232,16 @@ def sweep(
         loaded = Arm(robot)
         base_arm = (*loaded.link_lengths, max(loaded.link_radii))
     base = base_values(grid, scenario, base_arm)
-    job = Job(scenario, grid, robot, base_arm, options)
+    job = Job(scenario, grid, robot, base_arm, options, retime)
     margin = scenario.margin if options.margin is None else options.margin
 
     book = None
     done: dict[int, SweepRow] = {}
     if journal is not None:
         urdf = None if robot is None else resolve_urdf(robot).read_bytes()
-        book = Journal(journal, fingerprint(scenario, grid, robot, urdf, base_arm, options), grid)
+        book = Journal(
+            journal, fingerprint(scenario, grid, robot, urdf, base_arm, options if retime == "none" else (options, retime)), grid
+        )
         try:
             done = book.open()
         except OSError as exc:
