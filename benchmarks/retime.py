@@ -24,15 +24,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from inertial_urdf import ArmSpec, write_urdf  # noqa: E402
-from toppra_reference import toppra_duration  # noqa: E402
-
-from arm_plan.io.scenario_file import load_scenario  # noqa: E402
-from arm_plan.planner import Plan, plan  # noqa: E402
-from arm_plan.retime.optimal import GRID_POINTS  # noqa: E402
-from arm_plan.retime.scaling import retime  # noqa: E402
-from arm_plan.robot.arm import Arm  # noqa: E402
-from arm_plan.scenario import Limits, Scenario, Waypoint  # noqa: E402
+from arm_plan.io.scenario_file import load_scenario
+from arm_plan.planner import Plan, plan
+from arm_plan.retime.optimal import GRID_POINTS
+from arm_plan.retime.scaling import retime
+from arm_plan.robot.arm import Arm
+from arm_plan.scenario import Limits, Scenario, Waypoint
+from inertial_urdf import ArmSpec, write_urdf
+from toppra_reference import toppra_duration
 
 LIMIT_SETS = (
     Limits(velocity=(1.5, 2.5), acceleration=(2.0, 3.0)),
