@@ -22,18 +22,27 @@ limits are linear in (u, x).
 i the law has constant u and :math:`x(s) = x_i + 2 u (s - s_i)` (the law's own structure, so what
 is optimised is exactly what is executed), and every constraint is imposed at ``LAMBDAS`` (five
 points, both ends included) of the interval, each evaluated with the interval's own polynomial
-segment: one-sided values at the knots. That is TOPP-RA's reachability analysis (Pham and Pham,
-2018) with constraints on whole intervals rather than only at grid points; the 2-D linear
-programmes of its backward (controllable sets) and forward (greedy) passes are solved by
-``toppra`` 0.6 (its Seidel solver, Cython), fed these arrays through a custom constraint. The
-result is the grid and the path speeds, a :class:`TimeLaw` exactly as stored.
+segment: one-sided values at the knots. Each constraint is then linear in (u, x_i).
+
+**Reachability** (TOPP-RA, Pham and Pham 2018). Backward from the end, the controllable set of
+x_i is the x_i for which some u meets stage i's constraints and lands in the next controllable
+set; forward from the start, each stage takes the largest such u (greedy). Each stage's 2-D linear
+programme is solved exactly in closed form (:class:`_Stages`): a row bounds u from above or below
+by an affine function of x, so the feasible x are cut by every pair of a lower and an upper bound,
+and the landing condition adds bounds affine in the next set's ends. Our own code, not the
+``toppra`` library: it is exact where toppra's Seidel solver needs tolerances and fails on paths
+that rest with vanishing derivatives (``tests/toppra_reference.py``), and it imposes the
+constraints on whole intervals with one-sided knot values, which toppra's grid-point collocation
+cannot. ``toppra`` 0.6 is the independent reference of the tests and ``benchmarks/retime.py``.
 
 **Limits really kept.** Between the five points of an interval a constraint can still be exceeded
 by a little (second order in the interval). The executed motion's peaks are then found over the
 whole continuous motion, interval by interval (:func:`arm_plan.dynamics.peaks.joint_profile` on a
-:class:`~arm_plan.trajectory.time_law.TimedPath`); while the worst is above its limit the law is
-slowed uniformly (every speed divided by a factor k: velocities scale by 1/k, accelerations and
-inertial torques by 1/k^2), so the returned law meets every limit on the continuous motion.
+:class:`~arm_plan.trajectory.time_law.TimedPath`); an interval whose peak exceeds a limit by the
+ratio r has its rows held to 1/r^2 and the law is solved again (``REPAIR_ROUNDS``); whatever is
+left is a uniform slow-down (every speed divided by k: velocities scale by 1/k, accelerations and
+inertial torques by 1/k^2). The returned law meets every limit on the continuous motion: its
+computed peaks are at or below the limits (independent samples: within 1e-6, see the tests).
 
 **Ends.** Where the path starts or ends at rest (zero knot velocity) the law starts or ends at
 :math:`\\dot s = 0`; where the scenario prescribes a non-zero velocity, at :math:`\\dot s = 1`, so
@@ -141,13 +150,12 @@ class _Rows:
                         a.append(sign * (ua + offset * xb) / limit)
                         b.append(sign * xb / limit)
                         c.append(sign * cc / limit)
-        self.m = len(a) * lam.size
         shape = (n, len(a) * lam.size)
         self.a, self.b, self.c = (np.zeros((n + 1, shape[1])) for _ in range(3))
         if a:
             for target, rows in ((self.a, a), (self.b, b), (self.c, c)):
                 target[:n] = np.stack(rows, axis=-1).reshape(n, lam.size, len(rows)).reshape(shape)
-            self._last_point(planar, elbow, path, limits, gravity, len(a), lam.size)
+            self._last_point(planar, elbow, path, limits, gravity, len(a))
 
     @staticmethod
     def _joint_path(planar: PlanarModel, elbow: int, path: Trajectory, segment: Any, s: FloatArray) -> tuple[FloatArray, ...]:
@@ -159,9 +167,7 @@ class _Rows:
             raise TimeLawError(f"no time law helps: the arm is singular (stretched or folded) at path time s = {where:.6g} s")
         return motion.q, motion.qdot, motion.qddot
 
-    def _last_point(
-        self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, rows: int, points: int
-    ) -> None:
+    def _last_point(self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, rows: int) -> None:
         """Rows at the last grid point: velocity on x_N and gravity's torque (u is not used there)."""
         end = np.array([path.duration])
         q, dq, _ = self._joint_path(planar, elbow, path, np.array([len(path.durations) - 1]), end)
@@ -176,7 +182,7 @@ class _Rows:
             if math.isfinite(limits.effort[j]):
                 self.c[-1, column : column + 2] = (c_tau[j] / limits.effort[j], -c_tau[j] / limits.effort[j])
                 column += 2
-        assert column == rows and points >= 1
+        assert column == rows  # the same row order as the intervals' first point
 
 
 class _Stages:

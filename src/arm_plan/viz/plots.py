@@ -30,8 +30,9 @@ LINK_COLOURS = ("#1f77b4", "#ff7f0e")
 
 def curve_times(plan: Plan) -> Any:
     """Times at which curves are drawn: every 0.01 s (or duration/200), at most CURVE_SAMPLES."""
-    duration = plan.trajectory.duration
-    return plan.trajectory.sample_times(max(min(0.01, duration / 200), duration / (CURVE_SAMPLES - 1)))
+    motion = plan.motion  # executed time (a time law's, when retimed optimally)
+    duration = motion.duration
+    return motion.sample_times(max(min(0.01, duration / 200), duration / (CURVE_SAMPLES - 1)))
 
 
 def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
@@ -43,7 +44,7 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
         if plan.margin > 0:
             ax.add_patch(Circle(o.center, o.radius + plan.margin, fill=False, ls=":", color=OBSTACLE_COLOUR))
     t = curve_times(plan)
-    path = plan.trajectory.position(t)
+    path = plan.motion.position(t)
     ax.plot(path[:, 0], path[:, 1], color="black", lw=1.5, label="tip path")
     waypoints = np.array(plan.scenario.positions)
     ax.plot(waypoints[:, 0], waypoints[:, 1], "o", color="black", ms=6, label="waypoints")
@@ -114,7 +115,7 @@ def plot_plan(plan: Plan, out_dir: str | Path, instants: int = 6) -> list[Path]:
 
 def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
     """Every figure of a plan as PNG bytes, by file name (see the module docstring)."""
-    trajectory = plan.trajectory
+    trajectory = plan.motion  # executed time (a time law's, when retimed optimally)
     t = curve_times(plan)
     knots = trajectory.knots
     written: dict[str, bytes] = {}
@@ -122,8 +123,8 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
     for name, derivative, unit, title in (("positions", 0, "m", "Displacement"), ("velocities", 1, "m/s", "Velocity")):
         figure = new_figure()
         ax = figure.subplots()
-        values = trajectory.evaluate(t, derivative)
-        at_knots = trajectory.evaluate(knots, derivative)
+        evaluate = trajectory.position if derivative == 0 else trajectory.velocity
+        values, at_knots = evaluate(t), evaluate(knots)
         for axis, label in enumerate(("x", "y")):
             symbol = label if derivative == 0 else f"d{label}/dt"
             ax.plot(t, values[:, axis], label=f"{symbol}(t)")
