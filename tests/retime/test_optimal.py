@@ -229,6 +229,10 @@ def test_order_1_accelerations_and_torques_are_infinite_at_the_jumps():
     assert profile.jumps[0].time == 0.0 and profile.jumps[0].before == (0.0, 0.0)
     assert np.all(np.isinf(profile.peaks[1])) and np.all(np.isinf(profile.peaks[2]))
     assert not profile.within_limits
+    assert len(profile.jumps) == 3  # t = 0, the knot, the end
+    from arm_plan.io.joint_outputs import limits_lines
+
+    assert "jump at 3 instants" in limits_lines(order1)[0]
     # the first jump's velocities are the first segment's joint speeds (an independent Jacobian solve)
     q0 = arm.inverse_kinematics(order1.trajectory.position(np.array([0.0])), order1.elbow, continuous=False).reshape(-1, 2)
     expected = np.linalg.solve(arm.jacobians(q0)[0], order1.trajectory.velocity(np.array([0.0]))[0])
