@@ -302,3 +302,27 @@ def test_sweep_retime_option_gives_the_retimed_duration():
     result = sweep(scenario, ["margin=0:0.001:2"], arm="two_link", workers=1, retime="optimal")
     expected = [retime(plan(dataclasses.replace(scenario, margin=m), Arm("two_link")), "optimal").plan.duration for m in (0.0, 0.001)]
     assert [row.duration for row in result.rows] == expected
+
+
+def test_cli_csv_and_json_are_in_executed_time(cli, tmp_path):
+    out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    result = cli("plan", "report-task3", "--retime", "optimal", "--out", str(out), "--csv", str(csv))
+    assert result.code == 0 and "retime     optimal:" in result.out
+    data = json.loads(out.read_text())
+    assert data["time_law"] is not None and data["duration"] == data["time_law"]["t"][-1] < math.fsum(data["durations"])
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    assert table["t"][0] == 0.0 and table["t"][-1] == data["duration"]
+    loaded = load_plan(out)
+    motion = loaded.motion
+    assert isinstance(motion, TimedPath)
+    # rest at both ends (the scenario's): the law starts and ends at sdot = 0
+    assert loaded.time_law is not None and loaded.time_law.sdot[0] == 0.0 and loaded.time_law.sdot[-1] == 0.0
+    assert np.all(motion.velocity(np.array([0.0, motion.duration])) == 0.0)
+    # the CSV's joint speeds at executed times: Pinocchio's J^-1 of the executed tip velocity
+    rows = np.arange(0, table.size, 97)
+    t = table["t"][rows]
+    q = np.stack([table["q1"][rows], table["q2"][rows]], axis=1)
+    velocity = motion.velocity(t)
+    expected, _ = joint_motion_pinocchio(loaded.arm, q, velocity, np.zeros_like(velocity))
+    assert np.allclose(np.stack([table["dq1"][rows], table["dq2"][rows]], axis=1), expected, rtol=1e-9, atol=1e-12)
+    assert np.allclose(np.stack([table["x"][rows], table["y"][rows]], axis=1), motion.position(t), rtol=0, atol=1e-12)

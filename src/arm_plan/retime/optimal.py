@@ -77,6 +77,8 @@ MIN_PER_SEGMENT = 8
 LAMBDAS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Rounds of tightening the intervals that exceed a limit before slowing the whole law.
 REPAIR_ROUNDS = 4
+#: Excess over a limit (relative) left to the uniform slow-down rather than another round.
+SLOW_DOWN_BELOW = 1e-6
 #: Most uniform slow-downs tried to bring the continuous peaks within the limits.
 MAX_SLOWDOWNS = 40
 #: A row's u coefficient this small relative to the largest counts as 0 (it bounds x alone).
@@ -364,6 +366,8 @@ def optimal_time_law(
         over = ratio > 1.0
         if not np.any(over):
             return OptimalLaw(law, profile, 1.0, first)
+        if float(ratio.max()) <= 1.0 + SLOW_DOWN_BELOW:
+            break  # a uniform slow-down by less than this costs less than another round
         bound[:-1][over] /= ratio[over] ** 2 * (1.0 + 1e-9)  # ** 2: a speed ratio is sqrt(x)'s
     factor = 1.0
     for _ in range(MAX_SLOWDOWNS):  # what tightening left over: slow the whole law down

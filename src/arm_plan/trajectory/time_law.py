@@ -135,13 +135,18 @@ class TimeLaw:
         return np.clip(np.searchsorted(self.times, times, side="right") - 1, 0, self.times.size - 2)
 
     def at(self, t: ArrayLike, interval: ArrayLike | None = None) -> LawPoint:
-        """s, ṡ, s̈ at executed times ``t`` (s), each in ``interval`` (default: the one holding it)."""
+        """s, ṡ, s̈ at executed times ``t`` (s), each in ``interval`` (default: the one holding it).
+
+        At a grid point's time the grid point's own s and ṡ are returned (exact, no round-off).
+        """
         times = np.asarray(t, dtype=float).reshape(-1)
         i = self.interval_of(times) if interval is None else np.asarray(interval, dtype=np.intp).reshape(-1)
         tau = times - self.times[i]
         u = self.sddot[i]
         s = np.clip(self.s[i] + tau * (self.sdot[i] + 0.5 * u * tau), self.s[i], self.s[i + 1])
         sdot = np.maximum(self.sdot[i] + u * tau, 0.0)
+        end = times >= self.times[i + 1]  # an interval's end: its grid point's own values, exactly
+        s, sdot = np.where(end, self.s[i + 1], s), np.where(end, self.sdot[i + 1], sdot)
         return LawPoint(s, sdot, u.copy(), i)
 
     def time_of(self, s: ArrayLike) -> FloatArray:
