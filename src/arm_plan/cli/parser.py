@@ -97,7 +97,7 @@ def add_commands(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
         "sampled: samples every --dt, local minima refined (not certified)",
     )
     _dt_option(p, "clearance sampling period")
-    p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON (lossless, schema_version 2); '-' for stdout")
+    p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON (lossless, schema_version 3); '-' for stdout")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV; '-' for stdout")
     p.add_argument(
         "--retime",
