@@ -96,14 +96,15 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run])
         "sampled: samples every --dt, local minima refined (not certified)",
     )
     _dt_option(p, "clearance sampling period")
-    p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON (lossless, schema_version 2); '-' for stdout")
+    p.add_argument("--out", metavar="PLAN.json", help="write the plan JSON (lossless, schema_version 3); '-' for stdout")
     p.add_argument("--csv", metavar="C.csv", help="write the clearance profile CSV; '-' for stdout")
     p.add_argument(
         "--retime",
-        choices=("none", "uniform", "segments"),
+        choices=("none", "uniform", "optimal", "segments"),
         default="none",
-        help="fit the timing to the joint limits: uniform scales every duration by one factor, segments "
-        "chooses each segment's duration (default none: report the limits only)",
+        help="fit the timing to the joint limits: uniform scales every duration by one factor, optimal is the "
+        "fastest time law along the same path, segments (deprecated) chooses each segment's duration "
+        "(default none: report the limits only)",
     )
     p.set_defaults(run=runs["plan"])
 

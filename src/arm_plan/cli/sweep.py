@@ -80,6 +80,12 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         "--workers", type=int, default=None, metavar="N", help="local worker processes (default: the cores; 1 = in this process)"
     )
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786 (needs arm_plan[cluster])")
+    p.add_argument(
+        "--retime",
+        choices=("none", "uniform", "optimal", "segments"),
+        default="none",
+        help="retime every planned point to the joint limits, as plan --retime (the duration column is then the retimed one)",
+    )
     p.add_argument("--out", default="sweep.csv", metavar="SWEEP.csv", help="the CSV to write (default: sweep.csv)")
     p.add_argument("--plot", metavar="MAP.png", help="a heat map (two keys) or line plot (one key) of the minimum clearance")
     p.add_argument(
@@ -189,7 +195,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     try:
         with _sigterm_interrupts():
             result = sweep(
-                scenario, grid, arm=args.robot, options=options, workers=workers, scheduler=args.scheduler, journal=journal, progress=None
+                scenario,
+                grid,
+                arm=args.robot,
+                options=options,
+                workers=workers,
+                scheduler=args.scheduler,
+                journal=journal,
+                progress=None,
+                retime=args.retime,
             )
     except KeyboardInterrupt:
         raise SweepInterrupted(f"interrupted: finished rows are kept in {journal}; the same command with --resume continues") from None

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from arm_plan.planner import Plan
     from arm_plan.robot.arm import Arm
     from arm_plan.trajectory.polynomial import Trajectory
+    from arm_plan.trajectory.time_law import TimedPath
 
 __all__ = [
     "JOINT_COLUMNS",
@@ -101,18 +102,24 @@ def limits_lines(plan: Plan) -> list[str]:
             f"{profile.limits.matrix()[c, j]:.6g} at t = {time:.6f} s: "
             f"{'within limits' if profile.within_limits else 'BEYOND limits'}"
         )
+    if profile.jumps:
+        count = len(profile.jumps)
+        verdict += (
+            f" (order 1: the joint velocities jump at {count} instant{'s' if count > 1 else ''}, the first at "
+            f"t = {profile.jumps[0].time:.6f} s: acceleration and torque are unbounded there)"
+        )
     scale = "" if profile.time_scale == 1.0 else f", time scale {profile.time_scale:.6f}"
     massless = "" if profile.has_inertia else " (the URDF has no <inertial>: every torque is 0)"
     return [f"  limits     peak/limit {'; '.join(parts)}; {verdict}{scale}{massless}"]
 
 
 def motion_columns(
-    arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+    arm: Arm | None, trajectory: Trajectory | TimedPath, elbow: int | None, gravity: Sequence[float], times: np.ndarray
 ) -> np.ndarray | None:
     """``(n, 6)`` dq1, dq2 (rad/s), ddq1, ddq2 (rad/s^2), tau1, tau2 (N m) at ``times`` (s); None for a point.
 
-    At a knot the segment starting there is used (as everywhere in the profiles); NaN at a
-    singular sample.
+    ``trajectory`` may be a path under a time law (the executed motion, times executed). At a knot
+    the segment starting there is used (as everywhere in the profiles); NaN at a singular sample.
     """
     if arm is None or elbow is None:
         return None
@@ -126,7 +133,7 @@ def motion_columns(
 
 def joint_columns(plan: Plan, times: np.ndarray) -> np.ndarray | None:
     """:func:`motion_columns` of a plan (its arm, trajectory, elbow and scenario gravity)."""
-    return motion_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, times)
+    return motion_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, times)
 
 
 def insert_joint_columns(text: str, columns: np.ndarray | None) -> str:
@@ -172,7 +179,7 @@ def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
 
 
 def csv_columns(
-    arm: Arm | None, trajectory: Trajectory, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+    arm: Arm | None, trajectory: Trajectory | TimedPath, elbow: int | None, gravity: Sequence[float], times: np.ndarray
 ) -> dict[str, np.ndarray]:
     """The joint columns by name (``dq1`` .. ``tau2``), NaN for a point end-effector, for a CSV writer
     that takes extra columns (``report.profile_csv(profile, extra=...)``)."""
@@ -184,7 +191,7 @@ def csv_columns(
 
 def plan_csv_columns(plan: Plan) -> dict[str, np.ndarray]:
     """:func:`csv_columns` of a plan at its profile's times."""
-    return csv_columns(plan.arm, plan.trajectory, plan.elbow, plan.scenario.gravity, plan.profile.times)
+    return csv_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, plan.profile.times)
 
 
 def peak_velocity_ratio(plan: Plan) -> float | None:

@@ -56,6 +56,7 @@ class Job:
         options: plan options.
         made: the make-urdf parameters of the scenario's arm, remade at every point that varies a
             ``robot.*`` key (everything not varied is kept: masses, inertia kind, limits).
+        retime: ``--retime`` for every planned point (``"none"``: the planned timing).
     """
 
     scenario: Scenario
@@ -64,6 +65,7 @@ class Job:
     base_arm: tuple[float, float, float] | None
     options: PlanOptions
     made: MadeArm | None = None
+    retime: str = "none"
 
 
 _cache = threading.local()
@@ -106,6 +108,10 @@ def evaluate(job: Job, index: int) -> SweepRow:
     try:
         scenario = variant(job.scenario, job.grid.keys, values)
         result = plan(scenario, _arm_at(job, values), job.options)
+        if job.retime != "none":
+            from arm_plan.retime.scaling import retime
+
+            result = retime(result, job.retime).plan
     except ArmPlanError as exc:
         status: Status = "infeasible" if isinstance(exc, InfeasibleError) else "invalid"
         return SweepRow(index, values, status, error=" ".join(str(exc).split()), seconds=time.perf_counter() - start)
@@ -116,7 +122,7 @@ def evaluate(job: Job, index: int) -> SweepRow:
         min_clearance=float(result.min_clearance),
         certified_min_clearance=None if result.certified_min_clearance is None else float(result.certified_min_clearance),
         path_length=float(result.path_length),
-        duration=float(result.trajectory.duration),
+        duration=float(result.duration),
         elbow=result.elbow,
         shift=float(result.shift),
         peak_velocity_ratio=peak_velocity_ratio(result),
@@ -191,7 +197,7 @@ def _checked_workers(workers: int | None, scheduler: str | None, chunk_size: int
     return capped_workers(workers, points)
 
 
-def _job(scenario: Scenario, grid: Grid, arm: Arm | str | Path | None, options: PlanOptions) -> Job:
+def _job(scenario: Scenario, grid: Grid, arm: Arm | str | Path | None, options: PlanOptions, retime: str = "none") -> Job:
     """The job of a sweep; ``robot.*`` keys need an arm make-urdf can write again.
 
     Raises:
@@ -201,20 +207,31 @@ def _job(scenario: Scenario, grid: Grid, arm: Arm | str | Path | None, options: 
     check_grid(grid, scenario, has_arm=robot is not None)
     varied = [k for k in grid.keys if k in ARM_KEYS]
     if robot is None or not varied:
-        return Job(scenario, grid, robot, None, options)
+        return Job(scenario, grid, robot, None, options, retime=retime)
     made = made_arm(Arm(robot))
     if isinstance(made, str):
         raise SweepError(
             f"--vary {varied[0]}: the arm {robot} cannot be remade with other values: {made} (robot.* keys vary arms written by make-urdf)"
         )
-    return Job(scenario, grid, robot, (made.l1, made.l2, made.radius), options, made)
+    return Job(scenario, grid, robot, (made.l1, made.l2, made.radius), options, made, retime)
 
 
 def _open_journal(journal: str | Path | None, job: Job) -> tuple[Journal | None, dict[int, SweepRow]]:
     if journal is None:
         return None, {}
     urdf = None if job.robot is None else resolve_urdf(job.robot).read_bytes()
-    book = Journal(journal, fingerprint(job.scenario, job.grid, job.robot, urdf, job.made or job.base_arm, job.options), job.grid)
+    book = Journal(
+        journal,
+        fingerprint(
+            job.scenario,
+            job.grid,
+            job.robot,
+            urdf,
+            job.made or job.base_arm,
+            job.options if job.retime == "none" else (job.options, job.retime),
+        ),
+        job.grid,
+    )
     try:
         return book, book.open()
     except OSError as exc:
@@ -231,6 +248,7 @@ def sweep(
     journal: str | Path | None = None,
     progress: bool | None = False,
     chunk_size: int | None = None,
+    retime: str = "none",
 ) -> SweepResult:
     """Plan every point of a grid of scenario variants (design.md 6.2).
 
@@ -242,6 +260,7 @@ def sweep(
         options: plan options for every point (default :class:`PlanOptions`).
         workers: local processes; None = ``os.cpu_count()``; 1 runs in this process; never more
             than the cores nor the grid's points (:func:`~arm_plan.sweeps.executors.capped_workers`).
+        retime: ``--retime`` applied to every planned point (``duration`` is then the retimed one).
         scheduler: a Dask scheduler address (``tcp://host:8786``) to run on instead.
         journal: a file for finished rows; if it holds rows of the same sweep they are reused,
             not recomputed. It is left in place: delete it once the result is saved. It is
@@ -257,7 +276,7 @@ def sweep(
     grid = _as_grid(grid)
     options = options or PlanOptions()
     workers = _checked_workers(workers, scheduler, chunk_size, grid.size)
-    job = _job(scenario, grid, arm, options)
+    job = _job(scenario, grid, arm, options, retime)
     base = base_values(grid, scenario, job.base_arm)
     margin = scenario.margin if options.margin is None else options.margin
     with executor(workers, scheduler) as (pool, slots):

@@ -1,0 +1,382 @@
+"""Time-optimal retiming along the planned path (``--retime optimal``, design.md 9; issue 22).
+
+The path p(s) (the plan's trajectory, s its own time in seconds) is kept; a new monotone time law
+s(t) (:class:`~arm_plan.trajectory.time_law.TimeLaw`) makes it as fast as every joint's velocity,
+acceleration and effort limit allow.
+
+**Path constraints.** With :math:`x = \\dot s^2` and :math:`u = \\ddot s`, and q', q'' the joint
+path's derivatives in s (the closed-form inverse kinematics of p', p'',
+:func:`arm_plan.dynamics.model.joint_motion`):
+
+.. math::
+
+    \\dot q = q' \\dot s, \\qquad \\ddot q = q' u + q'' x, \\qquad
+    \\tau = \\underbrace{M q'}_{a(s)} u + \\underbrace{(M q'' + C(q, q') q')}_{b(s)} x + \\underbrace{g(q)}_{c(s)},
+
+each computed by :func:`arm_plan.dynamics.model.torques` (a = τ(q, 0, q') and b = τ(q, q', q'')
+without gravity, c = τ(q, 0, 0)). Velocity limits bound :math:`q'^2 x`; acceleration and effort
+limits are linear in (u, x).
+
+**Discretisation.** The grid holds every knot of the path and splits each segment evenly
+(``GRID_POINTS`` over the whole path, at least ``MIN_PER_SEGMENT`` per segment). On grid interval
+i the law has constant u and :math:`x(s) = x_i + 2 u (s - s_i)` (the law's own structure, so what
+is optimised is exactly what is executed), and every constraint is imposed at ``LAMBDAS`` (five
+points, both ends included) of the interval, each evaluated with the interval's own polynomial
+segment: one-sided values at the knots. Each constraint is then linear in (u, x_i).
+
+**Reachability** (TOPP-RA, Pham and Pham 2018). Backward from the end, the controllable set of
+x_i is the x_i for which some u meets stage i's constraints and lands in the next controllable
+set; forward from the start, each stage takes the largest such u (greedy). Each stage's 2-D linear
+programme is solved exactly in closed form (:class:`_Stages`): a row bounds u from above or below
+by an affine function of x, so the feasible x are cut by every pair of a lower and an upper bound,
+and the landing condition adds bounds affine in the next set's ends. Our own code, not the
+``toppra`` library: it is exact where toppra's Seidel solver needs tolerances and fails on paths
+that rest with vanishing derivatives (``tests/toppra_reference.py``), and it imposes the
+constraints on whole intervals with one-sided knot values, which toppra's grid-point collocation
+cannot. ``toppra`` 0.6 is the independent reference of the tests and ``benchmarks/retime.py``.
+
+**Limits really kept.** Between the five points of an interval a constraint can still be exceeded
+by a little (second order in the interval). The executed motion's peaks are then found over the
+whole continuous motion, interval by interval (:func:`arm_plan.dynamics.peaks.joint_profile` on a
+:class:`~arm_plan.trajectory.time_law.TimedPath`); an interval whose peak exceeds a limit by the
+ratio r has its rows held to 1/r^2 and the law is solved again (``REPAIR_ROUNDS``); whatever is
+left is a uniform slow-down (every speed divided by k: velocities scale by 1/k, accelerations and
+inertial torques by 1/k^2). The returned law meets every limit on the continuous motion: its
+computed peaks are at or below the limits (independent samples: within 1e-6, see the tests).
+
+**Ends.** Where the path starts or ends at rest (zero knot velocity) the law starts or ends at
+:math:`\\dot s = 0`; where the scenario prescribes a non-zero velocity, at :math:`\\dot s = 1`, so
+the prescribed velocity is kept (higher prescribed derivatives are not: the law's acceleration is
+piecewise constant).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
+from arm_plan.dynamics.peaks import SINGULAR_SIN, JointLimits, JointProfile, joint_profile
+from arm_plan.errors import PlanningError
+from arm_plan.robot.arm import Arm
+from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.trajectory.time_law import TimedPath, TimeLaw
+from arm_plan.types import FloatArray
+
+__all__ = ["GRID_POINTS", "LAMBDAS", "OptimalLaw", "TimeLawError", "optimal_time_law", "path_grid"]
+
+#: Grid intervals over the whole path (split among segments by duration).
+GRID_POINTS = 400
+#: Fewest grid intervals per polynomial segment.
+MIN_PER_SEGMENT = 8
+#: Where in each grid interval the constraints are imposed (fractions of its length).
+LAMBDAS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Rounds of tightening the intervals that exceed a limit before slowing the whole law.
+REPAIR_ROUNDS = 4
+#: Excess over a limit (relative) left to the uniform slow-down rather than another round.
+SLOW_DOWN_BELOW = 1e-6
+#: Most uniform slow-downs tried to bring the continuous peaks within the limits.
+MAX_SLOWDOWNS = 40
+#: A row's u coefficient this small relative to the largest counts as 0 (it bounds x alone).
+TINY_ROW = 1e-13
+
+
+class TimeLawError(PlanningError):
+    """No time law along this path meets the limits (exit 3)."""
+
+
+@dataclass(frozen=True)
+class OptimalLaw:
+    """The optimal law and how it was obtained.
+
+    Attributes:
+        law: the time law (grid in path seconds, speeds).
+        profile: the executed motion's joint peaks against the limits.
+        slowdown: the uniform factor (>= 1) applied after the reachability analysis to keep the
+            continuous peaks within the limits (1 when none was needed).
+        grid_ratio: the worst peak over its limit straight from the reachability analysis.
+    """
+
+    law: TimeLaw
+    profile: JointProfile
+    slowdown: float
+    grid_ratio: float
+
+
+def path_grid(path: Trajectory, points: int = GRID_POINTS) -> FloatArray:
+    """The grid in path seconds: every knot, each segment split evenly (``points`` in all)."""
+    knots = path.knots
+    parts = [knots[:1]]
+    for k, span in enumerate(path.durations):
+        n = max(MIN_PER_SEGMENT, math.ceil(points * span / path.duration))
+        inner = knots[k] + span * np.arange(1, n) / n
+        parts.append(inner[(inner > knots[k]) & (inner < knots[k + 1])])
+        parts.append(knots[k + 1 : k + 2])
+    grid: FloatArray = np.concatenate(parts)
+    return grid
+
+
+class _Rows:
+    """Constraint rows ``a u + b x_i + c <= 1`` per grid point (``(N + 1, m)`` each; module docstring)."""
+
+    def __init__(self, planar: PlanarModel, elbow: int, path: Trajectory, grid: FloatArray, limits: JointLimits, gravity: Any):
+        n = grid.size - 1
+        lam = np.asarray(LAMBDAS)
+        span = np.diff(grid)
+        s = (grid[:-1, None] + lam * span[:, None]).reshape(-1)  # (n * L,)
+        s[lam.size - 1 :: lam.size] = grid[1:]  # interval ends exactly at the next grid point
+        segment = np.repeat(path.x.segment_index((grid[:-1] + grid[1:]) / 2), lam.size)
+        offset = np.tile(2.0 * lam, n) * np.repeat(span, lam.size)  # 2 (s - s_i)
+        q, dq, ddq = self._joint_path(planar, elbow, path, segment, s)
+        zero = np.zeros_like(dq)
+        a_tau = torques(planar, q, zero, dq, (0.0, 0.0, 0.0))
+        b_tau = torques(planar, q, dq, ddq, (0.0, 0.0, 0.0))
+        c_tau = torques(planar, q, zero, zero, gravity)
+        a, b, c = [], [], []
+        for j in range(2):
+            if math.isfinite(limits.velocity[j]):
+                weight = dq[:, j] ** 2 / limits.velocity[j] ** 2
+                a.append(offset * weight)
+                b.append(weight)
+                c.append(0.0 * weight)
+            for limit, (ua, xb, cc) in (
+                (limits.acceleration[j], (dq[:, j], ddq[:, j], np.zeros(s.size))),
+                (limits.effort[j], (a_tau[:, j], b_tau[:, j], c_tau[:, j])),
+            ):
+                if math.isfinite(limit):
+                    for sign in (1.0, -1.0):
+                        a.append(sign * (ua + offset * xb) / limit)
+                        b.append(sign * xb / limit)
+                        c.append(sign * cc / limit)
+        shape = (n, len(a) * lam.size)
+        self.a, self.b, self.c = (np.zeros((n + 1, shape[1])) for _ in range(3))
+        if a:
+            for target, rows in ((self.a, a), (self.b, b), (self.c, c)):
+                target[:n] = np.stack(rows, axis=-1).reshape(n, lam.size, len(rows)).reshape(shape)
+            self._last_point(planar, elbow, path, limits, gravity, len(a))
+
+    @staticmethod
+    def _joint_path(planar: PlanarModel, elbow: int, path: Trajectory, segment: Any, s: FloatArray) -> tuple[FloatArray, ...]:
+        p, dp, ddp = (np.stack([axis.in_segment(segment, s, d) for axis in (path.x, path.y)], axis=-1) for d in range(3))
+        motion = joint_motion(planar, elbow, p, dp, ddp)
+        singular = np.abs(motion.sin_elbow) <= SINGULAR_SIN
+        if np.any(singular):
+            where = float(s[int(np.argmax(singular))])
+            raise TimeLawError(f"no time law helps: the arm is singular (stretched or folded) at path time s = {where:.6g} s")
+        return motion.q, motion.qdot, motion.qddot
+
+    def _last_point(self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, rows: int) -> None:
+        """Rows at the last grid point: velocity on x_N and gravity's torque (u is not used there)."""
+        end = np.array([path.duration])
+        q, dq, _ = self._joint_path(planar, elbow, path, np.array([len(path.durations) - 1]), end)
+        c_tau = torques(planar, q, np.zeros_like(dq), np.zeros_like(dq), gravity)[0]
+        column = 0
+        for j in range(2):
+            if math.isfinite(limits.velocity[j]):
+                self.b[-1, column] = dq[0, j] ** 2 / limits.velocity[j] ** 2
+                column += 1
+            if math.isfinite(limits.acceleration[j]):
+                column += 2
+            if math.isfinite(limits.effort[j]):
+                self.c[-1, column : column + 2] = (c_tau[j] / limits.effort[j], -c_tau[j] / limits.effort[j])
+                column += 2
+        assert column == rows  # the same row order as the intervals' first point
+
+
+class _Stages:
+    r"""Each stage's constraints on (u, x) in the form used by both passes (module docstring).
+
+    Row r of stage i reads :math:`\alpha u + \beta x \le \gamma` with :math:`\gamma` the stage's
+    bound (1, or less where tightened) minus c. A row with :math:`\alpha > 0` bounds u from above by
+    :math:`g - h x` (``g = γ/α``, ``h = β/α``), one with :math:`\alpha < 0` from below, one with
+    :math:`\alpha = 0` bounds x alone. A stage's feasible x (some u meets every row) is cut by every
+    pair of a lower and an upper row and by the x-only rows.
+
+    **Backward step.** With the next set :math:`[l, h_+]`, :math:`x + u / w \in [l, h_+]`
+    (:math:`w = 1 / 2\Delta`) pairs with every row: a lower row needs
+    :math:`(w - h) x \le w h_+ - g`, an upper row :math:`(h - w) x \le g - w l`. Each is a bound
+    on x affine in :math:`h_+` or :math:`l`, tabulated per stage by its sign (``_Affine``), so a
+    step is a few vector operations.
+    """
+
+    def __init__(self, rows: _Rows, grid: FloatArray):
+        alpha = rows.a.copy()
+        tiny = TINY_ROW * max(float(np.abs(alpha).max(initial=0.0)), 1e-300)
+        alpha[np.abs(alpha) <= tiny] = 0.0
+        self.alpha, self.beta, self.c = alpha, rows.b, rows.c
+        self.upper, self.lower = alpha > 0, alpha < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.h = np.where(alpha != 0, rows.b / alpha, 0.0)
+        self.w = 0.5 / np.append(np.diff(grid), np.inf)  # 1 / (2 delta_i); the last stage has none
+        self.bound = np.full(grid.size, np.nan)
+        self.g = np.zeros_like(alpha)
+        self.feasible = np.zeros((grid.size, 2))
+
+    def set_bound(self, bound: FloatArray) -> None:
+        """Hold stage i's rows to ``bound[i]``; only stages whose bound changed are recomputed."""
+        changed = np.flatnonzero(bound != self.bound)
+        if not changed.size:
+            return
+        alpha, gamma = self.alpha[changed], bound[changed, np.newaxis] - self.c[changed]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.g[changed] = np.where(alpha != 0, gamma / alpha, 0.0)
+        flat = alpha == 0
+        lo, hi = _x_range(
+            np.zeros(changed.size), np.full(changed.size, np.inf), np.where(flat, self.beta[changed], 0.0), np.where(flat, gamma, 0.0)
+        )
+        lower, upper, g, h = self.lower[changed], self.upper[changed], self.g[changed], self.h[changed]
+        pair = lower[:, :, None] & upper[:, None, :]  # (stages, lower k, upper l)
+        p = np.where(pair, h[:, None, :] - h[:, :, None], 0.0).reshape(changed.size, -1)
+        r = np.where(pair, g[:, None, :] - g[:, :, None], 0.0).reshape(changed.size, -1)
+        self.feasible[changed] = np.stack(_x_range(lo, hi, p, r), axis=1)
+        self.bound = bound.copy()
+        w = self.w[:-1, np.newaxis]
+        self.by_high = _Affine(self.lower[:-1], w - self.h[:-1], w, -self.g[:-1])  # w h_next - g
+        self.by_low = _Affine(self.upper[:-1], self.h[:-1] - w, -w, self.g[:-1])  # g - w l_next
+
+    def controllable(self, end: tuple[float, float]) -> FloatArray:
+        """``(N + 1, 2)`` controllable sets of x (backward pass); NaN from the first empty one down."""
+        n = self.g.shape[0] - 1
+        sets = np.full((n + 1, 2), np.nan)
+        lo_next, hi_next = max(end[0], self.feasible[n, 0]), min(end[1], self.feasible[n, 1])
+        sets[n] = lo_next, hi_next
+        for i in range(n - 1, -1, -1):
+            if not lo_next <= hi_next:
+                break
+            lo_a, hi_a = self.by_high.cut(i, hi_next)
+            lo_b, hi_b = self.by_low.cut(i, lo_next)
+            lo_next = max(self.feasible[i, 0], lo_a, lo_b)
+            hi_next = min(self.feasible[i, 1], hi_a, hi_b)
+            sets[i] = lo_next, hi_next
+        return sets
+
+    def forward(self, sets: FloatArray, x_start: float) -> FloatArray:
+        """Squared path speeds at the grid points: from ``x_start``, the largest u at every stage
+        that keeps the next x controllable (forward pass)."""
+        n = self.g.shape[0] - 1
+        xs = np.empty(n + 1)
+        xs[0] = x_start
+        caps_g = np.where(self.upper, self.g, np.inf)
+        caps_h = np.where(self.upper, self.h, 0.0)
+        for i in range(n):
+            x, w = xs[i], self.w[i]
+            u = min((sets[i + 1, 1] - x) * w, float(np.min(caps_g[i] - caps_h[i] * x)))
+            xs[i + 1] = min(max(x + u / w, sets[i + 1, 0], 0.0), sets[i + 1, 1])
+        return xs
+
+
+class _Affine:
+    """Bounds ``p x <= a y + b`` per stage (``mask`` picks its rows), tabulated by the sign of p:
+    ``cut(i, y)`` gives stage i's ``(lowest, highest)`` x for a value y of the next set's end."""
+
+    def __init__(self, mask: NDArray[np.bool_], p: FloatArray, a: FloatArray, b: FloatArray):
+        a = np.broadcast_to(a, p.shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope, offset = a / p, b / p
+        up, down, flat = mask & (p > 0), mask & (p < 0), mask & (p == 0)
+        self.up_slope, self.up_offset = np.where(up, slope, 0.0), np.where(up, offset, np.inf)
+        self.down_slope, self.down_offset = np.where(down, slope, 0.0), np.where(down, offset, -np.inf)
+        self.flat_a, self.flat_b = np.where(flat, a, 0.0), np.where(flat, b, 0.0)
+
+    def cut(self, i: int, y: float) -> tuple[float, float]:
+        highest = float(np.min(self.up_slope[i] * y + self.up_offset[i]))
+        lowest = float(np.max(self.down_slope[i] * y + self.down_offset[i]))
+        if np.any(self.flat_a[i] * y + self.flat_b[i] < 0):
+            return lowest, -math.inf
+        return lowest, highest
+
+
+def _x_range(lo: FloatArray, hi: FloatArray, p: FloatArray, r: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per row i, ``[lo, hi]`` cut by every ``p x <= r`` of that row (empty: lo > hi)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = r / p
+    upper = np.where(p > 0, bound, np.inf).min(axis=1, initial=np.inf)
+    lower = np.where(p < 0, bound, -np.inf).max(axis=1, initial=-np.inf)
+    impossible = np.any((p == 0) & (r < 0), axis=1)
+    new_lo = np.maximum(lo, lower)
+    new_hi = np.where(impossible, -np.inf, np.minimum(hi, upper))
+    return new_lo, new_hi
+
+
+def _solve(stages: _Stages, grid: FloatArray, sd_start: float, sd_end: float, bound: FloatArray) -> FloatArray:
+    """Path speeds at the grid points from TOPP-RA's two passes (module docstring); stage i's rows
+    are held to ``bound[i]`` (1, or less where an interval is tightened)."""
+    stages.set_bound(bound)
+    sets = stages.controllable((sd_end**2, sd_end**2))
+    x_start = sd_start**2
+    if not (sets[0, 0] <= x_start <= sets[0, 1] * (1 + 1e-12) + 1e-300):
+        bad = np.flatnonzero(~(sets[:, 0] <= sets[:, 1]))
+        where = f" near path time s = {float(grid[bad[-1]]):.6g} s" if bad.size else " at the start"
+        raise TimeLawError(f"no time law along the path meets the limits{where}")
+    xs = stages.forward(sets, min(x_start, sets[0, 1]))
+    speeds: FloatArray = np.sqrt(np.maximum(xs, 0.0))
+    return speeds
+
+
+def _end_speed(velocity: FloatArray) -> float:
+    return 0.0 if not np.any(velocity) else 1.0
+
+
+def optimal_time_law(
+    arm: Arm,
+    path: Trajectory,
+    elbow: int,
+    gravity: Any,
+    limits: JointLimits,
+    end_velocities: tuple[FloatArray, FloatArray],
+    *,
+    points: int = GRID_POINTS,
+    planar: PlanarModel | None = None,
+) -> OptimalLaw:
+    """The fastest time law along ``path`` within ``limits`` (module docstring).
+
+    Args:
+        arm, path, elbow, gravity: the arm, its tip path (metres over path seconds), elbow sign,
+            world gravity (m/s^2).
+        limits: per-joint limits (NaN = none).
+        end_velocities: the path's prescribed tip velocities (m/s) at its start and end: zero
+            means rest (the law starts or ends at ṡ = 0), else ṡ = 1 keeps it.
+        points: grid intervals over the path.
+
+    Raises:
+        TimeLawError: a singular path, gravity alone beyond an effort limit, or no law meets
+            the limits (exit 3).
+    """
+    planar = planar or PlanarModel.from_arm(arm)
+    grid = path_grid(path, points)
+    stages = _Stages(_Rows(planar, elbow, path, grid, limits, gravity), grid)
+    ends = _end_speed(end_velocities[0]), _end_speed(end_velocities[1])
+
+    def profile_of(candidate: TimeLaw) -> JointProfile:
+        return joint_profile(arm, TimedPath.of(path, candidate), elbow, gravity, limits, planar=planar)
+
+    bound = np.ones(grid.size)
+    first = math.nan
+    for _ in range(REPAIR_ROUNDS):  # tighten the intervals whose continuous peaks exceed a limit
+        law = TimeLaw.from_grid(grid, _solve(stages, grid, *ends, bound))
+        profile = profile_of(law)
+        first = profile.worst_ratio if math.isnan(first) else first
+        assert profile.piece_peaks is not None
+        with np.errstate(invalid="ignore"):
+            ratio = np.nanmax(np.nan_to_num(profile.piece_peaks / limits.matrix(), nan=0.0), axis=(1, 2))
+        over = ratio > 1.0
+        if not np.any(over):
+            return OptimalLaw(law, profile, 1.0, first)
+        if float(ratio.max()) <= 1.0 + SLOW_DOWN_BELOW:
+            break  # a uniform slow-down by less than this costs less than another round
+        bound[:-1][over] /= ratio[over] ** 2 * (1.0 + 1e-9)  # ** 2: a speed ratio is sqrt(x)'s
+    factor = 1.0
+    for _ in range(MAX_SLOWDOWNS):  # what tightening left over: slow the whole law down
+        ratio_all = profile.worst_ratio
+        if not ratio_all > 1.0:
+            return OptimalLaw(law.scaled(factor) if factor != 1.0 else law, profile, factor, first)
+        worst = profile.worst
+        assert worst is not None
+        step = ratio_all if worst[0] == "velocity" else math.sqrt(ratio_all)
+        factor *= max(step, 1.0 + 1e-12) * (1.0 + 1e-12)
+        profile = profile_of(law.scaled(factor))
+    raise TimeLawError(f"no time law along the path meets the limits: slowing down does not help ({profile.worst})")
