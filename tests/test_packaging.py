@@ -48,7 +48,7 @@ def test_every_imported_distribution_is_declared():
     extras = {k: _requirement_names(v) for k, v in project["optional-dependencies"].items()}
     distributions = packages_distributions()
     imports = _imports()
-    assert {"numpy", "pinocchio", "coal", "scipy"} <= imports.keys()  # the scan sees real imports
+    assert {"numpy", "pinocchio", "coal", "jsonschema"} <= imports.keys()  # the scan sees real imports
     problems = []
     for name, files in sorted(imports.items()):
         if name in TRANSITIVE:

@@ -357,24 +357,20 @@ def test_model_joint_motion_matches_the_test_ik():
     assert float(np.min(evaluation.minima)) == pytest.approx(dense_arm_clearance(result), abs=1e-4)
 
 
-def test_a_callbacks_stop_iteration_never_escapes_on_scipys_that_let_it_through(monkeypatch):
-    """Older SLSQP called the callback without catching StopIteration (the descent's early stop)."""
-    import scipy.optimize._slsqp_py as slsqp
+def test_the_descents_early_stop_ends_the_solver_and_still_plans(monkeypatch):
+    """The descent's stall rule (a clear iterate improving by less than STALL_RELATIVE) stops the
+    solver through its callback, and plan() still returns a clear plan."""
+    from arm_plan.planner import descent, sqp
 
-    stops = {"count": 0}
+    statuses = []
 
-    def old_style(callback, result):
-        if callback is None:
-            return False
-        try:
-            callback(result)
-        except StopIteration:
-            stops["count"] += 1
-            raise
-        return False
+    def spy(*args, **kwargs):
+        result = sqp.minimize(*args, **kwargs)
+        statuses.append(result.status)
+        return result
 
-    monkeypatch.setattr(slsqp, "_call_callback_maybe_halt", old_style)
+    monkeypatch.setattr(descent, "minimize", spy)
     scenario = load_scenario("report-case3")
     result = plan(scenario, Arm("two_link"), PlanOptions(mode="straight"))
-    assert stops["count"] >= 1  # the early stop did happen, and plan() still returned a plan
+    assert "stopped" in statuses  # the early stop did happen
     assert result.is_clear and result.certified_min_clearance > scenario.margin

@@ -13,20 +13,20 @@ model's smallest clearance of pair ``p`` (segment, body, obstacle), and the requ
 margin, never more than the start already has. The box (each coordinate within its obstacle's
 radius ``R`` of the start) keeps the model's samples meaningful.
 
-Solver: SLSQP (:func:`scipy.optimize.minimize`, at most :data:`DESCENT_ITERATIONS` iterations,
-stopped early when a clear iterate improves by less than :data:`STALL_RELATIVE` times max(1, J(z0))) with
-forward-difference gradients, each gradient one batched model evaluation of the :math:`2n + 1`
-placements :math:`z, z + h e_i`. SLSQP's iterates sit on the linearised constraints, so they may
-violate the curved ones slightly; the last iterate is restored onto them by one least-norm Newton
-step, then if needed by regula falsi on the segment from the (clear) start. The best placement
-seen that meets every constraint to 10% of the slack (every pair, not only those SLSQP saw as
-active; gradient probes included) is the proposal; the caller certifies it.
+Solver: the small SQP of :mod:`.sqp` (SLSQP's method, written here: no 0.5 s import of
+``scipy.optimize``, and no float that depends on BLAS threads), at most :data:`DESCENT_ITERATIONS`
+iterations, stopped early when a clear iterate improves by less than :data:`STALL_RELATIVE` times
+max(1, J(z0)), with forward-difference gradients, each gradient one batched model evaluation of
+the :math:`2n + 1` placements :math:`z, z + h e_i`. The iterates sit on the linearised
+constraints, so they may violate the curved ones slightly; the last iterate is restored onto them
+by one least-norm Newton step, then if needed by regula falsi on the segment from the (clear)
+start. The best placement seen that meets every constraint to 10% of the slack (every pair, not
+only those the solver saw as active; gradient probes included) is the proposal; the caller certifies it.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,20 +34,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.planner.options import Objective
+from arm_plan.planner.sqp import minimize
 from arm_plan.planner.surrogate import Evaluation, Model
 
 __all__ = ["ARM_SLACK", "DESCENT_ITERATIONS", "DESCENT_SLACK", "FD_STEP", "STALL_RELATIVE", "Proposal", "propose"]
 
 FloatArray = NDArray[np.float64]
 
-#: Most SLSQP iterations per proposal.
+#: Most solver iterations per proposal.
 DESCENT_ITERATIONS = 6
 #: Clearance above the margin the model is asked to keep for a point end-effector, metres (its
 #: model is exact to rounding; as much as the ray descent and the bisection leave).
 DESCENT_SLACK = 1e-6
 #: The same with an arm, metres: its model's samples of the links may miss about this much.
 ARM_SLACK = 1e-5
-#: SLSQP stops when a clear iterate's objective is within this fraction of the previous one's.
+#: The solver stops when a clear iterate's objective is within this fraction of the previous one's.
 STALL_RELATIVE = 1e-6
 #: Forward-difference step of the gradients, metres.
 FD_STEP = 1e-7
@@ -100,7 +101,7 @@ def propose(
         radii: per via point, the radius of its obstacle: the box half-width, metres.
         slack: clearance above ``margin`` to keep, metres; None: :data:`DESCENT_SLACK` for a
             point, :data:`ARM_SLACK` with an arm.
-        iterations: most SLSQP iterations.
+        iterations: most solver iterations.
     """
     z0 = np.asarray(start, dtype=float).ravel()
     size = z0.size
@@ -112,7 +113,7 @@ def propose(
     if slack is None:
         slack = DESCENT_SLACK if model.engine is None else ARM_SLACK
     required = min(margin + slack, float(np.min(c0)))
-    tolerance = 0.1 * max(required - margin, 0.0)  # SLSQP ends on its active constraints, up to rounding
+    tolerance = 0.1 * max(required - margin, 0.0)  # the solver ends on its active constraints, up to rounding
     cache: dict[bytes, tuple[float, FloatArray]] = {}
     gradients: dict[bytes, tuple[FloatArray, FloatArray]] = {}
     best: list[tuple[float, FloatArray, float]] = []
@@ -149,7 +150,7 @@ def propose(
     record(z0, j0, np.maximum(c0 - required, _UNREACHABLE))
 
     def restore(z: FloatArray) -> None:
-        """An SLSQP iterate may violate the constraints a little (they are curved): one
+        """An SQP iterate may violate the constraints a little (they are curved): one
         least-norm Newton step onto those it violates or nearly meets, then, if still not clear,
         up to two regula falsi steps on the segment from the (clear) start towards it."""
         c = point(z)[1]
@@ -172,31 +173,16 @@ def propose(
 
     iterates: list[FloatArray] = []
 
-    def iterate(z: FloatArray) -> None:
+    def iterate(z: FloatArray) -> bool:
+        """Keep the iterate; stop when a clear iterate improves by less than the stall fraction."""
         iterates.append(z.copy())
         if len(iterates) > 1:
             (previous, _), (j, c) = point(iterates[-2]), point(z)
-            if abs(previous - j) <= STALL_RELATIVE * max(1.0, abs(j0)) and float(np.min(c)) >= -tolerance:
-                raise StopIteration
-
-    from scipy.optimize import minimize  # on first use: 0.2 s of import, needed only when a descent runs
+            return abs(previous - j) <= STALL_RELATIVE * max(1.0, abs(j0)) and float(np.min(c)) >= -tolerance
+        return False
 
     half = np.repeat(np.asarray(radii, dtype=float), 2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:  # the iterates are read from the callback; StopIteration ends the run early
-            minimize(
-                lambda z: point(z)[0],
-                z0,
-                jac=lambda z: gradient(z)[0],
-                method="SLSQP",
-                bounds=list(zip(z0 - half, z0 + half, strict=True)),
-                constraints=[{"type": "ineq", "fun": lambda z: point(z)[1], "jac": lambda z: gradient(z)[1]}],
-                options={"maxiter": iterations, "ftol": 1e-10},
-                callback=iterate,
-            )
-        except StopIteration:  # scipy before about 1.16 lets a callback's StopIteration through SLSQP
-            pass
+    minimize(point, gradient, z0, z0 - half, z0 + half, iterations, tolerance=1e-10, callback=iterate)
     for z in reversed(iterates[-2:]):  # the last iterate, and the one before if that brings nothing
         restore(z)
         if best[0][0] < j0:
