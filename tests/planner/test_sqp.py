@@ -19,7 +19,6 @@ import math
 import warnings
 
 import numpy as np
-import pytest
 
 from arm_plan.planner import sqp
 from arm_plan.planner.sqp import SQPResult, minimize

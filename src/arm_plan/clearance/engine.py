@@ -27,6 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from arm_plan.clearance.broad_phase import BodyBalls, box_lower
 from arm_plan.clearance.pinocchio_pairs import PairModel
 from arm_plan.errors import ArmPlanError
 from arm_plan.geometry.obstacles import Obstacle
@@ -211,6 +212,9 @@ class ClearanceEngine:
         self._single: PairModel | None = None
         self._batch: PairModel | None = None  # built when first needed
         self._moving_bodies = moving
+        self._moving_index = np.array([b for b, _ in moving], dtype=np.intp)
+        self._balls: BodyBalls | None = None  # the broad phase, built when first needed
+        self._per_obstacle: dict[int, tuple[PairModel, PairModel | None]] = {}
         if arm is not None and moving and spheres:
             self._single = PairModel(arm, moving, spheres, GJK_TOLERANCE)
         #: Number of (body, obstacle) distances answered so far.
@@ -221,13 +225,12 @@ class ClearanceEngine:
         """Number of (body, obstacle) pairs answered per configuration."""
         return len(self.bodies) * len(self.obstacles)
 
-    def _tip_clearances(self, tips: FloatArray, out: FloatArray | None = None) -> FloatArray:
-        """``(n, obstacles)`` the tip's ``|p - c| - R`` in metres for tip positions ``tips`` (n, 2)."""
-        if out is None:
-            out = np.empty((tips.shape[0], len(self.obstacles)))
-        x, y = tips[:, 0], tips[:, 1]
-        for k, ((cx, cy), radius) in enumerate(zip(self._centres, self._radii, strict=True)):
-            out[:, k] = np.hypot(x - cx, y - cy) - radius
+    def _tip_clearances(self, tips: FloatArray, obstacles: NDArray[np.intp] | None = None) -> FloatArray:
+        """``(n, obstacles)`` the tip's ``|p - c| - R`` in metres for tip positions ``tips`` (n, 2),
+        against every obstacle or the ``obstacles`` given (indices)."""
+        centres = self._centres if obstacles is None else self._centres[obstacles]
+        radii = self._radii if obstacles is None else self._radii[obstacles]
+        out: FloatArray = np.hypot(tips[:, 0, None] - centres[None, :, 0], tips[:, 1, None] - centres[None, :, 1]) - radii
         return out
 
     def distances(self, q: ArrayLike) -> FloatArray:
@@ -238,26 +241,82 @@ class ClearanceEngine:
         configurations = np.atleast_2d(np.asarray(q, dtype=float))
         return self._distances(configurations, configurations if self.arm is None else self.arm.positions(configurations)[1])
 
-    def _distances(self, configurations: FloatArray, tips: FloatArray) -> FloatArray:
-        """:meth:`distances` with the tip positions ``tips`` (n, 2) already known (metres)."""
+    def _pairs(self, planar: FloatArray, obstacle: int | None = None) -> FloatArray:
+        """``(n, pairs)`` exact distances (metres) of the moving pairs at planar configurations
+        ``(n, 2)``: every obstacle's, or one ``obstacle``'s (columns: the moving bodies); full
+        batches of :data:`BATCH` through the batched model, the rest one by one."""
+        assert self.arm is not None and self._single is not None
+        n = planar.shape[0]
+        if obstacle is None:
+            single, batch = self._single, self._batch
+        else:
+            single, batch = self._per_obstacle.get(obstacle) or (self._obstacle_model(obstacle), None)
+        full = n - n % BATCH
+        pairs = np.empty((n, single.pair_body.size))
+        if full:
+            if batch is None:
+                spheres = [(o.center, o.radius) for o in self.obstacles]
+                chosen = spheres if obstacle is None else [spheres[obstacle]]
+                batch = PairModel(self.arm, self._moving_bodies, chosen, GJK_TOLERANCE, copies=BATCH)
+                if obstacle is None:
+                    self._batch = batch
+                else:
+                    self._per_obstacle[obstacle] = (single, batch)
+            pairs[:full] = batch.all(planar[:full])
+        pairs[full:] = single.all(planar[full:])
+        return pairs
+
+    def _obstacle_model(self, obstacle: int) -> PairModel:
+        """The single-copy model of the moving bodies against one obstacle (built once)."""
+        assert self.arm is not None
+        o = self.obstacles[obstacle]
+        single = PairModel(self.arm, self._moving_bodies, [(o.center, o.radius)], GJK_TOLERANCE)
+        self._per_obstacle[obstacle] = (single, None)
+        return single
+
+    def _distances(self, configurations: FloatArray, tips: FloatArray, exact_below: float | None = None) -> FloatArray:
+        """:meth:`distances` with the tip positions ``tips`` (n, 2) already known (metres); with
+        ``exact_below``, the broad phase (:meth:`at_points`)."""
+        if exact_below is not None:
+            return self._near_distances(configurations, tips, exact_below)
         n = configurations.shape[0]
         out = np.empty((n, len(self.bodies), len(self.obstacles)))
         if self._single is not None and self.arm is not None:
-            planar = configurations * self._signs
-            full = n - n % BATCH
-            pairs = np.empty((n, self._single.pair_body.size))
-            if full:
-                if self._batch is None:
-                    spheres = [(o.center, o.radius) for o in self.obstacles]
-                    self._batch = PairModel(self.arm, self._moving_bodies, spheres, GJK_TOLERANCE, copies=BATCH)
-                pairs[:full] = self._batch.all(planar[:full])
-            pairs[full:] = self._single.all(planar[full:])
-            out[:, self._single.pair_body, self._single.pair_obstacle] = pairs
+            out[:, self._single.pair_body, self._single.pair_obstacle] = self._pairs(configurations * self._signs)
         if self._fixed.size:
             out[:, self._fixed, :] = self._fixed_values
-        tip = np.empty((n, len(self.obstacles)))
-        out[:, -1, :] = self._tip_clearances(tips, tip)
+        out[:, -1, :] = self._tip_clearances(tips)
         self.queries += n * self.pair_count
+        return out
+
+    def _near_distances(self, configurations: FloatArray, tips: FloatArray, exact_below: float) -> FloatArray:
+        """:meth:`_distances` through the broad phase: first per obstacle over all ``n``
+        configurations at once (the box of the tips, and of each moving body's ball centres), then,
+        for the obstacles that box does not rule out, per configuration (the balls)."""
+        n, count = configurations.shape[0], len(self.obstacles)
+        out = np.empty((n, len(self.bodies), count))
+        if self._fixed.size:
+            out[:, self._fixed, :] = self._fixed_values
+        tip_far = box_lower(tips.min(axis=0)[None], tips.max(axis=0)[None], np.zeros(1), np.zeros(1), self._centres, self._radii)[0]
+        near_tip = np.flatnonzero(tip_far <= exact_below)
+        out[:, -1, :] = tip_far
+        out[:, -1, near_tip] = self._tip_clearances(tips, near_tip)
+        computed = n * (self._fixed.size * count + near_tip.size)
+        if self._single is not None and self.arm is not None:
+            planar = configurations * self._signs
+            if self._balls is None:
+                self._balls = BodyBalls(self.arm, [body for _, body in self._moving_bodies], self._centres, self._radii)
+            centres = self._balls.centres(planar)
+            far = self._balls.box_lower(centres)  # (moving, obstacles)
+            out[:, self._moving_index, :] = far
+            near = np.flatnonzero((far <= exact_below).any(axis=0))
+            lower = self._balls.bounds(centres, near).lower  # (n, moving, near)
+            for k, obstacle in enumerate(near):
+                rows = np.flatnonzero((lower[:, :, k] <= exact_below).any(axis=1))
+                out[:, self._moving_index, obstacle] = lower[:, :, k]
+                out[rows[:, None], self._moving_index[None, :], obstacle] = self._pairs(planar[rows], int(obstacle))
+                computed += rows.size * self._moving_index.size
+        self.queries += computed
         return out
 
     def minimum(self, q: ArrayLike) -> Minimum:
@@ -327,17 +386,25 @@ class ClearanceEngine:
         return self.arm.inverse_kinematics(points, elbow, times)
 
     def at_points(
-        self, points: ArrayLike, elbow: int | None = None, times: ArrayLike | None = None
+        self, points: ArrayLike, elbow: int | None = None, times: ArrayLike | None = None, exact_below: float | None = None
     ) -> tuple[FloatArray | None, FloatArray]:
         """Joint angles (None for a point) and signed distances ``(n, bodies, obstacles)`` with the
         tip at ``points`` (n, 2), metres; ``times`` (seconds) order the IK and name failures.
+
+        ``exact_below`` (metres) turns on the broad phase (:mod:`arm_plan.clearance.broad_phase`):
+        a moving body's distance to an obstacle is computed only at the configurations where its
+        bounding ball comes within ``exact_below`` of that obstacle; elsewhere the entry holds a
+        lower bound, itself above ``exact_below``. So every entry at or below ``exact_below`` is
+        the exact distance (the same float as without the broad phase), and so is each
+        configuration's minimum and nearest pair whenever that minimum is at or below it. The tip
+        and the fixed bodies are always exact. None: every entry exact.
 
         Raises:
             UnreachableError: see :meth:`Arm.inverse_kinematics`.
         """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         q = self.configurations(p, elbow, times)
-        return q, self._distances(p if q is None else q, p)  # the tip is at the points (IK residual ~1e-15 m)
+        return q, self._distances(p if q is None else q, p, exact_below)  # the tip is at the points (IK residual ~1e-15 m)
 
     def profile_at(self, times: ArrayLike, points: ArrayLike, elbow: int | None = None) -> ClearanceProfile:
         """Clearance profile of the tip passing through ``points`` (n, 2) at ``times`` (n,) seconds."""

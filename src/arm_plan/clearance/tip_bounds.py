@@ -141,17 +141,28 @@ def point_minima(
 
     Cells whose bound is more than about ``TOLERANCE`` below the smallest f evaluated on their
     segment (for that disc), and whose clearance bound is below ``enough`` metres, are halved, at
-    most ``rounds`` times: this only tightens the bounds.
+    most ``rounds`` times: this only tightens the bounds. A disc that the segment's bounding box
+    keeps more than ``enough`` away (:func:`_segment_box_bounds`) gets no cells at all: its
+    bound is the box's, and its evaluated point each interval's start (a broad phase).
     """
     n, k = lo.size, radii.size
-    knots, order = trajectory.knots, trajectory.order
+    knots = trajectory.knots
     polys, magnitudes, cuts_a, cuts_b, owners = [], [], [], [], []
+    far_rows: list[NDArray[np.intp]] = []
+    far_discs: list[int] = []
+    far_bounds: list[float] = []
     for s in np.unique(segment):
         rows = np.flatnonzero(segment == s)
         rows = rows[np.argsort(lo[rows], kind="stable")]
         start, span = knots[s], trajectory.durations[s]
         local_lo, local_hi = lo[rows] - start, hi[rows] - start
+        far = _segment_box_bounds(trajectory, int(s), centres, radii)
         for j in range(k):
+            if far[j] > enough:  # the broad phase: the segment's box keeps the point farther than enough
+                far_rows.append(rows)
+                far_discs.append(j)
+                far_bounds.append(float(far[j]))
+                continue
             dx = trajectory.x.coefficients[s].copy()
             dy = trajectory.y.coefficients[s].copy()
             dx[0] -= centres[j, 0]
@@ -169,6 +180,63 @@ def point_minima(
             owners.append(rows[owner] * k + j)  # flat (interval, disc) index
             polys.append(np.broadcast_to(f, (a.size, f.size)))
             magnitudes.append(np.broadcast_to(magnitude, (a.size, f.size)))
+    best_f = np.full(n * k, np.inf)
+    best_t = np.zeros(n * k)
+    bound = np.full(n * k, np.inf)
+    starts = trajectory.position(lo) if far_rows else np.empty((0, 2))
+    for rows, j, far_bound in zip(far_rows, far_discs, far_bounds, strict=True):
+        # no cell: the box's bound, and the interval's start as the evaluated point
+        d = starts[rows] - centres[j]
+        best_f[rows * k + j] = d[:, 0] ** 2 + d[:, 1] ** 2
+        best_t[rows * k + j] = lo[rows]
+        bound[rows * k + j] = max(far_bound + radii[j], 0.0) ** 2
+    if polys:
+        _refine(trajectory, segment, k, radii, enough, rounds, cuts_a, cuts_b, owners, polys, magnitudes, best_f, best_t, bound)
+    root = np.sqrt(np.maximum(bound, 0.0))
+    radius = np.tile(radii, n)
+    lower = root - radius - 4 * _EPS * (root + radius)
+    value = np.sqrt(np.maximum(best_f, 0.0)) - radius
+    return PointMinima(lower.reshape(n, k), best_t.reshape(n, k), value.reshape(n, k))
+
+
+def _segment_box_bounds(trajectory: Trajectory, s: int, centres: FloatArray, radii: FloatArray) -> FloatArray:
+    """``(k,)`` lower bounds (metres) on the point's clearance to each disc over all of segment
+    ``s``: in local time ``u`` in ``[0, T]`` each coordinate stays within
+    :math:`\\sum_{i \\ge 1} |a_i| T^i` of :math:`a_0`; the distance from the disc's centre to that
+    box, less the radius, less a rounding allowance."""
+    span = float(trajectory.durations[s])
+    out = []
+    powers = span ** np.arange(trajectory.order + 1)
+    box = []
+    for coefficients in (trajectory.x.coefficients[s], trajectory.y.coefficients[s]):
+        spread = float(np.sum(np.abs(coefficients[1:]) * powers[1:])) * (1 + 1e-12)
+        box.append((float(coefficients[0]) - spread, float(coefficients[0]) + spread))
+    for (cx, cy), r in zip(centres, radii, strict=True):
+        gx = max(box[0][0] - cx, cx - box[0][1], 0.0)
+        gy = max(box[1][0] - cy, cy - box[1][1], 0.0)
+        reach = math.hypot(gx, gy)
+        out.append(reach * (1 - 1e-12) - r - 1e-12 * (1 + abs(cx) + abs(cy) + r))
+    return np.array(out, dtype=float)
+
+
+def _refine(
+    trajectory: Trajectory,
+    segment: NDArray[np.intp],
+    k: int,
+    radii: FloatArray,
+    enough: float,
+    rounds: int,
+    cuts_a: list[FloatArray],
+    cuts_b: list[FloatArray],
+    owners: list[NDArray[np.intp]],
+    polys: list[FloatArray],
+    magnitudes: list[FloatArray],
+    best_f: FloatArray,
+    best_t: FloatArray,
+    bound: FloatArray,
+) -> None:
+    """The cells' rounds of :func:`point_minima`: fills ``best_f``, ``best_t`` and ``bound``."""
+    knots, order = trajectory.knots, trajectory.order
     a, b, owner = np.concatenate(cuts_a), np.concatenate(cuts_b), np.concatenate(owners)
     f, magnitude = np.concatenate(polys), np.concatenate(magnitudes)
     start_of = knots[segment[owner // k]]
@@ -177,9 +245,6 @@ def point_minima(
     # f above which a cell is good enough: (enough + R)^2 (every f >= 0 is, when enough + R <= 0)
     reach = enough + radii[owner % k]
     sufficient = np.where(reach > 0, reach**2, -np.inf)
-    best_f = np.full(n * k, np.inf)
-    best_t = np.zeros(n * k)
-    bound = np.full(n * k, np.inf)
     for _ in range(rounds):
         cell, fa, fb, rounding = _cell_bounds(f, magnitude, a, b, order)
         for values, where in ((fa, a), (fb, b)):
@@ -207,8 +272,3 @@ def point_minima(
         owner, f, magnitude, start_of, group, sufficient = (
             np.concatenate([x, x]) for x in (owner, f, magnitude, start_of, group, sufficient)
         )
-    root = np.sqrt(np.maximum(bound, 0.0))
-    radius = np.tile(radii, n)
-    lower = root - radius - 4 * _EPS * (root + radius)
-    value = np.sqrt(np.maximum(best_f, 0.0)) - radius
-    return PointMinima(lower.reshape(n, k), best_t.reshape(n, k), value.reshape(n, k))

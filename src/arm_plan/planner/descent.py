@@ -37,7 +37,7 @@ from arm_plan.planner.options import Objective
 from arm_plan.planner.sqp import minimize
 from arm_plan.planner.surrogate import Evaluation, Model
 
-__all__ = ["ARM_SLACK", "DESCENT_ITERATIONS", "DESCENT_SLACK", "FD_STEP", "STALL_RELATIVE", "Proposal", "propose"]
+__all__ = ["ARM_SLACK", "DESCENT_ITERATIONS", "DESCENT_SLACK", "FD_STEP", "NEAR_BAND", "STALL_RELATIVE", "Proposal", "propose"]
 
 FloatArray = NDArray[np.float64]
 
@@ -52,6 +52,11 @@ ARM_SLACK = 1e-5
 STALL_RELATIVE = 1e-6
 #: Forward-difference step of the gradients, metres.
 FD_STEP = 1e-7
+#: The model's pairs are exact where within this of the margin, metres (the engine's broad phase
+#: bounds the others, which then stay at least this far above the margin): a via point moves by
+#: at most its obstacle's radius, so a pair this far from mattering can only matter after a
+#: step the model has seen on the way.
+NEAR_BAND = 1.0
 #: Values standing for "out of reach" in the constraints and the objective.
 _UNREACHABLE = -1e3
 
@@ -105,7 +110,8 @@ def propose(
     """
     z0 = np.asarray(start, dtype=float).ravel()
     size = z0.size
-    first = model.evaluate(z0)
+    exact_below = margin + NEAR_BAND
+    first = model.evaluate(z0, exact_below)
     j0 = float(_objective(first, objective)[0])
     c0 = first.minima[0]
     if size == 0 or not math.isfinite(j0) or not np.all(np.isfinite(c0)):
@@ -125,7 +131,7 @@ def propose(
             best[:] = [(j, z.copy(), float(np.min(c)) + required)]
 
     def values(batch: FloatArray) -> tuple[FloatArray, FloatArray]:
-        evaluation = model.evaluate(batch.reshape(-1, size // 2, 2))
+        evaluation = model.evaluate(batch.reshape(-1, size // 2, 2), exact_below)
         counted[0] += batch.shape[0]
         j = np.where(np.isfinite(_objective(evaluation, objective)), _objective(evaluation, objective), -_UNREACHABLE)
         c = np.maximum(evaluation.minima - required, _UNREACHABLE)

@@ -312,7 +312,9 @@ def minimize(
             return SQPResult(x, f, done, "converged" if -slope <= rounding else "line search")
         gt, at = gradients(trial)
         s = [float(v) for v in trial - x]
-        change_of_gradient = [p - q for p, q in zip(_lagrangian_gradient(gt, at, multipliers), _lagrangian_gradient(g, a, multipliers), strict=True)]
+        change_of_gradient = [
+            p - q for p, q in zip(_lagrangian_gradient(gt, at, multipliers), _lagrangian_gradient(g, a, multipliers), strict=True)
+        ]
         b = _bfgs(b, s, change_of_gradient)
         previous = f
         x, f, c, g, a = trial, ft, ct, gt, at

@@ -297,9 +297,15 @@ class Model:
         out[:, segment, obstacle] = np.minimum(out[:, segment, obstacle], refined)
         return out
 
-    def evaluate(self, positions: FloatArray) -> Evaluation:
+    def evaluate(self, positions: FloatArray, exact_below: float | None = None) -> Evaluation:
         """Lengths, per-pair smallest clearances and (with ``motion``) joint motion of a batch
-        ``(B, n, 2)`` of placements (or one ``(n, 2)``)."""
+        ``(B, n, 2)`` of placements (or one ``(n, 2)``).
+
+        ``exact_below`` (metres, with an arm): the engine's broad phase
+        (:meth:`~arm_plan.clearance.engine.ClearanceEngine.at_points`): a pair's samples farther
+        than that from its obstacle by the broad phase's bound hold the bound, so a pair's
+        minimum at or below ``exact_below`` is the one computed without it, and one above is
+        above it. None: every sample exact."""
         b, durations = self.coefficients(positions)
         batch, segments = durations.shape
         velocity = np.einsum("bsid,in->bsnd", b, self._dl)
@@ -309,7 +315,8 @@ class Model:
         if self.engine is None:
             return Evaluation(length, self._point_minima(b, points).reshape(batch, -1), None)
         try:
-            values = self.engine.at_points(points.reshape(-1, 2), self.elbow)[1].reshape(batch, segments, points.shape[2], -1)
+            values = self.engine.at_points(points.reshape(-1, 2), self.elbow, exact_below=exact_below)[1]
+            values = values.reshape(batch, segments, points.shape[2], -1)
             if self.motion:
                 assert self.engine.arm is not None
                 fine = np.einsum("bsid,if->bsfd", b, self._vm).reshape(-1, 2)
@@ -319,7 +326,7 @@ class Model:
             if batch == 1:
                 pairs = segments * len(self.engine.bodies) * self._radii.size
                 return Evaluation(length, np.full((1, pairs), -np.inf), np.full(1, np.inf) if self.motion else None)
-            parts = [self.evaluate(z) for z in np.asarray(positions, dtype=float).reshape(batch, self.count, 2)]
+            parts = [self.evaluate(z, exact_below) for z in np.asarray(positions, dtype=float).reshape(batch, self.count, 2)]
             return Evaluation(
                 np.concatenate([p.length for p in parts]),
                 np.concatenate([p.minima for p in parts]),
