@@ -51,7 +51,8 @@ Status = Literal["clear", "collision", "uncertain"]
 #: Most pieces an interval is split into in one round.
 MAX_PIECES = 32
 #: A shadow is used only if its analytic clearance matches the engine's within this, metres; the
-#: largest disagreement seen is also taken off its second-order bounds.
+#: largest disagreement seen (per obstacle: far obstacles change no near bound) is also taken off
+#: its second-order bounds.
 SHADOW_AGREEMENT = 1e-9
 
 
@@ -305,7 +306,7 @@ def certify(
 
     # Shadows used for second-order bounds: only those the engine's own clearances confirm.
     shadows: list[Shadow] = []
-    disagreement: dict[int, float] = {}
+    disagreement: dict[int, FloatArray] = {}
     if arm is not None:
         candidates = shadows_of(engine)
         q_all = at_unique.q
@@ -314,10 +315,10 @@ def certify(
         for b in sorted({sh.body for sh in candidates}):
             mine = [sh for sh in candidates if sh.body == b]
             analytic = np.min([_shadow_clearance(sh, arm.base, elbow_all, tip_all, centres, radii) for sh in mine], axis=0)
-            worst = float(np.max(np.abs(analytic - at_unique.c[:, b * k_count : (b + 1) * k_count])))
-            if worst <= SHADOW_AGREEMENT:
+            per_obstacle = np.max(np.abs(analytic - at_unique.c[:, b * k_count : (b + 1) * k_count]), axis=0)
+            if float(np.max(per_obstacle)) <= SHADOW_AGREEMENT:
                 shadows.extend(mine)
-                disagreement[b] = worst
+                disagreement[b] = per_obstacle
     link_lengths = None if arm is None else arm.link_lengths
     base = None if arm is None else arm.base
 
