@@ -87,6 +87,80 @@ def _objective(evaluation: Evaluation, objective: Objective) -> FloatArray:
     return evaluation.motion
 
 
+class _Problem:
+    """The descent's problem on the model: the objective and the constraints ``c_p - required``
+    (metres) of placements ``z`` (flat, metres), cached by value, with finite-difference
+    gradients; every placement evaluated (gradient probes included) that meets the constraints
+    to ``tolerance`` is a candidate for the best."""
+
+    def __init__(self, model: Model, objective: Objective, exact_below: float, required: float, tolerance: float, size: int):
+        self.model, self.objective, self.exact_below = model, objective, exact_below
+        self.required, self.tolerance, self.size = required, tolerance, size
+        self.cache: dict[bytes, tuple[float, FloatArray]] = {}
+        self.gradients: dict[bytes, tuple[FloatArray, FloatArray]] = {}
+        self.best: tuple[float, FloatArray, float] | None = None
+        self.counted = 1
+        self.iterates: list[FloatArray] = []
+
+    def record(self, z: FloatArray, j: float, c: FloatArray) -> None:
+        self.cache[z.tobytes()] = (j, c)
+        if math.isfinite(j) and np.all(c >= -self.tolerance) and (self.best is None or j < self.best[0]):
+            self.best = (j, z.copy(), float(np.min(c)) + self.required)
+
+    def values(self, batch: FloatArray) -> tuple[FloatArray, FloatArray]:
+        evaluation = self.model.evaluate(batch.reshape(-1, self.size // 2, 2), self.exact_below)
+        self.counted += batch.shape[0]
+        raw = _objective(evaluation, self.objective)
+        j = np.where(np.isfinite(raw), raw, -_UNREACHABLE)
+        c = np.maximum(evaluation.minima - self.required, _UNREACHABLE)
+        for k in range(batch.shape[0]):
+            self.record(batch[k], float(j[k]), c[k])
+        return j, c
+
+    def point(self, z: FloatArray) -> tuple[float, FloatArray]:
+        key = z.tobytes()
+        if key not in self.cache:
+            self.values(z[np.newaxis])
+        return self.cache[key]
+
+    def gradient(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        key = z.tobytes()
+        if key not in self.gradients:
+            j, c = self.values(np.vstack([z, z + FD_STEP * np.eye(self.size)]))
+            self.gradients[key] = ((j[1:] - j[0]) / FD_STEP, ((c[1:] - c[0]) / FD_STEP).T)
+        return self.gradients[key]
+
+    def stalled(self, z: FloatArray, j0: float) -> bool:
+        """Keep the iterate; True when a clear iterate improves by less than the stall fraction."""
+        self.iterates.append(z.copy())
+        if len(self.iterates) > 1:
+            (previous, _), (j, c) = self.point(self.iterates[-2]), self.point(z)
+            return abs(previous - j) <= STALL_RELATIVE * max(1.0, abs(j0)) and float(np.min(c)) >= -self.tolerance
+        return False
+
+    def restore(self, z: FloatArray, z0: FloatArray, c0: FloatArray) -> None:
+        """An SQP iterate may violate the constraints a little (they are curved): one
+        least-norm Newton step onto those it violates or nearly meets, then, if still not clear,
+        up to two regula falsi steps on the segment from the (clear) start towards it."""
+        c = self.point(z)[1]
+        worst = float(np.min(c))
+        if worst >= -self.tolerance:
+            return
+        rows = c < -worst
+        restored = z + np.linalg.lstsq(self.gradient(z)[1][rows], -c[rows], rcond=None)[0]
+        low = float(np.min(self.point(restored)[1]))
+        if low < worst:
+            restored, low = z, worst
+        target = self.tolerance / 2
+        a, ca, b, cb = 0.0, float(np.min(c0)) - self.required + target, 1.0, low + target
+        for _ in range(2 if cb < 0 < ca else 0):
+            lam = a + (b - a) * ca / (ca - cb)
+            value = float(np.min(self.point(z0 + lam * (restored - z0))[1])) + target
+            if value >= 0:
+                break
+            b, cb = lam, value
+
+
 def propose(
     model: Model,
     start: FloatArray,
@@ -109,91 +183,29 @@ def propose(
         iterations: most solver iterations.
     """
     z0 = np.asarray(start, dtype=float).ravel()
-    size = z0.size
     exact_below = margin + NEAR_BAND
     first = model.evaluate(z0, exact_below)
     j0 = float(_objective(first, objective)[0])
     c0 = first.minima[0]
-    if size == 0 or not math.isfinite(j0) or not np.all(np.isfinite(c0)):
+    if z0.size == 0 or not math.isfinite(j0) or not np.all(np.isfinite(c0)):
         return None
     if slack is None:
         slack = DESCENT_SLACK if model.engine is None else ARM_SLACK
     required = min(margin + slack, float(np.min(c0)))
     tolerance = 0.1 * max(required - margin, 0.0)  # the solver ends on its active constraints, up to rounding
-    cache: dict[bytes, tuple[float, FloatArray]] = {}
-    gradients: dict[bytes, tuple[FloatArray, FloatArray]] = {}
-    best: list[tuple[float, FloatArray, float]] = []
-    counted = [1]
-
-    def record(z: FloatArray, j: float, c: FloatArray) -> None:
-        cache[z.tobytes()] = (j, c)
-        if math.isfinite(j) and np.all(c >= -tolerance) and (not best or j < best[0][0]):
-            best[:] = [(j, z.copy(), float(np.min(c)) + required)]
-
-    def values(batch: FloatArray) -> tuple[FloatArray, FloatArray]:
-        evaluation = model.evaluate(batch.reshape(-1, size // 2, 2), exact_below)
-        counted[0] += batch.shape[0]
-        j = np.where(np.isfinite(_objective(evaluation, objective)), _objective(evaluation, objective), -_UNREACHABLE)
-        c = np.maximum(evaluation.minima - required, _UNREACHABLE)
-        for k in range(batch.shape[0]):
-            record(batch[k], float(j[k]), c[k])
-        return j, c
-
-    def point(z: FloatArray) -> tuple[float, FloatArray]:
-        key = z.tobytes()
-        if key not in cache:
-            values(z[np.newaxis])
-        return cache[key]
-
-    def gradient(z: FloatArray) -> tuple[FloatArray, FloatArray]:
-        key = z.tobytes()
-        if key not in gradients:
-            batch = np.vstack([z, z + FD_STEP * np.eye(size)])
-            j, c = values(batch)
-            gradients[key] = ((j[1:] - j[0]) / FD_STEP, ((c[1:] - c[0]) / FD_STEP).T)
-        return gradients[key]
-
-    record(z0, j0, np.maximum(c0 - required, _UNREACHABLE))
-
-    def restore(z: FloatArray) -> None:
-        """An SQP iterate may violate the constraints a little (they are curved): one
-        least-norm Newton step onto those it violates or nearly meets, then, if still not clear,
-        up to two regula falsi steps on the segment from the (clear) start towards it."""
-        c = point(z)[1]
-        worst = float(np.min(c))
-        if worst >= -tolerance:
-            return
-        rows = c < -worst
-        restored = z + np.linalg.lstsq(gradient(z)[1][rows], -c[rows], rcond=None)[0]
-        low = float(np.min(point(restored)[1]))
-        if low < worst:
-            restored, low = z, worst
-        target = tolerance / 2
-        a, ca, b, cb = 0.0, float(np.min(c0)) - required + target, 1.0, low + target
-        for _ in range(2 if cb < 0 < ca else 0):
-            lam = a + (b - a) * ca / (ca - cb)
-            value = float(np.min(point(z0 + lam * (restored - z0))[1])) + target
-            if value >= 0:
-                break
-            b, cb = lam, value
-
-    iterates: list[FloatArray] = []
-
-    def iterate(z: FloatArray) -> bool:
-        """Keep the iterate; stop when a clear iterate improves by less than the stall fraction."""
-        iterates.append(z.copy())
-        if len(iterates) > 1:
-            (previous, _), (j, c) = point(iterates[-2]), point(z)
-            return abs(previous - j) <= STALL_RELATIVE * max(1.0, abs(j0)) and float(np.min(c)) >= -tolerance
-        return False
-
+    problem = _Problem(model, objective, exact_below, required, tolerance, z0.size)
+    problem.record(z0, j0, np.maximum(c0 - required, _UNREACHABLE))
     half = np.repeat(np.asarray(radii, dtype=float), 2)
-    minimize(point, gradient, z0, z0 - half, z0 + half, iterations, tolerance=1e-10, callback=iterate)
-    for z in reversed(iterates[-2:]):  # the last iterate, and the one before if that brings nothing
-        restore(z)
-        if best[0][0] < j0:
+    minimize(
+        problem.point, problem.gradient, z0, z0 - half, z0 + half, iterations, tolerance=1e-10, callback=lambda z: problem.stalled(z, j0)
+    )
+    for z in reversed(problem.iterates[-2:]):  # the last iterate, and the one before if that brings nothing
+        problem.restore(z, z0, c0)
+        assert problem.best is not None
+        if problem.best[0] < j0:
             break
-    j, z, clearance = best[0]
+    assert problem.best is not None
+    j, z, clearance = problem.best
     if not j < j0 - 1e-12 * max(1.0, abs(j0)):
         return None
-    return Proposal(z.reshape(-1, 2), j, j0, clearance, counted[0])
+    return Proposal(z.reshape(-1, 2), j, j0, clearance, problem.counted)
