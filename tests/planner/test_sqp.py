@@ -7,9 +7,10 @@
    sqrt(2 * 1e-10 / mu) of it (mu >= 1e-2, the objective's curvature floor): 1e-8 (relative) on f
    (plus what SLSQP gains by ending outside a constraint, up to 2e-7 here) and 2e-4 on x.
 2. The descent's own problems (every bundled scenario's first proposal, 6 iterations as in
-   planning): the proposal's objective no worse than SLSQP's by more than 2e-5, relative (seen:
-   at most 1.3e-5 worse, 1e-4 better). Neither has converged after 6 iterations; run to
-   convergence (40 iterations) the two agree within 1e-5 relative.
+   planning): at least 97% of SLSQP's improvement of the objective (seen: 99.3% to 101.7%).
+   Neither has converged after 6 iterations (SLSQP's own result moves by 2.4% of its improvement
+   when only inactive constraints change); run to convergence (40 iterations) the two agree
+   within 1e-5 relative.
 3. Constraints that are never violated change no float of the result (the broad phase relies on it).
 """
 
@@ -197,7 +198,9 @@ def test_the_descent_proposes_as_well_as_slsqp(monkeypatch):
             assert (ours is None) == (theirs is None), name
             if ours is None or theirs is None:
                 continue
-            assert ours.value <= theirs.value + 2e-5 * (theirs.start_value - theirs.value + abs(theirs.value)), (name, objective)
+            # at least 97% of SLSQP's improvement: SLSQP's own result moves by 2.4% of its improvement
+            # (Task 3 case 3, joint motion) when only the values of inactive constraints change
+            assert ours.start_value - ours.value >= 0.97 * (theirs.start_value - theirs.value), (name, objective)
             better += ours.value < theirs.value
             assert ours.value < ours.start_value
             compared += 1
