@@ -1,7 +1,7 @@
 """Far obstacles are (almost) free: Task 3 with 64 discs far off the arm's path against Task 3
 alone, planned in this process (default options), interleaved, medians of several runs. Prints
-both times, their ratio (target: under 2), the distance queries, and whether the two plans are
-the same (every number of ``plan_to_dict`` but the obstacle list and the query count).
+both times (wall and CPU), their ratios (target: under 2), the distance queries, and whether the
+two plans are the same (every number of ``plan_to_dict`` but the obstacle list and the query count).
 
 Run: ``python benchmarks/broad_phase.py [--repeats 7]``. The 64 discs (radius 0.5 m) lie on an
 8 x 8 grid at x = -17 .. -3 m, y = -10.5 .. 10.5 m: inside the arm's reach (18 m) for many, at
@@ -47,17 +47,21 @@ def main() -> None:
     arm = Arm(one.robot or "two_link")
     plan(one, arm, PlanOptions()), plan(many, arm, PlanOptions())  # warm-up: lazy imports, caches
     times: dict[str, list[float]] = {"1": [], "65": []}
+    cpu: dict[str, list[float]] = {"1": [], "65": []}
     results = {}
     for _ in range(args.repeats):
         for name, scenario in (("1", one), ("65", many)):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             results[name] = plan(scenario, arm, PlanOptions())
             times[name].append(time.perf_counter() - start)
+            cpu[name].append(time.process_time() - start_cpu)
     a, b = statistics.median(times["1"]), statistics.median(times["65"])
+    ca, cb = statistics.median(cpu["1"]), statistics.median(cpu["65"])
     same = comparable(plan_to_dict(results["1"])) == comparable(plan_to_dict(results["65"]))
     print(f"Task 3, 1 disc:               median {a * 1e3:.1f} ms of {args.repeats}, {results['1'].queries} distance queries")
     print(f"Task 3 + 64 far discs (65):   median {b * 1e3:.1f} ms of {args.repeats}, {results['65'].queries} distance queries")
-    print(f"ratio: {b / a:.2f}x (target < 2); same plan (every number but the obstacles and the query count): {same}")
+    print(f"ratio: {b / a:.2f}x wall, {cb / ca:.2f}x CPU time (target < 2; on a shared machine the CPU time is the steadier)")
+    print(f"same plan (every number but the obstacles and the query count): {same}")
 
 
 if __name__ == "__main__":

@@ -332,7 +332,20 @@ class Model:
                 np.concatenate([p.minima for p in parts]),
                 np.concatenate([p.motion for p in parts if p.motion is not None]) if self.motion else None,
             )
-        return Evaluation(length, _refined_minima(values).reshape(batch, -1), motion)
+        return Evaluation(length, _minima(values, exact_below).reshape(batch, -1), motion)
+
+
+def _minima(values: FloatArray, exact_below: float | None) -> FloatArray:
+    """:func:`_refined_minima` of ``values (batch, segments, samples, pairs)``; with
+    ``exact_below``, only for the pairs with an entry at or below it somewhere in the batch (the
+    others hold the broad phase's bounds: their smallest sample is kept, a bound above
+    ``exact_below``)."""
+    if exact_below is None:
+        return _refined_minima(values)
+    near = np.flatnonzero(np.any(values <= exact_below, axis=(0, 1, 2)))
+    out: FloatArray = values.min(axis=2) if near.size < values.shape[-1] else np.empty(values.shape[:2] + values.shape[3:])
+    out[..., near] = _refined_minima(values[..., near])
+    return out
 
 
 def _refined_minima(values: FloatArray) -> FloatArray:
