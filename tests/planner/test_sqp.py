@@ -216,3 +216,12 @@ def test_every_float_is_plain_python_or_elementwise():
     for forbidden in (" @ ", "np.dot", "np.linalg", "np.matmul", "einsum", "np.sum", "scipy"):
         assert forbidden not in code, forbidden
     assert math.isfinite(sqp.ARMIJO)
+
+
+def test_a_hessian_that_lost_positive_definiteness_falls_back_to_the_identity():
+    g, a, c = np.array([1.0, -2.0]), np.array([[1.0, 1.0]]), np.array([0.5])
+    low, high = np.full(2, -10.0), np.full(2, 10.0)
+    broken = sqp._qp([[1.0, 2.0], [2.0, 1.0]], g, a, c, low, high)  # indefinite
+    identity = sqp._qp([[1.0, 0.0], [0.0, 1.0]], g, a, c, low, high)
+    assert broken is not None and identity is not None
+    assert broken[0] == identity[0] == [-1.0, 2.0]  # the unconstrained step -g satisfies d1 + d2 >= -0.5

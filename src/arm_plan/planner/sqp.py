@@ -196,7 +196,8 @@ def _qp(b: Matrix, g: FloatArray, a: FloatArray, c: FloatArray, low: FloatArray,
     multipliers of the ``A`` rows (m,); None when infeasible."""
     n, m = len(b), c.size
     factor = _cholesky(b)
-    assert factor is not None, "the BFGS update keeps B positive definite"
+    if factor is None:  # rounding broke B's positive definiteness: the identity, SLSQP's restart
+        factor = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
     w = _backward(factor, _forward(factor, [float(v) for v in g]))  # B^{-1} g
     columns: list[FloatArray] = []  # C (n rows over m + 2n constraints): C^T d >= rhs
     for i in range(n):
