@@ -134,3 +134,12 @@ def test_far_discs_change_no_number_of_the_plan(options):
     assert crowded.worst is not None and crowded.worst.obstacle == 0
     if options == PlanOptions():  # the default: the descent's model skips the far pairs
         assert crowded.queries < 8 * alone.queries  # every pair at every sample would be 65 times as many
+
+
+def test_exact_below_with_no_point_no_obstacle_or_no_arm():
+    arm = Arm("two_link")
+    assert ClearanceEngine(FAR).at_points(np.empty((0, 2)), exact_below=1.0)[1].shape == (0, 1, 64)
+    assert ClearanceEngine([], arm).at_points([[9.0, 9.0]], 1, exact_below=1.0)[1].shape == (1, 3, 0)
+    point = ClearanceEngine([Obstacle((1.0, 0.0), 0.5), Obstacle((40.0, 0.0), 0.5)])
+    values = point.at_points([[0.0, 0.0]], exact_below=1.0)[1]
+    assert values[0, 0, 0] == 0.5 and 39.4 < values[0, 0, 1] <= 39.5  # near: exact; far: the box's bound

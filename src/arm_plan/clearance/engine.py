@@ -295,6 +295,8 @@ class ClearanceEngine:
         for the obstacles that box does not rule out, per configuration (the balls)."""
         n, count = configurations.shape[0], len(self.obstacles)
         out = np.empty((n, len(self.bodies), count))
+        if n == 0:
+            return out
         if self._fixed.size:
             out[:, self._fixed, :] = self._fixed_values
         tip_far = box_lower(tips.min(axis=0)[None], tips.max(axis=0)[None], np.zeros(1), np.zeros(1), self._centres, self._radii)[0]
