@@ -26,13 +26,15 @@ from arm_plan.planner.sqp import SQPResult, minimize
 
 
 def _slsqp(values, gradients, x0, lower, upper, iterations, tolerance=1e-10, callback=None):
+    """scipy's SLSQP with the same interface, on one BLAS thread (its floats depend on the count)."""
     from scipy.optimize import minimize as scipy_minimize
+    from threadpoolctl import threadpool_limits
 
     def stop(z):
         if callback is not None and callback(z):
             raise StopIteration
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), threadpool_limits(1):
         warnings.simplefilter("ignore")
         try:
             r = scipy_minimize(
