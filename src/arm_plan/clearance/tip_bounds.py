@@ -149,20 +149,20 @@ def point_minima(
     knots = trajectory.knots
     polys, magnitudes, cuts_a, cuts_b, owners = [], [], [], [], []
     far_rows: list[NDArray[np.intp]] = []
-    far_discs: list[int] = []
-    far_bounds: list[float] = []
+    far_discs: list[NDArray[np.intp]] = []
+    far_bounds: list[FloatArray] = []
     for s in np.unique(segment):
         rows = np.flatnonzero(segment == s)
         rows = rows[np.argsort(lo[rows], kind="stable")]
         start, span = knots[s], trajectory.durations[s]
         local_lo, local_hi = lo[rows] - start, hi[rows] - start
         far = _segment_box_bounds(trajectory, int(s), centres, radii)
-        for j in range(k):
-            if far[j] > enough:  # the broad phase: the segment's box keeps the point farther than enough
-                far_rows.append(rows)
-                far_discs.append(j)
-                far_bounds.append(float(far[j]))
-                continue
+        skipped = np.flatnonzero(far > enough)  # the broad phase: the segment's box keeps the point farther than enough
+        if skipped.size:
+            far_rows.append(rows)
+            far_discs.append(skipped)
+            far_bounds.append(far[skipped])
+        for j in np.flatnonzero(~(far > enough)):
             dx = trajectory.x.coefficients[s].copy()
             dy = trajectory.y.coefficients[s].copy()
             dx[0] -= centres[j, 0]
@@ -184,12 +184,13 @@ def point_minima(
     best_t = np.zeros(n * k)
     bound = np.full(n * k, np.inf)
     starts = trajectory.position(lo) if far_rows else np.empty((0, 2))
-    for rows, j, far_bound in zip(far_rows, far_discs, far_bounds, strict=True):
+    for rows, discs, far_bound in zip(far_rows, far_discs, far_bounds, strict=True):
         # no cell: the box's bound, and the interval's start as the evaluated point
-        d = starts[rows] - centres[j]
-        best_f[rows * k + j] = d[:, 0] ** 2 + d[:, 1] ** 2
-        best_t[rows * k + j] = lo[rows]
-        bound[rows * k + j] = max(far_bound + radii[j], 0.0) ** 2
+        flat = (rows[:, None] * k + discs[None, :]).ravel()
+        d = starts[rows][:, None, :] - centres[discs][None, :, :]
+        best_f[flat] = (d[..., 0] ** 2 + d[..., 1] ** 2).ravel()
+        best_t[flat] = np.repeat(lo[rows], discs.size)
+        bound[flat] = np.tile(np.maximum(far_bound + radii[discs], 0.0) ** 2, rows.size)
     if polys:
         _refine(trajectory, segment, k, radii, enough, rounds, cuts_a, cuts_b, owners, polys, magnitudes, best_f, best_t, bound)
     root = np.sqrt(np.maximum(bound, 0.0))
@@ -205,18 +206,16 @@ def _segment_box_bounds(trajectory: Trajectory, s: int, centres: FloatArray, rad
     :math:`\\sum_{i \\ge 1} |a_i| T^i` of :math:`a_0`; the distance from the disc's centre to that
     box, less the radius, less a rounding allowance."""
     span = float(trajectory.durations[s])
-    out = []
     powers = span ** np.arange(trajectory.order + 1)
     box = []
     for coefficients in (trajectory.x.coefficients[s], trajectory.y.coefficients[s]):
         spread = float(np.sum(np.abs(coefficients[1:]) * powers[1:])) * (1 + 1e-12)
         box.append((float(coefficients[0]) - spread, float(coefficients[0]) + spread))
-    for (cx, cy), r in zip(centres, radii, strict=True):
-        gx = max(box[0][0] - cx, cx - box[0][1], 0.0)
-        gy = max(box[1][0] - cy, cy - box[1][1], 0.0)
-        reach = math.hypot(gx, gy)
-        out.append(reach * (1 - 1e-12) - r - 1e-12 * (1 + abs(cx) + abs(cy) + r))
-    return np.array(out, dtype=float)
+    cx, cy = centres[:, 0], centres[:, 1]
+    gx = np.maximum(np.maximum(box[0][0] - cx, cx - box[0][1]), 0.0)
+    gy = np.maximum(np.maximum(box[1][0] - cy, cy - box[1][1]), 0.0)
+    out: FloatArray = np.hypot(gx, gy) * (1 - 1e-12) - radii - 1e-12 * (1 + np.abs(cx) + np.abs(cy) + radii)
+    return out
 
 
 def _refine(
