@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from arm_plan.errors import ScenarioError
-from arm_plan.geometry.obstacles import Obstacle
+from arm_plan.geometry.obstacles import Obstacle, Polygon, Rectangle, Shape
 from arm_plan.trajectory.polynomial import MAX_ORDER
 from arm_plan.types import Vec2
 
@@ -25,7 +25,10 @@ __all__ = [
     "Limits",
     "Mode",
     "Obstacle",
+    "Polygon",
+    "Rectangle",
     "Scenario",
+    "Shape",
     "Vec2",
     "Waypoint",
 ]
@@ -99,7 +102,8 @@ class Scenario:
     Attributes:
         waypoints: at least two knots, in time order.
         durations: seconds per segment, one fewer than the waypoints, each finite and > 0.
-        obstacles: zero or more circles.
+        obstacles: zero or more circles (:class:`Obstacle`), convex polygons (:class:`Polygon`)
+            and rectangles (:class:`Rectangle`), mixed freely.
         order: odd polynomial order P, 1 <= P <= :data:`~arm_plan.trajectory.polynomial.MAX_ORDER` (9).
         mode: how adjustable velocities are set, ``"straight"`` or ``"smooth"``.
         margin: clearance in metres a plan must exceed (>= 0).
@@ -114,7 +118,7 @@ class Scenario:
 
     waypoints: tuple[Waypoint, ...]
     durations: tuple[float, ...]
-    obstacles: tuple[Obstacle, ...] = ()
+    obstacles: tuple[Shape, ...] = ()
     order: int = 3
     mode: Mode = "straight"
     margin: float = 0.0

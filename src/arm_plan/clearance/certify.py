@@ -38,8 +38,10 @@ from arm_plan.clearance.bounds import (
     velocity_in_segment,
 )
 from arm_plan.clearance.engine import ClearanceEngine, Worst
+from arm_plan.clearance.polygon_bounds import polygon_minima
 from arm_plan.clearance.tip_bounds import point_minima
 from arm_plan.errors import ArmPlanError
+from arm_plan.geometry.obstacles import Obstacle, Polygon, Shape
 from arm_plan.robot.link_shadows import Shadow, nearest, shadows_of, world_ends
 from arm_plan.trajectory.polynomial import Trajectory
 
@@ -136,7 +138,10 @@ def _check_engine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | 
     if not bodies or bodies[-1] != "tip":
         raise CertificationError(f"the last body must be the tip, got {bodies[-1:]}")
     for k, o in enumerate(engine.obstacles):
-        if not (np.all(np.isfinite(o.center)) and math.isfinite(o.radius) and o.radius >= 0):
+        if isinstance(o, Polygon):
+            if not np.all(np.isfinite(o.ccw)):
+                raise CertificationError(f"obstacles[{k}] must be a polygon with finite vertices, got {o}")
+        elif not (np.all(np.isfinite(o.center)) and math.isfinite(o.radius) and o.radius >= 0):
             raise CertificationError(f"obstacles[{k}] must be a disc with a finite centre and radius >= 0, got {o}")
     for name, poly in (("x", trajectory.x), ("y", trajectory.y)):
         if not np.all(np.isfinite(poly.coefficients)):
@@ -175,6 +180,42 @@ def _shadow_clearance(
     _, distance, inside = nearest(shadow, world_ends(shadow, base, elbow, tip), centres)
     out: FloatArray = np.where(inside, -distance, distance) - shadow.radius - radii[np.newaxis, :]
     return out
+
+
+def _tip_minima(
+    trajectory: Trajectory,
+    segment: NDArray[np.intp],
+    lo: FloatArray,
+    hi: FloatArray,
+    obstacles: tuple[Shape, ...],
+    discs: NDArray[np.intp],
+    enough: float,
+    margin: float,
+    sampled: list[tuple[float, float, int]],
+    tip_pairs: NDArray[np.intp],
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """``(n, k)`` the tip's exact lower bounds per interval and obstacle (discs:
+    :func:`~arm_plan.clearance.tip_bounds.point_minima`, polygons:
+    :func:`~arm_plan.clearance.polygon_bounds.polygon_minima`), and per interval whether an
+    evaluated tip clearance is at or below ``margin``; the smallest evaluated goes to ``sampled``."""
+    lower = np.empty((lo.size, len(obstacles)))
+    witness = np.empty((lo.size, len(obstacles)))
+    times = np.empty((lo.size, len(obstacles)))
+    if discs.size:
+        centres = np.array([obstacles[k].center for k in discs], dtype=float).reshape(-1, 2)
+        radii = np.array([o.radius for o in obstacles if isinstance(o, Obstacle)], dtype=float)
+        exact = point_minima(trajectory, segment, lo, hi, centres, radii, enough=enough)
+        lower[:, discs] = exact.lower
+        times[:, discs] = exact.time
+        witness[:, discs] = np.hypot(*(trajectory.position(exact.time) - centres[np.newaxis]).transpose(2, 0, 1)) - radii
+    for k, o in enumerate(obstacles):
+        if isinstance(o, Polygon):
+            found = polygon_minima(trajectory, segment, lo, hi, o.ccw, o.depth, enough=enough)
+            lower[:, k], times[:, k], witness[:, k] = found.lower, found.time, found.value
+    i, j = np.unravel_index(int(np.argmin(witness)), witness.shape)
+    sampled.append((float(witness[i, j]), float(times[i, j]), int(tip_pairs[j])))
+    hit: NDArray[np.bool_] = np.asarray((witness <= margin).any(axis=1), dtype=bool)
+    return lower, hit
 
 
 class _Samples:
@@ -267,8 +308,9 @@ def certify(
         empty = np.empty(0)
         return Certification("clear", math.inf, None, 0, empty, empty, empty, (0.0, trajectory.duration))
     arm = engine.arm
-    centres = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 2)
-    radii = np.array([o.radius for o in obstacles], dtype=float)
+    discs = np.array([k for k, o in enumerate(obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
+    centres = np.array([obstacles[k].center for k in discs], dtype=float).reshape(-1, 2)
+    radii = np.array([o.radius for o in obstacles if isinstance(o, Obstacle)], dtype=float)
     levers = np.asarray(engine.levers, dtype=float)
     joints = tuple(int(j) for j in engine.body_joints)
     edges = [np.linspace(a, b, intervals_per_segment + 1) for a, b in itertools.pairwise(knots)]
@@ -296,12 +338,9 @@ def certify(
     # The tip's exact minima on the starting intervals; split intervals inherit their parent's.
     coal_min = min(item[0] for item in sampled)
     enough = margin if tightness is None else max(margin, coal_min - tightness)
-    exact = point_minima(trajectory, segment, lo, hi, centres, radii, enough=enough + 1e-9 * (1 + abs(enough)))
-    witness = np.hypot(*(trajectory.position(exact.time) - centres[np.newaxis]).transpose(2, 0, 1)) - radii
-    i, j = np.unravel_index(int(np.argmin(witness)), witness.shape)
-    sampled.append((float(witness[i, j]), float(exact.time[i, j]), int(tip_pairs[j])))
-    tip_lower = exact.lower
-    tip_hit = (witness <= margin).any(axis=1)
+    tip_lower, tip_hit = _tip_minima(
+        trajectory, segment, lo, hi, obstacles, discs, enough + 1e-9 * (1 + abs(enough)), margin, sampled, tip_pairs
+    )
 
     # Shadows used for second-order bounds: only those the engine's own clearances confirm.
     shadows: list[Shadow] = []
@@ -313,8 +352,10 @@ def certify(
         elbow_all, tip_all = arm.positions(q_all)
         for b in sorted({sh.body for sh in candidates}):
             mine = [sh for sh in candidates if sh.body == b]
+            if not discs.size:
+                break
             analytic = np.min([_shadow_clearance(sh, arm.base, elbow_all, tip_all, centres, radii) for sh in mine], axis=0)
-            worst = float(np.max(np.abs(analytic - at_unique.c[:, b * k_count : (b + 1) * k_count])))
+            worst = float(np.max(np.abs(analytic - at_unique.c[:, b * k_count + discs])))
             if worst <= SHADOW_AGREEMENT:
                 shadows.extend(mine)
                 disagreement[b] = worst
@@ -344,12 +385,12 @@ def certify(
             state_lo, state_hi = both.half(0), both.half(1)
             second: dict[int, FloatArray] = {}
             for sh in shadows:
-                if np.all(pair_bound[np.ix_(rows, np.arange(sh.body * k_count, (sh.body + 1) * k_count))] > target):
+                if np.all(pair_bound[np.ix_(rows, sh.body * k_count + discs)] > target):
                     continue
                 value = second_order(sh, base, state_lo, state_hi, centres, radii, accel[rows, sh.body], lo[rows], hi[rows])
                 second[sh.body] = np.minimum(second[sh.body], value) if sh.body in second else value
             for b, value in second.items():
-                columns = np.arange(b * k_count, (b + 1) * k_count)
+                columns = b * k_count + discs  # second order against discs; polygons keep the first order
                 pair_bound[np.ix_(rows, columns)] = np.maximum(pair_bound[np.ix_(rows, columns)], value - disagreement[b])
         bound = pair_bound.min(axis=1)
         collided = (np.minimum(ends_lo.c, ends_hi.c).min(axis=1) <= margin) | tip_hit

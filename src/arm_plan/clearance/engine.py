@@ -1,4 +1,4 @@
-"""Exact signed clearances between the arm (or a point) and circular obstacles, through coal.
+"""Exact signed clearances between the arm (or a point) and the obstacles, through coal.
 
 Clearance is the signed distance in metres between a body and an obstacle, negative when they
 overlap (the penetration depth). Obstacles are vertical cylinders, so a body's clearance is the
@@ -6,13 +6,14 @@ planar signed distance between its shadow (projection on z = 0) and the obstacle
 
 Bodies are every collision geometry of every link of the URDF, the base link's included, and the
 tip (a point). :mod:`arm_plan.robot.shadows` replaces each geometry at load time by a coal shape lying
-in z = 0 that measures its shadow exactly; the obstacles are coal **spheres** of the circle's
-radius centred in z = 0. The signed distance between such a shape and such a sphere equals the
+in z = 0 that measures its shadow exactly; a circular obstacle is a coal **sphere** of the circle's
+radius centred in z = 0, a polygon a box or convex prism symmetric about z = 0
+(:func:`arm_plan.clearance.shapes.obstacle_shape`). The signed distance between such shapes equals the
 planar one, penetration included. (A tall ``coal.Cylinder`` obstacle would go through GJK/EPA
 for every shape, whose penetration depths are not exact: ``benchmarks/bodies.py`` measures it
 for coal 3.0.3.) Bodies moving with a joint are answered per configuration by
 ``pin.computeDistances`` over one Pinocchio geometry model; the base's bodies are measured once;
-the tip's ``|p - c| - R`` is computed in closed form. Viewers still draw the URDF's shapes.
+the tip's ``|p - c| - R`` (a polygon's signed distance) is computed in closed form. Viewers still draw the URDF's shapes.
 
 A trajectory is *clear* when its minimum clearance over the sampled times is greater than the
 margin (default 0: touching counts as a collision, the report's "within or on" rule).
@@ -28,8 +29,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from arm_plan.clearance.pinocchio_pairs import PairModel
+from arm_plan.clearance.shapes import obstacle_shape
 from arm_plan.errors import ArmPlanError
-from arm_plan.geometry.obstacles import Obstacle
+from arm_plan.geometry.obstacles import Obstacle, Shape
 from arm_plan.robot.arm import Arm
 from arm_plan.robot.shadows import equivalent_shape
 from arm_plan.trajectory.polynomial import Trajectory
@@ -149,7 +151,7 @@ class Minimum(NamedTuple):
 
 
 class ClearanceEngine:
-    """Distance queries of a point or an arm against circular obstacles.
+    """Distance queries of a point or an arm against the obstacles (circles and convex polygons).
 
     Bodies (see :mod:`arm_plan.robot.shadows` for why each is exact):
 
@@ -158,10 +160,11 @@ class ClearanceEngine:
       moving with a joint are paired with every obstacle in one Pinocchio geometry model and
       ``pin.computeDistances`` answers them per configuration; the base's bodies do not move and
       are measured once, when the engine is built;
-    - the tip, a point: its clearance ``|p - c| - R`` is computed in closed form, vectorised.
+    - the tip, a point: its clearance ``|p - c| - R`` (a polygon's signed distance) is computed in
+      closed form, vectorised.
 
     Args:
-        obstacles: circles in the plane.
+        obstacles: circles and convex polygons in the plane.
         arm: the arm, or None for a point end-effector (the tip alone, as in the report's Task 2).
 
     Attributes:
@@ -174,13 +177,13 @@ class ClearanceEngine:
         queries: number of (body, obstacle) distances answered so far.
     """
 
-    def __init__(self, obstacles: Sequence[Obstacle], arm: Arm | None = None):
+    def __init__(self, obstacles: Sequence[Shape], arm: Arm | None = None):
         import coal
 
         self.obstacles = tuple(obstacles)
         self.arm = arm
-        self._centres = np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
-        self._radii = np.array([o.radius for o in self.obstacles], dtype=float)
+        self._circles = [(k, o) for k, o in enumerate(self.obstacles) if isinstance(o, Obstacle)]
+        self._polygons = [(k, o) for k, o in enumerate(self.obstacles) if not isinstance(o, Obstacle)]
         bodies = () if arm is None else arm.collision_bodies
         self.bodies: tuple[str, ...] = (*(b.name for b in bodies), TIP)
         self.body_joints: tuple[int, ...] = (*(b.joint for b in bodies), 2)
@@ -194,25 +197,20 @@ class ClearanceEngine:
         request = coal.DistanceRequest()
         request.gjk_tolerance = GJK_TOLERANCE
         result = coal.DistanceResult()
+        self._shapes = [obstacle_shape(o) for o in self.obstacles]
         for row, b in enumerate(self._fixed):
             shape, rotation, translation = equivalent_shape(bodies[b].shadow)
-            for k, o in enumerate(self.obstacles):
+            for k, (geometry, placement, position) in enumerate(self._shapes):
                 result.clear()
                 self._fixed_values[row, k] = coal.distance(
-                    shape,
-                    coal.Transform3s(rotation, translation),
-                    coal.Sphere(float(o.radius)),
-                    coal.Transform3s(np.eye(3), np.array([o.center[0], o.center[1], 0.0])),
-                    request,
-                    result,
+                    shape, coal.Transform3s(rotation, translation), geometry, coal.Transform3s(placement, position), request, result
                 )
         moving = [(b, body) for b, body in enumerate(bodies) if body.joint != 0]
-        spheres = [(o.center, o.radius) for o in self.obstacles]
         self._single: PairModel | None = None
         self._batch: PairModel | None = None  # built when first needed
         self._moving_bodies = moving
-        if arm is not None and moving and spheres:
-            self._single = PairModel(arm, moving, spheres, GJK_TOLERANCE)
+        if arm is not None and moving and self._shapes:
+            self._single = PairModel(arm, moving, self._shapes, GJK_TOLERANCE)
         #: Number of (body, obstacle) distances answered so far.
         self.queries = 0
 
@@ -222,12 +220,15 @@ class ClearanceEngine:
         return len(self.bodies) * len(self.obstacles)
 
     def _tip_clearances(self, tips: FloatArray, out: FloatArray | None = None) -> FloatArray:
-        """``(n, obstacles)`` the tip's ``|p - c| - R`` in metres for tip positions ``tips`` (n, 2)."""
+        """``(n, obstacles)`` the tip's ``|p - c| - R`` (a polygon's signed distance) in metres for tip
+        positions ``tips`` (n, 2)."""
         if out is None:
             out = np.empty((tips.shape[0], len(self.obstacles)))
         x, y = tips[:, 0], tips[:, 1]
-        for k, ((cx, cy), radius) in enumerate(zip(self._centres, self._radii, strict=True)):
-            out[:, k] = np.hypot(x - cx, y - cy) - radius
+        for k, circle in self._circles:
+            out[:, k] = np.hypot(x - circle.center[0], y - circle.center[1]) - circle.radius
+        for k, polygon in self._polygons:
+            out[:, k] = polygon.signed_distance(tips)
         return out
 
     def distances(self, q: ArrayLike) -> FloatArray:
@@ -248,8 +249,7 @@ class ClearanceEngine:
             pairs = np.empty((n, self._single.pair_body.size))
             if full:
                 if self._batch is None:
-                    spheres = [(o.center, o.radius) for o in self.obstacles]
-                    self._batch = PairModel(self.arm, self._moving_bodies, spheres, GJK_TOLERANCE, copies=BATCH)
+                    self._batch = PairModel(self.arm, self._moving_bodies, self._shapes, GJK_TOLERANCE, copies=BATCH)
                 pairs[:full] = self._batch.all(planar[:full])
             pairs[full:] = self._single.all(planar[full:])
             out[:, self._single.pair_body, self._single.pair_obstacle] = pairs

@@ -3,7 +3,8 @@
 The model is the arm's *planar* kinematics, not the URDF's: two joints about +z placed in z = 0 at
 the arm's base and elbow, turning by ``s_j q_j`` (``s_j`` = +1 or -1, the URDF joint's axis
 direction), so the bodies' coal shapes (:func:`arm_plan.robot.shadows.equivalent_shape`) stay in z = 0
-whatever heights and frames the URDF uses. Obstacles are spheres centred in z = 0.
+whatever heights and frames the URDF uses. Obstacles are the coal shapes of
+:func:`arm_plan.clearance.shapes.obstacle_shape` (spheres centred in z = 0, prisms symmetric about it).
 
 A call from Python costs more than the distances themselves, so a model may hold ``copies``
 independent copies of the chain and its bodies: one ``pin.computeDistances`` call then answers
@@ -40,7 +41,8 @@ class PairModel:
     Args:
         arm: the arm (its planar constants place the joints).
         bodies: ``(index, body)`` of every body moving with a joint; ``index`` is the engine's.
-        obstacles: ``(centre (x, y), radius)`` in metres.
+        obstacles: ``(geometry, rotation, translation)`` of every obstacle: a coal shape and its
+            world placement (3 x 3, (3,) metres), see :func:`arm_plan.clearance.shapes.obstacle_shape`.
         gjk_tolerance: of every distance request.
         copies: configurations per call.
 
@@ -53,11 +55,10 @@ class PairModel:
         self,
         arm: Arm,
         bodies: Sequence[tuple[int, Body]],
-        obstacles: Sequence[tuple[tuple[float, float], float]],
+        obstacles: Sequence[tuple[Any, FloatArray, FloatArray]],
         gjk_tolerance: float,
         copies: int = 1,
     ):
-        import coal
         import pinocchio as pin
 
         (phi1, phi2), (l1, _), base = arm.link_offsets, arm.link_lengths, arm.base
@@ -76,10 +77,8 @@ class PairModel:
                 )
         moving = geometry.ngeoms
         spheres = [
-            geometry.addGeometryObject(
-                pin.GeometryObject(f"obstacle_{k}", 0, pin.SE3(np.eye(3), np.array([c[0], c[1], 0.0])), coal.Sphere(float(r)))
-            )
-            for k, (c, r) in enumerate(obstacles)
+            geometry.addGeometryObject(pin.GeometryObject(f"obstacle_{k}", 0, pin.SE3(rotation, translation), shape))
+            for k, (shape, rotation, translation) in enumerate(obstacles)
         ]
         for g in range(moving):
             for o in spheres:

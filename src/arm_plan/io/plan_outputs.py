@@ -27,13 +27,14 @@ from arm_plan.clearance.engine import ClearanceProfile
 from arm_plan.io.joint_outputs import joints_to_dict, limits_lines
 from arm_plan.planner import Plan, knot_velocities
 from arm_plan.robot.arm import Arm, bundled_urdfs, resolve_urdf
-from arm_plan.scenario import DERIVATIVE_NAMES, Scenario
+from arm_plan.scenario import DERIVATIVE_NAMES, Polygon, Rectangle, Scenario, Shape
 from arm_plan.trajectory.polynomial import Trajectory
 
 __all__ = [
     "SCHEMA_VERSION",
     "coefficient_table",
     "metres",
+    "obstacle_dict",
     "plan_summary",
     "plan_to_dict",
     "profile_csv",
@@ -98,6 +99,16 @@ def _robot_dict(arm: Arm | None) -> dict[str, Any] | None:
     }
 
 
+def obstacle_dict(obstacle: Shape) -> dict[str, Any]:
+    """An obstacle in the scenario file's shape: ``center`` and ``radius`` (a circle), ``center``,
+    ``size`` and ``angle`` (a rectangle) or ``vertices`` (a convex polygon, as given)."""
+    if isinstance(obstacle, Rectangle):
+        return {"center": _vector(obstacle.center), "size": _vector(obstacle.size), "angle": float(obstacle.angle)}
+    if isinstance(obstacle, Polygon):
+        return {"vertices": [_vector(v) for v in obstacle.vertices]}
+    return {"center": _vector(obstacle.center), "radius": float(obstacle.radius)}
+
+
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """The scenario in the TOML file's shape (design.md 4.1), numbers at full precision.
 
@@ -118,7 +129,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         "margin": float(scenario.margin),
         "durations": _vector(scenario.durations),
         "waypoints": waypoints,
-        "obstacles": [{"center": _vector(o.center), "radius": float(o.radius)} for o in scenario.obstacles],
+        "obstacles": [obstacle_dict(o) for o in scenario.obstacles],
     }
     if scenario.robot is not None:
         out["robot"] = scenario.robot
@@ -167,7 +178,7 @@ def trajectory_to_dict(
         **_knot_keys(scenario.positions, derivatives, [False] * len(scenario.positions)),
         "via_points": [],
         **_trajectory_keys(trajectory),
-        "obstacles": [{"center": _vector(o.center), "radius": float(o.radius)} for o in scenario.obstacles],
+        "obstacles": [obstacle_dict(o) for o in scenario.obstacles],
         "robot": None,
         "elbow": None,
         "min_clearance": None,
@@ -203,7 +214,7 @@ def plan_to_dict(plan: Plan, extra: Mapping[str, Any] | None = None) -> dict[str
         **_knot_keys(plan.knots, plan.derivatives, plan.knot_is_via.tolist()),
         "via_points": [_vector(v.position) for v in plan.via_points],
         **_trajectory_keys(plan.trajectory),
-        "obstacles": [{"center": _vector(o.center), "radius": float(o.radius)} for o in scenario.obstacles],
+        "obstacles": [obstacle_dict(o) for o in scenario.obstacles],
         "robot": _robot_dict(plan.arm),
         "elbow": plan.elbow,
         "min_clearance": _number(plan.min_clearance),

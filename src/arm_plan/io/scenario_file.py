@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from arm_plan.errors import ScenarioError
-from arm_plan.geometry.obstacles import Obstacle
+from arm_plan.geometry.obstacles import Obstacle, Polygon, Rectangle, Shape
 from arm_plan.robot.urdf_files import bundled_urdfs
 from arm_plan.scenario import DEFAULT_GRAVITY, DERIVATIVE_NAMES, LIMIT_KEYS, LIMIT_UNITS, Limits, Scenario, Waypoint
 from arm_plan.types import Vec2
@@ -26,7 +26,8 @@ DEFAULT_SCENARIO = "report-task3"
 
 _TOP_KEYS = ("name", "description", "order", "mode", "margin", "robot", "durations", "gravity", "limits", "waypoints", "obstacles")
 _WAYPOINT_KEYS = ("position", *DERIVATIVE_NAMES)
-_OBSTACLE_KEYS = ("center", "radius")
+_OBSTACLE_KEYS = ("center", "radius", "size", "angle", "vertices")
+_KIND_KEYS = ("radius", "size", "vertices")
 
 
 def _suggest(key: str, allowed: tuple[str, ...]) -> str:
@@ -54,6 +55,47 @@ def _vec2(value: Any, field: str) -> Vec2:
     if not isinstance(value, list) or len(value) != 2:
         raise ScenarioError(f"{field} must be a list of two numbers [x, y], got {value!r}")
     return (_number(value[0], f"{field}[0]"), _number(value[1], f"{field}[1]"))
+
+
+def _obstacle(raw: Any, where: str) -> Shape:
+    """One ``[[obstacles]]`` table: a circle (center, radius), a rectangle (center, size, angle)
+    or a convex polygon (vertices); exactly one of radius, size, vertices says which."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{where} must be a table: center and radius, center and size, or vertices")
+    _check_keys(raw, _OBSTACLE_KEYS, f"in {where}: ")
+    kinds = [key for key in _KIND_KEYS if key in raw]
+    if len(kinds) != 1:
+        given = f"it gives {' and '.join(kinds)}" if kinds else "it gives none"
+        raise ScenarioError(f"{where} needs exactly one of radius (a circle), size (a rectangle) or vertices (a polygon); {given}")
+    kind = kinds[0]
+    allowed = {"radius": ("center", "radius"), "size": ("center", "size", "angle"), "vertices": ("vertices",)}[kind]
+    extra = [key for key in raw if key not in allowed]
+    if extra:
+        raise ScenarioError(f"{where}.{extra[0]} does not apply to a {_KIND_NAMES[kind]} (its keys: {', '.join(allowed)})")
+    if kind != "vertices" and "center" not in raw:
+        raise ScenarioError(f"{where}.center is required")
+    try:
+        if kind == "radius":
+            radius = _number(raw["radius"], f"{where}.radius")
+            if radius <= 0:
+                raise ScenarioError(f"{where}.radius must be > 0 metres, got {radius!r}")
+            return Obstacle(_vec2(raw["center"], f"{where}.center"), radius)
+        if kind == "size":
+            size = _vec2(raw["size"], f"{where}.size")
+            if not all(v > 0 for v in size):
+                raise ScenarioError(f"{where}.size must be [w, h] with both > 0 metres, got {list(size)!r}")
+            angle = _number(raw.get("angle", 0.0), f"{where}.angle")
+            return Rectangle(_vec2(raw["center"], f"{where}.center"), size, angle)
+        vertices = raw["vertices"]
+        if not isinstance(vertices, list) or len(vertices) < 3:
+            raise ScenarioError(f"{where}.vertices must be a list of 3 or more [x, y], got {vertices!r}")
+        return Polygon(tuple(_vec2(v, f"{where}.vertices[{i}]") for i, v in enumerate(vertices)))
+    except ScenarioError as exc:
+        text = str(exc)
+        raise ScenarioError(text if text.startswith(where) else f"{where}: {text}") from None
+
+
+_KIND_NAMES = {"radius": "circle", "size": "rectangle", "vertices": "polygon"}
 
 
 def _limits(value: Any) -> Limits:
@@ -114,16 +156,7 @@ def parse_scenario(data: Mapping[str, Any], base_dir: Path | None = None, source
     if not isinstance(raw_obstacles, list):
         raise ScenarioError("obstacles must be an array of tables ([[obstacles]])")
     for k, raw in enumerate(raw_obstacles):
-        if not isinstance(raw, dict):
-            raise ScenarioError(f"obstacles[{k}] must be a table with center and radius")
-        _check_keys(raw, _OBSTACLE_KEYS, f"in obstacles[{k}]: ")
-        for key in _OBSTACLE_KEYS:
-            if key not in raw:
-                raise ScenarioError(f"obstacles[{k}].{key} is required")
-        radius = _number(raw["radius"], f"obstacles[{k}].radius")
-        if radius <= 0:
-            raise ScenarioError(f"obstacles[{k}].radius must be > 0 metres, got {radius!r}")
-        obstacles.append(Obstacle(_vec2(raw["center"], f"obstacles[{k}].center"), radius))
+        obstacles.append(_obstacle(raw, f"obstacles[{k}]"))
 
     robot = data.get("robot")
     if robot is not None:

@@ -60,11 +60,11 @@ def check_waypoints(scenario: Scenario, margin: float) -> None:
     names = waypoint_names(len(scenario.waypoints))
     for i, w in enumerate(scenario.waypoints):
         for k, o in enumerate(scenario.obstacles):
-            gap = math.hypot(w.position[0] - o.center[0], w.position[1] - o.center[1]) - o.radius
+            gap = float(o.signed_distance(w.position))
             if gap <= margin:
                 raise PlanningError(
-                    f"waypoint {names[i]} {fmt(w.position)} is inside or on obstacle {k} (centre {fmt(o.center)}, "
-                    f"radius {o.radius:g} m, margin {margin:g} m): its clearance is {gap:.6g} m"
+                    f"waypoint {names[i]} {fmt(w.position)} is inside or on obstacle {k} ({o.describe()}, "
+                    f"margin {margin:g} m): its clearance is {gap:.6g} m"
                 )
 
 
@@ -98,13 +98,13 @@ def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: fl
     d = np.max(np.stack(distances), axis=0)  # (bodies, obstacles): the better elbow
     base = np.asarray(arm.base, dtype=float)[:2]
     for k, o in enumerate(scenario.obstacles):
-        covers_axis = math.hypot(base[0] - o.center[0], base[1] - o.center[1]) <= o.radius + margin
+        covers_axis = float(o.signed_distance(base)) <= margin
         for b, name in enumerate(engine.bodies):
             if joints[b] == 0 or (joints[b] == 1 and covers_axis):
                 if d[b, k] <= margin:
                     where = "a body fixed to the world" if joints[b] == 0 else f"turning about the base joint at {fmt(base)}"
                     raise PlanningError(
-                        f"obstacle {k} (centre {fmt(o.center)}, radius {o.radius:g} m) covers {name} ({where}): "
+                        f"obstacle {k} ({o.describe()}) covers {name} ({where}): "
                         f"{name} is {d[b, k]:.6g} m from obstacle {k} in every configuration"
                     )
 

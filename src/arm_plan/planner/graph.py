@@ -17,6 +17,14 @@ segment between the same ends) names the class. A label-setting A* search (heuri
 distance to the goal) keeps at most ``alternatives`` labels per node, each of a different class;
 labels winding a whole turn or more about an obstacle (loops) are dropped. Nodes and edges are
 :math:`O(n^2)`, each edge checked against :math:`n` discs: :math:`O(n^3)` per segment.
+
+**Polygons** (:class:`Polygons`). A convex polygon inflated by ``r > 0`` is the convex hull of the
+discs of radius ``r`` at its corners: its boundary is the edges moved out by ``r`` and, at each
+corner, the arc of that disc between the normals of its two edges (the corner's normal cone).
+So a polygon enters the graph as its corner discs, whose arcs are allowed only inside their
+normal cones; every tangent and arc must also keep ``r`` from the polygon itself (a segment
+between two corner discs may not cut through it), and windings are counted about a point inside
+the polygon, shared by its corners.
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Arc", "segment_distances", "shortest_paths"]
+__all__ = ["Arc", "Polygons", "segment_distances", "segment_polygon_distances", "shortest_paths"]
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -46,6 +54,59 @@ class Arc:
     orient: int
     start: float
     sweep: float
+
+
+@dataclass(frozen=True)
+class Polygons:
+    """What polygon obstacles add to the discs of :func:`shortest_paths`.
+
+    Attributes:
+        shapes: per polygon, its corners counterclockwise ``(m, 2)`` and the clearance every
+            tangent and arc keeps from it (its inflation, metres).
+        winding: ``(n, 2)`` per disc, the point windings are counted about (a polygon's corner
+            discs share a point inside it; a circle's is its centre), metres.
+        cones: ``(n, 2)`` per disc, the arc its arcs must lie in: start angle and sweep >= 0,
+            radians (a sweep of 2 pi or more: the whole circle).
+    """
+
+    shapes: tuple[tuple[FloatArray, float], ...]
+    winding: FloatArray
+    cones: FloatArray
+
+    @staticmethod
+    def none(centers: FloatArray) -> Polygons:
+        """No polygon: windings about the discs' centres, whole circles."""
+        return Polygons((), centers, np.tile([0.0, 4 * math.pi], (len(centers), 1)))
+
+    def subset(self, discs: NDArray[np.intp], shapes: NDArray[np.intp]) -> Polygons:
+        """The entries of some discs and some polygons."""
+        return Polygons(tuple(self.shapes[int(k)] for k in shapes), self.winding[discs], self.cones[discs])
+
+
+def segment_polygon_distances(a: FloatArray, b: FloatArray, ccw: FloatArray) -> FloatArray:
+    """``(M,)`` distance from every segment ``a[m] -> b[m]`` to the convex polygon ``ccw`` (0 when they meet)."""
+    from arm_plan.geometry.obstacles import polygon_signed_distance
+
+    ends = np.maximum(np.minimum(polygon_signed_distance(a, ccw), polygon_signed_distance(b, ccw)), 0.0)
+    corners = segment_distances(a, b, ccw).min(axis=1)
+    p, q = ccw, np.roll(ccw, -1, axis=0)
+
+    def orient(u: FloatArray, v: FloatArray, w: FloatArray) -> FloatArray:
+        out: FloatArray = (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+        return out
+
+    A, B = a[:, np.newaxis, :], b[:, np.newaxis, :]
+    crosses = (np.sign(orient(A, B, p)) * np.sign(orient(A, B, q)) < 0) & (np.sign(orient(p, q, A)) * np.sign(orient(p, q, B)) < 0)
+    out: FloatArray = np.where(crosses.any(axis=1), 0.0, np.minimum(ends, corners))
+    return out
+
+
+def _clear_of_polygons(a: FloatArray, b: FloatArray, polygons: Polygons, tol: float) -> NDArray[np.bool_]:
+    """Per segment, True when it keeps every polygon's clearance (up to ``tol``)."""
+    ok = np.ones(a.shape[0], dtype=bool)
+    for ccw, inflation in polygons.shapes:
+        ok &= segment_polygon_distances(a, b, ccw) >= inflation - tol
+    return ok
 
 
 @dataclass
@@ -77,7 +138,7 @@ def segment_distances(a: FloatArray, b: FloatArray, centers: FloatArray) -> Floa
     return out
 
 
-def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray, tol: float) -> _Graph:
+def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray, tol: float, polygons: Polygons) -> _Graph:
     n = len(radii)
     # Sources: a, then (disc, +1), (disc, -1); targets: b, then the same discs.
     src_c = np.vstack([a[np.newaxis], centers, centers])
@@ -125,6 +186,8 @@ def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: Float
     if n:
         clear = np.all(segment_distances(ti, tj, centers) >= radii[np.newaxis, :] - tol, axis=1)
         ok &= clear
+    if polygons.shapes:
+        ok[ok] &= _clear_of_polygons(ti[ok], tj[ok], polygons, tol)
     i, j, ti, tj = i[ok], j[ok], ti[ok], tj[ok]
 
     pos: list[FloatArray] = [a, b]
@@ -141,7 +204,7 @@ def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: Float
         edges.append([])
         return len(pos) - 1
 
-    winding = _windings(ti, tj, centers)
+    winding = _windings(ti, tj, polygons.winding)
     lengths = np.hypot(*(tj - ti).T)
     for m in range(len(i)):
         u = node(int(i[m]), ti[m])
@@ -155,7 +218,7 @@ def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: Float
         rel = p[on] - centers[d_arr[on]]
         ang[on] = np.arctan2(rel[:, 1], rel[:, 0])
     graph = _Graph(p, d_arr, o_arr, ang, edges)
-    _add_arcs(graph, centers, radii, tol)
+    _add_arcs(graph, centers, radii, tol, polygons)
     return graph
 
 
@@ -181,7 +244,24 @@ def _arc_blocked(k: int, start: float, sweep: float, centers: FloatArray, radii:
     return False
 
 
-def _add_arcs(graph: _Graph, centers: FloatArray, radii: FloatArray, tol: float) -> None:
+def _in_cone(cone: FloatArray, start: float, sweep: float, tol: float) -> bool:
+    """True when the counterclockwise arc [start, start + sweep] lies in the cone (start, sweep)."""
+    if cone[1] >= TWO_PI:
+        return True
+    offset = (start - cone[0] + tol) % TWO_PI - tol
+    return bool(offset >= -tol and offset + sweep <= cone[1] + tol)
+
+
+def _arc_clear_of_polygons(c: FloatArray, r: float, start: float, sweep: float, polygons: Polygons, tol: float) -> bool:
+    """True when points every few degrees along the arc keep every polygon's clearance."""
+    if not polygons.shapes:
+        return True
+    angles = start + sweep * np.linspace(0.0, 1.0, max(2, math.ceil(sweep / _WINDING_PIECE) + 1))
+    points = c + r * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return bool(np.all(_clear_of_polygons(points, points, polygons, tol)))
+
+
+def _add_arcs(graph: _Graph, centers: FloatArray, radii: FloatArray, tol: float, polygons: Polygons) -> None:
     arcs: list[tuple[int, int, int, int, float]] = []  # (u, v, disc, orientation, sweep)
     for k in range(len(radii)):
         for o in (1, -1):
@@ -195,7 +275,12 @@ def _add_arcs(graph: _Graph, centers: FloatArray, radii: FloatArray, tol: float)
                 if s == order.size - 1 and sweep == 0.0:
                     continue
                 start = float(graph.angle[u] if o > 0 else graph.angle[v])
-                if not _arc_blocked(k, start, sweep, centers, radii, tol):
+                angle_tol = tol / radii[k]
+                if (
+                    _in_cone(polygons.cones[k], start, sweep, angle_tol)
+                    and not _arc_blocked(k, start, sweep, centers, radii, tol)
+                    and _arc_clear_of_polygons(centers[k], float(radii[k]), start, sweep, polygons, tol)
+                ):
                     arcs.append((u, v, k, o, sweep))
     if not arcs:
         return
@@ -204,7 +289,7 @@ def _add_arcs(graph: _Graph, centers: FloatArray, radii: FloatArray, tol: float)
     angles = table[:, :1] + table[:, 1:2] * np.linspace(0.0, 1.0, pieces + 1)  # (arcs, pieces + 1)
     disc = table[:, 2].astype(np.intp)
     points = centers[disc][:, np.newaxis, :] + radii[disc][:, np.newaxis, np.newaxis] * np.stack([np.cos(angles), np.sin(angles)], -1)
-    winding = _windings(points[:, :-1], points[:, 1:], centers).sum(axis=1)  # (arcs, n)
+    winding = _windings(points[:, :-1], points[:, 1:], polygons.winding).sum(axis=1)  # (arcs, n)
     for (u, v, k, _, sweep), w in zip(arcs, winding, strict=True):
         graph.edges[u].append((v, float(radii[k] * sweep), w, True))
 
@@ -237,12 +322,20 @@ def _arcs(graph: _Graph, path: list[_Label]) -> list[Arc]:
 
 
 def shortest_paths(
-    a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray, alternatives: int, tol: float
+    a: FloatArray,
+    b: FloatArray,
+    centers: FloatArray,
+    radii: FloatArray,
+    alternatives: int,
+    tol: float,
+    polygons: Polygons | None = None,
 ) -> Iterator[tuple[list[Arc], tuple[int, ...], float]]:
     """The shortest path from ``a`` to ``b`` of each homotopy class, shortest first: its arcs, its
-    class (whole turns about each disc) and its length in metres (tangents and arcs)."""
-    graph = _build_graph(a, b, centers, radii, tol)
-    straight = _windings(np.broadcast_to(a, graph.pos.shape), graph.pos, centers)
+    class (whole turns about each disc) and its length in metres (tangents and arcs). ``polygons``:
+    what polygon obstacles add (None: discs only)."""
+    polygons = Polygons.none(centers) if polygons is None else polygons
+    graph = _build_graph(a, b, centers, radii, tol, polygons)
+    straight = _windings(np.broadcast_to(a, graph.pos.shape), graph.pos, polygons.winding)
     goal = graph.pos[1]
     heuristic = np.hypot(*(graph.pos - goal).T)
     heap: list[tuple[float, int, _Label]] = []

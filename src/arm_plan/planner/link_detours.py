@@ -68,7 +68,7 @@ from arm_plan.planner.placement import Blocked, Placement
 from arm_plan.planner.result import ViaPoint
 from arm_plan.planner.routing import Route, RouteVia, SegmentRoute, route_segment
 from arm_plan.planner.timing import HOLD_TOLERANCE
-from arm_plan.scenario import Scenario
+from arm_plan.scenario import Obstacle, Scenario
 
 __all__ = [
     "DIRECTIONS",
@@ -198,7 +198,7 @@ def _detour_point(
     up to one ring past the first that holds one; failing that, the candidate whose pieces are
     clearest if that halves the shortfall of ``blocker``. Pieces ``budget`` metres long or longer
     are not considered, nor more than :data:`MAX_SWEPT` candidates' pieces sampled. None: no candidate."""
-    radius = scenario.obstacles[blocker.obstacle].radius
+    radius = scenario.obstacles[blocker.obstacle].scale
     need = margin + ROOM * radius
     assert engine.arm is not None
     unit = max(radius, REACH_FRACTION * sum(engine.arm.link_lengths))
@@ -377,10 +377,13 @@ def insert_link_via(
 
     Returns:
         The new route, or None when no candidate frees the arm within ``limit``, a new piece has
-        no route, or the pieces still sample blocked after :data:`MAX_POINTS` via points.
+        no route, or the pieces still sample blocked after :data:`MAX_POINTS` via points; None
+        too in a scene with polygon obstacles (the pieces are routed around discs only).
     """
     if worst.body == TIP or not scenario.obstacles or engine.arm is None:
         return None
+    if not all(isinstance(o, Obstacle) for o in scenario.obstacles):
+        return None  # the pieces are routed around discs only: no link detours among polygons (yet)
     k = _segment_of(scenario, worst.time)
     a, b = (np.asarray(q, dtype=float) for q in scenario.positions[k : k + 2])
     if float(np.hypot(*(b - a))) <= HOLD_TOLERANCE:
@@ -391,7 +394,7 @@ def insert_link_via(
     chain = [a, *[np.asarray(v.position, dtype=float) for v in inside], b]
     p = np.asarray(worst.point, dtype=float)
     j = _nearest_piece(chain, p)  # the new via points go between chain[j] and chain[j + 1]
-    inflated = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(inflation, dtype=float)
+    inflated = np.array([o.radius for o in scenario.obstacles if isinstance(o, Obstacle)], dtype=float) + np.asarray(inflation, dtype=float)
     rest = route.polyline - float(np.hypot(*(chain[j + 1] - chain[j])))  # the route's polyline outside that piece
     middle: list[RouteVia] | None = None
     for blocker in _seeds(engine, chain[j], chain[j + 1], worst, elbow, margin):

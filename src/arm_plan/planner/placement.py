@@ -164,7 +164,7 @@ def place(
     descent = _Descent(scenario, route, options, margin, engine, elbow)
     trial = _Trial(scenario, route, mode, judge, counter)
     n = len(route.vias)
-    radii = [scenario.obstacles[v.obstacle].radius for v in route.vias]
+    radii = [scenario.obstacles[v.obstacle].scale for v in route.vias]
     initial = [0.0] * n if start is None or options.shift != "optimal" else [float(s) for s in start]
     descend = options.shift == "optimal" and n > 0 and (mode == "smooth" or any(initial) or descent.objective != "path")
     if descend:
@@ -265,7 +265,7 @@ class _Descent:
             model = Model(self.scenario, self.route.vias, mode, self.engine, self.elbow, motion=self.objective != "path")
             if only_if_clear and not np.min(model.evaluate(z0).minima, initial=np.inf) > self.margin:
                 return None
-            radii = [self.scenario.obstacles[v.obstacle].radius for v in self.route.vias]
+            radii = [self.scenario.obstacles[v.obstacle].scale for v in self.route.vias]
             self._proposals[key] = _Proposed(z0, propose(model, z0, self.objective, self.margin, radii))
         return self._proposals[key]
 

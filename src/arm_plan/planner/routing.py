@@ -1,4 +1,4 @@
-"""Routing: the shortest routes around circular obstacles, one per homotopy class, as via points.
+"""Routing: the shortest routes around the obstacles, one per homotopy class, as via points.
 
 The shortest path between two points among discs (each inflated by the clearance to keep) is
 made of straight segments tangent to the discs and arcs along their circles; :mod:`.graph` finds
@@ -14,6 +14,12 @@ radius :math:`r / \\cos(\\sigma / 2m)` in the middle of each piece; the straight
 are tangent to the circle and the polyline is longer than the geodesic by
 :math:`2 m r \\tan(\\sigma/2m) - r \\sigma` per arc. The polyline is checked again, and refined
 (more corners) where another disc of a cluster intrudes.
+
+**Polygons.** A convex polygon inflated by ``r`` is routed as the discs of radius ``r`` at its
+corners, their arcs limited to each corner's normal cone, every segment kept ``r`` from the polygon
+(:class:`.graph.Polygons`): via points are the corners rounded by ``r`` (the tangent intersections
+of each corner's arc). A via point names the scenario obstacle it goes around; ``r`` must be > 0
+(``"optimal"`` always inflates by at least its slack).
 """
 
 from __future__ import annotations
@@ -27,11 +33,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.errors import PlanningError
-from arm_plan.planner.graph import Arc, segment_distances, shortest_paths
+from arm_plan.planner.graph import Arc, Polygons, segment_distances, segment_polygon_distances, shortest_paths
 from arm_plan.planner.messages import fmt, waypoint_names
 from arm_plan.planner.options import TANGENT_TOLERANCE
 from arm_plan.planner.result import ViaPoint
-from arm_plan.scenario import Obstacle, Scenario, Vec2
+from arm_plan.scenario import Obstacle, Scenario, Shape, Vec2
 
 __all__ = ["Arc", "Route", "RouteVia", "SegmentRoute", "fmt", "recorner", "route_segment", "routes", "waypoint_names"]
 
@@ -107,7 +113,11 @@ def _corners(arcs: Sequence[Arc], centers: FloatArray, radii: FloatArray, wrap: 
     return vias
 
 
-def _polyline_clear(points: FloatArray, centers: FloatArray, radii: FloatArray, tol: float) -> bool:
+def _polyline_clear(points: FloatArray, centers: FloatArray, radii: FloatArray, tol: float, polygons: Polygons | None = None) -> bool:
+    if polygons is not None:
+        for ccw, inflation in polygons.shapes:
+            if np.any(segment_polygon_distances(points[:-1], points[1:], ccw) < inflation - tol):
+                return False
     if not len(radii):
         return True
     return bool(np.all(segment_distances(points[:-1], points[1:], centers) >= radii[np.newaxis, :] - tol))
@@ -120,11 +130,13 @@ def route_segment(
     radii: FloatArray,
     alternatives: int,
     wrap: float,
+    polygons: Polygons | None = None,
 ) -> list[SegmentRoute]:
     """The shortest routes from ``a`` to ``b`` around the discs ``(centers, radii)`` (metres, already
     inflated), one per homotopy class, shortest first, at most ``alternatives``.
 
-    ``wrap`` is the largest arc (radians) one corner stands for. An empty list: no route exists.
+    ``wrap`` is the largest arc (radians) one corner stands for; ``polygons``: what polygon
+    obstacles add (their corner discs are among the discs). An empty list: no route exists.
     """
     pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     centers = np.asarray(centers, dtype=float).reshape(-1, 2)
@@ -133,7 +145,7 @@ def route_segment(
     tol = TANGENT_TOLERANCE * scale
     if np.hypot(*(pb - pa)) <= 1e-12:
         return [SegmentRoute((), 0.0, 0.0, (0,) * len(radii), ())]
-    if not len(radii) or _polyline_clear(np.array([pa, pb]), centers, radii, tol):
+    if not len(radii) or _polyline_clear(np.array([pa, pb]), centers, radii, tol, polygons):
         length = float(np.hypot(*(pb - pa)))
         direct = [SegmentRoute((), length, length, (0,) * len(radii), ())]
         if not len(radii):
@@ -141,8 +153,8 @@ def route_segment(
     else:
         direct = []
     found: list[SegmentRoute] = []
-    for arcs, key, length in shortest_paths(pa, pb, centers, radii, alternatives, tol):
-        route = _to_route(arcs, pa, pb, centers, radii, wrap, tol, key, length)
+    for arcs, key, length in shortest_paths(pa, pb, centers, radii, alternatives, tol, polygons):
+        route = _to_route(arcs, pa, pb, centers, radii, wrap, tol, key, length, polygons)
         if route is not None:
             found.append(route)
         if len(found) >= alternatives:
@@ -162,24 +174,115 @@ def _to_route(
     tol: float,
     key: tuple[int, ...],
     geodesic: float,
+    polygons: Polygons | None = None,
 ) -> SegmentRoute | None:
     """The route through corners for ``arcs``, refined (more corners) until its polyline is clear."""
     for _ in range(5):
         vias = _corners(arcs, centers, radii, wrap)
         points = np.array([a, *[v.position for v in vias], b])
-        if _polyline_clear(points, centers, radii, tol):
+        if _polyline_clear(points, centers, radii, tol, polygons):
             polyline = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
             return SegmentRoute(tuple(vias), geodesic, polyline, key, tuple(arcs))
         wrap /= 2
     return None
 
 
-def _components(centers: FloatArray, radii: FloatArray) -> NDArray[np.intp]:
-    """Cluster label of every disc: discs that touch or overlap share one."""
-    n = len(radii)
+@dataclass(frozen=True)
+class _Field:
+    """The scenario's obstacles as discs for the graph: circles, then every polygon's corners.
+
+    Attributes:
+        centers, radii: ``(n, 2)``, ``(n,)`` the discs, metres (radii inflated).
+        owner: ``(n,)`` the scenario obstacle of each disc.
+        polygons: what the polygons add (:class:`.graph.Polygons`), their shapes in the order of
+            ``shape_owner``.
+        shape_owner: ``(p,)`` the scenario obstacle of each polygon shape.
+        obstacles: the scenario's obstacles, and ``inflation`` per obstacle (metres).
+    """
+
+    centers: FloatArray
+    radii: FloatArray
+    owner: NDArray[np.intp]
+    polygons: Polygons
+    shape_owner: NDArray[np.intp]
+    obstacles: tuple[Shape, ...]
+    inflation: FloatArray
+
+    @staticmethod
+    def of(obstacles: Sequence[Shape], inflation: Sequence[float]) -> _Field:
+        inflated = np.asarray(inflation, dtype=float).reshape(-1)
+        centers, radii, owner, winding, cones = [], [], [], [], []
+        shapes: list[tuple[FloatArray, float]] = []
+        shape_owner: list[int] = []
+        for k, o in enumerate(obstacles):
+            if isinstance(o, Obstacle):
+                centers.append(np.asarray(o.center, dtype=float))
+                radii.append(o.radius + inflated[k])
+                owner.append(k)
+                winding.append(np.asarray(o.center, dtype=float))
+                cones.append((0.0, 4 * math.pi))
+        for k, o in enumerate(obstacles):
+            if isinstance(o, Obstacle):
+                continue
+            if not inflated[k] > 0:
+                raise PlanningError(f"obstacle {k} is a polygon: routing around it needs an inflation > 0 (got {inflated[k]:g} m)")
+            ccw = np.asarray(o.ccw, dtype=float)
+            edges = np.roll(ccw, -1, axis=0) - ccw
+            normal = np.arctan2(-edges[:, 0], edges[:, 1])  # outward normal of edge i (corner i -> i + 1)
+            for i, corner in enumerate(ccw):
+                centers.append(corner)
+                radii.append(float(inflated[k]))
+                owner.append(k)
+                winding.append(np.asarray(o.center, dtype=float))
+                cones.append((float(normal[i - 1]), float((normal[i] - normal[i - 1]) % (2 * math.pi))))
+            shapes.append((ccw, float(inflated[k])))
+            shape_owner.append(k)
+        c = np.array(centers, dtype=float).reshape(-1, 2)
+        polygons = Polygons(tuple(shapes), np.array(winding, dtype=float).reshape(-1, 2), np.array(cones, dtype=float).reshape(-1, 2))
+        return _Field(
+            c, np.array(radii, dtype=float), np.array(owner, dtype=np.intp), polygons,
+            np.array(shape_owner, dtype=np.intp), tuple(obstacles), inflated,
+        )  # fmt: skip
+
+    def near(self, a: FloatArray, b: FloatArray, tol: float) -> NDArray[np.bool_]:
+        """``(M, obstacles)`` True where segment ``a[m] -> b[m]`` comes closer than allowed to an obstacle."""
+        out = np.zeros((a.shape[0], len(self.obstacles)), dtype=bool)
+        for k, o in enumerate(self.obstacles):
+            if isinstance(o, Obstacle):
+                gap = segment_distances(a, b, np.asarray(o.center, dtype=float).reshape(1, 2))[:, 0] - o.radius
+            else:
+                gap = segment_polygon_distances(a, b, np.asarray(o.ccw, dtype=float))
+            out[:, k] = gap < self.inflation[k] - tol
+        return out
+
+
+def _gap(first: Shape, second: Shape) -> float:
+    """Planar distance in metres between two obstacles (<= 0 when they overlap)."""
+    if isinstance(first, Obstacle) and isinstance(second, Obstacle):
+        return float(np.hypot(first.center[0] - second.center[0], first.center[1] - second.center[1])) - first.radius - second.radius
+    if isinstance(first, Obstacle) or isinstance(second, Obstacle):
+        circle, other = (first, second) if isinstance(first, Obstacle) else (second, first)
+        assert isinstance(circle, Obstacle)
+        return float(other.signed_distance(circle.center)) - circle.radius
+    p, q = np.asarray(first.ccw, dtype=float), np.asarray(second.ccw, dtype=float)
+    return float(np.min(segment_polygon_distances(p, np.roll(p, -1, axis=0), q)))
+
+
+def _touching(field: _Field) -> NDArray[np.bool_]:
+    """``(k, k)`` True where two inflated obstacles touch or overlap."""
+    n = len(field.obstacles)
+    out = np.eye(n, dtype=bool)
+    for i in range(n):
+        for j in range(i + 1, n):
+            out[i, j] = out[j, i] = _gap(field.obstacles[i], field.obstacles[j]) <= field.inflation[i] + field.inflation[j]
+    return out
+
+
+def _components(field: _Field) -> NDArray[np.intp]:
+    """Cluster label of every obstacle: inflated obstacles that touch or overlap share one."""
+    touching = _touching(field)
+    n = touching.shape[0]
     label = np.arange(n)
-    dist = np.hypot(*(centers[:, np.newaxis, :] - centers[np.newaxis, :, :]).transpose(2, 0, 1))
-    touching = dist <= radii[:, np.newaxis] + radii[np.newaxis, :]
     changed = True
     while changed:
         merged = np.array([label[touching[i]].min() for i in range(n)]) if n else label
@@ -188,24 +291,23 @@ def _components(centers: FloatArray, radii: FloatArray) -> NDArray[np.intp]:
     return label
 
 
-def _route_locally(
-    a: Vec2, b: Vec2, centers: FloatArray, radii: FloatArray, clusters: NDArray[np.intp], alternatives: int, wrap: float
-) -> list[SegmentRoute]:
+def _route_locally(a: Vec2, b: Vec2, field: _Field, clusters: NDArray[np.intp], alternatives: int, wrap: float) -> list[SegmentRoute]:
     """Route a -> b with only the clusters that matter: those the straight segment meets, then any
-    cluster a route found so far meets, until no route meets a cluster left out."""
+    cluster a route found so far meets, until no route meets a cluster left out. The routes' via
+    points and arcs name discs of ``field``."""
     pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    scale = max(1.0, float(np.max(np.abs(np.concatenate([pa, pb, centers.ravel()])))))
-    tol = TANGENT_TOLERANCE * scale
-    distances = segment_distances(pa[np.newaxis], pb[np.newaxis], centers)[0] if len(radii) else np.empty(0)
-    used = set(clusters[distances < radii - tol].tolist())
+    tol = TANGENT_TOLERANCE * _scale(pa, pb, field.centers)
+    used = set(clusters[field.near(pa[np.newaxis], pb[np.newaxis], tol)[0]].tolist())
     while True:
-        subset = np.flatnonzero(np.isin(clusters, sorted(used)))
-        found = route_segment(a, b, centers[subset], radii[subset], alternatives, wrap)
+        chosen = np.isin(clusters, sorted(used))
+        subset = np.flatnonzero(chosen[field.owner])
+        shapes = np.flatnonzero(chosen[field.shape_owner])
+        polygons = field.polygons.subset(subset, shapes)
+        found = route_segment(a, b, field.centers[subset], field.radii[subset], alternatives, wrap, polygons)
         hit: set[int] = set()
         for route in found:
             points = np.array([pa, *[v.position for v in route.vias], pb])
-            near = segment_distances(points[:-1], points[1:], centers) < radii[np.newaxis, :] - tol
-            hit |= set(clusters[np.any(near, axis=0)].tolist()) - used
+            hit |= set(clusters[np.any(field.near(points[:-1], points[1:], tol), axis=0)].tolist()) - used
         if not hit:
             return [
                 SegmentRoute(
@@ -220,35 +322,41 @@ def _route_locally(
         used |= hit
 
 
+def _scale(a: FloatArray, b: FloatArray, centers: FloatArray) -> float:
+    return max(1.0, float(np.max(np.abs(np.concatenate([a, b, centers.ravel()])))))
+
+
+def _owned(route: SegmentRoute, field: _Field) -> SegmentRoute:
+    """``route`` (via points naming discs) with via points naming scenario obstacles."""
+    vias = tuple(RouteVia(v.position, int(field.owner[v.obstacle]), v.side) for v in route.vias)
+    return SegmentRoute(vias, route.geodesic, route.polyline, route.key, route.arcs)
+
+
 def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wrap: float) -> list[Route]:
     """The best ``alternatives`` routes of the whole scenario, shortest polyline first.
 
-    Each segment is routed alone, with only the clusters of discs that matter to it; the best
+    Each segment is routed alone, with only the clusters of obstacles that matter to it; the best
     combinations over segments are enumerated lazily by total length (never as a product).
 
     Args:
         scenario: waypoints and obstacles.
-        inflation: per obstacle, metres added to its radius (the margin, plus any slack).
+        inflation: per obstacle, metres added to it (the margin, plus any slack; > 0 for a polygon).
         alternatives: most routes returned (and kept per segment).
         wrap: largest arc per corner, radians.
 
     Raises:
         PlanningError: a segment has no route at all ("the obstacles leave no gap").
     """
-    obstacles: Sequence[Obstacle] = scenario.obstacles
-    centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 2)
-    radii = np.array([o.radius for o in obstacles], dtype=float) + np.asarray(inflation, dtype=float)
-    clusters = _components(centers, radii)
+    field = _Field.of(scenario.obstacles, inflation)
+    clusters = _components(field)
     names = waypoint_names(len(scenario.waypoints))
     per_segment: list[list[SegmentRoute]] = []
     for k in range(len(scenario.waypoints) - 1):
         a, b = scenario.positions[k], scenario.positions[k + 1]
-        found = _route_locally(a, b, centers, radii, clusters, alternatives, wrap)
+        found = [_owned(r, field) for r in _route_locally(a, b, field, clusters, alternatives, wrap)]
         if not found:
             pa, pb = np.asarray(a), np.asarray(b)
-            blocking = [
-                m for m in range(len(radii)) if segment_distances(pa[np.newaxis], pb[np.newaxis], centers[m : m + 1])[0, 0] < radii[m]
-            ]
+            blocking = np.flatnonzero(field.near(pa[np.newaxis], pb[np.newaxis], 0.0)[0]).tolist()
             raise PlanningError(
                 f"the obstacles leave no gap for segment {names[k]}{names[k + 1]} from {fmt(a)} to {fmt(b)}: no path "
                 f"around obstacles {blocking} clears them by the margin"
@@ -289,17 +397,16 @@ def _combine(per_segment: list[list[SegmentRoute]], choice: tuple[int, ...]) -> 
 def recorner(scenario: Scenario, route: Route, inflation: Sequence[float], wrap: float) -> Route | None:
     """``route`` with its arcs cut into corners of at most ``wrap`` radians (more via points, a
     polyline closer to the geodesic); None when that polyline is not clear."""
-    centers = np.array([o.center for o in scenario.obstacles], dtype=float).reshape(-1, 2)
-    radii = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(inflation, dtype=float)
+    field = _Field.of(scenario.obstacles, inflation)
     segments = []
     for k, part in enumerate(route.segments):
         if not part.arcs:
             segments.append(part)
             continue
         a, b = (np.asarray(p, dtype=float) for p in scenario.positions[k : k + 2])
-        scale = max(1.0, float(np.max(np.abs(np.concatenate([a, b, centers.ravel()])))))
-        refined = _to_route(part.arcs, a, b, centers, radii, wrap, TANGENT_TOLERANCE * scale, part.key, part.geodesic)
+        tol = TANGENT_TOLERANCE * _scale(a, b, field.centers)
+        refined = _to_route(part.arcs, a, b, field.centers, field.radii, wrap, tol, part.key, part.geodesic, field.polygons)
         if refined is None:
             return None
-        segments.append(refined)
+        segments.append(_owned(refined, field))
     return _combine([[s] for s in segments], tuple(0 for _ in segments))

@@ -78,7 +78,7 @@ def _inflation(scenario: Scenario, margin: float, slack: float) -> list[float]:
     """Per obstacle, the margin plus ``slack`` (less where a waypoint is closer than that)."""
     out = []
     for o in scenario.obstacles:
-        gaps = [math.hypot(w.position[0] - o.center[0], w.position[1] - o.center[1]) - o.radius - margin for w in scenario.waypoints]
+        gaps = [float(o.signed_distance(w.position)) - margin for w in scenario.waypoints]
         out.append(margin + min(slack, min(gaps) / 2))
     return out
 
@@ -104,7 +104,7 @@ def _link_aware_start(
     at which the arm is clear with the tip there; or why a via point cannot be freed."""
     shifts = []
     for v in route.vias:
-        radius = scenario.obstacles[v.obstacle].radius
+        radius = scenario.obstacles[v.obstacle].scale
         why = clear_elbows(engine, v.position, margin)[elbow]
         if why is None:
             shifts.append(0.0)

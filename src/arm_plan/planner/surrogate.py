@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from arm_plan.errors import UnreachableError
 from arm_plan.planner.result import ViaPoint
 from arm_plan.planner.timing import HOLD_TOLERANCE
-from arm_plan.scenario import Mode, Scenario
+from arm_plan.scenario import Mode, Obstacle, Scenario
 from arm_plan.trajectory.polynomial import Trajectory
 
 if TYPE_CHECKING:
@@ -176,8 +176,12 @@ class Model:
         self.order = scenario.order
         self.count = len(vias)
         matched = scenario.matched_derivatives
-        self._centres = np.asarray([o.center for o in scenario.obstacles], dtype=float).reshape(-1, 2)
-        self._radii = np.asarray([o.radius for o in scenario.obstacles], dtype=float)
+        circles = [(k, o) for k, o in enumerate(scenario.obstacles) if isinstance(o, Obstacle)]
+        self._circles = np.asarray([k for k, _ in circles], dtype=np.intp)
+        self._polygons = [(k, o) for k, o in enumerate(scenario.obstacles) if not isinstance(o, Obstacle)]
+        self._obstacle_count = len(scenario.obstacles)
+        self._centres = np.asarray([o.center for _, o in circles], dtype=float).reshape(-1, 2)
+        self._radii = np.asarray([o.radius for _, o in circles], dtype=float)
         # Knot layout of build_candidate: waypoint k, then the via points of segment k, ...
         knots: list[tuple[float, float]] = []
         via_rows, via_order, wp_rows = [], [], []
@@ -265,7 +269,17 @@ class Model:
         return np.einsum("ij,bjsd->bsid", self._minv, rhs), durations
 
     def _point_minima(self, b: FloatArray, points: FloatArray) -> FloatArray:
-        """``(B, segments, obstacles)`` smallest tip clearance: the smallest sample; for the pairs
+        """``(B, segments, obstacles)`` smallest tip clearance: discs by :meth:`_disc_minima`,
+        polygons by their signed distance at the samples, refined like the arm's pairs."""
+        out = np.empty((*points.shape[:2], self._obstacle_count))
+        if self._circles.size:
+            out[..., self._circles] = self._disc_minima(b, points)
+        for k, polygon in self._polygons:
+            out[..., k] = _refined_minima(polygon.signed_distance(points)[..., np.newaxis])[..., 0]
+        return out
+
+    def _disc_minima(self, b: FloatArray, points: FloatArray) -> FloatArray:
+        """``(B, segments, discs)`` smallest tip clearance: the smallest sample; for the pairs
         within :data:`REFINE_BAND` of a placement's smallest (in any placement of the batch, so
         all are treated alike), two Newton steps on :math:`|p(f) - c|^2` between the neighbours
         of the smallest sample (exact to rounding at a simple minimum)."""
@@ -317,7 +331,7 @@ class Model:
                 motion = _wrapped_motion(q)
         except UnreachableError:
             if batch == 1:
-                pairs = segments * len(self.engine.bodies) * self._radii.size
+                pairs = segments * len(self.engine.bodies) * self._obstacle_count
                 return Evaluation(length, np.full((1, pairs), -np.inf), np.full(1, np.inf) if self.motion else None)
             parts = [self.evaluate(z) for z in np.asarray(positions, dtype=float).reshape(batch, self.count, 2)]
             return Evaluation(

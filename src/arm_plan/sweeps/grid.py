@@ -2,7 +2,10 @@
 
 A key names one number of a scenario (metres, seconds) or of the arm:
 
-- ``obstacles[i].center.x``, ``obstacles[i].center.y``, ``obstacles[i].radius``
+- ``obstacles[i].center.x``, ``obstacles[i].center.y`` (a circle or a rectangle),
+  ``obstacles[i].radius`` (a circle), ``obstacles[i].angle`` (radians), ``obstacles[i].size[0]``,
+  ``obstacles[i].size[1]`` (a rectangle), ``obstacles[i].offset.x``, ``obstacles[i].offset.y``
+  (metres: any obstacle translated, polygons included; 0 is the scenario's place)
 - ``waypoints[i].position.x``, ``waypoints[i].position.y``
 - ``durations[i]``, ``margin``
 - ``robot.l1``, ``robot.l2``, ``robot.radius``: an arm made like ``arm-plan make-urdf`` for every
@@ -14,7 +17,7 @@ has the values ``axis_k.values[j_k]`` with ``(j_0, j_1, ...) = numpy.unravel_ind
 
 A key the scenario lacks (``obstacles[3]`` with one obstacle, ``robot.l1`` for a point
 end-effector) or a malformed range is a :class:`SweepError` (bad input, exit code 2). A grid point
-whose scenario breaks a rule (a radius <= 0, a waypoint inside or on a moved obstacle) is not an
+whose scenario breaks a rule (a radius or size <= 0, a waypoint inside or on a moved obstacle) is not an
 error of the sweep: :func:`variant` raises :class:`~arm_plan.errors.ScenarioError` and the row is
 ``invalid``.
 """
@@ -32,7 +35,7 @@ from typing import Literal
 import numpy as np
 
 from arm_plan.errors import ArmPlanError, ScenarioError
-from arm_plan.scenario import Obstacle, Scenario
+from arm_plan.scenario import Obstacle, Polygon, Rectangle, Scenario, Shape
 
 __all__ = ["ARM_KEYS", "Axis", "Grid", "SweepError", "arm_values", "base_values", "check_grid", "parse_vary", "variant"]
 
@@ -40,7 +43,7 @@ __all__ = ["ARM_KEYS", "Axis", "Grid", "SweepError", "arm_values", "base_values"
 ARM_KEYS: tuple[str, ...] = ("robot.l1", "robot.l2", "robot.radius")
 
 _KEY = re.compile(
-    r"^(?:(?P<obstacle>obstacles)\[(?P<oi>\d+)\]\.(?P<of>center\.x|center\.y|radius)"
+    r"^(?:(?P<obstacle>obstacles)\[(?P<oi>\d+)\]\.(?P<of>center\.x|center\.y|radius|angle|size\[[01]\]|offset\.x|offset\.y)"
     r"|(?P<waypoint>waypoints)\[(?P<wi>\d+)\]\.position\.(?P<wf>[xy])"
     r"|(?P<duration>durations)\[(?P<di>\d+)\]"
     r"|(?P<margin>margin)"
@@ -50,6 +53,11 @@ _TEMPLATES = (
     "obstacles[i].center.x",
     "obstacles[i].center.y",
     "obstacles[i].radius",
+    "obstacles[i].angle",
+    "obstacles[i].size[0]",
+    "obstacles[i].size[1]",
+    "obstacles[i].offset.x",
+    "obstacles[i].offset.y",
     "waypoints[i].position.x",
     "waypoints[i].position.y",
     "durations[i]",
@@ -190,10 +198,19 @@ def parse_vary(text: str) -> Axis:
 
 
 def _scenario_keys(scenario: Scenario, has_arm: bool) -> list[str]:
-    keys = [f"obstacles[{i}].{f}" for i in range(len(scenario.obstacles)) for f in ("center.x", "center.y", "radius")]
+    keys = [f"obstacles[{i}].{f}" for i, o in enumerate(scenario.obstacles) for f in _obstacle_fields(o)]
     keys += [f"waypoints[{i}].position.{f}" for i in range(len(scenario.waypoints)) for f in "xy"]
     keys += [f"durations[{i}]" for i in range(len(scenario.durations))]
     return [*keys, "margin", *(ARM_KEYS if has_arm else ())]
+
+
+def _obstacle_fields(obstacle: Shape) -> tuple[str, ...]:
+    """The sweep fields an obstacle of this kind has."""
+    if isinstance(obstacle, Rectangle):
+        return ("center.x", "center.y", "angle", "size[0]", "size[1]", "offset.x", "offset.y")
+    if isinstance(obstacle, Polygon):
+        return ("offset.x", "offset.y")
+    return ("center.x", "center.y", "radius", "offset.x", "offset.y")
 
 
 def check_grid(grid: Grid, scenario: Scenario, has_arm: bool) -> None:
@@ -218,6 +235,11 @@ def check_grid(grid: Grid, scenario: Scenario, has_arm: bool) -> None:
             if parsed.index >= count:
                 have = {0: f"no {name}", 1: f"only {name}[0]"}.get(count, f"{name}[0] to {name}[{count - 1}]")
                 raise SweepError(f"--vary {key}: the scenario has {have}{_suggest(key, _scenario_keys(scenario, has_arm))}")
+            if parsed.kind == "obstacle" and parsed.field not in _obstacle_fields(o := scenario.obstacles[parsed.index]):
+                raise SweepError(
+                    f"--vary {key}: obstacles[{parsed.index}] is a {o.kind}, which has no {parsed.field} "
+                    f"(its keys: {', '.join(_obstacle_fields(o))})"
+                )
 
 
 def base_values(grid: Grid, scenario: Scenario, arm: tuple[float, float, float] | None) -> tuple[float, ...]:
@@ -227,8 +249,7 @@ def base_values(grid: Grid, scenario: Scenario, arm: tuple[float, float, float] 
         parsed = _parse_key(key)
         assert parsed is not None
         if parsed.kind == "obstacle":
-            o = scenario.obstacles[parsed.index]
-            out.append(o.radius if parsed.field == "radius" else o.center["xy".index(parsed.field[-1])])
+            out.append(_obstacle_value(scenario.obstacles[parsed.index], parsed.field))
         elif parsed.kind == "waypoint":
             out.append(scenario.waypoints[parsed.index].position["xy".index(parsed.field)])
         elif parsed.kind == "duration":
@@ -253,16 +274,14 @@ def variant(scenario: Scenario, keys: Sequence[str], values: Sequence[float]) ->
     waypoints = list(scenario.waypoints)
     durations = list(scenario.durations)
     margin = scenario.margin
+    offsets: dict[int, list[float]] = {}  # per obstacle, the offset applied so far (metres)
     for key, value in zip(keys, values, strict=True):
         parsed = _parse_key(key)
         assert parsed is not None
         if parsed.kind == "obstacle":
-            o = obstacles[parsed.index]
-            if parsed.field == "radius":
-                obstacles[parsed.index] = _replaced(o, key, radius=value)
-            else:
-                center = (value, o.center[1]) if parsed.field == "center.x" else (o.center[0], value)
-                obstacles[parsed.index] = _replaced(o, key, center=center)
+            obstacles[parsed.index] = _varied(
+                obstacles[parsed.index], key, parsed.field, value, offsets.setdefault(parsed.index, [0.0, 0.0])
+            )
         elif parsed.kind == "waypoint":
             w = waypoints[parsed.index]
             position = (value, w.position[1]) if parsed.field == "x" else (w.position[0], value)
@@ -274,18 +293,43 @@ def variant(scenario: Scenario, keys: Sequence[str], values: Sequence[float]) ->
     out = dataclasses.replace(scenario, obstacles=tuple(obstacles), waypoints=tuple(waypoints), durations=tuple(durations), margin=margin)
     for i, w in enumerate(out.waypoints):
         for k, o in enumerate(out.obstacles):
-            gap = math.hypot(w.position[0] - o.center[0], w.position[1] - o.center[1]) - o.radius
-            if gap <= 0:
+            if float(o.signed_distance(w.position)) <= 0:
                 raise ScenarioError(
-                    f"waypoints[{i}] ({w.position[0]:.6g}, {w.position[1]:.6g}) is inside or on obstacles[{k}] "
-                    f"(centre ({o.center[0]:.6g}, {o.center[1]:.6g}), radius {o.radius:.6g} m)"
+                    f"waypoints[{i}] ({w.position[0]:.6g}, {w.position[1]:.6g}) is inside or on obstacles[{k}] ({o.describe()})"
                 )
     return out
 
 
-def _replaced(obstacle: Obstacle, key: str, **changes: object) -> Obstacle:
+def _obstacle_value(obstacle: Shape, field: str) -> float:
+    """The scenario's value of an obstacle's sweep field (offsets are 0 there)."""
+    if field.startswith("offset."):
+        return 0.0
+    if field == "radius" and isinstance(obstacle, Obstacle):
+        return obstacle.radius
+    if isinstance(obstacle, Rectangle) and field in ("angle", "size[0]", "size[1]"):
+        return obstacle.angle if field == "angle" else obstacle.size[int(field[5])]
+    return obstacle.center["xy".index(field[-1])]
+
+
+def _varied(obstacle: Shape, key: str, field: str, value: float, offset: list[float]) -> Shape:
+    """``obstacle`` with ``field`` set to ``value``; ``offset`` (metres, updated) is the
+    translation already applied to it by other ``offset.*`` keys."""
     try:
-        return dataclasses.replace(obstacle, **changes)  # type: ignore[arg-type]
+        if field.startswith("offset."):
+            axis = "xy".index(field[-1])
+            step = value - offset[axis]
+            offset[axis] = value
+            return obstacle.translated(step if axis == 0 else 0.0, step if axis == 1 else 0.0)
+        if field in ("center.x", "center.y"):
+            center = (value, obstacle.center[1]) if field == "center.x" else (obstacle.center[0], value)
+            return dataclasses.replace(obstacle, center=center)  # a circle or rectangle (check_grid)
+        if isinstance(obstacle, Rectangle):
+            if field == "angle":
+                return dataclasses.replace(obstacle, angle=value)
+            size = (value, obstacle.size[1]) if field == "size[0]" else (obstacle.size[0], value)
+            return dataclasses.replace(obstacle, size=size)
+        assert isinstance(obstacle, Obstacle)  # radius: a circle (check_grid)
+        return dataclasses.replace(obstacle, radius=value)
     except ScenarioError as exc:
         raise ScenarioError(f"{key}: {exc}") from None
 

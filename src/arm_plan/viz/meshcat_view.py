@@ -22,6 +22,7 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
+from arm_plan.geometry.obstacles import Obstacle
 from arm_plan.output_files import atomic_write
 from arm_plan.planner import Plan
 
@@ -110,10 +111,14 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
 
     viewer.delete()
     for k, o in enumerate(plan.scenario.obstacles):
-        # meshcat cylinders stand along their local y axis: turn them upright (z).
-        pose = tf.translation_matrix([o.center[0], o.center[1], 0.0]) @ tf.rotation_matrix(np.pi / 2, [1, 0, 0])
-        viewer[f"obstacles/{k}"].set_object(g.Cylinder(OBSTACLE_HEIGHT, o.radius), g.MeshLambertMaterial(color=_colour(OBSTACLE_RGB)))
-        viewer[f"obstacles/{k}"].set_transform(pose)
+        material = g.MeshLambertMaterial(color=_colour(OBSTACLE_RGB))
+        if isinstance(o, Obstacle):
+            # meshcat cylinders stand along their local y axis: turn them upright (z).
+            pose = tf.translation_matrix([o.center[0], o.center[1], 0.0]) @ tf.rotation_matrix(np.pi / 2, [1, 0, 0])
+            viewer[f"obstacles/{k}"].set_object(g.Cylinder(OBSTACLE_HEIGHT, o.radius), material)
+            viewer[f"obstacles/{k}"].set_transform(pose)
+        else:
+            viewer[f"obstacles/{k}"].set_object(g.TriangularMeshGeometry(*prism_mesh(o.ccw, OBSTACLE_HEIGHT)), material)
     t = plan.trajectory.sample_times(max(0.02, plan.trajectory.duration / PATH_SAMPLES))
     path = np.vstack([plan.trajectory.position(t).T, np.zeros(t.size)])
     viewer["path"].set_object(g.Line(g.PointsGeometry(path.astype(np.float32)), g.LineBasicMaterial(color=0x000000)))
@@ -151,6 +156,18 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
     _aim_camera(viewer, plan)
 
 
+def prism_mesh(ccw: FloatArray, height: float) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Vertices ``(2m, 3)`` (metres) and triangles ``(4m - 4, 3)`` of the vertical prism over the convex
+    polygon ``ccw`` (m, 2), counterclockwise, from z = -height/2 to height/2 (outward faces)."""
+    m = ccw.shape[0]
+    vertices = np.vstack([np.column_stack([ccw, np.full(m, z)]) for z in (-height / 2, height / 2)])
+    faces = [(0, i + 1, i) for i in range(1, m - 1)] + [(m, m + i, m + i + 1) for i in range(1, m - 1)]
+    for i in range(m):
+        j = (i + 1) % m
+        faces += [(i, j, m + j), (i, m + j, m + i)]
+    return vertices, np.array(faces, dtype=np.int64)
+
+
 def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
     """``(lower, upper)`` corners in metres of what the page must show: the whole tip path, every
     obstacle, the arm's base and every elbow position along the motion."""
@@ -158,6 +175,8 @@ def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
     points = [plan.trajectory.position(t)]
     points += [
         np.array([[o.center[0] - o.radius, o.center[1] - o.radius], [o.center[0] + o.radius, o.center[1] + o.radius]])
+        if isinstance(o, Obstacle)
+        else np.asarray(o.ccw)
         for o in plan.scenario.obstacles
     ]
     if plan.arm is not None and plan.elbow is not None:

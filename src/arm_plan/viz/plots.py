@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from arm_plan.geometry.obstacles import Obstacle
 from arm_plan.geometry.tangents import tangent_points, via_candidates
 from arm_plan.planner import Plan
 from arm_plan.viz.figures import figure_png, new_figure, save_figure
@@ -37,11 +38,18 @@ def curve_times(plan: Plan) -> Any:
 def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
     """Obstacles, waypoints, via points, tangent lines and the tip path on one axes (metres)."""
     from matplotlib.patches import Circle
+    from matplotlib.patches import Polygon as PolygonPatch
 
     for k, o in enumerate(plan.scenario.obstacles):
-        ax.add_patch(Circle(o.center, o.radius, color=OBSTACLE_COLOUR, alpha=0.35, label="obstacle" if k == 0 else None))
+        label = "obstacle" if k == 0 else None
+        if isinstance(o, Obstacle):
+            ax.add_patch(Circle(o.center, o.radius, color=OBSTACLE_COLOUR, alpha=0.35, label=label))
+            if plan.margin > 0:
+                ax.add_patch(Circle(o.center, o.radius + plan.margin, fill=False, ls=":", color=OBSTACLE_COLOUR))
+            continue
+        ax.add_patch(PolygonPatch(o.outline(), closed=True, color=OBSTACLE_COLOUR, alpha=0.35, label=label))
         if plan.margin > 0:
-            ax.add_patch(Circle(o.center, o.radius + plan.margin, fill=False, ls=":", color=OBSTACLE_COLOUR))
+            ax.add_patch(PolygonPatch(o.outline(plan.margin), closed=True, fill=False, ls=":", color=OBSTACLE_COLOUR))
     t = curve_times(plan)
     path = plan.trajectory.position(t)
     ax.plot(path[:, 0], path[:, 1], color="black", lw=1.5, label="tip path")
@@ -55,6 +63,8 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
         if tangents:
             for n, v in enumerate(plan.via_points):
                 o = plan.scenario.obstacles[v.obstacle]
+                if not isinstance(o, Obstacle):
+                    continue  # a polygon's via point is at (or rounds) a corner: no tangent construction
                 i = int(np.flatnonzero(np.all(np.isclose(plan.knots, v.position), axis=1))[0])
                 before, after = plan.knots[i - 1], plan.knots[i + 1]
                 for end in (before, after):

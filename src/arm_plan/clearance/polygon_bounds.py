@@ -1,0 +1,188 @@
+"""Guaranteed lower bounds on a polynomial point's clearance to a convex polygon over time intervals.
+
+Outside a convex polygon the signed distance is the distance to the nearest edge segment; the
+distance from a point ``p`` to the segment ``a -> b`` (unit direction ``u``, outward normal ``n``,
+length ``L``) is ``|p - a|`` or ``|p - b|`` (its ends) or, where ``s = u . (p - a)`` lies in
+``[0, L]``, ``|h|`` with ``h = n . (p - a)``. Inside one segment the tip is a polynomial ``p(t)``
+of order P, so ``h(t)`` and ``s(t)`` are polynomials of degree P in local time, and so:
+
+- **vertices**: the squared distance to each vertex is a polynomial of degree 2P, bounded by
+  :func:`arm_plan.clearance.tip_bounds.point_minima` (discs of radius 0);
+- **edges**: on a cell ``[a, b]`` of width ``w``, Taylor's theorem (exact: the series is finite)
+  bounds ``h`` and ``s`` from below and above, from either end, as in
+  :mod:`arm_plan.clearance.tip_bounds`: ``T_0 + sum min(0, T_k) w^k`` and ``T_0 + sum max(0, T_k) w^k``
+  (signs ``(-1)^k`` from ``b``). A cell whose ``s`` stays below 0 or above ``L`` is left to the
+  vertices; otherwise ``|h| >= max(h_lo, -h_hi, 0)`` there. Cells start at the roots of ``h``,
+  ``h'``, ``s`` and ``s - L`` (which only choose good cuts) and are halved while their bound is more
+  than :data:`~arm_plan.clearance.tip_bounds.TOLERANCE` below the smallest distance evaluated on the
+  interval (this only tightens).
+
+The smallest of these is a lower bound ``D`` on the distance to the polygon's boundary over the
+interval. If ``D > 0`` and the tip is outside at the interval's start, it never crosses the
+boundary, so it stays outside and its clearance is at least ``D``. Otherwise the bound is
+``min(D, -depth)``: no point is deeper inside than the polygon's smallest width ``depth``.
+Rounding: each cell's Taylor coefficients err by at most ``16 (P + 2) eps`` times the same
+polynomial with absolute coefficients at ``|a| + w``; that is taken off every cell bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.clearance.tip_bounds import TOLERANCE, PointMinima, _taylor, point_minima
+from arm_plan.geometry.obstacles import polygon_signed_distance
+from arm_plan.trajectory.polynomial import Trajectory
+
+__all__ = ["polygon_minima"]
+
+FloatArray = NDArray[np.float64]
+_EPS = float(np.finfo(float).eps)
+#: Most edge cells refined at once (refinement only tightens, never decides).
+MAX_CELLS = 8192
+
+
+def _real_roots(poly: FloatArray, start: float, stop: float) -> list[float]:
+    """Real roots (approximately: they only choose cuts) of an ascending polynomial in (start, stop)."""
+    nonzero = np.flatnonzero(np.abs(poly) > 0)
+    if nonzero.size == 0 or nonzero[-1] == 0:
+        return []
+    roots = np.roots(poly[: nonzero[-1] + 1][::-1])
+    span = stop - start
+    return [float(z.real) for z in roots if abs(z.imag) <= 1e-6 * (1 + span) and start < z.real < stop]
+
+
+def _range(poly: FloatArray, magnitude: FloatArray, a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Guaranteed ``(lower, upper)`` bounds of the polynomials ``poly`` (cells, P + 1) on ``[a, b]``."""
+    w = b - a
+    degree = poly.shape[1] - 1
+    powers = w[:, np.newaxis] ** np.arange(1, degree + 1)
+    at_a, at_b = _taylor(poly, a), _taylor(poly, b)
+    signed_b = at_b[:, 1:] * (-1.0) ** np.arange(1, degree + 1)
+    reach = (np.abs(a) + w)[:, np.newaxis] ** np.arange(degree + 1)
+    rounding = 16 * (degree + 2) * _EPS * (magnitude * reach).sum(axis=1)
+    lower = np.maximum(
+        at_a[:, 0] + (np.minimum(at_a[:, 1:], 0.0) * powers).sum(axis=1), at_b[:, 0] + (np.minimum(signed_b, 0.0) * powers).sum(axis=1)
+    )
+    upper = np.minimum(
+        at_a[:, 0] + (np.maximum(at_a[:, 1:], 0.0) * powers).sum(axis=1), at_b[:, 0] + (np.maximum(signed_b, 0.0) * powers).sum(axis=1)
+    )
+    return lower - rounding, upper + rounding
+
+
+def _edge_cells(
+    trajectory: Trajectory, segment: NDArray[np.intp], lo: FloatArray, hi: FloatArray, ccw: FloatArray
+) -> tuple[FloatArray, ...]:
+    """Starting cells of every (interval, edge): local ends, owner interval, h and s polynomials
+    with their magnitudes, edge length, segment start."""
+    knots = trajectory.knots
+    a_all: list[FloatArray] = []
+    b_all: list[FloatArray] = []
+    owners: list[FloatArray] = []
+    hs: list[FloatArray] = []
+    ss: list[FloatArray] = []
+    hm: list[FloatArray] = []
+    sm: list[FloatArray] = []
+    lengths: list[FloatArray] = []
+    starts: list[FloatArray] = []
+    ends = np.roll(ccw, -1, axis=0)
+    for s in np.unique(segment):
+        rows = np.flatnonzero(segment == s)
+        start = float(knots[s])
+        cx, cy = trajectory.x.coefficients[s], trajectory.y.coefficients[s]
+        for first, second in zip(ccw, ends, strict=True):
+            length = float(np.hypot(*(second - first)))
+            u = (second - first) / length
+            n = np.array([u[1], -u[0]])
+            dx, dy = cx.copy(), cy.copy()
+            dx[0] -= first[0]
+            dy[0] -= first[1]
+            h, sp = n[0] * dx + n[1] * dy, u[0] * dx + u[1] * dy
+            h_mag = np.abs(n[0] * dx) + np.abs(n[1] * dy)
+            s_mag = np.abs(u[0] * dx) + np.abs(u[1] * dy)
+            local_lo, local_hi = lo[rows] - start, hi[rows] - start
+            order = np.argsort(local_lo, kind="stable")
+            rows, local_lo, local_hi = rows[order], local_lo[order], local_hi[order]
+            span = (float(local_lo[0]), float(local_hi[-1]))
+            guided = [
+                z
+                for poly in (h, np.polynomial.polynomial.polyder(h), sp, sp - np.eye(sp.size)[0] * length)
+                for z in _real_roots(poly, *span)
+            ]
+            cuts = np.unique(np.concatenate([local_lo, local_hi, guided]))
+            a, b = cuts[:-1], cuts[1:]
+            owner = np.searchsorted(local_lo, a, side="right") - 1
+            keep = (owner >= 0) & (b <= local_hi[np.maximum(owner, 0)])  # drop gaps between intervals
+            a, b, owner = a[keep], b[keep], owner[keep]
+            count = a.size
+            a_all.append(a)
+            b_all.append(b)
+            owners.append(rows[owner].astype(float))
+            for store, value in ((hs, h), (ss, sp), (hm, h_mag), (sm, s_mag)):
+                store.append(np.broadcast_to(value, (count, value.size)))
+            lengths.append(np.full(count, length))
+            starts.append(np.full(count, start))
+    return tuple(np.concatenate(x) for x in (a_all, b_all, owners, hs, ss, hm, sm, lengths, starts))
+
+
+def _edge_bound(
+    a: FloatArray, b: FloatArray, h: FloatArray, s: FloatArray, hm: FloatArray, sm: FloatArray, length: FloatArray
+) -> FloatArray:
+    """Lower bound of ``|h|`` on each cell where ``s`` may lie in ``[0, L]`` (``inf`` elsewhere)."""
+    h_lo, h_hi = _range(h, hm, a, b)
+    s_lo, s_hi = _range(s, sm, a, b)
+    out: FloatArray = np.where((s_hi < 0) | (s_lo > length), np.inf, np.maximum(np.maximum(h_lo, -h_hi), 0.0))
+    return out
+
+
+def polygon_minima(
+    trajectory: Trajectory,
+    segment: NDArray[np.intp],
+    lo: FloatArray,
+    hi: FloatArray,
+    ccw: FloatArray,
+    depth: float,
+    rounds: int = 60,
+    enough: float = math.inf,
+) -> PointMinima:
+    """Lower bounds ``(n,)`` on the clearance (metres) of the trajectory's point to the convex
+    polygon ``ccw`` (m, 2), counterclockwise, over ``n`` intervals ``[lo, hi]`` seconds, each
+    inside segment ``segment[i]``; with the time (seconds) and clearance (metres) of the smallest
+    clearance evaluated in each interval. ``depth``: no point is deeper inside than this (metres).
+    Cells whose bound is already ``enough`` metres or more are not refined."""
+    n = lo.size
+    vertices = point_minima(trajectory, segment, lo, hi, ccw, np.zeros(ccw.shape[0]), enough=enough)
+    boundary = vertices.lower.min(axis=1)
+    a, b, owner_f, h, s, hm, sm, length, start = _edge_cells(trajectory, segment, lo, hi, ccw)
+    owner = owner_f.astype(np.intp)
+    seen_owner = [np.repeat(np.arange(n), ccw.shape[0]), np.arange(n), np.arange(n)]
+    seen_time = [vertices.time.ravel(), lo, hi]
+    seen_value = [polygon_signed_distance(trajectory.position(t), ccw) for t in seen_time]
+    best = np.full(n, np.inf)  # smallest |sd| evaluated per interval (an upper bound on the boundary distance)
+    for o, v in zip(seen_owner, seen_value, strict=True):
+        np.minimum.at(best, o, np.abs(v))
+    for round_ in range(rounds):
+        cell = _edge_bound(a, b, h, s, hm, sm, length)
+        for t in (a + start, b + start):
+            value = polygon_signed_distance(trajectory.position(t), ccw)
+            seen_owner.append(owner)
+            seen_time.append(t)
+            seen_value.append(value)
+            np.minimum.at(best, owner, np.abs(value))
+        loose = (cell < best[owner] - TOLERANCE * (1.0 + best[owner])) & (cell < enough)
+        if not np.any(loose) or np.count_nonzero(loose) > MAX_CELLS or round_ == rounds - 1:
+            np.minimum.at(boundary, owner, cell)  # every cell's bound is valid: stop here
+            break
+        np.minimum.at(boundary, owner[~loose], cell[~loose])
+        owner = np.concatenate([owner[loose], owner[loose]])
+        a, b, h, s, hm, sm, length, start = (x[loose] for x in (a, b, h, s, hm, sm, length, start))
+        mid = (a + b) / 2
+        a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
+        h, s, hm, sm, length, start = (np.concatenate([x, x]) for x in (h, s, hm, sm, length, start))
+    lower = np.where((boundary > 0) & (seen_value[1] > 0), boundary, np.minimum(boundary, -depth))
+    owners, times, values = (np.concatenate(x) for x in (seen_owner, seen_time, seen_value))
+    order = np.lexsort((values, owners))
+    first = order[np.concatenate([[True], owners[order][1:] != owners[order][:-1]])]
+    return PointMinima(lower, times[first], values[first])
