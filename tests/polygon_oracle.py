@@ -89,3 +89,34 @@ def random_convex(rng: np.random.Generator, centre, size: float, count: int | No
     c, s = math.cos(turn), math.sin(turn)
     out = np.asarray(centre, dtype=float) + local @ np.array([[c, s], [-s, c]])
     return out[::-1] if rng.uniform() < 0.5 else out  # either winding
+
+
+def segment_polygon_sd(a, b, vertices) -> np.ndarray:
+    """``(n,)`` signed distances of segments ``a[i] -> b[i]`` (n, 2) to a convex polygon, vectorised:
+    the separating axis theorem over the polygon's edge normals and each segment's normal."""
+    a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
+    v = ccw_order(vertices)
+    m = len(v)
+    normals = []
+    for i in range(m):
+        d = v[(i + 1) % m] - v[i]
+        normals.append(np.broadcast_to(np.array([d[1], -d[0]]) / math.hypot(*d), a.shape))
+    d = b - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    segment_normal = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.where(length > 0, length, 1.0)[:, None]
+    normals += [segment_normal, -segment_normal]
+    best = np.full(len(a), -np.inf)
+    for n in normals:
+        low = np.minimum((a * n).sum(axis=1), (b * n).sum(axis=1))
+        high = (v @ n.T).max(axis=0)
+        best = np.maximum(best, low - high)
+    apart = np.full(len(a), np.inf)
+    for i in range(m):
+        p, q = v[i], v[(i + 1) % m]
+        apart = np.minimum(apart, _segment_distance(a, p, q))
+        apart = np.minimum(apart, _segment_distance(b, p, q))
+    for corner in v:
+        ab2 = (d * d).sum(axis=1)
+        t = np.clip((((corner - a) * d).sum(axis=1)) / np.where(ab2 > 0, ab2, 1.0), 0.0, 1.0)
+        apart = np.minimum(apart, np.hypot(*(a + t[:, None] * d - corner).T))
+    return np.where(best > 0, apart, best)

@@ -100,11 +100,19 @@ class Route:
         return ", ".join(parts) or "no via point"
 
 
-def _corners(arcs: Sequence[Arc], centers: FloatArray, radii: FloatArray, wrap: float) -> list[RouteVia]:
-    """Via points standing for ``arcs``: at most ``wrap`` radians of arc each."""
+#: A polygon corner's arc is cut into pieces of at most this (radians), whatever the wrap: its
+#: corners stay within twice the inflation of the polygon's corner (more would be via points a
+#: fraction of the inflation apart, segments of almost no duration).
+CORNER_WRAP = 2 * math.pi / 3
+
+
+def _corners(arcs: Sequence[Arc], centers: FloatArray, radii: FloatArray, wrap: float, polygons: Polygons | None = None) -> list[RouteVia]:
+    """Via points standing for ``arcs``: at most ``wrap`` radians of arc each (a polygon corner's:
+    :data:`CORNER_WRAP`)."""
     vias: list[RouteVia] = []
     for arc in arcs:
-        m = max(1, math.ceil(arc.sweep / wrap - 1e-9))
+        corner = polygons is not None and polygons.cones[arc.disc, 1] < 2 * math.pi
+        m = max(1, math.ceil(arc.sweep / (CORNER_WRAP if corner else wrap) - 1e-9))
         half = arc.sweep / (2 * m)
         for q in range(m):
             a = arc.start + arc.orient * (2 * q + 1) * half
@@ -178,7 +186,7 @@ def _to_route(
 ) -> SegmentRoute | None:
     """The route through corners for ``arcs``, refined (more corners) until its polyline is clear."""
     for _ in range(5):
-        vias = _corners(arcs, centers, radii, wrap)
+        vias = _corners(arcs, centers, radii, wrap, polygons)
         points = np.array([a, *[v.position for v in vias], b])
         if _polyline_clear(points, centers, radii, tol, polygons):
             polyline = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))

@@ -53,7 +53,7 @@ from arm_plan.planner.placement import Blocked, Counter, Placement, place
 from arm_plan.planner.result import Plan, ViaPoint
 from arm_plan.planner.routing import Route, recorner, routes
 from arm_plan.planner.surrogate import motion_or_inf
-from arm_plan.scenario import Mode, Scenario
+from arm_plan.scenario import Mode, Obstacle, Scenario
 from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
@@ -209,6 +209,12 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     options = options or PlanOptions()
     if options.objective == "joint-motion" and arm is None:
         raise ScenarioError("objective 'joint-motion' needs an arm: a point end-effector has no joints (use objective 'path')")
+    polygon = next((k for k, o in enumerate(scenario.obstacles) if not isinstance(o, Obstacle)), None)
+    if options.shift != "optimal" and polygon is not None:
+        raise ScenarioError(
+            f"shift {options.shift!r} is defined for circles only (it moves via points along rays from a centre, in steps "
+            f"of the radius), and obstacle {polygon} is a {scenario.obstacles[polygon].kind}: use shift 'optimal'"
+        )
     mode: Mode = options.mode or scenario.mode
     margin = scenario.margin if options.margin is None else options.margin
     check_waypoints(scenario, margin)
