@@ -140,10 +140,9 @@ def test_mixed_scenes_with_a_margin_are_clear(mode):
     rng = np.random.default_rng(7 if mode == "smooth" else 8)
     planned = 0
     for trial in range(10):
-        obstacles = _random_polygons(rng, 2 + trial % 3) + [
-            Obstacle(tuple(map(float, rng.uniform(-6, 6, 2))), float(rng.uniform(0.3, 1.5)))
-        ]
-        a, b = _ends(rng, [o for o in obstacles])
+        circle = Obstacle(tuple(map(float, rng.uniform(-6, 6, 2))), float(rng.uniform(0.3, 1.5)))
+        obstacles = [*_random_polygons(rng, 2 + trial % 3), circle]
+        a, b = _ends(rng, obstacles)
         if any(float(o.signed_distance(p)) <= 0.3 for o in obstacles for p in (a, b)):
             continue
         scenario = Scenario(
