@@ -1,7 +1,8 @@
-"""arm_plan: trajectories for a planar two-link arm around circular obstacles.
+"""arm_plan: trajectories for a planar two-link arm around circular and polygonal obstacles.
 
 Odd-order piecewise polynomials through via points (the report's ``TrajGen01``), via points at
-true tangent intersections around circular obstacles, an arm described in URDF and loaded into
+true tangent intersections around circular obstacles and at the (margin-rounded) corners of
+convex polygons and rectangles (:class:`Obstacle`, :class:`Polygon`, :class:`Rectangle`), an arm described in URDF and loaded into
 Pinocchio, and exact signed clearances from coal. SI units throughout: metres, seconds, radians.
 
 The public names below are imported lazily at run time, so ``import arm_plan`` stays cheap and
@@ -25,6 +26,9 @@ _EXPORTS = {
     "Scenario": "scenario",
     "Waypoint": "scenario",
     "Obstacle": "geometry.obstacles",
+    "Polygon": "geometry.obstacles",
+    "Rectangle": "geometry.obstacles",
+    "Shape": "geometry.obstacles",
     "load_scenario": "io.scenario_file",
     "bundled_scenarios": "io.scenario_file",
     "Arm": "robot.arm",
@@ -83,11 +87,14 @@ __all__ = [
     "PlanFileError",
     "PlanOptions",
     "PlanningError",
+    "Polygon",
+    "Rectangle",
     "RetimeError",
     "Retimed",
     "RobotError",
     "Scenario",
     "ScenarioError",
+    "Shape",
     "SweepError",
     "SweepResult",
     "SweepRow",
@@ -125,7 +132,7 @@ if TYPE_CHECKING:
         TrajectoryError,
         UnreachableError,
     )
-    from arm_plan.geometry.obstacles import Obstacle
+    from arm_plan.geometry.obstacles import Obstacle, Polygon, Rectangle, Shape
     from arm_plan.io.plan_file import PlanFileError, load_plan
     from arm_plan.io.plan_outputs import plan_to_dict
     from arm_plan.io.scenario_file import bundled_scenarios, load_scenario

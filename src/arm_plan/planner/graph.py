@@ -138,6 +138,16 @@ def segment_distances(a: FloatArray, b: FloatArray, centers: FloatArray) -> Floa
     return out
 
 
+def _clear(ti: FloatArray, tj: FloatArray, centers: FloatArray, radii: FloatArray, tol: float, polygons: Polygons) -> NDArray[np.bool_]:
+    """Per segment ``ti -> tj``, True when it clears every disc and polygon (touching, up to ``tol``, counts)."""
+    ok: NDArray[np.bool_] = np.ones(ti.shape[0], dtype=bool)
+    if len(radii):
+        ok &= np.all(segment_distances(ti, tj, centers) >= radii[np.newaxis, :] - tol, axis=1)
+    if polygons.shapes:
+        ok[ok] &= _clear_of_polygons(ti[ok], tj[ok], polygons, tol)
+    return ok
+
+
 def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: FloatArray, tol: float, polygons: Polygons) -> _Graph:
     n = len(radii)
     # Sources: a, then (disc, +1), (disc, -1); targets: b, then the same discs.
@@ -183,11 +193,7 @@ def _build_graph(a: FloatArray, b: FloatArray, centers: FloatArray, radii: Float
     # Both end points of every tangent segment lie on the circle they touch (or are a, b).
     ti = np.where((src_d[i] < 0)[:, np.newaxis], a, ti)
     tj = np.where((src_d[j] < 0)[:, np.newaxis], b, tj)
-    if n:
-        clear = np.all(segment_distances(ti, tj, centers) >= radii[np.newaxis, :] - tol, axis=1)
-        ok &= clear
-    if polygons.shapes:
-        ok[ok] &= _clear_of_polygons(ti[ok], tj[ok], polygons, tol)
+    ok &= _clear(ti, tj, centers, radii, tol, polygons)
     i, j, ti, tj = i[ok], j[ok], ti[ok], tj[ok]
 
     pos: list[FloatArray] = [a, b]

@@ -83,6 +83,21 @@ def _inflation(scenario: Scenario, margin: float, slack: float) -> list[float]:
     return out
 
 
+def _check_shift(scenario: Scenario, options: PlanOptions) -> None:
+    """``"seed"`` and ``"bisect"`` move via points along rays from a circle's centre in steps of its
+    radius: defined for circles only.
+
+    Raises:
+        ScenarioError: a polygon or rectangle obstacle with either (one line naming the option).
+    """
+    polygon = next((k for k, o in enumerate(scenario.obstacles) if not isinstance(o, Obstacle)), None)
+    if options.shift != "optimal" and polygon is not None:
+        raise ScenarioError(
+            f"shift {options.shift!r} is defined for circles only (it moves via points along rays from a centre, in steps "
+            f"of the radius), and obstacle {polygon} is a {scenario.obstacles[polygon].kind}: use shift 'optimal'"
+        )
+
+
 def _check_reach(scenario: Scenario, arm: Arm) -> None:
     names = waypoint_names(len(scenario.waypoints))
     for i, w in enumerate(scenario.waypoints):
@@ -209,12 +224,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     options = options or PlanOptions()
     if options.objective == "joint-motion" and arm is None:
         raise ScenarioError("objective 'joint-motion' needs an arm: a point end-effector has no joints (use objective 'path')")
-    polygon = next((k for k, o in enumerate(scenario.obstacles) if not isinstance(o, Obstacle)), None)
-    if options.shift != "optimal" and polygon is not None:
-        raise ScenarioError(
-            f"shift {options.shift!r} is defined for circles only (it moves via points along rays from a centre, in steps "
-            f"of the radius), and obstacle {polygon} is a {scenario.obstacles[polygon].kind}: use shift 'optimal'"
-        )
+    _check_shift(scenario, options)
     mode: Mode = options.mode or scenario.mode
     margin = scenario.margin if options.margin is None else options.margin
     check_waypoints(scenario, margin)
