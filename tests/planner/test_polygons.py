@@ -157,3 +157,34 @@ def test_mixed_scenes_with_a_margin_are_clear(mode):
         assert minimum > 0.2, (trial, minimum)
         assert result.certified_min_clearance is not None and 0.2 < result.certified_min_clearance <= minimum + 1e-9
     assert planned >= 5, planned
+
+
+@pytest.mark.parametrize("name", ["wall-door-point", "table-edge-arm", "boxes-and-circles-arm"])
+@pytest.mark.parametrize("mode", ["straight", "smooth"])
+def test_bundled_polygon_scenarios_plan_clear(name, mode):
+    """Each bundled polygon scene plans in both modes; tip and links (the 9 m + 9 m arm's links are
+    segments) keep the margin by the oracle every 1e-4 s; the certified bound is at or below it."""
+    from arm_plan import Arm, load_scenario
+    from polygon_oracle import segment_polygon_sd
+
+    from conftest import oracle_ik
+
+    scenario = load_scenario(name)
+    arm = None if scenario.robot is None else Arm(scenario.robot)
+    result = plan(scenario, arm, PlanOptions(mode=mode))
+    assert result.via_points  # every scene needs a detour
+    tips = result.trajectory.position(dense_times(result.trajectory, 1e-4))
+    values = [_clearance(result.trajectory, scenario.obstacles)]
+    if arm is not None:
+        elbows, _ = oracle_ik(tips, 9.0, 9.0, result.elbow)
+        for start, end in ((np.zeros_like(tips), elbows), (elbows, tips)):
+            for o in scenario.obstacles:
+                if isinstance(o, Obstacle):
+                    ab = end - start
+                    t = np.clip(((np.asarray(o.center) - start) * ab).sum(axis=1) / (ab * ab).sum(axis=1), 0, 1)
+                    values.append(float(np.min(np.hypot(*(start + t[:, None] * ab - np.asarray(o.center)).T) - o.radius)))
+                else:
+                    values.append(float(np.min(segment_polygon_sd(start, end, o.vertices))))
+    minimum = min(values)
+    assert minimum > scenario.margin, minimum
+    assert result.certified_min_clearance is not None and scenario.margin < result.certified_min_clearance <= minimum + 1e-9
