@@ -193,14 +193,20 @@ def _tip_minima(
     margin: float,
     sampled: list[tuple[float, float, int]],
     tip_pairs: NDArray[np.intp],
+    ends: tuple[FloatArray, FloatArray],
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
     """``(n, k)`` the tip's exact lower bounds per interval and obstacle (discs:
     :func:`~arm_plan.clearance.tip_bounds.point_minima`, polygons:
     :func:`~arm_plan.clearance.polygon_bounds.polygon_minima`), and per interval whether an
-    evaluated tip clearance is at or below ``margin``; the smallest evaluated goes to ``sampled``."""
+    evaluated tip clearance is at or below ``margin``; the smallest evaluated goes to ``sampled``.
+
+    ``ends``: the tip's clearances ``(n, k)`` at the intervals' ends. A polygon's exact bound is
+    computed only on the intervals where the first-order bound from them (rule 1) is not above
+    ``enough``; elsewhere that bound stands (it is sound, and enough)."""
     lower = np.empty((lo.size, len(obstacles)))
-    witness = np.empty((lo.size, len(obstacles)))
-    times = np.empty((lo.size, len(obstacles)))
+    witness = np.minimum(*ends)
+    times = np.where(ends[0] <= ends[1], lo[:, np.newaxis], hi[:, np.newaxis])
+    first_order = (ends[0] + ends[1] - (speed_bounds(trajectory, segment, lo, hi) * (hi - lo))[:, np.newaxis]) / 2
     if discs.size:
         centres = np.array([obstacles[k].center for k in discs], dtype=float).reshape(-1, 2)
         radii = np.array([o.radius for o in obstacles if isinstance(o, Obstacle)], dtype=float)
@@ -210,8 +216,13 @@ def _tip_minima(
         witness[:, discs] = np.hypot(*(trajectory.position(exact.time) - centres[np.newaxis]).transpose(2, 0, 1)) - radii
     for k, o in enumerate(obstacles):
         if isinstance(o, Polygon):
-            found = polygon_minima(trajectory, segment, lo, hi, o.ccw, o.depth, enough=enough)
-            lower[:, k], times[:, k], witness[:, k] = found.lower, found.time, found.value
+            lower[:, k] = first_order[:, k]
+            rows = np.flatnonzero(first_order[:, k] <= enough)
+            if rows.size:
+                found = polygon_minima(trajectory, segment[rows], lo[rows], hi[rows], o.ccw, o.depth, enough=enough)
+                lower[rows, k] = np.maximum(found.lower, first_order[rows, k])
+                better = found.value < witness[rows, k]
+                times[rows[better], k], witness[rows[better], k] = found.time[better], found.value[better]
     i, j = np.unravel_index(int(np.argmin(witness)), witness.shape)
     sampled.append((float(witness[i, j]), float(times[i, j]), int(tip_pairs[j])))
     hit: NDArray[np.bool_] = np.asarray((witness <= margin).any(axis=1), dtype=bool)
@@ -338,8 +349,9 @@ def certify(
     # The tip's exact minima on the starting intervals; split intervals inherit their parent's.
     coal_min = min(item[0] for item in sampled)
     enough = margin if tightness is None else max(margin, coal_min - tightness)
+    tip_ends = (ends_lo.c[:, tip_pairs], ends_hi.c[:, tip_pairs])
     tip_lower, tip_hit = _tip_minima(
-        trajectory, segment, lo, hi, obstacles, discs, enough + 1e-9 * (1 + abs(enough)), margin, sampled, tip_pairs
+        trajectory, segment, lo, hi, obstacles, discs, enough + 1e-9 * (1 + abs(enough)), margin, sampled, tip_pairs, tip_ends
     )
 
     # Shadows used for second-order bounds: only those the engine's own clearances confirm.

@@ -30,9 +30,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.polynomial import polynomial as P
 from numpy.typing import NDArray
 
-from arm_plan.clearance.tip_bounds import TOLERANCE, PointMinima, _taylor, point_minima
+from arm_plan.clearance.tip_bounds import TOLERANCE, PointMinima, _taylor
 from arm_plan.geometry.obstacles import polygon_signed_distance
 from arm_plan.trajectory.polynomial import Trajectory
 
@@ -40,8 +41,8 @@ __all__ = ["polygon_minima"]
 
 FloatArray = NDArray[np.float64]
 _EPS = float(np.finfo(float).eps)
-#: Most edge cells refined at once (refinement only tightens, never decides).
-MAX_CELLS = 8192
+#: Most cells refined at once, the loosest first (refinement only tightens, never decides).
+MAX_CELLS = 4096
 
 
 def _real_roots(poly: FloatArray, start: float, stop: float) -> list[float]:
@@ -72,7 +73,7 @@ def _range(poly: FloatArray, magnitude: FloatArray, a: FloatArray, b: FloatArray
     return lower - rounding, upper + rounding
 
 
-def _edge_cells(
+def _feature_cells(
     trajectory: Trajectory, segment: NDArray[np.intp], lo: FloatArray, hi: FloatArray, ccw: FloatArray
 ) -> tuple[FloatArray, ...]:
     """Starting cells of every (interval, edge): local ends, owner interval, h and s polynomials
@@ -92,6 +93,7 @@ def _edge_cells(
         rows = np.flatnonzero(segment == s)
         start = float(knots[s])
         cx, cy = trajectory.x.coefficients[s], trajectory.y.coefficients[s]
+        features = []
         for first, second in zip(ccw, ends, strict=True):
             length = float(np.hypot(*(second - first)))
             u = (second - first) / length
@@ -100,17 +102,17 @@ def _edge_cells(
             dx[0] -= first[0]
             dy[0] -= first[1]
             h, sp = n[0] * dx + n[1] * dy, u[0] * dx + u[1] * dy
-            h_mag = np.abs(n[0] * dx) + np.abs(n[1] * dy)
-            s_mag = np.abs(u[0] * dx) + np.abs(u[1] * dy)
-            local_lo, local_hi = lo[rows] - start, hi[rows] - start
-            order = np.argsort(local_lo, kind="stable")
-            rows, local_lo, local_hi = rows[order], local_lo[order], local_hi[order]
-            span = (float(local_lo[0]), float(local_hi[-1]))
-            guided = [
-                z
-                for poly in (h, np.polynomial.polynomial.polyder(h), sp, sp - np.eye(sp.size)[0] * length)
-                for z in _real_roots(poly, *span)
-            ]
+            h_mag, s_mag = np.abs(n[0] * dx) + np.abs(n[1] * dy), np.abs(u[0] * dx) + np.abs(u[1] * dy)
+            cut_polys = (P.polyder(h),)  # where |h| may be smallest inside the slab
+            features.append((h, sp, h_mag, s_mag, length, cut_polys))
+            # the corner `first`: the polynomials dx, dy of p - corner (length -1 marks a corner)
+            features.append((dx, dy, np.abs(dx), np.abs(dy), -1.0, (P.polyder(P.polyadd(P.polymul(dx, dx), P.polymul(dy, dy))),)))
+        local_lo, local_hi = lo[rows] - start, hi[rows] - start
+        order = np.argsort(local_lo, kind="stable")
+        rows, local_lo, local_hi = rows[order], local_lo[order], local_hi[order]
+        span = (float(local_lo[0]), float(local_hi[-1]))
+        for first_poly, second_poly, first_mag, second_mag, length, cut_polys in features:
+            guided = [z for poly in cut_polys for z in _real_roots(np.asarray(poly, dtype=float), *span)]
             cuts = np.unique(np.concatenate([local_lo, local_hi, guided]))
             a, b = cuts[:-1], cuts[1:]
             owner = np.searchsorted(local_lo, a, side="right") - 1
@@ -120,20 +122,39 @@ def _edge_cells(
             a_all.append(a)
             b_all.append(b)
             owners.append(rows[owner].astype(float))
-            for store, value in ((hs, h), (ss, sp), (hm, h_mag), (sm, s_mag)):
+            for store, value in ((hs, first_poly), (ss, second_poly), (hm, first_mag), (sm, second_mag)):
                 store.append(np.broadcast_to(value, (count, value.size)))
             lengths.append(np.full(count, length))
             starts.append(np.full(count, start))
     return tuple(np.concatenate(x) for x in (a_all, b_all, owners, hs, ss, hm, sm, lengths, starts))
 
 
-def _edge_bound(
+def _feature_bound(
     a: FloatArray, b: FloatArray, h: FloatArray, s: FloatArray, hm: FloatArray, sm: FloatArray, length: FloatArray
 ) -> FloatArray:
-    """Lower bound of ``|h|`` on each cell where ``s`` may lie in ``[0, L]`` (``inf`` elsewhere)."""
-    h_lo, h_hi = _range(h, hm, a, b)
-    s_lo, s_hi = _range(s, sm, a, b)
-    out: FloatArray = np.where((s_hi < 0) | (s_lo > length), np.inf, np.maximum(np.maximum(h_lo, -h_hi), 0.0))
+    """Lower bound on each cell of the distance to its feature: ``|h|`` where ``s`` may lie in
+    ``[0, L]`` for an edge (``inf`` elsewhere); for a corner (``L < 0``; ``h``, ``s`` the
+    polynomials of ``p - corner``) ``n . (p - corner)`` with ``n`` the unit direction to
+    ``p`` at the cell's middle (``|p - c| >= n . (p - c)`` for any unit ``n``: linear in ``p``,
+    so no squared distance loses the digits of a close pass)."""
+    corner = length < 0
+    out = np.full(a.size, np.inf)
+    edge = ~corner
+    if np.any(edge):
+        h_lo, h_hi = _range(h[edge], hm[edge], a[edge], b[edge])
+        s_lo, s_hi = _range(s[edge], sm[edge], a[edge], b[edge])
+        out[edge] = np.where((s_hi < 0) | (s_lo > length[edge]), np.inf, np.maximum(np.maximum(h_lo, -h_hi), 0.0))
+    if np.any(corner):
+        mid = (a[corner] + b[corner]) / 2
+        powers = mid[:, np.newaxis] ** np.arange(h.shape[1])
+        gx, gy = (h[corner] * powers).sum(axis=1), (s[corner] * powers).sum(axis=1)
+        norm = np.hypot(gx, gy)
+        safe = np.where(norm > 0, norm, 1.0)
+        nx, ny = np.where(norm > 0, gx / safe, 1.0), np.where(norm > 0, gy / safe, 0.0)
+        g = nx[:, np.newaxis] * h[corner] + ny[:, np.newaxis] * s[corner]
+        magnitude = np.abs(nx)[:, np.newaxis] * hm[corner] + np.abs(ny)[:, np.newaxis] * sm[corner]
+        g_lo, _ = _range(g, magnitude, a[corner], b[corner])
+        out[corner] = np.maximum(g_lo, 0.0)
     return out
 
 
@@ -153,26 +174,28 @@ def polygon_minima(
     clearance evaluated in each interval. ``depth``: no point is deeper inside than this (metres).
     Cells whose bound is already ``enough`` metres or more are not refined."""
     n = lo.size
-    vertices = point_minima(trajectory, segment, lo, hi, ccw, np.zeros(ccw.shape[0]), enough=enough)
-    boundary = vertices.lower.min(axis=1)
-    a, b, owner_f, h, s, hm, sm, length, start = _edge_cells(trajectory, segment, lo, hi, ccw)
+    boundary = np.full(n, np.inf)
+    a, b, owner_f, h, s, hm, sm, length, start = _feature_cells(trajectory, segment, lo, hi, ccw)
     owner = owner_f.astype(np.intp)
-    seen_owner = [np.repeat(np.arange(n), ccw.shape[0]), np.arange(n), np.arange(n)]
-    seen_time = [vertices.time.ravel(), lo, hi]
+    seen_owner = [np.arange(n), np.arange(n)]
+    seen_time = [lo, hi]
     seen_value = [polygon_signed_distance(trajectory.position(t), ccw) for t in seen_time]
     best = np.full(n, np.inf)  # smallest |sd| evaluated per interval (an upper bound on the boundary distance)
     for o, v in zip(seen_owner, seen_value, strict=True):
         np.minimum.at(best, o, np.abs(v))
+    pending = (np.concatenate([a + start, b + start]), np.concatenate([owner, owner]))  # times not evaluated yet
     for round_ in range(rounds):
-        cell = _edge_bound(a, b, h, s, hm, sm, length)
-        for t in (a + start, b + start):
-            value = polygon_signed_distance(trajectory.position(t), ccw)
-            seen_owner.append(owner)
-            seen_time.append(t)
-            seen_value.append(value)
-            np.minimum.at(best, owner, np.abs(value))
+        cell = _feature_bound(a, b, h, s, hm, sm, length)
+        value = polygon_signed_distance(trajectory.position(pending[0]), ccw)
+        seen_time.append(pending[0])
+        seen_owner.append(pending[1])
+        seen_value.append(value)
+        np.minimum.at(best, pending[1], np.abs(value))
         loose = (cell < best[owner] - TOLERANCE * (1.0 + best[owner])) & (cell < enough)
-        if not np.any(loose) or np.count_nonzero(loose) > MAX_CELLS or round_ == rounds - 1:
+        if np.count_nonzero(loose) > MAX_CELLS:  # refine the loosest only: the others' bounds stand
+            gap = np.where(loose, cell - best[owner], np.inf)
+            loose[np.argsort(gap, kind="stable")[MAX_CELLS:]] = False
+        if not np.any(loose) or round_ == rounds - 1:
             np.minimum.at(boundary, owner, cell)  # every cell's bound is valid: stop here
             break
         np.minimum.at(boundary, owner[~loose], cell[~loose])
@@ -181,7 +204,8 @@ def polygon_minima(
         mid = (a + b) / 2
         a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
         h, s, hm, sm, length, start = (np.concatenate([x, x]) for x in (h, s, hm, sm, length, start))
-    lower = np.where((boundary > 0) & (seen_value[1] > 0), boundary, np.minimum(boundary, -depth))
+        pending = (mid + start[: mid.size], owner[: mid.size])  # only the midpoints are new
+    lower = np.where((boundary > 0) & (seen_value[0] > 0), boundary, np.minimum(boundary, -depth))
     owners, times, values = (np.concatenate(x) for x in (seen_owner, seen_time, seen_value))
     order = np.lexsort((values, owners))
     first = order[np.concatenate([[True], owners[order][1:] != owners[order][:-1]])]

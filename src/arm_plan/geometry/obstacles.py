@@ -114,7 +114,7 @@ def polygon_signed_distance(points: ArrayLike, ccw: FloatArray) -> FloatArray:
     (m, 2), counterclockwise: the distance to the nearest edge outside, minus the distance to the
     boundary inside."""
     p = np.asarray(points, dtype=float)[..., np.newaxis, :]  # (..., 1, 2)
-    a, b = ccw, np.roll(ccw, -1, axis=0)
+    a, b = ccw, np.concatenate([ccw[1:], ccw[:1]])
     ab = b - a
     length2 = np.einsum("ij,ij->i", ab, ab)
     rel = p - a

@@ -89,7 +89,7 @@ def segment_polygon_distances(a: FloatArray, b: FloatArray, ccw: FloatArray) -> 
 
     ends = np.maximum(np.minimum(polygon_signed_distance(a, ccw), polygon_signed_distance(b, ccw)), 0.0)
     corners = segment_distances(a, b, ccw).min(axis=1)
-    p, q = ccw, np.roll(ccw, -1, axis=0)
+    p, q = ccw, np.concatenate([ccw[1:], ccw[:1]])
 
     def orient(u: FloatArray, v: FloatArray, w: FloatArray) -> FloatArray:
         out: FloatArray = (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
@@ -102,10 +102,15 @@ def segment_polygon_distances(a: FloatArray, b: FloatArray, ccw: FloatArray) -> 
 
 
 def _clear_of_polygons(a: FloatArray, b: FloatArray, polygons: Polygons, tol: float) -> NDArray[np.bool_]:
-    """Per segment, True when it keeps every polygon's clearance (up to ``tol``)."""
+    """Per segment, True when it keeps every polygon's clearance (up to ``tol``). Only segments
+    whose bounding box meets the polygon's, grown by its clearance, are measured."""
     ok = np.ones(a.shape[0], dtype=bool)
+    low, high = np.minimum(a, b), np.maximum(a, b)
     for ccw, inflation in polygons.shapes:
-        ok &= segment_polygon_distances(a, b, ccw) >= inflation - tol
+        reach = inflation + tol
+        near = np.all((low <= ccw.max(axis=0) + reach) & (high >= ccw.min(axis=0) - reach), axis=1)
+        if np.any(near):
+            ok[near] &= segment_polygon_distances(a[near], b[near], ccw) >= inflation - tol
     return ok
 
 
@@ -258,6 +263,18 @@ def _in_cone(cone: FloatArray, start: float, sweep: float, tol: float) -> bool:
     return bool(offset >= -tol and offset + sweep <= cone[1] + tol)
 
 
+def _nearby_polygons(centers: FloatArray, radii: FloatArray, polygons: Polygons, tol: float) -> list[Polygons]:
+    """Per disc, the polygons its circle can come within their clearance of (a corner's own polygon,
+    whose clearance its normal cone keeps, left out)."""
+    from arm_plan.geometry.obstacles import polygon_signed_distance
+
+    near = np.zeros((len(radii), len(polygons.shapes)), dtype=bool)
+    for j, (ccw, inflation) in enumerate(polygons.shapes):
+        own = np.any(np.all(centers[:, np.newaxis, :] == ccw[np.newaxis], axis=2), axis=1)
+        near[:, j] = ~own & (polygon_signed_distance(centers, ccw) < radii + inflation + tol)
+    return [Polygons(tuple(polygons.shapes[j] for j in np.flatnonzero(row)), polygons.winding, polygons.cones) for row in near]
+
+
 def _arc_clear_of_polygons(c: FloatArray, r: float, start: float, sweep: float, polygons: Polygons, tol: float) -> bool:
     """True when points every few degrees along the arc keep every polygon's clearance."""
     if not polygons.shapes:
@@ -269,6 +286,7 @@ def _arc_clear_of_polygons(c: FloatArray, r: float, start: float, sweep: float, 
 
 def _add_arcs(graph: _Graph, centers: FloatArray, radii: FloatArray, tol: float, polygons: Polygons) -> None:
     arcs: list[tuple[int, int, int, int, float]] = []  # (u, v, disc, orientation, sweep)
+    nearby = _nearby_polygons(centers, radii, polygons, tol) if polygons.shapes else [polygons] * len(radii)
     for k in range(len(radii)):
         for o in (1, -1):
             members = np.flatnonzero((graph.disc == k) & (graph.orient == o))
@@ -285,7 +303,7 @@ def _add_arcs(graph: _Graph, centers: FloatArray, radii: FloatArray, tol: float,
                 if (
                     _in_cone(polygons.cones[k], start, sweep, angle_tol)
                     and not _arc_blocked(k, start, sweep, centers, radii, tol)
-                    and _arc_clear_of_polygons(centers[k], float(radii[k]), start, sweep, polygons, tol)
+                    and _arc_clear_of_polygons(centers[k], float(radii[k]), start, sweep, nearby[k], tol)
                 ):
                     arcs.append((u, v, k, o, sweep))
     if not arcs:
