@@ -11,10 +11,13 @@ shorter than ``min_interval`` (uncertain). Each pair's bound is the largest of t
    :math:`c(t) \\ge \\tfrac12 (c_i + c_{i+1} - V_b \\Delta t)`. ``V_b`` follows the geometry:
    the engine's levers, ``V_b <= levers[b, 0] W1 + levers[b, 1] W2`` with ``W1, W2`` the joint-rate
    bounds, or the tighter link-frame bound of the body's shadow (:mod:`arm_plan.clearance.bounds`).
-2. **Exact for the tip** (a point): :mod:`arm_plan.clearance.tip_bounds`, from the polynomial
-   :math:`|p(t) - o|^2`.
-3. **Second order for every body with a shadow** (disc, stadium, polygon): from each end of the interval,
+2. **Exact for the tip** (a point): :mod:`arm_plan.clearance.tip_bounds` for a circle, from the
+   polynomial :math:`|p(t) - o|^2`; :mod:`arm_plan.clearance.polygon_bounds` for a polygon, from
+   the distances to its edges and corners along the polynomial (computed where the first-order
+   bound does not settle the interval already).
+3. **Second order for every body with a shadow** (disc, stadium, polygon) against circles: from each end of the interval,
    :math:`c(t_0 + s) \\ge c_0 + \\beta s - K s^2 / 2` (:func:`arm_plan.clearance.bounds.second_order`).
+   Against a polygon obstacle a body other than the tip keeps the first-order bound.
 """
 
 from __future__ import annotations

@@ -2,20 +2,25 @@
 
 Outside a convex polygon the signed distance is the distance to the nearest edge segment; the
 distance from a point ``p`` to the segment ``a -> b`` (unit direction ``u``, outward normal ``n``,
-length ``L``) is ``|p - a|`` or ``|p - b|`` (its ends) or, where ``s = u . (p - a)`` lies in
-``[0, L]``, ``|h|`` with ``h = n . (p - a)``. Inside one segment the tip is a polynomial ``p(t)``
-of order P, so ``h(t)`` and ``s(t)`` are polynomials of degree P in local time, and so:
+length ``L``) is ``|p - a|`` or ``|p - b|`` (its ends, the polygon's corners) or, where
+``s = u . (p - a)`` lies in ``[0, L]``, ``|h|`` with ``h = n . (p - a)``. Inside one segment the tip
+is a polynomial ``p(t)`` of order P, so ``h``, ``s`` and ``p - c`` are polynomials of degree P in
+local time. On a cell ``[a, b]`` of width ``w``, Taylor's theorem (exact: the series is finite)
+bounds any such polynomial from below and above, from either end, as in
+:mod:`arm_plan.clearance.tip_bounds`: ``T_0 + sum min(0, T_k) w^k`` and ``T_0 + sum max(0, T_k) w^k``
+(signs ``(-1)^k`` from ``b``). Then
 
-- **vertices**: the squared distance to each vertex is a polynomial of degree 2P, bounded by
-  :func:`arm_plan.clearance.tip_bounds.point_minima` (discs of radius 0);
-- **edges**: on a cell ``[a, b]`` of width ``w``, Taylor's theorem (exact: the series is finite)
-  bounds ``h`` and ``s`` from below and above, from either end, as in
-  :mod:`arm_plan.clearance.tip_bounds`: ``T_0 + sum min(0, T_k) w^k`` and ``T_0 + sum max(0, T_k) w^k``
-  (signs ``(-1)^k`` from ``b``). A cell whose ``s`` stays below 0 or above ``L`` is left to the
-  vertices; otherwise ``|h| >= max(h_lo, -h_hi, 0)`` there. Cells start at the roots of ``h``,
-  ``h'``, ``s`` and ``s - L`` (which only choose good cuts) and are halved while their bound is more
-  than :data:`~arm_plan.clearance.tip_bounds.TOLERANCE` below the smallest distance evaluated on the
-  interval (this only tightens).
+- **edges**: a cell whose ``s`` stays below 0 or above ``L`` is left to the corners; otherwise
+  ``|h| >= max(h_lo, -h_hi, 0)`` there;
+- **corners**: ``|p - c| >= m . (p - c)`` for any unit ``m``; with ``m`` the direction from ``c`` to
+  ``p`` at the cell's middle the bound is linear in ``p``, so a pass 1e-7 m from a corner keeps
+  its digits (the squared distance, of size 1e-14 against coordinates of 10 m, would lose them all)
+  and the bound closes on the distance as the cell shrinks.
+
+Cells start at the intervals' ends and the roots of ``h'`` and of ``d|p - c|^2/dt`` (which only
+choose good cuts) and are halved while their bound is more than
+:data:`~arm_plan.clearance.tip_bounds.TOLERANCE` below the smallest distance evaluated on the
+interval and below ``enough`` (the loosest :data:`MAX_CELLS` first; this only tightens).
 
 The smallest of these is a lower bound ``D`` on the distance to the polygon's boundary over the
 interval. If ``D > 0`` and the tip is outside at the interval's start, it never crosses the

@@ -212,7 +212,9 @@ def build_parser(runs: Mapping[str, Run]) -> argparse.ArgumentParser:
     """The argument parser of ``arm-plan``, each command's ``run`` default taken from ``runs``."""
     from arm_plan import __version__
 
-    parser = _Parser(prog="arm-plan", description="Plan trajectories of a planar two-link arm around circular obstacles.", epilog=EPILOG)
+    parser = _Parser(
+        prog="arm-plan", description="Plan trajectories of a planar two-link arm around circular and polygonal obstacles.", epilog=EPILOG
+    )
     parser.add_argument("--version", action="version", version=f"arm-plan {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True

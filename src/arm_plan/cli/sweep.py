@@ -47,6 +47,7 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         required=True,
         metavar="KEY=START:STOP:COUNT",
         help="a scenario number and its range, repeatable: obstacles[i].center.x, obstacles[i].center.y, obstacles[i].radius, "
+        "obstacles[i].angle, obstacles[i].size[0], obstacles[i].size[1] (rectangles), obstacles[i].offset.x, obstacles[i].offset.y, "
         "waypoints[i].position.x, waypoints[i].position.y, durations[i], margin, robot.l1, robot.l2, robot.radius",
     )
     p.add_argument(
