@@ -39,9 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def baseline_planner() -> ModuleType | None:
     """The old single-module planner, loaded as ``arm_plan._baseline_planner``; None without git."""
     try:
-        source = subprocess.run(
-            ["git", "-C", str(ROOT), "show", f"{BASELINE}:src/arm_plan/planner.py"], capture_output=True, text=True, check=True
-        ).stdout
+        source = subprocess.run(["git", "-C", str(ROOT), "show", f"{BASELINE}:src/arm_plan/planner.py"],
+                                capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
     spec = importlib.util.spec_from_loader("arm_plan._baseline_planner", loader=None)
@@ -58,19 +57,11 @@ def cluster_family(count: int, seed: int = 2026) -> list[Scenario]:
     out = []
     for k in range(count):
         n = int(rng.integers(2, 7))
-        obstacles = tuple(
-            Obstacle((float(rng.uniform(3, 9)), float(rng.uniform(-2.5, 2.5))), float(rng.uniform(0.5, 2.0))) for _ in range(n)
-        )
+        obstacles = tuple(Obstacle((float(rng.uniform(3, 9)), float(rng.uniform(-2.5, 2.5))), float(rng.uniform(0.5, 2.0)))
+                          for _ in range(n))
         a, b = (0.0, float(rng.uniform(-1.5, 1.5))), (12.0, float(rng.uniform(-1.5, 1.5)))
-        out.append(
-            Scenario(
-                waypoints=(Waypoint(a), Waypoint(b)),
-                durations=(float(rng.uniform(4, 12)),),
-                obstacles=obstacles,
-                mode="straight" if k % 2 == 0 else "smooth",
-                margin=0.0 if (k // 2) % 2 == 0 else 0.05,
-            )
-        )
+        out.append(Scenario(waypoints=(Waypoint(a), Waypoint(b)), durations=(float(rng.uniform(4, 12)),), obstacles=obstacles,
+                            mode="straight" if k % 2 == 0 else "smooth", margin=0.0 if (k // 2) % 2 == 0 else 0.05))
     return out
 
 
@@ -132,15 +123,11 @@ def clusters(count: int, old: ModuleType | None) -> None:
     print("|---|---|---|---|---|---|")
     for name in ("new", "old") if old else ("new",):
         t, r = rows[name]["t"], rows[name]["ratio"]
-        print(
-            f"| {name} | {success[name]}/{routable} | {1e3 * statistics.median(t):.1f} | {1e3 * max(t):.1f} | "
-            f"{statistics.median(r):.4f} | {max(r):.4f} |"
-        )
+        print(f"| {name} | {success[name]}/{routable} | {1e3 * statistics.median(t):.1f} | {1e3 * max(t):.1f} | "
+              f"{statistics.median(r):.4f} | {max(r):.4f} |")
     if old:
-        print(
-            f"\nnew / old: median time {statistics.median(rows['new']['t']) / statistics.median(rows['old']['t']):.2f}x, "
-            f"worst time {max(rows['new']['t']) / max(rows['old']['t']):.2f}x"
-        )
+        print(f"\nnew / old: median time {statistics.median(rows['new']['t']) / statistics.median(rows['old']['t']):.2f}x, "
+              f"worst time {max(rows['new']['t']) / max(rows['old']['t']):.2f}x")
     print("\nTargets: median <= 50 ms, worst <= 500 ms per plan; median path <= 1.02x, worst <= 1.10x the geodesic.\n")
 
 
@@ -155,10 +142,8 @@ def task3(old: ModuleType | None) -> None:
         planner(scenario, arm, options(mode="straight", shift=shift))  # warm up
         runs = [timed(planner, scenario, arm, options(mode="straight", shift=shift)) for _ in range(7)]
         seconds, result = statistics.median(r[0] for r in runs), runs[-1][1]
-        print(
-            f"| {name} | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | "
-            f"{result.certified_min_clearance:.3e} |"
-        )
+        print(f"| {name} | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | "
+              f"{result.certified_min_clearance:.3e} |")
     print("\nTarget: straight + bisect <= 50 ms (screened steps, one certificate: the answer's).\n")
 
 
@@ -170,11 +155,8 @@ def segments_scenario(count: int, seed: int = 7) -> Scenario:
         (ax, ay), (bx, by) = waypoints[k].position, waypoints[k + 1].position
         for _ in range(5):
             s = rng.uniform(0.3, 0.7)
-            obstacles.append(
-                Obstacle(
-                    (ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)), float(rng.uniform(0.5, 1.2))
-                )
-            )
+            obstacles.append(Obstacle((ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)),
+                                      float(rng.uniform(0.5, 1.2))))
     return Scenario(waypoints=tuple(waypoints), durations=(5.0,) * count, obstacles=tuple(obstacles))
 
 
@@ -198,10 +180,8 @@ def routing(old: ModuleType | None) -> None:
         cells = [f"{v:.1f}" for v in old_ms] + ["-"] * (len(counts) - len(old_ms))
         print("| old ms | " + " | ".join(cells) + " | (product over segments) |")
         print(f"\nnew / old at {len(old_ms)} segments: {new_ms[len(old_ms) - 1] / old_ms[-1]:.3f}x")
-    print(
-        f"\nRouting time grows like segments^{exponent:.2f} (linear: each segment is routed alone, combinations are "
-        "enumerated lazily by total length).\n"
-    )
+    print(f"\nRouting time grows like segments^{exponent:.2f} (linear: each segment is routed alone, combinations are "
+          "enumerated lazily by total length).\n")
 
 
 def main() -> None:
