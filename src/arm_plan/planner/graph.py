@@ -37,9 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from arm_plan.types import FloatArray
+
 __all__ = ["Arc", "Polygons", "segment_distances", "segment_polygon_distances", "shortest_paths"]
 
-FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
 #: Arcs are cut into chords at most this wide (radians) to measure winding about other centres.
 _WINDING_PIECE = math.radians(5.0)
