@@ -282,6 +282,200 @@ def _state(engine: ClearanceEngine, trajectory: Trajectory, segment: NDArray[np.
     return arm_state(arm.base, elbow_point, tip, velocity, arm.link_lengths)
 
 
+class _Run:
+    """The fixed inputs of one certification and what it has evaluated so far (``sampled``:
+    ``(clearance, time, pair)`` of every evaluation's smallest)."""
+
+    def __init__(self, engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, margin: float, tightness: float | None):
+        self.engine, self.trajectory, self.elbow, self.margin, self.tightness = engine, trajectory, elbow, margin, tightness
+        obstacles = engine.obstacles
+        self.k_count = len(obstacles)
+        self.discs = np.array([k for k, o in enumerate(obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
+        self.centres = np.array([obstacles[k].center for k in self.discs], dtype=float).reshape(-1, 2)
+        self.radii = np.array([o.radius for o in obstacles if isinstance(o, Obstacle)], dtype=float)
+        self.levers = np.asarray(engine.levers, dtype=float)
+        self.joints = tuple(int(j) for j in engine.body_joints)
+        bodies = len(engine.bodies)
+        self.body_of_pair = np.repeat(np.arange(bodies), self.k_count)
+        self.tip_pairs = np.arange((bodies - 1) * self.k_count, bodies * self.k_count)
+        arm = engine.arm
+        self.link_lengths = None if arm is None else arm.link_lengths
+        self.base = None if arm is None else arm.base
+        self.sampled: list[tuple[float, float, int]] = []
+        self.shadows: list[Shadow] = []
+        self.disagreement: dict[int, float] = {}
+
+    def evaluate(self, times: FloatArray) -> _Samples:
+        """Tip points, joint angles and every pair's clearance at ``times`` (seconds)."""
+        points = self.trajectory.position(times)
+        q, values = self.engine.at_points(points, self.elbow, times)
+        _check_elbow(self.engine, q, self.elbow, times)
+        values = values.reshape(times.size, -1)
+        i, pair = np.unravel_index(int(np.argmin(values)), values.shape)
+        self.sampled.append((float(values[i, pair]), float(times[i]), int(pair)))
+        return _Samples(points, q, values)
+
+    def target(self) -> float:
+        """The bound an interval must reach, metres: the margin, or (with ``tightness``) within
+        ``tightness`` of the smallest clearance evaluated so far."""
+        if self.tightness is None:
+            return self.margin
+        return max(self.margin, min(item[0] for item in self.sampled) - self.tightness)
+
+    def confirm_shadows(self, at_unique: _Samples) -> None:
+        """Keep the shadows whose analytic clearance to every disc matches the engine's at the
+        starting samples within :data:`SHADOW_AGREEMENT` (second-order bounds use only those)."""
+        arm = self.engine.arm
+        if arm is None or not self.discs.size:
+            return
+        candidates = shadows_of(self.engine)
+        assert at_unique.q is not None
+        elbow_all, tip_all = arm.positions(at_unique.q)
+        for b in sorted({sh.body for sh in candidates}):
+            mine = [sh for sh in candidates if sh.body == b]
+            analytic = np.min([_shadow_clearance(sh, arm.base, elbow_all, tip_all, self.centres, self.radii) for sh in mine], axis=0)
+            worst = float(np.max(np.abs(analytic - at_unique.c[:, b * self.k_count + self.discs])))
+            if worst <= SHADOW_AGREEMENT:
+                self.shadows.extend(mine)
+                self.disagreement[b] = worst
+
+    def pair_bounds(
+        self,
+        lo: FloatArray,
+        hi: FloatArray,
+        segment: NDArray[np.intp],
+        ends: tuple[_Samples, _Samples],
+        tip_lower: FloatArray,
+        target: float,
+    ) -> FloatArray:
+        """``(n, pairs)`` lower bounds per interval: first order (rule 1), the tip's exact one
+        (rule 2), and second order against discs (rule 3) where the first does not settle it."""
+        ends_lo, ends_hi = ends
+        kin = interval_kinematics(self.trajectory, segment, lo, hi, ends_lo.p, ends_hi.p, self.link_lengths, self.base)
+        speed, accel = body_bounds(kin, self.levers, self.joints, self.shadows, self.link_lengths)
+        pair_bound = (ends_lo.c + ends_hi.c - speed[:, self.body_of_pair] * (hi - lo)[:, np.newaxis]) / 2
+        pair_bound[:, self.tip_pairs] = np.maximum(pair_bound[:, self.tip_pairs], tip_lower)
+        # Second order only where the first order does not settle the interval (it never lowers a bound).
+        rows = np.flatnonzero(pair_bound.min(axis=1) <= target)
+        if self.shadows and rows.size:
+            self._second_order(pair_bound, rows, lo, hi, segment, ends, accel, target)
+        return pair_bound
+
+    def _second_order(
+        self,
+        pair_bound: FloatArray,
+        rows: NDArray[np.intp],
+        lo: FloatArray,
+        hi: FloatArray,
+        segment: NDArray[np.intp],
+        ends: tuple[_Samples, _Samples],
+        accel: FloatArray,
+        target: float,
+    ) -> None:
+        """Raise ``pair_bound``'s rows ``rows`` to the second-order bounds of the confirmed shadows
+        against the discs (polygons keep the first order)."""
+        ends_lo, ends_hi = ends
+        assert ends_lo.q is not None and ends_hi.q is not None and self.base is not None
+        both = _state(
+            self.engine,
+            self.trajectory,
+            np.concatenate([segment[rows]] * 2),
+            np.concatenate([lo[rows], hi[rows]]),
+            np.concatenate([ends_lo.q[rows], ends_hi.q[rows]]),
+        )
+        state_lo, state_hi = both.half(0), both.half(1)
+        second: dict[int, FloatArray] = {}
+        for sh in self.shadows:
+            if np.all(pair_bound[np.ix_(rows, sh.body * self.k_count + self.discs)] > target):
+                continue
+            value = second_order(sh, self.base, state_lo, state_hi, self.centres, self.radii, accel[rows, sh.body], lo[rows], hi[rows])
+            second[sh.body] = np.minimum(second[sh.body], value) if sh.body in second else value
+        for b, value in second.items():
+            columns = b * self.k_count + self.discs
+            pair_bound[np.ix_(rows, columns)] = np.maximum(pair_bound[np.ix_(rows, columns)], value - self.disagreement[b])
+
+    def result(self, status: Status, done: list[tuple[FloatArray, FloatArray, FloatArray]], queries: int) -> Certification:
+        """The certification from the settled intervals ``done`` ((lo, hi, bound) arrays)."""
+        all_lo, all_hi, all_bound = (np.concatenate([d[k] for d in done]) for k in range(3))
+        order = np.argsort(all_lo, kind="stable")
+        all_lo, all_hi, all_bound = all_lo[order], all_hi[order], all_bound[order]
+        worst = int(np.argmin(all_bound))
+        clearance, time, pair = min(self.sampled, key=lambda item: item[0])
+        point = self.trajectory.position(np.array([time]))[0]
+        bodies = self.engine.bodies
+        return Certification(
+            status=status,
+            lower_bound=float(all_bound[worst]),
+            sampled=Worst(time, bodies[pair // self.k_count], pair % self.k_count, clearance, (float(point[0]), float(point[1]))),
+            queries=queries,
+            lo=all_lo,
+            hi=all_hi,
+            bounds=all_bound,
+            worst_interval=(float(all_lo[worst]), float(all_hi[worst])),
+            tightness=self.tightness,
+        )
+
+
+def _pieces(ends: tuple[_Samples, _Samples], bound: FloatArray, target: float) -> NDArray[np.int_]:
+    """Pieces to split each interval into: about 4 sqrt(deficit / room), the second-order bound's
+    deficit falling with the square of the width; the factor 4 trades samples for rounds
+    (2 <= m <= MAX_PIECES; any m is sound)."""
+    ends_min = np.minimum(ends[0].c, ends[1].c).min(axis=1)
+    room = np.maximum(ends_min - target, 1e-300)
+    pieces: NDArray[np.int_] = np.clip(np.ceil(4 * np.sqrt(np.maximum(ends_min - bound, 0.0) / room)), 2, MAX_PIECES).astype(int)
+    return pieces
+
+
+def _settle(
+    run: _Run,
+    lo: FloatArray,
+    hi: FloatArray,
+    segment: NDArray[np.intp],
+    ends: tuple[_Samples, _Samples],
+    tip: tuple[FloatArray, NDArray[np.bool_]],
+    min_interval: float,
+    max_rounds: int,
+) -> tuple[Status, list[tuple[FloatArray, FloatArray, FloatArray]]]:
+    """Bound every interval, keep the settled ones and split the others, round by round: the
+    status and the settled intervals ``(lo, hi, bound)``."""
+    margin, tightness = run.margin, run.tightness
+    ends_lo, ends_hi = ends
+    tip_lower, tip_hit = tip
+    done: list[tuple[FloatArray, FloatArray, FloatArray]] = []  # (lo, hi, bound) of settled intervals
+    status: Status = "clear"
+    for _ in range(max_rounds):
+        dt = hi - lo
+        target = run.target()
+        bound = run.pair_bounds(lo, hi, segment, (ends_lo, ends_hi), tip_lower, target).min(axis=1)
+        collided = (np.minimum(ends_lo.c, ends_hi.c).min(axis=1) <= margin) | tip_hit
+        certified = bound > margin
+        if tightness is not None:
+            certified &= (bound >= target) | (dt < min_interval)
+        if np.any(collided):
+            status = "collision"
+            done.append((lo, hi, bound))
+            break
+        done.append((lo[certified], hi[certified], bound[certified]))
+        todo = ~certified
+        if not np.any(todo):
+            break
+        if np.any(todo & (dt < min_interval)):
+            status = "uncertain"
+            done.append((lo[todo], hi[todo], bound[todo]))
+            break
+        lo, hi, segment = lo[todo], hi[todo], segment[todo]
+        ends_lo, ends_hi = ends_lo.take(todo), ends_hi.take(todo)
+        tip_lower, tip_hit = tip_lower[todo], tip_hit[todo]
+        pieces = _pieces((ends_lo, ends_hi), bound[todo], target)
+        lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit = _split(
+            lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit, pieces, run.evaluate
+        )
+    else:
+        status = "uncertain"
+        done.append((lo, hi, np.full(lo.size, -math.inf)))
+    return status, done
+
+
 def certify(
     engine: ClearanceEngine,
     trajectory: Trajectory,
@@ -311,146 +505,35 @@ def certify(
         CertificationError: the engine or trajectory breaks an assumption of the certificate.
     """
     _check_engine(engine, trajectory, elbow)
-    knots = trajectory.knots
     queries_before = engine.queries
-    bodies, obstacles = engine.bodies, engine.obstacles
-    k_count = len(obstacles)
-    if len(bodies) * k_count == 0:
+    if len(engine.bodies) * len(engine.obstacles) == 0:
         empty = np.empty(0)
         return Certification("clear", math.inf, None, 0, empty, empty, empty, (0.0, trajectory.duration))
-    arm = engine.arm
-    discs = np.array([k for k, o in enumerate(obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
-    centres = np.array([obstacles[k].center for k in discs], dtype=float).reshape(-1, 2)
-    radii = np.array([o.radius for o in obstacles if isinstance(o, Obstacle)], dtype=float)
-    levers = np.asarray(engine.levers, dtype=float)
-    joints = tuple(int(j) for j in engine.body_joints)
-    edges = [np.linspace(a, b, intervals_per_segment + 1) for a, b in itertools.pairwise(knots)]
+    run = _Run(engine, trajectory, elbow, margin, tightness)
+    edges = [np.linspace(a, b, intervals_per_segment + 1) for a, b in itertools.pairwise(trajectory.knots)]
     lo = np.concatenate([e[:-1] for e in edges])
     hi = np.concatenate([e[1:] for e in edges])
     segment = np.repeat(np.arange(len(edges)), intervals_per_segment)
     _check_intervals(trajectory, segment, lo, hi)
-    sampled: list[tuple[float, float, int]] = []  # (clearance, time, pair)
-
-    def evaluate(times: FloatArray) -> _Samples:
-        points = trajectory.position(times)
-        q, values = engine.at_points(points, elbow, times)
-        _check_elbow(engine, q, elbow, times)
-        values = values.reshape(times.size, -1)
-        i, pair = np.unravel_index(int(np.argmin(values)), values.shape)
-        sampled.append((float(values[i, pair]), float(times[i]), int(pair)))
-        return _Samples(points, q, values)
-
     unique = np.unique(np.concatenate([lo, hi]))
-    at_unique = evaluate(unique)
+    at_unique = run.evaluate(unique)
     ends_lo, ends_hi = at_unique.take(np.searchsorted(unique, lo)), at_unique.take(np.searchsorted(unique, hi))
-    body_of_pair = np.repeat(np.arange(len(bodies)), k_count)
-    tip_pairs = np.arange((len(bodies) - 1) * k_count, len(bodies) * k_count)
-
     # The tip's exact minima on the starting intervals; split intervals inherit their parent's.
-    coal_min = min(item[0] for item in sampled)
-    enough = margin if tightness is None else max(margin, coal_min - tightness)
-    tip_ends = (ends_lo.c[:, tip_pairs], ends_hi.c[:, tip_pairs])
+    enough = run.target()
+    tip_ends = (ends_lo.c[:, run.tip_pairs], ends_hi.c[:, run.tip_pairs])
     tip_lower, tip_hit = _tip_minima(
-        trajectory, segment, lo, hi, obstacles, discs, enough + 1e-9 * (1 + abs(enough)), margin, sampled, tip_pairs, tip_ends
+        trajectory,
+        segment,
+        lo,
+        hi,
+        engine.obstacles,
+        run.discs,
+        enough + 1e-9 * (1 + abs(enough)),
+        margin,
+        run.sampled,
+        run.tip_pairs,
+        tip_ends,
     )
-
-    # Shadows used for second-order bounds: only those the engine's own clearances confirm.
-    shadows: list[Shadow] = []
-    disagreement: dict[int, float] = {}
-    if arm is not None:
-        candidates = shadows_of(engine)
-        q_all = at_unique.q
-        assert q_all is not None
-        elbow_all, tip_all = arm.positions(q_all)
-        for b in sorted({sh.body for sh in candidates}):
-            mine = [sh for sh in candidates if sh.body == b]
-            if not discs.size:
-                break
-            analytic = np.min([_shadow_clearance(sh, arm.base, elbow_all, tip_all, centres, radii) for sh in mine], axis=0)
-            worst = float(np.max(np.abs(analytic - at_unique.c[:, b * k_count + discs])))
-            if worst <= SHADOW_AGREEMENT:
-                shadows.extend(mine)
-                disagreement[b] = worst
-    link_lengths = None if arm is None else arm.link_lengths
-    base = None if arm is None else arm.base
-
-    done: list[tuple[FloatArray, FloatArray, FloatArray]] = []  # (lo, hi, bound) of settled intervals
-    status: Status = "clear"
-    for _ in range(max_rounds):
-        dt = hi - lo
-        kin = interval_kinematics(trajectory, segment, lo, hi, ends_lo.p, ends_hi.p, link_lengths, base)
-        speed, accel = body_bounds(kin, levers, joints, shadows, link_lengths)
-        pair_bound = (ends_lo.c + ends_hi.c - speed[:, body_of_pair] * dt[:, np.newaxis]) / 2
-        pair_bound[:, tip_pairs] = np.maximum(pair_bound[:, tip_pairs], tip_lower)
-        target = margin if tightness is None else max(margin, min(item[0] for item in sampled) - tightness)
-        # Second order only where the first order does not settle the interval (it never lowers a bound).
-        rows = np.flatnonzero(pair_bound.min(axis=1) <= target)
-        if shadows and rows.size:
-            assert arm is not None and ends_lo.q is not None and ends_hi.q is not None and base is not None
-            both = _state(
-                engine,
-                trajectory,
-                np.concatenate([segment[rows]] * 2),
-                np.concatenate([lo[rows], hi[rows]]),
-                np.concatenate([ends_lo.q[rows], ends_hi.q[rows]]),
-            )
-            state_lo, state_hi = both.half(0), both.half(1)
-            second: dict[int, FloatArray] = {}
-            for sh in shadows:
-                if np.all(pair_bound[np.ix_(rows, sh.body * k_count + discs)] > target):
-                    continue
-                value = second_order(sh, base, state_lo, state_hi, centres, radii, accel[rows, sh.body], lo[rows], hi[rows])
-                second[sh.body] = np.minimum(second[sh.body], value) if sh.body in second else value
-            for b, value in second.items():
-                columns = b * k_count + discs  # second order against discs; polygons keep the first order
-                pair_bound[np.ix_(rows, columns)] = np.maximum(pair_bound[np.ix_(rows, columns)], value - disagreement[b])
-        bound = pair_bound.min(axis=1)
-        collided = (np.minimum(ends_lo.c, ends_hi.c).min(axis=1) <= margin) | tip_hit
-        certified = bound > margin
-        if tightness is not None:
-            certified &= (bound >= target) | (dt < min_interval)
-        if np.any(collided):
-            status = "collision"
-            done.append((lo, hi, bound))
-            break
-        done.append((lo[certified], hi[certified], bound[certified]))
-        todo = ~certified
-        if not np.any(todo):
-            break
-        if np.any(todo & (dt < min_interval)):
-            status = "uncertain"
-            done.append((lo[todo], hi[todo], bound[todo]))
-            break
-        lo, hi, segment = lo[todo], hi[todo], segment[todo]
-        ends_lo, ends_hi = ends_lo.take(todo), ends_hi.take(todo)
-        tip_lower, tip_hit = tip_lower[todo], tip_hit[todo]
-        # Split each interval into m pieces: about 4 sqrt(deficit / room), the second-order bound's
-        # deficit falling with the square of the width; the factor 4 trades samples for rounds
-        # (2 <= m <= MAX_PIECES; any m is sound).
-        ends_min = np.minimum(ends_lo.c, ends_hi.c).min(axis=1)
-        room = np.maximum(ends_min - target, 1e-300)
-        pieces = np.clip(np.ceil(4 * np.sqrt(np.maximum(ends_min - bound[todo], 0.0) / room)), 2, MAX_PIECES).astype(int)
-        lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit = _split(
-            lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit, pieces, evaluate
-        )
-    else:
-        status = "uncertain"
-        done.append((lo, hi, np.full(lo.size, -math.inf)))
-
-    all_lo, all_hi, all_bound = (np.concatenate([d[k] for d in done]) for k in range(3))
-    order = np.argsort(all_lo, kind="stable")
-    all_lo, all_hi, all_bound = all_lo[order], all_hi[order], all_bound[order]
-    worst = int(np.argmin(all_bound))
-    clearance, time, pair = min(sampled, key=lambda item: item[0])
-    point = trajectory.position(np.array([time]))[0]
-    return Certification(
-        status=status,
-        lower_bound=float(all_bound[worst]),
-        sampled=Worst(time, bodies[pair // k_count], pair % k_count, clearance, (float(point[0]), float(point[1]))),
-        queries=engine.queries - queries_before,
-        lo=all_lo,
-        hi=all_hi,
-        bounds=all_bound,
-        worst_interval=(float(all_lo[worst]), float(all_hi[worst])),
-        tightness=tightness,
-    )
+    run.confirm_shadows(at_unique)
+    status, done = _settle(run, lo, hi, segment, (ends_lo, ends_hi), (tip_lower, tip_hit), min_interval, max_rounds)
+    return run.result(status, done, engine.queries - queries_before)
