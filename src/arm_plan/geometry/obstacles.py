@@ -113,18 +113,17 @@ def polygon_signed_distance(points: ArrayLike, ccw: FloatArray) -> FloatArray:
     """Planar signed distance in metres from ``points`` (..., 2) to the convex polygon ``ccw``
     (m, 2), counterclockwise: the distance to the nearest edge outside, minus the distance to the
     boundary inside."""
-    p = np.asarray(points, dtype=float)[..., np.newaxis, :]  # (..., 1, 2)
-    a, b = ccw, np.concatenate([ccw[1:], ccw[:1]])
-    ab = b - a
-    length2 = np.einsum("ij,ij->i", ab, ab)
-    rel = p - a
-    t = np.clip(np.einsum("...ij,ij->...i", rel, ab) / length2, 0.0, 1.0)
-    gap = rel - t[..., np.newaxis] * ab
-    distance = np.hypot(gap[..., 0], gap[..., 1]).min(axis=-1)
-    lengths = np.sqrt(length2)
-    outward = (ab[:, 1] * rel[..., 0] - ab[:, 0] * rel[..., 1]) / lengths  # n_i . (p - a_i), n_i = (dy, -dx)/L
-    depth = outward.max(axis=-1)
-    out: FloatArray = np.where(depth <= 0, depth, distance)
+    p = np.asarray(points, dtype=float)
+    flat = p.reshape(-1, 2)
+    ax, ay = ccw[:, 0], ccw[:, 1]
+    ex, ey = np.concatenate([ax[1:], ax[:1]]) - ax, np.concatenate([ay[1:], ay[:1]]) - ay
+    length2 = ex * ex + ey * ey
+    rx, ry = flat[:, 0:1] - ax, flat[:, 1:2] - ay  # (n, m)
+    t = np.clip((rx * ex + ry * ey) / length2, 0.0, 1.0)
+    gx, gy = rx - t * ex, ry - t * ey
+    distance = np.sqrt(np.min(gx * gx + gy * gy, axis=1))
+    depth = np.max((ey * rx - ex * ry) / np.sqrt(length2), axis=1)  # n_i . (p - a_i), n_i = (dy, -dx)/L
+    out: FloatArray = np.where(depth <= 0, depth, distance).reshape(p.shape[:-1])
     return out
 
 
