@@ -7,6 +7,8 @@ circles, overlapping at times), a point end-effector, straight mode, margin 0, t
 For each: the plan's time, and for polygon-only scenes the tip path over the shortest path of an
 independent visibility graph (polygon corners, Dijkstra; exact for margin 0). Targets (issue 21):
 median plan time under 50 ms, worst under 500 ms; path within 1.02 (median) and 1.10 (worst).
+Wall times and the process's CPU times are both printed: on a shared machine the CPU time is the
+cost of the plan, the wall time what the load made of it.
 """
 
 from __future__ import annotations
@@ -83,6 +85,7 @@ def main() -> None:
     args = parser.parse_args()
     rng = np.random.default_rng(21)
     times: dict[int, list[float]] = {}
+    cpu_times: dict[int, list[float]] = {}  # CPU seconds of this process: what a loaded machine does not inflate
     ratios: list[float] = []
     infeasible = 0
     per_count = 3 if args.quick else 8
@@ -95,7 +98,7 @@ def main() -> None:
                 if np.hypot(*(a - b)) > 8 and all(float(o.signed_distance(p)) > 0.1 for o in obstacles for p in (a, b)):
                     break
             scenario = Scenario(waypoints=(Waypoint(tuple(a)), Waypoint(tuple(b))), durations=(10.0,), obstacles=tuple(obstacles))
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             try:
                 result = plan(scenario)
             except PlanningError:
@@ -103,15 +106,22 @@ def main() -> None:
                 continue
             finally:
                 times.setdefault(count, []).append(time.perf_counter() - start)
+                cpu_times.setdefault(count, []).append(time.process_time() - cpu)
             if not circles:
                 shortest = visibility_length(a, b, [np.asarray(o.ccw) for o in obstacles])
                 ratios.append(result.trajectory.arc_length() / shortest)
     every = [t for ts in times.values() for t in ts]
-    print("| obstacles | scenes | median plan ms | worst plan ms |")
-    print("|---|---|---|---|")
+    every_cpu = [t for ts in cpu_times.values() for t in ts]
+    print("| obstacles | scenes | median plan ms | worst plan ms | median CPU ms | worst CPU ms |")
+    print("|---|---|---|---|---|---|")
     for count, ts in times.items():
-        print(f"| {count} | {len(ts)} | {1e3 * statistics.median(ts):.1f} | {1e3 * max(ts):.1f} |")
-    print(f"| all | {len(every)} | {1e3 * statistics.median(every):.1f} | {1e3 * max(every):.1f} |")
+        cs = cpu_times[count]
+        wall = f"{1e3 * statistics.median(ts):.1f} | {1e3 * max(ts):.1f}"
+        print(f"| {count} | {len(ts)} | {wall} | {1e3 * statistics.median(cs):.1f} | {1e3 * max(cs):.1f} |")
+    print(
+        f"| all | {len(every)} | {1e3 * statistics.median(every):.1f} | {1e3 * max(every):.1f} | "
+        f"{1e3 * statistics.median(every_cpu):.1f} | {1e3 * max(every_cpu):.1f} |"
+    )
     print()
     print(f"infeasible: {infeasible}; polygon-only scenes compared: {len(ratios)}; path / visibility-graph shortest: "
           f"median {statistics.median(ratios):.6f}, worst {max(ratios):.6f}")  # fmt: skip
