@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -94,7 +96,7 @@ def test_exit_3_for_a_goal_walled_in_and_2_for_a_typo(cli, tmp_path):
 
 def test_help_documents_exit_codes_and_outputs(cli):
     text = " ".join(cli("--help").out.split())
-    assert "3 a valid problem with no feasible plan" in text and "2 bad input" in text
+    assert "3 a valid problem with no plan found" in text and "2 bad input" in text
     assert "'-' is stdout" in text
     for command in ("plot", "animate", "show", "clearance"):
         assert "--plan" in cli(command, "--help").out, command
@@ -128,7 +130,7 @@ def test_sampled_results_say_so(cli):
     assert "clear at samples every 2 s (local minima refined), not certified" in result.out
     assert "certified  clearance" not in result.out
     result = cli("clearance", "--dt", "4")
-    assert result.code == 0, result.err
+    assert result.code == 3, result.err  # not clear: the exit status says it
     out = result.out
     assert "clear at samples every 4 s, not certified" in out
     # The certification sees what the 4 s samples miss: elbow +1 passes 1.25 m inside the obstacle.
@@ -141,3 +143,118 @@ def test_scripts_give_one_line_errors(script, tmp_path):
     result = subprocess.run([sys.executable, str(path), "nosuch"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("error: ")
+
+
+def _task3_text(**replace: str) -> str:
+    from importlib import resources
+
+    text = (resources.files("arm_plan") / "data" / "scenarios" / "report-task3.toml").read_text(encoding="utf-8")
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    return text
+
+
+def test_messages_blame_what_the_user_gave(cli, tmp_path):
+    """Issue 23's warnings: 1e12 s of durations with the default --dt blames the durations (and
+    says which --dt would do); with --dt given, --dt; viewers, whose sampling is fixed, the durations."""
+    long = tmp_path / "long.toml"
+    long.write_text(_task3_text(**{"durations = [3.0, 5.0]": "durations = [3.0, 1e12]"}))
+    samples = f"{math.ceil((3.0 + 1e12) / 1e-3 - 1e-9) + 1:,}"  # the oracle's count
+    assert_one_line_error(cli("plan", str(long)), "scenario's durations (total 1e+12 s) at the default --dt 0.001 s", samples)
+    assert_one_line_error(cli("plan", str(long), "--dt", "0.001"), "--dt 0.001 s over 1e+12 s", samples)
+    assert_one_line_error(cli("animate", str(long), "--out", str(tmp_path / "a.gif")), "scenario's durations", "2000 s in total")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
+
+
+def test_scenario_robot_none_order_and_pipes(cli, tmp_path):
+    """``robot = "none"`` in a file is what ``--robot none`` is; ``order = 3.0`` is refused like
+    3.5 (integers only); a scenario read from a pipe (``<(...)``) plans."""
+    none = tmp_path / "none.toml"
+    none.write_text(_task3_text(**{'robot = "two_link"': 'robot = "none"'}))
+    by_file, by_option = cli("plan", str(none)), cli("plan", "report-task3", "--robot", "none")
+    assert by_file.code == by_option.code == 0 and "point end-effector" in by_file.out
+    assert by_file.out.splitlines()[1:] == by_option.out.splitlines()[1:]
+    for order in ("3.0", "3.5"):
+        path = tmp_path / "order.toml"
+        path.write_text(_task3_text(**{"order = 3": f"order = {order}"}))
+        assert_one_line_error(cli("plan", str(path)), "order must be an odd integer", "integers only", order)
+    read, write = os.pipe()
+    os.write(write, _task3_text().encode())
+    os.close(write)
+    try:
+        piped = cli("plan", f"/dev/fd/{read}")
+    finally:
+        os.close(read)
+    assert piped.code == 0, piped.err
+    assert piped.out.splitlines()[1:] == cli("plan", "report-task3").out.splitlines()[1:]
+
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def _fenced_blocks(text: str) -> list[str]:
+    return text.split("```")[1::2]
+
+
+def test_the_readme_retime_example_is_what_the_tool_prints(cli):
+    """Issue 23's warning: the --retime example is pasted from a run of ``arm-plan plan --retime
+    uniform`` (the quick start's block has its own test, tests/test_readme.py on main); a change
+    of the output must re-paste it."""
+    blocks = [b.strip("\n") for b in _fenced_blocks(README.read_text(encoding="utf-8"))]
+    retime = next(b for b in blocks if b.startswith("$ arm-plan plan --retime uniform")).split("\n", 1)[1]
+    assert cli("plan", "--retime", "uniform").out.rstrip("\n") == retime
+
+
+def test_readme_examples_write_only_where_they_are_run(tmp_path):
+    """Issue 23: no README command writes into the package (urdf/ is the package's data) or the
+    repository's pictures; the make-urdf example run from another folder writes there."""
+    text = README.read_text(encoding="utf-8")
+    commands = [line for block in _fenced_blocks(text) for line in block.splitlines() if "arm-plan" in line]
+    blocks = [block for block in _fenced_blocks(text) if "arm-plan " in block]  # continuation lines included
+    words = [block.replace("[", " ").replace("]", " ").split() for block in blocks]
+    options = ("--out", "--plot", "--csv", "--html", "--out-dir")
+    outputs = [word for line in words for option, word in itertools.pairwise(line) if option in options]
+    assert len(outputs) >= 8, outputs
+    assert [o for o in outputs if o.startswith(("urdf/", "docs/", "src/")) or "/img/" in o] == []
+    line = next(line for line in commands if line.startswith("arm-plan make-urdf"))
+    args = [word for word in line.split("#")[0].split()[1:] if not word.startswith("[") and not word.endswith("]")]
+    result = run_process(*args, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arm_7_5.urdf"]
+
+
+@pytest.mark.parametrize("after", ["arm_plan.cli.parser", "arm_plan.cli.commands", "numpy", "pinocchio", "arm_plan.planner"])
+def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, tmp_path):
+    """Issue 18 item 12: a Ctrl-C in the first fraction of a second (the modules still loading)
+    is 'error: interrupted', exit 130, not a traceback. Synchronised on Python's own -X importtime
+    lines (the module named has loaded), never on time; those lines are left out of the check."""
+    import signal
+
+    from conftest import interactive_cli
+
+    argv = interactive_cli("plan", "--out", str(tmp_path / "p.json"))
+    process = subprocess.Popen(
+        [argv[0], "-X", "importtime", *argv[1:]],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        lines = []
+        while not lines or lines[-1].rsplit("|", 1)[-1].strip() != after:
+            line = process.stderr.readline()
+            assert line, ("the process ended first", lines[-5:])
+            lines.append(line)
+        os.killpg(process.pid, signal.SIGINT)
+        out, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    rest = [line for line in err.splitlines() if not line.startswith("import time:")]
+    assert process.returncode == 130, (process.returncode, rest)
+    assert rest == ["error: interrupted"] and out == ""
+    assert list(tmp_path.iterdir()) == []

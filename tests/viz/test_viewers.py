@@ -15,7 +15,7 @@ from PIL import Image
 
 from arm_plan import Arm, load_scenario, plan
 
-from conftest import assert_one_line_error, interactive_cli
+from conftest import TerminalProcess, assert_one_line_error, interactive_cli
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_gif_has_the_expected_number_of_frames(cli, tmp_path):
     assert result.code == 0, result.err
     gif = Image.open(out)
     assert gif.n_frames == 8 * 4 + 1  # 0 s to 8 s every 0.25 s
-    assert "33/33" in result.err  # the progress bar reached the end
+    assert result.err == ""  # stderr is not a terminal here: no progress bar (tqdm's disable=None)
     gif.seek(0)
     first = np.asarray(gif.convert("RGB"), dtype=float)
     gif.seek(gif.n_frames - 1)
@@ -72,9 +72,30 @@ def test_gif_has_the_expected_number_of_frames(cli, tmp_path):
     assert oct(out.stat().st_mode & 0o777) != oct(0o600)
 
 
-def test_animate_rejects_bad_fps(cli, tmp_path):
-    assert_one_line_error(cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", "0"), "--fps")
-    assert not (tmp_path / "a.gif").exists()
+@pytest.mark.parametrize("fps", ["0", "1e-9", "0.001", "0.0015258", "100.5", "nan", "inf"])
+def test_animate_rejects_bad_fps(cli, tmp_path, fps):
+    """Issue 23 item 3: below 100/65535 fps a GIF frame delay (16 bits of 1/100 s) overflows."""
+    assert 100 / 65535 > 0.0015258  # the oracle of the limit
+    assert_one_line_error(cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", fps), "--fps", "[0.0015259, 100]")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_in_animate_leaves_one_line_on_a_terminal(tmp_path):
+    """Issue 23 item 19: with stderr a terminal the progress bar shows; Ctrl-C while it runs (sent
+    once the bar is up: synchronised on what the process prints) leaves exactly
+    'error: interrupted' on the screen, exit 130, no GIF."""
+    import signal
+
+    terminal = TerminalProcess("animate", "--fps", "50", "--out", str(tmp_path / "a.gif"), cwd=tmp_path)
+    try:
+        terminal.wait_for(lambda seen: b"frame/s" in seen or b"s/frame" in seen)  # tqdm's bar is up
+        os.killpg(terminal.process.pid, signal.SIGINT)
+        code, out, lines = terminal.finish()
+    finally:
+        terminal.kill()
+    assert code == 130 and out == "", (code, out, terminal.seen)
+    assert lines == ["error: interrupted"], terminal.seen
+    assert list(tmp_path.iterdir()) == []
 
 
 def _chromium() -> str | None:
@@ -151,7 +172,14 @@ def test_html_page_is_a_top_view_framed_on_the_scene(cli, tmp_path):
     assert np.all((u > 0) & (u < red.shape[1]) & (v > 0) & (v < red.shape[0])), (u, v)
 
 
-def test_no_meshcat_server_is_left_behind():
+def test_an_html_page_leaves_no_server(task3_plan, tmp_path):
+    """``show --html`` starts a meshcat server (a child of this process) and stops it: none is
+    left once the page is written (replaces a test that passed whenever it ran first)."""
+    from arm_plan.viz.meshcat_view import show_plan
+
+    assert _meshcat_servers() == []
+    page = show_plan(task3_plan, html=tmp_path / "scene.html")
+    assert page is not None and page.read_bytes().lstrip().startswith(b"<!DOCTYPE html>")
     assert _meshcat_servers() == []
 
 
@@ -215,38 +243,38 @@ def test_plot_without_obstacles_makes_no_clearance_figure_and_no_warning():
     assert sorted(figures) == ["path.png", "positions.png", "velocities.png"]
 
 
-def _children(parent: int) -> list[int]:
-    """Live meshcat server processes whose parent is ``parent``, by pid."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-                command = (entry / "cmdline").read_bytes()
-            except OSError:
-                continue
-            if int(fields[1]) == parent and fields[0] != "Z" and b"meshcat" in command:
-                pids.append(int(entry.name))
-    return pids
+def _marked(mark: str) -> list:
+    """Every live process whose environment carries ``ARM_PLAN_TEST_MARK=mark``: arm-plan and
+    whatever it started, wherever it was reparented (a server in its own session included)."""
+    psutil = pytest.importorskip("psutil")
+    found = []
+    for process in psutil.process_iter():
+        try:
+            if process.environ().get("ARM_PLAN_TEST_MARK") == mark and process.status() != psutil.STATUS_ZOMBIE:
+                found.append(process)
+        except psutil.Error:
+            continue
+    return found
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+#: What ``show`` prints as it goes: the test sends its signal after the n-th line.
+SHOW_STAGES = ("starting the meshcat server", "meshcat server at", "meshcat at")
 
 
-@pytest.mark.parametrize("when", ["server starting", "serving"])
-def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
-    """meshcat starts its server in a session of its own, so Ctrl-C reaches only arm-plan, which
-    must stop the server itself. Sent the moment the server process appears (while meshcat waits
-    for it to start), arm-plan must stop it and exit 130 with "error: interrupted"; sent while
-    serving, it ends the session (exit 0). Either way the server is gone and no traceback shows."""
+@pytest.mark.parametrize(
+    ("stage", "how"),
+    [(1, "SIGINT"), (2, "SIGINT"), (3, "SIGINT"), (3, "SIGTERM"), (2, "SIGKILL"), (3, "SIGKILL")],
+)
+def test_one_signal_at_any_moment_of_show_stops_everything(stage, how, tmp_path):
+    """Issue 23 items 17-18: one Ctrl-C (to the process group, as a terminal sends it) as the
+    server starts, while the scene is built, or while serving: exit 130, one line
+    'error: interrupted', no process left; SIGKILL of arm-plan alone: its server dies with it.
+    Synchronised on the lines ``show`` prints (never on time)."""
     import signal
-    import time
+    import uuid
 
+    psutil = pytest.importorskip("psutil")
+    mark = uuid.uuid4().hex
     process = subprocess.Popen(
         interactive_cli("show", "report-task2"),
         cwd=tmp_path,
@@ -254,34 +282,34 @@ def test_ctrl_c_in_show_stops_the_server_and_is_not_swallowed(when, tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        env={**os.environ, "ARM_PLAN_TEST_MARK": mark},
     )
-    servers: list[int] = []
     try:
-        if when == "serving":
-            assert "meshcat at" in process.stdout.readline()
-            servers = _children(process.pid)
+        for expected in SHOW_STAGES[:stage]:
+            line = process.stdout.readline()
+            assert line.startswith(expected), (line, process.stderr.read() if not line else "")
+        family = _marked(mark)
+        if stage >= 2:
+            assert any(b"meshcat.servers.zmqserver" in " ".join(p.cmdline()).encode() for p in family), family
+        if how == "SIGKILL":
+            process.kill()  # arm-plan alone, not its group: nothing of it can clean up
         else:
-            deadline = time.monotonic() + 240
-            while not servers:  # until the server is spawned
-                assert process.poll() is None and time.monotonic() < deadline, "no meshcat server appeared"
-                time.sleep(0.005)
-                servers = _children(process.pid)
-        assert len(servers) == 1
-        os.killpg(process.pid, signal.SIGINT)  # what a terminal does: the foreground process group
+            os.killpg(process.pid, getattr(signal, how))
         out, err = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
             process.kill()
-        for pid in servers:  # never leave a server behind, even when the test fails
-            if _alive(pid):
-                os.kill(pid, signal.SIGKILL)
-                time.sleep(0.2)
-                raise AssertionError(f"the meshcat server {pid} outlived arm-plan")
-    assert "Traceback" not in err, err
-    expected = 0 if when == "serving" else 130
-    assert process.returncode == expected, (process.returncode, out, err)
-    if expected == 130:
-        assert err.strip().splitlines()[-1] == "error: interrupted"
+            process.wait()
+        _, alive = psutil.wait_procs(_marked(mark), timeout=20)
+        for left in alive:  # never leave one behind, even when the test fails
+            left.kill()
+    assert alive == [], "a process outlived arm-plan"
+    if how == "SIGKILL":
+        assert process.returncode == -signal.SIGKILL
+        return
+    assert process.returncode == 130, (process.returncode, out, err)
+    assert err == "error: interrupted\n", err
+    assert out == "" and tmp_path.exists() and list(tmp_path.iterdir()) == []
 
 
 def test_animate_says_when_it_rounds_the_frame_rate(cli, tmp_path):
