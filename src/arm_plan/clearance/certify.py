@@ -11,10 +11,13 @@ shorter than ``min_interval`` (uncertain). Each pair's bound is the largest of t
    :math:`c(t) \\ge \\tfrac12 (c_i + c_{i+1} - V_b \\Delta t)`. ``V_b`` follows the geometry:
    the engine's levers, ``V_b <= levers[b, 0] W1 + levers[b, 1] W2`` with ``W1, W2`` the joint-rate
    bounds, or the tighter link-frame bound of the body's shadow (:mod:`arm_plan.clearance.bounds`).
-2. **Exact for the tip** (a point): :mod:`arm_plan.clearance.tip_bounds`, from the polynomial
-   :math:`|p(t) - o|^2`.
-3. **Second order for every body with a shadow** (disc, stadium, polygon): from each end of the interval,
+2. **Exact for the tip** (a point): :mod:`arm_plan.clearance.tip_bounds` for a circle, from the
+   polynomial :math:`|p(t) - o|^2`; :mod:`arm_plan.clearance.polygon_bounds` for a polygon, from
+   the distances to its edges and corners along the polynomial (computed where the first-order
+   bound does not settle the interval already).
+3. **Second order for every body with a shadow** (disc, stadium, polygon) against circles: from each end of the interval,
    :math:`c(t_0 + s) \\ge c_0 + \\beta s - K s^2 / 2` (:func:`arm_plan.clearance.bounds.second_order`).
+   Against a polygon obstacle a body other than the tip keeps the first-order bound.
 """
 
 from __future__ import annotations
@@ -38,8 +41,10 @@ from arm_plan.clearance.bounds import (
     velocity_in_segment,
 )
 from arm_plan.clearance.engine import ClearanceEngine, Worst
+from arm_plan.clearance.polygon_bounds import polygon_minima
 from arm_plan.clearance.tip_bounds import point_minima
 from arm_plan.errors import ArmPlanError
+from arm_plan.geometry.obstacles import Obstacle, Polygon, Shape
 from arm_plan.robot.link_shadows import Shadow, nearest, shadows_of, world_ends
 from arm_plan.trajectory.polynomial import Trajectory
 
@@ -134,7 +139,10 @@ def _check_engine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | 
     if not bodies or bodies[-1] != "tip":
         raise CertificationError(f"the last body must be the tip, got {bodies[-1:]}")
     for k, o in enumerate(engine.obstacles):
-        if not (np.all(np.isfinite(o.center)) and math.isfinite(o.radius) and o.radius >= 0):
+        if isinstance(o, Polygon):
+            if not np.all(np.isfinite(o.ccw)):
+                raise CertificationError(f"obstacles[{k}] must be a polygon with finite vertices, got {o}")
+        elif not (np.all(np.isfinite(o.center)) and math.isfinite(o.radius) and o.radius >= 0):
             raise CertificationError(f"obstacles[{k}] must be a disc with a finite centre and radius >= 0, got {o}")
     for name, poly in (("x", trajectory.x), ("y", trajectory.y)):
         if not np.all(np.isfinite(poly.coefficients)):
@@ -173,6 +181,53 @@ def _shadow_clearance(
     _, distance, inside = nearest(shadow, world_ends(shadow, base, elbow, tip), centres)
     out: FloatArray = np.where(inside, -distance, distance) - shadow.radius - radii[np.newaxis, :]
     return out
+
+
+def _tip_minima(
+    trajectory: Trajectory,
+    segment: NDArray[np.intp],
+    lo: FloatArray,
+    hi: FloatArray,
+    obstacles: tuple[Shape, ...],
+    discs: NDArray[np.intp],
+    enough: float,
+    margin: float,
+    sampled: list[tuple[float, float, int]],
+    tip_pairs: NDArray[np.intp],
+    ends: tuple[FloatArray, FloatArray],
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """``(n, k)`` the tip's exact lower bounds per interval and obstacle (discs:
+    :func:`~arm_plan.clearance.tip_bounds.point_minima`, polygons:
+    :func:`~arm_plan.clearance.polygon_bounds.polygon_minima`), and per interval whether an
+    evaluated tip clearance is at or below ``margin``; the smallest evaluated goes to ``sampled``.
+
+    ``ends``: the tip's clearances ``(n, k)`` at the intervals' ends. A polygon's exact bound is
+    computed only on the intervals where the first-order bound from them (rule 1) is not above
+    ``enough``; elsewhere that bound stands (it is sound, and enough)."""
+    lower = np.empty((lo.size, len(obstacles)))
+    witness = np.minimum(*ends)
+    times = np.where(ends[0] <= ends[1], lo[:, np.newaxis], hi[:, np.newaxis])
+    first_order = (ends[0] + ends[1] - (speed_bounds(trajectory, segment, lo, hi) * (hi - lo))[:, np.newaxis]) / 2
+    if discs.size:
+        centres = np.array([obstacles[k].center for k in discs], dtype=float).reshape(-1, 2)
+        radii = np.array([o.radius for o in obstacles if isinstance(o, Obstacle)], dtype=float)
+        exact = point_minima(trajectory, segment, lo, hi, centres, radii, enough=enough)
+        lower[:, discs] = exact.lower
+        times[:, discs] = exact.time
+        witness[:, discs] = np.hypot(*(trajectory.position(exact.time) - centres[np.newaxis]).transpose(2, 0, 1)) - radii
+    for k, o in enumerate(obstacles):
+        if isinstance(o, Polygon):
+            lower[:, k] = first_order[:, k]
+            rows = np.flatnonzero(first_order[:, k] <= enough)
+            if rows.size:
+                found = polygon_minima(trajectory, segment[rows], lo[rows], hi[rows], o.ccw, o.depth, enough=enough)
+                lower[rows, k] = np.maximum(found.lower, first_order[rows, k])
+                better = found.value < witness[rows, k]
+                times[rows[better], k], witness[rows[better], k] = found.time[better], found.value[better]
+    i, j = np.unravel_index(int(np.argmin(witness)), witness.shape)
+    sampled.append((float(witness[i, j]), float(times[i, j]), int(tip_pairs[j])))
+    hit: NDArray[np.bool_] = np.asarray((witness <= margin).any(axis=1), dtype=bool)
+    return lower, hit
 
 
 class _Samples:
@@ -228,6 +283,200 @@ def _state(engine: ClearanceEngine, trajectory: Trajectory, segment: NDArray[np.
     return arm_state(arm.base, elbow_point, tip, velocity, arm.link_lengths)
 
 
+class _Run:
+    """The fixed inputs of one certification and what it has evaluated so far (``sampled``:
+    ``(clearance, time, pair)`` of every evaluation's smallest)."""
+
+    def __init__(self, engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None, margin: float, tightness: float | None):
+        self.engine, self.trajectory, self.elbow, self.margin, self.tightness = engine, trajectory, elbow, margin, tightness
+        obstacles = engine.obstacles
+        self.k_count = len(obstacles)
+        self.discs = np.array([k for k, o in enumerate(obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
+        self.centres = np.array([obstacles[k].center for k in self.discs], dtype=float).reshape(-1, 2)
+        self.radii = np.array([o.radius for o in obstacles if isinstance(o, Obstacle)], dtype=float)
+        self.levers = np.asarray(engine.levers, dtype=float)
+        self.joints = tuple(int(j) for j in engine.body_joints)
+        bodies = len(engine.bodies)
+        self.body_of_pair = np.repeat(np.arange(bodies), self.k_count)
+        self.tip_pairs = np.arange((bodies - 1) * self.k_count, bodies * self.k_count)
+        arm = engine.arm
+        self.link_lengths = None if arm is None else arm.link_lengths
+        self.base = None if arm is None else arm.base
+        self.sampled: list[tuple[float, float, int]] = []
+        self.shadows: list[Shadow] = []
+        self.disagreement: dict[int, FloatArray] = {}  # per disc, metres
+
+    def evaluate(self, times: FloatArray) -> _Samples:
+        """Tip points, joint angles and every pair's clearance at ``times`` (seconds)."""
+        points = self.trajectory.position(times)
+        q, values = self.engine.at_points(points, self.elbow, times)
+        _check_elbow(self.engine, q, self.elbow, times)
+        values = values.reshape(times.size, -1)
+        i, pair = np.unravel_index(int(np.argmin(values)), values.shape)
+        self.sampled.append((float(values[i, pair]), float(times[i]), int(pair)))
+        return _Samples(points, q, values)
+
+    def target(self) -> float:
+        """The bound an interval must reach, metres: the margin, or (with ``tightness``) within
+        ``tightness`` of the smallest clearance evaluated so far."""
+        if self.tightness is None:
+            return self.margin
+        return max(self.margin, min(item[0] for item in self.sampled) - self.tightness)
+
+    def confirm_shadows(self, at_unique: _Samples) -> None:
+        """Keep the shadows whose analytic clearance to every disc matches the engine's at the
+        starting samples within :data:`SHADOW_AGREEMENT` (second-order bounds use only those)."""
+        arm = self.engine.arm
+        if arm is None or not self.discs.size:
+            return
+        candidates = shadows_of(self.engine)
+        assert at_unique.q is not None
+        elbow_all, tip_all = arm.positions(at_unique.q)
+        for b in sorted({sh.body for sh in candidates}):
+            mine = [sh for sh in candidates if sh.body == b]
+            analytic = np.min([_shadow_clearance(sh, arm.base, elbow_all, tip_all, self.centres, self.radii) for sh in mine], axis=0)
+            per_disc = np.max(np.abs(analytic - at_unique.c[:, b * self.k_count + self.discs]), axis=0)
+            if float(np.max(per_disc)) <= SHADOW_AGREEMENT:
+                self.shadows.extend(mine)
+                self.disagreement[b] = per_disc
+
+    def pair_bounds(
+        self,
+        lo: FloatArray,
+        hi: FloatArray,
+        segment: NDArray[np.intp],
+        ends: tuple[_Samples, _Samples],
+        tip_lower: FloatArray,
+        target: float,
+    ) -> FloatArray:
+        """``(n, pairs)`` lower bounds per interval: first order (rule 1), the tip's exact one
+        (rule 2), and second order against discs (rule 3) where the first does not settle it."""
+        ends_lo, ends_hi = ends
+        kin = interval_kinematics(self.trajectory, segment, lo, hi, ends_lo.p, ends_hi.p, self.link_lengths, self.base)
+        speed, accel = body_bounds(kin, self.levers, self.joints, self.shadows, self.link_lengths)
+        pair_bound = (ends_lo.c + ends_hi.c - speed[:, self.body_of_pair] * (hi - lo)[:, np.newaxis]) / 2
+        pair_bound[:, self.tip_pairs] = np.maximum(pair_bound[:, self.tip_pairs], tip_lower)
+        # Second order only where the first order does not settle the interval (it never lowers a bound).
+        rows = np.flatnonzero(pair_bound.min(axis=1) <= target)
+        if self.shadows and rows.size:
+            self._second_order(pair_bound, rows, lo, hi, segment, ends, accel, target)
+        return pair_bound
+
+    def _second_order(
+        self,
+        pair_bound: FloatArray,
+        rows: NDArray[np.intp],
+        lo: FloatArray,
+        hi: FloatArray,
+        segment: NDArray[np.intp],
+        ends: tuple[_Samples, _Samples],
+        accel: FloatArray,
+        target: float,
+    ) -> None:
+        """Raise ``pair_bound``'s rows ``rows`` to the second-order bounds of the confirmed shadows
+        against the discs (polygons keep the first order)."""
+        ends_lo, ends_hi = ends
+        assert ends_lo.q is not None and ends_hi.q is not None and self.base is not None
+        both = _state(
+            self.engine,
+            self.trajectory,
+            np.concatenate([segment[rows]] * 2),
+            np.concatenate([lo[rows], hi[rows]]),
+            np.concatenate([ends_lo.q[rows], ends_hi.q[rows]]),
+        )
+        state_lo, state_hi = both.half(0), both.half(1)
+        second: dict[int, FloatArray] = {}
+        for sh in self.shadows:
+            if np.all(pair_bound[np.ix_(rows, sh.body * self.k_count + self.discs)] > target):
+                continue
+            value = second_order(sh, self.base, state_lo, state_hi, self.centres, self.radii, accel[rows, sh.body], lo[rows], hi[rows])
+            second[sh.body] = np.minimum(second[sh.body], value) if sh.body in second else value
+        for b, value in second.items():
+            columns = b * self.k_count + self.discs
+            pair_bound[np.ix_(rows, columns)] = np.maximum(pair_bound[np.ix_(rows, columns)], value - self.disagreement[b])
+
+    def result(self, status: Status, done: list[tuple[FloatArray, FloatArray, FloatArray]], queries: int) -> Certification:
+        """The certification from the settled intervals ``done`` ((lo, hi, bound) arrays)."""
+        all_lo, all_hi, all_bound = (np.concatenate([d[k] for d in done]) for k in range(3))
+        order = np.argsort(all_lo, kind="stable")
+        all_lo, all_hi, all_bound = all_lo[order], all_hi[order], all_bound[order]
+        worst = int(np.argmin(all_bound))
+        clearance, time, pair = min(self.sampled, key=lambda item: item[0])
+        point = self.trajectory.position(np.array([time]))[0]
+        bodies = self.engine.bodies
+        return Certification(
+            status=status,
+            lower_bound=float(all_bound[worst]),
+            sampled=Worst(time, bodies[pair // self.k_count], pair % self.k_count, clearance, (float(point[0]), float(point[1]))),
+            queries=queries,
+            lo=all_lo,
+            hi=all_hi,
+            bounds=all_bound,
+            worst_interval=(float(all_lo[worst]), float(all_hi[worst])),
+            tightness=self.tightness,
+        )
+
+
+def _pieces(ends: tuple[_Samples, _Samples], bound: FloatArray, target: float) -> NDArray[np.int_]:
+    """Pieces to split each interval into: about 4 sqrt(deficit / room), the second-order bound's
+    deficit falling with the square of the width; the factor 4 trades samples for rounds
+    (2 <= m <= MAX_PIECES; any m is sound)."""
+    ends_min = np.minimum(ends[0].c, ends[1].c).min(axis=1)
+    room = np.maximum(ends_min - target, 1e-300)
+    pieces: NDArray[np.int_] = np.clip(np.ceil(4 * np.sqrt(np.maximum(ends_min - bound, 0.0) / room)), 2, MAX_PIECES).astype(int)
+    return pieces
+
+
+def _settle(
+    run: _Run,
+    lo: FloatArray,
+    hi: FloatArray,
+    segment: NDArray[np.intp],
+    ends: tuple[_Samples, _Samples],
+    tip: tuple[FloatArray, NDArray[np.bool_]],
+    min_interval: float,
+    max_rounds: int,
+) -> tuple[Status, list[tuple[FloatArray, FloatArray, FloatArray]]]:
+    """Bound every interval, keep the settled ones and split the others, round by round: the
+    status and the settled intervals ``(lo, hi, bound)``."""
+    margin, tightness = run.margin, run.tightness
+    ends_lo, ends_hi = ends
+    tip_lower, tip_hit = tip
+    done: list[tuple[FloatArray, FloatArray, FloatArray]] = []  # (lo, hi, bound) of settled intervals
+    status: Status = "clear"
+    for _ in range(max_rounds):
+        dt = hi - lo
+        target = run.target()
+        bound = run.pair_bounds(lo, hi, segment, (ends_lo, ends_hi), tip_lower, target).min(axis=1)
+        collided = (np.minimum(ends_lo.c, ends_hi.c).min(axis=1) <= margin) | tip_hit
+        certified = bound > margin
+        if tightness is not None:
+            certified &= (bound >= target) | (dt < min_interval)
+        if np.any(collided):
+            status = "collision"
+            done.append((lo, hi, bound))
+            break
+        done.append((lo[certified], hi[certified], bound[certified]))
+        todo = ~certified
+        if not np.any(todo):
+            break
+        if np.any(todo & (dt < min_interval)):
+            status = "uncertain"
+            done.append((lo[todo], hi[todo], bound[todo]))
+            break
+        lo, hi, segment = lo[todo], hi[todo], segment[todo]
+        ends_lo, ends_hi = ends_lo.take(todo), ends_hi.take(todo)
+        tip_lower, tip_hit = tip_lower[todo], tip_hit[todo]
+        pieces = _pieces((ends_lo, ends_hi), bound[todo], target)
+        lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit = _split(
+            lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit, pieces, run.evaluate
+        )
+    else:
+        status = "uncertain"
+        done.append((lo, hi, np.full(lo.size, -math.inf)))
+    return status, done
+
+
 def certify(
     engine: ClearanceEngine,
     trajectory: Trajectory,
@@ -257,145 +506,35 @@ def certify(
         CertificationError: the engine or trajectory breaks an assumption of the certificate.
     """
     _check_engine(engine, trajectory, elbow)
-    knots = trajectory.knots
     queries_before = engine.queries
-    bodies, obstacles = engine.bodies, engine.obstacles
-    k_count = len(obstacles)
-    if len(bodies) * k_count == 0:
+    if len(engine.bodies) * len(engine.obstacles) == 0:
         empty = np.empty(0)
         return Certification("clear", math.inf, None, 0, empty, empty, empty, (0.0, trajectory.duration))
-    arm = engine.arm
-    centres = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 2)
-    radii = np.array([o.radius for o in obstacles], dtype=float)
-    levers = np.asarray(engine.levers, dtype=float)
-    joints = tuple(int(j) for j in engine.body_joints)
-    edges = [np.linspace(a, b, intervals_per_segment + 1) for a, b in itertools.pairwise(knots)]
+    run = _Run(engine, trajectory, elbow, margin, tightness)
+    edges = [np.linspace(a, b, intervals_per_segment + 1) for a, b in itertools.pairwise(trajectory.knots)]
     lo = np.concatenate([e[:-1] for e in edges])
     hi = np.concatenate([e[1:] for e in edges])
     segment = np.repeat(np.arange(len(edges)), intervals_per_segment)
     _check_intervals(trajectory, segment, lo, hi)
-    sampled: list[tuple[float, float, int]] = []  # (clearance, time, pair)
-
-    def evaluate(times: FloatArray) -> _Samples:
-        points = trajectory.position(times)
-        q, values = engine.at_points(points, elbow, times)
-        _check_elbow(engine, q, elbow, times)
-        values = values.reshape(times.size, -1)
-        i, pair = np.unravel_index(int(np.argmin(values)), values.shape)
-        sampled.append((float(values[i, pair]), float(times[i]), int(pair)))
-        return _Samples(points, q, values)
-
     unique = np.unique(np.concatenate([lo, hi]))
-    at_unique = evaluate(unique)
+    at_unique = run.evaluate(unique)
     ends_lo, ends_hi = at_unique.take(np.searchsorted(unique, lo)), at_unique.take(np.searchsorted(unique, hi))
-    body_of_pair = np.repeat(np.arange(len(bodies)), k_count)
-    tip_pairs = np.arange((len(bodies) - 1) * k_count, len(bodies) * k_count)
-
     # The tip's exact minima on the starting intervals; split intervals inherit their parent's.
-    coal_min = min(item[0] for item in sampled)
-    enough = margin if tightness is None else max(margin, coal_min - tightness)
-    exact = point_minima(trajectory, segment, lo, hi, centres, radii, enough=enough + 1e-9 * (1 + abs(enough)))
-    witness = np.hypot(*(trajectory.position(exact.time) - centres[np.newaxis]).transpose(2, 0, 1)) - radii
-    i, j = np.unravel_index(int(np.argmin(witness)), witness.shape)
-    sampled.append((float(witness[i, j]), float(exact.time[i, j]), int(tip_pairs[j])))
-    tip_lower = exact.lower
-    tip_hit = (witness <= margin).any(axis=1)
-
-    # Shadows used for second-order bounds: only those the engine's own clearances confirm.
-    shadows: list[Shadow] = []
-    disagreement: dict[int, FloatArray] = {}
-    if arm is not None:
-        candidates = shadows_of(engine)
-        q_all = at_unique.q
-        assert q_all is not None
-        elbow_all, tip_all = arm.positions(q_all)
-        for b in sorted({sh.body for sh in candidates}):
-            mine = [sh for sh in candidates if sh.body == b]
-            analytic = np.min([_shadow_clearance(sh, arm.base, elbow_all, tip_all, centres, radii) for sh in mine], axis=0)
-            per_obstacle = np.max(np.abs(analytic - at_unique.c[:, b * k_count : (b + 1) * k_count]), axis=0)
-            if float(np.max(per_obstacle)) <= SHADOW_AGREEMENT:
-                shadows.extend(mine)
-                disagreement[b] = per_obstacle
-    link_lengths = None if arm is None else arm.link_lengths
-    base = None if arm is None else arm.base
-
-    done: list[tuple[FloatArray, FloatArray, FloatArray]] = []  # (lo, hi, bound) of settled intervals
-    status: Status = "clear"
-    for _ in range(max_rounds):
-        dt = hi - lo
-        kin = interval_kinematics(trajectory, segment, lo, hi, ends_lo.p, ends_hi.p, link_lengths, base)
-        speed, accel = body_bounds(kin, levers, joints, shadows, link_lengths)
-        pair_bound = (ends_lo.c + ends_hi.c - speed[:, body_of_pair] * dt[:, np.newaxis]) / 2
-        pair_bound[:, tip_pairs] = np.maximum(pair_bound[:, tip_pairs], tip_lower)
-        target = margin if tightness is None else max(margin, min(item[0] for item in sampled) - tightness)
-        # Second order only where the first order does not settle the interval (it never lowers a bound).
-        rows = np.flatnonzero(pair_bound.min(axis=1) <= target)
-        if shadows and rows.size:
-            assert arm is not None and ends_lo.q is not None and ends_hi.q is not None and base is not None
-            both = _state(
-                engine,
-                trajectory,
-                np.concatenate([segment[rows]] * 2),
-                np.concatenate([lo[rows], hi[rows]]),
-                np.concatenate([ends_lo.q[rows], ends_hi.q[rows]]),
-            )
-            state_lo, state_hi = both.half(0), both.half(1)
-            second: dict[int, FloatArray] = {}
-            for sh in shadows:
-                if np.all(pair_bound[np.ix_(rows, np.arange(sh.body * k_count, (sh.body + 1) * k_count))] > target):
-                    continue
-                value = second_order(sh, base, state_lo, state_hi, centres, radii, accel[rows, sh.body], lo[rows], hi[rows])
-                second[sh.body] = np.minimum(second[sh.body], value) if sh.body in second else value
-            for b, value in second.items():
-                columns = np.arange(b * k_count, (b + 1) * k_count)
-                pair_bound[np.ix_(rows, columns)] = np.maximum(pair_bound[np.ix_(rows, columns)], value - disagreement[b])
-        bound = pair_bound.min(axis=1)
-        collided = (np.minimum(ends_lo.c, ends_hi.c).min(axis=1) <= margin) | tip_hit
-        certified = bound > margin
-        if tightness is not None:
-            certified &= (bound >= target) | (dt < min_interval)
-        if np.any(collided):
-            status = "collision"
-            done.append((lo, hi, bound))
-            break
-        done.append((lo[certified], hi[certified], bound[certified]))
-        todo = ~certified
-        if not np.any(todo):
-            break
-        if np.any(todo & (dt < min_interval)):
-            status = "uncertain"
-            done.append((lo[todo], hi[todo], bound[todo]))
-            break
-        lo, hi, segment = lo[todo], hi[todo], segment[todo]
-        ends_lo, ends_hi = ends_lo.take(todo), ends_hi.take(todo)
-        tip_lower, tip_hit = tip_lower[todo], tip_hit[todo]
-        # Split each interval into m pieces: about 4 sqrt(deficit / room), the second-order bound's
-        # deficit falling with the square of the width; the factor 4 trades samples for rounds
-        # (2 <= m <= MAX_PIECES; any m is sound).
-        ends_min = np.minimum(ends_lo.c, ends_hi.c).min(axis=1)
-        room = np.maximum(ends_min - target, 1e-300)
-        pieces = np.clip(np.ceil(4 * np.sqrt(np.maximum(ends_min - bound[todo], 0.0) / room)), 2, MAX_PIECES).astype(int)
-        lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit = _split(
-            lo, hi, segment, ends_lo, ends_hi, tip_lower, tip_hit, pieces, evaluate
-        )
-    else:
-        status = "uncertain"
-        done.append((lo, hi, np.full(lo.size, -math.inf)))
-
-    all_lo, all_hi, all_bound = (np.concatenate([d[k] for d in done]) for k in range(3))
-    order = np.argsort(all_lo, kind="stable")
-    all_lo, all_hi, all_bound = all_lo[order], all_hi[order], all_bound[order]
-    worst = int(np.argmin(all_bound))
-    clearance, time, pair = min(sampled, key=lambda item: item[0])
-    point = trajectory.position(np.array([time]))[0]
-    return Certification(
-        status=status,
-        lower_bound=float(all_bound[worst]),
-        sampled=Worst(time, bodies[pair // k_count], pair % k_count, clearance, (float(point[0]), float(point[1]))),
-        queries=engine.queries - queries_before,
-        lo=all_lo,
-        hi=all_hi,
-        bounds=all_bound,
-        worst_interval=(float(all_lo[worst]), float(all_hi[worst])),
-        tightness=tightness,
+    enough = run.target()
+    tip_ends = (ends_lo.c[:, run.tip_pairs], ends_hi.c[:, run.tip_pairs])
+    tip_lower, tip_hit = _tip_minima(
+        trajectory,
+        segment,
+        lo,
+        hi,
+        engine.obstacles,
+        run.discs,
+        enough + 1e-9 * (1 + abs(enough)),
+        margin,
+        run.sampled,
+        run.tip_pairs,
+        tip_ends,
     )
+    run.confirm_shadows(at_unique)
+    status, done = _settle(run, lo, hi, segment, (ends_lo, ends_hi), (tip_lower, tip_hit), min_interval, max_rounds)
+    return run.result(status, done, engine.queries - queries_before)

@@ -1,4 +1,4 @@
-"""Exact signed clearances between the arm (or a point) and circular obstacles, through coal.
+"""Exact signed clearances between the arm (or a point) and the obstacles, through coal.
 
 Clearance is the signed distance in metres between a body and an obstacle, negative when they
 overlap (the penetration depth). Obstacles are vertical cylinders, so a body's clearance is the
@@ -6,13 +6,14 @@ planar signed distance between its shadow (projection on z = 0) and the obstacle
 
 Bodies are every collision geometry of every link of the URDF, the base link's included, and the
 tip (a point). :mod:`arm_plan.robot.shadows` replaces each geometry at load time by a coal shape lying
-in z = 0 that measures its shadow exactly; the obstacles are coal **spheres** of the circle's
-radius centred in z = 0. The signed distance between such a shape and such a sphere equals the
+in z = 0 that measures its shadow exactly; a circular obstacle is a coal **sphere** of the circle's
+radius centred in z = 0, a polygon a box or convex prism symmetric about z = 0
+(:func:`arm_plan.clearance.shapes.obstacle_shape`). The signed distance between such shapes equals the
 planar one, penetration included. (A tall ``coal.Cylinder`` obstacle would go through GJK/EPA
 for every shape, whose penetration depths are not exact: ``benchmarks/bodies.py`` measures it
 for coal 3.0.3.) Bodies moving with a joint are answered per configuration by
 ``pin.computeDistances`` over one Pinocchio geometry model; the base's bodies are measured once;
-the tip's ``|p - c| - R`` is computed in closed form. Viewers still draw the URDF's shapes.
+the tip's ``|p - c| - R`` (a polygon's signed distance) is computed in closed form. Viewers still draw the URDF's shapes.
 
 A trajectory is *clear* when its minimum clearance over the sampled times is greater than the
 margin (default 0: touching counts as a collision, the report's "within or on" rule).
@@ -29,8 +30,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from arm_plan.clearance.broad_phase import BodyBalls, box_lower
 from arm_plan.clearance.pinocchio_pairs import PairModel
+from arm_plan.clearance.shapes import obstacle_shape
 from arm_plan.errors import ArmPlanError
-from arm_plan.geometry.obstacles import Obstacle
+from arm_plan.geometry.obstacles import Obstacle, Shape
 from arm_plan.robot.arm import Arm
 from arm_plan.robot.shadows import equivalent_shape
 from arm_plan.trajectory.polynomial import Trajectory
@@ -149,8 +151,16 @@ class Minimum(NamedTuple):
     obstacle: NDArray[np.intp]
 
 
+def _enclosing_radius(obstacle: Shape) -> float:
+    """Radius in metres of a circle about ``obstacle.center`` that holds the whole obstacle."""
+    if isinstance(obstacle, Obstacle):
+        return float(obstacle.radius)
+    corners = np.asarray(obstacle.ccw, dtype=float)
+    return float(np.max(np.hypot(corners[:, 0] - obstacle.center[0], corners[:, 1] - obstacle.center[1])))
+
+
 class ClearanceEngine:
-    """Distance queries of a point or an arm against circular obstacles.
+    """Distance queries of a point or an arm against the obstacles (circles and convex polygons).
 
     Bodies (see :mod:`arm_plan.robot.shadows` for why each is exact):
 
@@ -159,10 +169,11 @@ class ClearanceEngine:
       moving with a joint are paired with every obstacle in one Pinocchio geometry model and
       ``pin.computeDistances`` answers them per configuration; the base's bodies do not move and
       are measured once, when the engine is built;
-    - the tip, a point: its clearance ``|p - c| - R`` is computed in closed form, vectorised.
+    - the tip, a point: its clearance ``|p - c| - R`` (a polygon's signed distance) is computed in
+      closed form, vectorised.
 
     Args:
-        obstacles: circles in the plane.
+        obstacles: circles and convex polygons in the plane.
         arm: the arm, or None for a point end-effector (the tip alone, as in the report's Task 2).
 
     Attributes:
@@ -175,13 +186,15 @@ class ClearanceEngine:
         queries: number of (body, obstacle) distances answered so far.
     """
 
-    def __init__(self, obstacles: Sequence[Obstacle], arm: Arm | None = None):
+    def __init__(self, obstacles: Sequence[Shape], arm: Arm | None = None):
         import coal
 
         self.obstacles = tuple(obstacles)
         self.arm = arm
+        # The broad phase's discs: each obstacle's own circle, or a circle enclosing the polygon
+        # (a lower bound on the distance to the disc is one on the distance to the polygon).
         self._centres = np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
-        self._radii = np.array([o.radius for o in self.obstacles], dtype=float)
+        self._radii = np.array([_enclosing_radius(o) for o in self.obstacles], dtype=float)
         bodies = () if arm is None else arm.collision_bodies
         self.bodies: tuple[str, ...] = (*(b.name for b in bodies), TIP)
         self.body_joints: tuple[int, ...] = (*(b.joint for b in bodies), 2)
@@ -195,28 +208,23 @@ class ClearanceEngine:
         request = coal.DistanceRequest()
         request.gjk_tolerance = GJK_TOLERANCE
         result = coal.DistanceResult()
+        self._shapes = [obstacle_shape(o) for o in self.obstacles]
         for row, b in enumerate(self._fixed):
             shape, rotation, translation = equivalent_shape(bodies[b].shadow)
-            for k, o in enumerate(self.obstacles):
+            for k, (geometry, placement, position) in enumerate(self._shapes):
                 result.clear()
                 self._fixed_values[row, k] = coal.distance(
-                    shape,
-                    coal.Transform3s(rotation, translation),
-                    coal.Sphere(float(o.radius)),
-                    coal.Transform3s(np.eye(3), np.array([o.center[0], o.center[1], 0.0])),
-                    request,
-                    result,
+                    shape, coal.Transform3s(rotation, translation), geometry, coal.Transform3s(placement, position), request, result
                 )
         moving = [(b, body) for b, body in enumerate(bodies) if body.joint != 0]
-        spheres = [(o.center, o.radius) for o in self.obstacles]
         self._single: PairModel | None = None
         self._batch: PairModel | None = None  # built when first needed
         self._moving_bodies = moving
         self._moving_index = np.array([b for b, _ in moving], dtype=np.intp)
         self._balls: BodyBalls | None = None  # the broad phase, built when first needed
         self._per_obstacle: dict[int, tuple[PairModel, PairModel | None]] = {}
-        if arm is not None and moving and spheres:
-            self._single = PairModel(arm, moving, spheres, GJK_TOLERANCE)
+        if arm is not None and moving and self._shapes:
+            self._single = PairModel(arm, moving, self._shapes, GJK_TOLERANCE)
         #: Number of (body, obstacle) distances answered so far.
         self.queries = 0
 
@@ -226,11 +234,17 @@ class ClearanceEngine:
         return len(self.bodies) * len(self.obstacles)
 
     def _tip_clearances(self, tips: FloatArray, obstacles: NDArray[np.intp] | None = None) -> FloatArray:
-        """``(n, obstacles)`` the tip's ``|p - c| - R`` in metres for tip positions ``tips`` (n, 2),
-        against every obstacle or the ``obstacles`` given (indices)."""
-        centres = self._centres if obstacles is None else self._centres[obstacles]
-        radii = self._radii if obstacles is None else self._radii[obstacles]
-        out: FloatArray = np.hypot(tips[:, 0, None] - centres[None, :, 0], tips[:, 1, None] - centres[None, :, 1]) - radii
+        """``(n, obstacles)`` the tip's ``|p - c| - R`` (a polygon's signed distance) in metres for
+        tip positions ``tips`` (n, 2), against every obstacle or the ``obstacles`` given (indices)."""
+        chosen = range(len(self.obstacles)) if obstacles is None else [int(k) for k in obstacles]
+        out: FloatArray = np.empty((tips.shape[0], len(chosen)))
+        x, y = tips[:, 0], tips[:, 1]
+        for column, k in enumerate(chosen):
+            o = self.obstacles[k]
+            if isinstance(o, Obstacle):
+                out[:, column] = np.hypot(x - o.center[0], y - o.center[1]) - o.radius
+            else:
+                out[:, column] = o.signed_distance(tips)
         return out
 
     def distances(self, q: ArrayLike) -> FloatArray:
@@ -255,8 +269,7 @@ class ClearanceEngine:
         pairs = np.empty((n, single.pair_body.size))
         if full:
             if batch is None:
-                spheres = [(o.center, o.radius) for o in self.obstacles]
-                chosen = spheres if obstacle is None else [spheres[obstacle]]
+                chosen = self._shapes if obstacle is None else [self._shapes[obstacle]]
                 batch = PairModel(self.arm, self._moving_bodies, chosen, GJK_TOLERANCE, copies=BATCH)
                 if obstacle is None:
                     self._batch = batch
@@ -269,8 +282,7 @@ class ClearanceEngine:
     def _obstacle_model(self, obstacle: int) -> PairModel:
         """The single-copy model of the moving bodies against one obstacle (built once)."""
         assert self.arm is not None
-        o = self.obstacles[obstacle]
-        single = PairModel(self.arm, self._moving_bodies, [(o.center, o.radius)], GJK_TOLERANCE)
+        single = PairModel(self.arm, self._moving_bodies, [self._shapes[obstacle]], GJK_TOLERANCE)
         self._per_obstacle[obstacle] = (single, None)
         return single
 

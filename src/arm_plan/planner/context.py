@@ -15,7 +15,6 @@ judge's verification of what it found.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -27,7 +26,7 @@ from arm_plan.planner.options import PlanOptions
 from arm_plan.planner.outcome import Attempt, Placement, Rejection
 from arm_plan.planner.routing import Route
 from arm_plan.planner.screen import Screener
-from arm_plan.scenario import Mode, Scenario
+from arm_plan.scenario import Mode, Obstacle, Scenario
 from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
@@ -63,7 +62,7 @@ def _inflation(scenario: Scenario, margin: float, slack: float) -> tuple[float, 
     """Per obstacle, the margin plus ``slack`` metres (less where a waypoint is closer than that)."""
     out = []
     for o in scenario.obstacles:
-        gaps = [math.hypot(w.position[0] - o.center[0], w.position[1] - o.center[1]) - o.radius - margin for w in scenario.waypoints]
+        gaps = [float(o.signed_distance(w.position)) - margin for w in scenario.waypoints]
         out.append(margin + min(slack, min(gaps) / 2))
     return tuple(out)
 
@@ -106,10 +105,18 @@ class Context:
         """The context of one plan; ``slack`` (metres) and ``wrap`` (radians) are the strategy's.
 
         Raises:
-            ScenarioError: ``objective="joint-motion"`` without an arm.
+            ScenarioError: ``objective="joint-motion"`` without an arm; ``shift`` ``"seed"`` or
+                ``"bisect"`` with a polygon obstacle (they move via points along rays from a
+                circle's centre in steps of its radius: defined for circles only).
         """
         if options.objective == "joint-motion" and arm is None:
             raise ScenarioError("objective 'joint-motion' needs an arm: a point end-effector has no joints (use objective 'path')")
+        polygon = next((k for k, o in enumerate(scenario.obstacles) if not isinstance(o, Obstacle)), None)
+        if options.shift != "optimal" and polygon is not None:
+            raise ScenarioError(
+                f"shift {options.shift!r} is defined for circles only (it moves via points along rays from a centre, in steps "
+                f"of the radius), and obstacle {polygon} is a {scenario.obstacles[polygon].kind}: use shift 'optimal'"
+            )
         mode: Mode = options.mode or scenario.mode
         margin = scenario.margin if options.margin is None else options.margin
         engine = ClearanceEngine(scenario.obstacles, arm)

@@ -70,7 +70,7 @@ from arm_plan.planner.refinements import Refinement
 from arm_plan.planner.routing import Route, RouteVia, SegmentRoute, route_segment
 from arm_plan.planner.timing import HOLD_TOLERANCE
 from arm_plan.planner.via import ViaPoint
-from arm_plan.scenario import Scenario
+from arm_plan.scenario import Obstacle, Scenario
 from arm_plan.types import ElbowSign, FloatArray
 
 if TYPE_CHECKING:
@@ -193,7 +193,7 @@ def _detour_point(
     are not considered, nor more than :data:`MAX_SWEPT` candidates' pieces sampled. None: no candidate.
     ``inflated``: per obstacle, its radius for routing the pieces, metres."""
     scenario, engine, margin, wrap = context.scenario, context.engine, context.margin, context.wrap
-    radius = scenario.obstacles[blocker.obstacle].radius
+    radius = scenario.obstacles[blocker.obstacle].scale
     need = margin + ROOM * radius
     assert engine.arm is not None
     unit = max(radius, REACH_FRACTION * sum(engine.arm.link_lengths))
@@ -355,11 +355,14 @@ def insert_link_via(context: Context, route: Route, elbow: ElbowSign, worst: Wor
 
     Returns:
         The new route, or None when no candidate frees the arm within ``limit``, a new piece has
-        no route, or the pieces still sample blocked after :data:`MAX_POINTS` via points.
+        no route, or the pieces still sample blocked after :data:`MAX_POINTS` via points; None
+        too in a scene with polygon obstacles (the pieces are routed around discs only).
     """
     scenario, engine = context.scenario, context.engine
     if worst.body == TIP or not scenario.obstacles or engine.arm is None:
         return None
+    if not all(isinstance(o, Obstacle) for o in scenario.obstacles):
+        return None  # the pieces are routed around discs only: no link detours among polygons (yet)
     k = _segment_of(scenario, worst.time)
     a, b = (np.asarray(q, dtype=float) for q in scenario.positions[k : k + 2])
     if float(np.hypot(*(b - a))) <= HOLD_TOLERANCE:
@@ -370,7 +373,9 @@ def insert_link_via(context: Context, route: Route, elbow: ElbowSign, worst: Wor
     chain = [a, *[np.asarray(v.position, dtype=float) for v in inside], b]
     p = np.asarray(worst.point, dtype=float)
     j = _nearest_piece(chain, p)  # the new via points go between chain[j] and chain[j + 1]
-    inflated = np.array([o.radius for o in scenario.obstacles], dtype=float) + np.asarray(context.inflation, dtype=float)
+    inflated = np.array([o.radius for o in scenario.obstacles if isinstance(o, Obstacle)], dtype=float) + np.asarray(
+        context.inflation, dtype=float
+    )
     rest = route.polyline - float(np.hypot(*(chain[j + 1] - chain[j])))  # the route's polyline outside that piece
     middle: list[RouteVia] | None = None
     for blocker in _seeds(engine, chain[j], chain[j + 1], worst, elbow, context.margin):

@@ -73,7 +73,7 @@ def place_optimal(
     descent = _Descent(context, route, elbow)
     trial = Trial(context, route, judges.search)
     n = len(route.vias)
-    radii = [context.scenario.obstacles[v.obstacle].radius for v in route.vias]
+    radii = [context.scenario.obstacles[v.obstacle].scale for v in route.vias]
     initial = [0.0] * n if start is None else [float(s) for s in start]
     descend = n > 0 and (context.mode == "smooth" or any(initial) or descent.objective != "path")
     if descend:
@@ -165,7 +165,7 @@ class _Descent:
             model = Model(self.scenario, self.route.vias, mode, self.engine, self.elbow, motion=self.objective != "path")
             if only_if_clear and not np.min(model.evaluate(z0).minima, initial=np.inf) > self.margin:
                 return None
-            radii = [self.scenario.obstacles[v.obstacle].radius for v in self.route.vias]
+            radii = [self.scenario.obstacles[v.obstacle].scale for v in self.route.vias]
             self._proposals[key] = _Proposed(z0, propose(model, z0, self.objective, self.margin, radii))
         return self._proposals[key]
 

@@ -33,7 +33,7 @@ from arm_plan.geometry.tangents import point_segment_distance, via_candidates
 from arm_plan.planner.outcome import Attempt, Placement
 from arm_plan.planner.routing import Route, recorner
 from arm_plan.planner.via import ViaPoint
-from arm_plan.scenario import Scenario
+from arm_plan.scenario import Obstacle, Scenario
 
 if TYPE_CHECKING:
     from arm_plan.planner.context import Context
@@ -196,6 +196,8 @@ class TangentPin(Refinement):
         assert attempt.rejection is not None and attempt.rejection.worst is not None
         k = attempt.rejection.worst.obstacle
         obstacle = context.scenario.obstacles[k]
+        if not isinstance(obstacle, Obstacle):
+            return None  # the tangent construction below is a circle's
         radius = obstacle.radius + context.inflation[k]
         c = np.asarray(obstacle.center, dtype=float)
         used = {v.segment for v in attempt.route.vias}

@@ -90,10 +90,10 @@ class Optimal(Strategy):
             if why is None:
                 shifts.append(0.0)
                 continue
-            shift, freed = obstacle.radius / 50, False
+            shift, freed = obstacle.scale / 50, False
             ray = np.asarray(v.tangent) - np.asarray(obstacle.center)
             ray /= float(np.hypot(*ray))
-            while shift <= context.options.max_shift * obstacle.radius:
+            while shift <= context.options.max_shift * obstacle.scale:
                 if clear_elbows(context.engine, tuple(np.asarray(v.tangent) + shift * ray), context.margin)[elbow] is None:
                     freed = True
                     break
@@ -143,7 +143,7 @@ class CommonShift(Strategy):
             return trial.blocked("no obstacle blocks the tip's straight path, yet it is not clear; no via point to move")
         if probe:
             return trial.blocked("blocked where routing put the via points")
-        radii = [context.scenario.obstacles[v.obstacle].radius for v in route.vias]
+        radii = [context.scenario.obstacles[v.obstacle].scale for v in route.vias]  # circles: polygons refuse seed/bisect
         screen = judges.screen or judges.search
         return stepped(trial, radii, screen, context.margin, context.options.max_shift, self.bisect, first)
 
