@@ -108,7 +108,8 @@ def limits_lines(plan: Plan) -> list[str]:
             f" (order 1: the joint velocities jump at {count} instant{'s' if count > 1 else ''}, the first at "
             f"t = {profile.jumps[0].time:.6f} s: acceleration and torque are unbounded there)"
         )
-    scale = "" if profile.time_scale == 1.0 else f", time scale {profile.time_scale:.6f}"
+    # The planned timing's scale is 1 up to the rounding of its split durations' sum: not a retime.
+    scale = "" if abs(profile.time_scale - 1.0) <= 1e-12 else f", time scale {profile.time_scale:.6f}"
     massless = "" if profile.has_inertia else " (the URDF has no <inertial>: every torque is 0)"
     return [f"  limits     peak/limit {'; '.join(parts)}; {verdict}{scale}{massless}"]
 
