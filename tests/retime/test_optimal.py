@@ -326,3 +326,28 @@ def test_cli_csv_and_json_are_in_executed_time(cli, tmp_path):
     expected, _ = joint_motion_pinocchio(loaded.arm, q, velocity, np.zeros_like(velocity))
     assert np.allclose(np.stack([table["dq1"][rows], table["dq2"][rows]], axis=1), expected, rtol=1e-9, atol=1e-12)
     assert np.allclose(np.stack([table["x"][rows], table["y"][rows]], axis=1), motion.position(t), rtol=0, atol=1e-12)
+
+
+def test_velocity_limits_alone_near_vanishing_derivatives_are_not_slowed_down(heavy_arm):
+    """Order 9, velocity limits only (u unbounded): near the rests q' vanishes to fourth order, so the
+    velocity rows' u coefficient 2 lambda delta q'^2 / v^2 is tiny next to other rows'. Such a row must
+    still bound u through x(s) = x_i + 2 u (s - s_i): dropping its u term let x jump between grid points,
+    the continuous peaks then exceeded the limit 4.65x and the whole law was slowed 4.65x (11.84 s
+    against toppra's 2.55 s on this path, 1.56x slower than the planned timing itself)."""
+    scenario = Scenario(
+        waypoints=(
+            Waypoint((3.2230137140153943, 11.512049317821397)),
+            Waypoint((8.262377067773434, 10.048970003564166)),
+            Waypoint((-4.240215103258281, 6.561213144588207)),
+        ),
+        durations=(2.5374069491935702, 5.054500358550685),
+        obstacles=(),
+        order=9,
+        mode="smooth",
+        gravity=VERTICAL,
+        limits=Limits(velocity=(0.7, 0.8)),
+    )
+    original = plan(scenario, heavy_arm)
+    retimed, reference = check_optimal(original, reference_grid=1000)
+    assert retimed.slowdown < 1.001, retimed.slowdown
+    assert retimed.plan.duration < original.duration
