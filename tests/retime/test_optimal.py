@@ -350,4 +350,4 @@ def test_velocity_limits_alone_near_vanishing_derivatives_are_not_slowed_down(he
     original = plan(scenario, heavy_arm)
     retimed, reference = check_optimal(original, reference_grid=1000)
     assert retimed.slowdown < 1.001, retimed.slowdown
-    assert retimed.plan.duration < original.duration
+    assert 0.98 * reference.duration <= retimed.plan.duration < original.duration  # measured 0.998x toppra's

@@ -81,8 +81,11 @@ REPAIR_ROUNDS = 4
 SLOW_DOWN_BELOW = 1e-6
 #: Most uniform slow-downs tried to bring the continuous peaks within the limits.
 MAX_SLOWDOWNS = 40
-#: A row's u coefficient this small relative to the largest counts as 0 (it bounds x alone).
+#: A row's u coefficient this small relative to its x coefficient times the interval counts as 0
+#: (it bounds x alone).
 TINY_ROW = 1e-13
+#: A row's u coefficient at or below this counts as 0 whatever its x coefficient (keeps g = γ/α finite).
+TINY_ALPHA = 1e-200
 
 
 class TimeLawError(PlanningError):
@@ -205,7 +208,11 @@ class _Stages:
 
     def __init__(self, rows: _Rows, grid: FloatArray):
         alpha = rows.a.copy()
-        tiny = TINY_ROW * max(float(np.abs(alpha).max(initial=0.0)), 1e-300)
+        # a row's u term is dropped only when it is negligible next to its own x term over the
+        # interval (u ~ x / delta): near a rest q' vanishes and every row there is small, but its
+        # u term is what bounds u (and so x between grid points) where no acceleration limit does
+        delta = np.append(np.diff(grid), 0.0)[:, np.newaxis]
+        tiny = np.maximum(TINY_ROW * np.abs(rows.b) * delta, TINY_ALPHA)
         alpha[np.abs(alpha) <= tiny] = 0.0
         self.alpha, self.beta, self.c = alpha, rows.b, rows.c
         self.upper, self.lower = alpha > 0, alpha < 0
