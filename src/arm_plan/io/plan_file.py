@@ -16,7 +16,8 @@ Nothing is planned again:
 * the arm from ``robot.urdf``: ``urdf/NAME.urdf`` names a bundled URDF, any other relative path is
   taken relative to the plan file's folder; its link lengths must match the saved ones;
 * the time law (``time_law``, ``--retime optimal``) from its grid and speeds, exactly; the plan
-  then executes its path under it, and every time in the file is executed time;
+  then executes its path under it: ``duration``, ``time_law.t`` and ``min_clearance_time`` are
+  executed time, while ``durations``, ``knot_times`` and the coefficients stay the path's own (s);
 * the clearance profile is recomputed every ``sample_dt`` seconds (of executed time); the minimum clearances,
   certified bound and search counters are the saved ones.
 

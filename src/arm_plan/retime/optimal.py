@@ -47,7 +47,8 @@ computed peaks are at or below the limits (independent samples: within 1e-6, see
 **Ends.** Where the path starts or ends at rest (zero knot velocity) the law starts or ends at
 :math:`\\dot s = 0`; where the scenario prescribes a non-zero velocity, at :math:`\\dot s = 1`, so
 the prescribed velocity is kept (higher prescribed derivatives are not: the law's acceleration is
-piecewise constant).
+piecewise constant). A velocity prescribed at an interior waypoint is not kept: it is executed as
+p'(s_k) ṡ(s_k).
 """
 
 from __future__ import annotations
