@@ -351,3 +351,15 @@ def test_velocity_limits_alone_near_vanishing_derivatives_are_not_slowed_down(he
     retimed, reference = check_optimal(original, reference_grid=1000)
     assert retimed.slowdown < 1.001, retimed.slowdown
     assert 0.98 * reference.duration <= retimed.plan.duration < original.duration  # measured 0.998x toppra's
+
+
+def test_order_1_massless_arm_with_an_effort_limit_is_retimed(tmp_path):
+    """A massless arm's torques are 0 even at order 1's jumps (no impulse without inertia): the plan is
+    within its effort limit, so retiming must not refuse it for 'unbounded torque'."""
+    arm = Arm(write_urdf(tmp_path / "massless.urdf", ArmSpec(velocity=None, effort=None, inertial=False)))
+    order1 = plan(_order1_scenario(Limits(velocity=(0.5, 0.5), effort=(10.0, 10.0))), arm)
+    assert order1.joint_profile is not None and order1.joint_profile.jumps and order1.joint_profile.within_limits
+    for method in ("uniform", "optimal"):
+        retimed = retime(order1, method)
+        assert retimed.joints is not None and retimed.joints.within_limits
+        assert retimed.joints.peaks[0].max() == pytest.approx(0.5, rel=1e-6)  # the velocity limit binds
