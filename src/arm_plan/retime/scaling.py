@@ -398,12 +398,15 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
 
 
 def _jump_check(plan: Plan, limits: JointLimits) -> None:
-    """RetimeError at order 1 with an acceleration or effort limit: its velocity jumps (module docstring)."""
-    if plan.trajectory.order != 1 or not (np.any(np.isfinite(limits.acceleration)) or np.any(np.isfinite(limits.effort))):
+    """RetimeError at order 1 when a jump of its velocity makes a limited peak infinite: the
+    acceleration of a joint that jumps, the torque of one the jump loads with inertia (module docstring)."""
+    if plan.trajectory.order != 1:
         return
     profile = plan.joint_profile
     if profile is None or not profile.jumps:
         return
+    if not np.any(np.isinf(profile.peaks[1:]) & np.isfinite(limits.matrix()[1:])):
+        return  # e.g. a massless arm's torques stay 0 at the jumps
     jump = profile.jumps[0]
     before = ", ".join(f"{v:.6g}" for v in jump.before)
     after = ", ".join(f"{v:.6g}" for v in jump.after)
