@@ -15,7 +15,9 @@ shortest clear trajectory. It reads as checks -> routes -> place -> refine -> ch
    maps the failed attempt to a new route, which is placed in turn. The last resort (link
    detours, :mod:`.link_detours`) runs once every route and elbow has been tried, for each
    attempt a body other than the tip blocked, and no detour longer than the best plan found.
-5. **Choose.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
+5. **Joint space** (:mod:`.joint_space`, an arm only): when no route and elbow gave a plan, the
+   configuration-space search finds one, or proves that none exists, or says it found none.
+6. **Choose.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
    joint motion, then the shortest). A route whose geodesic length (no trajectory of its homotopy
    class is shorter) is not below the best found is not placed at all (with ``"joint-motion"``
    every route is placed).
@@ -31,8 +33,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from arm_plan.errors import PlanningError
-from arm_plan.planner.checks import NO_PLAN, allowed_elbows, check_base, check_reach, check_waypoints
+from arm_plan.planner.checks import NO_PLAN, JudgeFn, allowed_elbows, check_base, check_reach, check_waypoints
 from arm_plan.planner.context import Context
+from arm_plan.planner.joint_space import search_joint_space
 from arm_plan.planner.options import PlanOptions
 from arm_plan.planner.outcome import Attempt, Placement, Rejection
 from arm_plan.planner.refinements import Tactics, refine
@@ -73,6 +76,8 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         for elbow in elbows:
             search.place(route, elbow)
     search.last_resort()
+    if not search.found and arm is not None:  # joint-space search hook (issue 20): every route and elbow failed
+        search.joint_space([e for e in elbows if e is not None])
     winner, rejected = search.choose()
     placement = winner.placement
     final = context.judge.final(placement.candidate.trajectory, winner.elbow, placement.verdict)
@@ -171,6 +176,24 @@ class _Search:
                     self.rejected.append(tactic.unchanged(label, attempt, best))
                 else:
                     self._record(tactic.describe(label, attempt, refined), refined)
+
+    def joint_space(self, elbows: list[ElbowSign]) -> None:
+        """The configuration-space search (:mod:`.joint_space`), when no route and elbow gave a
+        plan: its plan is recorded, or PlanningError carries its answer (a proof, "no plan can
+        exist", or "no plan found"), then every tip-space attempt."""
+        c = self.context
+
+        def judge_for(elbow: ElbowSign) -> JudgeFn:
+            judges = c.judge.judges(elbow)
+            return judges.verify or judges.search  # the sampled check's fine judge, else the certifying one
+
+        outcome = search_joint_space(c.scenario, c.engine, elbows, judge_for, c.mode, c.margin, c.counter)
+        if outcome.placement is None:
+            head = outcome.message if outcome.proof else f"no plan found with --shift {c.options.shift}: {outcome.message}"
+            raise PlanningError(head + "; tip-space attempts: " + "; ".join(self.rejected))
+        assert outcome.elbow is not None
+        length = outcome.placement.candidate.trajectory.arc_length()
+        self.found.append(_Found(length, outcome.label, outcome.elbow, outcome.placement))
 
     def _record(self, label: str, attempt: Attempt) -> None:
         if isinstance(attempt.outcome, Rejection):
