@@ -69,7 +69,7 @@ ROOT_CELLS = 16
 #: Deepest quadtree level allowed whatever the resolution asks.
 MAX_LEVEL = 16
 #: Levels split per refinement of a path's mixed leaves.
-SPLIT_DEPTH = 2
+SPLIT_DEPTH = 1
 
 Key = tuple[int, int, int]  # (level, i, j): cell i along joint 1, j along joint 2, at that level
 
@@ -146,6 +146,7 @@ class ElbowGrid:
         self.status: dict[Key, int] = {}
         self.blocker: dict[Key, int] = {}  # blocked leaf -> pair index (body * obstacles + obstacle)
         self.internal: set[Key] = set()
+        self._adjacent: dict[Key, list[Key]] = {}  # neighbours of a leaf, dropped when one of them splits
         self.classified = 0
         self._classify([(0, i, j) for i in range(self.root[0]) for j in range(self.root[1])])
 
@@ -244,10 +245,12 @@ class ElbowGrid:
         children again, ``depth`` levels in all (never below the finest level)."""
         for _ in range(depth):
             children: list[Key] = []
+            keys = [k for k in keys if self.status.get(k) == MIXED and k[0] < self.finest]
+            stale = {other for key in keys for other in self.neighbours(key)}
+            for key in stale.union(keys):
+                self._adjacent.pop(key, None)
             for key in keys:
                 level, i, j = key
-                if self.status.get(key) != MIXED or level >= self.finest:
-                    continue
                 del self.status[key]
                 self.internal.add(key)
                 children.extend((level + 1, 2 * i + a, 2 * j + b) for a in (0, 1) for b in (0, 1))
@@ -259,6 +262,12 @@ class ElbowGrid:
     # -- adjacency --------------------------------------------------------------------------------
     def neighbours(self, key: Key) -> list[Key]:
         """The leaves sharing an edge (or part of one) with leaf ``key``."""
+        cached = self._adjacent.get(key)
+        if cached is None:
+            cached = self._adjacent[key] = self._find_neighbours(key)
+        return cached
+
+    def _find_neighbours(self, key: Key) -> list[Key]:
         level, i, j = key
         n1, n2 = self.root[0] << level, self.root[1] << level
         out: list[Key] = []
@@ -296,7 +305,7 @@ class ElbowGrid:
                     child: Key = (level + 1, 2 * i + a, 2 * j + b)
                     if child in self.status:
                         out.append(child)
-                    else:
+                    elif child in self.internal:
                         stack.append(child)
         return out
 
@@ -335,18 +344,16 @@ class ElbowGrid:
         """Leaves from ``s``'s to ``g``'s through clear leaves and mixed ones that can still be
         split (A*, centre-to-centre joint distance, the torus distance to ``g`` as heuristic)."""
         start, goal = self.leaf_at(s), self.leaf_at(g)
-        target = (float(g[0]), float(g[1]))
-
-        def h(key: Key) -> float:
-            return math.hypot(*self._step(self.centre(key), target))
-
+        g1, g2 = float(g[0]), float(g[1])
+        turn = 2 * math.pi if self.periodic else math.inf
+        status, finest, centre, neighbours = self.status, self.finest, self.centre, self.neighbours
         best: dict[Key, float] = {start: 0.0}
         parent: dict[Key, Key] = {}
-        heap: list[tuple[float, int, Key]] = [(h(start), 0, start)]
+        heap: list[tuple[float, int, Key]] = [(0.0, 0, start)]
         count = 0
         done: set[Key] = set()
         while heap:
-            _, _, key = heapq.heappop(heap)
+            key = heapq.heappop(heap)[2]
             if key == goal:
                 out = [key]
                 while out[-1] in parent:
@@ -355,16 +362,22 @@ class ElbowGrid:
             if key in done:
                 continue
             done.add(key)
-            here = self.centre(key)
-            for other in self.neighbours(key):
-                state = self.status[other]
-                if other != goal and not (state == CLEAR or (state == MIXED and other[0] < self.finest)):
+            x, y = centre(key)
+            here = best[key]
+            for other in neighbours(key):
+                if other in done:
                     continue
-                cost = best[key] + math.hypot(*self._step(here, self.centre(other)))
+                state = status[other]
+                if other != goal and not (state == CLEAR or (state == MIXED and other[0] < finest)):
+                    continue
+                ox, oy = centre(other)
+                dx = abs(ox - x)
+                cost = here + math.hypot(min(dx, turn - dx), oy - y)
                 if cost < best.get(other, math.inf):
                     best[other], parent[other] = cost, key
                     count += 1
-                    heapq.heappush(heap, (cost + h(other), count, other))
+                    hx = abs(g1 - ox)
+                    heapq.heappush(heap, (cost + math.hypot(min(hx, turn - hx), g2 - oy), count, other))
         return None
 
     def _no_path(self, s: FloatArray, g: FloatArray) -> Connection:
