@@ -23,7 +23,7 @@ from urdf_family import family, oracle_clearances, write_family
 from conftest import assert_one_line_error, dense_times, oracle_ik, oracle_point_segment
 
 RADIUS = 0.05  # capsule radius of the made arms, metres
-PROOF = "no clear motion exists from waypoint A to B with elbow +1 or -1 (checked to "
+PROOF = "no plan can exist: no clear motion exists from waypoint A to B with elbow +1 or -1 (checked to "
 
 
 @pytest.fixture(scope="module")
@@ -172,7 +172,7 @@ def _without_search(monkeypatch):
     def off(*args, **kwargs):
         raise PlanningError("tip-space planner only")
 
-    monkeypatch.setattr(search_module, "_joint_space", off)
+    monkeypatch.setattr(search_module._Search, "joint_space", off)
 
 
 @pytest.mark.parametrize("mode", ["straight", "smooth"])
@@ -362,7 +362,7 @@ def test_every_waypoint_blocked_in_both_configurations_is_proven(arms):
             continue  # another waypoint blocked too, or a waypoint inside an obstacle
         waypoints = tuple(Waypoint((float(p[0]), float(p[1]))) for p in points)
         scenario = Scenario(waypoints=waypoints, durations=(2.0, 2.0), obstacles=obstacles)
-        with pytest.raises(PlanningError, match=r"^no elbow is clear at waypoint B "):
+        with pytest.raises(PlanningError, match=r"^no plan can exist: no elbow is clear at waypoint B "):
             plan(scenario, arms[(l1, l2)])
         proven += 1
     assert proven >= 15, proven
