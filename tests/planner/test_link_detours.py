@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario, plan
+from arm_plan.planner import search
 from arm_plan.planner.link_detours import LinkDetour
 
 from conftest import assert_one_line_error, max_examples
@@ -73,6 +74,7 @@ def assert_clear(result, radius: float) -> None:
 
 def without_link_moves(monkeypatch) -> None:
     monkeypatch.setattr(LinkDetour, "propose", lambda self, context, attempt, round_, limit: None)
+    monkeypatch.setattr(search._Search, "joint_space", lambda self, elbows: None)  # nor the joint-space search
 
 
 def planned_only_with_link_moves(scenario: Scenario, arm: Arm, body: str, radius: float, monkeypatch):
@@ -172,9 +174,9 @@ def test_truly_infeasible_still_exits_3_naming_a_link(cli, tmp_path):
     path = tmp_path / "blocked.toml"
     path.write_text("\n".join(lines) + "\n")
     result = cli("plan", str(path))
-    assert_one_line_error(
-        result, "no plan found with --shift optimal: the best attempt", "blocked by link1 against obstacle", "t = ", code=3
-    )
+    # The joint-space search proves it (issue 20), naming link 1; the tip-space attempts follow.
+    proof = "no plan can exist: no clear motion exists from waypoint A to B with elbow +1 or -1 (checked to "
+    assert_one_line_error(result, proof, "blocked by link1 against obstacle", "tip-space attempts", "t = ", code=3)
 
 
 @st.composite

@@ -385,11 +385,16 @@ def test_no_feasible_plan_names_the_body_obstacle_and_time(cli, tmp_path):
     # angle -40 deg (elbow +1) or +40 deg (elbow -1) at 5 m from the base: a small disc sits at each.
     obstacles = [((5 * math.cos(a), 5 * math.sin(a)), 0.5) for a in (math.radians(-40), math.radians(40))]
     path = _scenario_file(tmp_path, [(12, -6), (12, 6)], obstacles, robot="two_link")
+    # No motion of link 1 passes either disc: the joint-space search proves it (issue 20), then
+    # the tip-space attempts name the body, obstacle and time that blocked each.
     result = cli("plan", path)
-    assert_one_line_error(result, "no plan found with --shift optimal", "link1", "obstacle", "t = ", code=3)
+    proof = "no plan can exist: no clear motion exists from waypoint A to B with elbow +1 or -1"
+    assert_one_line_error(result, proof, "elbow +1 blocked by link1 against obstacle", "link1", "obstacle", "t = ", code=3)
     scenario = load_scenario(path)
-    with pytest.raises(PlanningError, match=r"best attempt .* blocked by link1 against obstacle [01] at t = "):
+    with pytest.raises(PlanningError, match=r"tip-space attempts: .* link1 .* obstacle [01] at t = "):
         plan(scenario, Arm("two_link"))
+    with pytest.raises(PlanningError, match=r"^no plan found with --shift seed: the best attempt .* blocked by link1"):
+        plan(scenario, Arm("two_link"), PlanOptions(shift="seed"))  # seed reproduces the report: no joint-space search
 
 
 def test_plan_from_trajectory_rebuilds_the_same_plan(two_link):

@@ -15,7 +15,8 @@ shortest clear trajectory. It reads as checks -> routes -> place -> refine -> ch
    maps the failed attempt to a new route, which is placed in turn. The last resort (link
    detours, :mod:`.link_detours`) runs once every route and elbow has been tried, for each
    attempt a body other than the tip blocked, and no detour longer than the best plan found.
-5. **Joint space** (:mod:`.joint_space`, an arm only): when no route and elbow gave a plan, the
+5. **Joint space** (:mod:`.joint_space`, an arm and ``"optimal"`` only: ``"seed"`` and
+   ``"bisect"`` reproduce the report's rules): when no route and elbow gave a plan, the
    configuration-space search finds one, or proves that none exists, or says it found none.
 6. **Choose.** The shortest clear tip path wins (with ``objective="joint-motion"``: the least
    joint motion, then the shortest). A route whose geodesic length (no trajectory of its homotopy
@@ -76,7 +77,7 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         for elbow in elbows:
             search.place(route, elbow)
     search.last_resort()
-    if not search.found and arm is not None:  # joint-space search hook (issue 20): every route and elbow failed
+    if not search.found and arm is not None and options.shift == "optimal":  # joint-space search hook (issue 20)
         search.joint_space([e for e in elbows if e is not None])
     winner, rejected = search.choose()
     placement = winner.placement
