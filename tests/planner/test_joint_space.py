@@ -366,3 +366,41 @@ def test_every_waypoint_blocked_in_both_configurations_is_proven(arms):
             plan(scenario, arms[(l1, l2)])
         proven += 1
     assert proven >= 15, proven
+
+
+def _long_way_by_construction(rng: np.random.Generator, l1: float, l2: float):
+    """One obstacle nearer the base than link 1's length, between the waypoints' link-1 directions:
+    the joint path the long way round (linear in both joints) is at least 4 cm clear (sampled)."""
+    for _ in range(200):
+        elbow = int(rng.choice([1, -1]))
+        alpha = rng.uniform(-math.pi, math.pi)
+        q1a, q1b = alpha - rng.uniform(0.6, 1.4), alpha + rng.uniform(0.6, 1.4)
+        q2 = elbow * rng.uniform(0.5, 2.6, 2)
+        path = np.stack([np.linspace(q1a, q1b - 2 * math.pi, 3000), np.linspace(q2[0], q2[1], 3000)], axis=1)
+        o = Obstacle(polar(float(rng.uniform(0.25, l1 - 0.1)), math.degrees(alpha)), float(rng.uniform(0.05, 0.15)))
+        if oracle_q_clearance(path, [o], l1, l2).min() >= 0.04:
+            tips = oracle_fk(path[[0, -1]], l1, l2)[1]
+            waypoints = tuple(Waypoint((float(p[0]), float(p[1]))) for p in tips)
+            mode = str(rng.choice(["straight", "smooth"]))
+            return Scenario(waypoints=waypoints, durations=(float(rng.uniform(2.0, 5.0)),), obstacles=(o,), mode=mode)  # type: ignore[arg-type]
+    return None
+
+
+def test_every_long_way_round_plans_through_plan(arms, monkeypatch):
+    """End to end (``plan()``): a clear motion exists by construction the long way round an
+    obstacle that link 1 cannot pass; every one plans, clear by the own oracle, most through the
+    joint-space search (the tip-space routes go the short way)."""
+    rng = np.random.default_rng(99)
+    calls = []
+    original = search_module._Search.joint_space
+    monkeypatch.setattr(search_module._Search, "joint_space", lambda self, elbows: calls.append(1) or original(self, elbows))
+    planned = 0
+    for n in range(8):
+        lengths = list(arms)[n % len(arms)]
+        scenario = _long_way_by_construction(rng, *lengths)
+        assert scenario is not None
+        result = plan(scenario, arms[lengths])
+        assert_passes_waypoints(result.trajectory, scenario)
+        assert oracle_trajectory_clearance(result.trajectory, scenario.obstacles, *lengths, result.elbow) > 0, n
+        planned += 1
+    assert planned == 8 and len(calls) >= 4, (planned, len(calls))  # 5 of 8 need the search
