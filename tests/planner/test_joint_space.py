@@ -5,13 +5,17 @@ families where none exists (every one has the proof), checked by this file's own
 from __future__ import annotations
 
 import itertools
+import json
 import math
+from importlib import resources
 
+import jsonschema
 import numpy as np
 import pytest
 
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, plan
 from arm_plan.clearance.engine import ClearanceEngine
+from arm_plan.io.plan_file import load_plan
 from arm_plan.planner import search as search_module
 from arm_plan.planner.checks import allowed_elbows, certified_judge
 from arm_plan.planner.cspace_grid import BLOCKED, CLEAR, ElbowGrid, displacement_bound
@@ -191,6 +195,27 @@ def test_made_arm_needs_and_gets_the_search(mode, arms, monkeypatch):
     assert any("not clear" in r or "no link-aware" in r for r in result.rejected)
 
 
+def test_made_arm_second_case_three_waypoints(arms, monkeypatch):
+    """The same arm, three waypoints: A to B is free, B to C must go the long way round the obstacle
+    near the base, past a second obstacle on that side (smooth mode)."""
+    scenario = Scenario(
+        waypoints=(Waypoint(polar(1.0, -100)), Waypoint(polar(1.2, -30)), Waypoint(polar(1.2, 120))),
+        durations=(2.0, 4.0),
+        obstacles=(Obstacle(polar(0.3, 45), 0.1), Obstacle(polar(1.3, -65), 0.12)),
+        mode="smooth",
+    )
+    arm = arms[(0.9, 0.7)]
+    with monkeypatch.context() as patch:
+        _without_search(patch)
+        with pytest.raises(PlanningError, match="tip-space planner only"):
+            plan(scenario, arm)
+    result = plan(scenario, arm)
+    assert result.certified_min_clearance is not None and result.certified_min_clearance > 0
+    assert oracle_trajectory_clearance(result.trajectory, scenario.obstacles, 0.9, 0.7, result.elbow) > 0
+    assert_passes_waypoints(result.trajectory, scenario)
+    assert {v.segment for v in result.via_points} == {1}  # only B -> C needed the search's via points
+
+
 def test_made_arm_plan_through_the_command_line(arms, tmp_path, cli):
     scenario = tmp_path / "wall.toml"
     scenario.write_text(
@@ -201,7 +226,13 @@ def test_made_arm_plan_through_the_command_line(arms, tmp_path, cli):
     )
     result = cli("plan", str(scenario), "--out", str(tmp_path / "plan.json"))
     assert result.code == 0, result.err
-    assert (tmp_path / "plan.json").exists()
+    data = json.loads((tmp_path / "plan.json").read_text())
+    schema = json.loads((resources.files("arm_plan") / "data" / "schema" / "plan.schema.json").read_text(encoding="utf-8"))
+    jsonschema.validate(data, schema)  # the search's via points are ordinary via points of the file
+    loaded = load_plan(tmp_path / "plan.json")
+    assert len(loaded.via_points) == len(data["via_points"]) > 3
+    assert data["certified_min_clearance"] > 0
+    assert oracle_trajectory_clearance(loaded.trajectory, loaded.scenario.obstacles, 0.9, 0.7, data["elbow"]) > 0
 
 
 def test_gripper_arm_needs_and_gets_the_search(gripper, monkeypatch):

@@ -23,8 +23,9 @@ each certified by a sound bound:
   (a quadtree) down to the finest level, the first whose largest :math:`\\delta_b` is at most the
   stated resolution (1 mm by default).
 - **Search** (:meth:`ElbowGrid.connect`): A* over the leaves from the start configuration's leaf to
-  the goal's, through clear leaves and mixed leaves that can still be split; every mixed leaf on
-  the path found is split (two levels at a time) and the search repeats, until a path of clear
+  the goal's, through clear leaves and mixed leaves that can still be split (a cell's cost grows
+  near obstacles, :data:`CLOSE_WEIGHT`, so paths keep some clearance when they can); every mixed
+  leaf on the path found is split and the search repeats, until a path of clear
   leaves (a certified joint path) or none. Then a breadth-first search through every leaf not
   surely blocked decides what "none" means: when it does not reach the goal either, every
   continuous motion in this elbow half meets a surely blocked (closed) cell, a **proof** that no
@@ -68,6 +69,11 @@ CLEAR, BLOCKED, MIXED = 0, 1, 2
 ROOT_CELLS = 16
 #: Deepest quadtree level allowed whatever the resolution asks.
 MAX_LEVEL = 16
+#: A* prefers clearance: crossing a cell costs its joint distance times 1 + CLOSE_WEIGHT (1 -
+#: clearance / comfort), clipped to [1, 1 + CLOSE_WEIGHT], at the cell's centre; the comfort is
+#: COMFORT times the arm's reach. The heuristic (joint distance) stays admissible.
+CLOSE_WEIGHT = 2.0
+COMFORT = 0.05
 #: Levels split per refinement of a path's mixed leaves.
 SPLIT_DEPTH = 1
 
@@ -145,6 +151,9 @@ class ElbowGrid:
         self.finest = next((lv for lv in range(MAX_LEVEL + 1) if float(np.max(self.delta(lv), initial=0.0)) <= resolution), MAX_LEVEL)
         self.status: dict[Key, int] = {}
         self.blocker: dict[Key, int] = {}  # blocked leaf -> pair index (body * obstacles + obstacle)
+        self.weight: dict[Key, float] = {}  # cost per radian of crossing a cell (more near obstacles)
+        #: Clearance (metres above the margin) beyond which a cell costs no more than its length.
+        self.comfort = COMFORT * arm.reach
         self.internal: set[Key] = set()
         self._adjacent: dict[Key, list[Key]] = {}  # neighbours of a leaf, dropped when one of them splits
         self.classified = 0
@@ -227,7 +236,11 @@ class ElbowGrid:
         self.classified += n
         if obstacles == 0:
             self.status.update(dict.fromkeys(keys, CLEAR))
+            self.weight.update(dict.fromkeys(keys, 1.0))
             return
+        nearest = d.reshape(n, -1).min(axis=1)
+        weights = 1.0 + CLOSE_WEIGHT * np.clip(1.0 - (nearest - self.margin) / self.comfort, 0.0, 1.0)
+        self.weight.update(zip(keys, weights.tolist(), strict=True))
         deltas = np.stack([self.delta(int(lv)) for lv in range(int(levels.max()) + 1)])[levels]  # (n, bodies)
         low = (d - deltas[:, :, np.newaxis]).reshape(n, -1).min(axis=1)
         high = (d + deltas[:, :, np.newaxis]).reshape(n, -1)
@@ -346,7 +359,7 @@ class ElbowGrid:
         start, goal = self.leaf_at(s), self.leaf_at(g)
         g1, g2 = float(g[0]), float(g[1])
         turn = 2 * math.pi if self.periodic else math.inf
-        status, finest, centre, neighbours = self.status, self.finest, self.centre, self.neighbours
+        status, finest, centre, neighbours, weight = self.status, self.finest, self.centre, self.neighbours, self.weight
         best: dict[Key, float] = {start: 0.0}
         parent: dict[Key, Key] = {}
         heap: list[tuple[float, int, Key]] = [(0.0, 0, start)]
@@ -363,7 +376,7 @@ class ElbowGrid:
                 continue
             done.add(key)
             x, y = centre(key)
-            here = best[key]
+            here, w = best[key], weight[key]
             for other in neighbours(key):
                 if other in done:
                     continue
@@ -372,7 +385,7 @@ class ElbowGrid:
                     continue
                 ox, oy = centre(other)
                 dx = abs(ox - x)
-                cost = here + math.hypot(min(dx, turn - dx), oy - y)
+                cost = here + math.hypot(min(dx, turn - dx), oy - y) * (w + weight[other]) / 2
                 if cost < best.get(other, math.inf):
                     best[other], parent[other] = cost, key
                     count += 1

@@ -10,8 +10,9 @@ shared by the segments of one elbow; nothing is kept between plans.
 From a joint path to a plan:
 
 1. the cell path is shortened (greedy shortcuts, each straight joint segment proven clear by
-   :meth:`ElbowGrid.segment_clear` with a slack of :data:`SHORTCUT_SLACK` resolutions above the
-   margin, so the tip-space curve has room to deviate from it);
+   :meth:`ElbowGrid.segment_clear` with a slack above the margin, the larger of
+   :data:`SHORTCUT_SLACK` resolutions and a quarter of the grid's comfort clearance, so the
+   tip-space curve has room to deviate from it);
 2. joint points along it, at most :data:`VIA_STEPS` ``[level]`` radians apart (no points but the
    shortcut corners at level 0), become tip via points (forward kinematics) of their scenario
    segment; the segment keeps its duration, split in proportion to the straight lengths of its
@@ -134,7 +135,7 @@ def search_joint_space(
         paths = _joint_paths(scenario, engine, grid, failures)
         if paths is None:
             continue
-        threshold = margin + SHORTCUT_SLACK * grid.body_resolution
+        threshold = margin + max(SHORTCUT_SLACK * grid.body_resolution, grid.comfort / 4)
         short = [None if p is None else _shortcut(grid, p, threshold) for p in paths]
         outcome = _trajectory(scenario, engine, short, judge_for(elbow), mode, counter)
         if isinstance(outcome, Placement):
