@@ -216,7 +216,7 @@ def main() -> None:
     gripper = Arm(write_family(folder)["gripper"])
     rng = np.random.default_rng(2026)
     hand = [(link_wall("straight"), made), (link_wall("smooth"), made), (link_wall("straight", 10.0), gripper)]
-    family = [(s, made) for s in clear_family(rng, count, (0.9, 0.7)) + long_way_family(rng, count, 0.9, 0.7)]
+    family = [(s, made) for s in clear_family(rng, count, (0.9, 0.7)) + long_way_family(rng, 3 * count, 0.9, 0.7)]
     walls = [(s, made) for s in wall_family(rng, count, 0.9, 0.7)]
     print("## Joint-space search (issue 20)\n")
     print("| plans | count | median ms | worst ms |\n|---|---|---|---|")
