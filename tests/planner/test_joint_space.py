@@ -435,3 +435,36 @@ def test_every_long_way_round_plans_through_plan(arms, monkeypatch):
         assert oracle_trajectory_clearance(result.trajectory, scenario.obstacles, *lengths, result.elbow) > 0, n
         planned += 1
     assert planned == 8 and len(calls) >= 4, (planned, len(calls))  # 5 of 8 need the search
+
+
+def test_the_answer_says_per_elbow_what_proves_it_and_what_only_failed(arms):
+    """One elbow walled in and the other blocked at waypoint B: a proof naming both reasons. The
+    same with the other elbow merely not searched: no proof, "found no clear motion"."""
+    l1, l2 = 0.9, 0.7
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        scenario = _wall_by_construction(rng, l1, l2)
+        assert scenario is not None
+        b = np.array([scenario.waypoints[1].position])
+        knee = oracle_ik(b, l1, l2, -1)[0][0]  # elbow -1's elbow point at B
+        extra = Obstacle((float(knee[0]), float(knee[1])), 0.03)
+        points = np.array(scenario.positions)
+        elbow_point, tip = oracle_ik(points, l1, l2, 1)
+        q1 = np.arctan2(elbow_point[:, 1], elbow_point[:, 0])
+        q = np.stack([q1, np.arctan2(tip[:, 1] - elbow_point[:, 1], tip[:, 0] - elbow_point[:, 0]) - q1], axis=1)
+        if oracle_q_clearance(q, [extra], l1, l2).min() > 0.01 and np.hypot(*(points - knee).T).min() > 0.05:
+            break
+    else:
+        pytest.fail("no walled scenario left elbow +1 clear at the waypoints")
+    blocked = Scenario(waypoints=scenario.waypoints, durations=scenario.durations, obstacles=(*scenario.obstacles, extra))
+    outcome = run_search(blocked, arms[(l1, l2)])
+    assert outcome.proof and outcome.placement is None
+    assert outcome.message.startswith("no plan can exist: no clear motion exists (checked to "), outcome.message
+    assert "from waypoint A to B with elbow +1 blocked by link1" in outcome.message
+    assert "with elbow -1: not clear at waypoint B (link1 is " in outcome.message
+    engine = ClearanceEngine(scenario.obstacles, arms[(l1, l2)])
+    judge = lambda e: certified_judge(engine, e, 0.0)  # noqa: E731
+    only = search_joint_space(scenario, engine, [1], judge, "straight", 0.0)
+    assert not only.proof and only.placement is None
+    assert only.message.startswith("the joint-space search found no clear motion (checked to "), only.message
+    assert "with elbow -1: not searched" in only.message

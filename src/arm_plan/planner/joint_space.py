@@ -124,7 +124,7 @@ def search_joint_space(
     signs: tuple[ElbowSign, ...] = (1, -1)
     for elbow in signs:
         if elbow not in elbows:
-            failures.append(_Failure(elbow, True, _blocked_waypoint(scenario, engine, elbow, margin)))
+            failures.append(_blocked_waypoint(scenario, engine, elbow, margin))
             continue
         try:
             grid = ElbowGrid(engine, elbow, margin, resolution)
@@ -146,13 +146,14 @@ def search_joint_space(
     return JointSpaceOutcome(None, None, "", _message(scenario, failures, cell, proof), proof, cell)
 
 
-def _blocked_waypoint(scenario: Scenario, engine: ClearanceEngine, elbow: ElbowSign, margin: float) -> str:
+def _blocked_waypoint(scenario: Scenario, engine: ClearanceEngine, elbow: ElbowSign, margin: float) -> _Failure:
+    """The first waypoint where ``elbow`` is not clear (a proof); not a proof if none is."""
     names = waypoint_names(len(scenario.waypoints))
     for i, w in enumerate(scenario.waypoints):
         why = clear_elbows(engine, w.position, margin)[elbow]
         if why is not None:
-            return f"with elbow {elbow:+d}: not clear at waypoint {names[i]} ({why.reason})"
-    return f"with elbow {elbow:+d}: not allowed"
+            return _Failure(elbow, True, f"with elbow {elbow:+d}: not clear at waypoint {names[i]} ({why.reason})")
+    return _Failure(elbow, False, f"with elbow {elbow:+d}: not searched")
 
 
 def _joint_paths(scenario: Scenario, engine: ClearanceEngine, grid: ElbowGrid, failures: list[_Failure]) -> list[FloatArray | None] | None:
@@ -270,7 +271,11 @@ def _trajectory(
 
 def _message(scenario: Scenario, failures: list[_Failure], cell: tuple[float, float], proof: bool) -> str:
     names = waypoint_names(len(scenario.waypoints))
-    checked = f"checked to {cell[0]:.3g} rad of joint-space resolution, {cell[1] * 1e3:.3g} mm of body motion"
+    checked = (
+        f"checked to {cell[0]:.3g} rad of joint-space resolution, {cell[1] * 1e3:.3g} mm of body motion"
+        if math.isfinite(cell[0])
+        else "no elbow searched"
+    )
     segments = {f.segment for f in failures}
     if proof and len(failures) == 2 and len(segments) == 1 and None not in segments:
         k = failures[0].segment
