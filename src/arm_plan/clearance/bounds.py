@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from arm_plan.clearance.tip_bounds import _taylor
 from arm_plan.robot.link_shadows import Shadow, nearest, perp, world_ends
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = [
     "Kinematics",
@@ -38,8 +39,6 @@ __all__ = [
     "second_order",
     "velocity_in_segment",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def _taylor_at(trajectory: Trajectory, segment: NDArray[np.intp], t: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -47,10 +47,10 @@ from arm_plan.errors import ArmPlanError
 from arm_plan.geometry.obstacles import Obstacle, Polygon, Shape
 from arm_plan.robot.link_shadows import Shadow, nearest, shadows_of, world_ends
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = ["Certification", "CertificationError", "Status", "certify", "speed_bounds"]
 
-FloatArray = NDArray[np.float64]
 Status = Literal["clear", "collision", "uncertain"]
 
 #: Most pieces an interval is split into in one round.

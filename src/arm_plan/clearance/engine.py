@@ -36,10 +36,9 @@ from arm_plan.geometry.obstacles import Obstacle, Shape
 from arm_plan.robot.arm import Arm
 from arm_plan.robot.shadows import equivalent_shape
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = ["GJK_TOLERANCE", "TIP", "ClearanceEngine", "ClearanceProfile", "Minimum", "Worst", "assert_clear"]
-
-FloatArray = NDArray[np.float64]
 
 #: GJK tolerance of every distance request (the default 1e-6 gives errors near 6e-6 m).
 GJK_TOLERANCE = 1e-10

@@ -22,10 +22,9 @@ from numpy.typing import NDArray
 
 from arm_plan.robot.arm import Arm, Body
 from arm_plan.robot.shadows import equivalent_shape
+from arm_plan.types import FloatArray
 
 __all__ = ["PairModel"]
-
-FloatArray = NDArray[np.float64]
 
 
 def _pose(angle: float, x: float, y: float) -> Any:

@@ -41,10 +41,10 @@ from numpy.typing import NDArray
 from arm_plan.clearance.tip_bounds import TOLERANCE, PointMinima, _taylor
 from arm_plan.geometry.obstacles import polygon_signed_distance
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = ["polygon_minima"]
 
-FloatArray = NDArray[np.float64]
 _EPS = float(np.finfo(float).eps)
 #: Most cells refined at once, the loosest first (refinement only tightens, never decides).
 MAX_CELLS = 4096

@@ -21,14 +21,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from arm_plan.geometry.obstacles import Obstacle, Shape
 from arm_plan.robot.shadows import Shadow, equivalent_shape
+from arm_plan.types import FloatArray
 
 __all__ = ["obstacle_shape"]
-
-FloatArray = NDArray[np.float64]
 
 
 def obstacle_shape(obstacle: Shape) -> tuple[Any, FloatArray, FloatArray]:

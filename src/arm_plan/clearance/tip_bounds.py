@@ -38,10 +38,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = ["PointMinima", "point_minima"]
 
-FloatArray = NDArray[np.float64]
 _EPS = float(np.finfo(float).eps)
 #: Most cells refined at once per segment and disc (refinement only tightens, never decides).
 MAX_CELLS = 2048

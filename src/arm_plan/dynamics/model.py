@@ -48,13 +48,12 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from arm_plan.robot.arm import Arm
+from arm_plan.types import FloatArray
 
 __all__ = ["JointMotion", "PlanarModel", "joint_motion", "joint_motion_pinocchio", "torques", "torques_rnea"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

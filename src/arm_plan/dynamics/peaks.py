@@ -52,6 +52,7 @@ from arm_plan.robot.arm import Arm
 from arm_plan.scenario import DEFAULT_GRAVITY, Limits
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimedPath
+from arm_plan.types import FloatArray
 
 __all__ = [
     "QUANTITIES",
@@ -67,7 +68,6 @@ __all__ = [
     "resolve_limits",
 ]
 
-FloatArray = NDArray[np.float64]
 QUANTITIES: tuple[str, str, str] = ("velocity", "acceleration", "effort")
 UNITS: dict[str, str] = {"velocity": "rad/s", "acceleration": "rad/s^2", "effort": "N m"}
 #: |sin| of the relative elbow angle at or below which the arm counts as singular. The IK refuses

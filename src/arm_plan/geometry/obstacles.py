@@ -23,14 +23,13 @@ from dataclasses import dataclass, field
 from typing import TypeAlias
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from arm_plan.errors import ScenarioError
-from arm_plan.types import Vec2
+from arm_plan.types import FloatArray, Vec2
 
 __all__ = ["Obstacle", "Polygon", "Rectangle", "Shape", "is_polygon", "polygon_signed_distance"]
 
-FloatArray = NDArray[np.float64]
 #: Relative size (of the polygon's extent squared) below which a turn counts as straight.
 _COLLINEAR = 1e-12
 

@@ -20,7 +20,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
+
+from arm_plan.types import FloatArray
 
 __all__ = [
     "line_intersection",
@@ -30,8 +32,6 @@ __all__ = [
     "tangent_points",
     "via_candidates",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def side_of(a: ArrayLike, b: ArrayLike, p: ArrayLike) -> float:

@@ -31,15 +31,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from arm_plan.planner.options import Objective
 from arm_plan.planner.sqp import minimize
 from arm_plan.planner.surrogate import Evaluation, Model
+from arm_plan.types import FloatArray
 
 __all__ = ["ARM_SLACK", "DESCENT_ITERATIONS", "DESCENT_SLACK", "FD_STEP", "NEAR_BAND", "STALL_RELATIVE", "Proposal", "propose"]
-
-FloatArray = NDArray[np.float64]
 
 #: Most solver iterations per proposal.
 DESCENT_ITERATIONS = 6

@@ -222,11 +222,11 @@ def _via(tip: FloatArray, segment: int, scenario: Scenario) -> ViaPoint:
     segment's straight line the obstacle's centre is on."""
     p = (float(tip[0]), float(tip[1]))
     centres = np.array([o.center for o in scenario.obstacles], dtype=float).reshape(-1, 2)
-    radii = np.array([o.radius for o in scenario.obstacles], dtype=float)
-    nearest = int(np.argmin(np.hypot(*(centres - tip).T) - radii)) if radii.size else 0
+    clearances = [float(o.signed_distance(tip[np.newaxis])[0]) for o in scenario.obstacles]
+    nearest = int(np.argmin(clearances)) if clearances else 0
     a, b = scenario.positions[segment], scenario.positions[segment + 1]
     side = 1
-    if radii.size:
+    if clearances:
         c = centres[nearest]
         side = -1 if (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) > 0 else 1
     return ViaPoint(p, p, nearest, segment, side)

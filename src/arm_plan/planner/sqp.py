@@ -29,11 +29,11 @@ from collections.abc import Callable, Sequence
 from typing import Literal, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+
+from arm_plan.types import FloatArray
 
 __all__ = ["Gradients", "SQPResult", "Values", "minimize"]
 
-FloatArray = NDArray[np.float64]
 Matrix = list[list[float]]
 Status = Literal["converged", "iterations", "stopped", "infeasible", "line search"]
 

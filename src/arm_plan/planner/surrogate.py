@@ -48,6 +48,7 @@ from arm_plan.planner.result import ViaPoint
 from arm_plan.planner.timing import HOLD_TOLERANCE
 from arm_plan.scenario import Mode, Obstacle, Scenario
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 if TYPE_CHECKING:
     from arm_plan.clearance.engine import ClearanceEngine
@@ -55,7 +56,6 @@ if TYPE_CHECKING:
 
 __all__ = ["CLEARANCE_SAMPLES", "LENGTH_PANELS", "MOTION_SAMPLES", "POINT_SAMPLES", "REFINE_BAND", "Evaluation", "Model", "joint_motion"]
 
-FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 #: Clearance samples per segment with an arm (one more with both ends).

@@ -46,7 +46,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
 from arm_plan.clearance.certify import certify
 from arm_plan.clearance.engine import ClearanceEngine, Worst
@@ -55,10 +54,10 @@ from arm_plan.dynamics.peaks import SAMPLES_PER_SEGMENT, JointLimits, JointProfi
 from arm_plan.errors import ArmPlanError, PlanningError, UnreachableError
 from arm_plan.planner import Plan, knot_derivatives
 from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import FloatArray
 
 __all__ = ["RETIMES", "Retime", "RetimeError", "RetimeInputError", "Retimed", "describe", "retime"]
 
-FloatArray = NDArray[np.float64]
 Retime = Literal["none", "uniform", "optimal", "segments"]
 RETIMES: tuple[str, ...] = ("none", "uniform", "optimal", "segments")
 #: What ``--retime segments`` says (it stays for one release).

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Shadow", "perp", "shadows_of", "world_ends"]
+from arm_plan.types import FloatArray
 
-FloatArray = NDArray[np.float64]
+__all__ = ["Shadow", "perp", "shadows_of", "world_ends"]
 
 
 @dataclass(frozen=True)

@@ -47,11 +47,10 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import NDArray
+
+from arm_plan.types import FloatArray
 
 __all__ = ["SHADOW_TOLERANCE", "Shadow", "ShapeError", "equivalent_shape", "shadow_of"]
-
-FloatArray = NDArray[np.float64]
 
 #: Shadows closer than this (metres, Hausdorff) to those of the table are measured by a shape
 #: enclosing them: segments shorter than this become discs, and a cylinder this close to

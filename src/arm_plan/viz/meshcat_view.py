@@ -36,6 +36,7 @@ from arm_plan.errors import ArmPlanError
 from arm_plan.geometry.obstacles import Obstacle
 from arm_plan.output_files import atomic_write
 from arm_plan.planner import Plan
+from arm_plan.types import FloatArray
 
 __all__ = ["CAMERA_FOV", "OBSTACLE_RGB", "camera_height", "scene_box", "show_plan", "start_server", "viewer_session"]
 
@@ -48,8 +49,6 @@ CAMERA_FOV = 75.0
 #: Most samples of the drawn path, and most animation frames.
 PATH_SAMPLES = 20_000
 MAX_FRAMES = 10_000
-
-FloatArray = NDArray[np.float64]
 
 
 #: Run in the server's own Python: die with the parent, then meshcat's server. ``{parent}`` is
