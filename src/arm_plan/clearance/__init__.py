@@ -1,1 +1,11 @@
-"""clearance"""
+"""Clearances: exact signed distances of every body to every obstacle, and bounds between samples.
+
+- :mod:`.engine`: :class:`ClearanceEngine` (coal distances per timestep, clearance profiles);
+- :mod:`.shapes`, :mod:`.pinocchio_pairs`: obstacles as coal shapes; the (body, obstacle) pairs as
+  a Pinocchio geometry model;
+- :mod:`.broad_phase`: bounding balls, so pairs that cannot be near are not computed;
+- :mod:`.certify`, :mod:`.bounds`, :mod:`.tip_bounds`, :mod:`.polygon_bounds`: a lower bound on
+  the clearance over the whole continuous trajectory (docs/certification.md).
+
+Metres and seconds. Nothing here knows about scenario files or planning.
+"""

@@ -1,1 +1,9 @@
-"""io"""
+"""Files in and out: scenario files, plan files, the CSV and the text summaries.
+
+- :mod:`.scenario_file`: TOML in, a validated :class:`arm_plan.scenario.Scenario` out;
+- :mod:`.plan_outputs`: the plan JSON (lossless, versioned), the clearance CSV, summaries;
+- :mod:`.joint_outputs`: the joints' JSON, CSV columns and ``limits`` line;
+- :mod:`.plan_file`: :func:`load_plan`, checked against the schema and against itself.
+
+Writing itself goes through :mod:`arm_plan.output_files` (checked first, all or nothing).
+"""
