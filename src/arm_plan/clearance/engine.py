@@ -194,6 +194,7 @@ class ClearanceEngine:
         # (a lower bound on the distance to the disc is one on the distance to the polygon).
         self._centres = np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
         self._radii = np.array([_enclosing_radius(o) for o in self.obstacles], dtype=float)
+        self._is_polygon = np.array([not isinstance(o, Obstacle) for o in self.obstacles], dtype=bool)
         bodies = () if arm is None else arm.collision_bodies
         self.bodies: tuple[str, ...] = (*(b.name for b in bodies), TIP)
         self.body_joints: tuple[int, ...] = (*(b.joint for b in bodies), 2)
@@ -235,15 +236,11 @@ class ClearanceEngine:
     def _tip_clearances(self, tips: FloatArray, obstacles: NDArray[np.intp] | None = None) -> FloatArray:
         """``(n, obstacles)`` the tip's ``|p - c| - R`` (a polygon's signed distance) in metres for
         tip positions ``tips`` (n, 2), against every obstacle or the ``obstacles`` given (indices)."""
-        chosen = range(len(self.obstacles)) if obstacles is None else [int(k) for k in obstacles]
-        out: FloatArray = np.empty((tips.shape[0], len(chosen)))
-        x, y = tips[:, 0], tips[:, 1]
-        for column, k in enumerate(chosen):
-            o = self.obstacles[k]
-            if isinstance(o, Obstacle):
-                out[:, column] = np.hypot(x - o.center[0], y - o.center[1]) - o.radius
-            else:
-                out[:, column] = o.signed_distance(tips)
+        chosen = np.arange(len(self.obstacles)) if obstacles is None else np.asarray(obstacles, dtype=np.intp)
+        centres, radii = self._centres[chosen], self._radii[chosen]
+        out: FloatArray = np.hypot(tips[:, 0, None] - centres[None, :, 0], tips[:, 1, None] - centres[None, :, 1]) - radii
+        for column in np.flatnonzero(self._is_polygon[chosen]):  # their discs only enclose them
+            out[:, column] = self.obstacles[int(chosen[column])].signed_distance(tips)
         return out
 
     def distances(self, q: ArrayLike) -> FloatArray:
