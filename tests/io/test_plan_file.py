@@ -313,3 +313,14 @@ def test_edited_plan_files_are_refused_naming_what_disagrees(saved, cli, tmp_pat
         assert sorted(p.name for p in tmp_path.iterdir()) == ["edited.json"], label
     path.write_text(json.dumps(data))  # the unedited file loads
     assert cli("clearance", "--plan", str(path)).code == 0
+
+
+def test_a_plan_file_that_never_ends_is_refused_at_the_input_limit(cli, tmp_path):
+    """``--plan /dev/zero`` read until the memory ran out (MemoryError traceback, or the machine's
+    memory); now at most MAX_INPUT_BYTES are read: exit 2, one line naming the limit."""
+    from arm_plan.io.scenario_file import MAX_INPUT_BYTES
+
+    for command in (("clearance",), ("plot", "--out-dir", str(tmp_path / "figures"))):
+        result = cli(*command, "--plan", "/dev/zero")
+        assert_one_line_error(result, "/dev/zero", f"more than {MAX_INPUT_BYTES:,} bytes")
+    assert list(tmp_path.iterdir()) == []

@@ -140,3 +140,16 @@ def test_the_largest_order_is_accepted(tmp_path, cli):
     scenario = load_scenario(write(tmp_path, GOOD.replace("order = 3", f"order = {MAX_ORDER}")))
     assert scenario.order == MAX_ORDER and scenario.matched_derivatives == 5
     assert cli("traj", write(tmp_path, GOOD.replace("order = 3", f"order = {MAX_ORDER}"), "t.toml")).code == 0
+
+
+def test_a_scenario_that_never_ends_is_refused_at_the_input_limit(cli, tmp_path):
+    """``plan /dev/zero`` read until the memory ran out; now exit 2 at MAX_INPUT_BYTES, one line;
+    a file just at the limit is read (and refused for what it holds, not for its size)."""
+    from arm_plan.io.scenario_file import MAX_INPUT_BYTES, read_input_text
+
+    assert_one_line_error(cli("plan", "/dev/zero"), "cannot read scenario /dev/zero", f"more than {MAX_INPUT_BYTES:,} bytes")
+    at_limit = tmp_path / "big.toml"
+    at_limit.write_text("#" * 9 + "\n" + " " * 10)
+    assert read_input_text(at_limit, limit=20) == "#" * 9 + "\n" + " " * 10
+    with pytest.raises(OSError, match="more than 19 bytes"):
+        read_input_text(at_limit, limit=19)

@@ -37,7 +37,7 @@ import numpy as np
 
 from arm_plan.errors import ArmPlanError, RobotError, ScenarioError, TrajectoryError
 from arm_plan.io.plan_outputs import SCHEMA_VERSION
-from arm_plan.io.scenario_file import parse_scenario
+from arm_plan.io.scenario_file import parse_scenario, read_input_text
 from arm_plan.planner import Plan, ViaPoint
 from arm_plan.robot.arm import Arm, bundled_urdfs
 from arm_plan.trajectory.polynomial import MAX_SAMPLES, Trajectory
@@ -260,7 +260,7 @@ def read_plan_file(path: str | Path) -> dict[str, Any]:
     """
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = read_input_text(Path(path))
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise PlanFileError(f"cannot read plan file {source}: {reason}") from None

@@ -7,6 +7,7 @@ Bundled scenarios are read through :mod:`importlib.resources`, so they work from
 from __future__ import annotations
 
 import difflib
+import errno
 import math
 import tomllib
 from collections.abc import Mapping
@@ -20,9 +21,28 @@ from arm_plan.robot.urdf_files import bundled_urdfs
 from arm_plan.scenario import DEFAULT_GRAVITY, DERIVATIVE_NAMES, LIMIT_KEYS, LIMIT_UNITS, Limits, Scenario, Waypoint
 from arm_plan.types import Vec2
 
-__all__ = ["DEFAULT_SCENARIO", "bundled_scenarios", "load_scenario", "parse_scenario", "resolve_robot_reference"]
+__all__ = ["DEFAULT_SCENARIO", "MAX_INPUT_BYTES", "bundled_scenarios", "load_scenario", "parse_scenario", "resolve_robot_reference"]
 
 DEFAULT_SCENARIO = "report-task3"
+
+#: Largest input file read (scenario or plan file), bytes: ``/dev/zero`` or a runaway pipe is
+#: refused at this size instead of filling the memory (a scenario with 10,000 obstacles is ~0.5 MB).
+MAX_INPUT_BYTES = 64 * 2**20
+
+
+def read_input_text(path: Path, limit: int = MAX_INPUT_BYTES) -> str:
+    """The UTF-8 text of an input file, a pipe or a device, reading at most ``limit`` bytes.
+
+    Raises:
+        OSError: it cannot be read, or holds more than ``limit`` bytes (``errno.EFBIG``).
+        UnicodeDecodeError: it is not UTF-8.
+    """
+    with open(path, "rb") as stream:
+        data = stream.read(limit + 1)
+    if len(data) > limit:
+        raise OSError(errno.EFBIG, f"more than {limit:,} bytes (the limit for an input file)")
+    return data.decode("utf-8")
+
 
 _TOP_KEYS = ("name", "description", "order", "mode", "margin", "robot", "durations", "gravity", "limits", "waypoints", "obstacles")
 _WAYPOINT_KEYS = ("position", *DERIVATIVE_NAMES)
@@ -221,9 +241,10 @@ def load_scenario(reference: str | Path | None = None) -> Scenario:
     path = Path(text_reference).expanduser()
     if path.is_file() or (path.exists() and not path.is_dir()):  # a file, or a pipe: <(...), /dev/stdin
         try:
-            text = path.read_text(encoding="utf-8")
+            text = read_input_text(path)
         except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"cannot read scenario {text_reference}: {exc}") from None
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            raise ScenarioError(f"cannot read scenario {text_reference}: {reason}") from None
         folder = path.resolve().parent if path.is_file() else Path.cwd()  # a pipe's robot path: from here
         return _parse_text(text, folder, text_reference)
     if "/" not in text_reference and bundled.is_file():
