@@ -315,6 +315,22 @@ def test_edited_plan_files_are_refused_naming_what_disagrees(saved, cli, tmp_pat
     assert cli("clearance", "--plan", str(path)).code == 0
 
 
+def test_an_edit_to_one_copy_of_the_obstacles_is_refused(saved, cli, tmp_path):
+    """The file holds the obstacles twice (top level and the scenario table, which is what loads):
+    an edit to the top-level copy alone was silently ignored (exit 0, 'clear'); now exit 2."""
+    _, data = saved
+    for copy in ("top", "scenario"):
+        edited = json.loads(json.dumps(data))
+        obstacles = edited["obstacles"] if copy == "top" else edited["scenario"]["obstacles"]
+        obstacles[0]["radius"] = 3.0
+        path = _write(tmp_path, edited, "edited.json")
+        assert_one_line_error(cli("clearance", "--plan", str(path)), "edited.json", "obstacles[0]", "scenario.obstacles[0]")
+        edited["obstacles"] = edited["obstacles"][:0]
+        path = _write(tmp_path, edited, "edited.json")
+        assert_one_line_error(cli("clearance", "--plan", str(path)), "0 and 1 obstacles")
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["edited.json"]
+
+
 def test_a_plan_file_that_never_ends_is_refused_at_the_input_limit(cli, tmp_path):
     """``--plan /dev/zero`` read until the memory ran out (MemoryError traceback, or the machine's
     memory); now at most MAX_INPUT_BYTES are read: exit 2, one line naming the limit."""

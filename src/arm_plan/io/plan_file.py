@@ -218,6 +218,19 @@ def _check_consistency(data: dict[str, Any], source: str) -> None:
     if data["scenario"]["order"] != order:
         raise PlanFileError(f"{source}: scenario.order is {data['scenario']['order']} but order is {order}")
     _check_time_law(data, source)
+    _check_obstacle_copies(data, source)
+
+
+def _check_obstacle_copies(data: dict[str, Any], source: str) -> None:
+    """The top-level ``obstacles`` (what a reader sees) are the ``scenario`` table's (what is
+    loaded): an edit to one copy only is refused instead of being silently ignored."""
+    top, table = data["obstacles"], data["scenario"].get("obstacles", [])
+    if top != table:
+        index = next((i for i, (a, b) in enumerate(zip(top, table, strict=False)) if a != b), min(len(top), len(table)))
+        raise PlanFileError(
+            f"{source}: obstacles[{index}] is not scenario.obstacles[{index}] ({len(top)} and {len(table)} obstacles): "
+            "the two copies must agree (the file was edited?)"
+        )
 
 
 def _check_time_law(data: dict[str, Any], source: str) -> None:
