@@ -235,6 +235,19 @@ BAD = {
         _variant('<mass value="1.5"/><inertia ixx="0.1"', '<mass value="1.5"/><inertia ixx="heavy"'),
         ("link 'link2' <inertia>", "ixx='heavy'", "not 1 number"),
     ),
+    # torques overflowed to inf/NaN and the limits check said "within limits" (joint1 torque 0):
+    "1e307 kg mass": (
+        _variant('<mass value="2.0"/>', '<mass value="1e307"/>'),
+        ("link 'link1' <mass>", "value='1e307'", "at most 1e+30 kg"),
+    ),
+    "1e200 m inertial origin": (
+        _variant('<inertial><origin xyz="0 0 0"/><mass value="2.0"/>', '<inertial><origin xyz="1e200 0 0"/><mass value="2.0"/>'),
+        ("link 'link1' <inertial><origin>", "xyz='1e200 0 0'", "within 1e+06 m"),
+    ),
+    "1e300 inertia": (
+        _variant('<mass value="1.5"/><inertia ixx="0.1"', '<mass value="1.5"/><inertia ixx="1e300"'),
+        ("link 'link2' <inertia>", "ixx='1e300'", "at most 1e+42"),
+    ),
     "negative box size": (
         _variant('<box size="1.0 0.8 0.5"/>', '<box size="1.0 -0.8 0.5"/>', member="moved_base"),
         ("link 'base_link'", "collision 'plate'", "size"),

@@ -8,7 +8,8 @@ prismatic, floating, planar and continuous joints, and any number of revolute jo
 and values no arm can have (:func:`check_values`): a joint ``<origin>`` beyond 1e6 m or not
 finite, a joint ``<axis>`` of zero length or with
 non-finite numbers (Pinocchio would build a joint that does not rotate), a ``<mass>`` that is
-negative or not finite, an ``<inertia>`` with non-finite entries or that is not positive
+negative, not finite or above :data:`MAX_MASS`, an inertial ``<origin>`` beyond 1e6 m, an
+``<inertia>`` with non-finite (or above :data:`MAX_INERTIA`) entries or that is not positive
 semi-definite (a negative moment of inertia).
 :func:`load_models` runs Pinocchio's parser with the process's C-level stderr (file descriptor 2)
 sent to a temporary file, so urdfdom's own messages never reach the terminal: the one ``error:``
@@ -160,6 +161,11 @@ def _numbers(element: ElementTree.Element, attribute: str, count: int, where: st
 
 #: Largest joint origin coordinate accepted, metres (make-urdf's longest link).
 MAX_COORDINATE = 1e6
+#: Largest link mass accepted, kg (the Sun's is 2e30), and the largest inertia entry, kg m^2 (that
+#: mass at :data:`MAX_COORDINATE`): beyond, joint torques overflow to inf and NaN, which the limits
+#: check read as "within limits".
+MAX_MASS = 1e30
+MAX_INERTIA = MAX_MASS * MAX_COORDINATE**2
 #: Smallest eigenvalue accepted for an inertia matrix, relative to its largest entry (rounding).
 _INERTIA_TOLERANCE = 1e-12
 
@@ -169,12 +175,17 @@ def _check_inertial(link: ElementTree.Element, path: Path) -> None:
     inertial = link.find("inertial")
     if inertial is None:
         return
+    origin = inertial.find("origin")
+    if origin is not None and origin.get("xyz") is not None:
+        where = f"{path}: link {name!r} <inertial><origin>"
+        if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE for v in _numbers(origin, "xyz", 3, where)):
+            raise RobotError(f"{where}: xyz={origin.get('xyz')!r} must be finite and within {MAX_COORDINATE:g} m")
     mass = inertial.find("mass")
     if mass is not None:
         where = f"{path}: link {name!r} <mass>"
         (value,) = _numbers(mass, "value", 1, where)
-        if not (math.isfinite(value) and value >= 0):
-            raise RobotError(f"{where}: value={mass.get('value')!r} must be a finite mass >= 0 kg")
+        if not (math.isfinite(value) and 0 <= value <= MAX_MASS):
+            raise RobotError(f"{where}: value={mass.get('value')!r} must be a finite mass >= 0 kg and at most {MAX_MASS:g} kg")
     inertia = inertial.find("inertia")
     if inertia is None:
         return
@@ -182,8 +193,8 @@ def _check_inertial(link: ElementTree.Element, path: Path) -> None:
     entries = {}
     for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
         (entries[key],) = _numbers(inertia, key, 1, where) if inertia.get(key) is not None else (0.0,)
-        if not math.isfinite(entries[key]):
-            raise RobotError(f"{where}: {key}={inertia.get(key)!r} must be a finite number of kg m^2")
+        if not (math.isfinite(entries[key]) and abs(entries[key]) <= MAX_INERTIA):
+            raise RobotError(f"{where}: {key}={inertia.get(key)!r} must be a finite number of kg m^2, at most {MAX_INERTIA:g} in size")
     import numpy as np
 
     matrix = np.array(
