@@ -258,3 +258,11 @@ def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, tmp_path):
     assert process.returncode == 130, (process.returncode, rest)
     assert rest == ["error: interrupted"] and out == ""
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_huge_sample_count_is_written_short(cli):
+    """``--dt 1e-300`` wrote the count in full: a 502-character line of 301 digits with commas."""
+    result = cli("plan", "--dt", "1e-300")
+    assert_one_line_error(result, "--dt 1e-300 s over 8 s makes 8e+300 samples", "more than the limit 2,000,000")
+    assert len(result.err) < 160, result.err
+    assert_one_line_error(cli("plan", "--dt", "1e-10"), "makes 80,000,000,001 samples")  # exact below 1e21

@@ -65,7 +65,11 @@ def check_samples(duration: float, dt: float, option: str | None, given: bool = 
     ratio = duration / dt
     limit = max_samples()
     if not math.isfinite(ratio) or math.ceil(ratio - 1e-9) + 1 > limit:
-        count = f"{math.ceil(ratio - 1e-9) + 1:,}" if math.isfinite(ratio) else "infinitely many"
+        if not math.isfinite(ratio):
+            count = "infinitely many"
+        else:  # a 301-digit count is written 8e+300, not in full
+            samples = math.ceil(ratio - 1e-9) + 1
+            count = f"{samples:,}" if samples < 10**21 else f"{float(samples):.3g}"
         if option is not None and not given:
             raise UsageError(
                 f"the scenario's durations (total {duration:g} s) at the default {option} {dt:g} s make {count} samples, "
