@@ -266,3 +266,33 @@ def test_a_huge_sample_count_is_written_short(cli):
     assert_one_line_error(result, "--dt 1e-300 s over 8 s makes 8e+300 samples", "more than the limit 2,000,000")
     assert len(result.err) < 160, result.err
     assert_one_line_error(cli("plan", "--dt", "1e-10"), "makes 80,000,000,001 samples")  # exact below 1e21
+
+
+def test_a_closed_stdout_is_not_a_traceback(tmp_path):
+    """``arm-plan plan --out p.json >&-``: sys.stdout was None, the summary an AttributeError
+    traceback (exit 1). Now the closed descriptors are opened on /dev/null first: exit 0, the
+    plan file written, and nothing of the summary lands in it (descriptor 1 is not reused)."""
+    out = tmp_path / "p.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "arm_plan.cli", "plan", "--out", str(out)],
+        capture_output=False,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+        preexec_fn=lambda: os.close(1),
+    )
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
+    assert out.read_text().startswith("{") and "plan: Report Task 3" not in out.read_text()
+    bad = subprocess.run(
+        [sys.executable, "-m", "arm_plan.cli", "plan", "no-such-scenario"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+        preexec_fn=lambda: os.close(2),
+    )
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.json"]

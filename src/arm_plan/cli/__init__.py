@@ -9,6 +9,7 @@ Only this package knows argv and exit codes.
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Sequence
 
@@ -21,6 +22,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     The command's modules are imported here, inside the handler of Ctrl-C: one that arrives while
     they load is ``error: interrupted`` and exit 130, not a traceback.
     """
+    _reopen_closed_standard_streams()
     try:
         from arm_plan.cli.commands import main as run
 
@@ -28,3 +30,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # between the import and run's own handler
         sys.stderr.write("error: interrupted\n")
         return 130
+
+
+def _reopen_closed_standard_streams() -> None:
+    """A closed standard descriptor (``arm-plan plan >&-``) is opened on ``/dev/null``: else
+    Python's ``sys.stdout`` is None (the summary was an AttributeError traceback, exit 1) and the
+    next file opened, an output's temporary file, would get descriptor 1 (C code writing to
+    stdout would write into it). The summary of a closed stdout goes nowhere, as ``>/dev/null``."""
+    for fd, name in ((0, "stdin"), (1, "stdout"), (2, "stderr")):
+        try:
+            os.fstat(fd)
+        except OSError:
+            opened = os.open(os.devnull, os.O_RDWR)  # the lowest free descriptor: fd itself
+            if opened != fd:
+                os.dup2(opened, fd)
+                os.close(opened)
+            if getattr(sys, name) is None:
+                setattr(sys, name, open(fd, "r" if fd == 0 else "w", encoding="utf-8", closefd=False))
