@@ -224,8 +224,9 @@ def test_readme_examples_write_only_where_they_are_run(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["arm_7_5.urdf"]
 
 
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("after", ["arm_plan.cli.parser", "arm_plan.cli.commands", "numpy", "pinocchio", "arm_plan.planner"])
-def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, tmp_path):
+def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, signal_name, tmp_path):
     """Issue 18 item 12: a Ctrl-C in the first fraction of a second (the modules still loading)
     is 'error: interrupted', exit 130, not a traceback. Synchronised on Python's own -X importtime
     lines (the module named has loaded), never on time; those lines are left out of the check."""
@@ -248,7 +249,7 @@ def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, tmp_path):
             line = process.stderr.readline()
             assert line, ("the process ended first", lines[-5:])
             lines.append(line)
-        os.killpg(process.pid, signal.SIGINT)
+        os.killpg(process.pid, getattr(signal, signal_name))  # SIGTERM: 143 and no line before
         out, err = process.communicate(timeout=120)
     finally:
         if process.poll() is None:
@@ -296,3 +297,33 @@ def test_a_closed_stdout_is_not_a_traceback(tmp_path):
     )
     assert bad.returncode == 2 and bad.stdout == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.json"]
+
+
+def test_sigterm_while_animate_renders_is_one_line_exit_130(tmp_path):
+    """README: exit 130 for Ctrl-C or SIGTERM. SIGTERM during ``animate``'s rendering killed it
+    (exit 143, no line). Synchronised on the -X importtime line of tqdm, which render_gif imports
+    just before its frame loop; nothing is left (the GIF is rendered in memory)."""
+    import signal
+
+    from conftest import interactive_cli
+
+    argv = interactive_cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", "25")
+    process = subprocess.Popen(
+        [argv[0], "-X", "importtime", *argv[1:]], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        while True:
+            line = process.stderr.readline()
+            assert line, "the process ended first"
+            if line.rsplit("|", 1)[-1].strip() == "tqdm":
+                break
+        process.send_signal(signal.SIGTERM)
+        out, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    rest = [line for line in err.splitlines() if not line.startswith("import time:")]
+    assert process.returncode == 130, (process.returncode, rest)
+    assert rest == ["error: interrupted"] and out == ""
+    assert list(tmp_path.iterdir()) == []

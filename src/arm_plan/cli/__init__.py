@@ -10,8 +10,10 @@ Only this package knows argv and exit codes.
 from __future__ import annotations
 
 import os
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 
 __all__ = ["main"]
 
@@ -23,6 +25,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     they load is ``error: interrupted`` and exit 130, not a traceback.
     """
     _reopen_closed_standard_streams()
+    previous = _terminate_as_interrupt()
     try:
         from arm_plan.cli.commands import main as run
 
@@ -30,6 +33,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # between the import and run's own handler
         sys.stderr.write("error: interrupted\n")
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _terminate_as_interrupt() -> signal.Handlers | Callable[..., object] | int | None:
+    """SIGTERM raises KeyboardInterrupt, as Ctrl-C does, in every command (README: 130 for Ctrl-C
+    or SIGTERM): its ``error: interrupted`` line, exit 130, and staged files removed by the
+    ``finally`` blocks (the default action killed ``animate`` or ``plan`` with 143, no line).
+    Returns the previous handler (None when not in the main thread: then nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 def _reopen_closed_standard_streams() -> None:
