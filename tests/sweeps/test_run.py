@@ -486,3 +486,25 @@ def test_robot_keys_refuse_an_arm_make_urdf_cannot_write_again(cli, tmp_path):
         result = cli("sweep", "--robot", str(paths[name]), "--vary", "robot.l1=9:9:1", "--out", str(tmp_path / "s.csv"))
         assert_one_line_error(result, "--vary robot.l1", "cannot be remade", fragment)
     assert not (tmp_path / "s.csv").exists() and not (tmp_path / "s.csv.journal").exists()
+
+
+def test_a_csv_that_cannot_be_written_at_the_end_says_where_the_rows_are(tmp_path, cli):
+    """A FIFO ``--out`` with no reader is known only when the CSV is written, after the work:
+    the line said only 'a FIFO that no process is reading' while the journal silently stayed.
+    Now it says the rows are kept and how to get them; --resume with a reader writes them."""
+    fifo, journal = tmp_path / "f", tmp_path / "j"
+    os.mkfifo(fifo)
+    args = ("sweep", "--vary", "margin=0:0.1:2", "--out", str(fifo), "--journal", str(journal), "--workers", "1")
+    result = cli(*args)
+    assert_one_line_error(result, "a FIFO that no process is reading", f"the 2 rows are kept in {journal}", "--resume")
+    assert journal.is_file()
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)  # a reader before the writer: no race
+    try:
+        resumed = cli(*args, "--resume")
+        text = os.read(reader, 1 << 16).decode()
+    finally:
+        os.close(reader)
+    assert resumed.code == 0, resumed.err
+    assert "0 computed now, 2 taken from the journal" in resumed.out
+    assert text.splitlines()[0].startswith("margin,status") and len(text.splitlines()) == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]

@@ -179,7 +179,7 @@ def _check_request(args: argparse.Namespace) -> tuple[Grid, PlanOptions, Path]:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from arm_plan.io.scenario_file import load_scenario
-    from arm_plan.output_files import atomic_write
+    from arm_plan.output_files import OutputError, atomic_write
     from arm_plan.sweeps.grid import SweepError
     from arm_plan.sweeps.result import csv_text
     from arm_plan.sweeps.run import sweep
@@ -211,7 +211,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sys.stderr.write(
             f"note: {result.discarded} row(s) of {journal} were unreadable or failed their checksum (edited?): computed again\n"
         )
-    atomic_write(args.out, csv_text(result), option="--out")
+    try:
+        atomic_write(args.out, csv_text(result), option="--out")
+    except OutputError as exc:  # known only now (a FIFO nobody reads, a full disk): the rows stay
+        raise OutputError(f"{exc}; the {grid.size} rows are kept in {journal}: the same command with --resume writes them") from None
     journal.unlink(missing_ok=True)
     counts = result.counts()
     reused = grid.size - result.evaluated
