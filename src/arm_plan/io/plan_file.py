@@ -38,7 +38,7 @@ import numpy as np
 
 from arm_plan.errors import ArmPlanError, RobotError, ScenarioError, TrajectoryError
 from arm_plan.io.plan_outputs import SCHEMA_VERSION
-from arm_plan.io.scenario_file import parse_scenario
+from arm_plan.io.scenario_file import parse_scenario, read_input_text
 from arm_plan.planner import Plan, ViaPoint
 from arm_plan.robot.arm import Arm, bundled_urdfs
 from arm_plan.trajectory.polynomial import MAX_SAMPLES, Trajectory
@@ -219,6 +219,19 @@ def _check_consistency(data: dict[str, Any], source: str) -> None:
     if data["scenario"]["order"] != order:
         raise PlanFileError(f"{source}: scenario.order is {data['scenario']['order']} but order is {order}")
     _check_time_law(data, source)
+    _check_obstacle_copies(data, source)
+
+
+def _check_obstacle_copies(data: dict[str, Any], source: str) -> None:
+    """The top-level ``obstacles`` (what a reader sees) are the ``scenario`` table's (what is
+    loaded): an edit to one copy only is refused instead of being silently ignored."""
+    top, table = data["obstacles"], data["scenario"].get("obstacles", [])
+    if top != table:
+        index = next((i for i, (a, b) in enumerate(zip(top, table, strict=False)) if a != b), min(len(top), len(table)))
+        raise PlanFileError(
+            f"{source}: obstacles[{index}] is not scenario.obstacles[{index}] ({len(top)} and {len(table)} obstacles): "
+            "the two copies must agree (the file was edited?)"
+        )
 
 
 def _check_time_law(data: dict[str, Any], source: str) -> None:
@@ -261,7 +274,7 @@ def read_plan_file(path: str | Path) -> dict[str, Any]:
     """
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = read_input_text(Path(path))
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise PlanFileError(f"cannot read plan file {source}: {reason}") from None
