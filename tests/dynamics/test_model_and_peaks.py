@@ -501,3 +501,19 @@ def test_a_peak_at_a_knot_is_the_one_sided_value_of_the_segment_ending_there(urd
     assert np.all(profile.peak_times[1:] == 1.0)
     dense = _dense(arm, trajectory, 1, VERTICAL)  # approaches the left-hand limit, never above it
     assert np.all(dense[1:] <= profile.peaks[1:] * (1 + 1e-12)) and np.all(dense[1:] >= profile.peaks[1:] * (1 - 1e-3))
+
+
+def test_a_peak_that_is_not_a_number_is_not_within_its_limit(urdfs):
+    """A NaN peak (a torque that overflowed) under a limit is not 'within limits'."""
+    import dataclasses
+
+    from arm_plan.planner import plan
+
+    arm = Arm(urdfs["plain"])
+    result = plan(load_scenario("report-task3"), arm)
+    limits = resolve_limits(arm, Limits(effort=(1e9, 1e9)))
+    profile = joint_profile(arm, result.trajectory, result.elbow, HORIZONTAL, limits)
+    assert profile.within_limits
+    peaks = profile.peaks.copy()
+    peaks[2, 0] = np.nan  # joint1's torque
+    assert not dataclasses.replace(profile, peaks=peaks).within_limits

@@ -206,9 +206,11 @@ class JointProfile:
 
     @property
     def within_limits(self) -> bool:
-        """True when no peak exceeds its limit (by more than ``LIMIT_TOLERANCE``) and the arm never meets the singularity."""
+        """True when no peak exceeds its limit (by more than ``LIMIT_TOLERANCE``) and the arm never
+        meets the singularity. A peak that is not a number where a limit applies is not within it."""
         ratios = self.ratios
-        return self.singular_time is None and bool(np.all(np.isnan(ratios) | (ratios <= 1.0 + LIMIT_TOLERANCE)))
+        unlimited = np.isnan(self.limits.matrix())
+        return self.singular_time is None and bool(np.all(unlimited | (ratios <= 1.0 + LIMIT_TOLERANCE)))
 
 
 class _TipPolynomials:
