@@ -124,7 +124,8 @@ def machine() -> None:
     import coal
     import pinocchio
 
-    say(f"- CPU: {cpu}, {os.cpu_count()} cores; Python {platform.python_version()}")
+    say(f"- CPU: {cpu}, {os.cpu_count()} cores; Python {platform.python_version()}; "
+        f"load average {os.getloadavg()[0]:.1f} at the start (times are wall time on a shared machine)")
     say(f"- arm_plan {arm_plan.__version__}, pin {pinocchio.__version__}, coal {coal.__version__}, numpy {np.__version__}")
 
 
@@ -169,11 +170,12 @@ def per_timestep(repeats: int) -> None:
         say(f"| {name} | {seconds / n * 1e6:.2f} | {seconds / floor:.2f}x | {answer} | {err} | {miss} |")
     say(f"\nTargets: profile <= 1.5x the floor: **{ours / floor:.2f}x**; >= 3x faster than the vectorised beam check: "
         f"**{vectorised / ours:.1f}x**; >= 40x faster than its Python loop: **{loop / ours:.0f}x**.")
-    say("\nWhy the profile is not within 1.5x of the floor: the floor loop reads nothing back. Reading the "
-        f"{engine.pair_count} `DistanceResult.min_distance` values of a timestep through the Python bindings costs about "
-        f"{(distances_only - floor) / n * 1e6:.2f} us, more than the sphere-capsule queries themselves. Reaching 1.5x needs a "
-        "batch distance call that fills an array on the C++ side (Pinocchio has computeCollisionsInParallel for booleans, "
-        "nothing for distances), or the vectorised analytic distance, which is exact here but is not coal.")
+    if ours > 1.5 * floor:  # the explanation holds only when the target is missed
+        say("\nWhy the profile is not within 1.5x of the floor: the floor loop reads nothing back. Reading the "
+            f"{engine.pair_count} `DistanceResult.min_distance` values of a timestep through the Python bindings costs about "
+            f"{(distances_only - floor) / n * 1e6:.2f} us, more than the sphere-capsule queries themselves. Reaching 1.5x needs a "
+            "batch distance call that fills an array on the C++ side (Pinocchio has computeCollisionsInParallel for booleans, "
+            "nothing for distances), or the vectorised analytic distance, which is exact here but is not coal.")
 
 
 def planning(repeats: int) -> None:
@@ -211,7 +213,7 @@ def certification(repeats: int) -> None:
     beam = median_time(lambda: beam_check_vectorised(q, *arm.link_lengths, scenario.obstacles[0]), repeats)
     say("\n## 3. Certifying the report-task3 plan (the whole continuous trajectory)\n")
     say(f"- certified clear with {queries} distance queries against {sampled_queries} for 1 kHz sampling: "
-        f"**{queries / sampled_queries:.4f}** of them (target <= 0.1); lower bound {outcome.lower_bound:.4f} m")
+        f"**{queries / sampled_queries:.4f}** of them (target <= 0.1); lower bound {outcome.lower_bound:.3e} m")
     say(f"- time {seconds * 1e3:.2f} ms; the report's beam check at 1 kHz (vectorised) {beam * 1e3:.2f} ms: "
         f"**{beam / seconds:.1f}x** faster, and a guarantee between samples instead of yes/no at samples")
     say(f"- with the bound tightened to 1e-4 m of the sampled minimum: {tight * 1e3:.2f} ms; "
