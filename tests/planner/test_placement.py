@@ -3,8 +3,8 @@ fast model it searches on.
 
 The oracles here are written from the design notes, not from the planner: a cubic Hermite
 trajectory with the smooth-mode velocity rule and the time split by chord lengths, dense
-sampling for lengths and clearances, the two-link arm's inverse kinematics by the law of cosines
-and segment-to-disc distances (conftest).
+sampling for lengths and clearances, the two-link arm's inverse kinematics by the law of cosines,
+segment-to-disc distances (conftest) and point-to-polygon signed distances (polygon_oracle).
 """
 
 from __future__ import annotations
@@ -20,10 +20,12 @@ from hypothesis import strategies as st
 
 from arm_plan import Arm, Obstacle, Scenario, Waypoint, load_scenario
 from arm_plan.errors import PlanningError, ScenarioError
+from arm_plan.geometry.obstacles import Polygon, Rectangle
 from arm_plan.planner import PlanOptions, plan
 from arm_plan.planner.result import ViaPoint
 from arm_plan.planner.surrogate import Model
 from arm_plan.planner.timing import build_candidate
+from polygon_oracle import point_polygon_sd
 
 from conftest import assert_one_line_error, dense_times, max_examples, oracle_arm_clearance, oracle_point_clearance
 
@@ -374,3 +376,73 @@ def test_the_descents_early_stop_ends_the_solver_and_still_plans(monkeypatch):
     result = plan(scenario, Arm("two_link"), PlanOptions(mode="straight"))
     assert "stopped" in statuses  # the early stop did happen
     assert result.is_clear and result.certified_min_clearance > scenario.margin
+
+
+def _polygon_scene(order: int | None) -> tuple[Scenario, list[ViaPoint]]:
+    """wall-door-point as planned (None), or a curve of ``order`` between a rotated box and a slab
+    above it, past a pentagon, a triangle and a flat box, with three via points near corners."""
+    if order is None:
+        scenario = load_scenario("wall-door-point")
+        return scenario, list(plan(scenario, None, PlanOptions(mode="smooth")).via_points)
+    obstacles = (
+        Rectangle((4.0, 1.5), (2.0, 1.0), 0.4),
+        Polygon(((7.0, -2.5), (9.0, -2.0), (9.2, -0.6), (8.0, 0.1), (6.8, -0.9))),
+        Polygon(((11.5, 1.5), (13.5, 2.0), (12.0, 3.5))),
+        Rectangle((4.2, 3.6), (5.0, 0.6)),
+        Rectangle((11.0, -0.6), (3.0, 0.4)),
+    )
+    waypoints = (Waypoint((0.0, 0.0)), Waypoint((10.0, 0.5)), Waypoint((15.0, 5.0)))
+    scenario = Scenario(waypoints=waypoints, durations=(5.0, 4.0), order=order, obstacles=obstacles)
+    vias = [
+        ViaPoint((4.2, 2.6), (4.2, 2.6), 0, 0, 1),
+        ViaPoint((8.6, 0.6), (8.6, 0.6), 1, 0, 1),
+        ViaPoint((13.2, 2.9), (13.2, 2.9), 2, 1, 1),
+    ]
+    return scenario, vias
+
+
+def _dense_segment_minimum(trajectory, start: float, stop: float, vertices) -> tuple[float, np.ndarray, bool]:
+    """The smallest signed distance (the test oracle's) of the trajectory between two times to a
+    polygon: 20001 samples, then 20001 more between the neighbours of the smallest (1e-8 of the
+    segment apart); with the tip there and whether it is at an end of the segment."""
+    lo, hi = 0.0, 1.0
+    for _ in range(2):
+        fractions = np.linspace(lo, hi, 20_001)
+        tips = trajectory.position(start + fractions * (stop - start))
+        distances = point_polygon_sd(tips, vertices)
+        at = int(np.argmin(distances))
+        step = (hi - lo) / 20_000
+        lo, hi = max(0.0, fractions[at] - step), min(1.0, fractions[at] + step)
+    return float(distances[at]), tips[at], bool(fractions[at] in (0.0, 1.0))
+
+
+@pytest.mark.parametrize("order", [None, 3, 5])
+def test_model_polygon_minima_are_the_dense_minima(order):
+    """A point's smallest clearance per segment and polygon (not only the smallest of all) is the
+    dense minimum of the built trajectory (the test oracle's signed distance, sampled to 1e-8 of
+    each segment), to 1e-8 where the segment stays outside, and never below it: the corner and edge
+    Newton refinement, not the samples (off by up to 1 cm between them, and jumping when the
+    smallest sample moves: what starved the descent on wall-door-point)."""
+    scenario, vias = _polygon_scene(order)
+    polygons = [(k, o) for k, o in enumerate(scenario.obstacles) if isinstance(o, Polygon)]
+    model = Model(scenario, vias, "smooth")
+    batch = _placements(scenario, vias, 12, order or 0)
+    evaluation = model.evaluate(batch)
+    count = len(scenario.obstacles)
+    kinds = {"end": 0, "corner": 0, "edge": 0}
+    for k, z in enumerate(batch):
+        moved = [ViaPoint((float(p[0]), float(p[1])), v.tangent, v.obstacle, v.segment, v.side) for p, v in zip(z, vias, strict=True)]
+        trajectory = build_candidate(scenario, moved, "smooth").trajectory
+        knots = trajectory.knots
+        for s in range(knots.size - 1):
+            for j, polygon in polygons:
+                dense, tip, end = _dense_segment_minimum(trajectory, knots[s], knots[s + 1], polygon.vertices)
+                modelled = float(evaluation.minima[k, s * count + j])
+                assert modelled >= dense - 1e-12
+                if dense > 0.0:
+                    assert modelled == pytest.approx(dense, abs=1e-8), (k, s, j)
+                    corner = float(np.min(np.hypot(*(np.asarray(polygon.vertices) - tip).T)))
+                    kind = "end" if end else "corner" if corner - dense < 1e-9 else "edge"
+                    kinds[kind] += dense < 1.0
+    # near the polygon, minima at a segment's end, at a corner and (not in wall-door-point) along an edge
+    assert kinds["end"] >= 10 and kinds["corner"] >= 10 and (order is None or kinds["edge"] >= 10), kinds

@@ -21,8 +21,11 @@ for :math:`j < n = (P + 1)/2`: one constant matrix per order, inverted once.
 - per segment and (body, obstacle) pair, the smallest clearance. For a point, :math:`|p - c| - R`
   at :data:`POINT_SAMPLES` + 1 fractions (ends included); the pairs within :data:`REFINE_BAND` of
   the smallest refined by two Newton steps on :math:`|p(f) - c|^2` between the neighbours of
-  their smallest sample (exact to rounding at a simple minimum). With an
-  arm, the clearance engine's distance of every body (the numbers the checks use) at
+  their smallest sample (exact to rounding at a simple minimum); for a polygon, its signed
+  distance at the same fractions, lowered to its value where :data:`POLYGON_NEWTON_STEPS` Newton
+  steps put the minimum of the squared distance to each corner and of the distance to each edge's
+  line (every pair; exact to rounding at a simple minimum outside the polygon). With an arm, the
+  clearance engine's distance of every body (the numbers the checks use) at
   :data:`CLEARANCE_SAMPLES` + 1 fractions, the smallest lowered to the vertex of the parabola
   through it and its neighbours;
 - with an arm and ``motion``, the joint motion :math:`\\sum |\\Delta q_1| + |\\Delta q_2|` in
@@ -46,7 +49,7 @@ from numpy.typing import NDArray
 from arm_plan.errors import UnreachableError
 from arm_plan.planner.result import ViaPoint
 from arm_plan.planner.timing import HOLD_TOLERANCE
-from arm_plan.scenario import Mode, Obstacle, Scenario
+from arm_plan.scenario import Mode, Obstacle, Polygon, Scenario
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import FloatArray
 
@@ -54,7 +57,17 @@ if TYPE_CHECKING:
     from arm_plan.clearance.engine import ClearanceEngine
     from arm_plan.robot.arm import Arm
 
-__all__ = ["CLEARANCE_SAMPLES", "LENGTH_PANELS", "MOTION_SAMPLES", "POINT_SAMPLES", "REFINE_BAND", "Evaluation", "Model", "joint_motion"]
+__all__ = [
+    "CLEARANCE_SAMPLES",
+    "LENGTH_PANELS",
+    "MOTION_SAMPLES",
+    "POINT_SAMPLES",
+    "POLYGON_NEWTON_STEPS",
+    "REFINE_BAND",
+    "Evaluation",
+    "Model",
+    "joint_motion",
+]
 
 BoolArray = NDArray[np.bool_]
 
@@ -64,6 +77,9 @@ CLEARANCE_SAMPLES = 64
 POINT_SAMPLES = 24
 #: A point's pairs refined: those whose smallest sample is within this of the smallest, metres.
 REFINE_BAND = 0.25
+#: Newton steps of a point's polygon minima from the smallest sample (two leave up to 2e-8 m where
+#: a quintic runs along an edge; three, rounding).
+POLYGON_NEWTON_STEPS = 3
 #: Gauss-Legendre panels of 8 nodes per segment for the path length.
 LENGTH_PANELS = 4
 #: Inverse-kinematics samples per segment for the joint motion (one more with both ends).
@@ -270,12 +286,50 @@ class Model:
 
     def _point_minima(self, b: FloatArray, points: FloatArray) -> FloatArray:
         """``(B, segments, obstacles)`` smallest tip clearance: discs by :meth:`_disc_minima`,
-        polygons by their signed distance at the samples, refined like the arm's pairs."""
+        polygons by :meth:`_polygon_minima`."""
         out = np.empty((*points.shape[:2], self._obstacle_count))
         if self._circles.size:
             out[..., self._circles] = self._disc_minima(b, points)
         for k, polygon in self._polygons:
-            out[..., k] = _refined_minima(polygon.signed_distance(points)[..., np.newaxis])[..., 0]
+            out[..., k] = self._polygon_minima(b, points, polygon)
+        return out
+
+    def _polygon_minima(self, b: FloatArray, points: FloatArray, polygon: Polygon) -> FloatArray:
+        """``(B, segments)`` smallest tip clearance to a convex polygon: the smallest sample of
+        its signed distance, lowered to the signed distance where Newton steps
+        (:data:`POLYGON_NEWTON_STEPS`) from that sample, kept between its neighbours, put the
+        minimum of the squared distance to each corner and of the distance to each edge's line.
+        Outside the polygon the nearest point is a corner or inside an edge, so at a simple
+        minimum one of these is the segment's exact minimum (to rounding); each is the signed
+        distance of a point of the segment, so never below the segment's true minimum. (The
+        parabola through the samples, used before, was off by up to 1 cm near a corner and jumped
+        whenever the smallest sample moved.)"""
+        sampled = polygon.signed_distance(points)  # (B, S, samples)
+        i = np.argmin(sampled, axis=2)[..., None]  # (B, S, 1)
+        corners, m = polygon.ccw, polygon.ccw.shape[0]
+        edges = np.roll(corners, -1, axis=0) - corners
+        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.hypot(edges[:, 0], edges[:, 1])[:, None]
+        shape = (*i.shape[:2], 2 * m)  # per segment: the m corners, then the m edges
+        lo, hi = self._fc[np.maximum(i - 1, 0)], self._fc[np.minimum(i + 1, self._fc.size - 1)]
+        f = np.broadcast_to(self._fc[i], shape)
+        powers = np.arange(self.order + 1)
+        zero = np.zeros((*shape, 1))
+        for _ in range(POLYGON_NEWTON_STEPS):
+            value = f[..., None] ** powers  # (B, S, 2m, P + 1)
+            first = powers * np.concatenate([zero, value[..., :-1]], axis=-1)
+            second = powers * np.concatenate([zero, first[..., :-1]], axis=-1)
+            r = np.einsum("bski,bsid->bskd", value[..., :m, :], b) - corners
+            v = np.einsum("bski,bsid->bskd", first, b)
+            a = np.einsum("bski,bsid->bskd", second, b)
+            (vx, vy), (ax, ay), (nx, ny) = np.moveaxis(v, -1, 0), np.moveaxis(a, -1, 0), normals.T
+            rx, ry = r[..., 0], r[..., 1]
+            g1 = np.concatenate([rx * vx[..., :m] + ry * vy[..., :m], vx[..., m:] * nx + vy[..., m:] * ny], axis=-1)
+            corner_curvature = vx[..., :m] ** 2 + vy[..., :m] ** 2 + rx * ax[..., :m] + ry * ay[..., :m]
+            g2 = np.concatenate([corner_curvature, ax[..., m:] * nx + ay[..., m:] * ny], axis=-1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                f = np.clip(np.where(g2 > 0, f - g1 / g2, f), lo, hi)
+        refined = polygon.signed_distance(np.einsum("bski,bsid->bskd", f[..., None] ** powers, b))  # (B, S, 2m)
+        out: FloatArray = np.minimum(np.min(sampled, axis=2), np.min(refined, axis=2))
         return out
 
     def _disc_minima(self, b: FloatArray, points: FloatArray) -> FloatArray:
