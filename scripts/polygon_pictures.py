@@ -12,20 +12,13 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from PIL import Image
+from make_readme_pictures import shrink  # the same size and palette as the other README pictures
 
 from arm_plan import Arm, load_scenario, plan
 from arm_plan.viz.plots import plot_plan
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "img"
-WIDTH = 520
 SCENARIOS = ("wall-door-point", "table-edge-arm", "boxes-and-circles-arm")
-
-
-def shrink(source: Path, target: Path) -> None:
-    image = Image.open(source).convert("RGB")
-    image = image.resize((WIDTH, round(image.height * WIDTH / image.width)), Image.Resampling.LANCZOS)
-    image.quantize(colors=96).save(target, optimize=True)
 
 
 def main() -> None:

@@ -5,6 +5,7 @@ no upward arrow. The layers are those of docs/design.md section 1."""
 from __future__ import annotations
 
 import ast
+import importlib.util
 from pathlib import Path
 
 import arm_plan
@@ -31,22 +32,14 @@ LEVEL = {name: k for k, names in enumerate(LAYERS) for name in names}
 def _imports(path: Path) -> set[str]:
     """Top-level arm_plan units (package or module) that ``path`` imports, anywhere in the file."""
     module = ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    package = module.removesuffix(".__init__") if path.name == "__init__.py" else module.rsplit(".", 1)[0]
     found = set()
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = (
-                    module.split(".")[: -node.level]
-                    if path.name != "__init__.py"
-                    else module.split(".")[: len(module.split(".")) - node.level + 1]
-                )
-                target = ".".join([*base, *([node.module] if node.module else [])])
-            else:
-                target = node.module or ""
-            found.add(target)
+            found.add(importlib.util.resolve_name("." * node.level + (node.module or ""), package) if node.level else node.module or "")
         elif isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
-    return {t.split(".")[1] for t in found if t.startswith("arm_plan.") and len(t.split(".")) > 1}
+    return {t.split(".")[1] for t in found if t.startswith("arm_plan.")}
 
 
 def _unit(path: Path) -> str:

@@ -28,8 +28,16 @@ def _block(first_line: str) -> str:
     return found[0]
 
 
-@pytest.mark.parametrize(("argv", "first_line"), [(("plan",), "plan: Report Task 3")])
-def test_the_quick_start_output_is_pasted_from_a_run(argv, first_line, tmp_path):
+@pytest.mark.parametrize(
+    ("argv", "first_line"),
+    [
+        (("plan",), "plan: Report Task 3"),  # the quick start
+        (("plan", "--retime", "uniform"), "$ arm-plan plan --retime uniform"),  # the block shows its command first
+    ],
+)
+def test_the_readme_outputs_are_pasted_from_a_run(argv, first_line, tmp_path):
     result = run_process(*argv, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert result.stdout == _block(first_line)
+    block = _block(first_line)
+    expected = block.split("\n", 1)[1] if first_line.startswith("$ ") else block
+    assert result.stdout == expected

@@ -197,15 +197,6 @@ def _fenced_blocks(text: str) -> list[str]:
     return text.split("```")[1::2]
 
 
-def test_the_readme_retime_example_is_what_the_tool_prints(cli):
-    """Issue 23's warning: the --retime example is pasted from a run of ``arm-plan plan --retime
-    uniform`` (the quick start's block has its own test, tests/test_readme.py on main); a change
-    of the output must re-paste it."""
-    blocks = [b.strip("\n") for b in _fenced_blocks(README.read_text(encoding="utf-8"))]
-    retime = next(b for b in blocks if b.startswith("$ arm-plan plan --retime uniform")).split("\n", 1)[1]
-    assert cli("plan", "--retime", "uniform").out.rstrip("\n") == retime
-
-
 def test_readme_examples_write_only_where_they_are_run(tmp_path):
     """Issue 23: no README command writes into the package (urdf/ is the package's data) or the
     repository's pictures; the make-urdf example run from another folder writes there."""
@@ -224,6 +215,37 @@ def test_readme_examples_write_only_where_they_are_run(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["arm_7_5.urdf"]
 
 
+def _signal_after_import(argv: list[str], module: str, signum: int, folder: Path) -> None:
+    """Run ``argv`` with ``-X importtime`` in its own process group in ``folder``, send ``signum``
+    to the group once ``module`` has loaded (synchronised on Python's own line, never on time),
+    then: exit 130, the one line ``error: interrupted`` (import-time lines left out), no stdout,
+    nothing left in ``folder``."""
+    process = subprocess.Popen(
+        [argv[0], "-X", "importtime", *argv[1:]],
+        cwd=folder,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        lines: list[str] = []
+        while not lines or lines[-1].rsplit("|", 1)[-1].strip() != module:
+            line = process.stderr.readline()
+            assert line, ("the process ended first", lines[-5:])
+            lines.append(line)
+        os.killpg(process.pid, signum)
+        out, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    rest = [line for line in err.splitlines() if not line.startswith("import time:")]
+    assert process.returncode == 130, (process.returncode, rest)
+    assert rest == ["error: interrupted"] and out == ""
+    assert list(folder.iterdir()) == []
+
+
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("after", ["arm_plan.cli.parser", "arm_plan.cli.commands", "numpy", "pinocchio", "arm_plan.planner"])
 def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, signal_name, tmp_path):
@@ -234,31 +256,7 @@ def test_ctrl_c_while_modules_load_is_one_line_exit_130(after, signal_name, tmp_
 
     from conftest import interactive_cli
 
-    argv = interactive_cli("plan", "--out", str(tmp_path / "p.json"))
-    process = subprocess.Popen(
-        [argv[0], "-X", "importtime", *argv[1:]],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        lines = []
-        while not lines or lines[-1].rsplit("|", 1)[-1].strip() != after:
-            line = process.stderr.readline()
-            assert line, ("the process ended first", lines[-5:])
-            lines.append(line)
-        os.killpg(process.pid, getattr(signal, signal_name))  # SIGTERM: 143 and no line before
-        out, err = process.communicate(timeout=120)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
-    rest = [line for line in err.splitlines() if not line.startswith("import time:")]
-    assert process.returncode == 130, (process.returncode, rest)
-    assert rest == ["error: interrupted"] and out == ""
-    assert list(tmp_path.iterdir()) == []
+    _signal_after_import(interactive_cli("plan", "--out", str(tmp_path / "p.json")), after, getattr(signal, signal_name), tmp_path)
 
 
 def test_a_huge_sample_count_is_written_short(cli):
@@ -307,23 +305,4 @@ def test_sigterm_while_animate_renders_is_one_line_exit_130(tmp_path):
 
     from conftest import interactive_cli
 
-    argv = interactive_cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", "25")
-    process = subprocess.Popen(
-        [argv[0], "-X", "importtime", *argv[1:]], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-    try:
-        while True:
-            line = process.stderr.readline()
-            assert line, "the process ended first"
-            if line.rsplit("|", 1)[-1].strip() == "tqdm":
-                break
-        process.send_signal(signal.SIGTERM)
-        out, err = process.communicate(timeout=120)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
-    rest = [line for line in err.splitlines() if not line.startswith("import time:")]
-    assert process.returncode == 130, (process.returncode, rest)
-    assert rest == ["error: interrupted"] and out == ""
-    assert list(tmp_path.iterdir()) == []
+    _signal_after_import(interactive_cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", "25"), "tqdm", signal.SIGTERM, tmp_path)
