@@ -211,3 +211,35 @@ def test_shapes_without_an_exact_shadow_are_refused():
     segment = shadow_of(coal.Cylinder(0.0, 2.0), rotation, np.zeros(3))  # radius 0: its shadow is the projected axis
     assert segment.kind == "stadium" and segment.radius == 0.0
     np.testing.assert_allclose(np.abs(segment.points[:, 1]), math.sin(tilt), atol=1e-15)
+
+
+@pytest.mark.parametrize("dof", [3, 4, 6])
+def test_arms_of_n_joints_distances_and_broad_phase_match_the_oracle(tmp_path, dof):
+    from chain_family import Chain, oracle_clearances
+
+    rng = np.random.default_rng(200 + dof)
+    chain = Chain(
+        lengths=tuple(float(v) for v in rng.uniform(1.0, 3.0, dof)),
+        radius=float(rng.uniform(0.02, 0.3)),
+        base=(1.0, 2.0, 0.4),
+        yaw=-0.6,
+        signs=tuple(int(s) for s in rng.choice([-1, 1], dof)),
+    )
+    discs = [
+        ((float(x), float(y)), float(r))
+        for x, y, r in zip(rng.uniform(-6, 8, 5), rng.uniform(-5, 9, 5), rng.uniform(0.2, 1.5, 5), strict=True)
+    ]
+    engine = ClearanceEngine([Obstacle(c, r) for c, r in discs], Arm(chain.write(tmp_path)))
+    q = rng.uniform(-np.pi, np.pi, (64, dof))
+    oracle = oracle_clearances(chain, q, discs)
+    exact = engine.distances(q)
+    np.testing.assert_allclose(exact, oracle, rtol=0, atol=1e-9)
+    assert engine.body_joints == (*range(1, dof + 1), dof) and engine.levers.shape == (dof + 1, dof)
+    minimum = engine.minimum(q)
+    np.testing.assert_array_equal(minimum.clearance, exact.reshape(64, -1).min(axis=1))
+    below = 1.0
+    broad = engine._distances(q, engine.arm.positions(q)[1], exact_below=below)
+    near = exact <= below
+    assert near.sum() >= 20 and (~near).sum() >= 20  # both kinds met
+    np.testing.assert_array_equal(broad[near], exact[near])
+    assert np.all(broad[~near] > below) and np.all(broad <= exact + 1e-12)

@@ -99,9 +99,9 @@ def test_one_revolute_joint_is_rejected(tmp_path, cli):
     text = text.replace('<parent link="link2"/>', '<parent link="link1"/>')  # the tip hangs off link1
     bad = tmp_path / "one.urdf"
     bad.write_text(without_element(text, '<link name="link2">', "link"))
-    with pytest.raises(RobotError, match="exactly two revolute joints"):
+    with pytest.raises(RobotError, match="a chain of 2 to 8 revolute joints"):
         Arm(bad)
-    assert_one_line_error(cli("plan", "--robot", str(bad)), "two revolute joints")
+    assert_one_line_error(cli("plan", "--robot", str(bad)), "2 to 8 revolute joints")
 
 
 def test_missing_tip_frame_lists_the_frames():
@@ -287,3 +287,31 @@ def test_a_missing_visual_mesh_does_not_stop_planning(tmp_path):
     arm = Arm(path)
     assert [b.name for b in arm.collision_bodies] == ["link1", "link2"]
     assert len(arm.visual_model.geometryObjects) == 2  # the viewers draw the collision shapes instead
+
+
+def test_arms_of_n_joints_refuse_what_the_planar_chain_cannot_be(tmp_path, cli):
+    from chain_family import Chain, chain_urdf
+
+    nine = Chain(lengths=(1.0,) * 9).write(tmp_path)
+    with pytest.raises(RobotError, match=r"need a chain of 2 to 8 revolute joints about z; found 9"):
+        Arm(nine)
+    assert_one_line_error(cli("plan", "--robot", str(nine)), "2 to 8 revolute joints", "found 9")
+    text = chain_urdf(Chain(lengths=(3.0, 2.0, 1.0)))
+    tree = tmp_path / "tree.urdf"
+    tree.write_text(
+        text.replace(
+            '<joint name="joint3" type="revolute"><parent link="link2"/>', '<joint name="joint3" type="revolute"><parent link="link1"/>'
+        )
+    )
+    with pytest.raises(RobotError, match=r"joint 'joint3' must be a child of joint 'joint2': the arm must be one serial chain, not a tree"):
+        Arm(tree)
+    for kind, fragment in (("prismatic", "a prismatic joint"), ("continuous", "a continuous joint")):
+        bad = tmp_path / f"{kind}.urdf"
+        bad.write_text(text.replace('<joint name="joint3" type="revolute">', f'<joint name="joint3" type="{kind}">'))
+        with pytest.raises(RobotError, match=fragment):
+            Arm(bad)
+    tilted = tmp_path / "tilted.urdf"
+    last = text.rindex('<axis xyz="0 0 1"/>')  # joint3's axis
+    tilted.write_text(text[:last] + '<axis xyz="0 1 0"/>' + text[last + len('<axis xyz="0 0 1"/>') :])
+    with pytest.raises(RobotError, match=r"joint 'joint3' turns about .* not about \+z or -z"):
+        Arm(tilted)

@@ -144,13 +144,13 @@ BAD = {
         _variant('<joint name="joint2" type="revolute">', '<joint name="joint2" type="prismatic">'),
         ("joint 'joint2'", "prismatic"),
     ),
-    "three revolute": (
+    "three revolute, tip on the second link": (
         _variant(
             '<joint name="gripper_joint" type="fixed"><parent link="link2"/><child link="gripper"/>',
             '<joint name="wrist" type="revolute"><parent link="link2"/><child link="gripper"/>'
             '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>',
         ),
-        ("found 3", "'joint1', 'joint2', 'wrist'"),
+        ("tip frame 'tip' must move with the last joint", "'wrist'"),
     ),
     "joint about x": (
         _variant('<origin xyz="9.0 0 0"/><axis xyz="0 0 1"/>', '<origin xyz="9.0 0 0"/><axis xyz="1 0 0"/>'),

@@ -78,12 +78,15 @@ class BodyBalls:
     """
 
     def __init__(self, arm: Arm, bodies: Sequence[Body], centres: FloatArray, radii: FloatArray):
-        (phi1, phi2), (l1, _), base = arm.link_offsets, arm.link_lengths, arm.base
-        self._phi = (float(phi1), float(phi2))
-        self._l1 = float(l1)
+        phi, lengths, base = arm.link_offsets, arm.link_lengths, arm.base
+        self._phi = tuple(float(v) for v in phi)
+        self._lengths = tuple(float(v) for v in lengths)
+        self._l1 = float(lengths[0])
         self._base = np.asarray(base, dtype=float)
-        elbow = self._base + self._l1 * np.array([math.cos(phi1), math.sin(phi1)])
-        origins = {1: (self._base, float(phi1)), 2: (elbow, float(phi2))}
+        axes = [self._base]
+        for k in range(1, arm.dof):
+            axes.append(axes[-1] + self._lengths[k - 1] * np.array([math.cos(phi[k - 1]), math.sin(phi[k - 1])]))
+        origins = {k + 1: (axes[k], float(phi[k])) for k in range(arm.dof)}
         local, height, radius, joint = [], [], [], []
         for body in bodies:
             shape, rotation, translation = equivalent_shape(body.shadow)
@@ -99,13 +102,16 @@ class BodyBalls:
         self._local = np.array(local, dtype=float).reshape(-1, 2)
         self._height = np.array(height, dtype=float)
         self.radius = np.array(radius, dtype=float)
-        self._second = np.array(joint, dtype=int) == 2
+        self._joint = np.array(joint, dtype=int)
+        self._second = self._joint == 2
         self._centres = np.asarray(centres, dtype=float).reshape(-1, 2)
         self._radii = np.asarray(radii, dtype=float)
 
     def centres(self, planar: FloatArray) -> FloatArray:
         """``(n, bodies, 2)`` ball centres in the plane, metres, at planar configurations ``(n, 2)``
         (``s_j q_j``, radians)."""
+        if len(self._phi) != 2:
+            return self._chain_centres(planar)
         theta1 = self._phi[0] + planar[:, 0]
         theta2 = self._phi[1] + planar[:, 0] + planar[:, 1]
         c1, s1, c2, s2 = np.cos(theta1), np.sin(theta1), np.cos(theta2), np.sin(theta2)
@@ -116,6 +122,18 @@ class BodyBalls:
         s = np.where(self._second, s2[:, None], s1[:, None])
         lx, ly = self._local[:, 0], self._local[:, 1]
         return np.stack([ox + c * lx - s * ly, oy + s * lx + c * ly], axis=-1)
+
+    def _chain_centres(self, planar: FloatArray) -> FloatArray:
+        """:meth:`centres` for N >= 3 joints: each link's axis and direction, then its balls."""
+        theta = np.asarray(self._phi) + np.cumsum(planar, axis=1)  # (n, N)
+        steps = np.asarray(self._lengths) * np.stack([np.cos(theta), np.sin(theta)], axis=-1).transpose(0, 2, 1)  # (n, 2, N)
+        axes = np.concatenate(
+            [np.broadcast_to(self._base, (planar.shape[0], 1, 2)), self._base + np.cumsum(steps.transpose(0, 2, 1), axis=1)], axis=1
+        )
+        k = self._joint - 1
+        c, s = np.cos(theta[:, k]), np.sin(theta[:, k])  # (n, bodies)
+        lx, ly = self._local[:, 0], self._local[:, 1]
+        return np.stack([axes[:, k, 0] + c * lx - s * ly, axes[:, k, 1] + s * lx + c * ly], axis=-1)
 
     def box_lower(self, p: FloatArray) -> FloatArray:
         """``(bodies, obstacles)`` lower bounds (metres) on the signed distances at every one of the

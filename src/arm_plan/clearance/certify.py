@@ -280,7 +280,7 @@ def _state(engine: ClearanceEngine, trajectory: Trajectory, segment: NDArray[np.
     assert arm is not None
     elbow_point, tip = arm.positions(q)
     velocity = velocity_in_segment(trajectory, segment, t)
-    return arm_state(arm.base, elbow_point, tip, velocity, arm.link_lengths)
+    return arm_state(arm.base, elbow_point, tip, velocity, arm.two_link[0])
 
 
 class _Run:
@@ -300,7 +300,7 @@ class _Run:
         self.body_of_pair = np.repeat(np.arange(bodies), self.k_count)
         self.tip_pairs = np.arange((bodies - 1) * self.k_count, bodies * self.k_count)
         arm = engine.arm
-        self.link_lengths = None if arm is None else arm.link_lengths
+        self.link_lengths = None if arm is None else arm.two_link[0]
         self.base = None if arm is None else arm.base
         self.sampled: list[tuple[float, float, int]] = []
         self.shadows: list[Shadow] = []

@@ -178,10 +178,10 @@ class ClearanceEngine:
     Attributes:
         bodies: body names, the URDF's (``<link>`` or ``<link>:<geometry>``, the base's first) then
             ``"tip"``.
-        body_joints: per body, 0 fixed to the world, 1 moves with joint1, 2 with joint2 (and the tip).
-        levers: ``(len(bodies), 2)`` metres: every point of body b moves at most
-            ``levers[b, 0] |w1| + levers[b, 1] |w2|`` m/s, w1 and w2 the absolute angular speeds
-            (rad/s) of link 1 and link 2 in the plane (``[[0, 0]]`` for a point end-effector).
+        body_joints: per body, 0 fixed to the world, k moves with joint k (the tip: the last joint).
+        levers: ``(len(bodies), N)`` metres: every point of body b moves at most
+            ``sum_k levers[b, k] |w_k|`` m/s, w_k the absolute angular speed (rad/s) of link k in
+            the plane (``[[0, 0]]`` for a point end-effector).
         queries: number of (body, obstacle) distances answered so far.
     """
 
@@ -197,9 +197,10 @@ class ClearanceEngine:
         self._is_polygon = np.array([not isinstance(o, Obstacle) for o in self.obstacles], dtype=bool)
         bodies = () if arm is None else arm.collision_bodies
         self.bodies: tuple[str, ...] = (*(b.name for b in bodies), TIP)
-        self.body_joints: tuple[int, ...] = (*(b.joint for b in bodies), 2)
+        dof = 2 if arm is None else arm.dof
+        self.body_joints: tuple[int, ...] = (*(b.joint for b in bodies), dof)
         levers = [b.lever for b in bodies] + ([arm.link_lengths] if arm is not None else [(0.0, 0.0)])
-        self.levers: FloatArray = np.array(levers, dtype=float).reshape(len(self.bodies), 2)
+        self.levers: FloatArray = np.array(levers, dtype=float).reshape(len(self.bodies), dof)
         self.levers.setflags(write=False)
         self._signs = np.ones(2) if arm is None else np.array(arm.axis_signs, dtype=float)
         # The base's bodies do not move: measured once.

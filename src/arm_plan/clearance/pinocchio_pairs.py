@@ -1,7 +1,7 @@
 """The (moving body, obstacle) pairs of a clearance engine as a Pinocchio geometry model.
 
-The model is the arm's *planar* kinematics, not the URDF's: two joints about +z placed in z = 0 at
-the arm's base and elbow, turning by ``s_j q_j`` (``s_j`` = +1 or -1, the URDF joint's axis
+The model is the arm's *planar* kinematics, not the URDF's: N joints about +z placed in z = 0 at
+the arm's joint axes (base, elbow, ...), turning by ``s_j q_j`` (``s_j`` = +1 or -1, the URDF joint's axis
 direction), so the bodies' coal shapes (:func:`arm_plan.robot.shadows.equivalent_shape`) stay in z = 0
 whatever heights and frames the URDF uses. Obstacles are the coal shapes of
 :func:`arm_plan.clearance.shapes.obstacle_shape` (spheres centred in z = 0, prisms symmetric about it).
@@ -60,20 +60,23 @@ class PairModel:
     ):
         import pinocchio as pin
 
-        (phi1, phi2), (l1, _), base = arm.link_offsets, arm.link_lengths, arm.base
-        elbow = base + l1 * np.array([math.cos(phi1), math.sin(phi1)])
-        at_zero = {1: _pose(phi1, base[0], base[1]), 2: _pose(phi2, elbow[0], elbow[1])}  # joint poses at q = 0
+        phi, lengths, base = arm.link_offsets, arm.link_lengths, arm.base
+        axes = [np.asarray(base, dtype=float)]
+        for k in range(1, arm.dof):  # the axes at q = 0, as the two-joint model always placed them
+            axes.append(axes[-1] + lengths[k - 1] * np.array([math.cos(phi[k - 1]), math.sin(phi[k - 1])]))
+        at_zero = {k + 1: _pose(phi[k], axes[k][0], axes[k][1]) for k in range(arm.dof)}  # joint poses at q = 0
         model = pin.Model()
         geometry = pin.GeometryModel()
         shapes = [(equivalent_shape(body.shadow), body) for _, body in bodies]
         for copy in range(copies):
-            first = model.addJoint(0, pin.JointModelRZ(), _pose(phi1, base[0], base[1]), f"joint1_{copy}")
-            second = model.addJoint(first, pin.JointModelRZ(), _pose(phi2 - phi1, l1, 0.0), f"joint2_{copy}")
+            joints = [model.addJoint(0, pin.JointModelRZ(), _pose(phi[0], base[0], base[1]), f"joint1_{copy}")]
+            for k in range(1, arm.dof):
+                joints.append(
+                    model.addJoint(joints[-1], pin.JointModelRZ(), _pose(phi[k] - phi[k - 1], lengths[k - 1], 0.0), f"joint{k + 1}_{copy}")
+                )
             for (shape, rotation, translation), body in shapes:
                 placement = at_zero[body.joint].actInv(pin.SE3(rotation, translation))
-                geometry.addGeometryObject(
-                    pin.GeometryObject(f"{body.name}_{copy}", first if body.joint == 1 else second, placement, shape)
-                )
+                geometry.addGeometryObject(pin.GeometryObject(f"{body.name}_{copy}", joints[body.joint - 1], placement, shape))
         moving = geometry.ngeoms
         spheres = [
             geometry.addGeometryObject(pin.GeometryObject(f"obstacle_{k}", 0, pin.SE3(rotation, translation), shape))
@@ -83,6 +86,7 @@ class PairModel:
             for o in spheres:
                 geometry.addCollisionPair(pin.CollisionPair(g, o))
         self.copies = copies
+        self.dof = arm.dof
         self.model = model
         self.data = model.createData()
         self.geometry_model = geometry
@@ -94,7 +98,7 @@ class PairModel:
         self.pair_obstacle = np.tile(np.arange(len(obstacles), dtype=np.intp), len(bodies))
 
     def all(self, configurations: FloatArray) -> FloatArray:
-        """``(m, pairs)`` signed distances, metres, for planar configurations ``(m, 2)`` (``s_j q_j``,
+        """``(m, pairs)`` signed distances, metres, for planar configurations ``(m, N)`` (``s_j q_j``,
         radians), ``m`` a multiple of ``copies``."""
         import pinocchio as pin
 
@@ -108,14 +112,14 @@ class PairModel:
         model, data, geometry, geometry_data = self.model, self.data, self.geometry_model, self.geometry_data
         flat: list[float] = []
         extend = flat.extend
-        for batch in np.ascontiguousarray(configurations).reshape(m // self.copies, 2 * self.copies):
+        for batch in np.ascontiguousarray(configurations).reshape(m // self.copies, self.dof * self.copies):
             compute(model, data, geometry, geometry_data, batch)
             extend(map(read, results))
         return np.array(flat, dtype=float).reshape(m, self.pair_body.size)
 
     def smallest(self, configurations: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
         """The closest pair's index and signed distance (metres) at each planar configuration
-        ``(m, 2)``: ``pin.computeDistances`` returns the index, one result is read (one copy only)."""
+        ``(m, N)``: ``pin.computeDistances`` returns the index, one result is read (one copy only)."""
         import pinocchio as pin
 
         if self.copies != 1:

@@ -103,7 +103,7 @@ class PlanarModel:
         offsets = (float(np.arctan2(*(elbow - base)[::-1])), float(np.arctan2(*(tip - elbow)[::-1])))
         return cls(
             base=base,
-            lengths=arm.link_lengths,
+            lengths=arm.two_link[0],
             offsets=offsets,
             elbow_offset=(np.asarray(data.oMi[2].translation) - np.asarray(data.oMi[1].translation))[:2].copy(),
             com=com,

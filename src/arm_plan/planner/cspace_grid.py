@@ -143,7 +143,7 @@ class ElbowGrid:
         self.periodic = bool(upper[0] - lower[0] >= 2 * math.pi)
         low1 = -math.pi if self.periodic else float(lower[0])
         span1 = 2 * math.pi if self.periodic else float(upper[0] - lower[0])
-        low2 = self._elbow_interval(arm.axis_signs[1], arm.link_offsets, float(lower[1]), float(upper[1]))
+        low2 = self._elbow_interval(arm.axis_signs[1], arm.two_link[1], float(lower[1]), float(upper[1]))
         self.lower = (low1, low2)
         self.span = (span1, math.pi)
         self.root = (max(1, round(ROOT_CELLS * span1 / math.pi)), ROOT_CELLS)

@@ -4,15 +4,18 @@ Every collision geometry of every link, the base link's included, is a body, nam
 it is its link's only geometry and ``<link>:<collision name>`` otherwise (Pinocchio's
 ``<link>_<k>`` when the URDF names none; the qualified form too for a link called ``tip``, the
 end-effector's name). A body moves with the joint Pinocchio attaches it to: 0 (the base, fixed),
-1 or 2. Its shadow (:mod:`arm_plan.robot.shadows`) is taken at q = 0 in the world frame; every point of
-it moves at most ``lever[0] |w1| + lever[1] |w2|`` m/s, w1 and w2 the absolute angular speeds of
-link 1 and link 2: a link-1 body's lever is (its farthest shadow point from joint1's axis, 0), a
-link-2 body's (L1, its farthest shadow point from joint2's axis), L1 the planar distance between
-the axes.
+1 .. N. Its shadow (:mod:`arm_plan.robot.shadows`) is taken at q = 0 in the world frame; every point
+of it moves at most :math:`\\sum_k \\mathrm{lever}_k |w_k|` m/s, :math:`w_k` the absolute angular
+speed of link k: a point x of link k moves as
+:math:`\\dot x = \\sum_{i<k} w_i J (j_{i+1} - j_i) + w_k J (x - j_k)`, so a link-k body's lever is
+:math:`(L_1, \\dots, L_{k-1}, \\max |x - j_k|, 0, \\dots, 0)`, :math:`L_i` the planar distance
+between consecutive axes :math:`j_i, j_{i+1}` (for two joints: a link-1 body's (its farthest
+shadow point from joint1's axis, 0), a link-2 body's (L1, its farthest from joint2's axis)).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,10 +40,10 @@ class Body:
         link: the URDF link carrying it.
         geometry: the ``<collision name>`` (or Pinocchio's ``<link>_<k>`` when unnamed).
         shape: the coal shape Pinocchio loaded (``"Capsule"``, ``"Sphere"``, ``"Box"``, ``"Cylinder"``).
-        joint: 0 fixed to the world (base), 1 moves with joint1, 2 with joint2.
+        joint: 0 fixed to the world (base), k moves with joint k (1 .. N).
         shadow: its projection on z = 0 in the world frame at q = 0.
-        lever: ``(l1, l2)`` metres: every point of the body moves at most ``l1 |w1| + l2 |w2|`` m/s
-            (w1, w2 the absolute angular speeds of link 1 and link 2).
+        lever: ``(l1, ..., lN)`` metres: every point of the body moves at most
+            ``sum_k lk |wk|`` m/s (wk the absolute angular speed of link k).
     """
 
     name: str
@@ -49,7 +52,7 @@ class Body:
     shape: str
     joint: int
     shadow: Shadow
-    lever: tuple[float, float]
+    lever: tuple[float, ...]
 
 
 def link_of(model: Any, joint: int) -> str:
@@ -58,14 +61,14 @@ def link_of(model: Any, joint: int) -> str:
 
 
 def read_bodies(
-    model: Any, collision_model: Any, urdf_names: dict[str, tuple[str | None, ...]], base: FloatArray, elbow: FloatArray, label: str
+    model: Any, collision_model: Any, urdf_names: dict[str, tuple[str | None, ...]], axes: Sequence[FloatArray], label: str
 ) -> tuple[Body, ...]:
-    """The bodies of a loaded arm, base first, then link 1's and link 2's, each in Pinocchio's order.
+    """The bodies of a loaded arm, base first, then link 1's, link 2's, ..., each in Pinocchio's order.
 
     Args:
         model, collision_model: Pinocchio's models of the URDF.
         urdf_names: per link, the ``<collision name>`` attributes in file order (None if absent).
-        base, elbow: joint1's and joint2's axes (x, y) at q = 0, metres.
+        axes: joint 1's .. joint N's axes (x, y) at q = 0, metres.
         label: the URDF, for messages.
 
     Raises:
@@ -85,7 +88,8 @@ def read_bodies(
         given = urdf_names.get(link, ())
         name = given[k] if k < len(given) else None
         geometry_names.append(name if name else str(g.name))
-    l1 = float(np.hypot(*(np.asarray(elbow) - np.asarray(base))))
+    n = len(axes)
+    lengths = [float(np.hypot(*(np.asarray(axes[k + 1]) - np.asarray(axes[k])))) for k in range(n - 1)]
     bodies = []
     for index, (g, link, geometry) in enumerate(zip(objects, links, geometry_names, strict=True)):
         placement = geometry_data.oMg[index]
@@ -94,12 +98,7 @@ def read_bodies(
         except ShapeError as exc:
             raise RobotError(f"{label}: link {link!r} collision {geometry!r}: {exc}") from None
         joint = int(g.parentJoint)
-        if joint == 0:
-            lever = (0.0, 0.0)
-        elif joint == 1:
-            lever = (shadow.farthest_from(base), 0.0)
-        else:
-            lever = (l1, shadow.farthest_from(elbow))
+        lever = tuple([*lengths[: joint - 1], shadow.farthest_from(axes[joint - 1]), *[0.0] * (n - joint)] if joint else [0.0] * n)
         single = links.count(link) == 1 and link != TIP
         bodies.append(Body(link if single else f"{link}:{geometry}", link, geometry, type(g.geometry).__name__, joint, shadow, lever))
     if len({b.name for b in bodies}) != len(bodies):  # repeated <collision name>s: Pinocchio's are unique
@@ -109,7 +108,7 @@ def read_bodies(
             else Body(f"{b.link}:{objects[i].name}", b.link, str(objects[i].name), b.shape, b.joint, b.shadow, b.lever)
             for i, b in enumerate(bodies)
         ]
-    for joint in (1, 2):
+    for joint in range(1, n + 1):
         if not any(b.joint == joint for b in bodies):
             raise RobotError(
                 f"{label}: joint {model.names[joint]!r} moves no collision geometry: give link "

@@ -1,10 +1,10 @@
 """Finding, checking and loading URDF files.
 
 :func:`check_urdf` reads the XML itself before Pinocchio sees it, to refuse with one line naming the
-element what Pinocchio would load silently wrong or what the planar two-link model cannot handle:
+element what Pinocchio would load silently wrong or what the planar arm model cannot handle:
 a ``<capsule>`` tag inside ``<geometry>`` (parsers drop it), a ``<collision_checking>`` capsule
 naming no collision of its link (the cylinder would load flat-ended), mesh collision geometry,
-prismatic, floating, planar and continuous joints, and any number of revolute joints but two;
+prismatic, floating, planar and continuous joints, and fewer than 2 or more than 8 revolute joints;
 and values no arm can have (:func:`check_values`): a joint ``<origin>`` beyond 1e6 m or not
 finite, a joint ``<axis>`` of zero length or with
 non-finite numbers (Pinocchio would build a joint that does not rotate), a ``<mass>`` that is
@@ -75,8 +75,11 @@ class UrdfSummary:
     revolute: tuple[str, ...]
 
 
+#: The most revolute joints an arm may have (:data:`arm_plan.robot.arm.MAX_JOINTS`).
+MAX_REVOLUTE = 8
+
 _REFUSED_JOINTS = {
-    "prismatic": "a prismatic joint (the arm must have exactly two revolute joints about z and no sliding joint)",
+    "prismatic": "a prismatic joint (the arm must be a chain of 2 to 8 revolute joints about z, with no sliding joint)",
     "floating": "a floating joint (the arm's base must be fixed to the world)",
     "planar": "a planar joint (the arm's base must be fixed to the world)",
     "continuous": 'a continuous joint (give it type="revolute" and <limit lower upper>: the joint limits choose the IK branch)',
@@ -134,9 +137,9 @@ def check_urdf(path: Path) -> UrdfSummary:
             raise RobotError(f"{path}: joint {joint.get('name')!r} is {_REFUSED_JOINTS[kind]}")
         if kind == "revolute":
             revolute.append(joint.get("name", ""))
-    if len(revolute) != 2:
+    if not 2 <= len(revolute) <= MAX_REVOLUTE:
         found = ", ".join(repr(n) for n in revolute) or "none"
-        raise RobotError(f"{path}: need exactly two revolute joints about z; found {len(revolute)} ({found})")
+        raise RobotError(f"{path}: need a chain of 2 to {MAX_REVOLUTE} revolute joints about z; found {len(revolute)} ({found})")
     return UrdfSummary(names, tuple(revolute))
 
 
