@@ -76,7 +76,7 @@ class ClearanceProfile:
     Attributes:
         times: ``(n,)`` seconds.
         points: ``(n, 2)`` tip positions in metres.
-        q: ``(n, 2)`` joint angles in radians, or None for a point end-effector.
+        q: ``(n, N)`` joint angles in radians, or None for a point end-effector.
         bodies: body names, URDF links first, then ``"tip"``.
         clearances: ``(n, len(bodies), n_obstacles)`` signed distances in metres.
         elbow: the elbow sign held throughout, or None for a point.
@@ -382,8 +382,12 @@ class ClearanceEngine:
         """Its geometry data."""
         return None if self._single is None else self._single.geometry_data
 
-    def configurations(self, points: ArrayLike, elbow: int | None, times: ArrayLike | None = None) -> FloatArray | None:
-        """Joint angles for tip ``points`` with one elbow sign (None for a point end-effector).
+    def configurations(
+        self, points: ArrayLike, elbow: int | None, times: ArrayLike | None = None, free: ArrayLike | None = None
+    ) -> FloatArray | None:
+        """Joint angles for tip ``points`` with one elbow sign (None for a point end-effector);
+        ``free``: the directions of links 3..N at each point (radians, ``(n, N - 2)``) for an arm
+        of 3 or more joints.
 
         Raises:
             UnreachableError: see :meth:`Arm.inverse_kinematics`.
@@ -394,13 +398,19 @@ class ClearanceEngine:
             raise ArmPlanError("an arm needs an elbow sign, +1 or -1")
         # With times, IK unwraps the angles in time order (a continuous joint path); without, each
         # point is solved on its own.
-        return self.arm.inverse_kinematics(points, elbow, times)
+        return self.arm.inverse_kinematics(points, elbow, times, None, free)
 
     def at_points(
-        self, points: ArrayLike, elbow: int | None = None, times: ArrayLike | None = None, exact_below: float | None = None
+        self,
+        points: ArrayLike,
+        elbow: int | None = None,
+        times: ArrayLike | None = None,
+        exact_below: float | None = None,
+        free: ArrayLike | None = None,
     ) -> tuple[FloatArray | None, FloatArray]:
         """Joint angles (None for a point) and signed distances ``(n, bodies, obstacles)`` with the
-        tip at ``points`` (n, 2), metres; ``times`` (seconds) order the IK and name failures.
+        tip at ``points`` (n, 2), metres; ``times`` (seconds) order the IK and name failures;
+        ``free`` (radians, ``(n, N - 2)``) for an arm of 3 or more joints.
 
         ``exact_below`` (metres) turns on the broad phase (:mod:`arm_plan.clearance.broad_phase`):
         a moving body's distance to an obstacle is computed only at the configurations where its
@@ -414,14 +424,15 @@ class ClearanceEngine:
             UnreachableError: see :meth:`Arm.inverse_kinematics`.
         """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
-        q = self.configurations(p, elbow, times)
+        q = self.configurations(p, elbow, times, free)
         return q, self._distances(p if q is None else q, p, exact_below)  # the tip is at the points (IK residual ~1e-15 m)
 
-    def profile_at(self, times: ArrayLike, points: ArrayLike, elbow: int | None = None) -> ClearanceProfile:
-        """Clearance profile of the tip passing through ``points`` (n, 2) at ``times`` (n,) seconds."""
+    def profile_at(self, times: ArrayLike, points: ArrayLike, elbow: int | None = None, free: ArrayLike | None = None) -> ClearanceProfile:
+        """Clearance profile of the tip passing through ``points`` (n, 2) at ``times`` (n,) seconds
+        (with the free directions ``free`` (n, N - 2), radians, for an arm of 3 or more joints)."""
         t = np.array(times, dtype=float).reshape(-1)  # copies: the profile freezes its own arrays
         p = np.array(points, dtype=float).reshape(-1, 2)
-        q, clearances = self.at_points(p, elbow, t)
+        q, clearances = self.at_points(p, elbow, t, free=free)
         for array in (t, p, clearances) + (() if q is None else (q,)):
             array.setflags(write=False)
         return ClearanceProfile(t, p, q, self.bodies, clearances, elbow if self.arm is not None else None)

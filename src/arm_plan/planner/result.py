@@ -27,6 +27,7 @@ from arm_plan.types import ElbowSign, FloatArray
 if TYPE_CHECKING:
     from arm_plan.dynamics.peaks import JointProfile
     from arm_plan.robot.arm import Arm
+    from arm_plan.robot.motion import ArmMotion, FreeDirections
 
 __all__ = ["Plan", "ViaPoint", "knot_velocities"]
 
@@ -62,7 +63,7 @@ class Plan:
         trajectory: the piecewise polynomial.
         via_points: the inserted via points, in time order.
         arm: the arm, or None for a point end-effector.
-        elbow: the elbow sign held throughout, or None.
+        elbow: the elbow sign (of links 1 and 2) held throughout, or None for a point.
         worst: the smallest clearance found and where (None without obstacles), an evaluated
             clearance and so an upper bound on the true minimum: the sampled minimum refined by a
             golden-section search (sampled check), or the certification's smallest sample (dense
@@ -82,6 +83,9 @@ class Plan:
         time_law: None, or the time law s(t) of ``--retime optimal``: the plan then executes
             ``trajectory`` (its path) as :attr:`motion`, p(s(t)); ``worst.time`` and the profiles
             are in executed time (:mod:`arm_plan.trajectory.time_law`).
+        free: for an arm of 3 or more joints, the directions of links 3..N over the trajectory's
+            time (:class:`arm_plan.robot.motion.FreeDirections`); None for two joints or a point.
+            The executed joint trajectory is :attr:`joint_motion`.
 
     :attr:`profile` (the clearances every ``profile_dt`` seconds) is computed on first use, not
     by the planner: a search or a sweep that needs only the plan pays nothing for it; so is
@@ -111,6 +115,7 @@ class Plan:
     profile_dt: float = 1e-3
     objective: Objective = "path"
     time_law: TimeLaw | None = None
+    free: FreeDirections | None = None
     _computed: _Computed = field(default_factory=_Computed, init=False, repr=False, compare=False)
 
     @property
@@ -127,7 +132,9 @@ class Plan:
             motion = self.motion
             times = motion.sample_times(self.profile_dt)
             engine = ClearanceEngine(self.scenario.obstacles, self.arm)
-            self.keep_profile(engine.profile_at(times, motion.position(times), self.elbow))
+            joints = self.joint_motion
+            free = None if joints is None else joints.free_at(times)
+            self.keep_profile(engine.profile_at(times, motion.position(times), self.elbow, free))
         assert self._computed.profile is not None
         return self._computed.profile
 
@@ -228,6 +235,16 @@ class Plan:
     def motion(self) -> Trajectory | TimedPath:
         """What the plan executes: ``trajectory``, or its path under ``time_law`` (executed time)."""
         return self.trajectory if self.time_law is None else TimedPath.of(self.trajectory, self.time_law)
+
+    @property
+    def joint_motion(self) -> ArmMotion | None:
+        """The executed joint trajectory q(t) (:class:`arm_plan.robot.motion.ArmMotion`); None for a
+        point end-effector."""
+        if self.arm is None or self.elbow is None:
+            return None
+        from arm_plan.robot.motion import ArmMotion
+
+        return ArmMotion(self.arm, self.motion, self.elbow, self.free)
 
     @property
     def duration(self) -> float:

@@ -148,6 +148,10 @@ class ArmMotion:
             out.append(f[2] * (point.sdot**2)[:, None] + f[1] * point.sddot[:, None])
         return out
 
+    def free_at(self, t: ArrayLike) -> FloatArray | None:
+        """``(n, N - 2)`` the free directions at executed times ``t`` (radians); None for two joints."""
+        return None if self.free is None else self._free(np.asarray(t, dtype=float).reshape(-1), 0)[0]
+
     def configurations(self, t: ArrayLike) -> FloatArray:
         """``(n, N)`` joint angles in radians at times ``t`` (seconds, a time series: continuous).
 
@@ -155,8 +159,7 @@ class ArmMotion:
             UnreachableError: the arm cannot follow the motion (out of reach, singular, limits).
         """
         times = np.asarray(t, dtype=float).reshape(-1)
-        free = self._free(times, 0)[0] if self.free is not None else None
-        return self.arm.inverse_kinematics(self.tip.position(times), self.elbow, times, True, free)
+        return self.arm.inverse_kinematics(self.tip.position(times), self.elbow, times, True, self.free_at(times))
 
     def state(self, t: ArrayLike) -> JointState:
         """Joint angles, speeds and accelerations at times ``t`` (seconds), from the exact
