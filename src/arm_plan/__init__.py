@@ -33,6 +33,7 @@ _EXPORTS = {
     "bundled_scenarios": "io.scenario_file",
     "Arm": "robot.arm",
     "bundled_urdfs": "robot.arm",
+    "make_serial_urdf": "robot.urdf_writer",
     "make_two_link_urdf": "robot.urdf_writer",
     "ClearanceEngine": "clearance.engine",
     "ClearanceProfile": "clearance.engine",
@@ -112,6 +113,7 @@ __all__ = [
     "joint_profile",
     "load_plan",
     "load_scenario",
+    "make_serial_urdf",
     "make_two_link_urdf",
     "parse_vary",
     "plan",
@@ -139,7 +141,7 @@ if TYPE_CHECKING:
     from arm_plan.planner import Plan, PlanOptions, ViaPoint, given_trajectory, plan
     from arm_plan.retime.scaling import Retimed, RetimeError
     from arm_plan.robot.arm import Arm, bundled_urdfs
-    from arm_plan.robot.urdf_writer import make_two_link_urdf
+    from arm_plan.robot.urdf_writer import make_serial_urdf, make_two_link_urdf
     from arm_plan.scenario import Scenario, Waypoint
     from arm_plan.sweeps import Axis, Grid, SweepError, SweepResult, SweepRow, parse_vary, sweep
     from arm_plan.trajectory.polynomial import PiecewisePolynomial, Trajectory, traj_gen

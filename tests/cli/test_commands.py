@@ -20,7 +20,7 @@ COMMANDS = {
     "plot": ["--out-dir", "--mode", "--robot", "--plan"],
     "animate": ["--out", "--fps", "--plan"],
     "show": ["--html", "--plan"],
-    "make-urdf": ["--l1", "--l2", "--radius", "--out", "--mass", "--density", "--velocity-limit", "--effort-limit"],
+    "make-urdf": ["--lengths", "--l1", "--l2", "--radius", "--out", "--mass", "--density", "--velocity-limit", "--effort-limit"],
     "sweep": ["--vary", "--robot", "--mode", "--workers", "--scheduler", "--out", "--plot", "--resume"],
     "scenarios": [],
 }
@@ -306,3 +306,71 @@ def test_sigterm_while_animate_renders_is_one_line_exit_130(tmp_path):
     from conftest import interactive_cli
 
     _signal_after_import(interactive_cli("animate", "--out", str(tmp_path / "a.gif"), "--fps", "25"), "tqdm", signal.SIGTERM, tmp_path)
+
+
+# ---------------------------------------------------------------------------------------------
+# make-urdf --lengths (issue 19)
+
+
+def test_make_urdf_lengths_writes_the_serial_writers_file(tmp_path, cli):
+    from arm_plan.robot.urdf_writer import serial_urdf_xml
+
+    out = tmp_path / "snake-arm.urdf"
+    options = ("--radius", "0.05", "--mass", "2", "--inertia", "cylinder", "--velocity-limit", "3", "--effort-limit", "50")
+    result = cli("make-urdf", "--lengths", "7,6,5,0.25", *options, "--out", str(out))
+    assert result.code == 0, result.err
+    expected = serial_urdf_xml(
+        (7.0, 6.0, 5.0, 0.25), 0.05, name="snake_arm", mass=2.0, inertia="cylinder", velocity_limit=3.0, effort_limit=50.0
+    )
+    assert out.read_bytes() == expected
+    assert (
+        result.out
+        == f"wrote {out}: 4 links of 7, 6, 5, 0.25 m, capsule radii (0.05, 0.05, 0.05, 0.05) m, masses 2, 2, 2, 2 kg (cylinder inertia)\n"
+    )
+    two = tmp_path / "two.urdf"
+    assert cli("make-urdf", "--lengths", " 7, 5", "--out", str(two)).code == 0  # spaces around the numbers are fine
+    assert two.read_bytes() == serial_urdf_xml((7.0, 5.0), name="two")
+    pair = tmp_path / "pair.urdf"
+    result = cli("make-urdf", "--l1", "7", "--l2", "5", "--out", str(pair))
+    assert (
+        result.code == 0 and result.out == f"wrote {pair}: L1 = 7 m, L2 = 5 m, capsule radii (0.0, 0.0) m, masses 1, 1 kg (rod inertia)\n"
+    )
+    assert pair.read_bytes() == serial_urdf_xml((7.0, 5.0), name="pair")
+
+
+@pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (("--lengths", "7,6,5", "--l1", "7"), ("--lengths excludes --l1",)),
+        (("--lengths", "7,6", "--l1", "7", "--l2", "6"), ("--lengths excludes --l1 and --l2",)),
+        (("--l2", "7"), ("--l2 needs --l1",)),
+        ((), ("needs the link lengths", "--lengths", "--l1 and --l2")),
+        (("--lengths", "7"), ("--lengths gives 1 link length:", "2 to 8 links")),
+        (("--lengths", "1,1,1,1,1,1,1,1,1"), ("--lengths gives 9 link lengths", "2 to 8 links")),
+        (("--lengths", "7,0,5"), ("--lengths value 2 (link2)", "[1e-06, 1e+06] metres", "got 0.0")),
+        (("--lengths=-7,6",), ("--lengths value 1 (link1)", "got -7.0")),
+        (("--lengths", "7,6,nan"), ("--lengths value 3 (link3)", "nan")),
+        (("--lengths", "7,inf"), ("--lengths value 2 (link2)", "inf")),
+        (("--lengths", "7,6,1e7"), ("--lengths value 3 (link3)", "10000000.0")),
+        (("--lengths", "7,6,1e-7"), ("--lengths value 3 (link3)", "1e-07")),
+        (("--lengths", "7,six,5"), ("--lengths", "'six'", "separated by commas")),
+        (
+            ("--lengths", "7,,5"),
+            (
+                "--lengths",
+                "''",
+            ),
+        ),
+        (("--lengths", "1e6,1,1", "--mass", "1e300"), ("--mass and --lengths", "link1", "infinite inertia")),
+        (("--lengths", "1,1,1", "--radius", "1", "--density", "1e308"), ("--density", "mass of inf kg")),
+        (("--lengths", "1,1,1", "--density", "2700"), ("--density", "--radius > 0")),
+        (("--lengths", "1,1,1", "--radius", "-0.1"), ("--radius", "-0.1")),
+        (("--lengths", "1,1,1", "--velocity-limit", "0"), ("--velocity-limit",)),
+        (("--lengths", "1,1,1", "--effort-limit", "nan"), ("--effort-limit",)),
+        (("--lengths", "1,1,1", "--mass", "1", "--density", "2"), ("--density",)),
+    ],
+)
+def test_make_urdf_lengths_refusals(tmp_path, cli, args, fragments):
+    """Each bad call: exit 2, one line naming the option and value, nothing written."""
+    assert_one_line_error(cli("make-urdf", *args, "--out", str(tmp_path / "arm.urdf")), *fragments)
+    assert list(tmp_path.iterdir()) == []

@@ -177,11 +177,18 @@ def _add_viewers(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Ru
 def _add_make_urdf(sub: argparse._SubParsersAction[_Parser], runs: Mapping[str, Run]) -> None:
     p = sub.add_parser(
         "make-urdf",
-        help="write a two-link URDF with capsule collisions",
-        description="Write a planar two-link URDF (yourdfpy) and check it loads in Pinocchio with capsules.",
+        help="write a planar arm's URDF (2 to 8 links) with capsule collisions",
+        description="Write a planar serial arm's URDF (yourdfpy): joints joint1..jointN about +z, links link1..linkN, a tip "
+        "frame at the end of the last link; and check it loads in Pinocchio with capsules. Give the link lengths with "
+        "--lengths, or --l1 and --l2 for two links.",
     )
-    p.add_argument("--l1", type=float, required=True, help="first link length in metres")
-    p.add_argument("--l2", type=float, required=True, help="second link length in metres")
+    p.add_argument(
+        "--lengths",
+        metavar="L1,L2,...",
+        help="the link lengths in metres from the base to the tip, 2 to 8 of them separated by commas (e.g. 7,6,5)",
+    )
+    p.add_argument("--l1", type=float, help="first link length in metres (two links; excludes --lengths)")
+    p.add_argument("--l2", type=float, help="second link length in metres (two links; excludes --lengths)")
     p.add_argument(
         "--radius",
         type=float,

@@ -27,7 +27,7 @@ from arm_plan.errors import ArmPlanError, InfeasibleError
 from arm_plan.io.joint_outputs import peak_velocity_ratio
 from arm_plan.planner import PlanOptions, plan
 from arm_plan.robot.arm import Arm, resolve_urdf
-from arm_plan.robot.urdf_writer import MadeArm, made_arm
+from arm_plan.robot.made_arm import MadeArm, made_arm
 from arm_plan.scenario import Scenario
 from arm_plan.sweeps.executors import capped_workers, executor
 from arm_plan.sweeps.grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
