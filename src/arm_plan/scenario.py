@@ -55,10 +55,13 @@ class Waypoint:
         derivatives: prescribed derivatives by order starting at velocity (m/s, m/s², ...); ``None``
             for one that is not given. A ``None`` velocity on an interior waypoint is adjustable:
             the velocity mode sets it. Missing higher derivatives are zero.
+        orientation: the direction of the last link in the world plane at this waypoint, radians
+            (arms of 3 or more joints only); None when free.
     """
 
     position: Vec2
     derivatives: tuple[Vec2 | None, ...] = ()
+    orientation: float | None = None
 
     @property
     def velocity(self) -> Vec2 | None:

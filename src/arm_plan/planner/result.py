@@ -187,9 +187,11 @@ class Plan:
         shift: float = 0.0,
         shift_iterations: int = 0,
         rejected: tuple[str, ...] = (),
+        free: FreeDirections | None = None,
     ) -> Plan:
         """The plan of ``candidate`` in ``context`` (its options, counters and queries so far),
-        with the final check ``final``; its profile kept when the check sampled it."""
+        with the final check ``final``; its profile kept when the check sampled it; ``free``: the
+        directions of links 3..N (an arm of 3 or more joints)."""
         plan = cls(
             scenario=context.scenario,
             mode=context.mode,
@@ -212,6 +214,7 @@ class Plan:
             rejected=rejected,
             profile_dt=context.options.dt,
             objective=context.options.objective,
+            free=free,
         )
         plan.keep_profile(final.profile)
         return plan

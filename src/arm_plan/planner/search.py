@@ -44,13 +44,14 @@ from arm_plan.planner.result import Plan
 from arm_plan.planner.routing import NoGap, Route, routes
 from arm_plan.planner.strategies import STRATEGIES
 from arm_plan.planner.surrogate import motion_or_inf
+from arm_plan.planner.timing import Candidate
 from arm_plan.scenario import Scenario
 from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
 
-__all__ = ["plan"]
+__all__ = ["plan", "tip_candidates"]
 
 
 def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None = None) -> Plan:
@@ -69,6 +70,10 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
         ScenarioError: ``objective="joint-motion"`` without an arm.
     """
     options = options or PlanOptions()
+    if arm is not None and arm.dof > 2:
+        from arm_plan.planner.chain_plan import plan_chain
+
+        return plan_chain(scenario, arm, options, tip_candidates)
     strategy = STRATEGIES[options.shift]
     context = strategy.context(scenario, arm, options)
     elbows = _checks(context)
@@ -83,6 +88,24 @@ def plan(scenario: Scenario, arm: Arm | None = None, options: PlanOptions | None
     placement = winner.placement
     final = context.judge.final(placement.candidate.trajectory, winner.elbow, placement.verdict)
     return Plan.build(context, placement.candidate, winner.elbow, final, placement.shift, placement.iterations, rejected)
+
+
+def tip_candidates(scenario: Scenario, options: PlanOptions) -> list[Candidate]:
+    """Every clear trajectory of a point end-effector that :func:`plan` finds on its routes (no
+    route pruned by length), shortest first: the tip routes an arm of 3 or more joints tries.
+
+    Raises:
+        PlanningError: as :func:`plan` for a point.
+    """
+    strategy = STRATEGIES[options.shift]
+    context = strategy.context(scenario, None, options)
+    _checks(context)
+    search = _Search(context, strategy.tactics(context), prune=False)
+    for route in _routes(context):
+        search.place(route, None)
+    search.last_resort()
+    search.choose()  # raises when nothing is clear
+    return [f.placement.candidate for f in sorted(search.found, key=lambda f: f.length)]
 
 
 def _checks(context: Context) -> list[ElbowSign | None]:
@@ -131,8 +154,8 @@ class _Found:
 class _Search:
     """The attempts of one plan: what was tried, why each failed, what was found."""
 
-    def __init__(self, context: Context, tactics: Tactics) -> None:
-        self.context, self.tactics = context, tactics
+    def __init__(self, context: Context, tactics: Tactics, prune: bool = True) -> None:
+        self.context, self.tactics, self.prune = context, tactics, prune
         self.rejected: list[str] = []
         self.found: list[_Found] = []
         self.blocked: list[tuple[str, Rejection]] = []
@@ -142,7 +165,7 @@ class _Search:
 
     def best(self) -> float:
         """The shortest clear tip path found so far, metres (``inf``: none, or not by length)."""
-        return min((f.length for f in self.found), default=math.inf) if self.by_length else math.inf
+        return min((f.length for f in self.found), default=math.inf) if self.by_length and self.prune else math.inf
 
     def pruned(self, route: Route) -> bool:
         """No trajectory of ``route``'s kind is shorter than the best found."""

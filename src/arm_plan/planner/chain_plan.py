@@ -1,0 +1,183 @@
+"""Planning for arms of 3 or more joints: the tip's route, then free directions that keep every link clear.
+
+1. **Checks.** Every waypoint clear of the obstacles inflated by the margin, and within the
+   arm's reach (the distance from the base at most the sum of the link lengths and at least
+   ``max(0, 2 max L - sum L)``). A failure here proves that no plan can exist.
+2. **The tip's route.** The tip is planned as a point end-effector (:func:`.search.plan` with no
+   arm), with the obstacles inflated by the margin plus the last link's radius. That radius is
+   dropped when a waypoint is too close for it.
+3. **The free directions** (:mod:`.redundancy`), for each elbow sign of links 1 and 2: the layers'
+   best continuous choice. The whole motion is then sampled every ``dt`` s. When it is not clear
+   although every layer is, the layers are made 2, then 4 times denser. A motion in which a joint
+   would turn faster than its URDF velocity limit is refused.
+4. **Choose.** Of the clear motions, the one of least joint motion wins (sum over joints of the
+   integral of |dq_k/dt|).
+
+No plan: :class:`~arm_plan.errors.PlanningError` "no plan found", naming per elbow what blocked (a
+layer with no feasible configuration on the search grid, or the body, obstacle and time of the
+smallest clearance).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from arm_plan.clearance.engine import ClearanceProfile
+from arm_plan.errors import PlanningError, UnreachableError
+from arm_plan.planner.checks import ELBOWS, NO_PLAN, FinalCheck, check_waypoints
+from arm_plan.planner.context import Context
+from arm_plan.planner.messages import waypoint_names
+from arm_plan.planner.options import PlanOptions
+from arm_plan.planner.redundancy import choose_free_directions
+from arm_plan.planner.result import Plan
+from arm_plan.planner.timing import Candidate
+from arm_plan.robot.motion import ArmMotion, FreeDirections
+from arm_plan.scenario import Scenario
+from arm_plan.types import ElbowSign
+
+if TYPE_CHECKING:
+    from arm_plan.robot.arm import Arm
+
+__all__ = ["plan_chain"]
+
+#: Layer densities tried in turn when the motion between layers is not clear.
+DENSITIES = (1, 2, 4)
+
+
+class _Motion(NamedTuple):
+    elbow: ElbowSign
+    free: FreeDirections
+    profile: ClearanceProfile
+    joint_motion: float
+
+
+def _check_reach(scenario: Scenario, arm: Arm) -> None:
+    """Every waypoint within the arm's reach (joint limits aside)."""
+    names = waypoint_names(len(scenario.waypoints))
+    for i, w in enumerate(scenario.waypoints):
+        r = float(np.hypot(*(np.asarray(w.position) - arm.base)))
+        if not arm.min_reach < r < arm.reach:
+            raise UnreachableError(
+                f"{NO_PLAN}: waypoint {names[i]} ({w.position[0]:.6g}, {w.position[1]:.6g}) m is {r:.6g} m from the base, "
+                f"the arm reaches {arm.min_reach:.6g} to {arm.reach:.6g} m",
+                None,
+                w.position,
+            )
+
+
+#: The tip's clear trajectories as a point end-effector, shortest first (:func:`.search.tip_candidates`).
+TipRoutes = Callable[[Scenario, PlanOptions], list[Candidate]]
+
+
+def _tip_candidates(scenario: Scenario, arm: Arm, options: PlanOptions, margin: float, tip_candidates: TipRoutes) -> list[Candidate]:
+    """The tip's clear trajectories as a point, shortest first, with the margin plus the last
+    link's radius (or the margin alone, when a waypoint is too close for more)."""
+    point = dataclasses.replace(options, objective="path")
+    padded = margin + arm.link_radii[-1]
+    try:
+        return tip_candidates(scenario, dataclasses.replace(point, margin=padded))
+    except PlanningError:
+        if padded == margin:
+            raise
+        return tip_candidates(scenario, dataclasses.replace(point, margin=margin))
+
+
+def _orientations(scenario: Scenario, candidate: Candidate) -> dict[float, float]:
+    """Waypoint time -> orientation (radians) for the waypoints that give one."""
+    times = np.concatenate([[0.0], np.cumsum(scenario.durations)])
+    out: dict[float, float] = {}
+    for w, t in zip(scenario.waypoints, times, strict=True):
+        if w.orientation is not None:
+            out[float(candidate.trajectory.knots[int(np.argmin(np.abs(candidate.trajectory.knots - t)))])] = float(w.orientation)
+    return out
+
+
+def _too_fast(motion: ArmMotion, times: np.ndarray) -> str | None:
+    """The first joint whose speed (sampled at ``times``) exceeds its URDF velocity limit, or None."""
+    arm = motion.arm
+    speed = np.abs(motion.state(times).dq)
+    over = speed > arm.velocity_limit  # NaN limits (none given) compare False
+    if not np.any(over):
+        return None
+    i, j = (int(v[0]) for v in np.nonzero(over))
+    return (
+        f"joint {arm.joint_names[j]!r} would turn at {speed[i, j]:.6g} rad/s at t = {times[i]:.6g} s, above its limit "
+        f"{arm.velocity_limit[j]:.6g} rad/s (give the segment more time)"
+    )
+
+
+def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientations: dict[float, float], why: list[str]) -> _Motion | None:
+    """The clear motion with ``elbow``, or None (the reason appended to ``why``)."""
+    assert context.arm is not None
+    trajectory = candidate.trajectory
+    times = trajectory.sample_times(context.options.dt)
+    points = trajectory.position(times)
+    failure = ""
+    for density in DENSITIES:
+        found = choose_free_directions(context.engine, trajectory, elbow, orientations, context.margin, density)
+        if found.free is None:
+            why.append(
+                f"elbow {elbow:+d}]: at t = {found.time:.6g} s no configuration on the search grid is reachable and within the limits"
+            )
+            return None
+        if found.worst <= context.margin:
+            why.append(
+                f"elbow {elbow:+d}]: the best continuous choice of links 3..N comes within {found.worst:.6g} m at t = {found.time:.6g} s"
+            )
+            return None
+        motion = ArmMotion(context.arm, trajectory, elbow, found.free)
+        try:
+            profile = context.engine.profile_at(times, points, elbow, motion.free_at(times))
+        except UnreachableError as exc:  # between layers: denser layers follow the nodes more closely
+            failure = f"elbow {elbow:+d}]: {exc}"
+            continue
+        worst = profile.worst
+        assert worst is not None
+        failure = (
+            f"elbow {elbow:+d}]: {worst.body} against obstacle {worst.obstacle} at t = {worst.time:.6g} s "
+            f"(clearance {worst.clearance:.6g} m)"
+        )
+        if profile.min_clearance > context.margin:
+            fast = _too_fast(motion, times)
+            if fast is not None:
+                why.append(f"elbow {elbow:+d}]: {fast}")
+                return None
+            q = np.asarray(profile.q)
+            return _Motion(elbow, found.free, profile, float(np.abs(np.diff(q, axis=0)).sum()))
+    why.append(failure)
+    return None
+
+
+def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidates: TipRoutes) -> Plan:
+    """Plan the scenario for ``arm`` (3 or more joints); see the module docstring. The motion is
+    judged by samples every ``options.dt`` seconds (``check="sampled"``); ``tip_candidates``
+    plans the tip as a point (passed in: the point planner calls this module).
+
+    Raises:
+        PlanningError: no plan can exist (a waypoint in an obstacle), or none was found.
+        UnreachableError: a waypoint out of the arm's reach.
+    """
+    from arm_plan.planner.strategies import STRATEGIES
+
+    context = STRATEGIES[options.shift].context(scenario, arm, dataclasses.replace(options, check="sampled"))
+    check_waypoints(scenario, context.margin)
+    _check_reach(scenario, arm)
+    why: list[str] = []
+    for k, candidate in enumerate(_tip_candidates(scenario, arm, options, context.margin, tip_candidates)):
+        orientations = _orientations(scenario, candidate)
+        mine: list[str] = []
+        found = [m for elbow in ELBOWS if (m := _motion(context, candidate, elbow, orientations, mine)) is not None]
+        label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
+        why += [f"{label}; {line}" for line in mine]
+        if found:
+            best = min(found, key=lambda m: m.joint_motion)
+            others = tuple(
+                f"{label}; elbow {m.elbow:+d}]: clear but more joint motion ({m.joint_motion:.6f} rad)" for m in found if m is not best
+            )
+            final = FinalCheck(best.profile.worst, None, best.profile)
+            return Plan.build(context, candidate, best.elbow, final, rejected=(*why, *others), free=best.free)
+    raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join(why))

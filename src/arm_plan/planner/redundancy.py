@@ -1,0 +1,267 @@
+"""The free directions of an arm of 3 or more joints, chosen along the whole motion to stay clear.
+
+The tip's trajectory p(t) is planned first (:mod:`.chain_plan`). This module chooses the
+directions f(t) = (a_3, ..., a_N) of links 3..N (:mod:`arm_plan.robot.planar`). The goals are:
+every body clear of the obstacles, the joints inside their limits, links 1 and 2 away from their
+singularity, and f continuous, so that no joint ever jumps.
+
+**Family.** The last link's direction a_N is searched on a grid of :data:`DIRECTIONS` angles
+over a whole turn. For N >= 4 the links 3..N also bend as an arc, :math:`a_k = a_N - (N - k)
+\\kappa`, with the bend :math:`\\kappa` on :data:`BENDS` values in [-:data:`MAX_BEND`,
+:data:`MAX_BEND`] rad. For N = 4 that covers every (a_3, a_4) at the grid's resolution. For more
+joints it is a two-parameter slice of the N - 2 free directions, so the search is not complete
+there (docs/design.md 7).
+
+Each layer (a time) has its grid turned by an offset. At a waypoint with an ``orientation`` the
+offset puts a grid line exactly on it, and only that column is allowed. Between such waypoints
+the offsets are interpolated linearly in time, so the columns of one layer continue into the next.
+
+**Search.** Layers sit at the tip trajectory's knots and between them, at most
+:data:`LAYER_DT` s apart. Each node (a layer, a grid cell) scores its configuration's smallest
+clearance, capped at :data:`COMFORT` m because more room is not wanted beyond it (smoothness is).
+A node scores -inf where the wrist is out of reach, links 1 and 2 are within :data:`MIN_SINES` of
+straight, or some joint cannot be inside its limits. A step between layers moves a_N by at most
+:data:`STEP` grid cells and the bend by at most one. Dynamic programming first finds the path
+whose worst node is best (max-min), then, among the paths as good, the one of least squared
+motion. The path's values become the knots of :class:`arm_plan.robot.motion.FreeDirections`, with
+the trajectory's order, velocities by central differences (zero at the ends) and, for order >= 5,
+accelerations likewise. The caller checks the whole motion: a node's clearance says nothing about
+what happens between layers.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.clearance.engine import ClearanceEngine
+from arm_plan.robot.arm import Arm
+from arm_plan.robot.motion import FreeDirections
+from arm_plan.robot.planar import two_link
+from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.types import ElbowSign, FloatArray
+
+__all__ = ["COMFORT", "FreeSearch", "choose_free_directions", "layer_times"]
+
+#: Grid of a_N: this many directions over a whole turn (5 degrees apart).
+DIRECTIONS = 72
+#: Bends kappa (N >= 4) on this many values in [-MAX_BEND, MAX_BEND] radians.
+BENDS = 13
+MAX_BEND = 1.2
+#: Clearance in metres beyond which a node is as good as any.
+COMFORT = 1.0
+#: |sin(a_2 - a_1)| below this counts as singular (links 1 and 2 straight or folded): the first
+#: value is tried first (joint speeds stay within about |wrist speed| / (L 0.3)), the second if no
+#: path keeps the first.
+MIN_SINES = (0.3, 0.05)
+#: Largest move of a_N between layers, in grid cells.
+STEP = 2
+#: Largest time between layers, seconds.
+LAYER_DT = 0.1
+
+_CELL = 2 * math.pi / DIRECTIONS
+
+
+class FreeSearch(NamedTuple):
+    """The free directions chosen for one elbow sign.
+
+    Attributes:
+        free: the free directions over the trajectory's time; None when no continuous choice keeps
+            every layer feasible.
+        worst: the smallest node clearance along the chosen path (capped at :data:`COMFORT`),
+            metres; -inf when no path is feasible.
+        time: when that node is, seconds (for -inf: the first layer without a feasible node).
+    """
+
+    free: FreeDirections | None
+    worst: float
+    time: float
+
+
+def layer_times(trajectory: Trajectory, density: int = 1) -> FloatArray:
+    """The trajectory's knots and, between each pair, times at most ``LAYER_DT / density`` s apart."""
+    knots = trajectory.knots
+    parts = [np.linspace(a, b, max(2, math.ceil((b - a) * density / LAYER_DT) + 1))[:-1] for a, b in itertools.pairwise(knots)]
+    return np.concatenate([*parts, knots[-1:]])
+
+
+def _offsets(times: FloatArray, fixed: dict[int, float]) -> FloatArray:
+    """Per layer, the grid's turn (radians): an orientation on a grid line where one is given,
+    linear in time between, constant before the first and after the last."""
+    if not fixed:
+        return np.zeros(times.size)
+    index = sorted(fixed)
+    raw = np.array([(fixed[i] + math.pi) % _CELL for i in index])
+    unwrapped = np.concatenate([[raw[0]], raw[0] + np.cumsum((np.diff(raw) + _CELL / 2) % _CELL - _CELL / 2)])
+    out: FloatArray = np.interp(times, times[index], unwrapped)
+    return out
+
+
+def _grid(count: int, offset: float) -> FloatArray:
+    """``(DIRECTIONS, bends, N - 2)`` one layer's free directions (bends = 1 for N = 3)."""
+    last = -math.pi + offset + np.arange(DIRECTIONS) * _CELL
+    bends = np.zeros(1) if count == 1 else np.linspace(-MAX_BEND, MAX_BEND, BENDS)
+    behind = np.arange(count)[::-1]  # links 3..N: N - k bends behind the last
+    return np.asarray(last[:, None, None] - bends[None, :, None] * behind[None, None, :], dtype=float)
+
+
+def _feasible(arm: Arm, points: FloatArray, free: FloatArray, elbow: ElbowSign, min_sine: float) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Joint angles ``(n, N)`` wrapped into [-pi, pi), and where links 1 and 2 reach the wrist away
+    from their singularity with every joint inside its limits after some whole turn."""
+    planar = arm.planar
+    w = planar.wrist(points, free)
+    l1, l2 = planar.lengths[0], planar.lengths[1]
+    r2 = (w[:, 0] - planar.axes[0, 0]) ** 2 + (w[:, 1] - planar.axes[0, 1]) ** 2
+    cosine = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    ok: NDArray[np.bool_] = (np.abs(cosine) < 1.0) & (np.sqrt(np.clip(1.0 - cosine * cosine, 0.0, 1.0)) >= min_sine)
+    a1, a2 = two_link(planar, w, elbow)
+    q = planar.joints_from_angles(np.concatenate([a1[:, None], a2[:, None], free], axis=1))
+    q = q - 2 * math.pi * np.floor((q + math.pi) / (2 * math.pi))
+    for j in range(arm.dof):
+        low, high = float(arm.lower[j]), float(arm.upper[j])
+        inside = np.zeros(q.shape[0], dtype=bool)
+        for turns in (0, -1, 1, -2, 2):
+            value = q[:, j] + 2 * math.pi * turns
+            inside |= (value >= low) & (value <= high)
+        ok &= inside
+    return q, ok
+
+
+def _scores(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow: ElbowSign, min_sine: float) -> FloatArray:
+    """``(layers, DIRECTIONS, bends)`` node clearances capped at COMFORT (-inf where infeasible)."""
+    assert engine.arm is not None
+    layers, directions, bends, count = grids.shape
+    free = grids.reshape(-1, count)
+    tips = np.repeat(points, directions * bends, axis=0)
+    q, ok = _feasible(engine.arm, tips, free, elbow, min_sine)
+    scores = np.full(free.shape[0], -np.inf)
+    if np.any(ok):
+        distances = engine._distances(q[ok], tips[ok], exact_below=COMFORT)
+        scores[ok] = np.minimum(distances.reshape(int(ok.sum()), -1).min(axis=1), COMFORT)
+    return scores.reshape(layers, directions, bends)
+
+
+def _windows(values: FloatArray, axis: int, width: int, wrap: bool, fill: float) -> FloatArray:
+    """``(2 width + 1, *values.shape)``: ``values`` moved by -width..width cells along ``axis`` (0
+    or 1; entry d holds ``values[i - d]`` at ``i``), wrapping around or filled with ``fill``."""
+    if width == 0 or values.shape[axis] == 1:
+        return values[np.newaxis]
+    moved = np.moveaxis(values, axis, 0)
+    if wrap:
+        padded = np.concatenate([moved[-width:], moved, moved[:width]])
+    else:
+        edge = np.full((width, *moved.shape[1:]), fill, dtype=values.dtype)
+        padded = np.concatenate([edge, moved, edge])
+    size = moved.shape[0]
+    out = np.stack([padded[width - d : width - d + size] for d in range(-width, width + 1)])
+    return np.moveaxis(out, 1, axis + 1)
+
+
+def _best_path(scores: FloatArray) -> tuple[list[tuple[int, int]], float, int]:
+    """Max-min, then least squared motion among the paths as good: each layer's cell, the worst
+    node score, and its layer (for no path: -inf and the first layer no path reaches).
+
+    A step moves a_N by at most STEP cells (a whole turn wraps) and the bend by at most one; the
+    neighbourhood is a rectangle and the motion cost ``da^2 + db^2`` separable, so both passes run
+    one axis at a time."""
+    layers, _, bends = scores.shape
+    bend_step = 1 if bends > 1 else 0
+    best = scores[0].copy()
+    for i in range(1, layers):
+        reach = _windows(_windows(best, 0, STEP, True, -np.inf).max(axis=0), 1, bend_step, False, -np.inf).max(axis=0)
+        best = np.minimum(reach, scores[i])
+        if not np.isfinite(best.max()):
+            return [], -math.inf, i
+    bottleneck = float(best.max())
+    allowed = scores >= bottleneck
+    cost = np.where(allowed[0], 0.0, np.inf)
+    da_cost = (np.arange(-STEP, STEP + 1) ** 2)[:, None, None]
+    db_cost = (np.arange(-bend_step, bend_step + 1) ** 2)[:, None, None]
+    back_a = np.zeros((layers, *scores.shape[1:]), dtype=np.intp)
+    back_b = np.zeros((layers, *scores.shape[1:]), dtype=np.intp)
+    for i in range(1, layers):
+        along_a = _windows(cost, 0, STEP, True, np.inf) + da_cost
+        first = np.argmin(along_a, axis=0)
+        value = np.take_along_axis(along_a, first[np.newaxis], axis=0)[0]
+        along_b = _windows(value, 1, bend_step, False, np.inf) + db_cost
+        back_b[i] = np.argmin(along_b, axis=0)
+        back_a[i] = _windows(first, 1, bend_step, False, 0)[back_b[i], np.arange(first.shape[0])[:, None], np.arange(bends)[None, :]]
+        cost = np.where(allowed[i], along_b.min(axis=0), np.inf)
+    cell = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    path = [(int(cell[0]), int(cell[1]))]
+    for i in range(layers - 1, 0, -1):
+        a, b = path[-1]
+        db = int(back_b[i, a, b]) - bend_step
+        da = int(back_a[i, a, b]) - STEP
+        path.append(((a - da) % scores.shape[1], b - db))
+    path.reverse()
+    worst = int(np.argmin([scores[i, a, b] for i, (a, b) in enumerate(path)]))
+    return path, bottleneck, worst
+
+
+def _interpolate(times: FloatArray, values: FloatArray, order: int) -> FreeDirections:
+    """Piecewise polynomials of ``order`` through ``values`` (m, N - 2) at ``times``: central
+    differences for velocity (zero at the ends), likewise acceleration for order >= 5."""
+    if order < 3:
+        return FreeDirections.through(times, values, np.zeros((0, *values.shape)))
+    velocity = np.zeros_like(values)
+    velocity[1:-1] = (values[2:] - values[:-2]) / (times[2:] - times[:-2])[:, None]
+    derivatives = [velocity]
+    if order >= 5:
+        acceleration = np.zeros_like(values)
+        acceleration[1:-1] = (velocity[2:] - velocity[:-2]) / (times[2:] - times[:-2])[:, None]
+        derivatives.append(acceleration)
+    derivatives += [np.zeros_like(values)] * ((order + 1) // 2 - 1 - len(derivatives))
+    return FreeDirections.through(times, values, np.array(derivatives))
+
+
+def choose_free_directions(
+    engine: ClearanceEngine,
+    trajectory: Trajectory,
+    elbow: ElbowSign,
+    orientations: dict[float, float],
+    margin: float = 0.0,
+    density: int = 1,
+) -> FreeSearch:
+    """The free directions along ``trajectory`` (the tip's, seconds and metres) for ``elbow``.
+
+    Args:
+        engine: the arm's clearance engine (its arm has 3 or more joints).
+        trajectory: the tip's trajectory.
+        elbow: the elbow sign of links 1 and 2.
+        orientations: waypoint time (seconds, a knot of the trajectory) -> the last link's direction
+            there (radians).
+        margin: the clearance to exceed, metres: the first of :data:`MIN_SINES` whose best path
+            exceeds it is kept (else the best of them).
+        density: layers per :data:`LAYER_DT` seconds.
+    """
+    assert engine.arm is not None and engine.arm.dof >= 3
+    times = layer_times(trajectory, density)
+    fixed = {int(np.argmin(np.abs(times - t))): angle for t, angle in orientations.items()}
+    offsets = _offsets(times, fixed)
+    count = engine.arm.dof - 2
+    grids = np.stack([_grid(count, float(offset)) for offset in offsets])
+    points = trajectory.position(times)
+    tries = []
+    for min_sine in MIN_SINES:
+        scores = _scores(engine, points, grids, elbow, min_sine)
+        for i, angle in fixed.items():  # only the column on the orientation
+            column = round(float(angle + math.pi - offsets[i]) / _CELL) % DIRECTIONS
+            keep = scores[i, column].copy()
+            scores[i] = -np.inf
+            scores[i, column] = keep
+        tries.append(_best_path(scores))
+        if tries[-1][1] > margin:
+            break
+    path, worst, layer = max(tries, key=lambda t: t[1])
+    if not path:
+        return FreeSearch(None, -math.inf, float(times[layer]))
+    values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)])
+    values = np.unwrap(values, axis=0)
+    for i, angle in fixed.items():  # exactly the orientation (the grid line holds it to rounding)
+        values[i, -1] = angle + 2 * math.pi * round((values[i, -1] - angle) / (2 * math.pi))
+    return FreeSearch(_interpolate(times, values, trajectory.order), worst, float(times[layer]))

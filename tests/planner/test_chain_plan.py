@@ -1,0 +1,123 @@
+"""Planning for arms of 3 or more joints, checked by the test's own kinematics and distances."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario, plan
+from chain_family import Chain, oracle_clearances, oracle_joint_positions
+
+DT = 1e-4
+
+
+def _check(result, chain: Chain, discs) -> float:
+    """The plan is clear, follows its tip path, keeps its joint limits and moves continuously;
+    returns the true (dense) minimum clearance."""
+    arm = result.arm
+    t = np.arange(0.0, result.duration, DT)
+    t = np.append(t, result.duration)
+    q = result.joint_motion.configurations(t)
+    points = oracle_joint_positions(chain, q)
+    np.testing.assert_allclose(points[:, -1], result.trajectory.position(t), rtol=0, atol=1e-6)
+    assert np.all(q >= arm.lower - 1e-12) and np.all(q <= arm.upper + 1e-12)
+    steps = np.abs(np.diff(q, axis=0)).max(axis=0)
+    assert np.all(steps <= arm.velocity_limit * DT * (1 + 1e-9)), steps / DT
+    true = float(oracle_clearances(chain, q, discs).min())
+    assert true > result.margin
+    assert result.min_clearance >= true - 1e-9  # the plan's sampled minimum is an upper bound of the true one
+    for w, time in zip(result.scenario.waypoints, np.concatenate([[0.0], np.cumsum(result.scenario.durations)]), strict=True):
+        at = result.joint_motion.configurations([time])
+        np.testing.assert_allclose(oracle_joint_positions(chain, at)[0, -1], w.position, rtol=0, atol=1e-9)
+        if w.orientation is not None:
+            assert abs(math.remainder(float(arm.link_angles(at)[0, -1]) - w.orientation, 2 * math.pi)) <= 1e-9
+    return true
+
+
+@pytest.mark.parametrize(("name", "lengths"), [("three_link", (7.0, 6.0, 5.0)), ("four_link", (5.0, 5.0, 4.0, 4.0))])
+def test_report_task3_plans_with_the_bundled_arms(name, lengths):
+    scenario = load_scenario("report-task3")
+    result = plan(scenario, Arm(name))
+    assert result.arm is not None and result.arm.dof == len(lengths) and result.free is not None
+    _check(result, Chain(lengths=lengths, radius=0.05), [((10.0, 7.0), 1.5)])
+
+
+def test_an_orientation_is_met_at_its_waypoint(tmp_path):
+    chain = Chain(lengths=(7.0, 6.0, 5.0), radius=0.05, base=(0.5, -0.5, 0.2), yaw=0.3, signs=(1, -1, 1))
+    arm = Arm(chain.write(tmp_path))
+    scenario = Scenario(
+        waypoints=(Waypoint((2.0, 5.0)), Waypoint((5.0, 8.0), orientation=1.2), Waypoint((12.0, 4.0), orientation=-0.4)),
+        durations=(3.0, 5.0),
+        obstacles=(Obstacle((9.0, 8.0), 1.0),),
+    )
+    result = plan(scenario, arm)
+    _check(result, chain, [((9.0, 8.0), 1.0)])
+
+
+def _blocked_elbows_scenario() -> tuple[Scenario, list]:
+    """A waypoint whose both two-link elbow positions (9 m + 9 m arm) are inside small discs."""
+    target = np.array([12.0, 6.0])
+    r = float(np.hypot(*target))
+    half = math.acos(r / 18.0)  # the elbow's angle off the base-target line
+    base_angle = math.atan2(target[1], target[0])
+    elbows = [9.0 * np.array([math.cos(base_angle + s * half), math.sin(base_angle + s * half)]) for s in (1, -1)]
+    discs = [((float(e[0]), float(e[1])), 0.6) for e in elbows]
+    scenario = Scenario(
+        waypoints=(Waypoint((14.0, -2.0)), Waypoint(tuple(target))),
+        durations=(4.0,),
+        obstacles=tuple(Obstacle(c, r) for c, r in discs),
+    )
+    return scenario, discs
+
+
+def test_a_waypoint_no_two_joint_arm_of_the_same_reach_can_take_is_planned_by_three_link():
+    scenario, discs = _blocked_elbows_scenario()
+    with pytest.raises(PlanningError, match="no plan can exist"):
+        plan(scenario, Arm("two_link"))
+    result = plan(scenario, Arm("three_link"))
+    _check(result, Chain(lengths=(7.0, 6.0, 5.0), radius=0.05), discs)
+
+
+def test_random_arms_and_discs_plan_soundly(tmp_path):
+    """3-, 4- and 6-joint arms (base moved and turned, axes mixed, radii 0.02 to 0.15 m), three
+    waypoints in a sector of the workspace, a disc beside the middle of a segment."""
+    rng = np.random.default_rng(19)
+    planned = 0
+    for k in range(9):
+        dof = (3, 4, 6)[k % 3]
+        lengths = tuple(float(v) for v in rng.uniform(1.0, 3.0, dof))
+        chain = Chain(
+            lengths=lengths,
+            radius=float(rng.choice([0.02, 0.05, 0.15])),
+            base=(float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2)), 0.0),
+            yaw=float(rng.uniform(-math.pi, math.pi)),
+            signs=tuple(int(s) for s in rng.choice([-1, 1], dof)),
+            name=f"random{k}",
+        )
+        arm = Arm(chain.write(tmp_path))
+        reach = sum(lengths)
+        heading = rng.uniform(-math.pi, math.pi)
+        angles = heading + np.array([-0.9, 0.0, 0.9]) + rng.uniform(-0.2, 0.2, 3)
+        radii = rng.uniform(0.4, 0.7, 3) * reach
+        points = [(chain.base[0] + r * math.cos(a), chain.base[1] + r * math.sin(a)) for a, r in zip(angles, radii, strict=True)]
+        side = rng.choice([-1.0, 1.0])
+        a, b = np.array(points[0]), np.array(points[1])
+        normal = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
+        radius = float(rng.uniform(0.04, 0.08) * reach)
+        centre = (a + b) / 2 + side * normal * radius * rng.uniform(0.0, 0.8)
+        disc = ((float(centre[0]), float(centre[1])), radius)
+        lengths_of_segments = [math.dist(points[0], points[1]), math.dist(points[1], points[2])]
+        scenario = Scenario(
+            waypoints=tuple(Waypoint(p) for p in points),
+            durations=tuple(max(1.0, d / 1.5) for d in lengths_of_segments),
+            obstacles=(Obstacle(*disc),),
+        )
+        try:
+            result = plan(scenario, arm)
+        except PlanningError:
+            continue
+        _check(result, chain, [disc])
+        planned += 1
+    assert planned >= 6, planned

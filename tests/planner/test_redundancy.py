@@ -1,0 +1,75 @@
+"""The free directions' search: the dynamic programme against brute force, the orientation kept."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from arm_plan.planner import redundancy
+
+
+def _brute(scores: np.ndarray) -> tuple[float, float]:
+    """Max-min, then least squared motion, by explicit neighbours (the module's rule, written again)."""
+    layers, directions, bends = scores.shape
+    steps = [(da, db) for da in range(-redundancy.STEP, redundancy.STEP + 1) for db in ((-1, 0, 1) if bends > 1 else (0,))]
+    best = scores[0].copy()
+    for i in range(1, layers):
+        new = np.full((directions, bends), -np.inf)
+        for a in range(directions):
+            for b in range(bends):
+                for da, db in steps:
+                    if 0 <= b - db < bends:
+                        new[a, b] = max(new[a, b], min(best[(a - da) % directions, b - db], scores[i, a, b]))
+        best = new
+    bottleneck = float(best.max())
+    cost = np.where(scores[0] >= bottleneck, 0.0, np.inf)
+    for i in range(1, layers):
+        new = np.full((directions, bends), np.inf)
+        for a in range(directions):
+            for b in range(bends):
+                if scores[i, a, b] < bottleneck:
+                    continue
+                for da, db in steps:
+                    if 0 <= b - db < bends:
+                        new[a, b] = min(new[a, b], cost[(a - da) % directions, b - db] + da * da + db * db)
+        cost = new
+    return bottleneck, float(cost.min())
+
+
+def test_the_dynamic_programme_finds_the_best_bottleneck_and_the_least_motion():
+    rng = np.random.default_rng(7)
+    checked = infeasible = 0
+    for _ in range(40):
+        bends = int(rng.choice([1, 5]))
+        scores = rng.uniform(-1, 1, (int(rng.integers(2, 7)), 12, bends))
+        scores[rng.uniform(size=scores.shape) < 0.25] = -np.inf
+        if rng.uniform() < 0.15:  # a layer with no feasible node
+            scores[int(rng.integers(0, scores.shape[0]))] = -np.inf
+        bottleneck, cost = _brute(scores)
+        path, found, _ = redundancy._best_path(scores)
+        if not math.isfinite(bottleneck):
+            assert path == [] and found == -math.inf
+            infeasible += 1
+            continue
+        assert found == bottleneck
+        motion = 0
+        for (a0, b0), (a1, b1) in itertools.pairwise(path):
+            da, db = (a1 - a0 + 6) % 12 - 6, b1 - b0
+            assert abs(da) <= redundancy.STEP and abs(db) <= (1 if bends > 1 else 0)
+            motion += da * da + db * db
+        assert min(scores[i, a, b] for i, (a, b) in enumerate(path)) >= bottleneck
+        assert motion == cost
+        checked += 1
+    assert checked >= 25 and infeasible >= 1
+
+
+def test_offsets_put_a_grid_line_on_every_orientation_and_interpolate_between():
+    times = np.linspace(0.0, 4.0, 9)
+    fixed = {0: 0.3, 4: -2.0, 8: 3.0}
+    offsets = redundancy._offsets(times, fixed)
+    for i, angle in fixed.items():
+        grid = redundancy._grid(2, float(offsets[i]))[:, :, -1]  # a_N of every cell
+        assert np.min(np.abs(np.angle(np.exp(1j * (grid - angle))))) < 1e-12
+    assert np.all(np.abs(np.diff(offsets)) <= redundancy._CELL / 2 / 4 + 1e-12)  # a half cell over 4 layers at most
