@@ -68,8 +68,10 @@ def test_the_dynamic_programme_finds_the_best_bottleneck_and_the_least_motion():
 def test_offsets_put_a_grid_line_on_every_orientation_and_interpolate_between():
     times = np.linspace(0.0, 4.0, 9)
     fixed = {0: 0.3, 4: -2.0, 8: 3.0}
-    offsets = redundancy._offsets(times, fixed)
-    for i, angle in fixed.items():
-        grid = redundancy._grid(2, float(offsets[i]))[:, :, -1]  # a_N of every cell
-        assert np.min(np.abs(np.angle(np.exp(1j * (grid - angle))))) < 1e-12
-    assert np.all(np.abs(np.diff(offsets)) <= redundancy._CELL / 2 / 4 + 1e-12)  # a half cell over 4 layers at most
+    for count in (1, 2, 4):
+        cell = 2 * math.pi / redundancy._directions(count)
+        offsets = redundancy._offsets(times, fixed, cell)
+        for i, angle in fixed.items():
+            grid = redundancy._grid(count, float(offsets[i]))[:, :, -1]  # a_N of every cell
+            assert np.min(np.abs(np.angle(np.exp(1j * (grid - angle))))) < 1e-12
+        assert np.all(np.abs(np.diff(offsets)) <= cell / 2 / 4 + 1e-12)  # a half cell over 4 layers at most

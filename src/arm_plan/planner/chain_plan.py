@@ -3,9 +3,10 @@
 1. **Checks.** Every waypoint clear of the obstacles inflated by the margin, and within the
    arm's reach (the distance from the base at most the sum of the link lengths and at least
    ``max(0, 2 max L - sum L)``). A failure here proves that no plan can exist.
-2. **The tip's route.** The tip is planned as a point end-effector (:func:`.search.plan` with no
-   arm), with the obstacles inflated by the margin plus the last link's radius. That radius is
-   dropped when a waypoint is too close for it.
+2. **The tip's routes.** The tip is planned as a point end-effector (every clear route of
+   :func:`.search.tip_candidates`, shortest first), with the obstacles inflated by the margin plus
+   the last link's radius plus :data:`ROOM` of the reach; that extra is dropped when a waypoint is
+   too close for it.
 3. **The free directions** (:mod:`.redundancy`), for each elbow sign of links 1 and 2: the layers'
    best continuous choice. The whole motion is then sampled every ``dt`` s. When it is not clear
    although every layer is, the layers are made 2, then 4 times denser. A motion in which a joint
@@ -21,6 +22,7 @@ smallest clearance).
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -46,6 +48,9 @@ __all__ = ["plan_chain"]
 
 #: Layer densities tried in turn when the motion between layers is not clear.
 DENSITIES = (1, 2, 4)
+#: Room the tip's route leaves beyond the margin and the last link's radius, as a fraction of the
+#: arm's reach (metres per metre): the links need some to pass the obstacles the tip grazes.
+ROOM = 0.01
 
 
 class _Motion(NamedTuple):
@@ -77,7 +82,7 @@ def _tip_candidates(scenario: Scenario, arm: Arm, options: PlanOptions, margin: 
     """The tip's clear trajectories as a point, shortest first, with the margin plus the last
     link's radius (or the margin alone, when a waypoint is too close for more)."""
     point = dataclasses.replace(options, objective="path")
-    padded = margin + arm.link_radii[-1]
+    padded = margin + arm.link_radii[-1] + ROOM * arm.reach
     try:
         return tip_candidates(scenario, dataclasses.replace(point, margin=padded))
     except PlanningError:
@@ -120,14 +125,15 @@ def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientatio
     for density in DENSITIES:
         found = choose_free_directions(context.engine, trajectory, elbow, orientations, context.margin, density)
         if found.free is None:
-            why.append(
-                f"elbow {elbow:+d}]: at t = {found.time:.6g} s no configuration on the search grid is reachable and within the limits"
-            )
-            return None
-        if found.worst <= context.margin:
-            why.append(
-                f"elbow {elbow:+d}]: the best continuous choice of links 3..N comes within {found.worst:.6g} m at t = {found.time:.6g} s"
-            )
+            if found.worst == -math.inf:
+                why.append(
+                    f"elbow {elbow:+d}]: at t = {found.time:.6g} s no configuration on the search grid is reachable and within the limits"
+                )
+            else:
+                why.append(
+                    f"elbow {elbow:+d}]: no continuous choice of links 3..{context.arm.dof} on the search grid stays above the margin: "
+                    f"the best comes within {found.worst:.6g} m at t = {found.time:.6g} s"
+                )
             return None
         motion = ArmMotion(context.arm, trajectory, elbow, found.free)
         try:

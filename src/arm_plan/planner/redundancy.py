@@ -5,8 +5,9 @@ directions f(t) = (a_3, ..., a_N) of links 3..N (:mod:`arm_plan.robot.planar`). 
 every body clear of the obstacles, the joints inside their limits, links 1 and 2 away from their
 singularity, and f continuous, so that no joint ever jumps.
 
-**Family.** The last link's direction a_N is searched on a grid of :data:`DIRECTIONS` angles
-over a whole turn. For N >= 4 the links 3..N also bend as an arc, :math:`a_k = a_N - (N - k)
+**Family.** The last link's direction a_N is searched on a grid over a whole turn:
+:data:`DIRECTIONS` angles (5 degrees apart) for N = 3, :data:`CHAIN_DIRECTIONS` (10 degrees) for
+N >= 4. For N >= 4 the links 3..N also bend as an arc, :math:`a_k = a_N - (N - k)
 \\kappa`, with the bend :math:`\\kappa` on :data:`BENDS` values in [-:data:`MAX_BEND`,
 :data:`MAX_BEND`] rad. For N = 4 that covers every (a_3, a_4) at the grid's resolution. For more
 joints it is a two-parameter slice of the N - 2 free directions, so the search is not complete
@@ -19,8 +20,8 @@ the offsets are interpolated linearly in time, so the columns of one layer conti
 **Search.** Layers sit at the tip trajectory's knots and between them, at most
 :data:`LAYER_DT` s apart. Each node (a layer, a grid cell) scores its configuration's smallest
 clearance, capped at :data:`COMFORT` m because more room is not wanted beyond it (smoothness is).
-A node scores -inf where the wrist is out of reach, links 1 and 2 are within :data:`MIN_SINES` of
-straight, or some joint cannot be inside its limits. A step between layers moves a_N by at most
+A node scores -inf where the wrist is out of reach, links 1 and 2 are near straight or folded,
+or some joint is not inside its limits with room to spare (:data:`TRIES`: the strict rule first). A step between layers moves a_N by at most
 :data:`STEP` grid cells and the bend by at most one. Dynamic programming first finds the path
 whose worst node is best (max-min), then, among the paths as good, the one of least squared
 motion. The path's values become the knots of :class:`arm_plan.robot.motion.FreeDirections`, with
@@ -47,23 +48,29 @@ from arm_plan.types import ElbowSign, FloatArray
 
 __all__ = ["COMFORT", "FreeSearch", "choose_free_directions", "layer_times"]
 
-#: Grid of a_N: this many directions over a whole turn (5 degrees apart).
+#: Grid of a_N: this many directions over a whole turn (5 degrees apart) for N = 3 ...
 DIRECTIONS = 72
+#: ... and this many (10 degrees apart) for N >= 4, where every one has BENDS bends.
+CHAIN_DIRECTIONS = 36
 #: Bends kappa (N >= 4) on this many values in [-MAX_BEND, MAX_BEND] radians.
-BENDS = 13
+BENDS = 9
 MAX_BEND = 1.2
 #: Clearance in metres beyond which a node is as good as any.
 COMFORT = 1.0
-#: |sin(a_2 - a_1)| below this counts as singular (links 1 and 2 straight or folded): the first
-#: value is tried first (joint speeds stay within about |wrist speed| / (L 0.3)), the second if no
-#: path keeps the first.
-MIN_SINES = (0.3, 0.05)
+#: Per try, (|sin(a_2 - a_1)| below which links 1 and 2 count as singular, radians a joint keeps
+#: from its limits): the first is tried first (joint speeds stay within about |wrist speed| /
+#: (L 0.3), and a joint limited to one turn cannot cross its seam between layers), the second if
+#: no path keeps the first.
+TRIES = ((0.3, 0.2), (0.1, 0.05))
 #: Largest move of a_N between layers, in grid cells.
 STEP = 2
 #: Largest time between layers, seconds.
 LAYER_DT = 0.1
 
-_CELL = 2 * math.pi / DIRECTIONS
+
+def _directions(count: int) -> int:
+    """Grid size of a_N for ``count`` = N - 2 free links."""
+    return DIRECTIONS if count == 1 else CHAIN_DIRECTIONS
 
 
 class FreeSearch(NamedTuple):
@@ -71,10 +78,12 @@ class FreeSearch(NamedTuple):
 
     Attributes:
         free: the free directions over the trajectory's time; None when no continuous choice keeps
-            every layer feasible.
+            every layer feasible and above the margin.
         worst: the smallest node clearance along the chosen path (capped at :data:`COMFORT`),
-            metres; -inf when no path is feasible.
-        time: when that node is, seconds (for -inf: the first layer without a feasible node).
+            metres; without a path, the best any path reaches up to ``time`` (-inf: none is
+            feasible there).
+        time: when that node is, seconds (without a path: the first layer no path reaches above
+            the margin).
     """
 
     free: FreeDirections | None
@@ -89,29 +98,33 @@ def layer_times(trajectory: Trajectory, density: int = 1) -> FloatArray:
     return np.concatenate([*parts, knots[-1:]])
 
 
-def _offsets(times: FloatArray, fixed: dict[int, float]) -> FloatArray:
+def _offsets(times: FloatArray, fixed: dict[int, float], cell: float) -> FloatArray:
     """Per layer, the grid's turn (radians): an orientation on a grid line where one is given,
     linear in time between, constant before the first and after the last."""
     if not fixed:
         return np.zeros(times.size)
     index = sorted(fixed)
-    raw = np.array([(fixed[i] + math.pi) % _CELL for i in index])
-    unwrapped = np.concatenate([[raw[0]], raw[0] + np.cumsum((np.diff(raw) + _CELL / 2) % _CELL - _CELL / 2)])
+    raw = np.array([(fixed[i] + math.pi) % cell for i in index])
+    unwrapped = np.concatenate([[raw[0]], raw[0] + np.cumsum((np.diff(raw) + cell / 2) % cell - cell / 2)])
     out: FloatArray = np.interp(times, times[index], unwrapped)
     return out
 
 
 def _grid(count: int, offset: float) -> FloatArray:
-    """``(DIRECTIONS, bends, N - 2)`` one layer's free directions (bends = 1 for N = 3)."""
-    last = -math.pi + offset + np.arange(DIRECTIONS) * _CELL
+    """``(directions, bends, N - 2)`` one layer's free directions (bends = 1 for N = 3)."""
+    directions = _directions(count)
+    last = -math.pi + offset + np.arange(directions) * (2 * math.pi / directions)
     bends = np.zeros(1) if count == 1 else np.linspace(-MAX_BEND, MAX_BEND, BENDS)
     behind = np.arange(count)[::-1]  # links 3..N: N - k bends behind the last
     return np.asarray(last[:, None, None] - bends[None, :, None] * behind[None, None, :], dtype=float)
 
 
-def _feasible(arm: Arm, points: FloatArray, free: FloatArray, elbow: ElbowSign, min_sine: float) -> tuple[FloatArray, NDArray[np.bool_]]:
+def _feasible(
+    arm: Arm, points: FloatArray, free: FloatArray, elbow: ElbowSign, min_sine: float, keep: float
+) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Joint angles ``(n, N)`` wrapped into [-pi, pi), and where links 1 and 2 reach the wrist away
-    from their singularity with every joint inside its limits after some whole turn."""
+    from their singularity with every joint at least ``keep`` radians inside its limits after some
+    whole turn."""
     planar = arm.planar
     w = planar.wrist(points, free)
     l1, l2 = planar.lengths[0], planar.lengths[1]
@@ -122,7 +135,7 @@ def _feasible(arm: Arm, points: FloatArray, free: FloatArray, elbow: ElbowSign, 
     q = planar.joints_from_angles(np.concatenate([a1[:, None], a2[:, None], free], axis=1))
     q = q - 2 * math.pi * np.floor((q + math.pi) / (2 * math.pi))
     for j in range(arm.dof):
-        low, high = float(arm.lower[j]), float(arm.upper[j])
+        low, high = float(arm.lower[j]) + keep, float(arm.upper[j]) - keep
         inside = np.zeros(q.shape[0], dtype=bool)
         for turns in (0, -1, 1, -2, 2):
             value = q[:, j] + 2 * math.pi * turns
@@ -131,13 +144,13 @@ def _feasible(arm: Arm, points: FloatArray, free: FloatArray, elbow: ElbowSign, 
     return q, ok
 
 
-def _scores(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow: ElbowSign, min_sine: float) -> FloatArray:
+def _scores(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow: ElbowSign, rule: tuple[float, float]) -> FloatArray:
     """``(layers, DIRECTIONS, bends)`` node clearances capped at COMFORT (-inf where infeasible)."""
     assert engine.arm is not None
     layers, directions, bends, count = grids.shape
     free = grids.reshape(-1, count)
     tips = np.repeat(points, directions * bends, axis=0)
-    q, ok = _feasible(engine.arm, tips, free, elbow, min_sine)
+    q, ok = _feasible(engine.arm, tips, free, elbow, *rule)
     scores = np.full(free.shape[0], -np.inf)
     if np.any(ok):
         distances = engine._distances(q[ok], tips[ok], exact_below=COMFORT)
@@ -145,59 +158,69 @@ def _scores(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbo
     return scores.reshape(layers, directions, bends)
 
 
-def _windows(values: FloatArray, axis: int, width: int, wrap: bool, fill: float) -> FloatArray:
-    """``(2 width + 1, *values.shape)``: ``values`` moved by -width..width cells along ``axis`` (0
-    or 1; entry d holds ``values[i - d]`` at ``i``), wrapping around or filled with ``fill``."""
-    if width == 0 or values.shape[axis] == 1:
-        return values[np.newaxis]
-    moved = np.moveaxis(values, axis, 0)
-    if wrap:
-        padded = np.concatenate([moved[-width:], moved, moved[:width]])
-    else:
-        edge = np.full((width, *moved.shape[1:]), fill, dtype=values.dtype)
-        padded = np.concatenate([edge, moved, edge])
-    size = moved.shape[0]
-    out = np.stack([padded[width - d : width - d + size] for d in range(-width, width + 1)])
-    return np.moveaxis(out, 1, axis + 1)
+class _Moves:
+    """Index arrays moving a layer's values (DIRECTIONS, bends) by every allowed step at once."""
+
+    def __init__(self, directions: int, bends: int) -> None:
+        self.bend_step = 1 if bends > 1 else 0
+        self.da = np.arange(-STEP, STEP + 1)
+        self.db = np.arange(-self.bend_step, self.bend_step + 1)
+        self.rows = (np.arange(directions)[None, :] - self.da[:, None]) % directions  # (2 STEP + 1, D): wraps
+        columns = np.arange(bends)[None, :] - self.db[:, None] + self.bend_step  # into a padded column axis
+        self.columns = columns
+        self.width = self.bend_step
+
+    def along_a(self, values: FloatArray) -> FloatArray:
+        """``(2 STEP + 1, D, B)``: entry d holds ``values[i - da_d]`` (a whole turn wraps)."""
+        out: FloatArray = values[self.rows]
+        return out
+
+    def along_b(self, values: FloatArray, fill: float) -> FloatArray:
+        """``(2 w + 1, D, B)``: entry e holds ``values[:, j - db_e]`` (``fill`` outside)."""
+        if not self.width:
+            return values[np.newaxis]
+        edge = np.full((values.shape[0], self.width), fill, dtype=values.dtype)
+        padded = np.concatenate([edge, values, edge], axis=1)
+        return np.moveaxis(padded[:, self.columns], 1, 0)
 
 
-def _best_path(scores: FloatArray) -> tuple[list[tuple[int, int]], float, int]:
+def _best_path(scores: FloatArray, margin: float = -math.inf) -> tuple[list[tuple[int, int]], float, int]:
     """Max-min, then least squared motion among the paths as good: each layer's cell, the worst
-    node score, and its layer (for no path: -inf and the first layer no path reaches).
+    node score, and its layer. No path (when no path reaches a layer above ``margin``): the best
+    score reaching that layer (-inf: none at all) and the layer.
 
     A step moves a_N by at most STEP cells (a whole turn wraps) and the bend by at most one; the
     neighbourhood is a rectangle and the motion cost ``da^2 + db^2`` separable, so both passes run
     one axis at a time."""
-    layers, _, bends = scores.shape
-    bend_step = 1 if bends > 1 else 0
+    layers, directions, bends = scores.shape
+    moves = _Moves(directions, bends)
     best = scores[0].copy()
     for i in range(1, layers):
-        reach = _windows(_windows(best, 0, STEP, True, -np.inf).max(axis=0), 1, bend_step, False, -np.inf).max(axis=0)
-        best = np.minimum(reach, scores[i])
-        if not np.isfinite(best.max()):
-            return [], -math.inf, i
+        best = np.minimum(moves.along_b(moves.along_a(best).max(axis=0), -np.inf).max(axis=0), scores[i])
+        if not best.max() > margin:  # the max-min only decreases: no path can beat the margin
+            return [], float(best.max()), i
     bottleneck = float(best.max())
     allowed = scores >= bottleneck
     cost = np.where(allowed[0], 0.0, np.inf)
-    da_cost = (np.arange(-STEP, STEP + 1) ** 2)[:, None, None]
-    db_cost = (np.arange(-bend_step, bend_step + 1) ** 2)[:, None, None]
-    back_a = np.zeros((layers, *scores.shape[1:]), dtype=np.intp)
-    back_b = np.zeros((layers, *scores.shape[1:]), dtype=np.intp)
+    da_cost = (moves.da**2)[:, None, None]
+    db_cost = (moves.db**2)[:, None, None]
+    back_a = np.zeros((layers, directions, bends), dtype=np.intp)
+    back_b = np.zeros((layers, directions, bends), dtype=np.intp)
+    rows, columns = np.arange(directions)[:, None], np.arange(bends)[None, :]
     for i in range(1, layers):
-        along_a = _windows(cost, 0, STEP, True, np.inf) + da_cost
+        along_a = moves.along_a(cost) + da_cost
         first = np.argmin(along_a, axis=0)
-        value = np.take_along_axis(along_a, first[np.newaxis], axis=0)[0]
-        along_b = _windows(value, 1, bend_step, False, np.inf) + db_cost
+        along_b = moves.along_b(np.min(along_a, axis=0), np.inf) + db_cost
         back_b[i] = np.argmin(along_b, axis=0)
-        back_a[i] = _windows(first, 1, bend_step, False, 0)[back_b[i], np.arange(first.shape[0])[:, None], np.arange(bends)[None, :]]
-        cost = np.where(allowed[i], along_b.min(axis=0), np.inf)
+        back_a[i] = moves.along_b(first, 0)[back_b[i], rows, columns]
+        cost = np.where(allowed[i], np.min(along_b, axis=0), np.inf)
     cell = np.unravel_index(int(np.argmin(cost)), cost.shape)
     path = [(int(cell[0]), int(cell[1]))]
     for i in range(layers - 1, 0, -1):
         a, b = path[-1]
-        db = int(back_b[i, a, b]) - bend_step
-        da = int(back_a[i, a, b]) - STEP
-        path.append(((a - da) % scores.shape[1], b - db))
+        db = int(moves.db[back_b[i, a, b]])
+        da = int(moves.da[back_a[i, a, b]])
+        path.append(((a - da) % directions, b - db))
     path.reverse()
     worst = int(np.argmin([scores[i, a, b] for i, (a, b) in enumerate(path)]))
     return path, bottleneck, worst
@@ -235,31 +258,33 @@ def choose_free_directions(
         elbow: the elbow sign of links 1 and 2.
         orientations: waypoint time (seconds, a knot of the trajectory) -> the last link's direction
             there (radians).
-        margin: the clearance to exceed, metres: the first of :data:`MIN_SINES` whose best path
+        margin: the clearance to exceed, metres: the first of :data:`TRIES` whose best path
             exceeds it is kept (else the best of them).
         density: layers per :data:`LAYER_DT` seconds.
     """
     assert engine.arm is not None and engine.arm.dof >= 3
     times = layer_times(trajectory, density)
     fixed = {int(np.argmin(np.abs(times - t))): angle for t, angle in orientations.items()}
-    offsets = _offsets(times, fixed)
     count = engine.arm.dof - 2
+    directions = _directions(count)
+    cell = 2 * math.pi / directions
+    offsets = _offsets(times, fixed, cell)
     grids = np.stack([_grid(count, float(offset)) for offset in offsets])
     points = trajectory.position(times)
     tries = []
-    for min_sine in MIN_SINES:
-        scores = _scores(engine, points, grids, elbow, min_sine)
+    for rule in TRIES:
+        scores = _scores(engine, points, grids, elbow, rule)
         for i, angle in fixed.items():  # only the column on the orientation
-            column = round(float(angle + math.pi - offsets[i]) / _CELL) % DIRECTIONS
+            column = round(float(angle + math.pi - offsets[i]) / cell) % directions
             keep = scores[i, column].copy()
             scores[i] = -np.inf
             scores[i, column] = keep
-        tries.append(_best_path(scores))
-        if tries[-1][1] > margin:
+        tries.append(_best_path(scores, margin))
+        if tries[-1][0]:
             break
     path, worst, layer = max(tries, key=lambda t: t[1])
     if not path:
-        return FreeSearch(None, -math.inf, float(times[layer]))
+        return FreeSearch(None, worst, float(times[layer]))
     values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)])
     values = np.unwrap(values, axis=0)
     for i, angle in fixed.items():  # exactly the orientation (the grid line holds it to rounding)
