@@ -6,6 +6,13 @@ Pinocchio's RNEA (:func:`arm_plan.dynamics.torques_rnea`), limits through toppra
 ``JointVelocityConstraint``, ``JointAccelerationConstraint`` and ``SecondOrderConstraint``
 (collocation), toppra's Seidel solver, its two passes (``_passes``: with one round-off guard) and
 its ``ParametrizeConstAccel``. Nothing of :mod:`arm_plan.retime.optimal` is used.
+
+Tip limits (``tip_speed`` v, ``tip_acceleration`` A), which toppra's joint constraints cannot express:
+the speed as an x bound ``v^2 / |p'|^2`` (in the same capped ``LinearConstraint`` as the joint
+velocities), the acceleration ``p' u + p'' x`` through toppra's canonical ``LinearConstraint`` with
+a constant F: the regular polygon of ``tip_sides`` sides inscribed in the disc of radius A
+(``F v <= A cos(pi / sides)``, normals at angles 2 pi k / sides), the same polygon as ours. A point
+end-effector's path is the tip path itself (2 "joints": x and y).
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arm_plan.dynamics import joint_motion_pinocchio, resolve_limits, torques_rnea
+from arm_plan.dynamics import JointLimits, joint_motion_pinocchio, resolve_limits, torques_rnea
 from arm_plan.planner import Plan
 
 #: Cap on the squared path speed x handed to toppra (ds/dt <= 100): 1e6 and more make its Seidel LPs
@@ -34,25 +41,37 @@ class Reference:
     gridpoints: int
 
 
-def toppra_duration(plan: Plan, gridpoints: int = 2000) -> Reference:
+def toppra_duration(plan: Plan, gridpoints: int = 2000, tip_sides: int = 16) -> Reference:
     """toppra's optimal duration (s) of ``plan``'s path under its limits, on ``gridpoints`` even points
     of path time plus the knots, and the seconds toppra's own work took (constraints and solve);
-    duration NaN when toppra finds no parametrisation."""
+    duration NaN when toppra finds no parametrisation. The tip acceleration limit is the inscribed
+    ``tip_sides``-gon (module docstring)."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
     import toppra.interpolator
 
     arm, trajectory, elbow = plan.arm, plan.trajectory, plan.elbow
-    assert arm is not None and elbow is not None
-    limits = resolve_limits(arm, plan.scenario.limits)
+    limits = (
+        resolve_limits(arm, plan.scenario.limits)
+        if arm is not None
+        else JointLimits(np.full(2, np.nan), np.full(2, np.nan), np.full(2, np.nan))
+    )
+    tip_limits = plan.scenario.limits
+    tip_speed = math.nan if tip_limits is None or tip_limits.tip_speed is None else tip_limits.tip_speed
+    tip_acceleration = math.nan if tip_limits is None or tip_limits.tip_acceleration is None else tip_limits.tip_acceleration
     gravity = plan.scenario.gravity
+
+    def tip_path(s_arr, order):
+        k = np.clip(np.searchsorted(trajectory.knots, s_arr, side="right") - 1, 0, len(trajectory.durations) - 1)
+        return np.stack([a.in_segment(k, s_arr, order) for a in (trajectory.x, trajectory.y)], axis=-1)
 
     class JointPath(toppra.interpolator.AbstractGeometricPath):  # the plan's own path, in joint space
         def __call__(self, s, order=0):
             s_arr = np.atleast_1d(np.asarray(s, dtype=float))
-            k = np.clip(np.searchsorted(trajectory.knots, s_arr, side="right") - 1, 0, len(trajectory.durations) - 1)
-            p = [np.stack([a.in_segment(k, s_arr, d) for a in (trajectory.x, trajectory.y)], axis=-1) for d in range(3)]
+            p = [tip_path(s_arr, d) for d in range(3)]
+            if arm is None:  # a point: the tip path is the path
+                return p[order] if np.ndim(s) else p[order][0]
             q = np.asarray(arm.inverse_kinematics(p[0], elbow, continuous=False)).reshape(-1, 2)
             if order == 0:
                 out = q
@@ -80,13 +99,33 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000) -> Reference:
         rests q' -> 0 and the uncapped bound (1e10 and more) makes its Seidel LPs return NaN."""
 
         def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-            dq = np.abs(path(gridpoints, 1))
+            bound = np.full(gridpoints.size, np.inf)
             with np.errstate(divide="ignore"):
-                bound = np.min(np.where(np.isfinite(limits.velocity), limits.velocity**2 / dq**2, np.inf), axis=1)
+                if arm is not None:
+                    dq = np.abs(path(gridpoints, 1))
+                    bound = np.min(np.where(np.isfinite(limits.velocity), limits.velocity**2 / dq**2, np.inf), axis=1)
+                if math.isfinite(tip_speed):
+                    bound = np.minimum(bound, tip_speed**2 / np.sum(tip_path(gridpoints, 1) ** 2, axis=1))
             xbound = np.stack([np.zeros(gridpoints.size), np.minimum(bound, X_CAP)], axis=1)
             return None, None, None, None, None, None, xbound
 
+    class TipPolygon(toppra.constraint.LinearConstraint):
+        """The tip acceleration p' u + p'' x within the inscribed polygon (module docstring)."""
+
+        def __init__(self):
+            super().__init__()
+            self.identical = True
+
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            angles = 2 * math.pi * np.arange(tip_sides) / tip_sides
+            normals = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+            g = np.full(tip_sides, tip_acceleration * math.cos(math.pi / tip_sides))
+            dp, ddp = tip_path(gridpoints, 1), tip_path(gridpoints, 2)
+            return dp, ddp, np.zeros_like(dp), normals, g, None, None
+
     constraints = [CappedVelocity()]
+    if math.isfinite(tip_acceleration):
+        constraints.append(TipPolygon())
     if np.all(np.isfinite(limits.acceleration)):
         constraints.append(toppra.constraint.JointAccelerationConstraint(np.stack([-limits.acceleration, limits.acceleration], axis=1)))
     if np.all(np.isfinite(limits.effort)):

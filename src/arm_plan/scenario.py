@@ -22,6 +22,8 @@ __all__ = [
     "LIMIT_UNITS",
     "MAX_ORDER",
     "MODES",
+    "TIP_LIMIT_KEYS",
+    "TIP_LIMIT_UNITS",
     "Limits",
     "Mode",
     "Obstacle",
@@ -42,6 +44,9 @@ DERIVATIVE_NAMES: tuple[str, ...] = ("velocity", "acceleration", "jerk", "snap")
 
 LIMIT_KEYS = ("velocity", "acceleration", "effort")
 LIMIT_UNITS = {"velocity": "rad/s", "acceleration": "rad/s^2", "effort": "N m"}
+#: Limits on the tip (one number each, any end-effector; design.md 9).
+TIP_LIMIT_KEYS = ("tip_speed", "tip_acceleration")
+TIP_LIMIT_UNITS = {"tip_speed": "m/s", "tip_acceleration": "m/s^2"}
 #: World gravity in m/s^2 when the scenario gives none: z down, so a horizontal arm feels no gravity torque.
 DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.81)
 
@@ -68,20 +73,25 @@ class Waypoint:
 
 @dataclass(frozen=True)
 class Limits:
-    """Joint limits from the scenario's ``[limits]`` table (design.md 6.1); None where not given.
+    """Limits from the scenario's ``[limits]`` table (design.md 6.1 and 9); None where not given.
 
-    They complete or override the URDF's ``<limit velocity effort>`` values; acceleration limits
-    exist only here.
+    The joint limits complete or override the URDF's ``<limit velocity effort>`` values;
+    acceleration limits exist only here. The tip limits apply to any end-effector (a point too)
+    and to every retime.
 
     Attributes:
         velocity: ``(joint1, joint2)`` largest joint speeds in rad/s, each finite and > 0.
         acceleration: largest joint accelerations in rad/s^2.
         effort: largest joint torques in N m.
+        tip_speed: largest speed |ẋ| of the tip in m/s, finite and > 0.
+        tip_acceleration: largest magnitude |ẍ| of the tip's acceleration in m/s^2, finite and > 0.
     """
 
     velocity: tuple[float, float] | None = None
     acceleration: tuple[float, float] | None = None
     effort: tuple[float, float] | None = None
+    tip_speed: float | None = None
+    tip_acceleration: float | None = None
 
     def __post_init__(self) -> None:
         for key in LIMIT_KEYS:
@@ -93,6 +103,15 @@ class Limits:
             for j, v in enumerate(value):
                 if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
                     raise ScenarioError(f"limits.{key}[{j}] must be a finite number > 0 {LIMIT_UNITS[key]}, got {v!r}")
+        for key in TIP_LIMIT_KEYS:
+            v = getattr(self, key)
+            if v is not None and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
+                raise ScenarioError(f"limits.{key} must be a finite number > 0 {TIP_LIMIT_UNITS[key]}, got {v!r}")
+
+    @property
+    def has_tip(self) -> bool:
+        """True when a tip limit is given."""
+        return self.tip_speed is not None or self.tip_acceleration is not None
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""A plan's joint profile and how it is reported: JSON ``joints``, CSV columns and the ``limits`` line.
+"""A plan's joint and tip profiles and how they are reported: JSON ``joints`` and ``tip``, CSV columns
+and the ``limits`` lines.
 
 The formatting of design.md 6.1 lives here so that :mod:`arm_plan.io.plan_outputs` and :mod:`arm_plan.cli.commands`
 only call it. The joint profile itself is :attr:`arm_plan.planner.Plan.joint_profile` (computed
@@ -15,6 +16,7 @@ import numpy as np
 
 from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
 from arm_plan.dynamics.peaks import QUANTITIES, UNITS
+from arm_plan.dynamics.tip_peaks import TIP_QUANTITIES, TIP_UNITS, TipLimits, TipProfile, tip_profile
 
 if TYPE_CHECKING:
     from arm_plan.planner import Plan
@@ -34,6 +36,9 @@ __all__ = [
     "motion_columns",
     "peak_velocity_ratio",
     "plan_csv_columns",
+    "plan_tip_profile",
+    "tip_line",
+    "tip_to_dict",
 ]
 
 #: CSV columns the joint profile adds after ``min_clearance`` (design.md 6.1).
@@ -79,8 +84,59 @@ def joints_to_dict(plan: Plan) -> dict[str, Any] | None:
     return out
 
 
+def plan_tip_profile(plan: Plan) -> TipProfile | None:
+    """The tip's speed and acceleration peaks over the executed motion against the scenario's tip
+    limits (:mod:`arm_plan.dynamics.tip_peaks`); None when the scenario gives no tip limit."""
+    limits = TipLimits.of(plan.scenario.limits)
+    return tip_profile(plan.motion, limits) if limits.any else None
+
+
+def tip_to_dict(profile: TipProfile | None) -> dict[str, Any] | None:
+    """The plan JSON's ``tip`` (design.md 9): peaks (m/s, m/s^2), their times (s), the limits, the
+    verdict and the worst; None without tip limits."""
+    if profile is None:
+        return None
+    out: dict[str, Any] = {}
+    for c, quantity in enumerate(TIP_QUANTITIES):
+        out[f"peak_{quantity}"] = _numbers(profile.peaks[c : c + 1])[0]
+        out[f"peak_{quantity}_time"] = float(profile.peak_times[c])
+    for quantity, limit in zip(TIP_QUANTITIES, profile.limits.vector(), strict=True):
+        out[f"{quantity}_limit"] = _numbers([limit])[0]
+    worst = profile.worst
+    assert worst is not None
+    out["within_limits"] = profile.within_limits
+    out["worst"] = {"quantity": worst[0], "ratio": worst[1] if math.isfinite(worst[1]) else None, "time": worst[2]}
+    return out
+
+
+def tip_line(profile: TipProfile | None) -> list[str]:
+    """The summary's tip ``limits`` line: each tip peak over its limit, the worst named; [] without tip limits."""
+    if profile is None:
+        return []
+    ratios = profile.ratios
+    items = [f"{q} {ratios[c]:.4g}" for c, q in enumerate(TIP_QUANTITIES) if not math.isnan(ratios[c])]
+    worst = profile.worst
+    assert worst is not None
+    quantity, _, time = worst
+    c = TIP_QUANTITIES.index(quantity)
+    verdict = (
+        f"worst tip {quantity} {profile.peaks[c]:.6g} {TIP_UNITS[quantity]} over {profile.limits.vector()[c]:.6g} at t = {time:.6f} s: "
+        f"{'within limits' if profile.within_limits else 'BEYOND limits'}"
+    )
+    if profile.jump_time is not None:
+        verdict += (
+            f" (order 1: the tip velocity jumps, the first time at t = {profile.jump_time:.6f} s: its acceleration is unbounded there)"
+        )
+    return [f"  limits     tip peak/limit {', '.join(items)}; {verdict}"]
+
+
 def limits_lines(plan: Plan) -> list[str]:
-    """The summary's ``limits`` line: each joint's peak over its limit, the worst named; [] for a point."""
+    """The summary's ``limits`` lines: each joint's peak over its limit, the worst named ([] for a
+    point); then the tip's, when the scenario gives tip limits."""
+    return _joint_line(plan) + tip_line(plan_tip_profile(plan))
+
+
+def _joint_line(plan: Plan) -> list[str]:
     profile = plan.joint_profile
     if profile is None:
         return []

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from arm_plan.clearance.certify import Certification
 from arm_plan.clearance.engine import ClearanceProfile
-from arm_plan.io.joint_outputs import joints_to_dict, limits_lines
+from arm_plan.io.joint_outputs import joints_to_dict, limits_lines, plan_tip_profile, tip_to_dict
 from arm_plan.planner import Plan, knot_velocities
 from arm_plan.robot.arm import Arm, bundled_urdfs, resolve_urdf
 from arm_plan.scenario import DERIVATIVE_NAMES, Polygon, Rectangle, Scenario, Shape
@@ -139,9 +139,13 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         out["robot"] = scenario.robot
     out["gravity"] = _vector(scenario.gravity)
     if scenario.limits is not None:
-        out["limits"] = {
+        limits: dict[str, Any] = {
             key: _vector(value) for key in ("velocity", "acceleration", "effort") if (value := getattr(scenario.limits, key)) is not None
         }
+        for key in ("tip_speed", "tip_acceleration"):
+            if (tip := getattr(scenario.limits, key)) is not None:
+                limits[key] = float(tip)
+        out["limits"] = limits
     return out
 
 
@@ -271,6 +275,7 @@ def plan_to_dict(plan: Plan, extra: Mapping[str, Any] | None = None) -> dict[str
         "rejected": list(plan.rejected),
         "scenario": scenario_to_dict(scenario),
         "joints": joints_to_dict(plan),
+        "tip": tip_to_dict(plan_tip_profile(plan)),
     }
     data.update(extra or {})
     return data

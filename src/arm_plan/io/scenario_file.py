@@ -18,7 +18,17 @@ from typing import Any
 from arm_plan.errors import ScenarioError
 from arm_plan.geometry.obstacles import Obstacle, Polygon, Rectangle, Shape
 from arm_plan.robot.urdf_files import bundled_urdfs
-from arm_plan.scenario import DEFAULT_GRAVITY, DERIVATIVE_NAMES, LIMIT_KEYS, LIMIT_UNITS, Limits, Scenario, Waypoint
+from arm_plan.scenario import (
+    DEFAULT_GRAVITY,
+    DERIVATIVE_NAMES,
+    LIMIT_KEYS,
+    LIMIT_UNITS,
+    TIP_LIMIT_KEYS,
+    TIP_LIMIT_UNITS,
+    Limits,
+    Scenario,
+    Waypoint,
+)
 from arm_plan.types import Vec2
 
 __all__ = ["DEFAULT_SCENARIO", "MAX_INPUT_BYTES", "bundled_scenarios", "load_scenario", "parse_scenario", "resolve_robot_reference"]
@@ -120,17 +130,31 @@ _KIND_NAMES = {"radius": "circle", "size": "rectangle", "vertices": "polygon"}
 
 def _limits(value: Any) -> Limits:
     if not isinstance(value, dict):
-        raise ScenarioError(f"limits must be a table ([limits]) with velocity, acceleration or effort, got {value!r}")
-    _check_keys(value, LIMIT_KEYS, "in limits: ")
+        raise ScenarioError(
+            f"limits must be a table ([limits]) with velocity, acceleration, effort, tip_speed or tip_acceleration, got {value!r}"
+        )
+    _check_keys(value, LIMIT_KEYS + TIP_LIMIT_KEYS, "in limits: ")
     parsed: dict[str, tuple[float, float]] = {}
+    tip: dict[str, float] = {}
     for key, raw in value.items():
+        if key in TIP_LIMIT_KEYS:
+            if isinstance(raw, list):
+                raise ScenarioError(f"limits.{key} must be one number in {TIP_LIMIT_UNITS[key]} (the tip's), got {raw!r}")
+            tip[key] = _number(raw, f"limits.{key}")
+            continue
         if not isinstance(raw, list):
             raise ScenarioError(f"limits.{key} must be a list of 2 numbers in {LIMIT_UNITS[key]} (one per joint), got {raw!r}")
         numbers = [_number(v, f"limits.{key}[{j}]") for j, v in enumerate(raw)]
         if len(numbers) != 2:
             raise ScenarioError(f"limits.{key} must give 2 numbers (one per joint), got {len(numbers)}: {raw!r}")
         parsed[key] = (numbers[0], numbers[1])
-    return Limits(**parsed)
+    return Limits(
+        velocity=parsed.get("velocity"),
+        acceleration=parsed.get("acceleration"),
+        effort=parsed.get("effort"),
+        tip_speed=tip.get("tip_speed"),
+        tip_acceleration=tip.get("tip_acceleration"),
+    )
 
 
 def _gravity(value: Any) -> tuple[float, float, float]:

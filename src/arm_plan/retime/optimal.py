@@ -17,6 +17,16 @@ each computed by :func:`arm_plan.dynamics.model.torques` (a = τ(q, 0, q') and b
 without gravity, c = τ(q, 0, 0)). Velocity limits bound :math:`q'^2 x`; acceleration and effort
 limits are linear in (u, x).
 
+**Tip limits** (``tip_speed`` v, ``tip_acceleration`` A; any end-effector, a point too). With p', p''
+the tip path's derivatives in s, :math:`|\\dot{\\mathbf x}|^2 = |p'|^2 x \\le v^2` is first order like
+a joint velocity limit. The acceleration :math:`\\ddot{\\mathbf x} = p' u + p'' x` must stay in the
+disc of radius A, a norm constraint that is not linear in (u, x): it is replaced by the regular
+``TIP_POLYGON_SIDES``-gon inscribed in the disc (16 rows :math:`n_k \\cdot \\ddot{\\mathbf x} \\le A
+\\cos(\\pi/16)`, normals :math:`n_k` at angles 2πk/16), which is inside the disc (the limit is kept)
+and keeps at least cos(π/16) = 98.08% of it in every direction: where the tip acceleration binds
+the time cost is at most :math:`1/\\sqrt{\\cos(\\pi/16)}` = 1.0097x. The continuous check below
+is against the disc itself.
+
 **Discretisation.** The grid holds every knot of the path and splits each segment evenly
 (``GRID_POINTS`` over the whole path, at least ``MIN_PER_SEGMENT`` per segment). On grid interval
 i the law has constant u and :math:`x(s) = x_i + 2 u (s - s_i)` (the law's own structure, so what
@@ -62,13 +72,14 @@ from numpy.typing import NDArray
 
 from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
 from arm_plan.dynamics.peaks import SINGULAR_SIN, JointLimits, JointProfile, joint_profile
+from arm_plan.dynamics.tip_peaks import TipLimits, TipProfile, tip_profile
 from arm_plan.errors import PlanningError
 from arm_plan.robot.arm import Arm
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimedPath, TimeLaw
 from arm_plan.types import FloatArray
 
-__all__ = ["GRID_POINTS", "LAMBDAS", "OptimalLaw", "TimeLawError", "optimal_time_law", "path_grid"]
+__all__ = ["GRID_POINTS", "LAMBDAS", "TIP_POLYGON_SIDES", "OptimalLaw", "TimeLawError", "optimal_time_law", "path_grid", "tip_polygon"]
 
 #: Grid intervals over the whole path (split among segments by duration).
 GRID_POINTS = 400
@@ -76,6 +87,10 @@ GRID_POINTS = 400
 MIN_PER_SEGMENT = 8
 #: Where in each grid interval the constraints are imposed (fractions of its length).
 LAMBDAS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Sides of the regular polygon inscribed in the tip acceleration's disc (module docstring).
+TIP_POLYGON_SIDES = 16
+#: Stages whose LP tables are built at once (bounds the memory of the pair tables).
+STAGE_CHUNK = 64
 #: Rounds of tightening the intervals that exceed a limit before slowing the whole law.
 REPAIR_ROUNDS = 4
 #: Excess over a limit (relative) left to the uniform slow-down rather than another round.
@@ -99,16 +114,26 @@ class OptimalLaw:
 
     Attributes:
         law: the time law (grid in path seconds, speeds).
-        profile: the executed motion's joint peaks against the limits.
+        profile: the executed motion's joint peaks against the joint limits (None without an arm
+            or without joint limits).
         slowdown: the uniform factor (>= 1) applied after the reachability analysis to keep the
             continuous peaks within the limits (1 when none was needed).
         grid_ratio: the worst peak over its limit straight from the reachability analysis.
+        tip: the executed motion's tip peaks against the tip limits (None without tip limits).
     """
 
     law: TimeLaw
-    profile: JointProfile
+    profile: JointProfile | None
     slowdown: float
     grid_ratio: float
+    tip: TipProfile | None = None
+
+
+def tip_polygon(sides: int = TIP_POLYGON_SIDES) -> tuple[FloatArray, float]:
+    """``(sides, 2)`` unit normals at angles 2πk/sides and the inradius factor cos(π/sides): the
+    regular polygon inscribed in the unit disc is ``normals @ a <= factor``."""
+    angles = 2.0 * math.pi * np.arange(sides) / sides
+    return np.stack([np.cos(angles), np.sin(angles)], axis=1), math.cos(math.pi / sides)
 
 
 def path_grid(path: Trajectory, points: int = GRID_POINTS) -> FloatArray:
@@ -125,9 +150,19 @@ def path_grid(path: Trajectory, points: int = GRID_POINTS) -> FloatArray:
 
 
 class _Rows:
-    """Constraint rows ``a u + b x_i + c <= 1`` per grid point (``(N + 1, m)`` each; module docstring)."""
+    """Constraint rows ``a u + b x_i + c <= 1`` per grid point (``(N + 1, m)`` each; module docstring):
+    the joints' (with an arm and joint limits), then the tip's."""
 
-    def __init__(self, planar: PlanarModel, elbow: int, path: Trajectory, grid: FloatArray, limits: JointLimits, gravity: Any):
+    def __init__(
+        self,
+        planar: PlanarModel | None,
+        elbow: int | None,
+        path: Trajectory,
+        grid: FloatArray,
+        limits: JointLimits | None,
+        gravity: Any,
+        tip: TipLimits,
+    ):
         n = grid.size - 1
         lam = np.asarray(LAMBDAS)
         span = np.diff(grid)
@@ -135,12 +170,41 @@ class _Rows:
         s[lam.size - 1 :: lam.size] = grid[1:]  # interval ends exactly at the next grid point
         segment = np.repeat(path.x.segment_index((grid[:-1] + grid[1:]) / 2), lam.size)
         offset = np.tile(2.0 * lam, n) * np.repeat(span, lam.size)  # 2 (s - s_i)
+        a: list[FloatArray] = []
+        b: list[FloatArray] = []
+        c: list[FloatArray] = []
+        self.joints = planar is not None and elbow is not None and limits is not None and limits.any
+        if self.joints:
+            assert planar is not None and elbow is not None and limits is not None
+            self._joint_rows(planar, elbow, path, segment, s, offset, limits, gravity, (a, b, c))
+        _, dp, ddp = _tip_path(path, segment, s)
+        _tip_rows(tip, dp, ddp, offset, (a, b, c))
+        shape = (n, len(a) * lam.size)
+        self.a, self.b, self.c = (np.zeros((n + 1, shape[1])) for _ in range(3))
+        if a:
+            for target, rows in ((self.a, a), (self.b, b), (self.c, c)):
+                target[:n] = np.stack(rows, axis=-1).reshape(n, lam.size, len(rows)).reshape(shape)
+            self._last_point(planar, elbow, path, limits, gravity, tip, len(a))
+
+    def _joint_rows(
+        self,
+        planar: PlanarModel,
+        elbow: int,
+        path: Trajectory,
+        segment: Any,
+        s: FloatArray,
+        offset: FloatArray,
+        limits: JointLimits,
+        gravity: Any,
+        out: tuple[list[FloatArray], list[FloatArray], list[FloatArray]],
+    ) -> None:
+        """The joints' velocity, acceleration and effort rows, appended to ``out`` (a, b, c)."""
+        a, b, c = out
         q, dq, ddq = self._joint_path(planar, elbow, path, segment, s)
         zero = np.zeros_like(dq)
         a_tau = torques(planar, q, zero, dq, (0.0, 0.0, 0.0))
         b_tau = torques(planar, q, dq, ddq, (0.0, 0.0, 0.0))
         c_tau = torques(planar, q, zero, zero, gravity)
-        a, b, c = [], [], []
         for j in range(2):
             if math.isfinite(limits.velocity[j]):
                 weight = dq[:, j] ** 2 / limits.velocity[j] ** 2
@@ -156,16 +220,10 @@ class _Rows:
                         a.append(sign * (ua + offset * xb) / limit)
                         b.append(sign * xb / limit)
                         c.append(sign * cc / limit)
-        shape = (n, len(a) * lam.size)
-        self.a, self.b, self.c = (np.zeros((n + 1, shape[1])) for _ in range(3))
-        if a:
-            for target, rows in ((self.a, a), (self.b, b), (self.c, c)):
-                target[:n] = np.stack(rows, axis=-1).reshape(n, lam.size, len(rows)).reshape(shape)
-            self._last_point(planar, elbow, path, limits, gravity, len(a))
 
     @staticmethod
     def _joint_path(planar: PlanarModel, elbow: int, path: Trajectory, segment: Any, s: FloatArray) -> tuple[FloatArray, ...]:
-        p, dp, ddp = (np.stack([axis.in_segment(segment, s, d) for axis in (path.x, path.y)], axis=-1) for d in range(3))
+        p, dp, ddp = _tip_path(path, segment, s)
         motion = joint_motion(planar, elbow, p, dp, ddp)
         singular = np.abs(motion.sin_elbow) <= SINGULAR_SIN
         if np.any(singular):
@@ -173,10 +231,35 @@ class _Rows:
             raise TimeLawError(f"no time law helps: the arm is singular (stretched or folded) at path time s = {where:.6g} s")
         return motion.q, motion.qdot, motion.qddot
 
-    def _last_point(self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, rows: int) -> None:
-        """Rows at the last grid point: velocity on x_N and gravity's torque (u is not used there)."""
-        end = np.array([path.duration])
-        q, dq, _ = self._joint_path(planar, elbow, path, np.array([len(path.durations) - 1]), end)
+    def _last_point(
+        self,
+        planar: PlanarModel | None,
+        elbow: int | None,
+        path: Trajectory,
+        limits: JointLimits | None,
+        gravity: Any,
+        tip: TipLimits,
+        rows: int,
+    ) -> None:
+        """Rows at the last grid point: joint and tip velocity on x_N and gravity's torque (u is not
+        used there, so the acceleration rows are 0)."""
+        end, last = np.array([path.duration]), np.array([len(path.durations) - 1])
+        column = 0
+        if self.joints:
+            assert planar is not None and elbow is not None and limits is not None
+            column = self._last_joint_point(planar, elbow, path, limits, gravity, end, last)
+        if math.isfinite(tip.speed):
+            dp = _tip_path(path, last, end)[1]
+            self.b[-1, column] = float(np.sum(dp[0] ** 2)) / tip.speed**2
+            column += 1
+        if math.isfinite(tip.acceleration):
+            column += TIP_POLYGON_SIDES
+        assert column == rows  # the same row order as the intervals' first point
+
+    def _last_joint_point(
+        self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, end: FloatArray, last: FloatArray
+    ) -> int:
+        q, dq, _ = self._joint_path(planar, elbow, path, last, end)
         c_tau = torques(planar, q, np.zeros_like(dq), np.zeros_like(dq), gravity)[0]
         column = 0
         for j in range(2):
@@ -188,7 +271,35 @@ class _Rows:
             if math.isfinite(limits.effort[j]):
                 self.c[-1, column : column + 2] = (c_tau[j] / limits.effort[j], -c_tau[j] / limits.effort[j])
                 column += 2
-        assert column == rows  # the same row order as the intervals' first point
+        return column
+
+
+def _tip_path(path: Trajectory, segment: Any, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(n, 2)`` p, p', p'' of the tip path at path times ``s``, each in its ``segment``."""
+    p, dp, ddp = (np.stack([axis.in_segment(segment, s, d) for axis in (path.x, path.y)], axis=-1) for d in range(3))
+    return p, dp, ddp
+
+
+def _tip_rows(
+    tip: TipLimits, dp: FloatArray, ddp: FloatArray, offset: FloatArray, out: tuple[list[FloatArray], list[FloatArray], list[FloatArray]]
+) -> None:
+    """The tip's rows, appended to ``out`` (a, b, c): speed ``|p'|^2 x <= v^2``, then the inscribed
+    polygon of the acceleration ``p' u + p'' x`` (module docstring); ``x = x_i + offset u``."""
+    a, b, c = out
+    if math.isfinite(tip.speed):
+        weight = np.sum(dp**2, axis=1) / tip.speed**2
+        a.append(offset * weight)
+        b.append(weight)
+        c.append(np.zeros_like(weight))
+    if math.isfinite(tip.acceleration):
+        normals, factor = tip_polygon()
+        bound = tip.acceleration * factor
+        u_term = (dp + offset[:, None] * ddp) @ normals.T / bound  # (n, sides)
+        x_term = ddp @ normals.T / bound
+        for k in range(normals.shape[0]):
+            a.append(u_term[:, k])
+            b.append(x_term[:, k])
+            c.append(np.zeros(dp.shape[0]))
 
 
 class _Stages:
@@ -236,11 +347,14 @@ class _Stages:
         lo, hi = _x_range(
             np.zeros(changed.size), np.full(changed.size, np.inf), np.where(flat, self.beta[changed], 0.0), np.where(flat, gamma, 0.0)
         )
-        lower, upper, g, h = self.lower[changed], self.upper[changed], self.g[changed], self.h[changed]
-        pair = lower[:, :, None] & upper[:, None, :]  # (stages, lower k, upper l)
-        p = np.where(pair, h[:, None, :] - h[:, :, None], 0.0).reshape(changed.size, -1)
-        r = np.where(pair, g[:, None, :] - g[:, :, None], 0.0).reshape(changed.size, -1)
-        self.feasible[changed] = np.stack(_x_range(lo, hi, p, r), axis=1)
+        for start in range(0, changed.size, STAGE_CHUNK):  # chunks: the pair tables are m^2 per stage
+            part = slice(start, start + STAGE_CHUNK)
+            rows = changed[part]
+            lower, upper, g, h = self.lower[rows], self.upper[rows], self.g[rows], self.h[rows]
+            pair = lower[:, :, None] & upper[:, None, :]  # (stages, lower k, upper l)
+            p = np.where(pair, h[:, None, :] - h[:, :, None], 0.0).reshape(rows.size, -1)
+            r = np.where(pair, g[:, None, :] - g[:, :, None], 0.0).reshape(rows.size, -1)
+            self.feasible[rows] = np.stack(_x_range(lo[part], hi[part], p, r), axis=1)
         self.bound = bound.copy()
         w = self.w[:-1, np.newaxis]
         self.by_high = _Affine(self.lower[:-1], w - self.h[:-1], w, -self.g[:-1])  # w h_next - g
@@ -330,61 +444,116 @@ def _end_speed(velocity: FloatArray) -> float:
 
 
 def optimal_time_law(
-    arm: Arm,
+    arm: Arm | None,
     path: Trajectory,
-    elbow: int,
+    elbow: int | None,
     gravity: Any,
-    limits: JointLimits,
+    limits: JointLimits | None,
     end_velocities: tuple[FloatArray, FloatArray],
     *,
     points: int = GRID_POINTS,
     planar: PlanarModel | None = None,
+    tip: TipLimits | None = None,
 ) -> OptimalLaw:
-    """The fastest time law along ``path`` within ``limits`` (module docstring).
+    """The fastest time law along ``path`` within ``limits`` and ``tip`` (module docstring).
 
     Args:
-        arm, path, elbow, gravity: the arm, its tip path (metres over path seconds), elbow sign,
-            world gravity (m/s^2).
-        limits: per-joint limits (NaN = none).
+        arm, path, elbow, gravity: the arm (None: a point end-effector), its tip path (metres over
+            path seconds), elbow sign, world gravity (m/s^2).
+        limits: per-joint limits (NaN = none; None: no joint limits).
         end_velocities: the path's prescribed tip velocities (m/s) at its start and end: zero
             means rest (the law starts or ends at ṡ = 0), else ṡ = 1 keeps it.
         points: grid intervals over the path.
+        tip: the tip's speed and acceleration limits (None: none).
 
     Raises:
         TimeLawError: a singular path, gravity alone beyond an effort limit, or no law meets
             the limits (exit 3).
     """
-    planar = planar or PlanarModel.from_arm(arm)
+    tip = tip or TipLimits()
+    joints = arm is not None and elbow is not None and limits is not None and limits.any
+    if joints:
+        assert arm is not None
+        planar = planar or PlanarModel.from_arm(arm)
     grid = path_grid(path, points)
-    stages = _Stages(_Rows(planar, elbow, path, grid, limits, gravity), grid)
+    stages = _Stages(_Rows(planar if joints else None, elbow, path, grid, limits if joints else None, gravity, tip), grid)
     ends = _end_speed(end_velocities[0]), _end_speed(end_velocities[1])
-
-    def profile_of(candidate: TimeLaw) -> JointProfile:
-        return joint_profile(arm, TimedPath.of(path, candidate), elbow, gravity, limits, planar=planar)
-
+    measure = _Measure(arm if joints else None, path, elbow, gravity, limits, planar, tip)
     bound = np.ones(grid.size)
     first = math.nan
     for _ in range(REPAIR_ROUNDS):  # tighten the intervals whose continuous peaks exceed a limit
         law = TimeLaw.from_grid(grid, _solve(stages, grid, *ends, bound))
-        profile = profile_of(law)
-        first = profile.worst_ratio if math.isnan(first) else first
-        assert profile.piece_peaks is not None
-        with np.errstate(invalid="ignore"):
-            ratio = np.nanmax(np.nan_to_num(profile.piece_peaks / limits.matrix(), nan=0.0), axis=(1, 2))
-        over = ratio > 1.0
+        found = measure(law)
+        first = found.worst if math.isnan(first) else first
+        over = found.per_interval > 1.0
         if not np.any(over):
-            return OptimalLaw(law, profile, 1.0, first)
-        if float(ratio.max()) <= 1.0 + SLOW_DOWN_BELOW:
+            return OptimalLaw(law, found.joints, 1.0, first, found.tip)
+        if float(found.per_interval.max()) <= 1.0 + SLOW_DOWN_BELOW:
             break  # a uniform slow-down by less than this costs less than another round
-        bound[:-1][over] /= ratio[over] ** 2 * (1.0 + 1e-9)  # ** 2: a speed ratio is sqrt(x)'s
+        bound[:-1][over] /= found.per_interval[over] ** 2 * (1.0 + 1e-9)  # ** 2: a speed ratio is sqrt(x)'s
     factor = 1.0
     for _ in range(MAX_SLOWDOWNS):  # what tightening left over: slow the whole law down
-        ratio_all = profile.worst_ratio
-        if not ratio_all > 1.0:
-            return OptimalLaw(law.scaled(factor) if factor != 1.0 else law, profile, factor, first)
-        worst = profile.worst
-        assert worst is not None
-        step = ratio_all if worst[0] == "velocity" else math.sqrt(ratio_all)
+        if not found.worst > 1.0:
+            return OptimalLaw(law.scaled(factor) if factor != 1.0 else law, found.joints, factor, first, found.tip)
+        step = found.worst if found.first_order else math.sqrt(found.worst)
         factor *= max(step, 1.0 + 1e-12) * (1.0 + 1e-12)
-        profile = profile_of(law.scaled(factor))
-    raise TimeLawError(f"no time law along the path meets the limits: slowing down does not help ({profile.worst})")
+        found = measure(law.scaled(factor))
+    raise TimeLawError(f"no time law along the path meets the limits: slowing down does not help ({found.describe()})")
+
+
+@dataclass(frozen=True)
+class _Measured:
+    """The executed motion's peaks: joint and tip profiles, the worst ratio per law interval, the
+    worst overall and whether it is a speed (first order: it scales like 1/k, not 1/k^2)."""
+
+    joints: JointProfile | None
+    tip: TipProfile | None
+    per_interval: FloatArray
+    worst: float
+    first_order: bool
+
+    def describe(self) -> str:
+        if self.joints is not None and self.joints.worst is not None:
+            return str(self.joints.worst)
+        return str(None if self.tip is None else self.tip.worst)
+
+
+class _Measure:
+    """Peaks of a candidate law's executed motion over the whole continuous motion, against the limits."""
+
+    def __init__(
+        self,
+        arm: Arm | None,
+        path: Trajectory,
+        elbow: int | None,
+        gravity: Any,
+        limits: JointLimits | None,
+        planar: PlanarModel | None,
+        tip: TipLimits,
+    ):
+        self.arm, self.path, self.elbow, self.gravity, self.limits, self.planar, self.tip = arm, path, elbow, gravity, limits, planar, tip
+
+    def __call__(self, law: TimeLaw) -> _Measured:
+        motion = TimedPath.of(self.path, law)
+        per_interval = np.zeros(law.s.size - 1)
+        candidates: list[tuple[float, bool]] = []
+        joints = tip = None
+        if self.arm is not None and self.elbow is not None and self.limits is not None:
+            joints = joint_profile(self.arm, motion, self.elbow, self.gravity, self.limits, planar=self.planar)
+            assert joints.piece_peaks is not None
+            with np.errstate(invalid="ignore"):
+                ratio = np.nan_to_num(joints.piece_peaks / self.limits.matrix(), nan=0.0)
+            per_interval = np.maximum(per_interval, ratio.max(axis=(1, 2)))
+            worst = joints.worst
+            if worst is not None:
+                candidates.append((math.inf if joints.singular_time is not None else worst[2], worst[0] == "velocity"))
+        if self.tip.any:
+            tip = tip_profile(motion, self.tip)
+            with np.errstate(invalid="ignore"):
+                ratio = np.nan_to_num(tip.piece_peaks / self.tip.vector(), nan=0.0)
+            per_interval = np.maximum(per_interval, ratio.max(axis=1))
+            worst_tip = tip.worst
+            assert worst_tip is not None
+            candidates.append((worst_tip[1], worst_tip[0] == "speed"))
+        worst_ratio, first_order = max(candidates, default=(math.nan, False))
+        return _Measured(joints, tip, per_interval, worst_ratio, first_order)

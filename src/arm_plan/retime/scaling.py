@@ -51,6 +51,7 @@ from arm_plan.clearance.certify import certify
 from arm_plan.clearance.engine import ClearanceEngine, Worst
 from arm_plan.dynamics.model import PlanarModel
 from arm_plan.dynamics.peaks import SAMPLES_PER_SEGMENT, JointLimits, JointProfile, joint_profile, resolve_limits
+from arm_plan.dynamics.tip_peaks import TipLimits, TipProfile, tip_profile
 from arm_plan.errors import ArmPlanError, PlanningError, UnreachableError
 from arm_plan.planner import Plan, knot_derivatives
 from arm_plan.trajectory.polynomial import Trajectory
@@ -62,6 +63,8 @@ Retime = Literal["none", "uniform", "optimal", "segments"]
 RETIMES: tuple[str, ...] = ("none", "uniform", "optimal", "segments")
 #: What ``--retime segments`` says (it stays for one release).
 SEGMENTS_DEPRECATED = "--retime segments is deprecated and will be removed: --retime optimal is faster on every plan measured"
+#: A final uniform slow-down of ``optimal`` above 1 + this is reported on its ``retime`` line.
+SLOWDOWN_REPORTED = 1e-3
 #: Relative width at which the uniform bisection stops.
 UNIFORM_TOLERANCE = 1e-10
 #: Relative width at which each segment's bisection stops.
@@ -80,21 +83,24 @@ class RetimeError(PlanningError):
 
 
 class RetimeInputError(ArmPlanError, ValueError):
-    """Retiming was asked for a plan it cannot apply to (no arm, no limits, unknown method)."""
+    """Retiming was asked for a plan it cannot apply to (no limits that apply, unknown method)."""
 
 
 @dataclass(frozen=True)
 class Retimed:
-    """A retimed plan and its joint profile.
+    """A retimed plan, its joint profile and its tip profile.
 
     Attributes:
         plan: the plan with the new durations (the same knots; in smooth mode a new path).
-        joints: its joint peaks against the limits.
+        joints: its joint peaks against the limits (None for a point end-effector).
         method: ``"none"``, ``"uniform"``, ``"optimal"`` or ``"segments"``.
         scale: the uniform factor found (total new duration over the old for ``segments`` and
             ``optimal``).
         backoff: for ``segments``, the fraction lambda of the way from the uniform durations that
             stayed clear (1 when no back-off was needed).
+        slowdown: for ``optimal``, the uniform slow-down (>= 1) applied after the reachability
+            analysis to keep the continuous peaks (1 when none was needed).
+        tip: the tip's speed and acceleration peaks against the tip limits (None without tip limits).
     """
 
     plan: Plan
@@ -103,15 +109,17 @@ class Retimed:
     scale: float
     backoff: float = 1.0
     slowdown: float = 1.0
+    tip: TipProfile | None = None
 
 
 class _Problem:
-    """The fixed parts of one retiming: knots, prescribed derivatives, arm constants and limits."""
+    """The fixed parts of one retiming: knots, prescribed derivatives, arm constants and limits
+    (no arm: a point end-effector, with tip limits only)."""
 
-    def __init__(self, plan: Plan, limits: JointLimits):
-        assert plan.arm is not None and plan.elbow is not None
-        self.plan, self.arm, self.elbow, self.limits = plan, plan.arm, plan.elbow, limits
-        self.planar = PlanarModel.from_arm(plan.arm)
+    def __init__(self, plan: Plan, limits: JointLimits | None, tip: TipLimits):
+        self.plan, self.arm, self.elbow, self.tip = plan, plan.arm, plan.elbow, tip
+        self.limits = limits if limits is not None and limits.any else None
+        self.planar = None if plan.arm is None else PlanarModel.from_arm(plan.arm)
         waypoints = iter(plan.scenario.waypoints)
         self.fixed = [() if via else next(waypoints).derivatives for via in np.asarray(plan.knot_is_via)]
         self.scenario_duration = math.fsum(plan.scenario.durations)
@@ -120,27 +128,72 @@ class _Problem:
         derivatives = knot_derivatives(self.plan.knots, durations, self.fixed, self.plan.scenario.matched_derivatives, self.plan.mode)
         return Trajectory.through(self.plan.knots, durations, derivatives), derivatives
 
-    def profile(self, trajectory: Trajectory, segments: Sequence[int] | None = None, samples: int = RETIME_SAMPLES) -> JointProfile:
+    def profile(
+        self,
+        trajectory: Trajectory,
+        segments: Sequence[int] | None = None,
+        samples: int = RETIME_SAMPLES,
+        joints: JointLimits | None = None,
+    ) -> JointProfile | None:
+        """The joint profile against the joint limits (``joints``, default those that bind); None for a point."""
+        if self.arm is None or self.elbow is None:
+            return None
+        limits = joints or self.limits
+        if limits is None:
+            return None
         return joint_profile(
             self.arm,
             trajectory,
             self.elbow,
             self.plan.scenario.gravity,
-            self.limits,
+            limits,
             segments=segments,
             planar=self.planar,
             time_scale=trajectory.duration / self.scenario_duration,
             samples=samples,
         )
 
+    def tip_profile(self, trajectory: Trajectory, segments: Sequence[int] | None = None) -> TipProfile | None:
+        """The tip's exact peaks against the tip limits; None without tip limits."""
+        if not self.tip.any:
+            return None
+        return tip_profile(trajectory, self.tip, None if segments is None else np.asarray(segments, dtype=np.intp))
+
+    def ratios(self, trajectory: Trajectory, segments: Sequence[int] | None = None) -> tuple[JointProfile | None, TipProfile | None]:
+        return self.profile(trajectory, segments), self.tip_profile(trajectory, segments)
+
     def ratio(self, durations: FloatArray, segments: Sequence[int] | None = None) -> float:
-        """Largest peak over its limit (inf when singular) with these durations."""
-        profile = self.profile(self.trajectory(durations)[0], segments)
-        return math.inf if profile.singular_time is not None else profile.worst_ratio
+        """Largest peak over its limit (inf when singular), joints' and tip's, with these durations."""
+        return _worst_ratio(*self.ratios(self.trajectory(durations)[0], segments))
+
+
+def _worst_ratio(joints: JointProfile | None, tip: TipProfile | None) -> float:
+    """The largest peak over its limit of both profiles (inf when the arm is singular)."""
+    worst = -math.inf
+    if joints is not None:
+        worst = math.inf if joints.singular_time is not None else max(worst, joints.worst_ratio)
+    if tip is not None:
+        worst = max(worst, tip.worst_ratio)
+    return worst
+
+
+def _scale_guess(joints: JointProfile | None, tip: TipProfile | None) -> float:
+    """The time scale that would bring every peak to its limit if the path were only time-scaled:
+    speeds scale by 1/k, accelerations and inertial torques by 1/k^2."""
+    guesses = [1e-12]
+    if joints is not None:
+        ratios = np.nan_to_num(joints.ratios, nan=0.0)
+        guesses += [float(ratios[0].max()), math.sqrt(float(ratios[1].max())), math.sqrt(float(ratios[2].max()))]
+    if tip is not None:
+        speed, acceleration = np.nan_to_num(tip.ratios, nan=0.0, posinf=1e12)
+        guesses += [float(speed), math.sqrt(float(acceleration))]
+    return max(guesses)
 
 
 def _gravity_check(problem: _Problem) -> None:
     """RetimeError when holding the arm still somewhere on the path already needs too much torque."""
+    if problem.arm is None or problem.elbow is None or problem.limits is None:
+        return
     static = joint_profile(
         problem.arm,
         problem.plan.trajectory,
@@ -191,11 +244,10 @@ def _smallest_feasible(ratio: Callable[[float], float], lo: float, r_lo: float, 
 
 def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
     """The smallest k at which every peak of the trajectory with durations k T is within its limit."""
-    first = problem.profile(problem.trajectory(durations)[0])
-    if first.singular_time is not None:
+    first, first_tip = problem.ratios(problem.trajectory(durations)[0])
+    if first is not None and first.singular_time is not None:
         raise RetimeError(f"no timing helps: the arm is singular (stretched or folded) at t = {first.singular_time:.6g} s")
-    ratios = np.nan_to_num(first.ratios, nan=0.0)
-    guess = max(float(ratios[0].max()), math.sqrt(float(ratios[1].max())), math.sqrt(float(ratios[2].max())), 1e-12)
+    guess = _scale_guess(first, first_tip)
 
     def ratio(k: float) -> float:
         return problem.ratio(k * durations)
@@ -213,8 +265,8 @@ def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
         while (r_hi := ratio(hi)) > 1.0:
             lo, r_lo, hi, step = hi, r_hi, hi * step, step * step
             if hi > 1e12:
-                worst = first.worst
-                name = "" if worst is None else f" ({first.names[worst[1]]} {worst[0]})"
+                worst = None if first is None else first.worst
+                name = "" if first is None or worst is None else f" ({first.names[worst[1]]} {worst[0]})"
                 raise RetimeError(f"no time scale up to 1e12 meets the limits{name}")
     return _smallest_feasible(ratio, lo, r_lo, hi, r_hi, UNIFORM_TOLERANCE)
 
@@ -243,9 +295,7 @@ def _shrink_segments(problem: _Problem, durations: FloatArray) -> FloatArray:
             r_lo = ratio(lo)
             if r_lo > 1.0:
                 continue  # already as short as it can be
-            own = problem.profile(current, [i])  # time-scaling guess from the segment's own peaks
-            own_ratio = np.nan_to_num(own.ratios, nan=0.0)
-            guess = hi * max(float(own_ratio[0].max()), math.sqrt(float(own_ratio[1].max())), math.sqrt(float(own_ratio[2].max())), 1e-3)
+            guess = hi * max(_scale_guess(*problem.ratios(current, [i])), 1e-3)  # from the segment's own peaks
             hi, r_hi = lo, r_lo
             lo = min(guess, hi * (1 - 1e-6))
             while (r_lo := ratio(lo)) <= 1.0:
@@ -328,32 +378,42 @@ def _certified_plan(problem: _Problem, durations: FloatArray) -> Plan | str:
 
 
 def retime(plan: Plan, method: str = "uniform") -> Retimed:
-    """Retime ``plan`` to its joint limits (module docstring); ``"none"`` only computes the profile.
+    """Retime ``plan`` to its joint and tip limits (module docstring); ``"none"`` only computes the profiles.
+
+    A point end-effector retimes to its tip limits (``tip_speed``, ``tip_acceleration``); an arm to
+    its joint limits and tip limits together.
 
     Raises:
-        RetimeInputError: unknown method, a point end-effector, or no limit at all (exit 2).
+        RetimeInputError: unknown method, or no limit that applies (a point without tip limits, an
+            arm without joint or tip limits) (exit 2).
         RetimeError: no timing meets the limits: gravity alone exceeds an effort limit, the path
             is singular, or the retimed path can no longer be made clear (exit 3).
     """
     if method not in RETIMES:
         raise RetimeInputError(f"--retime must be one of {', '.join(RETIMES)}, got {method!r}")
-    if plan.arm is None or plan.elbow is None:
-        if method == "none":
-            return Retimed(plan, None, method, 1.0)
-        raise RetimeInputError(f"--retime {method} needs an arm with joint limits; this plan has a point end-effector")
+    tip = TipLimits.of(plan.scenario.limits)
+    point = plan.arm is None or plan.elbow is None
     if plan.time_law is not None:
         if method == "none":
-            return Retimed(plan, plan.joint_profile, method, 1.0)
+            return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
         raise RetimeInputError(f"--retime {method}: this plan is already retimed optimally (it has a time law); retime the original plan")
-    limits = resolve_limits(plan.arm, plan.scenario.limits)
-    problem = _Problem(plan, limits)
+    limits = None if plan.arm is None else resolve_limits(plan.arm, plan.scenario.limits)
+    problem = _Problem(plan, limits, tip)
     if method == "none":
-        profile = problem.profile(plan.trajectory, samples=SAMPLES_PER_SEGMENT)
-        plan.keep_joint_profile(profile)
-        return Retimed(plan, profile, method, 1.0)
-    if not limits.any:
-        raise RetimeInputError(f"--retime {method}: no joint limits (give the URDF <limit velocity effort> or the scenario's [limits])")
-    _jump_check(plan, limits)
+        profile = None if point else problem.profile(plan.trajectory, samples=SAMPLES_PER_SEGMENT, joints=limits)
+        if profile is not None:
+            plan.keep_joint_profile(profile)
+        return Retimed(plan, profile, method, 1.0, tip=problem.tip_profile(plan.trajectory))
+    if point and not tip.any:
+        raise RetimeInputError(
+            f"--retime {method}: a point end-effector has no joint limits and the scenario gives no tip limit "
+            "(the [limits] tip_speed in m/s or tip_acceleration in m/s^2)"
+        )
+    if problem.limits is None and not tip.any:
+        raise RetimeInputError(
+            f"--retime {method}: no joint limits (give the URDF <limit velocity effort> or the scenario's [limits]) and no tip limit"
+        )
+    _jump_check(plan, limits, tip)
     _gravity_check(problem)
     if method == "optimal":
         return _optimal(problem)
@@ -391,17 +451,28 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
         else:
             new = outcome
         scale = new.trajectory.duration / plan.trajectory.duration
-    profile = problem.profile(new.trajectory, samples=SAMPLES_PER_SEGMENT)
-    new.keep_joint_profile(profile)
-    return Retimed(new, profile, method, scale, backoff)
+    profile = problem.profile(new.trajectory, samples=SAMPLES_PER_SEGMENT, joints=limits)
+    if profile is not None:
+        new.keep_joint_profile(profile)
+    return Retimed(new, profile, method, scale, backoff, tip=problem.tip_profile(new.trajectory))
 
 
-def _jump_check(plan: Plan, limits: JointLimits) -> None:
-    """RetimeError at order 1 when a jump of its velocity makes a limited peak infinite: the
-    acceleration of a joint that jumps, the torque of one the jump loads with inertia (module docstring)."""
+def _jump_check(plan: Plan, limits: JointLimits | None, tip: TipLimits) -> None:
+    """RetimeError at order 1 when a jump of its velocity makes a limited peak infinite: the tip's
+    acceleration, the acceleration of a joint that jumps, the torque of one the jump loads with
+    inertia (module docstring)."""
     if plan.trajectory.order != 1:
         return
+    if math.isfinite(tip.acceleration):
+        tip_jump = tip_profile(plan.trajectory, tip).jump_time
+        if tip_jump is not None:
+            raise RetimeError(
+                f"order 1: the tip velocity jumps at t = {tip_jump:.6g} s, so its acceleration is unbounded there and no timing "
+                f"meets the tip_acceleration limit of {tip.acceleration:.6g} m/s^2; plan with order >= 3"
+            )
     profile = plan.joint_profile
+    if limits is None:
+        return
     if profile is None or not profile.jumps:
         return
     if not np.any(np.isinf(profile.peaks[1:]) & np.isfinite(limits.matrix()[1:])):
@@ -430,6 +501,7 @@ def _optimal(problem: _Problem) -> Retimed:
             problem.limits,
             (velocities[0], velocities[-1]),
             planar=problem.planar,
+            tip=problem.tip,
         )
     except TimeLawError as exc:
         raise RetimeError(f"--retime optimal: {exc}") from None
@@ -438,9 +510,14 @@ def _optimal(problem: _Problem) -> Retimed:
     if worst is not None:
         worst = worst._replace(time=float(law.time_of(np.array([worst.time]))[0]))
     new = dataclasses.replace(plan, time_law=law, worst=worst)
-    profile = dataclasses.replace(found.profile, time_scale=law.duration / problem.scenario_duration)
-    new.keep_joint_profile(profile)
-    return Retimed(new, profile, "optimal", law.duration / plan.trajectory.duration, slowdown=found.slowdown)
+    profile = None
+    if found.profile is not None:
+        profile = dataclasses.replace(found.profile, time_scale=law.duration / problem.scenario_duration)
+        new.keep_joint_profile(profile)
+    elif new.arm is not None and new.elbow is not None:  # tip limits only: the joints against their (absent) limits
+        profile = new.joint_profile
+    scale = law.duration / plan.trajectory.duration
+    return Retimed(new, profile, "optimal", scale, slowdown=found.slowdown, tip=found.tip)
 
 
 def describe(retimed: Retimed) -> list[str]:
@@ -449,7 +526,7 @@ def describe(retimed: Retimed) -> list[str]:
         return []
     law = retimed.plan.time_law
     if retimed.method == "optimal" and law is not None:
-        slowed = "" if retimed.slowdown <= 1.0 + 1e-9 else f", slowed x{retimed.slowdown:.9f} to keep the continuous peaks"
+        slowed = "" if retimed.slowdown <= 1.0 + SLOWDOWN_REPORTED else f", slowed x{retimed.slowdown:.6f} to keep the continuous peaks"
         return [
             f"  retime     optimal: {law.duration:.6f} s along the same path (x{retimed.scale:.6f} of "
             f"{retimed.plan.trajectory.duration:g} s; time law on {law.s.size - 1} intervals{slowed})"
