@@ -41,3 +41,12 @@ def test_the_readme_outputs_are_pasted_from_a_run(argv, first_line, tmp_path):
     block = _block(first_line)
     expected = block.split("\n", 1)[1] if first_line.startswith("$ ") else block
     assert result.stdout == expected
+
+
+def test_the_readme_tip_limits_block_is_pasted_from_a_run(tmp_path):
+    """The tip limits section: its scenario block written to tip.toml, its command run beside it."""
+    (tmp_path / "tip.toml").write_text(_block("# tip.toml"), encoding="utf-8")
+    block = _block("$ arm-plan plan tip.toml --retime optimal")
+    result = run_process("plan", "tip.toml", "--retime", "optimal", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == block.split("\n", 1)[1]
