@@ -21,7 +21,7 @@ from arm_plan.io.plan_outputs import plan_summary, plan_to_dict, to_json
 from arm_plan.io.scenario_file import load_scenario
 from arm_plan.planner import Plan, plan
 from arm_plan.retime.optimal import TIP_POLYGON_SIDES, tip_polygon
-from arm_plan.retime.scaling import RetimeError, retime
+from arm_plan.retime.scaling import RetimeError, describe, retime
 from arm_plan.robot.arm import Arm
 from arm_plan.scenario import Limits, Scenario, Waypoint
 from arm_plan.trajectory.polynomial import Trajectory
@@ -252,3 +252,13 @@ def test_outputs_report_the_tip_limits(cli, tmp_path):
     assert json.loads((tmp_path / "none.json").read_text())["tip"]["within_limits"] is False
     plain = plan(load_scenario("report-task3"), None)
     assert plan_to_dict(plain)["tip"] is None and "limits" not in plan_summary(plain)
+
+
+def test_the_final_slow_down_is_reported_above_1_001():
+    retimed = retime(_task3(Limits(tip_speed=2.0), None), "optimal")
+    assert 1.0 <= retimed.slowdown <= 1.001  # measured: the repair leaves next to nothing
+    for slowdown, shown in ((1.0, False), (1.0009, False), (1.0011, True), (1.5, True)):
+        line = describe(dataclasses.replace(retimed, slowdown=slowdown))[0]
+        assert ("slowed x" in line) is shown, line
+        if shown:
+            assert f"slowed x{slowdown:.6f} to keep the continuous peaks" in line

@@ -3,6 +3,7 @@
 - :mod:`.model`: q, q̇, q̈ from the tip's derivatives and inverse dynamics, closed forms and
   Pinocchio references.
 - :mod:`.peaks`: peaks over the whole continuous trajectory; the limits in force.
+- :mod:`.tip_peaks`: the tip's exact speed and acceleration peaks against the tip limits.
 - :mod:`.output`: a plan's joint profile, its JSON ``joints``, CSV columns and summary line.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 from arm_plan.dynamics.model import JointMotion, PlanarModel, joint_motion, joint_motion_pinocchio, torques, torques_rnea
 from arm_plan.dynamics.peaks import QUANTITIES, JointLimits, JointProfile, joint_profile, resolve_limits
+from arm_plan.dynamics.tip_peaks import TipLimits, TipProfile, tip_profile
 
 __all__ = [
     "QUANTITIES",
@@ -17,6 +19,8 @@ __all__ = [
     "JointMotion",
     "JointProfile",
     "PlanarModel",
+    "TipLimits",
+    "TipProfile",
     "joint_motion",
     "joint_motion_pinocchio",
     "joint_profile",
@@ -25,6 +29,7 @@ __all__ = [
     "peak_velocity_ratio",
     "plan_joint_profile",
     "resolve_limits",
+    "tip_profile",
     "torques",
     "torques_rnea",
 ]
