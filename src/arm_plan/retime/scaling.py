@@ -2,6 +2,12 @@
 path (``optimal``, :mod:`arm_plan.retime.optimal`), or one duration per segment (``segments``,
 deprecated: ``optimal`` is faster on every case measured, ``benchmarks/retime.py``).
 
+**Tip limits.** The scenario's ``tip_speed`` and ``tip_acceleration`` (design.md 9) are kept by
+every method together with the joint limits: the ratios searched are the largest of the joints'
+and the tip's exact peaks (:mod:`arm_plan.dynamics.tip_peaks`; a tip speed scales like 1/k, its
+acceleration like 1/k^2 under a time scaling). A point end-effector retimes to its tip limits
+alone; without any it cannot retime (:class:`RetimeInputError`).
+
 **Optimal.** The path is kept and a time law s(t) replaces its timing
 (:class:`~arm_plan.trajectory.time_law.TimeLaw`, in ``Plan.time_law``): the set of configurations
 is the same, so the certified clearance bound carries over unchanged, and the minimum clearance's
