@@ -120,4 +120,4 @@ def test_random_arms_and_discs_plan_soundly(tmp_path):
             continue
         _check(result, chain, [disc])
         planned += 1
-    assert planned >= 5, planned  # of 9 (measured: 5; the search is a slice of the free directions for N >= 5)
+    assert planned >= 7, planned  # of 9 (measured: 7; the search is a slice of the free directions for N >= 5)

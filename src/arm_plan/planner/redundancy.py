@@ -52,7 +52,7 @@ __all__ = ["COMFORT", "FreeSearch", "choose_free_directions", "layer_times"]
 DIRECTIONS = 72
 #: ... and this many (10 degrees apart) for N >= 4, where every one has BENDS bends.
 CHAIN_DIRECTIONS = 36
-#: Bends kappa (N >= 4) on this many values in [-MAX_BEND, MAX_BEND] radians.
+#: Bends kappa (N >= 4) on this many values in [-MAX_BEND, MAX_BEND] / (N - 3) radians.
 BENDS = 9
 MAX_BEND = 1.2
 #: Clearance in metres beyond which a node is as good as any.
@@ -65,7 +65,7 @@ TRIES = ((0.3, 0.2), (0.1, 0.05))
 #: Largest move of a_N between layers, in grid cells.
 STEP = 2
 #: Largest time between layers, seconds.
-LAYER_DT = 0.1
+LAYER_DT = 0.15
 
 
 def _directions(count: int) -> int:
@@ -114,48 +114,66 @@ def _grid(count: int, offset: float) -> FloatArray:
     """``(directions, bends, N - 2)`` one layer's free directions (bends = 1 for N = 3)."""
     directions = _directions(count)
     last = -math.pi + offset + np.arange(directions) * (2 * math.pi / directions)
-    bends = np.zeros(1) if count == 1 else np.linspace(-MAX_BEND, MAX_BEND, BENDS)
+    bends = np.zeros(1) if count == 1 else np.linspace(-MAX_BEND, MAX_BEND, BENDS) / (count - 1)
     behind = np.arange(count)[::-1]  # links 3..N: N - k bends behind the last
     return np.asarray(last[:, None, None] - bends[None, :, None] * behind[None, None, :], dtype=float)
 
 
-def _feasible(
-    arm: Arm, points: FloatArray, free: FloatArray, elbow: ElbowSign, min_sine: float, keep: float
-) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Joint angles ``(n, N)`` wrapped into [-pi, pi), and where links 1 and 2 reach the wrist away
-    from their singularity with every joint at least ``keep`` radians inside its limits after some
-    whole turn."""
-    planar = arm.planar
-    w = planar.wrist(points, free)
-    l1, l2 = planar.lengths[0], planar.lengths[1]
-    r2 = (w[:, 0] - planar.axes[0, 0]) ** 2 + (w[:, 1] - planar.axes[0, 1]) ** 2
-    cosine = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-    ok: NDArray[np.bool_] = (np.abs(cosine) < 1.0) & (np.sqrt(np.clip(1.0 - cosine * cosine, 0.0, 1.0)) >= min_sine)
-    a1, a2 = two_link(planar, w, elbow)
-    q = planar.joints_from_angles(np.concatenate([a1[:, None], a2[:, None], free], axis=1))
-    q = q - 2 * math.pi * np.floor((q + math.pi) / (2 * math.pi))
+class _Nodes(NamedTuple):
+    """Every node of one elbow sign: its capped clearance (-inf where links 1 and 2 cannot reach
+    the wrist or some joint cannot be inside its limits), ``|sin(a_2 - a_1)|`` and the joints'
+    smallest room to their limits (radians), each ``(layers, directions, bends)``."""
+
+    clearance: FloatArray
+    sine: FloatArray
+    room: FloatArray
+
+    def scores(self, rule: tuple[float, float]) -> FloatArray:
+        """The clearances of the nodes that keep ``rule`` = (smallest sine, room), -inf elsewhere."""
+        keep = (self.sine >= rule[0]) & (self.room >= rule[1])
+        return np.where(keep, self.clearance, -np.inf)
+
+
+def _room(arm: Arm, q: FloatArray) -> FloatArray:
+    """``(n,)`` the smallest room (radians) any joint has to its limits, after the best whole turn
+    of each (negative: outside them); ``q`` wrapped into [-pi, pi)."""
+    room = np.full(q.shape[0], np.inf)
     for j in range(arm.dof):
-        low, high = float(arm.lower[j]) + keep, float(arm.upper[j]) - keep
-        inside = np.zeros(q.shape[0], dtype=bool)
+        low, high = float(arm.lower[j]), float(arm.upper[j])
+        best = np.full(q.shape[0], -np.inf)
         for turns in (0, -1, 1, -2, 2):
             value = q[:, j] + 2 * math.pi * turns
-            inside |= (value >= low) & (value <= high)
-        ok &= inside
-    return q, ok
+            best = np.maximum(best, np.minimum(value - low, high - value))
+        room = np.minimum(room, best)
+    return room
 
 
-def _scores(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow: ElbowSign, rule: tuple[float, float]) -> FloatArray:
-    """``(layers, DIRECTIONS, bends)`` node clearances capped at COMFORT (-inf where infeasible)."""
-    assert engine.arm is not None
+def _nodes(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow: ElbowSign) -> _Nodes:
+    """:class:`_Nodes` of the layers' tips ``points`` (layers, 2) and free directions ``grids``
+    (layers, directions, bends, N - 2): the distances only where the loosest rule of
+    :data:`TRIES` holds."""
+    arm = engine.arm
+    assert arm is not None
     layers, directions, bends, count = grids.shape
     free = grids.reshape(-1, count)
     tips = np.repeat(points, directions * bends, axis=0)
-    q, ok = _feasible(engine.arm, tips, free, elbow, *rule)
-    scores = np.full(free.shape[0], -np.inf)
+    planar = arm.planar
+    w = planar.wrist(tips, free)
+    l1, l2 = planar.lengths[0], planar.lengths[1]
+    cosine = ((w[:, 0] - planar.axes[0, 0]) ** 2 + (w[:, 1] - planar.axes[0, 1]) ** 2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    sine = np.where(np.abs(cosine) < 1.0, np.sqrt(np.clip(1.0 - cosine * cosine, 0.0, 1.0)), -1.0)
+    a1, a2 = two_link(planar, w, elbow)
+    q = planar.joints_from_angles(np.concatenate([a1[:, None], a2[:, None], free], axis=1))
+    q = q - 2 * math.pi * np.floor((q + math.pi) / (2 * math.pi))
+    room = _room(arm, q)
+    loose = min(TRIES)
+    ok: NDArray[np.bool_] = (sine >= loose[0]) & (room >= loose[1])
+    clearance = np.full(free.shape[0], -np.inf)
     if np.any(ok):
         distances = engine._distances(q[ok], tips[ok], exact_below=COMFORT)
-        scores[ok] = np.minimum(distances.reshape(int(ok.sum()), -1).min(axis=1), COMFORT)
-    return scores.reshape(layers, directions, bends)
+        clearance[ok] = np.minimum(distances.reshape(int(ok.sum()), -1).min(axis=1), COMFORT)
+    shape = (layers, directions, bends)
+    return _Nodes(clearance.reshape(shape), sine.reshape(shape), room.reshape(shape))
 
 
 class _Moves:
@@ -272,8 +290,9 @@ def choose_free_directions(
     grids = np.stack([_grid(count, float(offset)) for offset in offsets])
     points = trajectory.position(times)
     tries = []
+    nodes = _nodes(engine, points, grids, elbow)
     for rule in TRIES:
-        scores = _scores(engine, points, grids, elbow, rule)
+        scores = nodes.scores(rule)
         for i, angle in fixed.items():  # only the column on the orientation
             column = round(float(angle + math.pi - offsets[i]) / cell) % directions
             keep = scores[i, column].copy()

@@ -124,8 +124,9 @@ class ArmMotion:
         if want != have:
             raise TrajectoryError(f"an arm of {self.arm.dof} joints needs {want} free directions, got {have}")
         path = self.tip.path if isinstance(self.tip, TimedPath) else self.tip
-        if self.free is not None and self.free.duration != path.duration:
+        if self.free is not None and not abs(self.free.duration - path.duration) <= 1e-12 * max(1.0, path.duration):
             raise TrajectoryError(f"the free directions last {self.free.duration!r} s, the tip's path {path.duration!r} s")
+        # (the durations' sums may differ by rounding: the last segment of each holds its end)
 
     @property
     def duration(self) -> float:
