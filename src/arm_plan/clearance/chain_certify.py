@@ -1,0 +1,502 @@
+"""Certified clearance for arms of N >= 3 joints: a lower bound over the whole continuous motion.
+
+An arm of N joints executes :class:`~arm_plan.robot.motion.ArmMotion`: the tip p(t) (a polynomial
+trajectory), the free directions :math:`f = (a_3, \\dots, a_N)` (piecewise polynomials) and one
+elbow sign of links 1-2 (:mod:`arm_plan.robot.planar`). Every interval :math:`[t_i, t_{i+1}]`
+between samples lies inside one segment of the tip's polynomial **and** one of the free
+directions' (the starting intervals split the union of both knot sets), and gets a lower bound on
+each (body, obstacle) clearance; intervals are split until every bound exceeds the margin, a
+sample is at or below it (a collision), or an interval is shorter than ``min_interval``
+(uncertain). Notation: metres, seconds, radians; axes :math:`j_1 = b` (the base) .. :math:`j_N`,
+:math:`j_{N+1} = p`; :math:`w = j_3` the wrist; :math:`\\omega_k = \\dot a_k` link k's absolute
+angular rate; :math:`L_k = |j_{k+1} - j_k|`; :math:`J` the quarter turn.
+
+1. **Tip and free rates.** Over the interval (centre :math:`t_c`, half width h), with
+   :math:`T_j = x^{(j)}(t_c)/j!` of a polynomial of order P, the finite Taylor series gives
+   :math:`|\\dot x(t)| \\le \\sum_{k=0}^{P-1} (k+1) |T_{k+1}| h^k`: per axis for the tip (their
+   hypot, :math:`S \\ge |\\dot p|`) and for each free direction (:math:`F_k \\ge |\\omega_k|`, k >= 3).
+2. **The wrist.** :math:`w = p - \\sum_{k \\ge 3} L_k u(a_k)`, so
+   :math:`|\\dot w| \\le S_w = S + \\sum_{k \\ge 3} L_k F_k`.
+3. **Links 1-2** reach w as a two-link arm: :math:`\\dot w = L_1 \\omega_1 J u_1 + L_2 \\omega_2 J u_2`;
+   dotting with :math:`u_2`, :math:`u_1`: :math:`|\\omega_1| \\le S_w / (L_1 s)`,
+   :math:`|\\omega_2| \\le S_w / (L_2 s)`, with :math:`s \\le |\\sin(a_2 - a_1)|` on the interval:
+   :math:`r = |w - b|` changes at most :math:`S_w` m/s, so it stays in
+   :math:`[(r_i + r_{i+1} \\mp S_w \\Delta t)/2]` and the law of cosines bounds :math:`|\\sin|` from
+   below (0, hence infinite rates and a split, if the range touches :math:`|L_1 - L_2|` or
+   :math:`L_1 + L_2`). Since s > 0 throughout, the elbow sign cannot change inside an interval.
+   With :math:`W_1, W_2` these bounds and :math:`W_k = F_k` (k >= 3): :math:`|\\omega_k| \\le W_k`.
+4. **Every axis.** :math:`|\\dot j_m| \\le A_m`, the smallest of three chains: from the base
+   (:math:`\\sum_{k<m} L_k W_k`), from the wrist (:math:`S_w` plus :math:`L_k W_k` over the links
+   between j_3 and j_m) and from the tip (:math:`S + \\sum_{k \\ge m} L_k W_k`): each writes
+   :math:`j_m` as a known point plus rotating link vectors of fixed length.
+5. **Every body.** A point x rigid with link k is :math:`j_k + (x - j_k)` and :math:`j_{k+1} - (j_{k+1} - x)`,
+   both vectors turning at :math:`\\omega_k`: :math:`|\\dot x| \\le V_b = \\min(A_k + R^-_b W_k,
+   A_{k+1} + R^+_b W_k)`, :math:`R^\\mp_b` the farthest point of the body's shadow from
+   :math:`j_k` (the engine's lever) and from :math:`j_{k+1}` (taken at q = 0, where the shadow is
+   given). The base's bodies do not move; the tip's :math:`V = S`.
+6. **First order.** The signed distance from a moving set to a fixed convex set changes no faster
+   than the set's fastest point, so :math:`c(t) \\ge \\max(c_i - V_b (t - t_i), c_{i+1} - V_b (t_{i+1} - t))
+   \\ge (c_i + c_{i+1} - V_b \\Delta t)/2` for discs and convex polygons alike.
+7. **The tip** is a polynomial whatever N is: its exact per-interval minima against discs
+   (:func:`~arm_plan.clearance.tip_bounds.point_minima`) and polygons
+   (:func:`~arm_plan.clearance.polygon_bounds.polygon_minima`) as for two joints.
+
+Clearances at the samples are the engine's exact ones with the free directions at those times.
+Speed bounds are inflated by a relative 1e-12 against rounding. A retimed motion (a
+:class:`~arm_plan.trajectory.time_law.TimedPath` tip, the free directions in path time) visits
+the same configurations as its path in the same order, so its path is certified and the times of
+the result are mapped to executed time (docs/certification.md, "Arms of N joints").
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.clearance.bounds import derivative_bounds
+from arm_plan.clearance.certify import Certification, CertificationError, Status, certify
+from arm_plan.clearance.engine import ClearanceEngine, Worst
+from arm_plan.clearance.polygon_bounds import polygon_minima
+from arm_plan.clearance.tip_bounds import point_minima
+from arm_plan.geometry.obstacles import Obstacle, Polygon
+from arm_plan.robot.motion import ArmMotion, FreeDirections
+from arm_plan.trajectory.polynomial import PiecewisePolynomial, Trajectory
+from arm_plan.trajectory.time_law import TimedPath
+from arm_plan.types import FloatArray
+
+__all__ = ["certify_motion", "rate_bounds"]
+
+#: Most pieces an interval is split into in one round.
+MAX_PIECES = 32
+#: Relative inflation of every speed bound (rounding of the Taylor sums).
+ROUNDING = 1e-12
+
+
+def rate_bounds(poly: PiecewisePolynomial, segment: NDArray[np.intp], lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Upper bounds on ``|x'(t)|`` over each interval ``[lo, hi]`` inside ``segment`` of a scalar
+    piecewise polynomial (units of x per second): rule 1 of the module docstring."""
+    coefficients = poly.coefficients[segment]  # (n, P + 1), ascending in local time
+    order = coefficients.shape[1] - 1
+    at = (lo + hi) / 2 - poly.knots[segment]
+    half = (hi - lo) / 2
+    total = np.zeros(lo.size)
+    for j in range(1, order + 1):
+        # T_j = sum_{i >= j} C(i, j) c_i at^(i - j): the j-th Taylor coefficient at the centre
+        taylor = sum(math.comb(i, j) * coefficients[:, i] * at ** (i - j) for i in range(j, order + 1))
+        total += j * np.abs(taylor) * half ** (j - 1)
+    return total
+
+
+def _times(lever: FloatArray | float, rate: FloatArray) -> FloatArray:
+    """``lever * rate`` with 0 where the lever is 0 (a zero lever times an infinite rate)."""
+    out: FloatArray = np.where(np.asarray(lever) == 0, 0.0, np.asarray(lever) * rate)
+    return out
+
+
+@dataclass(frozen=True)
+class _Ends:
+    """Per sample: pair clearances ``c`` (n, pairs) and the joint axes then the tip ``axes``
+    (n, N + 1, 2), metres."""
+
+    c: FloatArray
+    axes: FloatArray
+
+    def take(self, index: NDArray[np.intp] | NDArray[np.bool_]) -> _Ends:
+        return _Ends(self.c[index], self.axes[index])
+
+    @staticmethod
+    def join(first: _Ends, second: _Ends) -> _Ends:
+        return _Ends(np.concatenate([first.c, second.c]), np.concatenate([first.axes, second.axes]))
+
+
+def _check(engine: ClearanceEngine, motion: ArmMotion, path: Trajectory, free: FreeDirections) -> None:
+    """Refuse what the certificate does not cover (docs/certification.md, "Arms of N joints")."""
+    arm, n = motion.arm, motion.arm.dof
+    if engine.arm is None or engine.arm.dof != n or engine.arm.link_lengths != arm.link_lengths:
+        raise CertificationError(f"the engine's arm is not the motion's arm of {n} joints")
+    bodies, levers = engine.bodies, np.asarray(engine.levers, dtype=float)
+    if levers.shape != (len(bodies), n) or len(engine.body_joints) != len(bodies):
+        raise CertificationError(f"levers have shape {levers.shape} for {len(bodies)} bodies and {n} joints")
+    if not np.all(np.isfinite(levers)) or np.any(levers < 0):
+        raise CertificationError(f"levers must be finite and >= 0 metres, got {levers.tolist()}")
+    if any(j not in range(n + 1) for j in engine.body_joints) or bodies[-1] != "tip":
+        raise CertificationError(f"every body must move with joint 0..{n} and the last be the tip, got {engine.body_joints}")
+    if tuple(b.name for b in arm.collision_bodies) != bodies[:-1]:
+        raise CertificationError("the engine's bodies are not the arm's collision bodies")
+    if min(arm.link_lengths) <= 0:
+        raise CertificationError(f"link lengths must be > 0, got {arm.link_lengths}")
+    for k, o in enumerate(engine.obstacles):
+        finite = np.all(np.isfinite(o.ccw)) if isinstance(o, Polygon) else np.all(np.isfinite(o.center)) and math.isfinite(o.radius)
+        if not finite or (isinstance(o, Obstacle) and o.radius < 0):
+            raise CertificationError(f"obstacles[{k}] must be finite (a disc of radius >= 0 or a polygon), got {o}")
+    polys = [("tip x", path.x), ("tip y", path.y), *((f"free direction {k + 3}", p) for k, p in enumerate(free.links))]
+    for name, poly in polys:
+        if not np.all(np.isfinite(poly.coefficients)):
+            raise CertificationError(f"{name} coefficients must be finite")
+    if motion.elbow not in (1, -1):
+        raise CertificationError(f"the certificate needs the elbow sign held, +1 or -1, got {motion.elbow!r}")
+
+
+class _ChainRun:
+    """The fixed inputs of one certification, its per-interval bounds and what it has evaluated
+    (``sampled``: ``(clearance, time, pair)`` of every evaluation's smallest)."""
+
+    def __init__(self, engine: ClearanceEngine, motion: ArmMotion, path: Trajectory, free: FreeDirections, margin: float):
+        arm = self.arm = motion.arm
+        self.engine, self.path, self.free, self.elbow, self.margin = engine, path, free, motion.elbow, margin
+        self.n = arm.dof
+        self.lengths = np.asarray(arm.link_lengths, dtype=float)
+        self.base = np.asarray(arm.base, dtype=float)
+        self.k_count = len(engine.obstacles)
+        count = len(engine.bodies)
+        self.body_of_pair = np.repeat(np.arange(count), self.k_count)
+        self.tip_pairs = np.arange((count - 1) * self.k_count, count * self.k_count)
+        self.joint = np.asarray(engine.body_joints, dtype=np.intp)
+        levers = np.asarray(engine.levers, dtype=float)
+        axes = arm.joint_positions(np.zeros(self.n))  # (N + 1, 2) at q = 0, where the shadows are given
+        self.r_minus = np.array([levers[b, j - 1] if j else 0.0 for b, j in enumerate(self.joint)])
+        self.r_plus = np.zeros(count)
+        for b, body in enumerate(arm.collision_bodies):
+            if body.joint:
+                self.r_plus[b] = body.shadow.farthest_from(axes[body.joint])
+        self.sampled: list[tuple[float, float, int]] = []
+        self.discs = np.array([k for k, o in enumerate(engine.obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
+        self.centres = np.array([engine.obstacles[k].center for k in self.discs], dtype=float).reshape(-1, 2)
+
+    def evaluate(self, times: FloatArray) -> _Ends:
+        """Every pair's clearance and the wrist's reach at ``times`` (seconds of the path)."""
+        points = self.path.position(times)
+        q, values = self.engine.at_points(points, self.elbow, times, free=self.free.at(times))
+        assert q is not None
+        joints = self.arm.joint_positions(q)
+        u1, u2 = joints[:, 1] - joints[:, 0], joints[:, 2] - joints[:, 1]
+        sign = np.sign(u1[:, 0] * u2[:, 1] - u1[:, 1] * u2[:, 0])
+        if np.any(sign != self.elbow):
+            bad = int(np.flatnonzero(sign != self.elbow)[0])
+            raise CertificationError(f"the elbow sign is not held at t = {times[bad]:.9g} s (expected {self.elbow:+d})")
+        values = values.reshape(times.size, -1)
+        i, pair = np.unravel_index(int(np.argmin(values)), values.shape)
+        self.sampled.append((float(values[i, pair]), float(times[i]), int(pair)))
+        return _Ends(values, joints)
+
+    def speeds(
+        self, lo: FloatArray, hi: FloatArray, segments: tuple[NDArray[np.intp], NDArray[np.intp]], ends: tuple[_Ends, _Ends]
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Bounds over each interval (rules 1-5): ``(n, bodies)`` V_b on every body's speed (m/s),
+        ``(n, N + 1)`` A_m on every axis's speed (m/s), ``(n, N)`` W_k on every link's rate (rad/s)."""
+        tip_segment, free_segment = segments
+        r = tuple(np.hypot(*(e.axes[:, 2] - self.base).T) for e in ends)
+        lengths, dt = self.lengths, hi - lo
+        s = derivative_bounds(self.path, tip_segment, lo, hi, 1)
+        rates = np.empty((lo.size, self.n))  # W_k, rad/s
+        rates[:, 2:] = np.stack([rate_bounds(p, free_segment, lo, hi) for p in self.free.links], axis=1)
+        s_w = s + rates[:, 2:] @ lengths[2:]
+        l1, l2 = lengths[0], lengths[1]
+        r_min = np.maximum((r[0] + r[1] - s_w * dt) / 2, 0.0)
+        r_max = (r[0] + r[1] + s_w * dt) / 2
+        cos_min = (r_min**2 - l1**2 - l2**2) / (2 * l1 * l2)
+        cos_max = (r_max**2 - l1**2 - l2**2) / (2 * l1 * l2)
+        inside = (cos_min > -1.0) & (cos_max < 1.0)
+        sin_min = np.where(inside, np.sqrt(np.clip(1.0 - np.maximum(cos_min**2, cos_max**2), 0.0, 1.0)), 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rates[:, 0] = np.where(sin_min > 0, s_w / (l1 * sin_min), np.inf)
+            rates[:, 1] = np.where(sin_min > 0, s_w / (l2 * sin_min), np.inf)
+        steps = rates * lengths  # (n, N): L_k W_k
+        from_base = np.concatenate([np.zeros((lo.size, 1)), np.cumsum(steps, axis=1)], axis=1)  # (n, N + 1)
+        from_tip = s[:, None] + np.concatenate([np.cumsum(steps[:, ::-1], axis=1)[:, ::-1], np.zeros((lo.size, 1))], axis=1)
+        from_wrist = s_w[:, None] + np.abs(from_base - from_base[:, 2:3])
+        axis = np.minimum(np.minimum(from_base, from_tip), from_wrist)  # A_m, m = 1 .. N + 1
+        speed = np.zeros((lo.size, self.joint.size))
+        for b, j in enumerate(self.joint):
+            if j:
+                w = rates[:, j - 1]
+                speed[:, b] = np.minimum(axis[:, j - 1] + _times(self.r_minus[b], w), axis[:, j] + _times(self.r_plus[b], w))
+        speed[:, -1] = s
+        return speed * (1 + ROUNDING), axis * (1 + ROUNDING), rates * (1 + ROUNDING)
+
+    def pair_rates(self, dt: FloatArray, ends: tuple[_Ends, _Ends], bounds: tuple[FloatArray, FloatArray, FloatArray]) -> FloatArray:
+        """``(n, pairs)`` bounds (m/s) on how fast each pair's clearance changes (rule 6): V_b, and
+        against a disc of centre o, for a body on link k turning about axis m (k or k + 1):
+        every material point x has :math:`|d|x - o|/dt| \\le A_m + W_k |o - j_m|`, the turn's part
+        being :math:`\\omega_k\\, n \\cdot J(x - j_m) = \\omega_k\\, n \\cdot J(o - j_m)` with n along
+        x - o; over the interval :math:`|o - j_m| \\le (d_i + d_{i+1} + A_m \\Delta t)/2`."""
+        speed, axis, rates = bounds
+        out = speed[:, self.body_of_pair]
+        if not self.discs.size:
+            return out
+        for b, j in enumerate(self.joint[:-1]):
+            if not j:
+                continue
+            best = out[:, b * self.k_count + self.discs]
+            for m in (j - 1, j):  # axis j_k, then j_{k+1}
+                far = [np.hypot(*(e.axes[:, m, None, :] - self.centres[None]).transpose(2, 0, 1)) for e in ends]
+                reach = (far[0] + far[1] + (axis[:, m] * dt)[:, None]) / 2
+                best = np.minimum(best, axis[:, m, None] + _times(reach, rates[:, j - 1, None]))
+            out[:, b * self.k_count + self.discs] = best * (1 + ROUNDING)
+        return out
+
+    def tip_minima(
+        self, lo: FloatArray, hi: FloatArray, segment: NDArray[np.intp], ends: tuple[_Ends, _Ends], enough: float
+    ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """``(n, obstacles)`` the tip's lower bounds: first order, raised to the exact ones (rule 7)
+        where that is not above ``enough``; and per interval whether an evaluated tip clearance is
+        at or below the margin. The smallest evaluated goes to ``sampled``."""
+        c_lo, c_hi = ends[0].c[:, self.tip_pairs], ends[1].c[:, self.tip_pairs]
+        speed = derivative_bounds(self.path, segment, lo, hi, 1) * (1 + ROUNDING)
+        lower = (c_lo + c_hi - (speed * (hi - lo))[:, None]) / 2
+        hit = np.zeros(lo.size, dtype=bool)
+        obstacles = self.engine.obstacles
+        discs = np.array([k for k, o in enumerate(obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
+        rows = np.flatnonzero((lower[:, discs] <= enough).any(axis=1)) if discs.size else np.empty(0, dtype=np.intp)
+        found: list[tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray, FloatArray]] = []
+        if rows.size:
+            disc_list = [o for o in obstacles if isinstance(o, Obstacle)]
+            centres = np.array([o.center for o in disc_list], dtype=float).reshape(-1, 2)
+            radii = np.array([o.radius for o in disc_list], dtype=float)
+            exact = point_minima(self.path, segment[rows], lo[rows], hi[rows], centres, radii, enough=enough)
+            at = self.path.position(exact.time.reshape(-1)).reshape(*exact.time.shape, 2)
+            value = np.hypot(*(at - centres[None]).transpose(2, 0, 1)) - radii  # evaluated here, metres
+            found.append((rows, discs, exact.lower, exact.time, value))
+        for k, o in enumerate(obstacles):
+            rows_k = np.flatnonzero(lower[:, k] <= enough)
+            if isinstance(o, Polygon) and rows_k.size:
+                poly = polygon_minima(self.path, segment[rows_k], lo[rows_k], hi[rows_k], o.ccw, o.depth, enough=enough)
+                found.append((rows_k, np.array([k]), poly.lower[:, None], poly.time[:, None], poly.value[:, None]))
+        for r, columns, bound, time, value in found:
+            lower[np.ix_(r, columns)] = np.maximum(lower[np.ix_(r, columns)], bound)
+            hit[r] |= (value <= self.margin).any(axis=1)
+            i, j = np.unravel_index(int(np.argmin(value)), value.shape)
+            self.sampled.append((float(value[i, j]), float(time[i, j]), int(self.tip_pairs[columns[j]])))
+        return lower, hit
+
+    def target(self, tightness: float | None) -> float:
+        """The bound an interval must reach, metres (see :func:`certify_motion`'s ``tightness``)."""
+        if tightness is None:
+            return self.margin
+        return max(self.margin, min(item[0] for item in self.sampled) - tightness)
+
+
+@dataclass(frozen=True)
+class _Open:
+    """The intervals still open: ends (seconds), segments of the tip and of the free directions,
+    samples at both ends, the tip's lower bounds (inherited by pieces: a subset's minimum is
+    larger) and whether a tip clearance evaluated inside was at or below the margin."""
+
+    lo: FloatArray
+    hi: FloatArray
+    tip_segment: NDArray[np.intp]
+    free_segment: NDArray[np.intp]
+    ends_lo: _Ends
+    ends_hi: _Ends
+    tip_lower: FloatArray
+    tip_hit: NDArray[np.bool_]
+
+    def take(self, keep: NDArray[np.bool_]) -> _Open:
+        return _Open(
+            self.lo[keep],
+            self.hi[keep],
+            self.tip_segment[keep],
+            self.free_segment[keep],
+            self.ends_lo.take(keep),
+            self.ends_hi.take(keep),
+            self.tip_lower[keep],
+            self.tip_hit[keep],
+        )
+
+    def split(self, pieces: NDArray[np.int_], run: _ChainRun) -> _Open:
+        """Interval ``i`` cut into ``pieces[i]`` equal ones, with new samples at the inner cuts."""
+        parent = np.repeat(np.arange(self.lo.size), pieces)
+        first = np.concatenate([[0], np.cumsum(pieces)[:-1]])
+        j = np.arange(parent.size) - first[parent]
+        width = (self.hi - self.lo)[parent] / pieces[parent]
+        last = j == pieces[parent] - 1
+        new_lo = np.where(j == 0, self.lo[parent], self.lo[parent] + j * width)
+        new_hi = np.where(last, self.hi[parent], self.lo[parent] + (j + 1) * width)
+        inner = j > 0
+        cuts = run.evaluate(new_lo[inner])
+        cut_index = np.cumsum(inner) - 1
+        lo_index = np.where(inner, self.lo.size + cut_index, parent)
+        hi_index = np.where(last, parent, self.lo.size + cut_index + 1)
+        return _Open(
+            new_lo,
+            new_hi,
+            self.tip_segment[parent],
+            self.free_segment[parent],
+            _Ends.join(self.ends_lo, cuts).take(lo_index),
+            _Ends.join(self.ends_hi, cuts).take(hi_index),
+            self.tip_lower[parent],
+            self.tip_hit[parent],
+        )
+
+    def bounds(self, run: _ChainRun) -> FloatArray:
+        """``(n,)`` each interval's lower bound over every pair (rules 6-7), metres."""
+        dt = self.hi - self.lo
+        ends = (self.ends_lo, self.ends_hi)
+        rate = run.pair_rates(dt, ends, run.speeds(self.lo, self.hi, (self.tip_segment, self.free_segment), ends))
+        with np.errstate(invalid="ignore"):
+            pair = (self.ends_lo.c + self.ends_hi.c - rate * dt[:, None]) / 2
+        pair = np.where(np.isnan(pair), -np.inf, pair)
+        pair[:, run.tip_pairs] = np.maximum(pair[:, run.tip_pairs], self.tip_lower)
+        out: FloatArray = pair.min(axis=1)
+        return out
+
+
+def _pieces(open_: _Open, bound: FloatArray, target: float) -> NDArray[np.int_]:
+    """Pieces to split each interval into: the first-order deficit falls linearly with the width,
+    so about twice deficit / room (2 <= m <= MAX_PIECES; any m is sound)."""
+    ends_min = np.minimum(open_.ends_lo.c, open_.ends_hi.c).min(axis=1)
+    room = np.maximum(ends_min - target, 1e-300)
+    with np.errstate(over="ignore", invalid="ignore"):
+        wanted = np.nan_to_num(np.ceil(2 * np.maximum(ends_min - bound, 0.0) / room), nan=MAX_PIECES, posinf=MAX_PIECES)
+    pieces: NDArray[np.int_] = np.clip(wanted, 2, MAX_PIECES).astype(int)
+    return pieces
+
+
+def _settle(
+    run: _ChainRun, open_: _Open, min_interval: float, max_rounds: int, tightness: float | None
+) -> tuple[Status, list[tuple[FloatArray, FloatArray, FloatArray]]]:
+    """Bound every interval, keep the settled ones and split the others, round by round."""
+    done: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+    margin = run.margin
+    for _ in range(max_rounds):
+        dt = open_.hi - open_.lo
+        target = run.target(tightness)
+        bound = open_.bounds(run)
+        collided = (np.minimum(open_.ends_lo.c, open_.ends_hi.c).min(axis=1) <= margin) | open_.tip_hit
+        certified = bound > margin
+        if tightness is not None:
+            certified &= (bound >= target) | (dt < min_interval)
+        if np.any(collided):
+            done.append((open_.lo, open_.hi, bound))
+            return "collision", done
+        done.append((open_.lo[certified], open_.hi[certified], bound[certified]))
+        todo = ~certified
+        if not np.any(todo):
+            return "clear", done
+        if np.any(todo & (dt < min_interval)):
+            done.append((open_.lo[todo], open_.hi[todo], bound[todo]))
+            return "uncertain", done
+        open_ = open_.take(todo)
+        open_ = open_.split(_pieces(open_, bound[todo], target), run)
+    done.append((open_.lo, open_.hi, np.full(open_.lo.size, -math.inf)))
+    return "uncertain", done
+
+
+def _start(run: _ChainRun, per_segment: int, tightness: float | None) -> _Open:
+    """The starting intervals: ``per_segment`` in each piece between the union of the tip's and
+    the free directions' knots, so each lies inside one segment of both."""
+    knots = np.unique(np.concatenate([run.path.knots, run.free.knots]))
+    edges = [np.linspace(a, b, per_segment + 1) for a, b in itertools.pairwise(knots)]
+    lo = np.concatenate([e[:-1] for e in edges])
+    hi = np.concatenate([e[1:] for e in edges])
+    tip_segment = np.clip(np.searchsorted(run.path.knots, lo, side="right") - 1, 0, run.path.knots.size - 2)
+    free_segment = np.clip(np.searchsorted(run.free.knots, lo, side="right") - 1, 0, run.free.knots.size - 2)
+    for name, k, segment in (("tip", run.path.knots, tip_segment), ("free directions", run.free.knots, free_segment)):
+        bad = (hi <= lo) | (lo < k[segment]) | (hi > k[segment + 1])
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise CertificationError(f"interval [{lo[i]!r}, {hi[i]!r}] s is empty or straddles a knot of the {name}")
+    unique = np.unique(np.concatenate([lo, hi]))
+    samples = run.evaluate(unique)
+    ends = (samples.take(np.searchsorted(unique, lo)), samples.take(np.searchsorted(unique, hi)))
+    enough = run.target(tightness)
+    tip_lower, tip_hit = run.tip_minima(lo, hi, tip_segment, ends, enough + 1e-9 * (1 + abs(enough)))
+    return _Open(lo, hi, tip_segment, free_segment, ends[0], ends[1], tip_lower, tip_hit)
+
+
+def certify_motion(
+    engine: ClearanceEngine,
+    motion: ArmMotion,
+    margin: float = 0.0,
+    intervals_per_segment: int = 20,
+    min_interval: float = 1e-9,
+    max_rounds: int = 200,
+    tightness: float | None = None,
+) -> Certification:
+    """Certify that ``motion`` keeps every body more than ``margin`` metres from every obstacle.
+
+    Args:
+        engine: the distance engine of ``motion.arm`` and the obstacles.
+        motion: the executed motion (tip, free directions, elbow sign). A two-joint motion goes to
+            :func:`arm_plan.clearance.certify.certify` (its tip and elbow); a retimed one
+            (a ``TimedPath`` tip) is certified on its path, the result in executed time.
+        margin: clearance to exceed, metres.
+        intervals_per_segment: intervals each piece between knots starts with.
+        min_interval: intervals shorter than this (seconds of the path) are not split further.
+        max_rounds: most splitting rounds.
+        tightness: if given (metres), once clear keep splitting intervals whose bound is more than
+            this below the smallest clearance evaluated, so ``lower_bound`` comes within about
+            ``tightness`` of the true minimum. None stops as soon as the margin is certified.
+
+    Raises:
+        UnreachableError: a sample is out of the arm's reach (see :meth:`Arm.inverse_kinematics`).
+        CertificationError: the engine or motion breaks an assumption of the certificate.
+    """
+    path = motion.tip.path if isinstance(motion.tip, TimedPath) else motion.tip
+    if motion.free is None:
+        result = certify(engine, path, motion.elbow, margin, intervals_per_segment, min_interval, max_rounds, tightness)
+    else:
+        _check(engine, motion, path, motion.free)
+        result = _certify_chain(engine, motion, path, motion.free, margin, intervals_per_segment, min_interval, max_rounds, tightness)
+    if not isinstance(motion.tip, TimedPath):
+        return result
+    law = motion.tip.law
+    sampled = result.sampled
+    if sampled is not None:
+        sampled = sampled._replace(time=float(law.time_of(np.array([sampled.time]))[0]))
+    lo, hi = law.time_of(result.lo), law.time_of(result.hi)
+    worst = law.time_of(np.array(result.worst_interval))
+    return Certification(
+        result.status,
+        result.lower_bound,
+        sampled,
+        result.queries,
+        lo,
+        hi,
+        result.bounds,
+        (float(worst[0]), float(worst[1])),
+        result.tightness,
+    )
+
+
+def _certify_chain(
+    engine: ClearanceEngine,
+    motion: ArmMotion,
+    path: Trajectory,
+    free: FreeDirections,
+    margin: float,
+    per_segment: int,
+    min_interval: float,
+    max_rounds: int,
+    tightness: float | None,
+) -> Certification:
+    """:func:`certify_motion` for an arm of 3 or more joints (checked)."""
+    queries_before = engine.queries
+    if engine.pair_count == 0:
+        empty = np.empty(0)
+        return Certification("clear", math.inf, None, 0, empty, empty, empty, (0.0, path.duration), tightness)
+    run = _ChainRun(engine, motion, path, free, margin)
+    status, done = _settle(run, _start(run, per_segment, tightness), min_interval, max_rounds, tightness)
+    lo, hi, bound = (np.concatenate([d[k] for d in done]) for k in range(3))
+    order = np.argsort(lo, kind="stable")
+    lo, hi, bound = lo[order], hi[order], bound[order]
+    worst = int(np.argmin(bound))
+    clearance, time, pair = min(run.sampled, key=lambda item: item[0])
+    point = path.position(np.array([time]))[0]
+    k_count = run.k_count
+    sampled = Worst(time, engine.bodies[pair // k_count], pair % k_count, clearance, (float(point[0]), float(point[1])))
+    return Certification(
+        status,
+        float(bound[worst]),
+        sampled,
+        engine.queries - queries_before,
+        lo,
+        hi,
+        bound,
+        (float(lo[worst]), float(hi[worst])),
+        tightness,
+    )
