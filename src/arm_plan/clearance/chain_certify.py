@@ -208,7 +208,11 @@ class _ChainRun:
         steps = rates * lengths  # (n, N): L_k W_k
         from_base = np.concatenate([np.zeros((lo.size, 1)), np.cumsum(steps, axis=1)], axis=1)  # (n, N + 1)
         from_tip = s[:, None] + np.concatenate([np.cumsum(steps[:, ::-1], axis=1)[:, ::-1], np.zeros((lo.size, 1))], axis=1)
-        from_wrist = s_w[:, None] + np.abs(from_base - from_base[:, 2:3])
+        from_wrist = np.empty_like(from_base)
+        from_wrist[:, 2] = s_w
+        from_wrist[:, 1] = s_w + steps[:, 1]
+        from_wrist[:, 0] = from_wrist[:, 1] + steps[:, 0]
+        from_wrist[:, 3:] = s_w[:, None] + np.cumsum(steps[:, 2:], axis=1)
         axis = np.minimum(np.minimum(from_base, from_tip), from_wrist)  # A_m, m = 1 .. N + 1
         speed = np.zeros((lo.size, self.joint.size))
         for b, j in enumerate(self.joint):
