@@ -21,13 +21,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from chain_family import Chain  # noqa: E402
-
-from arm_plan import Arm, ClearanceEngine, Obstacle  # noqa: E402
-from arm_plan.clearance.chain_certify import certify_motion  # noqa: E402
-from arm_plan.errors import UnreachableError  # noqa: E402
-from arm_plan.robot.motion import ArmMotion, FreeDirections  # noqa: E402
-from arm_plan.trajectory.polynomial import Trajectory  # noqa: E402
+from arm_plan import Arm, ClearanceEngine, Obstacle
+from arm_plan.clearance.chain_certify import certify_motion
+from arm_plan.errors import UnreachableError
+from arm_plan.robot.motion import ArmMotion, FreeDirections
+from arm_plan.trajectory.polynomial import Trajectory
+from chain_family import Chain
 
 
 def motion_and_discs(rng: np.random.Generator, arm: Arm, chain: Chain) -> tuple[ArmMotion, list[Obstacle]] | None:
@@ -86,7 +85,8 @@ def main() -> None:
         rows["sampled"].append((time.perf_counter() - start) / motion.duration)
         queries["sampled"].append(engine.queries - before)
     for name in rows:
-        print(f"{name:8s} median {1e3 * statistics.median(rows[name]):8.1f} ms per s of motion, max {1e3 * max(rows[name]):8.1f}, median queries {statistics.median(queries[name]):9.0f}")
+        median, worst, count = 1e3 * statistics.median(rows[name]), 1e3 * max(rows[name]), statistics.median(queries[name])
+        print(f"{name:8s} median {median:8.1f} ms per s of motion, max {worst:8.1f}, median queries {count:9.0f}")
 
 
 if __name__ == "__main__":

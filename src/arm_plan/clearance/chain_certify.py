@@ -1,58 +1,44 @@
 """Certified clearance for arms of N >= 3 joints: a lower bound over the whole continuous motion.
 
-An arm of N joints executes :class:`~arm_plan.robot.motion.ArmMotion`: the tip p(t) (a polynomial
-trajectory), the free directions :math:`f = (a_3, \\dots, a_N)` (piecewise polynomials) and one
-elbow sign of links 1-2 (:mod:`arm_plan.robot.planar`). Every interval :math:`[t_i, t_{i+1}]`
-between samples lies inside one segment of the tip's polynomial **and** one of the free
-directions' (the starting intervals split the union of both knot sets), and gets a lower bound on
-each (body, obstacle) clearance; intervals are split until every bound exceeds the margin, a
-sample is at or below it (a collision), or an interval is shorter than ``min_interval``
-(uncertain). Notation: metres, seconds, radians; axes :math:`j_1 = b` (the base) .. :math:`j_N`,
-:math:`j_{N+1} = p`; :math:`w = j_3` the wrist; :math:`\\omega_k = \\dot a_k` link k's absolute
-angular rate; :math:`L_k = |j_{k+1} - j_k|`; :math:`J` the quarter turn.
+An arm of N joints executes an :class:`~arm_plan.robot.motion.ArmMotion`: the tip p(t), the free
+directions :math:`f = (a_3, \\dots, a_N)` (piecewise polynomials) and one elbow sign of links 1-2.
+Every interval lies inside one segment of the tip **and** of f (the starting intervals split the
+union of both knot sets) and gets a lower bound on each (body, obstacle) clearance; intervals are
+split until every bound exceeds the margin, a sample is at or below it (collision), or one is
+shorter than ``min_interval`` (uncertain). Axes :math:`j_1 = b .. j_N`, :math:`j_{N+1} = p`, the
+wrist :math:`w = j_3`, :math:`L_k = |j_{k+1} - j_k|`, :math:`\\omega_k = \\dot a_k`, J the quarter
+turn; metres, seconds, radians (derivations: docs/certification.md, "Arms of N joints").
 
-1. **Tip and free rates.** Over the interval (centre :math:`t_c`, half width h), with
-   :math:`T_j = x^{(j)}(t_c)/j!` of a polynomial of order P, the finite Taylor series gives
-   :math:`|\\dot x(t)| \\le \\sum_{k=0}^{P-1} (k+1) |T_{k+1}| h^k`: per axis for the tip (their
-   hypot, :math:`S \\ge |\\dot p|`) and for each free direction (:math:`F_k \\ge |\\omega_k|`, k >= 3).
-2. **The wrist.** :math:`w = p - \\sum_{k \\ge 3} L_k u(a_k)`, so
-   :math:`|\\dot w| \\le S_w = S + \\sum_{k \\ge 3} L_k F_k`.
-3. **Links 1-2** reach w as a two-link arm: :math:`\\dot w = L_1 \\omega_1 J u_1 + L_2 \\omega_2 J u_2`;
-   dotting with :math:`u_2`, :math:`u_1`: :math:`|\\omega_1| \\le S_w / (L_1 s)`,
-   :math:`|\\omega_2| \\le S_w / (L_2 s)`, with :math:`s \\le |\\sin(a_2 - a_1)|` on the interval:
-   :math:`r = |w - b|` changes at most :math:`S_w` m/s, so it stays in
-   :math:`[(r_i + r_{i+1} \\mp S_w \\Delta t)/2]` and the law of cosines bounds :math:`|\\sin|` from
-   below (0, hence infinite rates and a split, if the range touches :math:`|L_1 - L_2|` or
-   :math:`L_1 + L_2`). Since s > 0 throughout, the elbow sign cannot change inside an interval.
-   With :math:`W_1, W_2` these bounds and :math:`W_k = F_k` (k >= 3): :math:`|\\omega_k| \\le W_k`.
-4. **Every axis.** :math:`|\\dot j_m| \\le A_m`, the smallest of three chains: from the base
-   (:math:`\\sum_{k<m} L_k W_k`), from the wrist (:math:`S_w` plus :math:`L_k W_k` over the links
-   between j_3 and j_m) and from the tip (:math:`S + \\sum_{k \\ge m} L_k W_k`): each writes
-   :math:`j_m` as a known point plus rotating link vectors of fixed length.
-5. **Every body.** A point x rigid with link k is :math:`j_k + (x - j_k)` and :math:`j_{k+1} - (j_{k+1} - x)`,
-   both vectors turning at :math:`\\omega_k`: :math:`|\\dot x| \\le V_b = \\min(A_k + R^-_b W_k,
-   A_{k+1} + R^+_b W_k)`, :math:`R^\\mp_b` the farthest point of the body's shadow from
-   :math:`j_k` (the engine's lever) and from :math:`j_{k+1}` (taken at q = 0, where the shadow is
-   given). The base's bodies do not move; the tip's :math:`V = S`.
-6. **First order.** The signed distance from a moving set to a fixed convex set changes no faster
-   than the set's fastest point, so :math:`c(t) \\ge \\max(c_i - V_b (t - t_i), c_{i+1} - V_b (t_{i+1} - t))
-   \\ge (c_i + c_{i+1} - V_b \\Delta t)/2` for discs and convex polygons alike.
-7. **The tip** is a polynomial whatever N is: its exact per-interval minima against discs
-   (:func:`~arm_plan.clearance.tip_bounds.point_minima`) and polygons
-   (:func:`~arm_plan.clearance.polygon_bounds.polygon_minima`) as for two joints.
+1. :math:`S \\ge |\\dot p|` and :math:`F_k \\ge |\\omega_k|` (k >= 3) by the finite Taylor series
+   at the interval's centre, :math:`\\sum_{j \\ge 1} j |T_j| h^{j-1}` per axis (:func:`rate_bounds`).
+2. :math:`w = p - \\sum_{k \\ge 3} L_k u(a_k)`: :math:`|\\dot w| \\le S_w = S + \\sum_{k \\ge 3} L_k F_k`.
+3. :math:`\\dot w = L_1 \\omega_1 J u_1 + L_2 \\omega_2 J u_2`, so :math:`|\\omega_{1,2}| \\le
+   W_{1,2} = S_w / (L_{1,2}\\, s)`, s a lower bound on :math:`|\\sin(a_2 - a_1)|` from the range
+   of :math:`|w - b|` (it moves at most :math:`S_w`) by the law of cosines; s = 0 (infinite rates,
+   a split) if that range touches :math:`|L_1 - L_2|` or :math:`L_1 + L_2`, so the elbow sign
+   cannot change inside a certified interval. :math:`W_k = F_k` for k >= 3.
+4. Every axis: :math:`|\\dot j_m| \\le A_m`, the least of the chains of rotating link vectors
+   from the base, from the wrist (:math:`S_w` plus the :math:`L_k W_k` between) and from the tip.
+5. A body rigid with link k: :math:`|\\dot x| \\le V_b = \\min(A_k + R^-_b W_k, A_{k+1} + R^+_b W_k)`,
+   :math:`R^\\mp_b` its shadow's farthest point from :math:`j_k` (the engine's lever) and from
+   :math:`j_{k+1}`, at q = 0. The base's bodies do not move; the tip's :math:`V = S`.
+6. Against a disc of centre o, every material point x has :math:`|d|x - o|/dt| \\le A_m + W_k
+   |o - j_m|` (m = k, k + 1: the turning part of :math:`\\dot x` along :math:`x - o` is
+   :math:`\\omega_k n \\cdot J(o - j_m)`), with :math:`|o - j_m| \\le (d_i + d_{i+1} + A_m \\Delta t)/2`.
+7. First order, any convex obstacle: :math:`c \\ge (c_i + c_{i+1} - \\mathrm{rate}\\, \\Delta t)/2`;
+   the tip's exact minima (:func:`~arm_plan.clearance.tip_bounds.point_minima`,
+   :func:`~arm_plan.clearance.polygon_bounds.polygon_minima`) as for two joints.
 
-Clearances at the samples are the engine's exact ones with the free directions at those times.
-Speed bounds are inflated by a relative 1e-12 against rounding. A retimed motion (a
-:class:`~arm_plan.trajectory.time_law.TimedPath` tip, the free directions in path time) visits
-the same configurations as its path in the same order, so its path is certified and the times of
-the result are mapped to executed time (docs/certification.md, "Arms of N joints").
+Sample clearances are the engine's exact ones; rates are inflated by a relative 1e-12 (rounding).
+A retimed motion (a :class:`~arm_plan.trajectory.time_law.TimedPath` tip, f in path time) visits
+its path's configurations in order: the path is certified, the times mapped to executed time.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -299,17 +285,9 @@ class _Open:
     tip_lower: FloatArray
     tip_hit: NDArray[np.bool_]
 
-    def take(self, keep: NDArray[np.bool_]) -> _Open:
-        return _Open(
-            self.lo[keep],
-            self.hi[keep],
-            self.tip_segment[keep],
-            self.free_segment[keep],
-            self.ends_lo.take(keep),
-            self.ends_hi.take(keep),
-            self.tip_lower[keep],
-            self.tip_hit[keep],
-        )
+    def take(self, rows: NDArray[np.intp] | NDArray[np.bool_]) -> _Open:
+        """The intervals ``rows`` (indices or a mask)."""
+        return _Open(*(getattr(self, f.name)[rows] if f.name[:4] != "ends" else getattr(self, f.name).take(rows) for f in fields(self)))
 
     def split(self, pieces: NDArray[np.int_], run: _ChainRun) -> _Open:
         """Interval ``i`` cut into ``pieces[i]`` equal ones, with new samples at the inner cuts."""
@@ -325,19 +303,11 @@ class _Open:
         cut_index = np.cumsum(inner) - 1
         lo_index = np.where(inner, self.lo.size + cut_index, parent)
         hi_index = np.where(last, parent, self.lo.size + cut_index + 1)
-        return _Open(
-            new_lo,
-            new_hi,
-            self.tip_segment[parent],
-            self.free_segment[parent],
-            _Ends.join(self.ends_lo, cuts).take(lo_index),
-            _Ends.join(self.ends_hi, cuts).take(hi_index),
-            self.tip_lower[parent],
-            self.tip_hit[parent],
-        )
+        ends = (_Ends.join(self.ends_lo, cuts).take(lo_index), _Ends.join(self.ends_hi, cuts).take(hi_index))
+        return replace(self.take(parent), lo=new_lo, hi=new_hi, ends_lo=ends[0], ends_hi=ends[1])
 
     def bounds(self, run: _ChainRun) -> FloatArray:
-        """``(n,)`` each interval's lower bound over every pair (rules 6-7), metres."""
+        """``(n,)`` each interval's lower bound over every pair (rule 7), metres."""
         dt = self.hi - self.lo
         ends = (self.ends_lo, self.ends_hi)
         rate = run.pair_rates(dt, ends, run.speeds(self.lo, self.hi, (self.tip_segment, self.free_segment), ends))
