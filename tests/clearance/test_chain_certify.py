@@ -210,10 +210,11 @@ def test_polygons_near_a_three_joint_arm(arms):
 
 def test_speed_bounds_hold_between_samples(arms):
     """Rules 1-6 directly: on random intervals, the bounds on every axis's and body's speed and on
-    every pair's clearance rate are at or above the oracle's finite differences every 1e-5 s."""
+    every pair's clearance rate (a disc's; a polygon's while apart) are at or above the oracle's
+    finite differences every 1e-5 s (clearances every 2e-4 s)."""
     arm, chain = arms[4], CHAINS[4]
     rng = np.random.default_rng(3)
-    checked = 0
+    checked = polygons = 0
     for _ in range(20):
         motion = random_motion(rng, arm, chain, 5)
         start = rng.uniform(0, motion.duration - 0.05)
@@ -229,7 +230,8 @@ def test_speed_bounds_hold_between_samples(arms):
             continue
         points = oracle_joint_positions(chain, q)
         shape = ("disc", points[1000, 2] + rng.normal(0, 1.0, 2), 0.3)
-        engine = _engine(arm, [shape])
+        polygon = ("polygon", random_convex(rng, points[1000, 1] + rng.normal(0, 1.0, 2), 1.0))
+        engine = _engine(arm, [shape, polygon])
         run = _ChainRun(engine, motion, motion.tip, motion.free, 0.0)
         lo, hi = np.array([start]), np.array([stop])
         ends = (run.evaluate(lo), run.evaluate(hi))
@@ -245,9 +247,14 @@ def test_speed_bounds_hold_between_samples(arms):
             moved = np.hypot(*np.diff(x, axis=0).transpose(2, 0, 1)).max() / step
             assert moved <= speed[0, k] * (1 + 1e-6)
         c = oracle_clearances(chain, q[::20], [(tuple(shape[1]), shape[2])])[:, :, 0]
-        assert np.all(np.abs(np.diff(c, axis=0)).max(axis=0) / (20 * step) <= pair_rate[0] * (1 + 1e-6))
+        assert np.all(np.abs(np.diff(c, axis=0)).max(axis=0) / (20 * step) <= pair_rate[0, 0::2] * (1 + 1e-6))
+        c = oracle_minimum(chain, points[::20], [polygon])[:, :-1, 0]  # the links against the polygon
+        apart = np.all(c > 0, axis=0)  # its rate bound holds while the body is outside
+        rate = np.abs(np.diff(c, axis=0)).max(axis=0) / (20 * step)
+        assert np.all(rate[apart] <= pair_rate[0, 1:-2:2][apart] * (1 + 1e-6))
         checked += 1
-    assert checked >= 12
+        polygons += int(apart.sum())
+    assert checked >= 12 and polygons >= 20
 
 
 def test_rate_bounds_against_samples():

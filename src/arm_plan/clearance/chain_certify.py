@@ -150,8 +150,10 @@ class _ChainRun:
             if body.joint:
                 self.r_plus[b] = body.shadow.farthest_from(axes[body.joint])
         self.sampled: list[tuple[float, float, int]] = []
-        self.discs = np.array([k for k, o in enumerate(engine.obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
-        self.centres = np.array([engine.obstacles[k].center for k in self.discs], dtype=float).reshape(-1, 2)
+        #: per obstacle, the points whose distance bounds rule 6's lever: a disc's centre, a polygon's corners
+        self.points = [np.asarray(o.ccw if isinstance(o, Polygon) else [o.center], dtype=float) for o in engine.obstacles]
+        #: pairs of a moving body and a polygon: rule 6 holds while apart only
+        self.apart_only = np.array([isinstance(engine.obstacles[p % self.k_count], Polygon) for p in range(self.body_of_pair.size)])
 
     def evaluate(self, times: FloatArray) -> _Ends:
         """Every pair's clearance and the wrist's reach at ``times`` (seconds of the path)."""
@@ -209,24 +211,26 @@ class _ChainRun:
         return speed * (1 + ROUNDING), axis * (1 + ROUNDING), rates * (1 + ROUNDING)
 
     def pair_rates(self, dt: FloatArray, ends: tuple[_Ends, _Ends], bounds: tuple[FloatArray, FloatArray, FloatArray]) -> FloatArray:
-        """``(n, pairs)`` bounds (m/s) on how fast each pair's clearance changes (rule 6): V_b, and
-        against a disc of centre o, for a body on link k turning about axis m (k or k + 1):
-        every material point x has :math:`|d|x - o|/dt| \\le A_m + W_k |o - j_m|`, the turn's part
-        being :math:`\\omega_k\\, n \\cdot J(x - j_m) = \\omega_k\\, n \\cdot J(o - j_m)` with n along
-        x - o; over the interval :math:`|o - j_m| \\le (d_i + d_{i+1} + A_m \\Delta t)/2`."""
+        """``(n, pairs)`` bounds (m/s) on how fast each pair's clearance changes (rule 6), at most
+        V_b. A body on link k turns about axis m (k or k + 1): every material point x has
+        :math:`\\dot x = \\dot j_m + \\omega_k J(x - j_m)`. Against a disc of centre o, along
+        :math:`n = (x - o)/|x - o|` the turn gives :math:`\\omega_k n \\cdot J(o - j_m)`, so
+        :math:`|d|x - o|/dt| \\le A_m + W_k |o - j_m|`; against a polygon P, along n from x's
+        nearest point y of P, :math:`\\omega_k n \\cdot J(y - j_m)`: :math:`A_m + W_k \\max_{y \\in P}
+        |y - j_m|` (a corner's), valid while the body is outside P (see :meth:`_Open.bounds`).
+        Over the interval :math:`|y - j_m| \\le (d_i + d_{i+1} + A_m \\Delta t)/2`."""
         speed, axis, rates = bounds
         out = speed[:, self.body_of_pair]
-        if not self.discs.size:
-            return out
-        for b, j in enumerate(self.joint[:-1]):
-            if not j:
-                continue
-            best = out[:, b * self.k_count + self.discs]
-            for m in (j - 1, j):  # axis j_k, then j_{k+1}
-                far = [np.hypot(*(e.axes[:, m, None, :] - self.centres[None]).transpose(2, 0, 1)) for e in ends]
-                reach = (far[0] + far[1] + (axis[:, m] * dt)[:, None]) / 2
-                best = np.minimum(best, axis[:, m, None] + _times(reach, rates[:, j - 1, None]))
-            out[:, b * self.k_count + self.discs] = best * (1 + ROUNDING)
+        for k, points in enumerate(self.points):
+            for b, j in enumerate(self.joint[:-1]):
+                if not j:
+                    continue
+                best = out[:, b * self.k_count + k]
+                for m in (j - 1, j):  # axis j_k, then j_{k+1}
+                    far = [np.hypot(*(e.axes[:, m, None, :] - points[None]).transpose(2, 0, 1)) for e in ends]  # (n, corners)
+                    reach = ((far[0] + far[1]).max(axis=1) + axis[:, m] * dt) / 2
+                    best = np.minimum(best, (axis[:, m] + _times(reach, rates[:, j - 1])) * (1 + ROUNDING))
+                out[:, b * self.k_count + k] = best
         return out
 
     def tip_minima(
@@ -310,9 +314,16 @@ class _Open:
         """``(n,)`` each interval's lower bound over every pair (rule 7), metres."""
         dt = self.hi - self.lo
         ends = (self.ends_lo, self.ends_hi)
-        rate = run.pair_rates(dt, ends, run.speeds(self.lo, self.hi, (self.tip_segment, self.free_segment), ends))
+        speeds = run.speeds(self.lo, self.hi, (self.tip_segment, self.free_segment), ends)
+        both = self.ends_lo.c + self.ends_hi.c
         with np.errstate(invalid="ignore"):
-            pair = (self.ends_lo.c + self.ends_hi.c - rate * dt[:, None]) / 2
+            pair = (both - run.pair_rates(dt, ends, speeds) * dt[:, None]) / 2
+            rigid = (both - speeds[0][:, run.body_of_pair] * dt[:, None]) / 2
+        # Against a polygon rule 6 holds while the body is outside it. With both ends outside, a
+        # bound > 0 shows it stays outside: reaching 0 at t* (first) and leaving at t** (last)
+        # needs c_i <= L (t* - t_i) and c_{i+1} <= L (t_{i+1} - t**), so a bound <= 0. Else V_b.
+        outside = (pair > 0) & (self.ends_lo.c > 0) & (self.ends_hi.c > 0)
+        pair = np.where(run.apart_only & ~outside, rigid, pair)
         pair = np.where(np.isnan(pair), -np.inf, pair)
         pair[:, run.tip_pairs] = np.maximum(pair[:, run.tip_pairs], self.tip_lower)
         out: FloatArray = pair.min(axis=1)
