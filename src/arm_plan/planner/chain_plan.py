@@ -12,7 +12,9 @@
    although every layer is, the layers are made 2, then 4 times denser. A motion in which a joint
    would turn faster than its URDF velocity limit is refused.
 4. **Choose.** Of the clear motions, the one of least joint motion wins (sum over joints of the
-   integral of |dq_k/dt|).
+   integral of |dq_k/dt|), once certified (``check="certified"``, the default:
+   :func:`arm_plan.clearance.chain_certify.certify_motion`); one the certificate does not clear
+   gives way to the next.
 
 No plan: :class:`~arm_plan.errors.PlanningError` "no plan found", naming per elbow what blocked (a
 layer with no feasible configuration on the search grid, or the body, obstacle and time of the
@@ -33,7 +35,7 @@ from arm_plan.errors import PlanningError, UnreachableError
 from arm_plan.planner.checks import ELBOWS, NO_PLAN, FinalCheck, check_waypoints
 from arm_plan.planner.context import Context
 from arm_plan.planner.messages import waypoint_names
-from arm_plan.planner.options import PlanOptions
+from arm_plan.planner.options import CERTIFIED_TIGHTNESS, PlanOptions
 from arm_plan.planner.redundancy import choose_free_directions
 from arm_plan.planner.result import Plan
 from arm_plan.planner.timing import Candidate
@@ -158,10 +160,35 @@ def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientatio
     return None
 
 
+def _final(context: Context, candidate: Candidate, motion: _Motion) -> FinalCheck | str:
+    """The final check of a clear sampled motion: with ``check="certified"`` its certificate
+    (:func:`arm_plan.clearance.chain_certify.certify_motion`, tight to
+    :data:`~.options.CERTIFIED_TIGHTNESS`), or why it is not certified clear."""
+    worst = motion.profile.worst
+    if context.options.check != "certified":
+        return FinalCheck(worst, None, motion.profile)
+    from arm_plan.clearance.chain_certify import certify_motion
+
+    assert context.arm is not None
+    arm_motion = ArmMotion(context.arm, candidate.trajectory, motion.elbow, motion.free)
+    certificate = certify_motion(context.engine, arm_motion, context.margin, tightness=CERTIFIED_TIGHTNESS)
+    if certificate.status != "clear":
+        lo, hi = certificate.worst_interval
+        return (
+            f"elbow {motion.elbow:+d}]: clear every {context.options.dt:g} s but not certified ({certificate.status} between "
+            f"t = {lo:.6g} and {hi:.6g} s, bound {certificate.lower_bound:.6g} m)"
+        )
+    sampled = certificate.sampled
+    if sampled is not None and (worst is None or sampled.clearance < worst.clearance):
+        worst = sampled
+    return FinalCheck(worst, float(certificate.lower_bound), motion.profile)
+
+
 def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidates: TipRoutes) -> Plan:
-    """Plan the scenario for ``arm`` (3 or more joints); see the module docstring. The motion is
-    judged by samples every ``options.dt`` seconds (``check="sampled"``); ``tip_candidates``
-    plans the tip as a point (passed in: the point planner calls this module).
+    """Plan the scenario for ``arm`` (3 or more joints); see the module docstring. The search
+    samples every ``options.dt`` seconds; the chosen motion is then certified (``check``
+    ``"certified"``, the default) or kept as sampled. ``tip_candidates`` plans the tip as a point
+    (passed in: the point planner calls this module).
 
     Raises:
         PlanningError: no plan can exist (a waypoint in an obstacle), or none was found.
@@ -169,7 +196,7 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
     """
     from arm_plan.planner.strategies import STRATEGIES
 
-    context = STRATEGIES[options.shift].context(scenario, arm, dataclasses.replace(options, check="sampled"))
+    context = STRATEGIES[options.shift].context(scenario, arm, options)
     check_waypoints(scenario, context.margin)
     _check_reach(scenario, arm)
     why: list[str] = []
@@ -178,12 +205,16 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
         mine: list[str] = []
         found = [m for elbow in ELBOWS if (m := _motion(context, candidate, elbow, orientations, mine)) is not None]
         label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
-        why += [f"{label}; {line}" for line in mine]
-        if found:
-            best = min(found, key=lambda m: m.joint_motion)
+        for rank, motion in enumerate(sorted(found, key=lambda m: m.joint_motion)):
+            final = _final(context, candidate, motion)
+            if isinstance(final, str):
+                mine.append(final)
+                continue
             others = tuple(
-                f"{label}; elbow {m.elbow:+d}]: clear but more joint motion ({m.joint_motion:.6f} rad)" for m in found if m is not best
+                f"{label}; elbow {m.elbow:+d}]: clear but more joint motion ({m.joint_motion:.6f} rad)"
+                for m in sorted(found, key=lambda m: m.joint_motion)[rank + 1 :]
             )
-            final = FinalCheck(best.profile.worst, None, best.profile)
-            return Plan.build(context, candidate, best.elbow, final, rejected=(*why, *others), free=best.free)
+            why += [f"{label}; {line}" for line in mine]
+            return Plan.build(context, candidate, motion.elbow, final, rejected=(*why, *others), free=motion.free)
+        why += [f"{label}; {line}" for line in mine]
     raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join(why))
