@@ -27,7 +27,11 @@ def _check(result, chain: Chain, discs) -> float:
     assert np.all(steps <= arm.velocity_limit * DT * (1 + 1e-9)), steps / DT
     true = float(oracle_clearances(chain, q, discs).min())
     assert true > result.margin
-    assert result.min_clearance >= true - 1e-9  # the plan's sampled minimum is an upper bound of the true one
+    worst = result.worst  # an evaluated clearance: the oracle's at that time
+    at = oracle_clearances(chain, result.joint_motion.configurations([worst.time]), discs)
+    assert abs(float(at.min()) - worst.clearance) <= 1e-9
+    if result.check == "certified":  # a lower bound of the true minimum, so of the dense one
+        assert result.certified_min_clearance is not None and result.certified_min_clearance <= min(true, worst.clearance)
     for w, time in zip(result.scenario.waypoints, np.concatenate([[0.0], np.cumsum(result.scenario.durations)]), strict=True):
         at = result.joint_motion.configurations([time])
         np.testing.assert_allclose(oracle_joint_positions(chain, at)[0, -1], w.position, rtol=0, atol=1e-9)
