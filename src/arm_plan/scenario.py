@@ -55,10 +55,15 @@ class Waypoint:
         derivatives: prescribed derivatives by order starting at velocity (m/s, m/s², ...); ``None``
             for one that is not given. A ``None`` velocity on an interior waypoint is adjustable:
             the velocity mode sets it. Missing higher derivatives are zero.
+        orientation: the direction of the arm's last link in the world plane at this waypoint,
+            radians (counterclockwise from +x), or None when it is free. Only for arms of 3 or
+            more joints (design.md 7): :func:`arm_plan.planner.orientation.require_orientable`
+            refuses it for a point end-effector or a two-joint arm.
     """
 
     position: Vec2
     derivatives: tuple[Vec2 | None, ...] = ()
+    orientation: float | None = None
 
     @property
     def velocity(self) -> Vec2 | None:
@@ -160,6 +165,12 @@ class Scenario:
             for value in (waypoint.position, *[d for d in waypoint.derivatives if d is not None]):
                 if not all(math.isfinite(c) for c in value):
                     raise ScenarioError(f"waypoints[{k}] has a NaN or infinite value: {value!r}")
+            if waypoint.orientation is not None and not (
+                isinstance(waypoint.orientation, (int, float))
+                and not isinstance(waypoint.orientation, bool)
+                and math.isfinite(waypoint.orientation)
+            ):
+                raise ScenarioError(f"waypoints[{k}].orientation must be a finite number of radians, got {waypoint.orientation!r}")
             if len(waypoint.derivatives) > self.matched_derivatives - 1:
                 name = DERIVATIVE_NAMES[self.matched_derivatives - 1]
                 raise ScenarioError(f"waypoints[{k}].{name} is only used when order >= {2 * self.matched_derivatives + 1}")
@@ -168,6 +179,11 @@ class Scenario:
     def matched_derivatives(self) -> int:
         """Derivatives matched at each knot, position included: ``(P + 1) / 2``."""
         return (self.order + 1) // 2
+
+    @property
+    def oriented(self) -> tuple[int, ...]:
+        """Indices of the waypoints that give an ``orientation``."""
+        return tuple(k for k, w in enumerate(self.waypoints) if w.orientation is not None)
 
     @property
     def positions(self) -> tuple[Vec2, ...]:

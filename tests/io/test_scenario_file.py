@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import textwrap
 
 import pytest
@@ -153,3 +154,48 @@ def test_a_scenario_that_never_ends_is_refused_at_the_input_limit(cli, tmp_path)
     assert read_input_text(at_limit, limit=20) == "#" * 9 + "\n" + " " * 10
     with pytest.raises(OSError, match="more than 19 bytes"):
         read_input_text(at_limit, limit=19)
+
+
+ORIENTED = GOOD.replace("position = [5.0, 8.0]", "position = [5.0, 8.0]\norientation = -0.75")
+
+
+def test_orientation_is_parsed_and_written_back(tmp_path):
+    from arm_plan.io.plan_outputs import scenario_to_dict
+    from arm_plan.io.scenario_file import parse_scenario
+
+    scenario = load_scenario(write(tmp_path, ORIENTED))
+    assert [w.orientation for w in scenario.waypoints] == [None, -0.75, None]
+    assert scenario.oriented == (1,)
+    table = scenario_to_dict(scenario)
+    assert table["waypoints"][1]["orientation"] == -0.75 and "orientation" not in table["waypoints"][0]
+    assert dataclasses.replace(parse_scenario(table), source=scenario.source) == scenario
+    assert "orientation" not in scenario_to_dict(load_scenario(write(tmp_path, GOOD, "g.toml")))["waypoints"][1]
+
+
+@pytest.mark.parametrize(
+    ("value", "fragment"),
+    [
+        ("nan", "waypoints[1].orientation must be finite, got nan"),
+        ("inf", "waypoints[1].orientation must be finite"),
+        ('"north"', "waypoints[1].orientation must be a number, got 'north'"),
+        ("true", "waypoints[1].orientation must be a number"),
+    ],
+)
+def test_bad_orientations_exit_2(tmp_path, cli, value, fragment):
+    text = ORIENTED.replace("-0.75", value)
+    for command in ("traj", "plan"):
+        assert_one_line_error(cli(command, write(tmp_path, text)), fragment)
+    with pytest.raises(ScenarioError, match=r"waypoints\[1\]\.orientation must be a finite number"):
+        Scenario((Waypoint((0.0, 0.0)), Waypoint((1.0, 0.0), (), math.nan)), (1.0,))
+
+
+@pytest.mark.parametrize("command", ["traj", "plan", "clearance"])
+def test_orientation_refused_for_a_point_and_two_joints(tmp_path, cli, command):
+    point = write(tmp_path, ORIENTED, "point.toml")
+    assert_one_line_error(
+        cli(command, point), "waypoints[1].orientation = -0.75 rad", "point end-effector (robot none)", "3 or more joints"
+    )
+    two = write(tmp_path, 'robot = "two_link"\n' + ORIENTED, "two.toml")
+    assert_one_line_error(cli(command, two), "waypoints[1].orientation = -0.75 rad", "robot two_link.urdf has 2 joints", "3 or more")
+    if command != "traj":  # traj takes no --robot
+        assert_one_line_error(cli(command, point, "--robot", "two_link"), "waypoints[1].orientation", "robot two_link.urdf has 2 joints")

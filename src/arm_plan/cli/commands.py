@@ -175,6 +175,10 @@ def _cmd_traj(args: argparse.Namespace) -> int:
     _check_outputs(out, args=args)
     info = _info(out)
     scenario = _load(args)
+    if scenario.oriented:  # an orientation needs an arm of 3 or more joints: the scenario's robot is checked
+        from arm_plan.planner.orientation import require_orientable
+
+        require_orientable(scenario, _arm_for(scenario, None))
     trajectory, derivatives = given_trajectory(scenario)
     _say(
         info,
@@ -235,6 +239,9 @@ def _subject(args: argparse.Namespace) -> tuple[str, Trajectory, Scenario, Arm |
         return f"the saved plan {args.plan} (no planning)", saved.trajectory, saved.scenario, saved.arm, elbows, saved.margin
     scenario = _load(args)
     arm = _arm_for(scenario, args.robot)
+    from arm_plan.planner.orientation import require_orientable
+
+    require_orientable(scenario, arm)
     trajectory, _ = given_trajectory(scenario)
     elbows = [None] if arm is None else (elbow_choice or [1, -1])
     return "the waypoints as given (no planning)", trajectory, scenario, arm, elbows, scenario.margin

@@ -124,6 +124,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         for name, value in zip(DERIVATIVE_NAMES, w.derivatives, strict=False):
             if value is not None:
                 entry[name] = _vector(value)
+        if w.orientation is not None:
+            entry["orientation"] = float(w.orientation)
         waypoints.append(entry)
     out: dict[str, Any] = {
         "name": scenario.name,

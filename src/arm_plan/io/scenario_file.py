@@ -45,7 +45,7 @@ def read_input_text(path: Path, limit: int = MAX_INPUT_BYTES) -> str:
 
 
 _TOP_KEYS = ("name", "description", "order", "mode", "margin", "robot", "durations", "gravity", "limits", "waypoints", "obstacles")
-_WAYPOINT_KEYS = ("position", *DERIVATIVE_NAMES)
+_WAYPOINT_KEYS = ("position", *DERIVATIVE_NAMES, "orientation")
 _OBSTACLE_KEYS = ("center", "radius", "size", "angle", "vertices")
 _KIND_KEYS = ("radius", "size", "vertices")
 
@@ -140,7 +140,8 @@ def _gravity(value: Any) -> tuple[float, float, float]:
 
 
 def _waypoints(raw_waypoints: Any) -> list[Waypoint]:
-    """``[[waypoints]]``: each a table with a position and optional derivatives."""
+    """``[[waypoints]]``: each a table with a position, optional derivatives and an optional
+    ``orientation`` (radians, the last link's direction: arms of 3 or more joints)."""
     if not isinstance(raw_waypoints, list):
         raise ScenarioError("waypoints must be an array of tables ([[waypoints]])")
     waypoints = []
@@ -153,7 +154,8 @@ def _waypoints(raw_waypoints: Any) -> list[Waypoint]:
         derivatives: list[Vec2 | None] = [_vec2(raw[name], f"waypoints[{k}].{name}") if name in raw else None for name in DERIVATIVE_NAMES]
         while derivatives and derivatives[-1] is None:
             derivatives.pop()
-        waypoints.append(Waypoint(_vec2(raw["position"], f"waypoints[{k}].position"), tuple(derivatives)))
+        orientation = _number(raw["orientation"], f"waypoints[{k}].orientation") if "orientation" in raw else None
+        waypoints.append(Waypoint(_vec2(raw["position"], f"waypoints[{k}].position"), tuple(derivatives), orientation))
     return waypoints
 
 

@@ -23,6 +23,7 @@ from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.errors import ScenarioError, UnreachableError
 from arm_plan.planner.checks import Judge, Judges, make_judge
 from arm_plan.planner.options import PlanOptions
+from arm_plan.planner.orientation import require_orientable
 from arm_plan.planner.outcome import Attempt, Placement, Rejection
 from arm_plan.planner.routing import Route
 from arm_plan.planner.screen import Screener
@@ -107,8 +108,11 @@ class Context:
         Raises:
             ScenarioError: ``objective="joint-motion"`` without an arm; ``shift`` ``"seed"`` or
                 ``"bisect"`` with a polygon obstacle (they move via points along rays from a
-                circle's centre in steps of its radius: defined for circles only).
+                circle's centre in steps of its radius: defined for circles only); a waypoint
+                ``orientation`` for a point or a two-joint arm
+                (:func:`~arm_plan.planner.orientation.require_orientable`).
         """
+        require_orientable(scenario, arm)
         if options.objective == "joint-motion" and arm is None:
             raise ScenarioError("objective 'joint-motion' needs an arm: a point end-effector has no joints (use objective 'path')")
         polygon = next((k for k, o in enumerate(scenario.obstacles) if not isinstance(o, Obstacle)), None)
