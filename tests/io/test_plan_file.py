@@ -340,3 +340,215 @@ def test_a_plan_file_that_never_ends_is_refused_at_the_input_limit(cli, tmp_path
         result = cli(*command, "--plan", "/dev/zero")
         assert_one_line_error(result, "/dev/zero", f"more than {MAX_INPUT_BYTES:,} bytes")
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------------------
+# Arms of 3 or more joints: robot.joints, a null elbow and joint_motion (design.md 7)
+
+
+def _chain_plan(folder: Path, lengths: tuple[float, ...], law: bool = False):
+    """A plan of a hand-made chain (chain_family): a point plan's tip trajectory (around an
+    obstacle), the chain's arm, elbow -1 and free directions through their own knots; with
+    ``law`` a time law whose speed varies (path time is not executed time)."""
+    from arm_plan.robot.motion import FreeDirections
+    from arm_plan.scenario import Obstacle
+    from arm_plan.trajectory.time_law import TimeLaw
+    from chain_family import Chain
+
+    chain = Chain(lengths, radius=0.05, base=(1.0, -2.0, 0.0), yaw=0.4, signs=(1, -1) + (1,) * (len(lengths) - 2))
+    arm = Arm(chain.write(folder))
+    scenario = Scenario(
+        (Waypoint((8.0, 3.0)), Waypoint((10.0, 6.0)), Waypoint((9.0, 8.0), (), 0.4)),
+        (2.0, 3.0),
+        obstacles=(Obstacle((2.0, 10.0), 1.0), Obstacle((12.0, 2.0), 0.5)),
+        robot=str(arm.urdf_path),
+    )
+    point = plan(dataclasses.replace(scenario, waypoints=(*scenario.waypoints[:2], Waypoint((9.0, 8.0)))), None)
+    values = np.array([[0.3, -0.5, 0.2], [0.1, -0.2, 0.6], [-0.2, 0.4, 0.4]])[:, : len(lengths) - 2]
+    values[-1, -1] = 0.4  # the last link at the last waypoint's orientation
+    free = FreeDirections.through([0.0, 1.5, 5.0], values, np.array([[[0.0] * 3, [0.1, -0.3, 0.05], [0.0] * 3]])[..., : len(lengths) - 2])
+    time_law = None
+    if law:
+        s = np.unique(np.concatenate([point.trajectory.knots, np.linspace(0.0, 5.0, 11)]))
+        time_law = TimeLaw.from_grid(s, 1.0 + 0.5 * np.sin(s))
+    result = dataclasses.replace(point, scenario=scenario, arm=arm, elbow=-1, free=free, time_law=time_law)
+    return chain, result
+
+
+@pytest.fixture
+def no_joint_profile_for_chains(monkeypatch):
+    """The plan JSON's ``joints`` (peaks and limits, io/joint_outputs.py) need the N-joint
+    dynamics, which are not on this branch yet: null for a chain until they are (then the real
+    ``joints`` take part in the byte-for-byte round trip)."""
+    import arm_plan.io.plan_outputs as outputs
+
+    real = outputs.joints_to_dict
+
+    def joints(result):
+        if result.arm is not None and result.arm.dof >= 3:
+            try:
+                result.joint_profile  # noqa: B018
+            except Exception:  # the two-joint closed forms refuse a chain today
+                return None
+        return real(result)
+
+    monkeypatch.setattr(outputs, "joints_to_dict", joints)
+
+
+@pytest.mark.parametrize(("lengths", "law"), [((7.0, 6.0, 5.0), False), ((5.0, 5.0, 4.0, 4.0), False), ((7.0, 6.0, 5.0), True)])
+def test_chain_plan_round_trip_is_byte_identical(tmp_path, no_joint_profile_for_chains, lengths, law):
+    from chain_family import oracle_joint_positions
+
+    chain, result = _chain_plan(tmp_path, lengths, law)
+    text = to_json(plan_to_dict(result))
+    path = tmp_path / "chain.json"
+    path.write_text(text)
+    data = json.loads(text)
+    _validate(data)
+    n = len(lengths)
+    assert data["elbow"] is None and data["robot"]["joints"] == [f"joint{k + 1}" for k in range(n)]
+    motion = data["joint_motion"]
+    assert motion["representation"] == "tip-and-free-directions" and motion["elbow"] == -1
+    assert len(motion["free"]["coefficients"]) == n - 2 and motion["free"]["durations"] == [1.5, 3.5]
+    assert data["scenario"]["waypoints"][2]["orientation"] == 0.4
+    loaded = load_plan(path)
+    assert to_json(plan_to_dict(loaded)) == text  # write -> load -> write: the same bytes
+    assert loaded.elbow == -1 and loaded.arm is not None and loaded.arm.dof == n
+    for mine, theirs in zip(loaded.free.links, result.free.links, strict=True):
+        assert mine.coefficients.tobytes() == theirs.coefficients.tobytes()
+        assert mine.durations.tobytes() == theirs.durations.tobytes()
+    # The file alone gives q(t): the free directions by Horner on the raw JSON, the joints of the
+    # loaded plan put the hand-made chain's tip on the tip path and its links along them.
+    times = np.linspace(0.0, loaded.duration, 97)
+    state = loaded.joint_motion
+    q = state.configurations(times)
+    np.testing.assert_array_equal(q, result.joint_motion.configurations(times))
+    joints = oracle_joint_positions(chain, q)
+    np.testing.assert_allclose(joints[:, -1], loaded.motion.position(times), atol=1e-9, rtol=0)
+    s = times if loaded.time_law is None else loaded.time_law.at(times).s
+    knots = np.concatenate([[0.0], np.cumsum(motion["free"]["durations"])])
+    segment = np.clip(np.searchsorted(knots, s, side="right") - 1, 0, 1)
+    for i in range(n - 2):
+        rows = motion["free"]["coefficients"][i]
+        expected = np.array([_horner(rows[k], np.array([t - knots[k]]))[0] for t, k in zip(s, segment, strict=True)])
+        link = joints[:, i + 3] - joints[:, i + 2]
+        np.testing.assert_allclose(np.angle(np.exp(1j * (np.arctan2(link[:, 1], link[:, 0]) - expected))), 0.0, atol=1e-9)
+    np.testing.assert_array_equal(loaded.profile.clearances, result.profile.clearances)
+
+
+def test_two_joint_and_point_files_keep_their_keys(saved, tmp_path):
+    """No ``joint_motion`` and no ``robot.joints`` for two joints (their files are unchanged), an
+    elbow of +-1; a point: robot and elbow null."""
+    _, data = saved
+    assert "joint_motion" not in data and set(data["robot"]) == {"urdf", "link_lengths", "link_radius", "link_radii", "base"}
+    assert data["elbow"] in (1, -1) and data["joints"]["names"] == ["joint1", "joint2"]
+    point = plan_to_dict(plan(load_scenario("report-task1"), None))
+    assert "joint_motion" not in point and point["robot"] is None and point["elbow"] is None
+
+
+def _chain_file(folder: Path, lengths: tuple[float, ...]) -> dict:
+    _, result = _chain_plan(folder, lengths)
+    return json.loads(to_json(plan_to_dict(result)))
+
+
+def _chain_edits(three: dict, four: dict) -> list[tuple[str, dict, str]]:
+    """(name, edited file, fragment of the one-line error)."""
+
+    def edit(base: dict, change) -> dict:
+        out = json.loads(json.dumps(base))
+        change(out)
+        return out
+
+    def put(keys: tuple, value):
+        def change(d):
+            for key in keys[:-1]:
+                d = d[key]
+            d[keys[-1]] = value
+
+        return change
+
+    def as_two_joints(d):
+        d["robot"] = {"urdf": "urdf/two_link.urdf", "link_lengths": [9.0, 9.0]}
+        d.update(elbow=1, joint_motion=None)
+
+    def as_three_joints(d):  # a consistent file of 3 joints naming a URDF of 4
+        d["robot"]["link_lengths"].pop()
+        d["robot"].pop("joints")
+        d["joint_motion"]["free"]["coefficients"].pop()
+
+    free = ("joint_motion", "free")
+    return [
+        ("elbow", edit(three, put(("elbow",), 1)), "elbow must be null for an arm of 3 joints"),
+        ("no joint_motion", edit(three, lambda d: d.pop("joint_motion")), "joint_motion is required for an arm of 3 joints"),
+        ("null joint_motion", edit(three, put(("joint_motion",), None)), "joint_motion is required"),
+        ("links", edit(four, lambda d: d["joint_motion"]["free"]["coefficients"].pop()), "coefficients has 1 links; an arm of 4"),
+        ("segments", edit(three, lambda d: d["joint_motion"]["free"]["coefficients"][0].pop()), "free.coefficients[0] has 1 segments"),
+        ("row", edit(four, lambda d: d["joint_motion"]["free"]["coefficients"][1][1].pop()), "coefficients[1][1] has 3 coefficients"),
+        ("sum", edit(three, put((*free, "durations"), [1.5, 3.25])), "joint_motion.free.durations sum to 4.75 s, but the tip's"),
+        (
+            "nan",
+            edit(three, lambda d: d["joint_motion"]["free"]["coefficients"][0][1].__setitem__(2, float("nan"))),
+            "joint_motion.free.coefficients[0][1][2] is nan",
+        ),
+        ("infinite duration", edit(three, put((*free, "durations"), [1.5, float("inf")])), "joint_motion.free.durations[1] is inf"),
+        ("inner elbow", edit(three, put(("joint_motion", "elbow"), 0)), "joint_motion"),
+        ("representation", edit(three, put(("joint_motion", "representation"), "angles")), "joint_motion"),
+        (
+            "names",
+            edit(three, put(("robot", "joints"), [f"joint{k}" for k in range(1, 5)])),
+            "robot.joints has 4 names, but robot.link_lengths gives 3",
+        ),
+        ("renamed", edit(three, put(("robot", "joints"), ["a", "b", "c"])), "robot.joints is ['a', 'b', 'c'], but robot.urdf"),
+        ("lengths", edit(four, as_three_joints), "has 4 joints, but the plan was made for 3 (robot.link_lengths)"),
+        ("orientation for two", edit(three, as_two_joints), "waypoints[2].orientation = 0.4 rad: robot two_link.urdf has 2 joints"),
+    ]
+
+
+def test_chain_plan_files_refuse_each_corrupted_field(tmp_path, cli, no_joint_profile_for_chains):
+    three, four = _chain_file(tmp_path, (7.0, 6.0, 5.0)), _chain_file(tmp_path, (5.0, 5.0, 4.0, 4.0))
+    for name, edited, fragment in _chain_edits(three, four):
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(edited))
+        with pytest.raises(PlanFileError) as info:
+            load_plan(path)
+        message = str(info.value)
+        assert fragment in message and "\n" not in message and message.startswith(str(path)), (name, message)
+    assert_one_line_error(cli("clearance", "--plan", str(tmp_path / "sum.json")), "joint_motion.free.durations sum to")
+    assert_one_line_error(cli("plot", "--plan", str(tmp_path / "links.json"), "--out", str(tmp_path / "x.png")), "an arm of 4 joints")
+
+
+def test_joint_motion_on_a_two_joint_or_point_file_is_refused(saved, tmp_path):
+    folder, data = saved
+    motion = {"representation": "tip-and-free-directions", "elbow": 1, "free": {"durations": [8.0], "coefficients": [[[0.0, 0.0]]]}}
+    with pytest.raises(PlanFileError, match="joint_motion is for arms of 3 or more joints"):
+        load_plan(_write(folder, _edit(data, joint_motion=motion)))
+    point = plan_to_dict(plan(load_scenario("report-task1"), None))
+    with pytest.raises(PlanFileError, match="joint_motion must be null without a robot"):
+        load_plan(_write(folder, _edit(point, joint_motion=motion)))
+    assert load_plan(_write(folder, _edit(data, joint_motion=None))).free is None  # null reads as absent
+
+
+def test_clearance_of_a_saved_chain_plan_at_its_free_directions(tmp_path, cli, no_joint_profile_for_chains):
+    """``clearance --plan`` samples the saved chain's motion (its free directions): every body's
+    clearance in the CSV is the hand-made chain's own capsules' distance to the discs."""
+    from chain_family import oracle_clearances
+
+    chain, result = _chain_plan(tmp_path, (5.0, 5.0, 4.0, 4.0))
+    path = tmp_path / "chain.json"
+    path.write_text(to_json(plan_to_dict(result)))
+    out = cli("clearance", "--plan", str(path), "--dt", "0.01", "--csv", str(tmp_path / "c.csv"))
+    assert "link4    min" in out.out and "unreachable" not in out.out, out.out + out.err
+    # Read from the row's ends: the q columns are becoming q1..qN (io/joint_outputs.py, not here).
+    header = (tmp_path / "c.csv").read_text().splitlines()[0].split(",")
+    rows = np.loadtxt(tmp_path / "c.csv", delimiter=",", skiprows=1)
+    names = header[header.index("clearance_link1_0") :]
+    table = {"t": rows[:, 0], **{name: rows[:, rows.shape[1] - len(names) + i] for i, name in enumerate(names)}}
+    times = table["t"]
+    np.testing.assert_array_equal(times, result.trajectory.sample_times(0.01))
+    q = result.joint_motion.configurations(times)
+    discs = [(o.center, o.radius) for o in result.scenario.obstacles]
+    expected = oracle_clearances(chain, q, discs)
+    for k, body in enumerate(["link1", "link2", "link3", "link4", "tip"]):
+        for o in range(len(discs)):
+            np.testing.assert_allclose(table[f"clearance_{body}_{o}"], expected[:, k, o], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(table["min_clearance"], expected.min(axis=(1, 2)), atol=1e-9, rtol=0)

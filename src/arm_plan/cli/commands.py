@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from arm_plan.output_files import Output
     from arm_plan.planner import Plan
     from arm_plan.robot.arm import Arm
+    from arm_plan.robot.motion import FreeDirections
     from arm_plan.scenario import Scenario
     from arm_plan.trajectory.polynomial import Trajectory
 
@@ -226,8 +227,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _subject(args: argparse.Namespace) -> tuple[str, Trajectory, Scenario, Arm | None, list[int | None], float]:
-    """What ``clearance`` examines: (label, trajectory, scenario, arm, elbows, margin)."""
+def _subject(
+    args: argparse.Namespace,
+) -> tuple[str, Trajectory, Scenario, Arm | None, list[int | None], float, FreeDirections | None]:
+    """What ``clearance`` examines: (label, trajectory, scenario, arm, elbows, margin, the free
+    directions of links 3..N of a saved plan of an arm of 3 or more joints)."""
     from arm_plan.planner import given_trajectory
 
     elbow_choice: list[int | None] = [args.elbow] if args.elbow else []
@@ -236,7 +240,7 @@ def _subject(args: argparse.Namespace) -> tuple[str, Trajectory, Scenario, Arm |
 
         saved = load_plan(args.plan)
         elbows = elbow_choice or [saved.elbow]
-        return f"the saved plan {args.plan} (no planning)", saved.trajectory, saved.scenario, saved.arm, elbows, saved.margin
+        return f"the saved plan {args.plan} (no planning)", saved.trajectory, saved.scenario, saved.arm, elbows, saved.margin, saved.free
     scenario = _load(args)
     arm = _arm_for(scenario, args.robot)
     from arm_plan.planner.orientation import require_orientable
@@ -244,7 +248,7 @@ def _subject(args: argparse.Namespace) -> tuple[str, Trajectory, Scenario, Arm |
     require_orientable(scenario, arm)
     trajectory, _ = given_trajectory(scenario)
     elbows = [None] if arm is None else (elbow_choice or [1, -1])
-    return "the waypoints as given (no planning)", trajectory, scenario, arm, elbows, scenario.margin
+    return "the waypoints as given (no planning)", trajectory, scenario, arm, elbows, scenario.margin, None
 
 
 def _cmd_clearance(args: argparse.Namespace) -> int:
@@ -258,7 +262,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     csv = _output("--csv", args.csv, stdout=True)
     _check_outputs(csv, args=args)
     info = _info(csv)
-    what, trajectory, scenario, arm, elbows, margin = _subject(args)
+    what, trajectory, scenario, arm, elbows, margin, free = _subject(args)
     check_samples(trajectory.duration, args.dt, "--dt", _dt_given(args))
     engine = ClearanceEngine(scenario.obstacles, arm)
     if arm is None:
@@ -269,13 +273,20 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     for elbow in elbows:
         label = "point end-effector" if elbow is None else f"elbow {elbow:+d}"
         try:
-            profiles[label] = engine.profile(trajectory, args.dt, elbow)
+            if free is None:
+                profiles[label] = engine.profile(trajectory, args.dt, elbow)
+            else:  # the saved plan's free directions, in the trajectory's time
+                times = trajectory.sample_times(args.dt)
+                profiles[label] = engine.profile_at(times, trajectory.position(times), elbow, free.at(times))
         except UnreachableError as exc:
             profiles[label] = f"unreachable: {exc}"
             failures.append(str(exc))
             continue
         if not scenario.obstacles:
             certified[label] = None
+            continue
+        if free is not None:
+            certified[label] = "the certificate of an arm of 3 or more joints is not wired into this command yet"
             continue
         try:
             certified[label] = certify(engine, trajectory, elbow, margin, tightness=1e-4)

@@ -15,6 +15,10 @@ Nothing is planned again:
   margin, robot), validated like a scenario file;
 * the arm from ``robot.urdf``: ``urdf/NAME.urdf`` names a bundled URDF, any other relative path is
   taken relative to the plan file's folder; its link lengths must match the saved ones;
+* for an arm of 3 or more joints, the executed joint trajectory from ``joint_motion`` (the elbow
+  sign of links 1-2 and the free directions of links 3..N, :class:`arm_plan.robot.motion.FreeDirections`),
+  exactly; ``robot.joints`` must be the URDF's joint names and every count N's (two-joint and point
+  files have no ``joint_motion``, and ``elbow`` is null for N >= 3);
 * the time law (``time_law``, ``--retime optimal``) from its grid and speeds, exactly; the plan
   then executes its path under it: ``duration``, ``time_law.t`` and ``min_clearance_time`` are
   executed time, while ``durations``, ``knot_times`` and the coefficients stay the path's own (s);
@@ -40,8 +44,10 @@ from arm_plan.errors import ArmPlanError, RobotError, ScenarioError, TrajectoryE
 from arm_plan.io.plan_outputs import SCHEMA_VERSION
 from arm_plan.io.scenario_file import parse_scenario, read_input_text
 from arm_plan.planner import Plan, ViaPoint
+from arm_plan.planner.orientation import require_orientable
 from arm_plan.robot.arm import Arm, bundled_urdfs
-from arm_plan.trajectory.polynomial import MAX_SAMPLES, Trajectory
+from arm_plan.robot.motion import ArmMotion, FreeDirections
+from arm_plan.trajectory.polynomial import MAX_SAMPLES, PiecewisePolynomial, Trajectory
 from arm_plan.trajectory.time_law import TimedPath, TimeLaw
 
 __all__ = ["PlanFileError", "load_plan", "plan_schema", "read_plan_file", "time_law_from_dict", "validate_plan_dict"]
@@ -214,12 +220,52 @@ def _check_consistency(data: dict[str, Any], source: str) -> None:
         )
     if sum(data["knot_is_via"]) != len(data["via_points"]) or len(data["via_details"]) != len(data["via_points"]):
         raise PlanFileError(f"{source}: knot_is_via, via_points and via_details disagree on the number of via points")
-    if (data["robot"] is None) != (data["elbow"] is None):
-        raise PlanFileError(f"{source}: elbow must be 1 or -1 with a robot and null without one")
+    _check_arm_keys(data, source)
     if data["scenario"]["order"] != order:
         raise PlanFileError(f"{source}: scenario.order is {data['scenario']['order']} but order is {order}")
     _check_time_law(data, source)
     _check_obstacle_copies(data, source)
+
+
+def _check_arm_keys(data: dict[str, Any], source: str) -> None:
+    """``elbow``, ``robot.joints`` and ``joint_motion`` agree with the robot's joint count N
+    (``robot.link_lengths``): a point has none of them, two joints an ``elbow`` and no
+    ``joint_motion``, N >= 3 a null ``elbow``, N names and a ``joint_motion`` of N - 2 free links."""
+    robot, elbow, motion = data["robot"], data["elbow"], data.get("joint_motion")
+    if robot is None:
+        if elbow is not None or motion is not None:
+            raise PlanFileError(f"{source}: {'elbow' if elbow is not None else 'joint_motion'} must be null without a robot")
+        return
+    joints = len(robot["link_lengths"])
+    names = robot.get("joints")
+    if names is not None and len(names) != joints:
+        raise PlanFileError(f"{source}: robot.joints has {len(names)} names, but robot.link_lengths gives {joints} joints")
+    if joints == 2:
+        if elbow is None:
+            raise PlanFileError(f"{source}: elbow must be 1 or -1 for a two-joint arm")
+        if motion is not None:
+            raise PlanFileError(f"{source}: joint_motion is for arms of 3 or more joints; a two-joint arm's motion is its elbow")
+        return
+    if elbow is not None:
+        raise PlanFileError(f"{source}: elbow must be null for an arm of {joints} joints (the sign of links 1-2 is joint_motion.elbow)")
+    if motion is None:
+        raise PlanFileError(f"{source}: joint_motion is required for an arm of {joints} joints (its executed joint trajectory)")
+    free = motion["free"]
+    if len(free["coefficients"]) != joints - 2:
+        raise PlanFileError(
+            f"{source}: joint_motion.free.coefficients has {len(free['coefficients'])} links; an arm of {joints} joints has "
+            f"{joints - 2} free links (3..{joints})"
+        )
+    segments, width = len(free["durations"]), len(free["coefficients"][0][0])
+    for i, link in enumerate(free["coefficients"]):
+        if len(link) != segments:
+            raise PlanFileError(f"{source}: joint_motion.free.coefficients[{i}] has {len(link)} segments; free.durations has {segments}")
+        for k, row in enumerate(link):
+            if len(row) != width:
+                raise PlanFileError(
+                    f"{source}: joint_motion.free.coefficients[{i}][{k}] has {len(row)} coefficients; [0][0] has {width} "
+                    "(one order for every link and segment)"
+                )
 
 
 def _check_obstacle_copies(data: dict[str, Any], source: str) -> None:
@@ -304,18 +350,46 @@ def _arm(robot: dict[str, Any] | None, folder: Path, source: str) -> Arm | None:
     except RobotError as exc:
         raise PlanFileError(f"{source}: robot.urdf: {exc}") from None
     saved = tuple(float(v) for v in robot["link_lengths"])
+    if arm.dof != len(saved):
+        raise PlanFileError(
+            f"{source}: robot.urdf {where} has {arm.dof} joints, but the plan was made for {len(saved)} (robot.link_lengths)"
+        )
+    names = robot.get("joints")
+    if names is not None and tuple(names) != arm.joint_names:
+        raise PlanFileError(f"{source}: robot.joints is {names}, but robot.urdf {where} names its joints {list(arm.joint_names)}")
     if not np.allclose(arm.link_lengths, saved, rtol=LINK_LENGTH_TOLERANCE, atol=0.0):
         raise PlanFileError(f"{source}: robot.urdf {where} has link lengths {arm.link_lengths} m, but the plan was made for {saved} m")
     return arm
 
 
-def _profile(engine: Any, motion: Trajectory | TimedPath, dt: float, elbow: int | None, source: str) -> Any:
-    """The clearance profile of the executed motion every ``dt`` seconds (refused above MAX_SAMPLES)."""
+def _free_directions(data: dict[str, Any], path: Trajectory, source: str) -> FreeDirections | None:
+    """``joint_motion.free`` rebuilt bit for bit (None without one); its durations must sum to
+    the tip's path duration exactly (as :class:`~arm_plan.robot.motion.ArmMotion` requires)."""
+    motion = data.get("joint_motion")
+    if motion is None:
+        return None
+    free = motion["free"]
+    durations = np.array(free["durations"], dtype=float)
+    try:
+        links = tuple(PiecewisePolynomial(durations, np.array(c, dtype=float)) for c in free["coefficients"])
+        directions = FreeDirections(links)
+    except TrajectoryError as exc:
+        raise PlanFileError(f"{source}: joint_motion.free: {exc}") from None
+    if directions.duration != path.duration:
+        raise PlanFileError(
+            f"{source}: joint_motion.free.durations sum to {directions.duration!r} s, but the tip's durations to {path.duration!r} s"
+        )
+    return directions
+
+
+def _profile(engine: Any, motion: Trajectory | TimedPath, dt: float, elbow: int | None, joints: ArmMotion | None, source: str) -> Any:
+    """The clearance profile of the executed motion every ``dt`` seconds (refused above MAX_SAMPLES),
+    at the free directions of ``joints`` (arms of 3 or more joints)."""
     ratio = motion.duration / dt
     if not (math.isfinite(ratio) and math.ceil(ratio - 1e-9) + 1 <= MAX_SAMPLES):
         raise PlanFileError(f"{source}: sample_dt = {dt!r} s would make more than {MAX_SAMPLES} samples over {motion.duration:g} s")
     times = motion.sample_times(dt)
-    return engine.profile_at(times, motion.position(times), elbow)
+    return engine.profile_at(times, motion.position(times), elbow, None if joints is None else joints.free_at(times))
 
 
 def _finite(value: float | None, default: float) -> float:
@@ -382,10 +456,17 @@ def load_plan(path: str | Path) -> Plan:
         durations, np.array(data["coefficients"]["x"], dtype=float).T, np.array(data["coefficients"]["y"], dtype=float).T
     )
     arm = _arm(data["robot"], folder, source)
+    try:
+        require_orientable(scenario, arm)
+    except ScenarioError as exc:
+        raise PlanFileError(f"{source}: scenario: {exc}") from None
+    free = _free_directions(data, trajectory, source)
+    elbow = data["elbow"] if free is None else data["joint_motion"]["elbow"]
     dt = _finite(data["sample_dt"], 1e-3)
     law = time_law_from_dict(data["time_law"], source)
     motion = trajectory if law is None else TimedPath.of(trajectory, law)
-    profile = _profile(ClearanceEngine(scenario.obstacles, arm), motion, dt, data["elbow"], source)
+    joints = None if arm is None or free is None else ArmMotion(arm, motion, elbow, free)
+    profile = _profile(ClearanceEngine(scenario.obstacles, arm), motion, dt, elbow, joints, source)
     knots = np.array(data["waypoints"], dtype=float)
     order = int(data["order"])
     derivatives = np.array(data["knot_derivatives"], dtype=float).reshape((order + 1) // 2 - 1, knots.shape[0], 2)
@@ -406,7 +487,8 @@ def load_plan(path: str | Path) -> Plan:
         "trajectory": trajectory,
         "via_points": vias,
         "arm": arm,
-        "elbow": data["elbow"],
+        "elbow": elbow,
+        "free": free,
         "profile_dt": dt,
         "check": data["check"] or "sampled",
         "certified_min_clearance": None if data["certified_min_clearance"] is None else float(data["certified_min_clearance"]),

@@ -27,13 +27,16 @@ from arm_plan.clearance.engine import ClearanceProfile
 from arm_plan.io.joint_outputs import joints_to_dict, limits_lines
 from arm_plan.planner import Plan, knot_velocities
 from arm_plan.robot.arm import Arm, bundled_urdfs, resolve_urdf
+from arm_plan.robot.motion import FreeDirections
 from arm_plan.scenario import DERIVATIVE_NAMES, Polygon, Rectangle, Scenario, Shape
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimeLaw
 
 __all__ = [
+    "JOINT_MOTION_REPRESENTATION",
     "SCHEMA_VERSION",
     "coefficient_table",
+    "joint_motion_to_dict",
     "metres",
     "obstacle_dict",
     "plan_summary",
@@ -54,6 +57,11 @@ __all__ = [
 #: (still read: no time law). The unversioned files written before (coefficients rounded to 12
 #: decimals) are version 1.
 SCHEMA_VERSION = 3
+#: ``joint_motion.representation``: q(t) = IK(p(t), f(t), elbow), the tip's polynomials p, the
+#: free directions f of links 3..N and one elbow sign (:mod:`arm_plan.robot.motion`). Added in
+#: version 3 without a bump: the key is new and absent from two-joint and point files, which stay
+#: byte for byte what they were.
+JOINT_MOTION_REPRESENTATION = "tip-and-free-directions"
 
 
 def _number(value: float | None) -> float | None:
@@ -92,15 +100,48 @@ def _urdf_reference(arm: Arm) -> str:
 
 
 def _robot_dict(arm: Arm | None) -> dict[str, Any] | None:
+    """The plan JSON's ``robot``; ``joints`` (names in chain order) for arms of 3 or more joints
+    only, so that two-joint files stay as they were (their names are in ``joints.names``)."""
     if arm is None:
         return None
-    return {
+    out: dict[str, Any] = {
         "urdf": _urdf_reference(arm),
         "link_lengths": _vector(arm.link_lengths),
         "link_radius": float(max(arm.link_radii)),
         "link_radii": _vector(arm.link_radii),
         "base": _vector(arm.base),
     }
+    if arm.dof >= 3:
+        out["joints"] = list(arm.joint_names)
+    return out
+
+
+def joint_motion_to_dict(elbow: int, free: FreeDirections) -> dict[str, Any]:
+    """The plan JSON's ``joint_motion`` for an arm of 3 or more joints (schema: representation
+    ``tip-and-free-directions``): the elbow sign of links 1-2 and the free directions of links
+    3..N, per link per segment the ascending monomial coefficients in local time (radians,
+    seconds), floats lossless. With the tip's coefficients it is q(t) exactly
+    (:class:`arm_plan.robot.motion.ArmMotion`)."""
+    return {
+        "representation": JOINT_MOTION_REPRESENTATION,
+        "elbow": int(elbow),
+        "free": {
+            "durations": _vector(free.links[0].durations),
+            "coefficients": [_matrix(link.coefficients) for link in free.links],
+        },
+    }
+
+
+def _arm_keys(plan: Plan) -> dict[str, Any]:
+    """``robot`` and ``elbow``, and ``joint_motion`` for arms of 3 or more joints (whose ``elbow``
+    is null: the sign is ``joint_motion.elbow``); two-joint and point files have no ``joint_motion``."""
+    keys: dict[str, Any] = {"robot": _robot_dict(plan.arm), "elbow": plan.elbow}
+    if plan.arm is not None and plan.arm.dof >= 3:
+        if plan.free is None or plan.elbow is None:
+            raise ValueError(f"a plan for an arm of {plan.arm.dof} joints needs its free directions and elbow sign")
+        keys["elbow"] = None
+        keys["joint_motion"] = joint_motion_to_dict(plan.elbow, plan.free)
+    return keys
 
 
 def obstacle_dict(obstacle: Shape) -> dict[str, Any]:
@@ -250,8 +291,7 @@ def plan_to_dict(plan: Plan, extra: Mapping[str, Any] | None = None) -> dict[str
         "duration": float(plan.duration),
         "time_law": time_law_to_dict(plan.time_law),
         "obstacles": [obstacle_dict(o) for o in scenario.obstacles],
-        "robot": _robot_dict(plan.arm),
-        "elbow": plan.elbow,
+        **_arm_keys(plan),
         "min_clearance": _number(plan.min_clearance),
         "min_clearance_time": _number(plan.min_clearance_time),
         "min_clearance_body": plan.min_clearance_body,
