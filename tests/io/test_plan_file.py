@@ -552,3 +552,17 @@ def test_clearance_of_a_saved_chain_plan_at_its_free_directions(tmp_path, cli, n
         for o in range(len(discs)):
             np.testing.assert_allclose(table[f"clearance_{body}_{o}"], expected[:, k, o], atol=1e-9, rtol=0)
     np.testing.assert_allclose(table["min_clearance"], expected.min(axis=(1, 2)), atol=1e-9, rtol=0)
+
+
+def test_summary_of_a_chain_plan_names_every_link(tmp_path, no_joint_profile_for_chains, monkeypatch):
+    import arm_plan.io.plan_outputs as outputs
+
+    monkeypatch.setattr(outputs, "limits_lines", lambda result: [])  # the N-joint dynamics: not on this branch
+    _, result = _chain_plan(tmp_path, (5.0, 5.0, 4.0, 4.0))
+    path = tmp_path / "chain.json"
+    path.write_text(to_json(plan_to_dict(result)))
+    summary = plan_summary(load_plan(path))
+    assert "robot      chain_4.urdf (L1 = 5 m, L2 = 5 m, L3 = 4 m, L4 = 4 m), elbow -1 of links 1-2, links 3..4" in summary
+    assert summary.splitlines()[1:] == plan_summary(result).splitlines()[1:]  # the first names the source
+    two = plan_summary(load_plan(_write(tmp_path, plan_to_dict(plan(load_scenario("report-task1"), Arm("two_link"))))))
+    assert "robot      two_link.urdf (L1 = 9 m, L2 = 9 m), elbow " in two and "links 1-2" not in two

@@ -391,8 +391,9 @@ def plan_summary(plan: Plan) -> str:
     """A short human summary of a plan; it says whether "clear" is certified or only sampled."""
     lines = [f"plan: {plan.scenario.name or plan.scenario.source or 'scenario'}"]
     if plan.arm is not None:
-        l1, l2 = plan.arm.link_lengths
-        lines.append(f"  robot      {plan.arm.urdf_path.name} (L1 = {l1:g} m, L2 = {l2:g} m), elbow {plan.elbow:+d}")
+        lengths = ", ".join(f"L{k + 1} = {length:g} m" for k, length in enumerate(plan.arm.link_lengths))
+        chain = "" if plan.arm.dof == 2 else f" of links 1-2, links 3..{plan.arm.dof} along their planned directions"
+        lines.append(f"  robot      {plan.arm.urdf_path.name} ({lengths}), elbow {plan.elbow:+d}{chain}")
     else:
         lines.append("  robot      none (point end-effector)")
     objective = "" if plan.objective == "path" else f", objective {plan.objective}"
