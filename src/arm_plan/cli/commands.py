@@ -253,10 +253,12 @@ def _subject(
 
 def _cmd_clearance(args: argparse.Namespace) -> int:
     from arm_plan.clearance.certify import Certification, certify
+    from arm_plan.clearance.chain_certify import certify_motion
     from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile
     from arm_plan.errors import UnreachableError
     from arm_plan.io.plan_outputs import profile_csv, profile_summary
     from arm_plan.output_files import write_outputs
+    from arm_plan.robot.motion import ArmMotion
 
     _exclusive_with_plan(args)
     csv = _output("--csv", args.csv, stdout=True)
@@ -285,11 +287,12 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
         if not scenario.obstacles:
             certified[label] = None
             continue
-        if free is not None:
-            certified[label] = "the certificate of an arm of 3 or more joints is not wired into this command yet"
-            continue
         try:
-            certified[label] = certify(engine, trajectory, elbow, margin, tightness=1e-4)
+            if free is not None and arm is not None and elbow in (1, -1):
+                motion = ArmMotion(arm, trajectory, 1 if elbow == 1 else -1, free)
+                certified[label] = certify_motion(engine, motion, margin, tightness=1e-4)
+            else:
+                certified[label] = certify(engine, trajectory, elbow, margin, tightness=1e-4)
         except UnreachableError as exc:
             certified[label] = f"unreachable between samples: {exc}"
     if len(failures) == len(elbows):

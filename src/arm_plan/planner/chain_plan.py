@@ -1,8 +1,9 @@
 """Planning for arms of 3 or more joints: the tip's route, then free directions that keep every link clear.
 
-1. **Checks.** Every waypoint clear of the obstacles inflated by the margin, and within the
-   arm's reach (the distance from the base at most the sum of the link lengths and at least
-   ``max(0, 2 max L - sum L)``). A failure here proves that no plan can exist.
+1. **Checks.** Every waypoint clear of the obstacles inflated by the margin, within the arm's
+   reach (the distance from the base at most the sum of the link lengths and at least
+   ``max(0, 2 max L - sum L)``), and its ``orientation``, if any, one the arm can take
+   (:func:`.orientation.check_orientations`). A failure here proves that no plan can exist.
 2. **The tip's routes.** The tip is planned as a point end-effector (every clear route of
    :func:`.search.tip_candidates`, shortest first), with the obstacles inflated by the margin plus
    the last link's radius plus :data:`ROOM` of the reach; that extra is dropped when a waypoint is
@@ -36,6 +37,7 @@ from arm_plan.planner.checks import ELBOWS, NO_PLAN, FinalCheck, check_waypoints
 from arm_plan.planner.context import Context
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.options import CERTIFIED_TIGHTNESS, PlanOptions
+from arm_plan.planner.orientation import check_orientations
 from arm_plan.planner.redundancy import choose_free_directions
 from arm_plan.planner.result import Plan
 from arm_plan.planner.timing import Candidate
@@ -199,6 +201,9 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
     context = STRATEGIES[options.shift].context(scenario, arm, options)
     check_waypoints(scenario, context.margin)
     _check_reach(scenario, arm)
+    unreachable = check_orientations(arm, scenario)
+    if unreachable is not None:
+        raise PlanningError(f"{NO_PLAN}: {unreachable}")
     why: list[str] = []
     for k, candidate in enumerate(_tip_candidates(scenario, arm, options, context.margin, tip_candidates)):
         orientations = _orientations(scenario, candidate)
