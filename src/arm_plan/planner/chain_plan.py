@@ -9,13 +9,13 @@
    the last link's radius plus :data:`ROOM` of the reach; that extra is dropped when a waypoint is
    too close for it.
 3. **The free directions** (:mod:`.redundancy`), for each elbow sign of links 1 and 2: the layers'
-   best continuous choice. The whole motion is then sampled every ``dt`` s. When it is not clear
-   although every layer is, the layers are made 2, then 4 times denser. A motion in which a joint
-   would turn faster than its URDF velocity limit is refused.
-4. **Choose.** Of the clear motions, the one of least joint motion wins (sum over joints of the
-   integral of |dq_k/dt|), once certified (``check="certified"``, the default:
-   :func:`arm_plan.clearance.chain_certify.certify_motion`); one the certificate does not clear
-   gives way to the next.
+   best continuous choice. A motion in which a joint would turn faster than its URDF velocity
+   limit (sampled every ``dt`` s) is refused. The whole motion is then certified
+   (``check="certified"``, the default: :func:`arm_plan.clearance.chain_certify.certify_motion`)
+   or sampled every ``dt`` s. When it is not clear although every layer is, the layers are made
+   2, then 4 times denser.
+4. **Choose.** Of the clear motions of the shortest route that has one, the one of least joint
+   motion wins (sum over joints of the integral of |dq_k/dt|).
 
 No plan: :class:`~arm_plan.errors.PlanningError` "no plan found", naming per elbow what blocked (a
 layer with no feasible configuration on the search grid, or the body, obstacle and time of the
@@ -31,7 +31,6 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from arm_plan.clearance.engine import ClearanceProfile
 from arm_plan.errors import PlanningError, UnreachableError
 from arm_plan.planner.checks import ELBOWS, NO_PLAN, FinalCheck, check_waypoints
 from arm_plan.planner.context import Context
@@ -60,7 +59,7 @@ ROOM = 0.01
 class _Motion(NamedTuple):
     elbow: ElbowSign
     free: FreeDirections
-    profile: ClearanceProfile
+    final: FinalCheck
     joint_motion: float
 
 
@@ -83,16 +82,18 @@ TipRoutes = Callable[[Scenario, PlanOptions], list[Candidate]]
 
 
 def _tip_candidates(scenario: Scenario, arm: Arm, options: PlanOptions, margin: float, tip_candidates: TipRoutes) -> list[Candidate]:
-    """The tip's clear trajectories as a point, shortest first, with the margin plus the last
-    link's radius (or the margin alone, when a waypoint is too close for more)."""
+    """The tip's clear trajectories as a point (the waypoints' orientations are the links'
+    business), shortest first, with the margin plus the last link's radius and ROOM (or the
+    margin alone, when a waypoint is too close for more)."""
     point = dataclasses.replace(options, objective="path")
+    tip = dataclasses.replace(scenario, waypoints=tuple(dataclasses.replace(w, orientation=None) for w in scenario.waypoints))
     padded = margin + arm.link_radii[-1] + ROOM * arm.reach
     try:
-        return tip_candidates(scenario, dataclasses.replace(point, margin=padded))
+        return tip_candidates(tip, dataclasses.replace(point, margin=padded))
     except PlanningError:
         if padded == margin:
             raise
-        return tip_candidates(scenario, dataclasses.replace(point, margin=margin))
+        return tip_candidates(tip, dataclasses.replace(point, margin=margin))
 
 
 def _orientations(scenario: Scenario, candidate: Candidate) -> dict[float, float]:
@@ -105,18 +106,47 @@ def _orientations(scenario: Scenario, candidate: Candidate) -> dict[float, float
     return out
 
 
-def _too_fast(motion: ArmMotion, times: np.ndarray) -> str | None:
-    """The first joint whose speed (sampled at ``times``) exceeds its URDF velocity limit, or None."""
+def _too_fast(motion: ArmMotion, times: np.ndarray) -> tuple[str | None, float]:
+    """The first joint whose speed (sampled at ``times``) exceeds its URDF velocity limit (or
+    None), and the motion's total joint travel in radians (sum over joints of sum |dq|)."""
     arm = motion.arm
-    speed = np.abs(motion.state(times).dq)
+    state = motion.state(times)
+    speed = np.abs(state.dq)
+    travel = float(np.abs(np.diff(state.q, axis=0)).sum())
     over = speed > arm.velocity_limit  # NaN limits (none given) compare False
     if not np.any(over):
-        return None
+        return None, travel
     i, j = (int(v[0]) for v in np.nonzero(over))
     return (
         f"joint {arm.joint_names[j]!r} would turn at {speed[i, j]:.6g} rad/s at t = {times[i]:.6g} s, above its limit "
         f"{arm.velocity_limit[j]:.6g} rad/s (give the segment more time)"
-    )
+    ), travel
+
+
+def _judge(context: Context, motion: ArmMotion, times: np.ndarray) -> FinalCheck | str:
+    """Whether ``motion`` is clear: certified (:func:`arm_plan.clearance.chain_certify.certify_motion`,
+    tight to :data:`~.options.CERTIFIED_TIGHTNESS`) with ``check="certified"``, else sampled at
+    ``times``; the final check, or what blocks."""
+    elbow = motion.elbow
+    try:
+        if context.options.check != "certified":
+            profile = context.engine.profile_at(times, motion.tip.position(times), elbow, motion.free_at(times))
+            worst = profile.worst
+            assert worst is not None
+            if worst.clearance > context.margin:
+                return FinalCheck(worst, None, profile)
+            return f"{worst.body} against obstacle {worst.obstacle} at t = {worst.time:.6g} s (clearance {worst.clearance:.6g} m)"
+        from arm_plan.clearance.chain_certify import certify_motion
+
+        certificate = certify_motion(context.engine, motion, context.margin, tightness=CERTIFIED_TIGHTNESS)
+    except UnreachableError as exc:
+        return str(exc)
+    if certificate.status == "clear":
+        return FinalCheck(certificate.sampled, float(certificate.lower_bound), None)
+    lo, hi = certificate.worst_interval
+    blocked = certificate.sampled
+    where = "" if blocked is None else f", {blocked.body} against obstacle {blocked.obstacle}"
+    return f"not certified clear ({certificate.status} between t = {lo:.6g} and {hi:.6g} s{where}, bound {certificate.lower_bound:.6g} m)"
 
 
 def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientations: dict[float, float], why: list[str]) -> _Motion | None:
@@ -124,7 +154,6 @@ def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientatio
     assert context.arm is not None
     trajectory = candidate.trajectory
     times = trajectory.sample_times(context.options.dt)
-    points = trajectory.position(times)
     failure = ""
     for density in DENSITIES:
         found = choose_free_directions(context.engine, trajectory, elbow, orientations, context.margin, density)
@@ -141,56 +170,25 @@ def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientatio
             return None
         motion = ArmMotion(context.arm, trajectory, elbow, found.free)
         try:
-            profile = context.engine.profile_at(times, points, elbow, motion.free_at(times))
+            fast, travel = _too_fast(motion, times)
         except UnreachableError as exc:  # between layers: denser layers follow the nodes more closely
             failure = f"elbow {elbow:+d}]: {exc}"
             continue
-        worst = profile.worst
-        assert worst is not None
-        failure = (
-            f"elbow {elbow:+d}]: {worst.body} against obstacle {worst.obstacle} at t = {worst.time:.6g} s "
-            f"(clearance {worst.clearance:.6g} m)"
-        )
-        if profile.min_clearance > context.margin:
-            fast = _too_fast(motion, times)
-            if fast is not None:
-                why.append(f"elbow {elbow:+d}]: {fast}")
-                return None
-            q = np.asarray(profile.q)
-            return _Motion(elbow, found.free, profile, float(np.abs(np.diff(q, axis=0)).sum()))
+        if fast is not None:
+            why.append(f"elbow {elbow:+d}]: {fast}")
+            return None
+        final = _judge(context, motion, times)
+        if not isinstance(final, str):
+            return _Motion(elbow, found.free, final, travel)
+        failure = f"elbow {elbow:+d}]: {final}"
     why.append(failure)
     return None
 
 
-def _final(context: Context, candidate: Candidate, motion: _Motion) -> FinalCheck | str:
-    """The final check of a clear sampled motion: with ``check="certified"`` its certificate
-    (:func:`arm_plan.clearance.chain_certify.certify_motion`, tight to
-    :data:`~.options.CERTIFIED_TIGHTNESS`), or why it is not certified clear."""
-    worst = motion.profile.worst
-    if context.options.check != "certified":
-        return FinalCheck(worst, None, motion.profile)
-    from arm_plan.clearance.chain_certify import certify_motion
-
-    assert context.arm is not None
-    arm_motion = ArmMotion(context.arm, candidate.trajectory, motion.elbow, motion.free)
-    certificate = certify_motion(context.engine, arm_motion, context.margin, tightness=CERTIFIED_TIGHTNESS)
-    if certificate.status != "clear":
-        lo, hi = certificate.worst_interval
-        return (
-            f"elbow {motion.elbow:+d}]: clear every {context.options.dt:g} s but not certified ({certificate.status} between "
-            f"t = {lo:.6g} and {hi:.6g} s, bound {certificate.lower_bound:.6g} m)"
-        )
-    sampled = certificate.sampled
-    if sampled is not None and (worst is None or sampled.clearance < worst.clearance):
-        worst = sampled
-    return FinalCheck(worst, float(certificate.lower_bound), motion.profile)
-
-
 def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidates: TipRoutes) -> Plan:
-    """Plan the scenario for ``arm`` (3 or more joints); see the module docstring. The search
-    samples every ``options.dt`` seconds; the chosen motion is then certified (``check``
-    ``"certified"``, the default) or kept as sampled. ``tip_candidates`` plans the tip as a point
-    (passed in: the point planner calls this module).
+    """Plan the scenario for ``arm`` (3 or more joints); see the module docstring. Each motion is
+    certified (``check="certified"``, the default) or sampled every ``options.dt`` seconds;
+    ``tip_candidates`` plans the tip as a point (passed in: the point planner calls this module).
 
     Raises:
         PlanningError: no plan can exist (a waypoint in an obstacle), or none was found.
@@ -210,16 +208,9 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
         mine: list[str] = []
         found = [m for elbow in ELBOWS if (m := _motion(context, candidate, elbow, orientations, mine)) is not None]
         label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
-        for rank, motion in enumerate(sorted(found, key=lambda m: m.joint_motion)):
-            final = _final(context, candidate, motion)
-            if isinstance(final, str):
-                mine.append(final)
-                continue
-            others = tuple(
-                f"{label}; elbow {m.elbow:+d}]: clear but more joint motion ({m.joint_motion:.6f} rad)"
-                for m in sorted(found, key=lambda m: m.joint_motion)[rank + 1 :]
-            )
-            why += [f"{label}; {line}" for line in mine]
-            return Plan.build(context, candidate, motion.elbow, final, rejected=(*why, *others), free=motion.free)
         why += [f"{label}; {line}" for line in mine]
+        if found:
+            best, *rest = sorted(found, key=lambda m: m.joint_motion)
+            others = tuple(f"{label}; elbow {m.elbow:+d}]: clear but more joint motion ({m.joint_motion:.6f} rad)" for m in rest)
+            return Plan.build(context, candidate, best.elbow, best.final, rejected=(*why, *others), free=best.free)
     raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join(why))
