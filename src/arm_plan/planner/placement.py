@@ -163,7 +163,8 @@ class _Descent:
         if key not in self._proposals:
             z0 = np.array([v.position for v in moved(self.scenario, self.route.vias, start)], dtype=float)
             model = Model(self.scenario, self.route.vias, mode, self.engine, self.elbow, motion=self.objective != "path")
-            if only_if_clear and not np.min(model.evaluate(z0).minima, initial=np.inf) > self.margin:
+            # The broad phase at the margin: a minimum at or below it is exact, one above stays above.
+            if only_if_clear and not np.min(model.evaluate(z0, self.margin).minima, initial=np.inf) > self.margin:
                 return None
             radii = [self.scenario.obstacles[v.obstacle].scale for v in self.route.vias]
             self._proposals[key] = _Proposed(z0, propose(model, z0, self.objective, self.margin, radii))

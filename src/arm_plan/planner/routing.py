@@ -257,15 +257,26 @@ class _Field:
         )  # fmt: skip
 
     def near(self, a: FloatArray, b: FloatArray, tol: float) -> NDArray[np.bool_]:
-        """``(M, obstacles)`` True where segment ``a[m] -> b[m]`` comes closer than allowed to an obstacle."""
+        """``(M, obstacles)`` True where segment ``a[m] -> b[m]`` comes closer than allowed to an obstacle.
+
+        The circles are measured in one vectorised call (each column's arithmetic is the one of
+        a call with that centre alone), the polygons one by one."""
         out = np.zeros((a.shape[0], len(self.obstacles)), dtype=bool)
+        circles = self.circles
+        if circles.size:
+            centres = np.array([self.obstacles[k].center for k in circles], dtype=float).reshape(-1, 2)
+            radii = np.array([self.obstacles[k].scale for k in circles], dtype=float)
+            gap = segment_distances(a, b, centres) - radii
+            out[:, circles] = gap < self.inflation[circles] - tol
         for k, o in enumerate(self.obstacles):
-            if isinstance(o, Obstacle):
-                gap = segment_distances(a, b, np.asarray(o.center, dtype=float).reshape(1, 2))[:, 0] - o.radius
-            else:
-                gap = segment_polygon_distances(a, b, np.asarray(o.ccw, dtype=float))
-            out[:, k] = gap < self.inflation[k] - tol
+            if not isinstance(o, Obstacle):
+                out[:, k] = segment_polygon_distances(a, b, np.asarray(o.ccw, dtype=float)) < self.inflation[k] - tol
         return out
+
+    @property
+    def circles(self) -> NDArray[np.intp]:
+        """Indices of the circular obstacles."""
+        return np.array([k for k, o in enumerate(self.obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
 
 
 def _gap(first: Shape, second: Shape) -> float:
@@ -281,12 +292,22 @@ def _gap(first: Shape, second: Shape) -> float:
 
 
 def _touching(field: _Field) -> NDArray[np.bool_]:
-    """``(k, k)`` True where two inflated obstacles touch or overlap."""
+    """``(k, k)`` True where two inflated obstacles touch or overlap (circle pairs vectorised,
+    with :func:`_gap`'s arithmetic; pairs with a polygon one by one)."""
     n = len(field.obstacles)
     out = np.eye(n, dtype=bool)
+    circles = field.circles
+    if circles.size > 1:
+        centres = np.array([field.obstacles[k].center for k in circles], dtype=float).reshape(-1, 2)
+        radii = np.array([field.obstacles[k].scale for k in circles], dtype=float)
+        i, j = np.triu_indices(circles.size, 1)
+        gap = np.hypot(centres[i, 0] - centres[j, 0], centres[i, 1] - centres[j, 1]) - radii[i] - radii[j]
+        hit = gap <= field.inflation[circles[i]] + field.inflation[circles[j]]
+        out[circles[i], circles[j]] = out[circles[j], circles[i]] = hit
     for i in range(n):
         for j in range(i + 1, n):
-            out[i, j] = out[j, i] = _gap(field.obstacles[i], field.obstacles[j]) <= field.inflation[i] + field.inflation[j]
+            if not (isinstance(field.obstacles[i], Obstacle) and isinstance(field.obstacles[j], Obstacle)):
+                out[i, j] = out[j, i] = _gap(field.obstacles[i], field.obstacles[j]) <= field.inflation[i] + field.inflation[j]
     return out
 
 
