@@ -49,6 +49,11 @@ BATCH = 16
 #: Up to this many moving (body, obstacle) pairs, :meth:`ClearanceEngine.minimum` reads them all
 #: through the batched model (cheaper than one call per configuration).
 FEW_PAIRS = 4
+#: Up to this many obstacles, every obstacle's pairs are read through a batched model of
+#: :data:`BATCH` copies. It saves about 1.5 us of call overhead per configuration but costs about
+#: 0.35 ms per obstacle to build (coal 3.0.3, pin 4.1.0): with more obstacles each call has enough
+#: pairs to amortise its overhead, and the one-copy model answers alone (the same floats).
+BATCH_OBSTACLES = 8
 
 
 class Worst(NamedTuple):
@@ -254,14 +259,15 @@ class ClearanceEngine:
     def _pairs(self, planar: FloatArray, obstacle: int | None = None) -> FloatArray:
         """``(n, pairs)`` exact distances (metres) of the moving pairs at planar configurations
         ``(n, 2)``: every obstacle's, or one ``obstacle``'s (columns: the moving bodies); full
-        batches of :data:`BATCH` through the batched model, the rest one by one."""
+        batches of :data:`BATCH` through the batched model (for every obstacle's only up to
+        :data:`BATCH_OBSTACLES` obstacles), the rest one by one."""
         assert self.arm is not None and self._single is not None
         n = planar.shape[0]
         if obstacle is None:
             single, batch = self._single, self._batch
         else:
             single, batch = self._per_obstacle.get(obstacle) or (self._obstacle_model(obstacle), None)
-        full = n - n % BATCH
+        full = n - n % BATCH if obstacle is not None or len(self._shapes) <= BATCH_OBSTACLES else 0
         pairs = np.empty((n, single.pair_body.size))
         if full:
             if batch is None:
