@@ -47,7 +47,7 @@ from arm_plan.errors import ArmPlanError
 from arm_plan.geometry.obstacles import Obstacle, Polygon, Shape
 from arm_plan.robot.link_shadows import Shadow, nearest, shadows_of, world_ends
 from arm_plan.trajectory.polynomial import Trajectory
-from arm_plan.types import FloatArray
+from arm_plan.types import FloatArray, unique_sorted
 
 __all__ = ["Certification", "CertificationError", "Status", "certify", "speed_bounds"]
 
@@ -516,7 +516,7 @@ def certify(
     hi = np.concatenate([e[1:] for e in edges])
     segment = np.repeat(np.arange(len(edges)), intervals_per_segment)
     _check_intervals(trajectory, segment, lo, hi)
-    unique = np.unique(np.concatenate([lo, hi]))
+    unique = unique_sorted(np.concatenate([lo, hi]))
     at_unique = run.evaluate(unique)
     ends_lo, ends_hi = at_unique.take(np.searchsorted(unique, lo)), at_unique.take(np.searchsorted(unique, hi))
     # The tip's exact minima on the starting intervals; split intervals inherit their parent's.

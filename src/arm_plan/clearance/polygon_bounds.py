@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from arm_plan.clearance.tip_bounds import TOLERANCE, PointMinima, _taylor
 from arm_plan.geometry.obstacles import polygon_signed_distance
 from arm_plan.trajectory.polynomial import Trajectory
-from arm_plan.types import FloatArray
+from arm_plan.types import FloatArray, unique_sorted
 
 __all__ = ["polygon_minima"]
 
@@ -94,7 +94,7 @@ def _feature_cells(
     lengths: list[FloatArray] = []
     starts: list[FloatArray] = []
     ends = np.roll(ccw, -1, axis=0)
-    for s in np.unique(segment):
+    for s in unique_sorted(segment):
         rows = np.flatnonzero(segment == s)
         start = float(knots[s])
         cx, cy = trajectory.x.coefficients[s], trajectory.y.coefficients[s]
@@ -118,7 +118,7 @@ def _feature_cells(
         span = (float(local_lo[0]), float(local_hi[-1]))
         for first_poly, second_poly, first_mag, second_mag, length, cut_polys in features:
             guided = [z for poly in cut_polys for z in _real_roots(np.asarray(poly, dtype=float), *span)]
-            cuts = np.unique(np.concatenate([local_lo, local_hi, guided]))
+            cuts = unique_sorted(np.concatenate([local_lo, local_hi, guided]))
             a, b = cuts[:-1], cuts[1:]
             owner = np.searchsorted(local_lo, a, side="right") - 1
             keep = (owner >= 0) & (b <= local_hi[np.maximum(owner, 0)])  # drop gaps between intervals

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.trajectory.polynomial import Trajectory
-from arm_plan.types import FloatArray
+from arm_plan.types import FloatArray, unique_sorted
 
 __all__ = ["PointMinima", "point_minima"]
 
@@ -151,7 +151,7 @@ def point_minima(
     far_rows: list[NDArray[np.intp]] = []
     far_discs: list[NDArray[np.intp]] = []
     far_bounds: list[FloatArray] = []
-    for s in np.unique(segment):
+    for s in unique_sorted(segment):
         rows = np.flatnonzero(segment == s)
         rows = rows[np.argsort(lo[rows], kind="stable")]
         start, span = knots[s], trajectory.durations[s]
@@ -170,7 +170,7 @@ def point_minima(
             f = np.convolve(dx, dx) + np.convolve(dy, dy)
             magnitude = np.convolve(np.abs(dx), np.abs(dx)) + np.convolve(np.abs(dy), np.abs(dy))
             guided = _cuts(f, float(local_lo[0]), float(local_hi[-1]), float(span))
-            cuts = np.unique(np.concatenate([local_lo, local_hi, guided]))
+            cuts = unique_sorted(np.concatenate([local_lo, local_hi, guided]))
             a, b = cuts[:-1], cuts[1:]
             owner = np.searchsorted(local_lo, a, side="right") - 1
             keep = (owner >= 0) & (b <= local_hi[np.maximum(owner, 0)])  # drop gaps between intervals

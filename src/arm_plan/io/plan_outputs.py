@@ -13,7 +13,6 @@ continuous trajectory, "at samples every dt s, not certified" otherwise.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -278,6 +277,8 @@ def plan_to_dict(plan: Plan, extra: Mapping[str, Any] | None = None) -> dict[str
 
 def to_json(data: Mapping[str, Any]) -> str:
     """The JSON text of a plan dictionary (strict JSON: no NaN, floats at full precision)."""
+    import json  # only with --out: not on the default path
+
     return json.dumps(data, indent=2, allow_nan=False) + "\n"
 
 

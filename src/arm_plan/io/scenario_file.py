@@ -6,7 +6,6 @@ Bundled scenarios are read through :mod:`importlib.resources`, so they work from
 
 from __future__ import annotations
 
-import difflib
 import errno
 import math
 import tomllib
@@ -51,6 +50,8 @@ _KIND_KEYS = ("radius", "size", "vertices")
 
 
 def _suggest(key: str, allowed: tuple[str, ...]) -> str:
+    import difflib  # only for an error message
+
     close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
     hint = f"; did you mean {close[0]!r}?" if close else ""
     return f"{hint} (allowed: {', '.join(allowed)})"

@@ -300,13 +300,14 @@ def _touching(field: _Field) -> NDArray[np.bool_]:
     if circles.size > 1:
         centres = np.array([field.obstacles[k].center for k in circles], dtype=float).reshape(-1, 2)
         radii = np.array([field.obstacles[k].scale for k in circles], dtype=float)
-        i, j = np.triu_indices(circles.size, 1)
-        gap = np.hypot(centres[i, 0] - centres[j, 0], centres[i, 1] - centres[j, 1]) - radii[i] - radii[j]
-        hit = gap <= field.inflation[circles[i]] + field.inflation[circles[j]]
-        out[circles[i], circles[j]] = out[circles[j], circles[i]] = hit
-    for i in range(n):
-        for j in range(i + 1, n):
-            if not (isinstance(field.obstacles[i], Obstacle) and isinstance(field.obstacles[j], Obstacle)):
+        first, second = np.triu_indices(circles.size, 1)
+        gap = np.hypot(centres[first, 0] - centres[second, 0], centres[first, 1] - centres[second, 1]) - radii[first] - radii[second]
+        hit = gap <= field.inflation[circles[first]] + field.inflation[circles[second]]
+        out[circles[first], circles[second]] = out[circles[second], circles[first]] = hit
+    polygons = [k for k, o in enumerate(field.obstacles) if not isinstance(o, Obstacle)]
+    for i in polygons:
+        for j in range(n):
+            if j != i and (j > i or j not in polygons):  # each pair once
                 out[i, j] = out[j, i] = _gap(field.obstacles[i], field.obstacles[j]) <= field.inflation[i] + field.inflation[j]
     return out
 

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from arm_plan.clearance.engine import ClearanceEngine, Worst
 from arm_plan.trajectory.polynomial import Trajectory
-from arm_plan.types import ElbowSign, FloatArray
+from arm_plan.types import ElbowSign, FloatArray, unique_sorted
 
 __all__ = ["REFINE_STEPS", "SCREEN_SAMPLES", "Screener", "screen"]
 
@@ -90,7 +90,7 @@ def _screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | 
     if len(engine.obstacles) == 0:
         return None
     knots = trajectory.knots
-    times = np.unique(np.concatenate([np.linspace(a, b, samples + 1) for a, b in itertools.pairwise(knots)]))
+    times = unique_sorted(np.concatenate([np.linspace(a, b, samples + 1) for a, b in itertools.pairwise(knots)]))
     points = trajectory.position(times)
     c = engine.at_points(points, elbow, times)[1].reshape(times.size, -1)
     k_count = len(engine.obstacles)

@@ -63,7 +63,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from arm_plan.errors import TrajectoryError
 from arm_plan.trajectory.taylor import segment_coefficients
-from arm_plan.types import FloatArray
+from arm_plan.types import FloatArray, unique_sorted
 
 __all__ = ["MAX_ORDER", "MAX_SAMPLES", "PiecewisePolynomial", "Trajectory", "traj_gen"]
 
@@ -355,7 +355,7 @@ class Trajectory:
         """
         stop = self.duration if end is None else float(end)
         nodes, weights = np.polynomial.legendre.leggauss(10)
-        edges = np.unique(np.concatenate([np.linspace(a, b, 65) for a, b in itertools.pairwise(self.knots)]))
+        edges = unique_sorted(np.concatenate([np.linspace(a, b, 65) for a, b in itertools.pairwise(self.knots)]))
         edges = edges[(edges > start) & (edges < stop)]
         edges = np.concatenate([[start], edges, [stop]])
         lo, hi = edges[:-1, np.newaxis], edges[1:, np.newaxis]
