@@ -1,9 +1,11 @@
 """Planner benchmark: clusters of discs, Task 3, and the growth of routing with segments.
 
 Run: ``python benchmarks/planner.py`` (about a minute; ``--quick`` for 20 scenarios). Prints
-Markdown. The baseline is the planner before the graph router (``src/arm_plan/planner.py`` at
-commit BASELINE, read with ``git show``), run in the same process, so ratios compare like with like
-on a loaded machine; without git the baseline columns are left out.
+Markdown. The baseline is the planner before the graph router: the whole package at commit
+BASELINE (``git archive`` into a temporary directory), run in a child process right after the new
+planner on the same inputs (the two packages share the name ``arm_plan``, so they cannot share a
+process); ratios compare the two on the same machine load. Without git the baseline columns are
+left out.
 
 1. A fixed family of 50 cluster scenarios (seeded): 2 to 6 discs that often touch or overlap, a
    point end-effector, both velocity modes, margins 0 and 0.05. Success rate among those an
@@ -16,14 +18,17 @@ on a loaded machine; without git the baseline columns are left out.
 from __future__ import annotations
 
 import argparse
-import importlib.util
+import io
+import json
 import math
+import os
 import statistics
 import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -36,20 +41,72 @@ BASELINE = "20369dd"
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def baseline_planner() -> ModuleType | None:
-    """The old single-module planner, loaded as ``arm_plan._baseline_planner``; None without git."""
+class Baseline:
+    """The planner at commit BASELINE, run in child processes (``python -c`` with the old tree first
+    on ``sys.path``): each call sends plain numbers on stdin and reads JSON back."""
+
+    def __init__(self, root: Path):
+        self.root = root
+
+    def run(self, section: str, payload: Any) -> Any:
+        env = dict(os.environ, PYTHONPATH=str(self.root / "src"))
+        done = subprocess.run([sys.executable, "-c", _DRIVER, section], input=json.dumps(payload), capture_output=True,
+                              text=True, check=True, env=env, cwd=self.root)
+        return json.loads(done.stdout)
+
+
+def baseline_planner(workdir: Path) -> Baseline | None:
+    """The old package extracted under ``workdir``; None without git (or without that commit)."""
     try:
-        source = subprocess.run(["git", "-C", str(ROOT), "show", f"{BASELINE}:src/arm_plan/planner.py"],
-                                capture_output=True, text=True, check=True).stdout
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", BASELINE, "src/arm_plan"], capture_output=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
-    spec = importlib.util.spec_from_loader("arm_plan._baseline_planner", loader=None)
-    assert spec is not None
-    module = importlib.util.module_from_spec(spec)
-    module.__package__ = "arm_plan"
-    sys.modules[spec.name] = module
-    exec(compile(source, f"{BASELINE}:planner.py", "exec"), module.__dict__)
-    return module
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(workdir, filter="data")
+    return Baseline(workdir)
+
+
+#: The child's side: the old ``arm_plan`` builds the same scenarios from plain numbers and times them.
+_DRIVER = r"""
+import json, statistics, sys, time
+from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario
+from arm_plan.planner import PlanOptions, _routes, plan
+
+def scenario(spec):
+    return Scenario(waypoints=tuple(Waypoint(tuple(p)) for p in spec["waypoints"]), durations=tuple(spec["durations"]),
+                    obstacles=tuple(Obstacle(tuple(c), r) for c, r in spec["obstacles"]), mode=spec["mode"], margin=spec["margin"])
+
+def timed(function, *args):
+    start = time.perf_counter()
+    try:
+        value = function(*args)
+    except PlanningError as exc:
+        value = exc
+    return time.perf_counter() - start, value
+
+section, payload = sys.argv[1], json.load(sys.stdin)
+if section == "clusters":
+    out = []
+    for spec in payload:
+        seconds, result = timed(plan, scenario(spec), None, PlanOptions())
+        out.append([seconds, None if isinstance(result, Exception) else result.trajectory.arc_length()])
+elif section == "task3":
+    s, arm = load_scenario("report-task3"), Arm("two_link")
+    plan(s, arm, PlanOptions(mode="straight", shift="bisect"))
+    runs = [timed(plan, s, arm, PlanOptions(mode="straight", shift="bisect")) for _ in range(7)]
+    last = runs[-1][1]
+    out = [statistics.median(r[0] for r in runs), last.queries, last.path_length, last.certified_min_clearance]
+else:
+    out = [min(timed(_routes, scenario(spec), 0.0, PlanOptions())[0] for _ in range(2)) for spec in payload]
+print(json.dumps(out))
+"""
+
+
+def _spec(scenario: Scenario) -> dict[str, Any]:
+    """A point-and-disc scenario as plain numbers for the baseline's child process."""
+    return {"waypoints": [list(w.position) for w in scenario.waypoints], "durations": list(scenario.durations),
+            "obstacles": [[list(o.center), o.radius] for o in scenario.obstacles if isinstance(o, Obstacle)],
+            "mode": scenario.mode, "margin": scenario.margin}
 
 
 def cluster_family(count: int, seed: int = 2026) -> list[Scenario]:
@@ -101,29 +158,33 @@ def timed(function: Any, *args: Any) -> tuple[float, Any]:
     return time.perf_counter() - start, value
 
 
-def clusters(count: int, old: ModuleType | None) -> None:
+def clusters(count: int, old: Baseline | None) -> None:
     family = cluster_family(count)
     rows: dict[str, dict[str, list[float]]] = {"new": {"t": [], "ratio": []}, "old": {"t": [], "ratio": []}}
     success = {"new": 0, "old": 0}
-    routable = 0
+    routable = []
     for scenario in family:
         g = geodesic(scenario)
         if not math.isfinite(g):
             continue
-        routable += 1
-        runs = [("new", plan, PlanOptions())] + ([("old", old.plan, old.PlanOptions())] if old else [])
-        for name, planner, options in runs:
-            seconds, result = timed(planner, scenario, None, options)
-            rows[name]["t"].append(seconds)
-            if not isinstance(result, Exception):
-                success[name] += 1
-                rows[name]["ratio"].append(result.trajectory.arc_length() / g)
-    print(f"## 1. {count} cluster scenarios (point, both modes, margins 0 and 0.05): {routable} routable\n")
+        routable.append((scenario, g))
+        seconds, result = timed(plan, scenario, None, PlanOptions())
+        rows["new"]["t"].append(seconds)
+        if not isinstance(result, Exception):
+            success["new"] += 1
+            rows["new"]["ratio"].append(result.trajectory.arc_length() / g)
+    if old:
+        for (_, g), (seconds, length) in zip(routable, old.run("clusters", [_spec(s) for s, _ in routable]), strict=True):
+            rows["old"]["t"].append(seconds)
+            if length is not None:
+                success["old"] += 1
+                rows["old"]["ratio"].append(length / g)
+    print(f"## 1. {count} cluster scenarios (point, both modes, margins 0 and 0.05): {len(routable)} routable\n")
     print("| planner | planned | median ms | worst ms | median path / geodesic | worst path / geodesic |")
     print("|---|---|---|---|---|---|")
     for name in ("new", "old") if old else ("new",):
         t, r = rows[name]["t"], rows[name]["ratio"]
-        print(f"| {name} | {success[name]}/{routable} | {1e3 * statistics.median(t):.1f} | {1e3 * max(t):.1f} | "
+        print(f"| {name} | {success[name]}/{len(routable)} | {1e3 * statistics.median(t):.1f} | {1e3 * max(t):.1f} | "
               f"{statistics.median(r):.4f} | {max(r):.4f} |")
     if old:
         print(f"\nnew / old: median time {statistics.median(rows['new']['t']) / statistics.median(rows['old']['t']):.2f}x, "
@@ -131,19 +192,22 @@ def clusters(count: int, old: ModuleType | None) -> None:
     print("\nTargets: median <= 50 ms, worst <= 500 ms per plan; median path <= 1.02x, worst <= 1.10x the geodesic.\n")
 
 
-def task3(old: ModuleType | None) -> None:
+def task3(old: Baseline | None) -> None:
     print("## 2. Report Task 3 with the arm, straight mode\n")
     print("| planner | shift | median ms (7 runs) | distance queries | path m | certified >= m |\n|---|---|---|---|---|---|")
     scenario, arm = load_scenario("report-task3"), Arm("two_link")
-    runs = [("new", plan, PlanOptions, shift) for shift in ("bisect", "optimal")]
-    if old:
-        runs.append(("old", old.plan, old.PlanOptions, "bisect"))
-    for name, planner, options, shift in runs:
-        planner(scenario, arm, options(mode="straight", shift=shift))  # warm up
-        runs = [timed(planner, scenario, arm, options(mode="straight", shift=shift)) for _ in range(7)]
+    medians = {}
+    for shift in ("bisect", "optimal"):
+        plan(scenario, arm, PlanOptions(mode="straight", shift=shift))  # warm up
+        runs = [timed(plan, scenario, arm, PlanOptions(mode="straight", shift=shift)) for _ in range(7)]
         seconds, result = statistics.median(r[0] for r in runs), runs[-1][1]
-        print(f"| {name} | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | "
+        medians[shift] = seconds
+        print(f"| new | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | "
               f"{result.certified_min_clearance:.3e} |")
+    if old:
+        seconds, queries, path, certified = old.run("task3", None)
+        print(f"| old | bisect | {seconds * 1e3:.1f} | {queries} | {path:.6f} | {certified:.3e} |")
+        print(f"\nnew / old (bisect): {medians['bisect'] / seconds:.3f}x")
     print("\nTarget: straight + bisect <= 50 ms (screened steps, one certificate: the answer's).\n")
 
 
@@ -160,18 +224,16 @@ def segments_scenario(count: int, seed: int = 7) -> Scenario:
     return Scenario(waypoints=tuple(waypoints), durations=(5.0,) * count, obstacles=tuple(obstacles))
 
 
-def routing(old: ModuleType | None) -> None:
+def routing(old: Baseline | None) -> None:
     print("## 3. Routing time, 5 discs per segment\n")
     counts = list(range(1, 9))
-    new_ms, old_ms = [], []
+    new_ms = []
     for count in counts:
         scenario = segments_scenario(count)
         inflation = [1e-7] * len(scenario.obstacles)
         seconds = min(timed(routes, scenario, inflation, 8, math.radians(30))[0] for _ in range(3))
         new_ms.append(seconds * 1e3)
-        if old and count <= 3:
-            options = old.PlanOptions()
-            old_ms.append(min(timed(old._routes, scenario, 0.0, options)[0] for _ in range(2)) * 1e3)
+    old_ms = [v * 1e3 for v in old.run("routing", [_spec(segments_scenario(count)) for count in counts[:3]])] if old else []
     print("| segments | " + " | ".join(map(str, counts)) + " | growth exponent |")
     print("|---|" + "---|" * len(counts) + "---|")
     exponent = np.polyfit(np.log(counts), np.log(new_ms), 1)[0]
@@ -189,11 +251,12 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="20 cluster scenarios instead of 50")
     parser.add_argument("--no-baseline", action="store_true", help="skip the old planner")
     args = parser.parse_args()
-    old = None if args.no_baseline else baseline_planner()
-    print(f"# Planner benchmark\n\nbaseline: {'planner.py at ' + BASELINE if old else 'none'}\n")
-    clusters(20 if args.quick else 50, old)
-    task3(old)
-    routing(old)
+    with tempfile.TemporaryDirectory(prefix="arm_plan_baseline_") as workdir:
+        old = None if args.no_baseline else baseline_planner(Path(workdir))
+        print(f"# Planner benchmark\n\nbaseline: {'the package at ' + BASELINE + ' (child processes)' if old else 'none'}\n")
+        clusters(20 if args.quick else 50, old)
+        task3(old)
+        routing(old)
 
 
 if __name__ == "__main__":
