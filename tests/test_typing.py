@@ -9,6 +9,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import arm_plan
@@ -128,3 +129,18 @@ def test_no_public_name_is_also_a_submodule_name():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
+
+
+def test_unique_sorted_is_numpys_unique_without_numpy_ma():
+    from arm_plan.types import unique_sorted
+
+    rng = np.random.default_rng(3)
+    checked = 0
+    for size in (0, 1, 2, 7, 100, 1000):
+        floats = np.round(rng.uniform(-5, 5, size), 1)  # many repeats
+        ints = rng.integers(0, 6, size)
+        for values in (floats, ints, floats.reshape(-1, 1) if size else floats, np.concatenate([floats, [-0.0, 0.0]])):
+            got, expected = unique_sorted(values), np.unique(values)
+            assert got.dtype == expected.dtype and np.array_equal(got, expected)
+            checked += int(expected.size < np.asarray(values).size)  # there were repeats to drop
+    assert checked >= 12

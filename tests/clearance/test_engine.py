@@ -211,3 +211,31 @@ def test_shapes_without_an_exact_shadow_are_refused():
     segment = shadow_of(coal.Cylinder(0.0, 2.0), rotation, np.zeros(3))  # radius 0: its shadow is the projected axis
     assert segment.kind == "stadium" and segment.radius == 0.0
     np.testing.assert_allclose(np.abs(segment.points[:, 1]), math.sin(tilt), atol=1e-15)
+
+
+def test_many_obstacles_skip_the_batched_model_and_keep_every_float():
+    from arm_plan.clearance.engine import BATCH, BATCH_OBSTACLES
+
+    arm = Arm("two_link")
+    rng = np.random.default_rng(11)
+    obstacles = [
+        Obstacle((float(x), float(y)), float(r)) for x, y, r in zip(*rng.uniform(-15, 15, (2, 12)), rng.uniform(0.3, 2, 12), strict=True)
+    ]
+    assert len(obstacles) > BATCH_OBSTACLES
+    q = rng.uniform(-np.pi, np.pi, (3 * BATCH + 5, 2))  # full batches and a remainder
+    many = ClearanceEngine(obstacles, arm)
+    got = many.distances(q)
+    assert many._batch is None  # the 16-copy model of all 12 obstacles was never built
+    for k, o in enumerate(obstacles):
+        alone = ClearanceEngine([o], arm)
+        assert np.array_equal(got[:, :, k], alone.distances(q)[:, :, 0])  # through its batched model: the same floats
+        assert alone._batch is not None
+    l1, l2 = arm.link_lengths
+    elbow = np.stack([l1 * np.cos(q[:, 0]), l1 * np.sin(q[:, 0])], axis=1)
+    tip = elbow + np.stack([l2 * np.cos(q[:, 0] + q[:, 1]), l2 * np.sin(q[:, 0] + q[:, 1])], axis=1)
+    radius = arm.link_radii[0]
+    for k, o in enumerate(obstacles):  # and the analytic planar distances
+        c = np.broadcast_to(np.array(o.center), tip.shape)
+        np.testing.assert_allclose(got[:, 0, k], oracle_point_segment(c, np.zeros_like(tip), elbow) - o.radius - radius, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(got[:, 1, k], oracle_point_segment(c, elbow, tip) - o.radius - radius, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(got[:, 2, k], np.hypot(*(tip - c).T) - o.radius, rtol=0, atol=1e-12)

@@ -181,3 +181,28 @@ def test_a_screener_keeps_its_last_answer_and_nothing_is_kept_outside_it():
     again = engine.queries
     screener(other.trajectory, other.elbow)
     assert engine.queries == again
+
+
+def test_the_refinement_skips_far_pairs_and_finds_the_same_minimum():
+    from arm_plan.planner import given_trajectory
+    from arm_plan.planner.screen import _picked
+
+    scenario, arm = load_scenario("report-task3"), Arm("two_link")
+    trajectory = given_trajectory(scenario)[0]
+    far = [Obstacle((-17.0 + 2 * i, -10.5 + 3 * j), 0.5) for i in range(8) for j in range(8)]
+    near = [*scenario.obstacles, Obstacle((6.0, 3.0), 0.5)]  # a second disc the arm passes close to
+    alone, crowded = ClearanceEngine(near, arm), ClearanceEngine(near + far, arm)
+    found_alone = screen(alone, trajectory, 1)
+    before = crowded.queries
+    found_crowded = screen(crowded, trajectory, 1)
+    assert found_crowded == found_alone and found_alone is not None  # the same time, body, obstacle and float
+    pairs = len(crowded.bodies) * len(crowded.obstacles)
+    samples = 2 * 48 + 1
+    assert crowded.queries - before < samples * pairs + 100 * len(crowded.bodies) * len(near)  # the refinement skipped the far discs
+    # The fallback: entries above exact_below may be bounds, so those are computed again in full.
+    times = np.linspace(0.0, trajectory.duration, 40)
+    columns = np.arange(40) % pairs
+    full = crowded.at_points(trajectory.position(times), 1)[1].reshape(40, -1)[np.arange(40), columns]
+    for exact_below in (-1.0, 0.5, 3.0, None):
+        assert np.array_equal(_picked(crowded, trajectory, 1, times, columns, exact_below), full)
+    assert np.sum(full > 3.0) > 10  # far pairs were picked too, so a bound would have shown

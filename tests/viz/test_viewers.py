@@ -184,12 +184,13 @@ def test_an_html_page_leaves_no_server(task3_plan, tmp_path):
 
 
 def test_plan_imports_neither_matplotlib_nor_meshcat(tmp_path):
+    # numpy.ma (10-30 ms: NumPy 2's np.unique imports it), json and difflib are not needed either.
     code = (
         "import sys; from arm_plan.cli.commands import main; code = main(['plan']); "
-        "print(code, 'matplotlib' in sys.modules, 'meshcat' in sys.modules)"
+        "print(code, *(name in sys.modules for name in ('matplotlib', 'meshcat', 'numpy.ma', 'json', 'difflib')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
-    assert out.stdout.strip().splitlines()[-1] == "0 False False", out.stdout + out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "0 False False False False False", out.stdout + out.stderr
 
 
 def test_plot_never_loads_pyplot_or_a_gui_backend(tmp_path):

@@ -52,10 +52,31 @@ SETTLED = 1e-7
 MAX_CANDIDATES = 16
 
 
-def _values(engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | None, times: FloatArray) -> FloatArray:
-    """``(n, pairs)`` clearances in metres at ``times`` (seconds)."""
-    d = engine.at_points(trajectory.position(times), elbow)[1]
+def _values(
+    engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | None, times: FloatArray, exact_below: float | None = None
+) -> FloatArray:
+    """``(n, pairs)`` clearances in metres at ``times`` (seconds); with ``exact_below`` (metres),
+    through the engine's broad phase (an entry above it may be a lower bound)."""
+    d = engine.at_points(trajectory.position(times), elbow, exact_below=exact_below)[1]
     return d.reshape(times.size, -1)
+
+
+def _picked(
+    engine: ClearanceEngine,
+    trajectory: Trajectory,
+    elbow: ElbowSign | None,
+    times: FloatArray,
+    columns: NDArray[np.intp],
+    exact_below: float | None,
+) -> FloatArray:
+    """The exact clearance (metres) of pair ``columns[j]`` at ``times[j]`` (seconds): through the
+    broad phase at ``exact_below``, so the far pairs are not computed; if a picked entry is above
+    it (it may be a bound), all of them again without. None: every pair computed at once."""
+    rows = np.arange(times.size)
+    f = _values(engine, trajectory, elbow, times, exact_below)[rows, columns]
+    if exact_below is not None and np.any(f > exact_below):
+        f = _values(engine, trajectory, elbow, times)[rows, columns]
+    return f
 
 
 def screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | None, samples: int = SCREEN_SAMPLES) -> Worst | None:
@@ -110,7 +131,9 @@ def _screen(engine: ClearanceEngine, trajectory: Trajectory, elbow: ElbowSign | 
         keep = np.argsort(c[rows, pairs], kind="stable")[:MAX_CANDIDATES]
         rows, pairs = rows[keep], pairs[keep]
         before, after = np.maximum(rows - 1, 0), np.minimum(rows + 1, times.size - 1)
-        value, at = _refine(engine, trajectory, elbow, pairs, times[before], times[rows], times[after], c[rows, pairs])
+        # Room for the refinement: the brackets' samples and a step more; beyond it, exact anyway.
+        room = float(max(np.max(c[before, pairs]), np.max(c[after, pairs])) + np.max(step[pairs]))
+        value, at = _refine(engine, trajectory, elbow, pairs, times[before], times[rows], times[after], c[rows, pairs], room)
         j = int(np.argmin(value))
         if value[j] < best[0]:
             best = (float(value[j]), float(at[j]), int(pairs[j]))
@@ -128,10 +151,13 @@ def _refine(
     b: FloatArray,
     c: FloatArray,
     fb: FloatArray,
+    room: float | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Refine pair ``pairs[j]``'s minimum in ``[a[j], c[j]]`` from the sample ``b[j]`` (value ``fb[j]``):
     parabolas through a stencil ``x - h, x, x + h`` that shrinks with the step (a finite-difference
-    Newton step on the derivative). Returns the smallest values found (metres) and their times (s)."""
+    Newton step on the derivative). Returns the smallest values found (metres) and their times (s).
+    ``room`` (metres): the broad phase's ``exact_below`` for the stencils (:func:`_picked`: the
+    same values, without the pairs that cannot be picked); None: every pair computed."""
     m = pairs.size
     columns = np.tile(pairs, 3)
     end = (b <= a) | (b >= c)  # an end sample: start from the interval's middle
@@ -143,7 +169,7 @@ def _refine(
         # (the end's minimum is often just inside it: three distinct times).
         x = np.where(end, np.clip(x, a + 1e-3 * h, c - 1e-3 * h), x)
         stencil = np.concatenate([np.maximum(x - h, a), x, np.minimum(x + h, c)])
-        f = _values(engine, trajectory, elbow, stencil)[np.arange(3 * m), columns].reshape(3, m)
+        f = _picked(engine, trajectory, elbow, stencil, columns, room).reshape(3, m)
         xs = stencil.reshape(3, m)
         k = np.argmin(f, axis=0)
         fk = f[k, np.arange(m)]
