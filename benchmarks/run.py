@@ -262,8 +262,8 @@ def command_line(repeats: int) -> None:
         walls.append(time.perf_counter() - start)
     python = median_time(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), repeats)
     probe = ("import sys; from arm_plan.cli.commands import main; main(['plan']); "
-             "print(int('matplotlib' in sys.modules), int('meshcat' in sys.modules))")
-    flags = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd="/tmp").stdout.split()[-2:]
+             "print(int('matplotlib' in sys.modules), int('meshcat' in sys.modules), int('numpy.ma' in sys.modules))")
+    flags = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd="/tmp").stdout.split()[-3:]
     importtime = subprocess.run([sys.executable, "-X", "importtime", "-c", "import arm_plan.cli.commands, arm_plan.planner"],
                                 capture_output=True, text=True).stderr.splitlines()
     total = {}
@@ -275,9 +275,23 @@ def command_line(repeats: int) -> None:
     say("\n## 5. The command line\n")
     say(f"- `arm-plan plan` (report-task3), process start to exit: **{statistics.median(walls):.2f} s** median of "
         f"{repeats} (target <= 1.5 s); a bare `python -c pass` takes {python:.2f} s")
-    say(f"- `plan` imports matplotlib: {'yes' if flags[0] == '1' else 'no'}; meshcat: {'yes' if flags[1] == '1' else 'no'}")
+    say(f"- `plan` imports matplotlib: {'yes' if flags[0] == '1' else 'no'}; meshcat: {'yes' if flags[1] == '1' else 'no'}; "
+        f"numpy.ma: {'yes' if flags[2] == '1' else 'no'}")
     say("- heaviest imports (cumulative, `python -X importtime`): "
         + ", ".join(f"{name} {us / 1e3:.0f} ms" for us, name in top))
+
+
+def ratios(repeats: int) -> None:
+    """The two ratios of issue 18 (items 7 and 8), each by its own script in a child process."""
+    say("\n## 6. Far obstacles and the main job (ratios within one run)\n")
+    for script, title in (("broad_phase.py", "Task 3 with 64 far discs against Task 3 alone, in process"),
+                          ("main_job.py", "`arm-plan plan` against the import floor, fresh processes")):
+        out = subprocess.run([sys.executable, str(HERE / script), "--repeats", str(repeats)], capture_output=True, text=True,
+                             check=True).stdout.splitlines()
+        say(f"- {title} (`benchmarks/{script} --repeats {repeats}`):")
+        for line in out:
+            say(f"  - {' '.join(line.split())}")
+    say(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}. Targets: both under 2x (aim 1.6x).")
 
 
 def main() -> None:
@@ -294,6 +308,7 @@ def main() -> None:
     certification(repeats)
     scaling(repeats, args.quick)
     command_line(5 if not args.quick else 3)
+    ratios(9 if not args.quick else 7)
     (HERE / "RESULTS.md").write_text("\n".join(LINES) + "\n")
     print(f"\nwrote {HERE / 'RESULTS.md'}")
 
