@@ -257,15 +257,26 @@ class _Field:
         )  # fmt: skip
 
     def near(self, a: FloatArray, b: FloatArray, tol: float) -> NDArray[np.bool_]:
-        """``(M, obstacles)`` True where segment ``a[m] -> b[m]`` comes closer than allowed to an obstacle."""
+        """``(M, obstacles)`` True where segment ``a[m] -> b[m]`` comes closer than allowed to an obstacle.
+
+        The circles are measured in one vectorised call (each column's arithmetic is the one of
+        a call with that centre alone), the polygons one by one."""
         out = np.zeros((a.shape[0], len(self.obstacles)), dtype=bool)
+        circles = self.circles
+        if circles.size:
+            centres = np.array([self.obstacles[k].center for k in circles], dtype=float).reshape(-1, 2)
+            radii = np.array([self.obstacles[k].scale for k in circles], dtype=float)
+            gap = segment_distances(a, b, centres) - radii
+            out[:, circles] = gap < self.inflation[circles] - tol
         for k, o in enumerate(self.obstacles):
-            if isinstance(o, Obstacle):
-                gap = segment_distances(a, b, np.asarray(o.center, dtype=float).reshape(1, 2))[:, 0] - o.radius
-            else:
-                gap = segment_polygon_distances(a, b, np.asarray(o.ccw, dtype=float))
-            out[:, k] = gap < self.inflation[k] - tol
+            if not isinstance(o, Obstacle):
+                out[:, k] = segment_polygon_distances(a, b, np.asarray(o.ccw, dtype=float)) < self.inflation[k] - tol
         return out
+
+    @property
+    def circles(self) -> NDArray[np.intp]:
+        """Indices of the circular obstacles."""
+        return np.array([k for k, o in enumerate(self.obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
 
 
 def _gap(first: Shape, second: Shape) -> float:
@@ -281,12 +292,23 @@ def _gap(first: Shape, second: Shape) -> float:
 
 
 def _touching(field: _Field) -> NDArray[np.bool_]:
-    """``(k, k)`` True where two inflated obstacles touch or overlap."""
+    """``(k, k)`` True where two inflated obstacles touch or overlap (circle pairs vectorised,
+    with :func:`_gap`'s arithmetic; pairs with a polygon one by one)."""
     n = len(field.obstacles)
     out = np.eye(n, dtype=bool)
-    for i in range(n):
-        for j in range(i + 1, n):
-            out[i, j] = out[j, i] = _gap(field.obstacles[i], field.obstacles[j]) <= field.inflation[i] + field.inflation[j]
+    circles = field.circles
+    if circles.size > 1:
+        centres = np.array([field.obstacles[k].center for k in circles], dtype=float).reshape(-1, 2)
+        radii = np.array([field.obstacles[k].scale for k in circles], dtype=float)
+        first, second = np.triu_indices(circles.size, 1)
+        gap = np.hypot(centres[first, 0] - centres[second, 0], centres[first, 1] - centres[second, 1]) - radii[first] - radii[second]
+        hit = gap <= field.inflation[circles[first]] + field.inflation[circles[second]]
+        out[circles[first], circles[second]] = out[circles[second], circles[first]] = hit
+    polygons = [k for k, o in enumerate(field.obstacles) if not isinstance(o, Obstacle)]
+    for i in polygons:
+        for j in range(n):
+            if j != i and (j > i or j not in polygons):  # each pair once
+                out[i, j] = out[j, i] = _gap(field.obstacles[i], field.obstacles[j]) <= field.inflation[i] + field.inflation[j]
     return out
 
 
