@@ -111,21 +111,23 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
     times = plan.motion.sample_times(delay / 100.0)
     count = times.size
     points = plan.motion.position(times)
-    profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow)
+    joints = plan.joint_motion
+    free = None if joints is None else joints.free_at(times)
+    profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow, free)
     q, clearance = profile.q, profile.by_time
 
     figure = Figure(figsize=(6, 5), dpi=80, layout="constrained")
     canvas = FigureCanvasAgg(figure)
     ax = figure.subplots()
     draw_scene(ax, plan, tangents=False)
-    arm = plan.arm if q is not None else None
-    if arm is not None and q is not None:
-        ax.plot(*arm.base, "k^", ms=8)  # the base, so that autoscaling keeps it in view
-        elbows, _ = arm.positions(q)
-        ax.plot(elbows[:, 0], elbows[:, 1], alpha=0)  # and every elbow position
+    chains = None if plan.arm is None or q is None else plan.arm.joint_positions(q)  # (n, N + 1, 2)
+    if plan.arm is not None and chains is not None:
+        ax.plot(*plan.arm.base, "k^", ms=8)  # the base, so that autoscaling keeps it in view
+        inner = chains[:, 1:-1].reshape(-1, 2)
+        ax.plot(inner[:, 0], inner[:, 1], alpha=0)  # and every joint between the base and the tip
     (trail,) = ax.plot([], [], color="tab:purple", lw=2)
-    (link1,) = ax.plot([], [], color=LINK_COLOURS[0], lw=3)
-    (link2,) = ax.plot([], [], color=LINK_COLOURS[1], lw=3)
+    count = 0 if chains is None else chains.shape[1] - 1
+    links = [ax.plot([], [], color=LINK_COLOURS[k % len(LINK_COLOURS)], lw=3)[0] for k in range(count)]
     (tip,) = ax.plot([], [], "o", color="tab:purple")
     readout = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
     from arm_plan.io.joint_outputs import limit_ratio_readout  # dynamics hook: the worst peak-over-limit ratio so far
@@ -145,11 +147,9 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
         for i, t in enumerate(times):
             trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
             tip.set_data([points[i, 0]], [points[i, 1]])
-            if arm is not None and q is not None:
-                elbow, end = arm.positions(q[i])
-                base = arm.base
-                link1.set_data([base[0], elbow[0]], [base[1], elbow[1]])
-                link2.set_data([elbow[0], end[0]], [elbow[1], end[1]])
+            if chains is not None:
+                for k, line in enumerate(links):
+                    line.set_data(chains[i, k : k + 2, 0], chains[i, k : k + 2, 1])
             readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m" + limit_ratio[i])
             canvas.draw()  # type: ignore[no-untyped-call]
             frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))  # type: ignore[no-untyped-call]

@@ -15,7 +15,7 @@ swallows is still acted on at the next step; the session ends with KeyboardInter
 and the server is stopped on the way out (:func:`viewer_session`).
 
 The camera looks straight down on the plane (x to the right, y up), framed on the whole tip path,
-the obstacles, the base and every elbow position of the motion (:func:`scene_box`).
+the obstacles, the base and every joint of the arm along the motion (:func:`scene_box`).
 """
 
 from __future__ import annotations
@@ -38,7 +38,17 @@ from arm_plan.output_files import atomic_write
 from arm_plan.planner import Plan
 from arm_plan.types import FloatArray
 
-__all__ = ["CAMERA_FOV", "OBSTACLE_RGB", "camera_height", "scene_box", "show_plan", "start_server", "viewer_session"]
+__all__ = [
+    "CAMERA_FOV",
+    "OBSTACLE_RGB",
+    "camera_height",
+    "scene_animation",
+    "scene_box",
+    "show_plan",
+    "start_server",
+    "viewer_session",
+    "visual_placements",
+]
 
 #: Colour of the obstacles in the 3D scene (the browser test looks for it).
 OBSTACLE_RGB = (214, 39, 40)
@@ -197,7 +207,6 @@ def _colour(rgb: tuple[int, int, int]) -> int:
 
 
 def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
-    import meshcat.animation
     import meshcat.geometry as g
     import meshcat.transformations as tf
 
@@ -218,34 +227,63 @@ def _build_scene(viewer: Any, plan: Plan, fps: float) -> None:
         viewer[f"via/{k}"].set_object(g.Sphere(0.25), g.MeshLambertMaterial(color=0x2CA02C))
         viewer[f"via/{k}"].set_transform(tf.translation_matrix([v.position[0], v.position[1], 0.0]))
 
+    viewer.set_animation(scene_animation(viewer, plan, fps), play=True, repetitions=0)
+    _aim_camera(viewer, plan)
+
+
+def scene_animation(viewer: Any, plan: Plan, fps: float) -> Any:
+    """The motion as a ``meshcat.animation.Animation`` at ``fps`` frames per second (fewer for
+    long plans): the tip's sphere for a point; for an arm, its URDF's visual geometry loaded into
+    ``viewer`` under ``arm`` and placed at every frame by :func:`visual_placements`."""
+    import meshcat.animation
+    import meshcat.geometry as g
+    import meshcat.transformations as tf
+
     fps = min(fps, MAX_FRAMES / plan.motion.duration)  # long plans: fewer frames per second
     times = plan.motion.sample_times(1.0 / fps)
     points = plan.motion.position(times)
     animation = meshcat.animation.Animation(default_framerate=fps)
-    if plan.arm is None or plan.elbow is None:
+    joints = plan.joint_motion
+    if plan.arm is None or plan.elbow is None or joints is None:
         viewer["tip"].set_object(g.Sphere(0.3), g.MeshLambertMaterial(color=0x9467BD))
         for i, p in enumerate(points):
             with animation.at_frame(viewer, i) as frame:
                 frame["tip"].set_transform(tf.translation_matrix([p[0], p[1], 0.0]))
-    else:
-        import pinocchio as pin
-        from pinocchio.visualize import MeshcatVisualizer
+        return animation
+    import pinocchio as pin
+    from pinocchio.visualize import MeshcatVisualizer
 
-        arm = plan.arm
-        visualizer = MeshcatVisualizer(arm.model, arm.collision_model, arm.visual_model)
-        visualizer.initViewer(viewer=viewer)
-        visualizer.loadViewerModel(rootNodeName="arm")
-        q = arm.inverse_kinematics(points, plan.elbow, times)
-        visualizer.display(q[0])
-        for i, qi in enumerate(q):
-            pin.forwardKinematics(arm.model, visualizer.data, qi)
-            pin.updateGeometryPlacements(arm.model, visualizer.data, arm.visual_model, visualizer.visual_data)
-            with animation.at_frame(viewer, i) as frame:
-                for k, obj in enumerate(arm.visual_model.geometryObjects):
-                    placement = visualizer.visual_data.oMg[k].homogeneous
-                    frame[visualizer.getViewerNodeName(obj, pin.GeometryType.VISUAL)].set_transform(placement)
-    viewer.set_animation(animation, play=True, repetitions=0)
-    _aim_camera(viewer, plan)
+    arm = plan.arm
+    visualizer = MeshcatVisualizer(arm.model, arm.collision_model, arm.visual_model)
+    visualizer.initViewer(viewer=viewer)
+    visualizer.loadViewerModel(rootNodeName="arm")
+    q = arm.inverse_kinematics(points, plan.elbow, times, free=joints.free_at(times))
+    visualizer.display(q[0])
+    nodes = [visualizer.getViewerNodeName(obj, pin.GeometryType.VISUAL) for obj in arm.visual_model.geometryObjects]
+    placements = visual_placements(arm, q)
+    for i in range(q.shape[0]):
+        with animation.at_frame(viewer, i) as frame:
+            for k, node in enumerate(nodes):
+                frame[node].set_transform(placements[i, k])
+    return animation
+
+
+def visual_placements(arm: Any, q: FloatArray) -> FloatArray:
+    """``(n, G, 4, 4)`` world placements (metres) of the arm's G visual geometries
+    (``arm.visual_model.geometryObjects`` order) at configurations ``q`` ``(n, N)`` radians, by
+    Pinocchio's forward kinematics of the URDF model."""
+    import pinocchio as pin
+
+    data = arm.model.createData()
+    geometry = pin.GeometryData(arm.visual_model)
+    count = len(arm.visual_model.geometryObjects)
+    out = np.empty((q.shape[0], count, 4, 4))
+    for i, qi in enumerate(q):
+        pin.forwardKinematics(arm.model, data, qi)
+        pin.updateGeometryPlacements(arm.model, data, arm.visual_model, geometry)
+        for k in range(count):
+            out[i, k] = geometry.oMg[k].homogeneous
+    return out
 
 
 def prism_mesh(ccw: FloatArray, height: float) -> tuple[FloatArray, NDArray[np.int64]]:
@@ -262,7 +300,7 @@ def prism_mesh(ccw: FloatArray, height: float) -> tuple[FloatArray, NDArray[np.i
 
 def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
     """``(lower, upper)`` corners in metres of what the page must show: the whole tip path, every
-    obstacle, the arm's base and every elbow position along the motion."""
+    obstacle, the arm's base and every joint between the base and the tip along the motion."""
     t = plan.motion.sample_times(max(0.02, plan.motion.duration / PATH_SAMPLES))
     points = [plan.motion.position(t)]
     points += [
@@ -271,10 +309,11 @@ def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
         else np.asarray(o.ccw)
         for o in plan.scenario.obstacles
     ]
-    if plan.arm is not None and plan.elbow is not None:
+    joints = plan.joint_motion
+    if plan.arm is not None and plan.elbow is not None and joints is not None:
         points.append(plan.arm.base[np.newaxis])
-        elbows, _ = plan.arm.positions(plan.arm.inverse_kinematics(points[0], plan.elbow, t))  # t: in time order
-        points.append(elbows)
+        q = plan.arm.inverse_kinematics(points[0], plan.elbow, t, free=joints.free_at(t))  # t: in time order
+        points.append(plan.arm.joint_positions(q)[:, 1:-1].reshape(-1, 2))  # every joint between the base and the tip
     box = np.vstack(points)
     return box.min(axis=0), box.max(axis=0)
 

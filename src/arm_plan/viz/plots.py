@@ -20,13 +20,26 @@ from arm_plan.geometry.tangents import tangent_points, via_candidates
 from arm_plan.planner import Plan
 from arm_plan.viz.figures import figure_png, new_figure, save_figure
 
-__all__ = ["CURVE_SAMPLES", "curve_times", "draw_scene", "figure_png", "plot_plan", "render_figures", "save_figure"]
+__all__ = [
+    "CURVE_SAMPLES",
+    "LINK_COLOURS",
+    "curve_times",
+    "draw_scene",
+    "figure_png",
+    "joint_speeds",
+    "plan_configurations",
+    "plot_plan",
+    "render_figures",
+    "save_figure",
+]
 
 #: Most samples of a plotted curve.
 CURVE_SAMPLES = 20_000
 
 OBSTACLE_COLOUR = "#d62728"
-LINK_COLOURS = ("#1f77b4", "#ff7f0e")
+#: Link k's colour (k from 0), for up to 8 links: matplotlib's tab10 without the colours of the
+#: obstacles (red), the trail and tip (purple) and the via points (green).
+LINK_COLOURS = ("#1f77b4", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f", "#393b79")
 
 
 def curve_times(plan: Plan) -> Any:
@@ -85,15 +98,44 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
     ax.grid(True, alpha=0.3)
 
 
+def plan_configurations(plan: Plan, times: Any, points: Any) -> Any:
+    """``(n, N)`` joint angles in radians of the plan's arm with its tip at ``points`` ``(n, 2)``
+    (metres) at executed ``times`` ``(n,)`` (seconds): the plan's elbow sign and, for 3 or more
+    joints, its free directions of links 3..N at those times; None for a point end-effector."""
+    joints = plan.joint_motion
+    if plan.arm is None or plan.elbow is None or joints is None:
+        return None
+    return plan.arm.inverse_kinematics(points, plan.elbow, times, free=joints.free_at(times))
+
+
+def joint_speeds(plan: Plan, q: Any, times: Any) -> Any:
+    """``(n, N)`` joint speeds in rad/s at configurations ``q`` ``(n, N)`` reached at executed
+    ``times`` (seconds): the inverse Jacobian of the tip's velocity for two joints, the exact
+    rates of the tip and the free directions (:meth:`~arm_plan.robot.arm.Arm.joint_motion`) for more."""
+    arm, joints = plan.arm, plan.joint_motion
+    assert arm is not None and joints is not None
+    if arm.dof == 2:
+        return arm.joint_velocities(q, plan.motion.velocity(times))
+    return joints.state(times).dq
+
+
 def _draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
+    """Every link of the arm at the profile's samples ``indices``, fainter for earlier ones."""
     if plan.arm is None or plan.profile.q is None:
         return
-    elbows, tips = plan.arm.positions(plan.profile.q[indices])
+    chains = plan.arm.joint_positions(plan.profile.q[indices])  # (k, N + 1, 2): joint axes, then the tip
     base = plan.arm.base
-    for n, (e, p) in enumerate(zip(elbows, tips, strict=True)):
+    for n, chain in enumerate(chains):
         alpha = 0.25 + 0.75 * n / max(len(indices) - 1, 1)
-        ax.plot([base[0], e[0]], [base[1], e[1]], color=LINK_COLOURS[0], lw=2, alpha=alpha, label="link 1" if n == 0 else None)
-        ax.plot([e[0], p[0]], [e[1], p[1]], color=LINK_COLOURS[1], lw=2, alpha=alpha, label="link 2" if n == 0 else None)
+        for k in range(chain.shape[0] - 1):
+            ax.plot(
+                [chain[k, 0], chain[k + 1, 0]],
+                [chain[k, 1], chain[k + 1, 1]],
+                color=LINK_COLOURS[k % len(LINK_COLOURS)],
+                lw=2,
+                alpha=alpha,
+                label=f"link {k + 1}" if n == 0 else None,
+            )
     ax.plot(*base, "k^", ms=8)
 
 
@@ -176,8 +218,8 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
     if plan.arm is not None and profile.q is not None:
         figure = new_figure(7, 6)
         top, bottom = figure.subplots(2, 1, sharex=True)
-        qdot = plan.arm.joint_velocities(profile.q, trajectory.velocity(profile.times))
-        for j in range(2):
+        qdot = joint_speeds(plan, profile.q, profile.times)
+        for j in range(profile.q.shape[1]):
             top.plot(profile.times, profile.q[:, j], label=f"q{j + 1}")
             bottom.plot(profile.times, qdot[:, j], label=f"dq{j + 1}/dt")
         top.set_ylabel("angle [rad]")
