@@ -8,15 +8,18 @@ A key names one number of a scenario (metres, seconds) or of the arm:
   (metres: any obstacle translated, polygons included; 0 is the scenario's place)
 - ``waypoints[i].position.x``, ``waypoints[i].position.y``
 - ``durations[i]``, ``margin``
-- ``robot.l1``, ``robot.l2``, ``robot.radius``: an arm made like ``arm-plan make-urdf`` for every
-  value; the keys not varied keep the scenario arm's L1, L2 and capsule radius.
+- ``robot.lengths[i]`` (link i + 1's length, i from 0), ``robot.radius``: an arm of any number
+  of joints made like ``arm-plan make-urdf`` for every value; the keys not varied keep the
+  scenario arm's lengths and capsule radius (and everything else: masses, inertia, limits).
+  ``robot.l1`` and ``robot.l2`` are ``robot.lengths[0]`` and ``robot.lengths[1]`` (the names of
+  two-joint arms; one number may not be varied under both names).
 
 An axis takes ``numpy.linspace(START, STOP, COUNT)`` (START > STOP runs downwards). The grid is the
 product of the axes in the order given, the last one varying fastest (C order): grid point ``i``
 has the values ``axis_k.values[j_k]`` with ``(j_0, j_1, ...) = numpy.unravel_index(i, shape)``.
 
 A key the scenario lacks (``obstacles[3]`` with one obstacle, ``robot.l1`` for a point
-end-effector), a malformed range, or a grid of more than :data:`MAX_POINTS` points is a
+end-effector, ``robot.lengths[3]`` for an arm of 3 joints), a malformed range, or a grid of more than :data:`MAX_POINTS` points is a
 :class:`SweepError` (bad input, exit code 2), refused before anything is computed or written.
 A grid point is judged as ``arm-plan plan`` judges the same scenario: one that breaks a rule of
 the scenario file (a radius or size <= 0) makes :func:`variant` raise
@@ -39,12 +42,25 @@ import numpy as np
 from arm_plan.errors import ArmPlanError, ScenarioError
 from arm_plan.scenario import Obstacle, Polygon, Rectangle, Scenario, Shape
 
-__all__ = ["ARM_KEYS", "MAX_POINTS", "Axis", "Grid", "SweepError", "arm_values", "base_values", "check_grid", "parse_vary", "variant"]
+__all__ = [
+    "ARM_KEYS",
+    "MAX_POINTS",
+    "Axis",
+    "Grid",
+    "SweepError",
+    "arm_values",
+    "base_values",
+    "check_grid",
+    "is_arm_key",
+    "parse_vary",
+    "variant",
+]
 
 #: Most points a sweep grid may have (each is a plan: at about 0.1 s a plan, a day on 2 cores).
 MAX_POINTS = 1_000_000
 
-#: Keys that make an arm per value, in the order of :func:`make_two_link_urdf`'s parameters.
+#: The two-joint names of the keys that make an arm per value (``robot.lengths[i]`` for any link:
+#: :func:`is_arm_key`), in the order of :func:`make_two_link_urdf`'s parameters.
 ARM_KEYS: tuple[str, ...] = ("robot.l1", "robot.l2", "robot.radius")
 
 _KEY = re.compile(
@@ -52,7 +68,7 @@ _KEY = re.compile(
     r"|(?P<waypoint>waypoints)\[(?P<wi>\d+)\]\.position\.(?P<wf>[xy])"
     r"|(?P<duration>durations)\[(?P<di>\d+)\]"
     r"|(?P<margin>margin)"
-    r"|(?P<robot>robot)\.(?P<rf>l1|l2|radius))$"
+    r"|(?P<robot>robot)\.(?P<rf>l1|l2|radius|lengths\[(?P<li>\d+)\]))$"
 )
 _TEMPLATES = (
     "obstacles[i].center.x",
@@ -67,6 +83,7 @@ _TEMPLATES = (
     "waypoints[i].position.y",
     "durations[i]",
     "margin",
+    "robot.lengths[i]",
     *ARM_KEYS,
 )
 
@@ -96,7 +113,23 @@ def _parse_key(key: str) -> _Key | None:
         return _Key("duration", int(match["di"]), "")
     if match["margin"]:
         return _Key("margin", 0, "")
-    return _Key("robot", 0, match["rf"])
+    if match["rf"] == "radius":
+        return _Key("robot", 0, "radius")
+    return _Key("robot", int(match["li"]) if match["li"] is not None else int(match["rf"][1]) - 1, "length")
+
+
+def is_arm_key(key: str) -> bool:
+    """True for the keys that make an arm per value: ``robot.lengths[i]``, ``robot.l1``, ``robot.l2``, ``robot.radius``."""
+    parsed = _parse_key(key)
+    return parsed is not None and parsed.kind == "robot"
+
+
+def _canonical(key: str) -> str:
+    """The key in one spelling: ``robot.l1`` is ``robot.lengths[0]``, ``robot.l2`` ``robot.lengths[1]``."""
+    parsed = _parse_key(key)
+    if parsed is not None and parsed.kind == "robot" and parsed.field == "length":
+        return f"robot.lengths[{parsed.index}]"
+    return key
 
 
 @dataclass(frozen=True)
@@ -138,6 +171,11 @@ class Grid:
         for key in keys:
             if keys.count(key) > 1:
                 raise SweepError(f"--vary {key}: the key is given twice")
+        canonical = [_canonical(k) for k in keys]
+        for n, key in enumerate(keys):
+            if canonical.index(canonical[n]) != n:
+                first = keys[canonical.index(canonical[n])]
+                raise SweepError(f"--vary {key}: the same number as --vary {first} ({canonical[n]}), given twice")
         if self.size > MAX_POINTS:
             shape = " x ".join(f"{n:,}" for n in self.shape)
             raise SweepError(f"--vary: the grid has {self.size:,} points ({shape}), more than the limit {MAX_POINTS:,}")
@@ -227,12 +265,14 @@ def _obstacle_fields(obstacle: Shape) -> tuple[str, ...]:
     return ("center.x", "center.y", "radius", "offset.x", "offset.y")
 
 
-def check_grid(grid: Grid, scenario: Scenario, has_arm: bool) -> None:
-    """Every key of ``grid`` names a number this scenario (and arm) has.
+def check_grid(grid: Grid, scenario: Scenario, has_arm: bool, joints: int | None = None) -> None:
+    """Every key of ``grid`` names a number this scenario (and arm, of ``joints`` joints when
+    given) has.
 
     Raises:
-        SweepError: an index past the scenario's obstacles, waypoints or durations, or a
-            ``robot.*`` key for a point end-effector; the message names the key.
+        SweepError: an index past the scenario's obstacles, waypoints or durations, a ``robot.*``
+            key for a point end-effector, or ``robot.lengths[i]`` past the arm's links; the
+            message names the key (and the arm's joint count).
     """
     counts = {
         "obstacle": ("obstacles", len(scenario.obstacles)),
@@ -244,6 +284,10 @@ def check_grid(grid: Grid, scenario: Scenario, has_arm: bool) -> None:
         assert parsed is not None  # Axis checked it
         if parsed.kind == "robot" and not has_arm:
             raise SweepError(f"--vary {key}: the scenario's end-effector is a point (no robot); pass --robot URDF to vary an arm")
+        if parsed.kind == "robot" and parsed.field == "length" and joints is not None and parsed.index >= joints:
+            raise SweepError(
+                f"--vary {key}: the arm has {joints} joints, so links robot.lengths[0] to robot.lengths[{joints - 1}] (i from 0)"
+            )
         if parsed.kind in counts:
             name, count = counts[parsed.kind]
             if parsed.index >= count:
@@ -256,8 +300,9 @@ def check_grid(grid: Grid, scenario: Scenario, has_arm: bool) -> None:
                 )
 
 
-def base_values(grid: Grid, scenario: Scenario, arm: tuple[float, float, float] | None) -> tuple[float, ...]:
-    """The original scenario's values of the varied keys (``arm``: its L1, L2, radius in metres)."""
+def base_values(grid: Grid, scenario: Scenario, arm: tuple[float, ...] | None) -> tuple[float, ...]:
+    """The original scenario's values of the varied keys (``arm``: its link lengths then its
+    capsule radius, metres: ``(L1, ..., LN, radius)``)."""
     out = []
     for key in grid.keys:
         parsed = _parse_key(key)
@@ -273,7 +318,7 @@ def base_values(grid: Grid, scenario: Scenario, arm: tuple[float, float, float] 
         else:
             if arm is None:
                 raise SweepError(f"--vary {key}: no arm to vary")
-            out.append(arm[ARM_KEYS.index(key)])
+            out.append(arm[-1] if parsed.field == "radius" else arm[parsed.index])
     return tuple(float(v) for v in out)
 
 
@@ -342,12 +387,14 @@ def _varied(obstacle: Shape, key: str, field: str, value: float, offset: list[fl
         raise ScenarioError(f"{key}: {exc}") from None
 
 
-def arm_values(keys: Sequence[str], values: Sequence[float], base: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
-    """``(L1, L2, radius)`` in metres of the arm at this grid point, or None when no ``robot.*`` key is varied."""
-    if base is None or not any(k in ARM_KEYS for k in keys):
+def arm_values(keys: Sequence[str], values: Sequence[float], base: tuple[float, ...] | None) -> tuple[float, ...] | None:
+    """``(L1, ..., LN, radius)`` in metres of the arm at this grid point (``base``: the scenario
+    arm's, same layout), or None when no ``robot.*`` key is varied."""
+    if base is None or not any(is_arm_key(k) for k in keys):
         return None
     arm = list(base)
     for key, value in zip(keys, values, strict=True):
-        if key in ARM_KEYS:
-            arm[ARM_KEYS.index(key)] = value
-    return (arm[0], arm[1], arm[2])
+        parsed = _parse_key(key)
+        if parsed is not None and parsed.kind == "robot":
+            arm[-1 if parsed.field == "radius" else parsed.index] = value
+    return tuple(arm)

@@ -30,7 +30,7 @@ from arm_plan.robot.arm import Arm, resolve_urdf
 from arm_plan.robot.made_arm import MadeArm, made_arm
 from arm_plan.scenario import Scenario
 from arm_plan.sweeps.executors import capped_workers, executor
-from arm_plan.sweeps.grid import ARM_KEYS, Axis, Grid, SweepError, arm_values, base_values, check_grid, parse_vary, variant
+from arm_plan.sweeps.grid import Axis, Grid, SweepError, arm_values, base_values, check_grid, is_arm_key, parse_vary, variant
 from arm_plan.sweeps.journal import Journal, fingerprint
 from arm_plan.sweeps.result import Status, SweepResult, SweepRow
 
@@ -52,7 +52,7 @@ class Job:
         grid: the axes.
         robot: the URDF (a bundled name or an absolute path) for points that do not vary the arm,
             or None for a point end-effector.
-        base_arm: ``(L1, L2, radius)`` in metres of the scenario's arm, for ``robot.*`` keys.
+        base_arm: ``(L1, ..., LN, radius)`` in metres of the scenario's arm, for ``robot.*`` keys.
         options: plan options.
         made: the make-urdf parameters of the scenario's arm, remade at every point that varies a
             ``robot.*`` key (everything not varied is kept: masses, inertia kind, limits).
@@ -62,7 +62,7 @@ class Job:
     scenario: Scenario
     grid: Grid
     robot: str | None
-    base_arm: tuple[float, float, float] | None
+    base_arm: tuple[float, ...] | None
     options: PlanOptions
     made: MadeArm | None = None
     retime: str = "none"
@@ -92,7 +92,7 @@ def _arm_at(job: Job, values: Sequence[float]) -> Arm | None:
     lengths = arm_values(job.grid.keys, values, job.base_arm)
     if lengths is not None:
         assert job.made is not None  # sweep() refuses robot.* keys for an arm it cannot remake
-        made = job.made.with_values(*lengths)
+        made = job.made.with_lengths(lengths[:-1], lengths[-1])
         return _cached_arm(("made", made), lambda: _made_arm(made))
     if job.robot is None:
         return None
@@ -201,19 +201,22 @@ def _job(scenario: Scenario, grid: Grid, arm: Arm | str | Path | None, options: 
     """The job of a sweep; ``robot.*`` keys need an arm make-urdf can write again.
 
     Raises:
-        SweepError: a key the scenario lacks, or ``robot.*`` keys for an arm that cannot be remade.
+        SweepError: a key the scenario lacks (a link the arm does not have), or ``robot.*`` keys
+            for an arm that cannot be remade.
     """
     robot = _robot(scenario, arm)
-    check_grid(grid, scenario, has_arm=robot is not None)
-    varied = [k for k in grid.keys if k in ARM_KEYS]
+    varied = [k for k in grid.keys if is_arm_key(k)]
     if robot is None or not varied:
+        check_grid(grid, scenario, has_arm=robot is not None)
         return Job(scenario, grid, robot, None, options, retime=retime)
-    made = made_arm(Arm(robot))
+    loaded = Arm(robot)
+    check_grid(grid, scenario, has_arm=True, joints=loaded.dof)
+    made = made_arm(loaded)
     if isinstance(made, str):
         raise SweepError(
             f"--vary {varied[0]}: the arm {robot} cannot be remade with other values: {made} (robot.* keys vary arms written by make-urdf)"
         )
-    return Job(scenario, grid, robot, (made.l1, made.l2, made.radius), options, made, retime)
+    return Job(scenario, grid, robot, (*made.lengths, made.radius), options, made, retime)
 
 
 def _open_journal(journal: str | Path | None, job: Job) -> tuple[Journal | None, dict[int, SweepRow]]:

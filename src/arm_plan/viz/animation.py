@@ -21,7 +21,7 @@ import io
 import math
 import sys
 from pathlib import Path
-from typing import Literal, TextIO
+from typing import Any, Literal, TextIO
 
 import numpy as np
 
@@ -29,9 +29,10 @@ from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.errors import ArmPlanError
 from arm_plan.output_files import Output, check_outputs, write_outputs
 from arm_plan.planner import Plan
+from arm_plan.types import FloatArray
 from arm_plan.viz.plots import LINK_COLOURS, draw_scene
 
-__all__ = ["MAX_FRAMES", "MIN_FPS", "animate_plan", "check_fps", "frame_delay", "frame_rate", "frame_times_count", "render_gif"]
+__all__ = ["MAX_FRAMES", "MIN_FPS", "GifScene", "animate_plan", "check_fps", "frame_delay", "frame_rate", "frame_times_count", "render_gif"]
 
 #: Most frames a GIF may have.
 MAX_FRAMES = 10_000
@@ -94,48 +95,76 @@ def animate_plan(plan: Plan, path: str | Path, fps: float = 10.0, progress: Prog
     return Path(path)
 
 
+class GifScene:
+    """The figure of the animation and its frames (matplotlib's Agg canvas, no window).
+
+    Attributes:
+        times: ``(n,)`` the frames' executed times, seconds.
+        chains: ``(n, N + 1, 2)`` the arm's joint axes then its tip at each frame (metres,
+            ``arm.joint_positions``), or None for a point end-effector.
+        figure: the matplotlib Figure.
+        links: one line per link (link 1 first), drawn at the frame of the last :meth:`draw`.
+    """
+
+    def __init__(self, plan: Plan, times: FloatArray) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.times = times
+        self.points = plan.motion.position(times)
+        joints = plan.joint_motion
+        free = None if joints is None else joints.free_at(times)
+        profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, self.points, plan.elbow, free)
+        self.clearance = profile.by_time
+        self.chains = None if plan.arm is None or profile.q is None else plan.arm.joint_positions(profile.q)
+        self.figure = Figure(figsize=(6, 5), dpi=80, layout="constrained")
+        self.canvas = FigureCanvasAgg(self.figure)
+        ax = self.figure.subplots()
+        draw_scene(ax, plan, tangents=False)
+        if plan.arm is not None and self.chains is not None:
+            ax.plot(*plan.arm.base, "k^", ms=8)  # the base, so that autoscaling keeps it in view
+            inner = self.chains[:, 1:-1].reshape(-1, 2)
+            ax.plot(inner[:, 0], inner[:, 1], alpha=0)  # and every joint between the base and the tip
+        (self.trail,) = ax.plot([], [], color="tab:purple", lw=2)
+        count = 0 if self.chains is None else self.chains.shape[1] - 1
+        self.links = [ax.plot([], [], color=LINK_COLOURS[k % len(LINK_COLOURS)], lw=3)[0] for k in range(count)]
+        (self.tip,) = ax.plot([], [], "o", color="tab:purple")
+        self.readout = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
+        from arm_plan.io.joint_outputs import limit_ratio_readout  # dynamics hook: the worst peak-over-limit ratio so far
+
+        self.limit_ratio = limit_ratio_readout(plan, times)
+
+    def draw(self, i: int) -> Any:
+        """Frame ``i`` as an RGB ``PIL.Image``."""
+        from PIL import Image
+
+        points = self.points
+        self.trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
+        self.tip.set_data([points[i, 0]], [points[i, 1]])
+        if self.chains is not None:
+            for k, line in enumerate(self.links):
+                line.set_data(self.chains[i, k : k + 2, 0], self.chains[i, k : k + 2, 1])
+        self.readout.set_text(f"t = {self.times[i]:5.2f} s\nclearance {self.clearance[i]:+.3f} m" + self.limit_ratio[i])
+        self.canvas.draw()  # type: ignore[no-untyped-call]
+        return Image.fromarray(np.asarray(self.canvas.buffer_rgba())[..., :3])  # type: ignore[no-untyped-call]
+
+
 def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> bytes:
     """The animation GIF's bytes; a progress bar goes to ``progress`` (a stream; ``"stderr"`` for
     the current ``sys.stderr`` when it is a terminal; None for silence).
 
     ``fps`` is rounded to whole 1/100 s frame delays, at least 2/100 s (:func:`frame_rate`).
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     from PIL import Image
     from tqdm import tqdm
 
     stream = sys.stderr if progress == "stderr" else progress
     delay = frame_delay(fps)
     frame_times_count(plan.motion.duration, fps)
-    times = plan.motion.sample_times(delay / 100.0)
-    count = times.size
-    points = plan.motion.position(times)
-    joints = plan.joint_motion
-    free = None if joints is None else joints.free_at(times)
-    profile = ClearanceEngine(plan.scenario.obstacles, plan.arm).profile_at(times, points, plan.elbow, free)
-    q, clearance = profile.q, profile.by_time
-
-    figure = Figure(figsize=(6, 5), dpi=80, layout="constrained")
-    canvas = FigureCanvasAgg(figure)
-    ax = figure.subplots()
-    draw_scene(ax, plan, tangents=False)
-    chains = None if plan.arm is None or q is None else plan.arm.joint_positions(q)  # (n, N + 1, 2)
-    if plan.arm is not None and chains is not None:
-        ax.plot(*plan.arm.base, "k^", ms=8)  # the base, so that autoscaling keeps it in view
-        inner = chains[:, 1:-1].reshape(-1, 2)
-        ax.plot(inner[:, 0], inner[:, 1], alpha=0)  # and every joint between the base and the tip
-    (trail,) = ax.plot([], [], color="tab:purple", lw=2)
-    count = 0 if chains is None else chains.shape[1] - 1
-    links = [ax.plot([], [], color=LINK_COLOURS[k % len(LINK_COLOURS)], lw=3)[0] for k in range(count)]
-    (tip,) = ax.plot([], [], "o", color="tab:purple")
-    readout = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
-    from arm_plan.io.joint_outputs import limit_ratio_readout  # dynamics hook: the worst peak-over-limit ratio so far
-
-    limit_ratio = limit_ratio_readout(plan, times)
+    scene = GifScene(plan, plan.motion.sample_times(delay / 100.0))
     frames = []
     bar = tqdm(
-        total=count,
+        total=scene.times.size,
         unit="frame",
         file=stream,
         disable=True if stream is None else (None if progress == "stderr" else False),
@@ -144,15 +173,8 @@ def render_gif(plan: Plan, fps: float = 10.0, progress: Progress = "stderr") -> 
         delay=0.05,  # the constructor prints nothing: a Ctrl-C cannot leave a bar it did not clear
     )
     try:
-        for i, t in enumerate(times):
-            trail.set_data(points[: i + 1, 0], points[: i + 1, 1])
-            tip.set_data([points[i, 0]], [points[i, 1]])
-            if chains is not None:
-                for k, line in enumerate(links):
-                    line.set_data(chains[i, k : k + 2, 0], chains[i, k : k + 2, 1])
-            readout.set_text(f"t = {t:5.2f} s\nclearance {clearance[i]:+.3f} m" + limit_ratio[i])
-            canvas.draw()  # type: ignore[no-untyped-call]
-            frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]))  # type: ignore[no-untyped-call]
+        for i in range(scene.times.size):
+            frames.append(scene.draw(i))
             bar.update(1)
     except BaseException:
         bar.clear()  # also when the signal came as the bar was drawn, before tqdm knew it had drawn it

@@ -24,6 +24,7 @@ __all__ = [
     "CURVE_SAMPLES",
     "LINK_COLOURS",
     "curve_times",
+    "draw_arm",
     "draw_scene",
     "figure_png",
     "joint_speeds",
@@ -119,7 +120,7 @@ def joint_speeds(plan: Plan, q: Any, times: Any) -> Any:
     return joints.state(times).dq
 
 
-def _draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
+def draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
     """Every link of the arm at the profile's samples ``indices``, fainter for earlier ones."""
     if plan.arm is None or plan.profile.q is None:
         return
@@ -194,7 +195,7 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
     ax = figure.subplots()
     draw_scene(ax, plan)
     indices = np.linspace(0, plan.profile.times.size - 1, instants).astype(int)
-    _draw_arm(ax, plan, indices)
+    draw_arm(ax, plan, indices)
     ax.set_title(f"x-y path, {plan.mode} mode" + ("" if plan.elbow is None else f", elbow {plan.elbow:+d}"))
     ax.legend(loc="best", fontsize=8)
     written["path.png"] = figure_png(figure)
