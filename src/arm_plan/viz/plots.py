@@ -28,6 +28,7 @@ __all__ = [
     "draw_scene",
     "figure_png",
     "joint_speeds",
+    "joints_figure",
     "plan_configurations",
     "plot_plan",
     "render_figures",
@@ -217,18 +218,26 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
         written["clearance.png"] = figure_png(figure)
 
     if plan.arm is not None and profile.q is not None:
-        figure = new_figure(7, 6)
-        top, bottom = figure.subplots(2, 1, sharex=True)
-        qdot = joint_speeds(plan, profile.q, profile.times)
-        for j in range(profile.q.shape[1]):
-            top.plot(profile.times, profile.q[:, j], label=f"q{j + 1}")
-            bottom.plot(profile.times, qdot[:, j], label=f"dq{j + 1}/dt")
-        top.set_ylabel("angle [rad]")
-        bottom.set_ylabel("speed [rad/s]")
-        bottom.set_xlabel("t [s]")
-        top.set_title("Joint angles and speeds")
-        for ax in (top, bottom):
-            ax.legend()
-            ax.grid(True, alpha=0.3)
-        written["joints.png"] = figure_png(figure)
+        written["joints.png"] = figure_png(joints_figure(plan))
     return written
+
+
+def joints_figure(plan: Plan) -> Any:
+    """The figure of joints.png: q1..qN (rad) and their speeds (rad/s) against executed time (s)
+    at the profile's samples, for an arm (N from the profile's configurations)."""
+    profile = plan.profile
+    assert plan.arm is not None and profile.q is not None
+    figure = new_figure(7, 6)
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    qdot = joint_speeds(plan, profile.q, profile.times)
+    for j in range(profile.q.shape[1]):
+        top.plot(profile.times, profile.q[:, j], label=f"q{j + 1}")
+        bottom.plot(profile.times, qdot[:, j], label=f"dq{j + 1}/dt")
+    top.set_ylabel("angle [rad]")
+    bottom.set_ylabel("speed [rad/s]")
+    bottom.set_xlabel("t [s]")
+    top.set_title("Joint angles and speeds")
+    for ax in (top, bottom):
+        ax.legend()
+        ax.grid(True, alpha=0.3)
+    return figure
