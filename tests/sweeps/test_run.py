@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from arm_plan.errors import InfeasibleError, PlanningError
+from arm_plan.errors import ArmPlanError, InfeasibleError, PlanningError
 from arm_plan.io.scenario_file import load_scenario
 from arm_plan.planner import PlanOptions, plan
 from arm_plan.robot.arm import Arm
@@ -508,3 +508,67 @@ def test_a_csv_that_cannot_be_written_at_the_end_says_where_the_rows_are(tmp_pat
     assert "0 computed now, 2 taken from the journal" in resumed.out
     assert text.splitlines()[0].startswith("margin,status") and len(text.splitlines()) == 3
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Arms of 3 or more joints (issue 19 item 6)
+
+
+@pytest.fixture
+def velocity_ratio(monkeypatch):
+    """The rows' ``peak_velocity_ratio`` is the dynamics' (the joint profile). Until the dynamics
+    for N joints are on this tree (the joint profile of a 3-joint plan raises), it is None here
+    for rows and oracle alike; once they are, both are the real ratio."""
+    import arm_plan.sweeps.run as run
+
+    try:
+        plan(TASK3, Arm("three_link"), FAST).joint_profile  # noqa: B018
+    except ValueError:
+        monkeypatch.setattr(run, "peak_velocity_ratio", lambda result: None)
+    return lambda result: run.peak_velocity_ratio(result)
+
+
+def _assert_row_is_the_plan(row, scenario, arm, ratio):
+    try:
+        expected = plan(scenario, arm, FAST)
+    except ArmPlanError as exc:  # as evaluate() reports it
+        assert row.status == ("infeasible" if isinstance(exc, InfeasibleError) else "invalid"), (row, exc)
+        assert row.error == " ".join(str(exc).split()), row
+        return
+    assert row.status == "planned", row
+    assert row.min_clearance == expected.min_clearance
+    assert row.certified_min_clearance == expected.certified_min_clearance
+    assert row.path_length == expected.path_length
+    assert row.duration == expected.duration
+    assert row.elbow == expected.elbow
+    assert row.shift == expected.shift
+    assert row.peak_velocity_ratio == ratio(expected)
+
+
+def test_a_three_joint_sweep_of_obstacle_centres_gives_plans_rows(velocity_ratio):
+    result = sweep(TASK3, ["obstacles[0].center.x=10:11:2", "obstacles[0].center.y=6.5:7:2"], arm="three_link", workers=1, options=FAST)
+    assert [row.values for row in result.rows] == list(itertools.product((10.0, 11.0), (6.5, 7.0)))
+    assert result.counts()["planned"] >= 2, result.counts()
+    arm = Arm("three_link")
+    for row in result.rows:
+        obstacle = dataclasses.replace(TASK3.obstacles[0], center=row.values)
+        _assert_row_is_the_plan(row, dataclasses.replace(TASK3, obstacles=(obstacle,)), arm, velocity_ratio)
+
+
+def test_link_lengths_of_a_three_joint_arm_remake_it(tmp_path, monkeypatch, velocity_ratio):
+    """robot.l1 is link 1 and robot.lengths[2] link 3 of the three-joint arm; every point's row is
+    the plan with the arm make-urdf writes for those lengths (the bundled one at 7, 6, 5 m)."""
+    from arm_plan.robot.urdf_writer import make_serial_urdf
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    result = sweep(TASK3, ["robot.l1=7:7:1", "robot.lengths[2]=4.5:5:2"], arm="three_link", workers=1, options=FAST)
+    assert list(tmp_path.iterdir()) == []
+    assert result.base == (7.0, 5.0)
+    assert [row.values for row in result.rows] == [(7.0, 4.5), (7.0, 5.0)]
+    _assert_row_is_the_plan(result.rows[1], TASK3, Arm("three_link"), velocity_ratio)
+    folder = tmp_path / "arms"
+    folder.mkdir()
+    shorter = Arm(make_serial_urdf(folder / "short.urdf", (7.0, 6.0, 4.5), 0.05))
+    assert shorter.link_lengths == (7.0, 6.0, 4.5)
+    _assert_row_is_the_plan(result.rows[0], TASK3, shorter, velocity_ratio)
+    assert result.rows[0].min_clearance != result.rows[1].min_clearance  # another arm

@@ -58,7 +58,8 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         metavar="KEY=START:STOP:COUNT",
         help="a scenario number and its range, repeatable: obstacles[i].center.x, obstacles[i].center.y, obstacles[i].radius, "
         "obstacles[i].angle, obstacles[i].size[0], obstacles[i].size[1] (rectangles), obstacles[i].offset.x, obstacles[i].offset.y, "
-        "waypoints[i].position.x, waypoints[i].position.y, durations[i], margin, robot.l1, robot.l2, robot.radius",
+        "waypoints[i].position.x, waypoints[i].position.y, durations[i], margin, robot.lengths[i] (link i + 1, i from 0), "
+        "robot.l1, robot.l2 (robot.lengths[0], [1]), robot.radius",
     )
     p.add_argument(
         "--robot",

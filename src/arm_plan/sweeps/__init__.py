@@ -1,8 +1,8 @@
 """Sweeps: many plans over a grid of scenario variants (``arm-plan sweep``, design.md 6.2).
 
 The grid is the product of ``--vary KEY=START:STOP:COUNT`` axes over obstacle centres and radii,
-waypoint coordinates, durations, the margin and the arm's link lengths and radius
-(:mod:`.grid`). Every grid point is planned independently, in chunks on local processes or a Dask
+waypoint coordinates, durations, the margin and the arm's link lengths (any number of joints)
+and radius (:mod:`.grid`). Every grid point is planned independently, in chunks on local processes or a Dask
 cluster (:mod:`.run`, :mod:`.executors`); finished rows go to a journal at once (:mod:`.journal`), so an interrupted
 sweep resumes without recomputing them; the result is one :class:`SweepRow` per point in grid
 order (:mod:`.result`), written as CSV. The ``arm-plan sweep`` command is in :mod:`.command`.

@@ -285,9 +285,7 @@ def check_grid(grid: Grid, scenario: Scenario, has_arm: bool, joints: int | None
         if parsed.kind == "robot" and not has_arm:
             raise SweepError(f"--vary {key}: the scenario's end-effector is a point (no robot); pass --robot URDF to vary an arm")
         if parsed.kind == "robot" and parsed.field == "length" and joints is not None and parsed.index >= joints:
-            raise SweepError(
-                f"--vary {key}: the arm has {joints} joints, so links robot.lengths[0] to robot.lengths[{joints - 1}] (i from 0)"
-            )
+            raise SweepError(f"--vary {key}: the arm has {joints} joints: its links are robot.lengths[0] to robot.lengths[{joints - 1}]")
         if parsed.kind in counts:
             name, count = counts[parsed.kind]
             if parsed.index >= count:
