@@ -50,3 +50,22 @@ def test_the_readme_tip_limits_block_is_pasted_from_a_run(tmp_path):
     result = run_process("plan", "tip.toml", "--retime", "optimal", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert result.stdout == block.split("\n", 1)[1]
+
+
+def test_the_n_joint_section_quotes_a_run():
+    """The 'Arms of N joints' numbers are those of scripts/chain_pictures.py's plan, which the
+    README names with its picture."""
+    from arm_plan import Arm, load_scenario, plan
+
+    result = plan(load_scenario("report-task3"), Arm("three_link"))
+    assert result.worst is not None and result.profile.q is not None
+    text = README.read_text(encoding="utf-8")
+    section = text[text.index("## Arms of N joints") : text.index("## Joint limits, dynamics and retiming")]
+    quoted = (
+        f"elbow {result.elbow:+d}, path {result.path_length:.6f} m and a minimum clearance of {result.min_clearance:.9f} m "
+        f"(link {result.worst.body.removeprefix('link')} at t = {result.worst.time:.3f} s"
+    )
+    assert quoted in " ".join(section.split()), quoted
+    assert f"{result.profile.q.shape}" in section and "scripts/chain_pictures.py" in section
+    assert (README.parent / "docs" / "img" / "three_link_task3.png").stat().st_size > 10_000
+    assert (README.parent / "scripts" / "chain_pictures.py").exists()
