@@ -29,7 +29,6 @@ __all__ = [
     "figure_png",
     "joint_speeds",
     "joints_figure",
-    "plan_configurations",
     "plot_plan",
     "render_figures",
     "save_figure",
@@ -100,20 +99,11 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
     ax.grid(True, alpha=0.3)
 
 
-def plan_configurations(plan: Plan, times: Any, points: Any) -> Any:
-    """``(n, N)`` joint angles in radians of the plan's arm with its tip at ``points`` ``(n, 2)``
-    (metres) at executed ``times`` ``(n,)`` (seconds): the plan's elbow sign and, for 3 or more
-    joints, its free directions of links 3..N at those times; None for a point end-effector."""
-    joints = plan.joint_motion
-    if plan.arm is None or plan.elbow is None or joints is None:
-        return None
-    return plan.arm.inverse_kinematics(points, plan.elbow, times, free=joints.free_at(times))
-
-
 def joint_speeds(plan: Plan, q: Any, times: Any) -> Any:
-    """``(n, N)`` joint speeds in rad/s at configurations ``q`` ``(n, N)`` reached at executed
-    ``times`` (seconds): the inverse Jacobian of the tip's velocity for two joints, the exact
-    rates of the tip and the free directions (:meth:`~arm_plan.robot.arm.Arm.joint_motion`) for more."""
+    """``(n, N)`` joint speeds in rad/s of the plan's arm at executed ``times`` (seconds): for two
+    joints the inverse Jacobian at the configurations ``q`` ``(n, 2)`` of the tip's velocity; for
+    more the exact rates of the tip and the free directions
+    (:meth:`arm_plan.robot.motion.ArmMotion.state`, which solves q again at ``times``)."""
     arm, joints = plan.arm, plan.joint_motion
     assert arm is not None and joints is not None
     if arm.dof == 2:
