@@ -20,13 +20,27 @@ from arm_plan.geometry.tangents import tangent_points, via_candidates
 from arm_plan.planner import Plan
 from arm_plan.viz.figures import figure_png, new_figure, save_figure
 
-__all__ = ["CURVE_SAMPLES", "curve_times", "draw_scene", "figure_png", "plot_plan", "render_figures", "save_figure"]
+__all__ = [
+    "CURVE_SAMPLES",
+    "LINK_COLOURS",
+    "curve_times",
+    "draw_arm",
+    "draw_scene",
+    "figure_png",
+    "joint_speeds",
+    "joints_figure",
+    "plot_plan",
+    "render_figures",
+    "save_figure",
+]
 
 #: Most samples of a plotted curve.
 CURVE_SAMPLES = 20_000
 
 OBSTACLE_COLOUR = "#d62728"
-LINK_COLOURS = ("#1f77b4", "#ff7f0e")
+#: Link k's colour (k from 0), for up to 8 links: matplotlib's tab10 without the colours of the
+#: obstacles (red), the trail and tip (purple) and the via points (green).
+LINK_COLOURS = ("#1f77b4", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f", "#393b79")
 
 
 def curve_times(plan: Plan) -> Any:
@@ -85,15 +99,35 @@ def draw_scene(ax: Any, plan: Plan, tangents: bool = True) -> None:
     ax.grid(True, alpha=0.3)
 
 
-def _draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
+def joint_speeds(plan: Plan, q: Any, times: Any) -> Any:
+    """``(n, N)`` joint speeds in rad/s of the plan's arm at executed ``times`` (seconds): for two
+    joints the inverse Jacobian at the configurations ``q`` ``(n, 2)`` of the tip's velocity; for
+    more the exact rates of the tip and the free directions
+    (:meth:`arm_plan.robot.motion.ArmMotion.state`, which solves q again at ``times``)."""
+    arm, joints = plan.arm, plan.joint_motion
+    assert arm is not None and joints is not None
+    if arm.dof == 2:
+        return arm.joint_velocities(q, plan.motion.velocity(times))
+    return joints.state(times).dq
+
+
+def draw_arm(ax: Any, plan: Plan, indices: np.ndarray) -> None:
+    """Every link of the arm at the profile's samples ``indices``, fainter for earlier ones."""
     if plan.arm is None or plan.profile.q is None:
         return
-    elbows, tips = plan.arm.positions(plan.profile.q[indices])
+    chains = plan.arm.joint_positions(plan.profile.q[indices])  # (k, N + 1, 2): joint axes, then the tip
     base = plan.arm.base
-    for n, (e, p) in enumerate(zip(elbows, tips, strict=True)):
+    for n, chain in enumerate(chains):
         alpha = 0.25 + 0.75 * n / max(len(indices) - 1, 1)
-        ax.plot([base[0], e[0]], [base[1], e[1]], color=LINK_COLOURS[0], lw=2, alpha=alpha, label="link 1" if n == 0 else None)
-        ax.plot([e[0], p[0]], [e[1], p[1]], color=LINK_COLOURS[1], lw=2, alpha=alpha, label="link 2" if n == 0 else None)
+        for k in range(chain.shape[0] - 1):
+            ax.plot(
+                [chain[k, 0], chain[k + 1, 0]],
+                [chain[k, 1], chain[k + 1, 1]],
+                color=LINK_COLOURS[k % len(LINK_COLOURS)],
+                lw=2,
+                alpha=alpha,
+                label=f"link {k + 1}" if n == 0 else None,
+            )
     ax.plot(*base, "k^", ms=8)
 
 
@@ -152,7 +186,7 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
     ax = figure.subplots()
     draw_scene(ax, plan)
     indices = np.linspace(0, plan.profile.times.size - 1, instants).astype(int)
-    _draw_arm(ax, plan, indices)
+    draw_arm(ax, plan, indices)
     ax.set_title(f"x-y path, {plan.mode} mode" + ("" if plan.elbow is None else f", elbow {plan.elbow:+d}"))
     ax.legend(loc="best", fontsize=8)
     written["path.png"] = figure_png(figure)
@@ -174,18 +208,26 @@ def render_figures(plan: Plan, instants: int = 6) -> dict[str, bytes]:
         written["clearance.png"] = figure_png(figure)
 
     if plan.arm is not None and profile.q is not None:
-        figure = new_figure(7, 6)
-        top, bottom = figure.subplots(2, 1, sharex=True)
-        qdot = plan.arm.joint_velocities(profile.q, trajectory.velocity(profile.times))
-        for j in range(2):
-            top.plot(profile.times, profile.q[:, j], label=f"q{j + 1}")
-            bottom.plot(profile.times, qdot[:, j], label=f"dq{j + 1}/dt")
-        top.set_ylabel("angle [rad]")
-        bottom.set_ylabel("speed [rad/s]")
-        bottom.set_xlabel("t [s]")
-        top.set_title("Joint angles and speeds")
-        for ax in (top, bottom):
-            ax.legend()
-            ax.grid(True, alpha=0.3)
-        written["joints.png"] = figure_png(figure)
+        written["joints.png"] = figure_png(joints_figure(plan))
     return written
+
+
+def joints_figure(plan: Plan) -> Any:
+    """The figure of joints.png: q1..qN (rad) and their speeds (rad/s) against executed time (s)
+    at the profile's samples, for an arm (N from the profile's configurations)."""
+    profile = plan.profile
+    assert plan.arm is not None and profile.q is not None
+    figure = new_figure(7, 6)
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    qdot = joint_speeds(plan, profile.q, profile.times)
+    for j in range(profile.q.shape[1]):
+        top.plot(profile.times, profile.q[:, j], label=f"q{j + 1}")
+        bottom.plot(profile.times, qdot[:, j], label=f"dq{j + 1}/dt")
+    top.set_ylabel("angle [rad]")
+    bottom.set_ylabel("speed [rad/s]")
+    bottom.set_xlabel("t [s]")
+    top.set_title("Joint angles and speeds")
+    for ax in (top, bottom):
+        ax.legend()
+        ax.grid(True, alpha=0.3)
+    return figure
