@@ -125,3 +125,15 @@ def test_random_arms_and_discs_plan_soundly(tmp_path):
         _check(result, chain, [disc])
         planned += 1
     assert planned >= 7, planned  # of 9 (measured: 7; the search is a slice of the free directions for N >= 5)
+
+
+def test_a_scenario_without_obstacles_plans_every_arm():
+    scenario = load_scenario("report-task1")
+    for name, lengths in (("three_link", (7.0, 6.0, 5.0)), ("four_link", (5.0, 5.0, 4.0, 4.0))):
+        result = plan(scenario, Arm(name))
+        assert result.min_clearance == math.inf and result.free is not None
+        t = np.linspace(0.0, result.duration, 2001)
+        q = result.joint_motion.configurations(t)
+        np.testing.assert_allclose(
+            oracle_joint_positions(Chain(lengths=lengths), q)[:, -1], result.trajectory.position(t), rtol=0, atol=1e-9
+        )

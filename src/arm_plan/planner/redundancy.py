@@ -24,7 +24,9 @@ A node scores -inf where the wrist is out of reach, links 1 and 2 are near strai
 or some joint is not inside its limits with room to spare (:data:`TRIES`: the strict rule first). A step between layers moves a_N by at most
 :data:`STEP` grid cells and the bend by at most one. Dynamic programming first finds the path
 whose worst node is best (max-min), then, among the paths as good, the one of least squared
-motion. The path's values become the knots of :class:`arm_plan.robot.motion.FreeDirections`, with
+motion. Its corners are rounded off by a smoothing filter when the smoothed path keeps the rule
+and most of its clearance. The path's values become the knots of
+:class:`arm_plan.robot.motion.FreeDirections`, with
 the trajectory's order, velocities by central differences (zero at the ends) and, for order >= 5,
 accelerations likewise. The caller checks the whole motion: a node's clearance says nothing about
 what happens between layers.
@@ -64,6 +66,10 @@ COMFORT = 1.0
 TRIES = ((0.3, 0.2), (0.1, 0.05))
 #: Largest move of a_N between layers, in grid cells.
 STEP = 2
+#: Passes of the smoothing filter over the grid path, and the share of its worst clearance the
+#: smoothed path must keep (else fewer passes).
+SMOOTHING = 16
+SMOOTH_KEEP = 0.9
 #: Largest time between layers, seconds.
 LAYER_DT = 0.15
 
@@ -168,8 +174,8 @@ def _nodes(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow
     room = _room(arm, q)
     loose = min(TRIES)
     ok: NDArray[np.bool_] = (sine >= loose[0]) & (room >= loose[1])
-    clearance = np.full(free.shape[0], -np.inf)
-    if np.any(ok):
+    clearance = np.where(ok, COMFORT, -np.inf)
+    if np.any(ok) and engine.obstacles:  # without obstacles every feasible node is comfortable
         distances = engine._distances(q[ok], tips[ok], exact_below=COMFORT)
         clearance[ok] = np.minimum(distances.reshape(int(ok.sum()), -1).min(axis=1), COMFORT)
     shape = (layers, directions, bends)
@@ -298,14 +304,41 @@ def choose_free_directions(
             keep = scores[i, column].copy()
             scores[i] = -np.inf
             scores[i, column] = keep
-        tries.append(_best_path(scores, margin))
+        tries.append((*_best_path(scores, margin), rule))
         if tries[-1][0]:
             break
-    path, worst, layer = max(tries, key=lambda t: t[1])
+    path, worst, layer, rule = max(tries, key=lambda t: t[1])
     if not path:
         return FreeSearch(None, worst, float(times[layer]))
     values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)])
     values = np.unwrap(values, axis=0)
     for i, angle in fixed.items():  # exactly the orientation (the grid line holds it to rounding)
         values[i, -1] = angle + 2 * math.pi * round((values[i, -1] - angle) / (2 * math.pi))
+    values = _smoothed(engine, points, values, elbow, set(fixed), rule, min(worst, COMFORT))
     return FreeSearch(_interpolate(times, values, trajectory.order), worst, float(times[layer]))
+
+
+def _smoothed(
+    engine: ClearanceEngine,
+    points: FloatArray,
+    values: FloatArray,
+    elbow: ElbowSign,
+    fixed: set[int],
+    rule: tuple[float, float],
+    worst: float,
+) -> FloatArray:
+    """The grid path ``values`` (layers, N - 2) with its corners rounded off: :data:`SMOOTHING`
+    passes of ``(v[i-1] + 2 v[i] + v[i+1]) / 4`` on every layer but the ends and the oriented
+    ones, kept only if every layer still keeps ``rule`` and a clearance of at least
+    ``SMOOTH_KEEP * worst``; else half as many passes, down to none (the grid path itself)."""
+    inner = np.array([i for i in range(1, values.shape[0] - 1) if i not in fixed], dtype=np.intp)
+    passes = SMOOTHING
+    while passes and inner.size:
+        smooth = values.copy()
+        for _ in range(passes):
+            smooth[inner] = (smooth[inner - 1] + 2 * smooth[inner] + smooth[inner + 1]) / 4
+        scores = _nodes(engine, points, smooth[:, None, None, :], elbow).scores(rule)
+        if float(scores.min()) >= SMOOTH_KEEP * worst:
+            return smooth
+        passes //= 2
+    return values
