@@ -12,6 +12,7 @@ from typing import Literal
 
 from arm_plan.errors import ScenarioError
 from arm_plan.geometry.obstacles import Obstacle, Polygon, Rectangle, Shape
+from arm_plan.robot.urdf_files import MAX_REVOLUTE
 from arm_plan.trajectory.polynomial import MAX_ORDER
 from arm_plan.types import Vec2
 
@@ -84,17 +85,20 @@ class Limits:
     acceleration limits exist only here. The tip limits apply to any end-effector (a point too)
     and to every retime.
 
+    One number per joint, in chain order: 2 to 8 of them here; that the count is the arm's is
+    checked against the arm (:func:`arm_plan.dynamics.peaks.resolve_limits`).
+
     Attributes:
-        velocity: ``(joint1, joint2)`` largest joint speeds in rad/s, each finite and > 0.
+        velocity: ``(joint1, ..., jointN)`` largest joint speeds in rad/s, each finite and > 0.
         acceleration: largest joint accelerations in rad/s^2.
         effort: largest joint torques in N m.
         tip_speed: largest speed |ẋ| of the tip in m/s, finite and > 0.
         tip_acceleration: largest magnitude |ẍ| of the tip's acceleration in m/s^2, finite and > 0.
     """
 
-    velocity: tuple[float, float] | None = None
-    acceleration: tuple[float, float] | None = None
-    effort: tuple[float, float] | None = None
+    velocity: tuple[float, ...] | None = None
+    acceleration: tuple[float, ...] | None = None
+    effort: tuple[float, ...] | None = None
     tip_speed: float | None = None
     tip_acceleration: float | None = None
 
@@ -103,8 +107,10 @@ class Limits:
             value = getattr(self, key)
             if value is None:
                 continue
-            if len(value) != 2:
-                raise ScenarioError(f"limits.{key} must give 2 numbers (one per joint), got {len(value)}: {list(value)!r}")
+            if not 2 <= len(value) <= MAX_REVOLUTE:
+                raise ScenarioError(
+                    f"limits.{key} must give 2 to {MAX_REVOLUTE} numbers (one per joint), got {len(value)}: {list(value)!r}"
+                )
             for j, v in enumerate(value):
                 if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
                     raise ScenarioError(f"limits.{key}[{j}] must be a finite number > 0 {LIMIT_UNITS[key]}, got {v!r}")

@@ -303,7 +303,8 @@ def test_scenario_reads_gravity_and_limits():
     [
         ("[limits]\nvelocity = [2.0, -1.0]", ("limits.velocity[1]", "> 0")),
         ("[limits]\neffort = [0.0, 10.0]", ("limits.effort[0]", "> 0")),
-        ("[limits]\nacceleration = [1.0, 2.0, 3.0]", ("limits.acceleration", "2 numbers")),
+        ("[limits]\nacceleration = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]", ("limits.acceleration", "2 to 8 numbers", "got 9")),
+        ("[limits]\nacceleration = [1.0]", ("limits.acceleration", "2 to 8 numbers", "got 1")),
         ("[limits]\nvelocty = [1.0, 2.0]", ("velocty", "did you mean 'velocity'")),
         ('[limits]\neffort = ["a", 1.0]', ("limits.effort[0]", "number")),
         ("gravity = [0.0, -9.81]", ("gravity", "3 numbers")),

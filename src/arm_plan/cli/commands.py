@@ -204,6 +204,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     scenario = _load(args)
     check_samples(sum(scenario.durations), args.dt, "--dt", _dt_given(args))
     arm = _arm_for(scenario, args.robot)
+    if arm is not None:  # one [limits] number per joint of this arm: say so before planning (exit 2)
+        from arm_plan.dynamics.peaks import resolve_limits
+
+        resolve_limits(arm, scenario.limits)
     result = plan(
         scenario,
         arm,

@@ -53,7 +53,11 @@ from numpy.typing import ArrayLike
 from arm_plan.robot.arm import Arm
 from arm_plan.types import FloatArray
 
-__all__ = ["JointMotion", "PlanarModel", "joint_motion", "joint_motion_pinocchio", "torques", "torques_rnea"]
+__all__ = ["SINGULAR_SIN", "JointMotion", "PlanarModel", "joint_motion", "joint_motion_pinocchio", "torques", "torques_rnea"]
+
+#: |sin| of the relative angle of links 1 and 2 at or below which the arm counts as singular. The IK
+#: refuses points within 1e-9 m of the workspace boundary, where |sin| is still about 1e-5 for 9 m links.
+SINGULAR_SIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -240,7 +244,8 @@ def torques(planar: PlanarModel, q: ArrayLike, qdot: ArrayLike, qddot: ArrayLike
 
 
 def torques_rnea(arm: Arm, q: ArrayLike, qdot: ArrayLike, qddot: ArrayLike, gravity: Sequence[float]) -> FloatArray:
-    """Reference joint torques ``(n, 2)`` in N m from ``pin.rnea``, one configuration at a time.
+    """Joint torques ``(n, N)`` in N m from ``pin.rnea`` (any number of joints; rotor armature
+    included), one configuration at a time: the reference for two joints, the torques of longer arms.
 
     The model's gravity is set to ``gravity`` (m/s², world frame) for the call and restored after.
     """

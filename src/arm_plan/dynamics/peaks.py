@@ -33,8 +33,21 @@ first jump (:class:`VelocityJump` in ``jumps``), so a limit on them is never met
 point out of reach) the joint rates are unbounded: such values count as infinite peaks and the
 profile records the time (``singular_time``) instead of dividing by zero.
 
+**Arms of N >= 3 joints** (:mod:`arm_plan.dynamics.chain`): the motion is an
+:class:`~arm_plan.robot.motion.ArmMotion` (tip and free directions); the pieces are the tip's
+segments (or law intervals) cut at the free directions' knots, each searched the same way, and
+the torques are Pinocchio's RNEA. The velocity jumps are looked for at every boundary between
+pieces (and at both ends when the tip or the free directions are of order 1).
+
+**What is guaranteed.** Every reported peak is a value of the continuous motion (evaluated, or
+``inf`` at a singularity or a velocity jump), at least as large as every sample taken, and equal
+to the true maximum when that lies at a piece's end; an interior maximum is found to its bracket's
+width (1e-6 of the piece), so to about 1e-12 relative, provided it is not hidden by a higher
+maximum within one sample step (see Search). It is not a certified upper bound.
+
 **Limits** (design.md 6.1): the URDF's ``<limit velocity effort>`` (0 or absent = none), overridden
-per quantity by the scenario's ``[limits]`` table; acceleration limits come only from the scenario.
+per quantity by the scenario's ``[limits]`` table (one number per joint); acceleration limits
+come only from the scenario.
 """
 
 from __future__ import annotations
@@ -42,13 +55,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
+from arm_plan.dynamics.chain import ChainMotion, chain_pieces
+from arm_plan.dynamics.model import SINGULAR_SIN, PlanarModel, joint_motion, torques
+from arm_plan.errors import RobotError, ScenarioError
 from arm_plan.robot.arm import Arm
+from arm_plan.robot.motion import ArmMotion
 from arm_plan.scenario import DEFAULT_GRAVITY, Limits
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimedPath
@@ -70,9 +86,6 @@ __all__ = [
 
 QUANTITIES: tuple[str, str, str] = ("velocity", "acceleration", "effort")
 UNITS: dict[str, str] = {"velocity": "rad/s", "acceleration": "rad/s^2", "effort": "N m"}
-#: |sin| of the relative elbow angle at or below which the arm counts as singular. The IK refuses
-#: points within 1e-9 m of the workspace boundary, where |sin| is still about 1e-5 for 9 m links.
-SINGULAR_SIN = 1e-6
 #: A peak this little (relative) above its limit still counts as within it: the peaks themselves are
 #: accurate to about 1e-12, so a retimed plan that meets its limit exactly is not called beyond it.
 LIMIT_TOLERANCE = 1e-9
@@ -92,9 +105,9 @@ class JointLimits:
     """Per-joint limits, NaN where there is none.
 
     Attributes:
-        velocity: ``(2,)`` rad/s.
-        acceleration: ``(2,)`` rad/s^2.
-        effort: ``(2,)`` N m.
+        velocity: ``(N,)`` rad/s.
+        acceleration: ``(N,)`` rad/s^2.
+        effort: ``(N,)`` N m.
     """
 
     velocity: FloatArray
@@ -102,7 +115,7 @@ class JointLimits:
     effort: FloatArray
 
     def matrix(self) -> FloatArray:
-        """``(3, 2)``: rows velocity, acceleration, effort (QUANTITIES order)."""
+        """``(3, N)``: rows velocity, acceleration, effort (QUANTITIES order)."""
         return np.stack([self.velocity, self.acceleration, self.effort])
 
     @property
@@ -115,24 +128,27 @@ def _urdf_limit(arm: Arm, attribute: str, model_attribute: str) -> FloatArray:
     values = getattr(arm, attribute, None)
     if values is None:
         values = getattr(arm.model, model_attribute)
-    out = np.array(values, dtype=float).reshape(-1)[:2].copy()
+    out = np.array(values, dtype=float).reshape(-1)[: arm.dof].copy()
     out[~(np.isfinite(out) & (out > 0))] = np.nan
     return out
 
 
 def resolve_limits(arm: Arm, limits: Limits | None = None) -> JointLimits:
-    """The URDF's velocity and effort limits, completed or overridden by the scenario's ``[limits]``."""
-    velocity = _urdf_limit(arm, "velocity_limit", "velocityLimit")
-    effort = _urdf_limit(arm, "effort_limit", "effortLimit")
-    acceleration = np.full(2, np.nan)
-    if limits is not None:
-        if limits.velocity is not None:
-            velocity = np.array(limits.velocity, dtype=float)
-        if limits.acceleration is not None:
-            acceleration = np.array(limits.acceleration, dtype=float)
-        if limits.effort is not None:
-            effort = np.array(limits.effort, dtype=float)
-    return JointLimits(velocity, acceleration, effort)
+    """The URDF's velocity and effort limits, completed or overridden by the scenario's ``[limits]``.
+
+    Raises:
+        ScenarioError: a ``[limits]`` array does not give one number per joint of ``arm`` (exit 2).
+    """
+    given = {"velocity": _urdf_limit(arm, "velocity_limit", "velocityLimit"), "acceleration": np.full(arm.dof, np.nan)}
+    given["effort"] = _urdf_limit(arm, "effort_limit", "effortLimit")
+    for key in QUANTITIES:
+        value = None if limits is None else getattr(limits, key)
+        if value is None:
+            continue
+        if len(value) != arm.dof:
+            raise ScenarioError(f"limits.{key} gives {len(value)} numbers but the arm has {arm.dof} joints: give one per joint")
+        given[key] = np.array(value, dtype=float)
+    return JointLimits(given["velocity"], given["acceleration"], given["effort"])
 
 
 class VelocityJump(NamedTuple):
@@ -141,9 +157,9 @@ class VelocityJump(NamedTuple):
     torque impulse M(q)Δq̇ is not 0 in joint j, so its torque is unbounded there (with inertia)."""
 
     time: float
-    before: tuple[float, float]
-    after: tuple[float, float]
-    loaded: tuple[bool, bool]
+    before: tuple[float, ...]
+    after: tuple[float, ...]
+    loaded: tuple[bool, ...]
 
 
 @dataclass(frozen=True)
@@ -151,24 +167,25 @@ class JointProfile:
     """Peaks of |q̇|, |q̈| and |τ| per joint over a whole trajectory, against the limits.
 
     Attributes:
-        names: the two joint names.
-        peaks: ``(3, 2)`` largest absolute value per quantity (QUANTITIES order) and joint: rad/s,
+        names: the joint names in chain order (N of them).
+        peaks: ``(3, N)`` largest absolute value per quantity (QUANTITIES order) and joint: rad/s,
             rad/s^2, N m; ``inf`` when the trajectory meets the singularity.
-        peak_times: ``(3, 2)`` when each peak occurs, seconds.
-        segment_peaks: ``(k_max, 3, 2)`` the same per polynomial segment.
+        peak_times: ``(3, N)`` when each peak occurs, seconds.
+        segment_peaks: ``(k_max, 3, N)`` the same per polynomial segment.
         limits: the limits in force.
         gravity: world gravity used for the torques, m/s^2.
-        min_sin_elbow: smallest |sin(a2 - a1)| seen, and ``min_sin_time`` when (seconds).
+        min_sin_elbow: smallest |sin(a2 - a1)| seen (links 1 and 2), and ``min_sin_time`` when (seconds).
         singular_time: a time at which the arm is singular (joint rates unbounded), or None.
         time_scale: the plan's total duration over the scenario's (1 unless retimed).
         has_inertia: False when the URDF gives no mass or inertia (every torque is then 0).
         jumps: where the joint velocities jump (order 1): the acceleration there is unbounded,
             and so is the torque of every joint the jump loads (with inertia); empty otherwise.
-        piece_peaks: ``(K, 3, 2)`` the peaks per piece searched: the polynomial segments, or a
-            time law's intervals (0 for pieces not searched); None when not recorded.
+        piece_peaks: ``(K, 3, N)`` the peaks per piece searched: the polynomial segments, or a
+            time law's intervals, cut at the free directions' knots for N >= 3 (0 for pieces
+            not searched); None when not recorded.
     """
 
-    names: tuple[str, str]
+    names: tuple[str, ...]
     peaks: FloatArray
     peak_times: FloatArray
     segment_peaks: FloatArray
@@ -184,7 +201,7 @@ class JointProfile:
 
     @property
     def ratios(self) -> FloatArray:
-        """``(3, 2)`` peak over limit; NaN where there is no limit."""
+        """``(3, N)`` peak over limit; NaN where there is no limit."""
         with np.errstate(invalid="ignore"):
             return self.peaks / self.limits.matrix()
 
@@ -315,41 +332,85 @@ def _parabolic_maxima(
 
 
 class _Pieces(NamedTuple):
-    """The smooth pieces a motion is searched on: polynomial segments, or a time law's intervals.
+    """The smooth pieces a motion is searched on: polynomial segments, or a time law's intervals
+    (cut at the free directions' knots for N >= 3 joints).
 
-    ``starts``/``spans`` (``(K,)`` s) where each piece begins and how long it lasts; ``tip(piece,
-    times)`` the tip's ``(3, n, 2)`` position, velocity, acceleration in that piece; ``segment``
+    ``starts``/``spans`` (``(K,)`` s) where each piece begins and how long it lasts; ``segment``
     the path segment of each piece (``(K,)``) and ``segments`` how many the path has.
     """
 
     starts: FloatArray
     spans: FloatArray
-    tip: Callable[[NDArray[np.intp], FloatArray], FloatArray]
     segment: NDArray[np.intp]
     segments: int
 
 
-def _pieces(motion: Trajectory | TimedPath) -> _Pieces:
+class _Kernel(Protocol):
+    """What the search evaluates, piece by piece (one-sided at a piece's ends)."""
+
+    dof: int
+    has_inertia: bool
+
+    def values(self, piece: NDArray[np.intp], times: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(n, 3, N)`` |q̇|, |q̈|, |τ| and ``(n,)`` |sin(a2 - a1)| at ``times``, each in ``piece``."""
+
+    def velocities(self, piece: NDArray[np.intp], times: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Joint speeds and angles ``(n, N)`` at ``times``, each in ``piece``."""
+
+    def impulse(self, q: FloatArray, delta: FloatArray) -> FloatArray:
+        """``(n, N)`` M(q) Δq̇ for jumps ``delta`` of the joint speeds."""
+
+
+class _TwoJoint:
+    """The two-joint closed forms (:mod:`arm_plan.dynamics.model`) as a search kernel."""
+
+    dof = 2
+
+    def __init__(
+        self,
+        planar: PlanarModel,
+        elbow: int,
+        tip: Callable[[NDArray[np.intp], FloatArray], FloatArray],
+        gravity: Sequence[float],
+        static: bool,
+    ):
+        self.planar, self.elbow, self.tip, self.gravity, self.static = planar, elbow, tip, gravity, static
+        self.has_inertia = planar.has_inertia
+
+    def values(self, piece: NDArray[np.intp], times: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return evaluate(self.planar, self.elbow, self.tip, self.gravity, piece, times, self.static)
+
+    def velocities(self, piece: NDArray[np.intp], times: FloatArray) -> tuple[FloatArray, FloatArray]:
+        position, velocity, acceleration = self.tip(piece, times)
+        motion = joint_motion(self.planar, self.elbow, position, velocity, np.zeros_like(acceleration))
+        return motion.qdot, motion.q
+
+    def impulse(self, q: FloatArray, delta: FloatArray) -> FloatArray:
+        return torques(self.planar, q, np.zeros_like(q), delta, (0.0, 0.0, 0.0))
+
+
+def _two_joint_pieces(motion: Trajectory | TimedPath) -> tuple[_Pieces, Callable[[NDArray[np.intp], FloatArray], FloatArray]]:
+    """The pieces of a two-joint motion and the tip's ``(3, n, 2)`` position, velocity, acceleration in them."""
     if isinstance(motion, TimedPath):
         times = motion.law.times
-        return _Pieces(times[:-1], np.diff(times), motion.tip, motion.segment, len(motion.path.durations))
+        return _Pieces(times[:-1], np.diff(times), motion.segment, len(motion.path.durations)), motion.tip
     count = len(motion.durations)
-    return _Pieces(motion.knots[:-1], motion.durations, _TipPolynomials(motion), np.arange(count), count)
+    return _Pieces(motion.knots[:-1], motion.durations, np.arange(count), count), _TipPolynomials(motion)
 
 
 class _Search:
-    """One peak search: the arm, the pieces, and the smallest |sin(a2 - a1)| seen so far."""
+    """One peak search: what it evaluates, the pieces, and the smallest |sin(a2 - a1)| seen so far."""
 
-    def __init__(self, planar: PlanarModel, elbow: int, pieces: _Pieces, gravity: Sequence[float], static: bool):
-        self.planar, self.elbow, self.pieces, self.gravity, self.static = planar, elbow, pieces, gravity, static
+    def __init__(self, kernel: _Kernel, pieces: _Pieces, gravity: tuple[float, float, float]):
+        self.kernel, self.pieces, self.gravity = kernel, pieces, gravity
         self.seen_s: list[tuple[float, float]] = []
 
     def values(self, piece: NDArray[np.intp], times: FloatArray) -> FloatArray:
-        """``(n, 6)`` |q̇|, |q̈|, |τ| (channel = quantity * 2 + joint) at ``times``, each in ``piece``."""
-        v, s = evaluate(self.planar, self.elbow, self.pieces.tip, self.gravity, piece, times, self.static)
+        """``(n, 3 N)`` |q̇|, |q̈|, |τ| (channel = quantity * N + joint) at ``times``, each in ``piece``."""
+        v, s = self.kernel.values(piece, times)
         if s.size:
             self.seen_s.append((float(s.min()), float(times[int(np.argmin(s))])))
-        return v.reshape(times.size, 6)
+        return v.reshape(times.size, 3 * self.kernel.dof)
 
 
 def _brackets(values: FloatArray, times: FloatArray, best: FloatArray, samples: int) -> tuple[NDArray[np.intp], ...]:
@@ -428,46 +489,43 @@ def _end_brackets(
     keep[ends] = use_mid | (f_near > f_end)
 
 
-def _velocity_jumps(search: _Search, order: int) -> tuple[VelocityJump, ...]:
-    """Where the joint velocities jump (order 1 only: its tip velocity is piecewise constant).
+def _velocity_jumps(search: _Search, inner: bool, ends: bool) -> tuple[VelocityJump, ...]:
+    """Where the joint velocities jump: at the boundaries between pieces (``inner``), and at both
+    ends (``ends``), where the arm is at rest outside the motion.
 
-    Compared at every boundary between pieces and at both ends, where the arm is at rest outside
-    the motion. A jump of Δq̇ needs an unbounded acceleration and, with inertia, the impulse
-    M(q)Δq̇ of torque (unbounded torque) in every joint it loads.
+    Two joints look only at order 1 (its tip velocity is piecewise constant), both kinds. A jump of
+    Δq̇ needs an unbounded acceleration and, with inertia, the impulse M(q)Δq̇ of torque (unbounded
+    torque) in every joint it loads.
     """
-    if order != 1:
+    if not (inner or ends):
         return ()
-    pieces = search.pieces
+    pieces, kernel, dof = search.pieces, search.kernel, search.kernel.dof
     count = pieces.starts.size
-    ends = pieces.starts + pieces.spans
+    finish = pieces.starts + pieces.spans
     before = np.arange(count)
-    v_start, _ = _joint_velocities(search, before, pieces.starts)
-    v_end, q_end = _joint_velocities(search, before, ends)
-    v_before = np.vstack([np.zeros((1, 2)), v_end])  # (K + 1, 2) at boundaries 0 .. K
-    v_after = np.vstack([v_start, np.zeros((1, 2))])
-    q_at = np.vstack([_joint_velocities(search, before[:1], pieces.starts[:1])[1], q_end])
-    times = np.concatenate([pieces.starts[:1], ends])
+    v_start, _ = kernel.velocities(before, pieces.starts)
+    v_end, q_end = kernel.velocities(before, finish)
+    v_before = np.vstack([np.zeros((1, dof)), v_end])  # (K + 1, N) at boundaries 0 .. K
+    v_after = np.vstack([v_start, np.zeros((1, dof))])
+    q_at = np.vstack([kernel.velocities(before[:1], pieces.starts[:1])[1], q_end])
+    times = np.concatenate([pieces.starts[:1], finish])
     jumps = []
     for k in range(count + 1):
+        if not (ends if k in (0, count) else inner):
+            continue
         delta = v_after[k] - v_before[k]
         scale = max(float(np.abs(v_before[k]).max()), float(np.abs(v_after[k]).max()), 1e-300)
         if float(np.abs(delta).max()) <= 1e-9 * scale:
             continue
-        impulse = torques(search.planar, q_at[k : k + 1], np.zeros((1, 2)), delta[np.newaxis], (0.0, 0.0, 0.0))[0]
-        loaded = tuple(bool(abs(impulse[j]) > 1e-12 * float(np.abs(impulse).max() or 1.0)) for j in range(2))
-        jumps.append(VelocityJump(float(times[k]), tuple(map(float, v_before[k])), tuple(map(float, v_after[k])), loaded))  # type: ignore[arg-type]
+        impulse = kernel.impulse(q_at[k : k + 1], delta[np.newaxis])[0]
+        loaded = tuple(bool(abs(impulse[j]) > 1e-12 * float(np.abs(impulse).max() or 1.0)) for j in range(dof))
+        jumps.append(VelocityJump(float(times[k]), tuple(map(float, v_before[k])), tuple(map(float, v_after[k])), loaded))
     return tuple(jumps)
-
-
-def _joint_velocities(search: _Search, piece: NDArray[np.intp], times: FloatArray) -> tuple[FloatArray, FloatArray]:
-    position, velocity, acceleration = search.pieces.tip(piece, times)
-    motion = joint_motion(search.planar, search.elbow, position, velocity, np.zeros_like(acceleration))
-    return motion.qdot, motion.q
 
 
 def _apply_jumps(jumps: tuple[VelocityJump, ...], peaks: FloatArray, peak_times: FloatArray, has_inertia: bool) -> None:
     """Infinite acceleration (and effort, with inertia) peaks at the first jump of each joint, in place."""
-    for j in range(2):
+    for j in range(peaks.shape[1]):
         moved = [jump for jump in jumps if jump.before[j] != jump.after[j]]
         loaded = [jump for jump in jumps if has_inertia and jump.loaded[j]]
         for c, found in ((1, moved), (2, loaded)):
@@ -475,10 +533,38 @@ def _apply_jumps(jumps: tuple[VelocityJump, ...], peaks: FloatArray, peak_times:
                 peaks[c, j], peak_times[c, j] = math.inf, found[0].time
 
 
+def _setup(
+    arm: Arm,
+    motion: Trajectory | TimedPath | ArmMotion,
+    elbow: int | None,
+    gravity: tuple[float, float, float],
+    planar: PlanarModel | None,
+    static: bool,
+) -> tuple[_Search, bool, bool]:
+    """The search of ``motion`` (two-joint closed forms, or the chain's), and whether to look
+    for velocity jumps between pieces and at the ends."""
+    if isinstance(motion, ArmMotion) and motion.arm.dof == 2:
+        elbow = int(motion.elbow)
+        motion = motion.tip
+    if isinstance(motion, ArmMotion):
+        found = chain_pieces(motion)
+        kernel = ChainMotion(motion, found, gravity, static)
+        pieces = _Pieces(found.starts, found.spans, found.segment, found.segments)
+        return _Search(kernel, pieces, gravity), not static, not static and kernel.order() == 1
+    if arm.dof != 2:
+        raise RobotError(f"the joint profile of an arm of {arm.dof} joints needs its ArmMotion (the free directions of links 3..N)")
+    if elbow is None:
+        raise RobotError("the joint profile of a two-joint arm needs its elbow sign")
+    pieces, tip = _two_joint_pieces(motion)
+    order = motion.path.order if isinstance(motion, TimedPath) else motion.order
+    jumps = order == 1 and not static
+    return _Search(_TwoJoint(planar or PlanarModel.from_arm(arm), elbow, tip, gravity, static), pieces, gravity), jumps, jumps
+
+
 def joint_profile(
     arm: Arm,
-    trajectory: Trajectory | TimedPath,
-    elbow: int,
+    trajectory: Trajectory | TimedPath | ArmMotion,
+    elbow: int | None = None,
     gravity: Sequence[float] = DEFAULT_GRAVITY,
     limits: JointLimits | None = None,
     *,
@@ -493,38 +579,45 @@ def joint_profile(
     Args:
         arm: the arm (its URDF inertias and limits).
         trajectory: the tip trajectory (metres, seconds), or a path under a time law (the
-            executed motion, searched interval by interval of its law).
-        elbow: the elbow sign held throughout.
+            executed motion, searched interval by interval of its law), of a two-joint arm; or
+            the arm's :class:`~arm_plan.robot.motion.ArmMotion` (required for 3 or more joints;
+            for two joints its tip and elbow are used, with the closed forms).
+        elbow: the elbow sign held throughout (two joints, unless ``trajectory`` is an ArmMotion).
         gravity: world gravity in m/s^2.
         limits: limits to compare against; None reads the URDF's.
-        segments: only these pieces (polynomial segments, or law intervals); None for all.
+        segments: only these pieces (polynomial segments, or law intervals, cut at the free
+            directions' knots for N >= 3); None for all.
         samples: samples per piece before refinement (default :data:`SAMPLES_PER_SEGMENT` for a
             trajectory, :data:`SAMPLES_PER_INTERVAL` for a time law's intervals).
         time_scale: recorded in the profile (plan duration over scenario duration).
-        planar: the arm's constants if already read (saves reading the model again).
+        planar: the two-joint arm's constants if already read (saves reading the model again).
         static: the torques of the arm held still at every point of the path (gravity alone).
+
+    Raises:
+        RobotError: an arm of 3 or more joints without its ArmMotion, or two joints without an elbow.
     """
-    planar = planar or PlanarModel.from_arm(arm)
     limits = limits or resolve_limits(arm)
-    gravity = (float(gravity[0]), float(gravity[1]), float(gravity[2]))
-    pieces = _pieces(trajectory)
+    g = (float(gravity[0]), float(gravity[1]), float(gravity[2]))
+    search, inner, ends = _setup(arm, trajectory, elbow, g, planar, static)
+    pieces = search.pieces
     if samples is None:
-        samples = SAMPLES_PER_INTERVAL if isinstance(trajectory, TimedPath) else SAMPLES_PER_SEGMENT
-    search = _Search(planar, elbow, pieces, gravity, static)
+        tip = trajectory.tip if isinstance(trajectory, ArmMotion) else trajectory
+        samples = SAMPLES_PER_INTERVAL if isinstance(tip, TimedPath) else SAMPLES_PER_SEGMENT
+    channels = 3 * search.kernel.dof
     chosen = np.arange(pieces.starts.size) if segments is None else np.asarray(sorted(set(segments)), dtype=np.intp)
-    times = pieces.starts[chosen, np.newaxis] + np.linspace(0.0, 1.0, samples + 1) * pieces.spans[chosen, np.newaxis]  # (K, N+1)
+    times = pieces.starts[chosen, np.newaxis] + np.linspace(0.0, 1.0, samples + 1) * pieces.spans[chosen, np.newaxis]  # (K, S+1)
     piece = np.broadcast_to(chosen[:, np.newaxis], times.shape).reshape(-1)
-    values = search.values(piece, times.reshape(-1)).reshape((*times.shape, 6))
-    best = values.max(axis=1)  # (K, 6)
+    values = search.values(piece, times.reshape(-1)).reshape((*times.shape, channels))
+    best = values.max(axis=1)  # (K, 3 N)
     best_time = np.take_along_axis(times, values.argmax(axis=1), axis=1)
     _refine(search, chosen, times, values, best, best_time)
-    order = trajectory.path.order if isinstance(trajectory, TimedPath) else trajectory.order
-    jumps = () if static else _velocity_jumps(search, order)
-    return _assemble(arm, search, chosen, best, best_time, jumps, limits, time_scale)
+    jumps = _velocity_jumps(search, inner, ends)
+    names = arm.joint_names
+    return _assemble(names, search, chosen, best, best_time, jumps, limits, time_scale)
 
 
 def _assemble(
-    arm: Arm,
+    names: tuple[str, ...],
     search: _Search,
     chosen: NDArray[np.intp],
     best: FloatArray,
@@ -534,34 +627,33 @@ def _assemble(
     time_scale: float,
 ) -> JointProfile:
     """The profile from each piece's peaks: per path segment, overall, and the velocity jumps."""
-    pieces = search.pieces
-    segment_peaks = np.zeros((pieces.segments, 3, 2))
+    pieces, dof = search.pieces, search.kernel.dof
+    segment_peaks = np.zeros((pieces.segments, 3, dof))
     segment_times = np.zeros_like(segment_peaks)
     for row, k in enumerate(pieces.segment[chosen]):
-        piece_peaks, piece_times = best[row].reshape(3, 2), best_time[row].reshape(3, 2)
+        piece_peaks, piece_times = best[row].reshape(3, dof), best_time[row].reshape(3, dof)
         higher = piece_peaks > segment_peaks[k]
         segment_peaks[k][higher], segment_times[k][higher] = piece_peaks[higher], piece_times[higher]
     top = segment_peaks.argmax(axis=0)
     peaks = np.take_along_axis(segment_peaks, top[np.newaxis], axis=0)[0]
     peak_times = np.take_along_axis(segment_times, top[np.newaxis], axis=0)[0]
-    _apply_jumps(jumps, peaks, peak_times, search.planar.has_inertia)
-    per_piece = np.zeros((pieces.starts.size, 3, 2))
-    per_piece[chosen] = best.reshape(-1, 3, 2)
+    _apply_jumps(jumps, peaks, peak_times, search.kernel.has_inertia)
+    per_piece = np.zeros((pieces.starts.size, 3, dof))
+    per_piece[chosen] = best.reshape(-1, 3, dof)
     min_s, min_s_time = min(search.seen_s)
     singular_time = min_s_time if min_s <= SINGULAR_SIN else None
-    names = (str(arm.model.names[1]), str(arm.model.names[2]))
     return JointProfile(
         names,
         peaks,
         peak_times,
         segment_peaks,
         limits,
-        search.gravity,  # type: ignore[arg-type]
+        search.gravity,
         min_s,
         min_s_time,
         singular_time,
         time_scale,
-        search.planar.has_inertia,
+        search.kernel.has_inertia,
         jumps,
         per_piece,
     )

@@ -14,13 +14,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
+from arm_plan.dynamics.model import PlanarModel, joint_motion, torques, torques_rnea
 from arm_plan.dynamics.peaks import QUANTITIES, UNITS
 from arm_plan.dynamics.tip_peaks import TIP_QUANTITIES, TIP_UNITS, TipLimits, TipProfile, tip_profile
 
 if TYPE_CHECKING:
     from arm_plan.planner import Plan
     from arm_plan.robot.arm import Arm
+    from arm_plan.robot.motion import FreeDirections
     from arm_plan.trajectory.polynomial import Trajectory
     from arm_plan.trajectory.time_law import TimedPath
 
@@ -28,6 +29,7 @@ __all__ = [
     "JOINT_COLUMNS",
     "csv_columns",
     "insert_joint_columns",
+    "joint_column_names",
     "joint_columns",
     "joint_csv",
     "joints_to_dict",
@@ -41,8 +43,15 @@ __all__ = [
     "tip_to_dict",
 ]
 
-#: CSV columns the joint profile adds after ``min_clearance`` (design.md 6.1).
+#: CSV columns the joint profile of a two-joint arm adds after ``min_clearance`` (design.md 6.1).
 JOINT_COLUMNS: tuple[str, ...] = ("dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2")
+
+
+def joint_column_names(dof: int) -> tuple[str, ...]:
+    """``dq1..dqN, ddq1..ddqN, tau1..tauN``: the joint columns of an arm of ``dof`` joints (design.md 7)."""
+    return tuple(f"{prefix}{j + 1}" for prefix in ("dq", "ddq", "tau") for j in range(dof))
+
+
 _SHORT = {"velocity": "speed", "acceleration": "accel", "effort": "torque"}
 
 
@@ -171,15 +180,32 @@ def _joint_line(plan: Plan) -> list[str]:
 
 
 def motion_columns(
-    arm: Arm | None, trajectory: Trajectory | TimedPath, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+    arm: Arm | None,
+    trajectory: Trajectory | TimedPath,
+    elbow: int | None,
+    gravity: Sequence[float],
+    times: np.ndarray,
+    free: FreeDirections | None = None,
 ) -> np.ndarray | None:
-    """``(n, 6)`` dq1, dq2 (rad/s), ddq1, ddq2 (rad/s^2), tau1, tau2 (N m) at ``times`` (s); None for a point.
+    """``(n, 3 N)`` dq1..dqN (rad/s), ddq1..ddqN (rad/s^2), tau1..tauN (N m) at ``times`` (s); None for a point.
 
     ``trajectory`` may be a path under a time law (the executed motion, times executed). At a knot
-    the segment starting there is used (as everywhere in the profiles); NaN at a singular sample.
+    the segment starting there is used (as everywhere in the profiles). Two joints: the closed
+    forms, NaN at a singular sample. Three or more: ``free`` (the directions of links 3..N) is
+    required; the speeds and accelerations are :meth:`arm_plan.robot.motion.ArmMotion.state`'s,
+    the torques Pinocchio's RNEA at that state.
+
+    Raises:
+        UnreachableError: (3 or more joints) the arm cannot follow the motion at some sample.
     """
     if arm is None or elbow is None:
         return None
+    if arm.dof > 2:
+        from arm_plan.robot.motion import ArmMotion
+
+        state = ArmMotion(arm, trajectory, 1 if elbow > 0 else -1, free).state(times)
+        tau = torques_rnea(arm, state.q, state.dq, state.ddq, gravity) if state.q.shape[0] else np.empty_like(state.q)
+        return np.concatenate([state.dq, state.ddq, tau], axis=1)
     planar = PlanarModel.from_arm(arm)
     motion = joint_motion(planar, elbow, trajectory.position(times), trajectory.velocity(times), trajectory.acceleration(times))
     finite: np.ndarray = np.all(np.isfinite(motion.qdot), axis=1) & np.all(np.isfinite(motion.qddot), axis=1)
@@ -189,24 +215,26 @@ def motion_columns(
 
 
 def joint_columns(plan: Plan, times: np.ndarray) -> np.ndarray | None:
-    """:func:`motion_columns` of a plan (its arm, trajectory, elbow and scenario gravity)."""
-    return motion_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, times)
+    """:func:`motion_columns` of a plan (its arm, executed motion, elbow, free directions, scenario gravity)."""
+    return motion_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, times, plan.free)
 
 
 def insert_joint_columns(text: str, columns: np.ndarray | None) -> str:
-    """The clearance CSV ``text`` with ``dq1,dq2,ddq1,ddq2,tau1,tau2`` inserted after ``min_clearance``.
+    """The clearance CSV ``text`` with ``dq1..dqN,ddq1..ddqN,tau1..tauN`` inserted after ``min_clearance``.
 
-    ``columns`` holds one row per CSV row (None: empty cells, for a point end-effector).
+    ``columns`` holds one row per CSV row, ``(n, 3 N)`` (None: two joints' empty cells, for a point
+    end-effector).
     """
     lines = text.rstrip("\n").split("\n")
     header = lines[0].split(",")
     at = header.index("min_clearance") + 1 if "min_clearance" in header else len(header)
     if columns is not None and len(lines) - 1 != columns.shape[0]:
         raise ValueError(f"the CSV has {len(lines) - 1} rows but there are {columns.shape[0]} timesteps")
-    out = [",".join(header[:at] + list(JOINT_COLUMNS) + header[at:])]
+    names = JOINT_COLUMNS if columns is None else joint_column_names(columns.shape[1] // 3)
+    out = [",".join(header[:at] + list(names) + header[at:])]
     for i, line in enumerate(lines[1:]):
         cells = line.split(",")
-        extra = [""] * 6 if columns is None else [f"{v:.12g}" if math.isfinite(v) else "" for v in columns[i]]
+        extra = [""] * len(names) if columns is None else [f"{v:.12g}" if math.isfinite(v) else "" for v in columns[i]]
         out.append(",".join(cells[:at] + extra + cells[at:]))
     return "\n".join(out) + "\n"
 
@@ -223,32 +251,38 @@ def limit_ratio_readout(plan: Plan, times: np.ndarray) -> list[str]:
     columns = joint_columns(plan, times)
     if profile is None or columns is None or not profile.limits.any:
         return [""] * len(times)
-    limits = profile.limits.matrix().reshape(-1)  # dq1, dq2, ddq1, ddq2, tau1, tau2 order
+    limits = profile.limits.matrix().reshape(-1)  # dq1..dqN, ddq1..ddqN, tau1..tauN order
+    dof = len(profile.names)
     with np.errstate(invalid="ignore", divide="ignore"):
         ratios = np.abs(columns) / limits
     ratios = np.where(np.isnan(ratios), -np.inf, ratios)
     out = []
     for row in ratios:
         k = int(np.argmax(row))
-        quantity = QUANTITIES[k // 2]
-        out.append(f"\nlimit {row[k]:.2f} {profile.names[k % 2]} {_SHORT[quantity]}" if np.isfinite(row[k]) else "\nlimit singular")
+        quantity = QUANTITIES[k // dof]
+        out.append(f"\nlimit {row[k]:.2f} {profile.names[k % dof]} {_SHORT[quantity]}" if np.isfinite(row[k]) else "\nlimit singular")
     return out
 
 
 def csv_columns(
-    arm: Arm | None, trajectory: Trajectory | TimedPath, elbow: int | None, gravity: Sequence[float], times: np.ndarray
+    arm: Arm | None,
+    trajectory: Trajectory | TimedPath,
+    elbow: int | None,
+    gravity: Sequence[float],
+    times: np.ndarray,
+    free: FreeDirections | None = None,
 ) -> dict[str, np.ndarray]:
-    """The joint columns by name (``dq1`` .. ``tau2``), NaN for a point end-effector, for a CSV writer
-    that takes extra columns (``report.profile_csv(profile, extra=...)``)."""
-    columns = motion_columns(arm, trajectory, elbow, gravity, times)
+    """The joint columns by name (``dq1`` .. ``tauN``, :func:`motion_columns`), two joints' NaN for a
+    point end-effector, for a CSV writer that takes extra columns (``profile_csv(profile, extra=...)``)."""
+    columns = motion_columns(arm, trajectory, elbow, gravity, times, free)
     if columns is None:
         columns = np.full((np.size(times), 6), np.nan)
-    return {name: columns[:, k] for k, name in enumerate(JOINT_COLUMNS)}
+    return {name: columns[:, k] for k, name in enumerate(joint_column_names(columns.shape[1] // 3))}
 
 
 def plan_csv_columns(plan: Plan) -> dict[str, np.ndarray]:
     """:func:`csv_columns` of a plan at its profile's times."""
-    return csv_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, plan.profile.times)
+    return csv_columns(plan.arm, plan.motion, plan.elbow, plan.scenario.gravity, plan.profile.times, plan.free)
 
 
 def peak_velocity_ratio(plan: Plan) -> float | None:

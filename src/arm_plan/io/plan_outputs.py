@@ -344,16 +344,16 @@ def _cell(value: float) -> str:
 def profile_csv(profile: ClearanceProfile, extra: Mapping[str, ArrayLike] | None = None) -> str:
     """The clearance CSV (design.md section 4.3) as text.
 
-    Columns ``t,x,y,q1,q2``, one ``clearance_<body>_<obstacle>`` per pair, ``min_clearance``, then
+    Columns ``t,x,y,q1..qN``, one ``clearance_<body>_<obstacle>`` per pair, ``min_clearance``, then
     one column per ``extra`` entry (name -> ``(n,)`` values, in the mapping's order). A point
-    end-effector has ``nan`` joint angles; ``min_clearance`` is ``inf`` without obstacles.
+    end-effector has ``nan`` joint angles ``q1,q2``; ``min_clearance`` is ``inf`` without obstacles.
     """
     n = profile.times.size
     n_obstacles = profile.clearances.shape[2]
-    header = ["t", "x", "y", "q1", "q2"]
+    q = np.full((n, 2), np.nan) if profile.q is None else profile.q
+    header = ["t", "x", "y", *(f"q{j + 1}" for j in range(q.shape[1]))]
     header += [f"clearance_{body}_{k}" for body in profile.bodies for k in range(n_obstacles)]
     header.append("min_clearance")
-    q = np.full((n, 2), np.nan) if profile.q is None else profile.q
     columns = [profile.times[:, None], profile.points, q, profile.clearances.reshape(n, -1), profile.by_time[:, None]]
     for name, values in (extra or {}).items():
         column = np.asarray(values, dtype=float).reshape(-1)

@@ -16,7 +16,7 @@ from typing import Any
 
 from arm_plan.errors import ScenarioError
 from arm_plan.geometry.obstacles import Obstacle, Polygon, Rectangle, Shape
-from arm_plan.robot.urdf_files import bundled_urdfs
+from arm_plan.robot.urdf_files import MAX_REVOLUTE, bundled_urdfs
 from arm_plan.scenario import (
     DEFAULT_GRAVITY,
     DERIVATIVE_NAMES,
@@ -135,7 +135,7 @@ def _limits(value: Any) -> Limits:
             f"limits must be a table ([limits]) with velocity, acceleration, effort, tip_speed or tip_acceleration, got {value!r}"
         )
     _check_keys(value, LIMIT_KEYS + TIP_LIMIT_KEYS, "in limits: ")
-    parsed: dict[str, tuple[float, float]] = {}
+    parsed: dict[str, tuple[float, ...]] = {}
     tip: dict[str, float] = {}
     for key, raw in value.items():
         if key in TIP_LIMIT_KEYS:
@@ -144,11 +144,11 @@ def _limits(value: Any) -> Limits:
             tip[key] = _number(raw, f"limits.{key}")
             continue
         if not isinstance(raw, list):
-            raise ScenarioError(f"limits.{key} must be a list of 2 numbers in {LIMIT_UNITS[key]} (one per joint), got {raw!r}")
+            raise ScenarioError(f"limits.{key} must be a list of numbers in {LIMIT_UNITS[key]} (one per joint), got {raw!r}")
         numbers = [_number(v, f"limits.{key}[{j}]") for j, v in enumerate(raw)]
-        if len(numbers) != 2:
-            raise ScenarioError(f"limits.{key} must give 2 numbers (one per joint), got {len(numbers)}: {raw!r}")
-        parsed[key] = (numbers[0], numbers[1])
+        if not 2 <= len(numbers) <= MAX_REVOLUTE:
+            raise ScenarioError(f"limits.{key} must give 2 to {MAX_REVOLUTE} numbers (one per joint), got {len(numbers)}: {raw!r}")
+        parsed[key] = tuple(numbers)
     return Limits(
         velocity=parsed.get("velocity"),
         acceleration=parsed.get("acceleration"),

@@ -148,10 +148,13 @@ class Plan:
             from arm_plan.dynamics.peaks import joint_profile, resolve_limits
 
             time_scale = float(self.duration / math.fsum(self.scenario.durations))
+            # two joints: the tip's motion and the closed forms; more: the ArmMotion (free directions)
+            executed = self.motion if self.arm.dof == 2 else self.joint_motion
+            assert executed is not None
             self.keep_joint_profile(
                 joint_profile(
                     self.arm,
-                    self.motion,
+                    executed,
                     self.elbow,
                     self.scenario.gravity,
                     resolve_limits(self.arm, self.scenario.limits),

@@ -39,6 +39,9 @@ is never slower than uniform. The trajectory is re-planned through the same knot
 straight line towards the uniform ones, :math:`T(\\lambda) = T_u + \\lambda (T_s - T_u)`, to the
 largest :math:`\\lambda \\in [0, 1]` (bisection, 16 steps) that is clear and within the limits.
 
+**Arms of 3 or more joints**: only ``none`` (the profile); the other methods refuse (exit 2):
+re-planning and re-certifying a scaled motion of links 3..N is not done.
+
 A retimed plan is always certified (``check = "certified"``); its clearance profile is sampled at
 the plan's sampling period (coarsened if it would exceed a million samples).
 """
@@ -390,8 +393,9 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
     its joint limits and tip limits together.
 
     Raises:
-        RetimeInputError: unknown method, or no limit that applies (a point without tip limits, an
-            arm without joint or tip limits) (exit 2).
+        RetimeInputError: unknown method, no limit that applies (a point without tip limits, an
+            arm without joint or tip limits), or a method other than ``"none"`` for an arm of 3 or
+            more joints (exit 2).
         RetimeError: no timing meets the limits: gravity alone exceeds an effort limit, the path
             is singular, or the retimed path can no longer be made clear (exit 3).
     """
@@ -403,6 +407,12 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
         if method == "none":
             return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
         raise RetimeInputError(f"--retime {method}: this plan is already retimed optimally (it has a time law); retime the original plan")
+    if plan.arm is not None and plan.arm.dof > 2:
+        if method == "none":
+            return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
+        raise RetimeInputError(
+            f"--retime {method} is for arms of two joints; this arm has {plan.arm.dof} (its plan keeps its timing: use --retime none)"
+        )
     limits = None if plan.arm is None else resolve_limits(plan.arm, plan.scenario.limits)
     problem = _Problem(plan, limits, tip)
     if method == "none":

@@ -1,7 +1,7 @@
 """Joint speed and torque against time with the limits drawn (PNG through the Agg canvas).
 
 ``plot_joint_limits(plan, out_dir)`` writes ``joint_limits.png``: |q̇_j| (rad/s) and τ_j (N m)
-against executed time (s; the time law's for a plan retimed ``optimal``) for both joints, the
+against executed time (s; the time law's for a plan retimed ``optimal``) for every joint, the
 limits as dashed lines (±effort, +velocity), each peak marked where :mod:`arm_plan.dynamics`
 found it over the continuous motion. Nothing for a point end-effector.
 """
@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_joint_limits"]
 
-JOINT_COLOURS = ("#1f77b4", "#ff7f0e")
+JOINT_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
 
 
 def plot_joint_limits(plan: Plan, out_dir: str | Path) -> list[Path]:
@@ -37,12 +37,13 @@ def plot_joint_limits(plan: Plan, out_dir: str | Path) -> list[Path]:
     figure = new_figure(7, 6)
     speed_ax, torque_ax = figure.subplots(2, 1, sharex=True)
     limits = profile.limits
+    dof = len(profile.names)
     for j, name in enumerate(profile.names):
-        colour = JOINT_COLOURS[j]
+        colour = JOINT_COLOURS[j % len(JOINT_COLOURS)]
         speed_ax.plot(times, np.abs(columns[:, j]), color=colour, label=f"|dq{j + 1}/dt| {name}")
         speed_ax.plot(profile.peak_times[0, j], profile.peaks[0, j], "v", color=colour)
-        torque_ax.plot(times, columns[:, 4 + j], color=colour, label=f"tau{j + 1} {name}")
-        signed = columns[int(np.argmin(np.abs(times - profile.peak_times[2, j]))), 4 + j]
+        torque_ax.plot(times, columns[:, 2 * dof + j], color=colour, label=f"tau{j + 1} {name}")
+        signed = columns[int(np.argmin(np.abs(times - profile.peak_times[2, j]))), 2 * dof + j]
         torque_ax.plot(profile.peak_times[2, j], np.copysign(profile.peaks[2, j], signed), "v", color=colour)
         if np.isfinite(limits.velocity[j]):
             speed_ax.axhline(limits.velocity[j], color=colour, ls="--", lw=1, label=f"limit {limits.velocity[j]:g} rad/s")
