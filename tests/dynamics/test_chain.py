@@ -263,3 +263,138 @@ def test_plan_with_limits_for_the_wrong_joint_count_exits_2_before_planning(cli,
     )
     assert_one_line_error(cli("plan", str(two), "--out", str(out)), "limits.acceleration", "gives 3 numbers", "2 joints")
     assert not out.exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Joint outputs for N joints: the CSV columns, a plan's joints, limits line and retime
+
+
+OBSTACLES = ((np.array([3.0, 9.0]), 1.0), (np.array([12.0, -1.0]), 0.5))
+
+
+def _csv_of(arm: Arm, motion: ArmMotion, gravity, dt: float = 0.05) -> tuple[np.ndarray, str]:
+    from arm_plan.clearance.engine import ClearanceEngine
+    from arm_plan.io.joint_outputs import csv_columns
+    from arm_plan.io.plan_outputs import profile_csv
+    from arm_plan.scenario import Obstacle
+
+    times = motion.tip.sample_times(dt)
+    engine = ClearanceEngine(tuple(Obstacle((float(c[0]), float(c[1])), r) for c, r in OBSTACLES), arm)
+    profile = engine.profile_at(times, motion.tip.position(times), motion.elbow, motion.free_at(times))
+    tip = motion.tip
+    return times, profile_csv(profile, extra=csv_columns(arm, tip, motion.elbow, gravity, times, motion.free))
+
+
+def test_csv_of_three_joints_parses_back_to_the_motion_at_full_precision(arms):
+    arm = arms["three"]
+    motion = _motion(arm, THREE)
+    times, text = _csv_of(arm, motion, IN_PLANE)
+    lines = text.rstrip("\n").split("\n")
+    header = lines[0].split(",")
+    bodies = [*(f"link{k}" for k in (1, 2, 3)), "tip"]
+    clearances = [f"clearance_{body}_{k}" for body in bodies for k in range(2)]
+    joints = [f"{p}{j}" for p in ("dq", "ddq", "tau") for j in (1, 2, 3)]
+    assert header == ["t", "x", "y", "q1", "q2", "q3", *clearances, "min_clearance", *joints]
+    table = np.array([[float(cell) for cell in line.split(",")] for line in lines[1:]])
+    assert table.shape == (times.size, len(header))
+    column = {name: table[:, k] for k, name in enumerate(header)}
+    state = motion.state(times)
+    assert np.array_equal(column["t"], times)
+    assert np.array_equal(np.column_stack([column["x"], column["y"]]), motion.tip.position(times))
+    assert np.array_equal(np.column_stack([column[f"q{j}"] for j in (1, 2, 3)]), state.q)
+    assert np.array_equal(np.column_stack([column[f"dq{j}"] for j in (1, 2, 3)]), state.dq)
+    assert np.array_equal(np.column_stack([column[f"ddq{j}"] for j in (1, 2, 3)]), state.ddq)
+    tau = np.column_stack([column[f"tau{j}"] for j in (1, 2, 3)])
+    want = np.array([oracle_torques(THREE, *row, IN_PLANE) for row in zip(state.q, state.dq, state.ddq, strict=True)])
+    assert np.max(np.abs(tau - want)) <= 1e-9 * np.abs(want).max()
+    # the clearances: the chain family's own oracle
+    from chain_family import oracle_clearances
+
+    expected = oracle_clearances(THREE, state.q, [((float(c[0]), float(c[1])), r) for c, r in OBSTACLES])
+    got = np.stack([np.column_stack([column[f"clearance_{b}_{k}"] for k in range(2)]) for b in bodies], axis=1)
+    assert np.max(np.abs(got - expected)) < 1e-9
+    assert np.array_equal(column["min_clearance"], got.reshape(times.size, -1).min(axis=1))
+
+
+def test_insert_joint_columns_names_n_joints():
+    from arm_plan.io.joint_outputs import JOINT_COLUMNS, insert_joint_columns, joint_column_names
+
+    assert joint_column_names(2) == JOINT_COLUMNS
+    assert joint_column_names(4)[:5] == ("dq1", "dq2", "dq3", "dq4", "ddq1") and joint_column_names(4)[-1] == "tau4"
+    text = insert_joint_columns("t,min_clearance,x\n0.5,1.0,2.0\n", np.arange(9.0).reshape(1, 9))
+    assert text.split("\n")[0] == "t,min_clearance,dq1,dq2,dq3,ddq1,ddq2,ddq3,tau1,tau2,tau3,x"
+    assert text.split("\n")[1] == "0.5,1.0,0,1,2,3,4,5,6,7,8,2.0"
+
+
+def _hand_plan(arm: Arm, motion: ArmMotion, gravity, limits: Limits | None):
+    from arm_plan.planner import Plan
+    from arm_plan.scenario import Scenario, Waypoint
+
+    tip = motion.tip
+    assert isinstance(tip, Trajectory)
+    knots = tip.position(tip.knots)
+    scenario = Scenario(
+        waypoints=tuple(Waypoint((float(x), float(y))) for x, y in knots),
+        durations=tuple(float(d) for d in tip.durations),
+        order=5,
+        robot=str(arm.urdf_path),
+        gravity=gravity,
+        limits=limits,
+    )
+    derivatives = np.stack([tip.evaluate(tip.knots, d) for d in (1, 2, 3, 4)])
+    return Plan(
+        scenario=scenario,
+        mode="straight",
+        margin=0.0,
+        shift_strategy="step",
+        knots=knots,
+        knot_is_via=np.zeros(knots.shape[0], dtype=bool),
+        derivatives=derivatives,
+        trajectory=tip,
+        via_points=(),
+        arm=arm,
+        elbow=motion.elbow,
+        worst=None,
+        check="sampled",
+        certified_min_clearance=None,
+        shift=0.0,
+        shift_iterations=0,
+        evaluations=1,
+        queries=0,
+        profile_dt=0.01,
+        free=motion.free,
+    )
+
+
+def test_a_plan_of_three_joints_reports_its_joints(arms):
+    from arm_plan.io.joint_outputs import joints_to_dict, limit_ratio_readout, limits_lines, plan_csv_columns
+    from arm_plan.io.plan_outputs import plan_summary, plan_to_dict, to_json
+    from arm_plan.retime.scaling import RetimeInputError, retime
+
+    arm = arms["three"]
+    motion = _motion(arm, THREE)
+    plan = _hand_plan(arm, motion, IN_PLANE, Limits(velocity=(0.5, 2.0, 3.0), effort=(500.0, 400.0, 300.0)))
+    profile = plan.joint_profile
+    assert profile is not None
+    direct = joint_profile(arm, motion, None, IN_PLANE, resolve_limits(arm, plan.scenario.limits))
+    assert np.array_equal(profile.peaks, direct.peaks) and np.array_equal(profile.peak_times, direct.peak_times)
+    assert not profile.within_limits and profile.worst is not None and profile.worst[:2] == ("velocity", 0)
+    joints = joints_to_dict(plan)
+    assert joints is not None and joints["names"] == ["joint1", "joint2", "joint3"]
+    assert joints["peak_velocity"] == profile.peaks[0].tolist() and joints["velocity_limit"] == [0.5, 2.0, 3.0]
+    assert joints["acceleration_limit"] == [None, None, None] and joints["worst"]["joint"] == "joint1"
+    (line,) = limits_lines(plan)
+    ratio = profile.peaks[0, 0] / 0.5
+    assert f"joint1 speed {ratio:.4g}" in line and "joint3 speed" in line and "BEYOND limits" in line
+    readout = limit_ratio_readout(plan, np.array([0.7, 1.9]))
+    assert len(readout) == 2 and all(r.startswith("\nlimit ") for r in readout)
+    columns = plan_csv_columns(plan)
+    assert list(columns)[-1] == "tau3" and len(columns) == 9
+    assert np.array_equal(columns["dq2"], motion.state(plan.profile.times).dq[:, 1])
+    data = plan_to_dict(plan)
+    assert '"names": [\n      "joint1",\n      "joint2",\n      "joint3"\n    ]' in to_json(data)
+    assert "L1 = 7 m, L2 = 6 m, L3 = 5 m" in plan_summary(plan)
+    assert retime(plan, "none").joints is profile
+    for method in ("uniform", "optimal", "segments"):
+        with pytest.raises(RetimeInputError, match=f"--retime {method} is for arms of two joints; this arm has 3"):
+            retime(plan, method)
