@@ -386,8 +386,13 @@ def test_a_plan_of_three_joints_reports_its_joints(arms):
     (line,) = limits_lines(plan)
     ratio = profile.peaks[0, 0] / 0.5
     assert f"joint1 speed {ratio:.4g}" in line and "joint3 speed" in line and "BEYOND limits" in line
-    readout = limit_ratio_readout(plan, np.array([0.7, 1.9]))
-    assert len(readout) == 2 and all(r.startswith("\nlimit ") for r in readout)
+    # the readout: the largest instantaneous value over its limit (oracle: the state, Newton-Euler)
+    times = np.array([0.05, 0.7, 1.9, 3.1])
+    state = motion.state(times)
+    tau = np.array([oracle_torques(THREE, *row, IN_PLANE) for row in zip(state.q, state.dq, state.ddq, strict=True)])
+    ratios = np.abs(np.concatenate([state.dq, tau], axis=1)) / np.array([0.5, 2.0, 3.0, 500.0, 400.0, 300.0])
+    names = [f"joint{j} {kind}" for kind in ("speed", "torque") for j in (1, 2, 3)]
+    assert limit_ratio_readout(plan, times) == [f"\nlimit {row.max():.2f} {names[int(np.argmax(row))]}" for row in ratios]
     columns = plan_csv_columns(plan)
     assert list(columns)[-1] == "tau3" and len(columns) == 9
     assert np.array_equal(columns["dq2"], motion.state(plan.profile.times).dq[:, 1])
@@ -398,3 +403,15 @@ def test_a_plan_of_three_joints_reports_its_joints(arms):
     for method in ("uniform", "optimal", "segments"):
         with pytest.raises(RetimeInputError, match=f"--retime {method} is for arms of two joints; this arm has 3"):
             retime(plan, method)
+
+
+def test_joint_limit_figure_of_three_joints(arms, tmp_path):
+    from PIL import Image
+
+    from arm_plan.viz.joint_plots import plot_joint_limits
+
+    arm = arms["three"]
+    plan = _hand_plan(arm, _motion(arm, THREE), IN_PLANE, None)
+    (path,) = plot_joint_limits(plan, tmp_path)
+    with Image.open(path) as image:
+        assert image.size == (700, 600) and len(np.unique(np.asarray(image.convert("L")))) > 10

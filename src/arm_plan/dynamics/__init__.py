@@ -1,7 +1,8 @@
 """Joint motion, torques, their peaks against the joint limits, and how plans report them (design.md 6.1).
 
 - :mod:`.model`: q, q̇, q̈ from the tip's derivatives and inverse dynamics, closed forms and
-  Pinocchio references.
+  Pinocchio references (two joints; ``torques_rnea`` for any number).
+- :mod:`.chain`: arms of 3 or more joints: their motion's smooth pieces, q, q̇, q̈ and RNEA torques.
 - :mod:`.peaks`: peaks over the whole continuous trajectory; the limits in force.
 - :mod:`.tip_peaks`: the tip's exact speed and acceleration peaks against the tip limits.
 - :mod:`.output`: a plan's joint profile, its JSON ``joints``, CSV columns and summary line.
