@@ -394,8 +394,7 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
 
     Raises:
         RetimeInputError: unknown method, no limit that applies (a point without tip limits, an
-            arm without joint or tip limits), or a method other than ``"none"`` for an arm of 3 or
-            more joints (exit 2).
+            arm without joint or tip limits), not ``"none"`` for 3 or more joints (exit 2).
         RetimeError: no timing meets the limits: gravity alone exceeds an effort limit, the path
             is singular, or the retimed path can no longer be made clear (exit 3).
     """
@@ -408,11 +407,7 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
             return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
         raise RetimeInputError(f"--retime {method}: this plan is already retimed optimally (it has a time law); retime the original plan")
     if plan.arm is not None and plan.arm.dof > 2:
-        if method == "none":
-            return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
-        raise RetimeInputError(
-            f"--retime {method} is for arms of two joints; this arm has {plan.arm.dof} (its plan keeps its timing: use --retime none)"
-        )
+        return _chain_profiles(plan, method, tip)
     limits = None if plan.arm is None else resolve_limits(plan.arm, plan.scenario.limits)
     problem = _Problem(plan, limits, tip)
     if method == "none":
@@ -471,6 +466,16 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
     if profile is not None:
         new.keep_joint_profile(profile)
     return Retimed(new, profile, method, scale, backoff, tip=problem.tip_profile(new.trajectory))
+
+
+def _chain_profiles(plan: Plan, method: str, tip: TipLimits) -> Retimed:
+    """``--retime none`` of an arm of 3 or more joints (its profiles); any other method refuses."""
+    assert plan.arm is not None
+    if method == "none":
+        return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
+    raise RetimeInputError(
+        f"--retime {method} is for arms of two joints; this arm has {plan.arm.dof} (its plan keeps its timing: use --retime none)"
+    )
 
 
 def _jump_check(plan: Plan, limits: JointLimits | None, tip: TipLimits) -> None:
