@@ -415,3 +415,40 @@ def test_joint_limit_figure_of_three_joints(arms, tmp_path):
     (path,) = plot_joint_limits(plan, tmp_path)
     with Image.open(path) as image:
         assert image.size == (700, 600) and len(np.unique(np.asarray(image.convert("L")))) > 10
+
+
+def test_plan_of_three_link_writes_n_joint_csv_and_joints(cli, tmp_path):
+    """End to end: ``arm-plan plan --robot three_link``; the CSV's joint columns are the planned
+    motion's state (the same plan through the API, deterministic) and its torques the oracle's."""
+    import json
+
+    from arm_plan.io.scenario_file import load_scenario
+    from arm_plan.planner import plan
+
+    out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    result = cli("plan", "report-task3", "--robot", "three_link", "--out", str(out), "--csv", str(csv))
+    assert result.code == 0, result.err
+    assert "joint3 speed" in result.out or "joint3 speed" in result.err
+    lines = csv.read_text().rstrip("\n").split("\n")
+    header = lines[0].split(",")
+    joints = [f"{p}{j}" for p in ("dq", "ddq", "tau") for j in (1, 2, 3)]
+    assert header[:6] == ["t", "x", "y", "q1", "q2", "q3"] and header[-9:] == joints
+    assert header[-10] == "min_clearance"
+    table = np.array([[float(cell) for cell in line.split(",")] for line in lines[1:]])
+    reference = plan(load_scenario("report-task3"), Arm("three_link"))
+    assert reference.joint_motion is not None
+    state = reference.joint_motion.state(table[:, 0])
+    assert np.array_equal(table[:, 3:6], state.q)
+    assert np.array_equal(table[:, -9:-6], state.dq) and np.array_equal(table[:, -6:-3], state.ddq)
+    chain = Chain(lengths=(7.0, 6.0, 5.0))  # the bundled three_link: 1 kg rods from the origin along x
+    rows = np.linspace(0, table.shape[0] - 1, 40).astype(int)
+    want = np.array([oracle_torques(chain, state.q[i], state.dq[i], state.ddq[i], DOWN) for i in rows])
+    assert np.max(np.abs(table[rows, -3:] - want)) <= 1e-9 * np.abs(want).max()
+    data = json.loads(out.read_text())["joints"]
+    assert data["names"] == ["joint1", "joint2", "joint3"] and len(data["peak_effort"]) == 3
+    profile = reference.joint_profile
+    assert profile is not None and data["peak_effort"] == profile.peaks[2].tolist()
+    # the planned motion's peaks bound every sample every 1e-4 s (and either side of every knot)
+    _, dense = _dense(reference.joint_motion, chain, DOWN)
+    top = dense.max(axis=0)
+    assert np.all(profile.peaks >= top * (1 - 1e-9)) and np.all(profile.peaks <= top * (1 + 1e-6) + 1e-9)
