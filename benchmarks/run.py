@@ -294,6 +294,15 @@ def ratios(repeats: int) -> None:
     say(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}. Targets: both under 2x (aim 1.6x).")
 
 
+def chains(repeats: int) -> None:
+    """Arms of N joints (issue 19): benchmarks/chains.py in a child process, its tables pasted."""
+    say("\n## 7. Arms of N joints (`benchmarks/chains.py`)\n")
+    flags = ["--quick"] if repeats <= 3 else []
+    out = subprocess.run([sys.executable, str(HERE / "chains.py"), *flags], capture_output=True, text=True, check=True).stdout
+    say(out.rstrip())
+    say("\nTargets (issue 19): a median plan under 200 ms; the profile under 1.5x the bare loop.")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, no 1e5 timesteps")
@@ -308,6 +317,7 @@ def main() -> None:
     certification(repeats)
     scaling(repeats, args.quick)
     command_line(5 if not args.quick else 3)
+    chains(repeats)
     ratios(9 if not args.quick else 7)
     (HERE / "RESULTS.md").write_text("\n".join(LINES) + "\n")
     print(f"\nwrote {HERE / 'RESULTS.md'}")
