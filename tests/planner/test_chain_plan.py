@@ -137,3 +137,17 @@ def test_a_scenario_without_obstacles_plans_every_arm():
         np.testing.assert_allclose(
             oracle_joint_positions(Chain(lengths=lengths), q)[:, -1], result.trajectory.position(t), rtol=0, atol=1e-9
         )
+
+
+def test_a_scenario_without_obstacles_plans_with_the_sampled_check():
+    """Review 19: ``check="sampled"`` without obstacles has no worst clearance (it asserted one)."""
+    from arm_plan import PlanOptions
+
+    scenario = load_scenario("report-task1")
+    result = plan(scenario, Arm("three_link"), PlanOptions(check="sampled"))
+    assert result.check == "sampled" and result.worst is None and result.min_clearance == math.inf
+    t = np.linspace(0.0, result.duration, 2001)
+    q = result.joint_motion.configurations(t)
+    np.testing.assert_allclose(
+        oracle_joint_positions(Chain(lengths=(7.0, 6.0, 5.0)), q)[:, -1], result.trajectory.position(t), rtol=0, atol=1e-9
+    )

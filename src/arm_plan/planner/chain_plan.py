@@ -132,8 +132,7 @@ def _judge(context: Context, motion: ArmMotion, times: np.ndarray) -> FinalCheck
         if context.options.check != "certified":
             profile = context.engine.profile_at(times, motion.tip.position(times), elbow, motion.free_at(times))
             worst = profile.worst
-            assert worst is not None
-            if worst.clearance > context.margin:
+            if worst is None or worst.clearance > context.margin:  # None: no obstacles, nothing to hit
                 return FinalCheck(worst, None, profile)
             return f"{worst.body} against obstacle {worst.obstacle} at t = {worst.time:.6g} s (clearance {worst.clearance:.6g} m)"
         from arm_plan.clearance.chain_certify import certify_motion
