@@ -75,3 +75,12 @@ def test_offsets_put_a_grid_line_on_every_orientation_and_interpolate_between():
             grid = redundancy._grid(count, float(offsets[i]))[:, :, -1]  # a_N of every cell
             assert np.min(np.abs(np.angle(np.exp(1j * (grid - angle))))) < 1e-12
         assert np.all(np.abs(np.diff(offsets)) <= cell / 2 / 4 + 1e-12)  # a half cell over 4 layers at most
+
+
+def test_no_path_names_the_first_layer_without_a_feasible_node():
+    """Review 19: a first layer without a feasible node was reported as the second (t of layer 1)."""
+    for dead in range(4):
+        scores = np.zeros((4, 12, 5))
+        scores[dead] = -np.inf
+        path, found, layer = redundancy._best_path(scores)
+        assert path == [] and found == -math.inf and layer == dead

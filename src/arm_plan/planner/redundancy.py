@@ -9,9 +9,9 @@ singularity, and f continuous, so that no joint ever jumps.
 :data:`DIRECTIONS` angles (5 degrees apart) for N = 3, :data:`CHAIN_DIRECTIONS` (10 degrees) for
 N >= 4. For N >= 4 the links 3..N also bend as an arc, :math:`a_k = a_N - (N - k)
 \\kappa`, with the bend :math:`\\kappa` on :data:`BENDS` values in [-:data:`MAX_BEND`,
-:data:`MAX_BEND`] rad. For N = 4 that covers every (a_3, a_4) at the grid's resolution. For more
-joints it is a two-parameter slice of the N - 2 free directions, so the search is not complete
-there (docs/design.md 7).
+:data:`MAX_BEND`] rad. For N = 4 that covers the pairs (a_3, a_4) with |a_3 - a_4| <= MAX_BEND at
+the grid's resolution (not link 4 folded back over link 3). For more joints it is a two-parameter
+slice of the N - 2 free directions. So the search is not complete for N >= 4 (docs/design.md 7).
 
 Each layer (a time) has its grid turned by an offset. At a waypoint with an ``orientation`` the
 offset puts a grid line exactly on it, and only that column is allowed. Between such waypoints
@@ -219,6 +219,8 @@ def _best_path(scores: FloatArray, margin: float = -math.inf) -> tuple[list[tupl
     layers, directions, bends = scores.shape
     moves = _Moves(directions, bends)
     best = scores[0].copy()
+    if not best.max() > margin:  # the first layer itself: no path starts
+        return [], float(best.max()), 0
     for i in range(1, layers):
         best = np.minimum(moves.along_b(moves.along_a(best).max(axis=0), -np.inf).max(axis=0), scores[i])
         if not best.max() > margin:  # the max-min only decreases: no path can beat the margin
