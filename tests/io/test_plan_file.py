@@ -566,3 +566,35 @@ def test_summary_of_a_chain_plan_names_every_link(tmp_path, no_joint_profile_for
     assert summary.splitlines()[1:] == plan_summary(result).splitlines()[1:]  # the first names the source
     two = plan_summary(load_plan(_write(tmp_path, plan_to_dict(plan(load_scenario("report-task1"), Arm("two_link"))))))
     assert "robot      two_link.urdf (L1 = 9 m, L2 = 9 m), elbow " in two and "links 1-2" not in two
+
+
+def test_a_planned_chain_plan_loads_back(tmp_path):
+    """Review 19: the planner's free directions end at the tip's last knot, but their durations
+    (differences of the layer times) may sum to it only to rounding; load_plan refused such a
+    file ("durations sum to 7.999999999999999 s, but the tip's durations to 8.0 s") that
+    ``plan --out`` had just written, so no --plan command could read it."""
+    from arm_plan.scenario import Obstacle
+    from chain_family import Chain
+
+    chain = Chain((7.0, 6.0, 5.0), radius=0.05, base=(1.0, -2.0, 0.3), yaw=0.4, signs=(1, -1, 1))
+    scenario = Scenario(
+        (Waypoint((3.0, 3.0), (), 0.5), Waypoint((6.0, 6.0)), Waypoint((15.0, 5.0), (), 0.3)),
+        (3.0, 5.0),
+        obstacles=(Obstacle((11.0, 6.0), 1.5),),
+        order=5,
+        mode="smooth",
+    )
+    result = plan(scenario, Arm(chain.write(tmp_path)))
+    assert result.free is not None
+    assert float(np.sum(result.free.links[0].durations)) != float(np.sum(result.trajectory.durations))  # the case
+    path = tmp_path / "chain.json"
+    text = to_json(plan_to_dict(result))
+    path.write_text(text)
+    loaded = load_plan(path)
+    assert loaded.free is not None
+    assert to_json(plan_to_dict(loaded)) == text  # write -> load -> write: the same bytes
+    for mine, theirs in zip(loaded.free.links, result.free.links, strict=True):
+        assert mine.coefficients.tobytes() == theirs.coefficients.tobytes()
+        assert mine.durations.tobytes() == theirs.durations.tobytes()
+    times = np.linspace(0.0, result.duration, 101)
+    np.testing.assert_array_equal(loaded.joint_motion.configurations(times), result.joint_motion.configurations(times))

@@ -364,7 +364,9 @@ def _arm(robot: dict[str, Any] | None, folder: Path, source: str) -> Arm | None:
 
 def _free_directions(data: dict[str, Any], path: Trajectory, source: str) -> FreeDirections | None:
     """``joint_motion.free`` rebuilt bit for bit (None without one); its durations must sum to
-    the tip's path duration exactly (as :class:`~arm_plan.robot.motion.ArmMotion` requires)."""
+    the tip's path duration to rounding (1e-12 relative, as :class:`~arm_plan.robot.motion.ArmMotion`
+    requires: the planner's free knots are the layer times, whose differences need not sum to the
+    tip's durations' sum bit for bit)."""
     motion = data.get("joint_motion")
     if motion is None:
         return None
@@ -375,7 +377,7 @@ def _free_directions(data: dict[str, Any], path: Trajectory, source: str) -> Fre
         directions = FreeDirections(links)
     except TrajectoryError as exc:
         raise PlanFileError(f"{source}: joint_motion.free: {exc}") from None
-    if directions.duration != path.duration:
+    if not abs(directions.duration - path.duration) <= 1e-12 * max(1.0, path.duration):  # ArmMotion's rule: rounding
         raise PlanFileError(
             f"{source}: joint_motion.free.durations sum to {directions.duration!r} s, but the tip's durations to {path.duration!r} s"
         )
