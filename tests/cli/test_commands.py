@@ -374,3 +374,12 @@ def test_make_urdf_lengths_refusals(tmp_path, cli, args, fragments):
     """Each bad call: exit 2, one line naming the option and value, nothing written."""
     assert_one_line_error(cli("make-urdf", *args, "--out", str(tmp_path / "arm.urdf")), *fragments)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_clearance_of_a_scenario_for_a_chain_says_to_plan_it(cli, tmp_path):
+    """Review 19: ``clearance SCENARIO --robot three_link`` said "an arm of 3 joints needs the free
+    directions of links 3..3 (radians)", an API argument no command line can give."""
+    out = tmp_path / "c.csv"
+    result = cli("clearance", "report-task3", "--robot", "three_link", "--csv", str(out))
+    assert_one_line_error(result, "clearance of the waypoints as given", "3-joint arm", "clearance --plan")
+    assert not out.exists()
