@@ -151,3 +151,16 @@ def test_a_scenario_without_obstacles_plans_with_the_sampled_check():
     np.testing.assert_allclose(
         oracle_joint_positions(Chain(lengths=(7.0, 6.0, 5.0)), q)[:, -1], result.trajectory.position(t), rtol=0, atol=1e-9
     )
+
+
+def test_the_free_directions_never_step_across_a_joint_limit():
+    """Review 19: consecutive layers on either side of joint 3's +-pi limit made every density fail."""
+    scenario = Scenario(
+        waypoints=(Waypoint((-4.0, 4.0), orientation=math.pi - 0.01), Waypoint((2.0, 9.0)), Waypoint((-9.0, 3.0), orientation=3.0)),
+        durations=(3.0, 3.0),
+        obstacles=(Obstacle((3.0, 3.0), 0.8),),
+        order=5,
+        mode="smooth",
+    )
+    result = plan(scenario, Arm("three_link"))
+    _check(result, Chain(lengths=(7.0, 6.0, 5.0), radius=0.05), [((3.0, 3.0), 0.8)])

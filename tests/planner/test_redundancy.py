@@ -84,3 +84,55 @@ def test_no_path_names_the_first_layer_without_a_feasible_node():
         scores[dead] = -np.inf
         path, found, layer = redundancy._best_path(scores)
         assert path == [] and found == -math.inf and layer == dead
+
+
+def _brute_seams(scores: np.ndarray, seams: np.ndarray) -> tuple[float, float]:
+    """:func:`_brute` where a step may not change a seam angle by more than pi."""
+    layers, directions, bends = scores.shape
+    steps = [(da, db) for da in range(-redundancy.STEP, redundancy.STEP + 1) for db in ((-1, 0, 1) if bends > 1 else (0,))]
+
+    def ok(i: int, a: int, b: int, da: int, db: int) -> bool:
+        return bool(np.all(np.abs(seams[i, a, b] - seams[i - 1, (a - da) % directions, b - db]) <= math.pi))
+
+    best = scores[0].copy()
+    for i in range(1, layers):
+        new = np.full((directions, bends), -np.inf)
+        for a, b in itertools.product(range(directions), range(bends)):
+            for da, db in steps:
+                if 0 <= b - db < bends and ok(i, a, b, da, db):
+                    new[a, b] = max(new[a, b], min(best[(a - da) % directions, b - db], scores[i, a, b]))
+        best = new
+    bottleneck = float(best.max())
+    cost = np.where(scores[0] >= bottleneck, 0.0, np.inf)
+    for i in range(1, layers):
+        new = np.full((directions, bends), np.inf)
+        for a, b in itertools.product(range(directions), range(bends)):
+            if scores[i, a, b] < bottleneck:
+                continue
+            for da, db in steps:
+                if 0 <= b - db < bends and ok(i, a, b, da, db):
+                    new[a, b] = min(new[a, b], cost[(a - da) % directions, b - db] + da * da + db * db)
+        cost = new
+    return bottleneck, float(cost.min())
+
+
+def test_the_seam_aware_programme_never_steps_across_a_joint_limit():
+    rng = np.random.default_rng(11)
+    checked = differs = 0
+    for _ in range(30):
+        bends = int(rng.choice([1, 3]))
+        scores = rng.uniform(0, 1, (int(rng.integers(3, 6)), 10, bends))
+        seams = rng.uniform(-math.pi, math.pi, (*scores.shape, 2))  # two limited joints, angles in [-pi, pi)
+        bottleneck, cost = _brute_seams(scores, seams)
+        path, found, _ = redundancy._best_path(scores, -math.inf, seams)
+        if not math.isfinite(bottleneck):
+            assert path == []
+            continue
+        assert found == bottleneck
+        values = np.array([seams[i, a, b] for i, (a, b) in enumerate(path)])
+        assert np.all(np.abs(np.diff(values, axis=0)) <= math.pi) and not redundancy._crosses(path, seams)
+        motion = sum(((a1 - a0 + 5) % 10 - 5) ** 2 + (b1 - b0) ** 2 for (a0, b0), (a1, b1) in itertools.pairwise(path))
+        assert motion == cost
+        checked += 1
+        differs += redundancy._crosses(redundancy._best_path(scores)[0], seams)
+    assert checked >= 20 and differs >= 5  # the plain programme would have crossed in these

@@ -9,8 +9,9 @@ singularity, and f continuous, so that no joint ever jumps.
 :data:`DIRECTIONS` angles (5 degrees apart) for N = 3, :data:`CHAIN_DIRECTIONS` (10 degrees) for
 N >= 4. For N >= 4 the links 3..N also bend as an arc, :math:`a_k = a_N - (N - k)
 \\kappa`, with the bend :math:`\\kappa` on :data:`BENDS` values in [-:data:`MAX_BEND`,
-:data:`MAX_BEND`] rad. For N = 4 that covers the pairs (a_3, a_4) with |a_3 - a_4| <= MAX_BEND at
-the grid's resolution (not link 4 folded back over link 3). For more joints it is a two-parameter
+:data:`MAX_BEND`] / (N - 3) rad, so that link 3 turns at most MAX_BEND from the last link. For N = 4
+that covers the pairs (a_3, a_4) with |a_3 - a_4| <= MAX_BEND at the grid's resolution (not link 4
+folded back over link 3). For more joints it is a two-parameter
 slice of the N - 2 free directions. So the search is not complete for N >= 4 (docs/design.md 7).
 
 Each layer (a time) has its grid turned by an offset. At a waypoint with an ``orientation`` the
@@ -20,16 +21,16 @@ the offsets are interpolated linearly in time, so the columns of one layer conti
 **Search.** Layers sit at the tip trajectory's knots and between them, at most
 :data:`LAYER_DT` s apart. Each node (a layer, a grid cell) scores its configuration's smallest
 clearance, capped at :data:`COMFORT` m because more room is not wanted beyond it (smoothness is).
-A node scores -inf where the wrist is out of reach, links 1 and 2 are near straight or folded,
-or some joint is not inside its limits with room to spare (:data:`TRIES`: the strict rule first). A step between layers moves a_N by at most
-:data:`STEP` grid cells and the bend by at most one. Dynamic programming first finds the path
-whose worst node is best (max-min), then, among the paths as good, the one of least squared
-motion. Its corners are rounded off by a smoothing filter when the smoothed path keeps the rule
-and most of its clearance. The path's values become the knots of
-:class:`arm_plan.robot.motion.FreeDirections`, with
-the trajectory's order, velocities by central differences (zero at the ends) and, for order >= 5,
-accelerations likewise. The caller checks the whole motion: a node's clearance says nothing about
-what happens between layers.
+A node scores -inf where the wrist is out of reach, links 1 and 2 are near straight or folded, or
+some joint is not inside its limits with room to spare (:data:`TRIES`: the strict rule first). A
+step between layers moves a_N by at most :data:`STEP` grid cells and the bend by at most one, and
+may not change a joint limited to one turn by more than pi (that would cross its limit). Dynamic
+programming first finds the path whose worst node is best (max-min), then, among the paths as
+good, the one of least squared motion. Its corners are rounded off by a smoothing filter when the
+smoothed path keeps the rule and most of its clearance. The path's values become the knots of
+:class:`arm_plan.robot.motion.FreeDirections`, with the trajectory's order, velocities by central
+differences (zero at the ends) and, for order >= 5, accelerations likewise. The caller checks the
+whole motion: a node's clearance says nothing about what happens between layers.
 """
 
 from __future__ import annotations
@@ -128,11 +129,15 @@ def _grid(count: int, offset: float) -> FloatArray:
 class _Nodes(NamedTuple):
     """Every node of one elbow sign: its capped clearance (-inf where links 1 and 2 cannot reach
     the wrist or some joint cannot be inside its limits), ``|sin(a_2 - a_1)|`` and the joints'
-    smallest room to their limits (radians), each ``(layers, directions, bends)``."""
+    smallest room to their limits (radians), each ``(layers, directions, bends)``; ``seams``:
+    ``(layers, directions, bends, k)`` the angles of the k joints limited to one turn or less, in
+    [lower, lower + 2 pi) (a step between layers may not change one by more than pi: it would cross
+    the limit), or None when no joint is so limited."""
 
     clearance: FloatArray
     sine: FloatArray
     room: FloatArray
+    seams: FloatArray | None = None
 
     def scores(self, rule: tuple[float, float]) -> FloatArray:
         """The clearances of the nodes that keep ``rule`` = (smallest sine, room), -inf elsewhere."""
@@ -179,7 +184,12 @@ def _nodes(engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow
         distances = engine._distances(q[ok], tips[ok], exact_below=COMFORT)
         clearance[ok] = np.minimum(distances.reshape(int(ok.sum()), -1).min(axis=1), COMFORT)
     shape = (layers, directions, bends)
-    return _Nodes(clearance.reshape(shape), sine.reshape(shape), room.reshape(shape))
+    limited = np.flatnonzero(arm.upper - arm.lower < 2 * math.pi + 1e-9)
+    seams = None
+    if limited.size:
+        low = arm.lower[limited]
+        seams = (low + np.mod(q[:, limited] - low, 2 * math.pi)).reshape(*shape, limited.size)
+    return _Nodes(clearance.reshape(shape), sine.reshape(shape), room.reshape(shape), seams)
 
 
 class _Moves:
@@ -208,14 +218,18 @@ class _Moves:
         return np.moveaxis(padded[:, self.columns], 1, 0)
 
 
-def _best_path(scores: FloatArray, margin: float = -math.inf) -> tuple[list[tuple[int, int]], float, int]:
+def _best_path(scores: FloatArray, margin: float = -math.inf, seams: FloatArray | None = None) -> tuple[list[tuple[int, int]], float, int]:
     """Max-min, then least squared motion among the paths as good: each layer's cell, the worst
     node score, and its layer. No path (when no path reaches a layer above ``margin``): the best
     score reaching that layer (-inf: none at all) and the layer.
 
     A step moves a_N by at most STEP cells (a whole turn wraps) and the bend by at most one; the
     neighbourhood is a rectangle and the motion cost ``da^2 + db^2`` separable, so both passes run
-    one axis at a time."""
+    one axis at a time. With ``seams`` (:class:`_Nodes`) a step must also keep every joint limited
+    to one turn from changing by more than pi (crossing its limit): then each step is its own pass
+    (slower: the caller asks for it only when the path without it crosses a limit)."""
+    if seams is not None:
+        return _best_path_seams(scores, margin, seams)
     layers, directions, bends = scores.shape
     moves = _Moves(directions, bends)
     best = scores[0].copy()
@@ -250,6 +264,74 @@ def _best_path(scores: FloatArray, margin: float = -math.inf) -> tuple[list[tupl
     path.reverse()
     worst = int(np.argmin([scores[i, a, b] for i, (a, b) in enumerate(path)]))
     return path, bottleneck, worst
+
+
+def _shift(values: FloatArray, da: int, db: int, fill: float) -> FloatArray:
+    """``values`` (D, B, ...) moved by ``da`` cells of a_N (wrapping) and ``db`` bends: the entry at
+    (i, j) holds ``values[i - da, j - db]`` (``fill`` where j - db is outside)."""
+    out = np.roll(values, da, axis=0)
+    if db:
+        out = np.roll(out, db, axis=1)
+        if db > 0:
+            out[:, :db] = fill
+        else:
+            out[:, db:] = fill
+    return out
+
+
+def _best_path_seams(scores: FloatArray, margin: float, seams: FloatArray) -> tuple[list[tuple[int, int]], float, int]:
+    """:func:`_best_path` where a step may not change a limited joint by more than pi: one pass
+    per step (da, db), each masked by that step's seam test."""
+    layers, directions, bends = scores.shape
+    steps = _steps(bends)
+    allowed_steps = []  # per layer i >= 1 and step: (D, B) where the step from layer i - 1 keeps every seam
+    for i in range(1, layers):
+        allowed_steps.append([np.all(np.abs(seams[i] - _shift(seams[i - 1], da, db, np.nan)) <= math.pi, axis=-1) for da, db in steps])
+    best = scores[0].copy()
+    if not best.max() > margin:
+        return [], float(best.max()), 0
+    for i in range(1, layers):
+        reach = np.max(
+            [np.where(ok, _shift(best, da, db, -np.inf), -np.inf) for (da, db), ok in zip(steps, allowed_steps[i - 1], strict=True)], axis=0
+        )
+        best = np.minimum(reach, scores[i])
+        if not best.max() > margin:
+            return [], float(best.max()), i
+    bottleneck = float(best.max())
+    allowed = scores >= bottleneck
+    cost = np.where(allowed[0], 0.0, np.inf)
+    back = np.zeros((layers, directions, bends), dtype=np.intp)
+    for i in range(1, layers):
+        moved = np.array(
+            [
+                np.where(ok, _shift(cost, da, db, np.inf) + (da * da + db * db), np.inf)
+                for (da, db), ok in zip(steps, allowed_steps[i - 1], strict=True)
+            ]
+        )
+        back[i] = np.argmin(moved, axis=0)
+        cost = np.where(allowed[i], moved.min(axis=0), np.inf)
+    cell = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    path = [(int(cell[0]), int(cell[1]))]
+    for i in range(layers - 1, 0, -1):
+        a, b = path[-1]
+        da, db = steps[int(back[i, a, b])]
+        path.append(((a - da) % directions, b - db))
+    path.reverse()
+    worst = int(np.argmin([scores[i, a, b] for i, (a, b) in enumerate(path)]))
+    return path, bottleneck, worst
+
+
+def _crosses(path: list[tuple[int, int]], seams: FloatArray | None) -> bool:
+    """Whether a step of ``path`` changes a joint limited to one turn by more than pi."""
+    if seams is None or len(path) < 2:
+        return False
+    values = np.array([seams[i, a, b] for i, (a, b) in enumerate(path)])
+    return bool(np.any(np.abs(np.diff(values, axis=0)) > math.pi))
+
+
+def _steps(bends: int) -> list[tuple[int, int]]:
+    """Every allowed step (da, db) between layers."""
+    return [(da, db) for da in range(-STEP, STEP + 1) for db in ((-1, 0, 1) if bends > 1 else (0,))]
 
 
 def _interpolate(times: FloatArray, values: FloatArray, order: int) -> FreeDirections:
@@ -306,7 +388,10 @@ def choose_free_directions(
             keep = scores[i, column].copy()
             scores[i] = -np.inf
             scores[i, column] = keep
-        tries.append((*_best_path(scores, margin), rule))
+        found = _best_path(scores, margin)
+        if found[0] and _crosses(found[0], nodes.seams):  # rare: only then the slower, seam-aware pass
+            found = _best_path(scores, margin, nodes.seams)
+        tries.append((*found, rule))
         if tries[-1][0]:
             break
     path, worst, layer, rule = max(tries, key=lambda t: t[1])
