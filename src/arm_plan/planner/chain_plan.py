@@ -16,6 +16,9 @@
    2, then 4 times denser.
 4. **Choose.** Of the clear motions of the shortest route that has one, the one of least joint
    motion wins (sum over joints of the integral of |dq_k/dt|).
+5. **Joint space.** When no tip route gives a clear motion (or tip routing fails without a
+   proof), :func:`.chain_search.search_chain` searches the joint space (RRT-Connect with certified
+   edges, a stated budget); its motion is judged as in step 3.
 
 No plan: :class:`~arm_plan.errors.PlanningError` "no plan found", naming per elbow what blocked (a
 layer with no feasible configuration on the search grid, or the body, obstacle and time of the
@@ -32,6 +35,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from arm_plan.errors import PlanningError, UnreachableError
+from arm_plan.planner.chain_search import search_chain
 from arm_plan.planner.checks import ELBOWS, NO_PLAN, FinalCheck, check_waypoints
 from arm_plan.planner.context import Context
 from arm_plan.planner.messages import waypoint_names
@@ -42,6 +46,7 @@ from arm_plan.planner.result import Plan
 from arm_plan.planner.timing import Candidate
 from arm_plan.robot.motion import ArmMotion, FreeDirections
 from arm_plan.scenario import Scenario
+from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import ElbowSign
 
 if TYPE_CHECKING:
@@ -203,7 +208,14 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
     if unreachable is not None:
         raise PlanningError(f"{NO_PLAN}: {unreachable}")
     why: list[str] = []
-    for k, candidate in enumerate(_tip_candidates(scenario, arm, options, context.margin, tip_candidates)):
+    try:
+        candidates = _tip_candidates(scenario, arm, options, context.margin, tip_candidates)
+    except PlanningError as exc:  # a proof for the tip is one for the arm; else the joint space may still do
+        if str(exc).startswith(NO_PLAN):
+            raise
+        why.append(f"[tip routes]: {exc}")
+        candidates = []
+    for k, candidate in enumerate(candidates):
         orientations = _orientations(scenario, candidate)
         mine: list[str] = []
         found = [m for elbow in ELBOWS if (m := _motion(context, candidate, elbow, orientations, mine)) is not None]
@@ -213,4 +225,18 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
             best, *rest = sorted(found, key=lambda m: m.joint_motion)
             others = tuple(f"{label}; elbow {m.elbow:+d}]: clear but more joint motion ({m.joint_motion:.6f} rad)" for m in rest)
             return Plan.build(context, candidate, best.elbow, best.final, rejected=(*why, *others), free=best.free)
-    raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join(why))
+    searched = search_chain(context.engine, scenario, context.mode, context.margin, lambda motion: _judge_search(context, motion))
+    if isinstance(searched, str):
+        raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join([*why, searched]))
+    return Plan.build(context, searched.candidate, searched.elbow, searched.final, rejected=tuple(why), free=searched.free)
+
+
+def _judge_search(context: Context, motion: ArmMotion) -> FinalCheck | str:
+    """The joint-space search's motion judged as a tip route's: speeds, then clear (or what blocks)."""
+    assert isinstance(motion.tip, Trajectory)
+    times = motion.tip.sample_times(context.options.dt)
+    try:
+        fast, _ = _too_fast(motion, times)
+    except UnreachableError as exc:
+        return str(exc)
+    return fast if fast is not None else _judge(context, motion, times)

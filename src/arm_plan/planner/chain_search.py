@@ -1,0 +1,436 @@
+"""The joint-space search of an arm of 3 or more joints, when every tip route failed (issue 20 item 1).
+
+:mod:`.chain_plan` routes the tip as a point and then chooses the free directions; when no route
+gives a clear motion, :func:`search_chain` searches the joint space itself, one elbow sign of links
+1 and 2 at a time (:data:`~.checks.ELBOWS` order; the first that plans wins), held for the whole
+plan as the plan's representation requires.
+
+1. **Waypoint configurations.** Per waypoint, :data:`SAMPLES` free-direction samples (for N = 3 the
+   last link's direction evenly over a turn; for N >= 4 uniform random, seeded; a waypoint's
+   ``orientation`` fixes the last link's), solved by inverse kinematics with the elbow sign; kept
+   when :func:`node_ok` (every joint :data:`KEEP` rad inside its limits, :math:`e \\sin(a_2 - a_1)
+   \\ge` :data:`MIN_SINE`) and clear by the margin plus the slack; at most :data:`ROOTS` of them,
+   spread over the kept ones, are the trees' roots. The configuration reached at a waypoint starts
+   the next segment (a segment between two equal waypoints holds that configuration).
+2. **Certified straight edges** (:func:`certify_edge`). Along :math:`q(s) = q_a + s (q_b - q_a)`,
+   :math:`s \\in [0, 1]`, link k turns at the constant rate :math:`|\\Delta a_k| = |\\sum_{i \\le k}
+   s_i \\Delta q_i|` per unit s, so every point of body b moves at most :math:`V_b = \\sum_k
+   \\mathrm{lever}_{b,k} |\\Delta a_k|` (:attr:`ClearanceEngine.levers`) and, on an interval of
+   half-width h about a sample c, every clearance of body b is at least :math:`d_b(c) - h V_b`.
+   Intervals are split in two until that bound exceeds the margin everywhere (clear), or a sample is
+   at or below it (blocked), or :math:`h \\max_b V_b` falls below :data:`RESOLUTION` m (blocked:
+   undecided). The elbow sign: :math:`a_2 - a_1` is linear in q, so :math:`e \\sin(a_2 - a_1) \\ge`
+   :data:`MIN_SINE` along the edge iff it holds at both ends in one branch; joint limits: the box is
+   convex, the ends suffice.
+3. **RRT-Connect** in q (Euclidean metric, steps of at most :data:`STEP` rad, samples uniform in the
+   limit box, rejected where the elbow rule fails), every edge certified with the margin plus
+   :data:`SLACK` of the reach (room for the trajectory between nodes). Budget: :class:`Budget`
+   (nodes per segment and elbow, seconds per plan, a fixed seed: the same plan every time unless the
+   seconds run out). Then greedy shortcuts (from each node, the farthest later node joined by a
+   certified edge), and edges split to at most :data:`STEP` rad.
+4. **From a joint path to a plan** (:mod:`.chain_path`): tip via points and free-direction knots at
+   the nodes, each segment's time split by the joint path's length; the motion is judged by the
+   caller's judge (the planner's: speed limits, then certified or sampled as for a tip route) and,
+   when it is not clear, every edge is halved, at most :data:`SUBDIVISIONS` times.
+5. **Not found**: "not found within the budget (...)", naming the segment (waypoints B to C) and what
+   blocked per elbow. A sampling search never proves that no motion exists.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.clearance.engine import ClearanceEngine
+from arm_plan.errors import UnreachableError
+from arm_plan.planner.chain_path import halved, joint_path_motion
+from arm_plan.planner.checks import ELBOWS, FinalCheck
+from arm_plan.planner.messages import waypoint_names
+from arm_plan.planner.timing import Candidate
+from arm_plan.robot.motion import ArmMotion, FreeDirections
+from arm_plan.scenario import Mode, Scenario
+from arm_plan.trajectory.time_law import TimedPath
+from arm_plan.types import ElbowSign, FloatArray
+
+if TYPE_CHECKING:
+    from arm_plan.robot.arm import Arm
+
+__all__ = ["Budget", "ChainSearch", "EdgeCheck", "Judge", "certify_edge", "node_ok", "sampled_judge", "search_chain"]
+
+#: |sin(a_2 - a_1)| every node and edge keeps (links 1 and 2 away from stretched and folded).
+MIN_SINE = 0.1
+#: Radians every node keeps from each joint limit.
+KEEP = 0.05
+#: Largest edge of the trees, radians (Euclidean in q).
+STEP = 0.3
+#: Every tree edge and shortcut is certified above the margin plus this fraction of the reach, metres per metre.
+SLACK = 0.002
+#: First sampling of an edge: intervals whose bound moves a body by at most this fraction of the reach.
+FIRST_PASS = 0.04
+#: An interval still undecided when its bound moves a body by less than this (metres) counts as blocked.
+RESOLUTION = 1e-4
+#: Free-direction samples tried per waypoint and elbow, and roots kept among the clear ones.
+SAMPLES = 72
+ROOTS = 8
+#: Times the joint path is subdivided (every edge halved) when the motion between nodes is not clear.
+SUBDIVISIONS = 4
+
+
+@dataclass(frozen=True)
+class Budget:
+    """What the search may spend.
+
+    Attributes:
+        nodes: tree nodes per segment and elbow (both trees together, roots excluded).
+        seconds: wall-clock seconds for the whole search (a guard: a search stopped by it may
+            differ between runs; the node budget alone is deterministic).
+        seed: the seed of :func:`numpy.random.default_rng`.
+    """
+
+    nodes: int = 3000
+    seconds: float = 30.0
+    seed: int = 20
+
+    def describe(self) -> str:
+        return f"{self.nodes} nodes per segment and elbow, {self.seconds:g} s, {SAMPLES} free-direction samples per waypoint"
+
+
+class EdgeCheck(NamedTuple):
+    """A straight joint edge judged.
+
+    Attributes:
+        clear: every configuration of the edge is above the margin (certified).
+        bound: clear: a certified lower bound on every clearance along the edge, metres; blocked:
+            the smallest value found (a sample's clearance, or the bound left undecided).
+        samples: configurations whose distances were computed.
+        where: blocked: the edge parameter s in [0, 1] of the blocking sample; clear: NaN.
+        pair: blocked: (body index, obstacle index) of the blocking pair; clear: None.
+    """
+
+    clear: bool
+    bound: float
+    samples: int
+    where: float
+    pair: tuple[int, int] | None
+
+
+class ChainSearch(NamedTuple):
+    """A clear motion found by the joint-space search: what :func:`.chain_plan.plan_chain` needs.
+
+    Attributes:
+        candidate: the tip's trajectory through the waypoints and the joint path's via points.
+        free: the free directions at the same knots.
+        elbow: the elbow sign of links 1 and 2.
+        final: the judge's final check of the motion.
+        nodes: tree nodes grown for this elbow, all segments together (roots excluded).
+    """
+
+    candidate: Candidate
+    free: FreeDirections
+    elbow: ElbowSign
+    final: FinalCheck
+    nodes: int
+
+
+def certify_edge(engine: ClearanceEngine, qa: FloatArray, qb: FloatArray, margin: float) -> EdgeCheck:
+    """Judge the straight edge from ``qa`` to ``qb`` (joint angles, radians) against ``margin``
+    metres (see the module docstring, step 2)."""
+    arm = engine.arm
+    assert arm is not None
+    dq = np.asarray(qb, dtype=float) - np.asarray(qa, dtype=float)
+    if not engine.obstacles:
+        return EdgeCheck(True, math.inf, 0, math.nan, None)
+    turns = np.abs(np.cumsum(np.asarray(arm.axis_signs, dtype=float) * dq))
+    speed = engine.levers @ turns  # (bodies,) metres per unit s
+    top = float(speed.max())
+    count = max(1, math.ceil(top / (2 * FIRST_PASS * arm.reach)))
+    centres, half = (np.arange(count) + 0.5) / count, 0.5 / count
+    bound, samples = math.inf, 0
+    while True:
+        q = np.asarray(qa, dtype=float) + centres[:, None] * dq
+        d = engine.distances(q)
+        samples += centres.size
+        per_body = d.min(axis=2)  # (n, bodies)
+        low = per_body.min(axis=1)
+        if np.any(low <= margin):
+            i = int(np.flatnonzero(low <= margin)[0])
+            b, o = np.unravel_index(int(np.argmin(d[i])), d[i].shape)
+            return EdgeCheck(False, float(low[i]), samples, float(centres[i]), (int(b), int(o)))
+        lower = (per_body - half * speed).min(axis=1)
+        done = lower > margin
+        if np.any(done):
+            bound = min(bound, float(lower[done].min()))
+        if np.all(done):
+            return EdgeCheck(True, bound, samples, math.nan, None)
+        if half * top <= RESOLUTION:
+            i = int(np.flatnonzero(~done)[0])
+            b, o = np.unravel_index(int(np.argmin(d[i])), d[i].shape)
+            return EdgeCheck(False, float(lower[i]), samples, float(centres[i]), (int(b), int(o)))
+        rest = centres[~done]
+        half /= 2
+        centres = np.sort(np.concatenate([rest - half, rest + half]))
+
+
+def _elbow_angle(arm: Arm, q: FloatArray, elbow: ElbowSign) -> FloatArray:
+    """``elbow (a_2 - a_1) = elbow (phi_2 - phi_1 + s_2 q_2)``, radians, for ``q`` (..., N): linear in q."""
+    offsets, signs = arm.link_offsets, arm.axis_signs
+    return np.asarray(elbow * (offsets[1] - offsets[0] + signs[1] * np.asarray(q, dtype=float)[..., 1]), dtype=float)
+
+
+def _nodes_ok(arm: Arm, q: FloatArray, elbow: ElbowSign) -> NDArray[np.bool_]:
+    """:func:`node_ok` of each row of ``q`` (n, N)."""
+    inside = np.all((q >= arm.lower + KEEP) & (q <= arm.upper - KEEP), axis=-1)
+    out: NDArray[np.bool_] = inside & (np.sin(_elbow_angle(arm, q, elbow)) >= MIN_SINE)
+    return out
+
+
+def node_ok(arm: Arm, q: FloatArray, elbow: ElbowSign) -> bool:
+    """Every joint at least :data:`KEEP` rad inside its limits and ``elbow sin(a_2 - a_1) >= MIN_SINE``."""
+    return bool(_nodes_ok(arm, np.asarray(q, dtype=float)[np.newaxis], elbow)[0])
+
+
+def _same_branch(arm: Arm, qa: FloatArray, qb: FloatArray, elbow: ElbowSign) -> bool:
+    """Both ends (each :func:`node_ok`) in one branch of ``elbow sin(a_2 - a_1) >= MIN_SINE``: then so is the edge."""
+    ends = _elbow_angle(arm, np.stack([qa, qb]), elbow)
+    return bool(math.floor(ends[0] / (2 * math.pi)) == math.floor(ends[1] / (2 * math.pi)))
+
+
+class _Search:
+    """One elbow's search: its engine, margins, budget and random generator, and what blocked."""
+
+    def __init__(self, engine: ClearanceEngine, elbow: ElbowSign, margin: float, budget: Budget, deadline: float) -> None:
+        assert engine.arm is not None
+        self.engine, self.arm, self.elbow, self.margin = engine, engine.arm, elbow, margin
+        self.edge_margin = margin + SLACK * engine.arm.reach
+        self.budget, self.deadline = budget, deadline
+        self.rng = np.random.default_rng(budget.seed)
+        self.blocked: Counter[tuple[int, int]] = Counter()
+        self.nodes = 0  # this segment's
+        self.grown = 0  # every segment's
+        self.queue: list[FloatArray] = []
+
+    def edge_ok(self, qa: FloatArray, qb: FloatArray) -> bool:
+        if not (node_ok(self.arm, qb, self.elbow) and _same_branch(self.arm, qa, qb, self.elbow)):
+            return False
+        check = certify_edge(self.engine, qa, qb, self.edge_margin)
+        if check.pair is not None:
+            self.blocked[check.pair] += 1
+        return check.clear
+
+    def roots(self, position: tuple[float, float], orientation: float | None) -> FloatArray:
+        """``(k, N)`` clear configurations with the tip at ``position`` (step 1), k <= ROOTS."""
+        arm, count = self.arm, self.arm.dof - 2
+        if count == 1:
+            free = np.linspace(-math.pi, math.pi, SAMPLES, endpoint=False)[:, None]
+            if orientation is not None:
+                free = np.array([[orientation]])
+        else:
+            free = self.rng.uniform(-math.pi, math.pi, (SAMPLES, count))
+            if orientation is not None:
+                free[:, -1] = orientation
+        found = []
+        for f in free:
+            try:
+                q = arm.inverse_kinematics(np.asarray(position, dtype=float), self.elbow, free=f[None, :])[0]
+            except UnreachableError:
+                continue
+            if node_ok(arm, q, self.elbow) and float(self.engine.distances(q).min(initial=math.inf)) > self.edge_margin:
+                found.append(q)
+        if not found:
+            return np.empty((0, arm.dof))
+        keep = np.unique(np.linspace(0, len(found) - 1, min(ROOTS, len(found))).round().astype(int))
+        return np.array([found[i] for i in keep])
+
+    def sample(self) -> FloatArray:
+        """A random configuration inside the limits (less KEEP) with the elbow rule, drawn in batches."""
+        while not self.queue:
+            q = self.rng.uniform(self.arm.lower + KEEP, self.arm.upper - KEEP, (256, self.arm.dof))
+            self.queue = list(q[_nodes_ok(self.arm, q, self.elbow)])
+        return self.queue.pop()
+
+    def out_of_budget(self) -> bool:
+        return self.nodes >= self.budget.nodes or time.perf_counter() > self.deadline
+
+
+class _Tree:
+    """Nodes (joint angles), their parents (-1 at a root) and roots."""
+
+    def __init__(self, roots: FloatArray) -> None:
+        self.q = [np.asarray(r, dtype=float) for r in roots]
+        self.parent = [-1] * len(self.q)
+        self.array = np.zeros((max(64, 2 * len(self.q)), roots.shape[1]))
+        self.array[: len(self.q)] = roots
+
+    def nearest(self, q: FloatArray) -> int:
+        return int(np.argmin(((self.array[: len(self.q)] - q) ** 2).sum(axis=1)))
+
+    def add(self, q: FloatArray, parent: int) -> int:
+        if len(self.q) == self.array.shape[0]:
+            self.array = np.concatenate([self.array, np.zeros_like(self.array)])
+        self.array[len(self.q)] = q
+        self.q.append(q)
+        self.parent.append(parent)
+        return len(self.q) - 1
+
+    def path(self, i: int) -> list[FloatArray]:
+        """Root to node ``i``."""
+        out = []
+        while i >= 0:
+            out.append(self.q[i])
+            i = self.parent[i]
+        return out[::-1]
+
+
+def _extend(search: _Search, tree: _Tree, target: FloatArray) -> tuple[str, int]:
+    """One step of at most STEP rad from the nearest node toward ``target``: ("reached" | "advanced" | "trapped", node)."""
+    i = tree.nearest(target)
+    gap = target - tree.q[i]
+    distance = float(np.linalg.norm(gap))
+    reached = distance <= STEP
+    new = target if reached else tree.q[i] + gap * (STEP / distance)
+    if search.out_of_budget() or not search.edge_ok(tree.q[i], new):
+        return "trapped", i
+    search.nodes += 1
+    search.grown += 1
+    return ("reached" if reached else "advanced"), tree.add(np.asarray(new, dtype=float), i)
+
+
+def _connect(search: _Search, tree: _Tree, target: FloatArray) -> tuple[str, int]:
+    """Extend ``tree`` toward ``target`` until it is reached or blocked."""
+    while True:
+        status, i = _extend(search, tree, target)
+        if status != "advanced":
+            return status, i
+
+
+def _rrt_connect(search: _Search, starts: FloatArray, goals: FloatArray) -> list[FloatArray] | str:
+    """A certified joint path from one of ``starts`` to one of ``goals``, or why none was found."""
+    trees = (_Tree(starts), _Tree(goals))
+    forward = True  # trees[0] grows from the starts
+    a, b = trees
+    status, j = _connect(search, b, a.q[0])
+    if status == "reached":
+        return [*a.path(0), *b.path(j)[::-1][1:]]
+    while not search.out_of_budget():
+        status, i = _extend(search, a, search.sample())
+        if status != "trapped":
+            status, j = _connect(search, b, a.q[i])
+            if status == "reached":
+                first, second = (a.path(i), b.path(j)) if forward else (b.path(j), a.path(i))
+                return [*first, *second[::-1][1:]]
+        a, b, forward = b, a, not forward
+    gap = min(float(np.sqrt(((trees[1].array[: len(trees[1].q)] - q) ** 2).sum(axis=1)).min()) for q in trees[0].q)
+    what = "the time" if search.nodes < search.budget.nodes else f"{search.nodes} nodes"
+    blocking = ""
+    if search.blocked:
+        (body, obstacle), _ = search.blocked.most_common(1)[0]
+        blocking = f", blocked most often by {search.engine.bodies[body]} against obstacle {obstacle}"
+    return f"the trees used {what} and stayed {gap:.3g} rad apart{blocking}"
+
+
+def _shortcut(search: _Search, path: list[FloatArray]) -> list[FloatArray]:
+    """Greedy shortcuts keeping every edge certified, then edges split to at most STEP rad."""
+    kept, i = [path[0]], 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1 and not search.edge_ok(path[i], path[j]):
+            j -= 1
+        kept.append(path[j])
+        i = j
+    out = [kept[0]]
+    for qa, qb in itertools.pairwise(kept):
+        parts = max(1, math.ceil(float(np.linalg.norm(qb - qa)) / STEP))
+        out.extend(qa + (qb - qa) * (k / parts) for k in range(1, parts + 1))
+    return out
+
+
+def _joint_path(search: _Search, scenario: Scenario) -> list[list[FloatArray]] | str:
+    """Per segment, the certified joint path's nodes (waypoint to waypoint), or why not."""
+    names = waypoint_names(len(scenario.waypoints))
+    waypoints = scenario.waypoints
+    starts = search.roots(waypoints[0].position, waypoints[0].orientation)
+    if not starts.size:
+        return f"no clear configuration at waypoint {names[0]} among the samples"
+    segments: list[list[FloatArray]] = []
+    for k in range(len(waypoints) - 1):
+        here, there = waypoints[k], waypoints[k + 1]
+        if here.position == there.position and there.orientation in (None, here.orientation) and len(starts) == 1:
+            segments.append([starts[0]])  # a hold keeps its configuration
+            continue
+        goals = search.roots(there.position, there.orientation)
+        if not goals.size:
+            return f"from waypoint {names[k]} to {names[k + 1]}: no clear configuration at waypoint {names[k + 1]} among the samples"
+        search.nodes = 0
+        found = _rrt_connect(search, starts, goals)
+        if isinstance(found, str):
+            return f"from waypoint {names[k]} to {names[k + 1]}: {found}"
+        segments.append(_shortcut(search, found))
+        starts = found[-1][np.newaxis]
+    return segments
+
+
+#: Judges a motion: its final check when clear (and within the speed limits), else what blocks.
+Judge = Callable[[ArmMotion], FinalCheck | str]
+
+
+def sampled_judge(engine: ClearanceEngine, margin: float, dt: float) -> Judge:
+    """A judge sampling the motion's clearance every ``dt`` seconds against ``margin`` metres
+    (no speed limits: :func:`.chain_plan.plan_chain` passes its own judge, certified by default)."""
+
+    def judge(motion: ArmMotion) -> FinalCheck | str:
+        times = motion.tip.path.sample_times(dt) if isinstance(motion.tip, TimedPath) else motion.tip.sample_times(dt)
+        try:
+            profile = engine.profile_at(times, motion.tip.position(times), motion.elbow, motion.free_at(times))
+        except UnreachableError as exc:
+            return str(exc)
+        worst = profile.worst
+        if worst is None or worst.clearance > margin:
+            return FinalCheck(worst, None, profile)
+        return f"{worst.body} against obstacle {worst.obstacle} at t = {worst.time:.6g} s (clearance {worst.clearance:.6g} m)"
+
+    return judge
+
+
+def _plan_elbow(scenario: Scenario, mode: Mode, judge: Judge, search: _Search) -> ChainSearch | str:
+    """The clear motion of one elbow, or why not."""
+    arm = search.arm
+    segments = _joint_path(search, scenario)
+    if isinstance(segments, str):
+        return segments
+    failure = ""
+    for attempt in range(SUBDIVISIONS + 1):
+        candidate, free = joint_path_motion(scenario, arm, mode, segments)
+        final = judge(ArmMotion(arm, candidate.trajectory, search.elbow, free))
+        if not isinstance(final, str):
+            return ChainSearch(candidate, free, search.elbow, final, search.grown)
+        failure = final
+        if attempt < SUBDIVISIONS:
+            segments = halved(segments)
+    return f"a joint path was found, but after {SUBDIVISIONS} subdivisions the motion between its nodes is not clear: {failure}"
+
+
+def search_chain(
+    engine: ClearanceEngine, scenario: Scenario, mode: Mode, margin: float, judge: Judge, budget: Budget | None = None
+) -> ChainSearch | str:
+    """A clear motion of the scenario for the engine's arm (3 or more joints) found in joint space,
+    or the reason none was found ("not found within the budget ...", per elbow); see the module
+    docstring. ``margin`` in metres; ``judge`` decides whether the motion through the joint path's
+    nodes is clear (:func:`sampled_judge`, or the planner's)."""
+    assert engine.arm is not None and engine.arm.dof >= 3
+    budget = budget or Budget()
+    deadline = time.perf_counter() + budget.seconds
+    why = []
+    for elbow in ELBOWS:
+        found = _plan_elbow(scenario, mode, judge, _Search(engine, elbow, margin, budget, deadline))
+        if not isinstance(found, str):
+            return found
+        why.append(f"elbow {elbow:+d}: {found}")
+    return f"joint-space search: not found within the budget ({budget.describe()}): " + "; ".join(why)
