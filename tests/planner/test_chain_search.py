@@ -118,6 +118,8 @@ def test_every_tip_route_fails_but_the_joint_space_search_plans(gap_plan, monkey
     assert len(result.via_points) >= 1 and all(v.segment == 0 for v in result.via_points)
     assert any("tip route" in line for line in result.rejected)
     true = _check(result, GAP_CHAIN, discs)
+    assert result.check == "certified" and result.certified_min_clearance is not None  # judged as a tip route's motion
+    assert result.margin < result.certified_min_clearance <= true
     assert true < 0.07  # it went through the gap (0.07 m is the most link 3 can have there)
 
 
