@@ -7,6 +7,11 @@ Pinocchio's RNEA (:func:`arm_plan.dynamics.torques_rnea`), limits through toppra
 (collocation), toppra's Seidel solver, its two passes (``_passes``: with one round-off guard) and
 its ``ParametrizeConstAccel``. Nothing of :mod:`arm_plan.retime.optimal` is used.
 
+An arm of N >= 3 joints: q(s), q'(s) and q''(s) are the plan's own :class:`~arm_plan.robot.motion.ArmMotion`
+along the path (its tip and free directions in path time, exact derivatives; ``ArmMotion.state`` at
+path time s, right-sided at knots), torques by Pinocchio's RNEA; the grid holds the free
+directions' knots as well.
+
 Tip limits (``tip_speed`` v, ``tip_acceleration`` A), which toppra's joint constraints cannot express:
 the speed as an x bound ``v^2 / |p'|^2`` (in the same capped ``LinearConstraint`` as the joint
 velocities), the acceleration ``p' u + p'' x`` through toppra's canonical ``LinearConstraint`` with
@@ -61,6 +66,12 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000, tip_sides: int = 16) -> 
     tip_speed = math.nan if tip_limits is None or tip_limits.tip_speed is None else tip_limits.tip_speed
     tip_acceleration = math.nan if tip_limits is None or tip_limits.tip_acceleration is None else tip_limits.tip_acceleration
     gravity = plan.scenario.gravity
+    dof = 2 if arm is None else arm.dof
+    chain = None
+    if arm is not None and dof > 2:
+        from arm_plan.robot.motion import ArmMotion
+
+        chain = ArmMotion(arm, trajectory, elbow, plan.free)
 
     def tip_path(s_arr, order):
         k = np.clip(np.searchsorted(trajectory.knots, s_arr, side="right") - 1, 0, len(trajectory.durations) - 1)
@@ -72,6 +83,9 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000, tip_sides: int = 16) -> 
             p = [tip_path(s_arr, d) for d in range(3)]
             if arm is None:  # a point: the tip path is the path
                 return p[order] if np.ndim(s) else p[order][0]
+            if chain is not None:  # N >= 3 joints: the plan's own joint motion along the path
+                out = chain.state(s_arr)[order]
+                return out if np.ndim(s) else out[0]
             q = np.asarray(arm.inverse_kinematics(p[0], elbow, continuous=False)).reshape(-1, 2)
             if order == 0:
                 out = q
@@ -82,7 +96,7 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000, tip_sides: int = 16) -> 
 
         @property
         def dof(self):
-            return 2
+            return dof
 
         def __init__(self, interval=(0.0, trajectory.duration)):
             self.interval = np.array(interval, dtype=float)
@@ -131,10 +145,11 @@ def toppra_duration(plan: Plan, gridpoints: int = 2000, tip_sides: int = 16) -> 
     if np.all(np.isfinite(limits.effort)):
         constraints.append(
             toppra.constraint.SecondOrderConstraint.joint_torque_constraint(
-                inverse_dynamics, np.stack([-limits.effort, limits.effort], axis=1), np.zeros(2)
+                inverse_dynamics, np.stack([-limits.effort, limits.effort], axis=1), np.zeros(dof)
             )
         )
-    grid = np.unique(np.concatenate([np.linspace(0.0, trajectory.duration, gridpoints + 1), trajectory.knots]))
+    knots = trajectory.knots if chain is None else np.union1d(trajectory.knots, plan.free.knots[plan.free.knots < trajectory.duration])
+    grid = np.unique(np.concatenate([np.linspace(0.0, trajectory.duration, gridpoints + 1), knots]))
     toppra.setup_logging("CRITICAL")
     from toppra.parametrizer import ParametrizeConstAccel
 

@@ -400,9 +400,9 @@ def test_a_plan_of_three_joints_reports_its_joints(arms):
     assert '"names": [\n      "joint1",\n      "joint2",\n      "joint3"\n    ]' in to_json(data)
     assert "L1 = 7 m, L2 = 6 m, L3 = 5 m" in plan_summary(plan)
     assert retime(plan, "none").joints is profile
-    for method in ("uniform", "optimal", "segments"):
-        with pytest.raises(RetimeInputError, match=f"--retime {method} is for arms of two joints; this arm has 3"):
-            retime(plan, method)
+    # uniform and optimal retime arms of N joints (tests/retime/test_chain_retime.py); segments does not
+    with pytest.raises(RetimeInputError, match="--retime segments is for arms of two joints; this arm has 3"):
+        retime(plan, "segments")
 
 
 def test_joint_limit_figure_of_three_joints(arms, tmp_path):

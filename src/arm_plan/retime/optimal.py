@@ -65,30 +65,52 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from arm_plan.dynamics.model import PlanarModel, joint_motion, torques
+from arm_plan.dynamics.chain import ChainMotion, chain_pieces
+from arm_plan.dynamics.model import PlanarModel, joint_motion, torques, torques_rnea
 from arm_plan.dynamics.peaks import SINGULAR_SIN, JointLimits, JointProfile, joint_profile
 from arm_plan.dynamics.tip_peaks import TipLimits, TipProfile, tip_profile
 from arm_plan.errors import PlanningError
 from arm_plan.robot.arm import Arm
+from arm_plan.robot.motion import ArmMotion, FreeDirections
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimedPath, TimeLaw
 from arm_plan.types import FloatArray
 
-__all__ = ["GRID_POINTS", "LAMBDAS", "TIP_POLYGON_SIDES", "OptimalLaw", "TimeLawError", "optimal_time_law", "path_grid", "tip_polygon"]
+__all__ = [
+    "CHAIN_GRID_POINTS",
+    "GRID_POINTS",
+    "LAMBDAS",
+    "TIP_POLYGON_SIDES",
+    "ChainPath",
+    "OptimalLaw",
+    "PathQuantities",
+    "TimeLawError",
+    "TwoJointPath",
+    "optimal_time_law",
+    "path_grid",
+    "tip_polygon",
+]
 
 #: Grid intervals over the whole path (split among segments by duration).
 GRID_POINTS = 400
+#: Grid intervals over the path of an arm of 3 or more joints: its free directions' knots (every
+#: 0.15 s or so of path time) add a switch of the optimal law at each, where the grid's piecewise
+#: constant path acceleration loses time in proportion to the interval (three_link Task 3 with
+#: velocity 1 and acceleration 2: 4.712 s on 400 intervals, 4.624 s on 1000, 4.594 s on 2000).
+CHAIN_GRID_POINTS = 1000
 #: Fewest grid intervals per polynomial segment.
 MIN_PER_SEGMENT = 8
 #: Where in each grid interval the constraints are imposed (fractions of its length).
 LAMBDAS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Sides of the regular polygon inscribed in the tip acceleration's disc (module docstring).
 TIP_POLYGON_SIDES = 16
+#: An extra knot (free directions) this close to a path knot, relative to the duration, is that knot.
+KNOT_MERGE = 1e-9
 #: Stages whose LP tables are built at once (bounds the memory of the pair tables).
 STAGE_CHUNK = 64
 #: Rounds of tightening the intervals that exceed a limit before slowing the whole law.
@@ -136,11 +158,22 @@ def tip_polygon(sides: int = TIP_POLYGON_SIDES) -> tuple[FloatArray, float]:
     return np.stack([np.cos(angles), np.sin(angles)], axis=1), math.cos(math.pi / sides)
 
 
-def path_grid(path: Trajectory, points: int = GRID_POINTS) -> FloatArray:
-    """The grid in path seconds: every knot, each segment split evenly (``points`` in all)."""
+def path_grid(path: Trajectory, points: int = GRID_POINTS, extra: FloatArray | None = None) -> FloatArray:
+    """The grid in path seconds: every knot, each segment split evenly (``points`` in all).
+
+    ``extra``: more knots (path seconds; an arm's free directions'), each piece between two knots
+    of either split the same way; one within ``KNOT_MERGE`` (relative to the duration) of a path
+    knot is that knot (the path's knots must be grid points exactly, :meth:`TimedPath.of`).
+    """
     knots = path.knots
+    if extra is not None:
+        inner = np.asarray(extra, dtype=float)
+        inner = inner[(inner > 0.0) & (inner < path.duration)]
+        near = np.abs(inner[:, None] - knots[None, :]).min(axis=1, initial=np.inf) <= KNOT_MERGE * path.duration
+        knots = np.unique(np.concatenate([knots, inner[~near]]))
     parts = [knots[:1]]
-    for k, span in enumerate(path.durations):
+    spans = path.durations if extra is None else np.diff(knots)  # (a path's own durations: its grid as before)
+    for k, span in enumerate(spans):
         n = max(MIN_PER_SEGMENT, math.ceil(points * span / path.duration))
         inner = knots[k] + span * np.arange(1, n) / n
         parts.append(inner[(inner > knots[k]) & (inner < knots[k + 1])])
@@ -149,34 +182,94 @@ def path_grid(path: Trajectory, points: int = GRID_POINTS) -> FloatArray:
     return grid
 
 
+class PathQuantities(Protocol):
+    """The joint path along the tip path, per grid interval (module docstring, "Path constraints").
+
+    ``joints(interval, s)`` gives ``(n, N)`` q(s), q'(s) = dq/ds, q''(s) at path times ``s``, each
+    evaluated one-sided with the polynomials of its grid ``interval``; ``torques`` the joint torques
+    (N m) of ``(q, v, a)`` under ``gravity`` (m/s^2).
+    """
+
+    dof: int
+
+    def joints(self, interval: NDArray[np.intp], s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+
+    def torques(self, q: FloatArray, v: FloatArray, a: FloatArray, gravity: Any) -> FloatArray: ...
+
+
+class TwoJointPath:
+    """:class:`PathQuantities` of a two-joint arm: the closed-form inverse kinematics of the tip path
+    (:func:`arm_plan.dynamics.model.joint_motion`) and torques (:func:`arm_plan.dynamics.model.torques`)."""
+
+    dof = 2
+
+    def __init__(self, planar: PlanarModel, elbow: int, path: Trajectory, grid: FloatArray):
+        self.planar, self.elbow, self.path = planar, elbow, path
+        self.segment = path.x.segment_index((grid[:-1] + grid[1:]) / 2)
+
+    def joints(self, interval: NDArray[np.intp], s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        p, dp, ddp = _tip_path(self.path, self.segment[interval], s)
+        motion = joint_motion(self.planar, self.elbow, p, dp, ddp)
+        _singular_check(np.abs(motion.sin_elbow), s)
+        return motion.q, motion.qdot, motion.qddot
+
+    def torques(self, q: FloatArray, v: FloatArray, a: FloatArray, gravity: Any) -> FloatArray:
+        return torques(self.planar, q, v, a, gravity)
+
+
+class ChainPath:
+    """:class:`PathQuantities` of an arm of 3 or more joints: its :class:`~arm_plan.robot.motion.ArmMotion`
+    along the path (tip and free directions in path time), evaluated on the pieces of
+    :func:`arm_plan.dynamics.chain.chain_pieces` (the grid holds every knot of both, so each grid
+    interval lies in one piece) by :class:`~arm_plan.dynamics.chain.ChainMotion`; torques by
+    Pinocchio's RNEA (:func:`arm_plan.dynamics.model.torques_rnea`)."""
+
+    def __init__(self, arm: Arm, elbow: int, path: Trajectory, free: FreeDirections, grid: FloatArray):
+        motion = ArmMotion(arm, path, 1 if elbow >= 0 else -1, free)
+        pieces = chain_pieces(motion)
+        self.arm, self.dof = arm, arm.dof
+        self.kernel = ChainMotion(motion, pieces, (0.0, 0.0, 0.0))
+        middle = (grid[:-1] + grid[1:]) / 2
+        self.piece = np.clip(np.searchsorted(pieces.starts, middle, side="right") - 1, 0, pieces.starts.size - 1)
+
+    def joints(self, interval: NDArray[np.intp], s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        q, dq, ddq, sin = self.kernel.state(self.piece[interval], s)
+        _singular_check(sin, s)
+        return q, dq, ddq
+
+    def torques(self, q: FloatArray, v: FloatArray, a: FloatArray, gravity: Any) -> FloatArray:
+        return torques_rnea(self.arm, q, v, a, gravity)
+
+
+def _singular_check(sin: FloatArray, s: FloatArray) -> None:
+    singular = ~(sin > SINGULAR_SIN)
+    if np.any(singular):
+        where = float(s[int(np.argmax(singular))])
+        raise TimeLawError(f"no time law helps: the arm is singular (stretched or folded) at path time s = {where:.6g} s")
+
+
 class _Rows:
     """Constraint rows ``a u + b x_i + c <= 1`` per grid point (``(N + 1, m)`` each; module docstring):
     the joints' (with an arm and joint limits), then the tip's."""
 
     def __init__(
-        self,
-        planar: PlanarModel | None,
-        elbow: int | None,
-        path: Trajectory,
-        grid: FloatArray,
-        limits: JointLimits | None,
-        gravity: Any,
-        tip: TipLimits,
+        self, joints: PathQuantities | None, path: Trajectory, grid: FloatArray, limits: JointLimits | None, gravity: Any, tip: TipLimits
     ):
         n = grid.size - 1
         lam = np.asarray(LAMBDAS)
         span = np.diff(grid)
         s = (grid[:-1, None] + lam * span[:, None]).reshape(-1)  # (n * L,)
         s[lam.size - 1 :: lam.size] = grid[1:]  # interval ends exactly at the next grid point
+        interval = np.repeat(np.arange(n), lam.size)
         segment = np.repeat(path.x.segment_index((grid[:-1] + grid[1:]) / 2), lam.size)
         offset = np.tile(2.0 * lam, n) * np.repeat(span, lam.size)  # 2 (s - s_i)
         a: list[FloatArray] = []
         b: list[FloatArray] = []
         c: list[FloatArray] = []
-        self.joints = planar is not None and elbow is not None and limits is not None and limits.any
-        if self.joints:
-            assert planar is not None and elbow is not None and limits is not None
-            self._joint_rows(planar, elbow, path, segment, s, offset, limits, gravity, (a, b, c))
+        self.quantities = joints if joints is not None and limits is not None and limits.any else None
+        if self.quantities is not None:
+            assert limits is not None
+            self._joint_rows(self.quantities, interval, s, offset, limits, gravity, (a, b, c))
         _, dp, ddp = _tip_path(path, segment, s)
         _tip_rows(tip, dp, ddp, offset, (a, b, c))
         shape = (n, len(a) * lam.size)
@@ -184,14 +277,12 @@ class _Rows:
         if a:
             for target, rows in ((self.a, a), (self.b, b), (self.c, c)):
                 target[:n] = np.stack(rows, axis=-1).reshape(n, lam.size, len(rows)).reshape(shape)
-            self._last_point(planar, elbow, path, limits, gravity, tip, len(a))
+            self._last_point(path, limits, gravity, tip, len(a))
 
+    @staticmethod
     def _joint_rows(
-        self,
-        planar: PlanarModel,
-        elbow: int,
-        path: Trajectory,
-        segment: Any,
+        joints: PathQuantities,
+        interval: NDArray[np.intp],
         s: FloatArray,
         offset: FloatArray,
         limits: JointLimits,
@@ -200,12 +291,12 @@ class _Rows:
     ) -> None:
         """The joints' velocity, acceleration and effort rows, appended to ``out`` (a, b, c)."""
         a, b, c = out
-        q, dq, ddq = self._joint_path(planar, elbow, path, segment, s)
+        q, dq, ddq = joints.joints(interval, s)
         zero = np.zeros_like(dq)
-        a_tau = torques(planar, q, zero, dq, (0.0, 0.0, 0.0))
-        b_tau = torques(planar, q, dq, ddq, (0.0, 0.0, 0.0))
-        c_tau = torques(planar, q, zero, zero, gravity)
-        for j in range(2):
+        a_tau = joints.torques(q, zero, dq, (0.0, 0.0, 0.0))
+        b_tau = joints.torques(q, dq, ddq, (0.0, 0.0, 0.0))
+        c_tau = joints.torques(q, zero, zero, gravity)
+        for j in range(joints.dof):
             if math.isfinite(limits.velocity[j]):
                 weight = dq[:, j] ** 2 / limits.velocity[j] ** 2
                 a.append(offset * weight)
@@ -221,33 +312,14 @@ class _Rows:
                         b.append(sign * xb / limit)
                         c.append(sign * cc / limit)
 
-    @staticmethod
-    def _joint_path(planar: PlanarModel, elbow: int, path: Trajectory, segment: Any, s: FloatArray) -> tuple[FloatArray, ...]:
-        p, dp, ddp = _tip_path(path, segment, s)
-        motion = joint_motion(planar, elbow, p, dp, ddp)
-        singular = np.abs(motion.sin_elbow) <= SINGULAR_SIN
-        if np.any(singular):
-            where = float(s[int(np.argmax(singular))])
-            raise TimeLawError(f"no time law helps: the arm is singular (stretched or folded) at path time s = {where:.6g} s")
-        return motion.q, motion.qdot, motion.qddot
-
-    def _last_point(
-        self,
-        planar: PlanarModel | None,
-        elbow: int | None,
-        path: Trajectory,
-        limits: JointLimits | None,
-        gravity: Any,
-        tip: TipLimits,
-        rows: int,
-    ) -> None:
+    def _last_point(self, path: Trajectory, limits: JointLimits | None, gravity: Any, tip: TipLimits, rows: int) -> None:
         """Rows at the last grid point: joint and tip velocity on x_N and gravity's torque (u is not
         used there, so the acceleration rows are 0)."""
         end, last = np.array([path.duration]), np.array([len(path.durations) - 1])
         column = 0
-        if self.joints:
-            assert planar is not None and elbow is not None and limits is not None
-            column = self._last_joint_point(planar, elbow, path, limits, gravity, end, last)
+        if self.quantities is not None:
+            assert limits is not None
+            column = self._last_joint_point(self.quantities, limits, gravity, end)
         if math.isfinite(tip.speed):
             dp = _tip_path(path, last, end)[1]
             self.b[-1, column] = float(np.sum(dp[0] ** 2)) / tip.speed**2
@@ -256,13 +328,12 @@ class _Rows:
             column += TIP_POLYGON_SIDES
         assert column == rows  # the same row order as the intervals' first point
 
-    def _last_joint_point(
-        self, planar: PlanarModel, elbow: int, path: Trajectory, limits: JointLimits, gravity: Any, end: FloatArray, last: FloatArray
-    ) -> int:
-        q, dq, _ = self._joint_path(planar, elbow, path, last, end)
-        c_tau = torques(planar, q, np.zeros_like(dq), np.zeros_like(dq), gravity)[0]
+    def _last_joint_point(self, joints: PathQuantities, limits: JointLimits, gravity: Any, end: FloatArray) -> int:
+        """The joints' rows at the path's end, evaluated in the last grid interval."""
+        q, dq, _ = joints.joints(np.array([self.a.shape[0] - 2]), end)
+        c_tau = joints.torques(q, np.zeros_like(dq), np.zeros_like(dq), gravity)[0]
         column = 0
-        for j in range(2):
+        for j in range(joints.dof):
             if math.isfinite(limits.velocity[j]):
                 self.b[-1, column] = dq[0, j] ** 2 / limits.velocity[j] ** 2
                 column += 1
@@ -451,20 +522,24 @@ def optimal_time_law(
     limits: JointLimits | None,
     end_velocities: tuple[FloatArray, FloatArray],
     *,
-    points: int = GRID_POINTS,
+    points: int | None = None,
     planar: PlanarModel | None = None,
     tip: TipLimits | None = None,
+    free: FreeDirections | None = None,
 ) -> OptimalLaw:
     """The fastest time law along ``path`` within ``limits`` and ``tip`` (module docstring).
 
     Args:
         arm, path, elbow, gravity: the arm (None: a point end-effector), its tip path (metres over
-            path seconds), elbow sign, world gravity (m/s^2).
+            path seconds), elbow sign (of links 1-2), world gravity (m/s^2).
         limits: per-joint limits (NaN = none; None: no joint limits).
         end_velocities: the path's prescribed tip velocities (m/s) at its start and end: zero
             means rest (the law starts or ends at ṡ = 0), else ṡ = 1 keeps it.
-        points: grid intervals over the path.
+        points: grid intervals over the path (default ``GRID_POINTS``, ``CHAIN_GRID_POINTS`` for
+            3 or more joints).
         tip: the tip's speed and acceleration limits (None: none).
+        free: an arm of 3 or more joints: its free directions (links 3..N) in path time; their
+            knots are grid points too.
 
     Raises:
         TimeLawError: a singular path, gravity alone beyond an effort limit, or no law meets
@@ -472,13 +547,24 @@ def optimal_time_law(
     """
     tip = tip or TipLimits()
     joints = arm is not None and elbow is not None and limits is not None and limits.any
+    chain = arm is not None and arm.dof > 2
+    if chain and free is None:
+        raise TimeLawError(f"an arm of {arm.dof if arm else 0} joints needs its free directions to be retimed")
+    if points is None:
+        points = CHAIN_GRID_POINTS if chain else GRID_POINTS
+    grid = path_grid(path, points, free.knots if chain and free is not None else None)
+    quantities: PathQuantities | None = None
     if joints:
-        assert arm is not None
-        planar = planar or PlanarModel.from_arm(arm)
-    grid = path_grid(path, points)
-    stages = _Stages(_Rows(planar if joints else None, elbow, path, grid, limits if joints else None, gravity, tip), grid)
+        assert arm is not None and elbow is not None
+        if chain:
+            assert free is not None
+            quantities = ChainPath(arm, elbow, path, free, grid)
+        else:
+            planar = planar or PlanarModel.from_arm(arm)
+            quantities = TwoJointPath(planar, elbow, path, grid)
+    stages = _Stages(_Rows(quantities, path, grid, limits if joints else None, gravity, tip), grid)
     ends = _end_speed(end_velocities[0]), _end_speed(end_velocities[1])
-    measure = _Measure(arm if joints else None, path, elbow, gravity, limits, planar, tip)
+    measure = _Measure(arm if joints else None, path, elbow, gravity, limits, planar, tip, free if chain else None)
     bound = np.ones(grid.size)
     first = math.nan
     for _ in range(REPAIR_ROUNDS):  # tighten the intervals whose continuous peaks exceed a limit
@@ -530,8 +616,27 @@ class _Measure:
         limits: JointLimits | None,
         planar: PlanarModel | None,
         tip: TipLimits,
+        free: FreeDirections | None = None,
     ):
         self.arm, self.path, self.elbow, self.gravity, self.limits, self.planar, self.tip = arm, path, elbow, gravity, limits, planar, tip
+        self.free = free
+
+    def _joints(self, motion: TimedPath, per_interval: FloatArray) -> JointProfile:
+        """The joint profile of ``motion``, each piece's worst ratio into ``per_interval`` (the law's
+        intervals; an arm of N >= 3 joints' pieces are cut at the free knots, which are grid points)."""
+        assert self.arm is not None and self.elbow is not None and self.limits is not None
+        if self.free is None:
+            joints = joint_profile(self.arm, motion, self.elbow, self.gravity, self.limits, planar=self.planar)
+            interval = np.arange(per_interval.size)
+        else:
+            executed = ArmMotion(self.arm, motion, 1 if self.elbow >= 0 else -1, self.free)
+            joints = joint_profile(self.arm, executed, gravity=self.gravity, limits=self.limits)
+            interval = chain_pieces(executed).tip_piece
+        assert joints.piece_peaks is not None
+        with np.errstate(invalid="ignore"):
+            ratio = np.nan_to_num(joints.piece_peaks / self.limits.matrix(), nan=0.0)
+        np.maximum.at(per_interval, interval, ratio.max(axis=(1, 2)))
+        return joints
 
     def __call__(self, law: TimeLaw) -> _Measured:
         motion = TimedPath.of(self.path, law)
@@ -539,11 +644,7 @@ class _Measure:
         candidates: list[tuple[float, bool]] = []
         joints = tip = None
         if self.arm is not None and self.elbow is not None and self.limits is not None:
-            joints = joint_profile(self.arm, motion, self.elbow, self.gravity, self.limits, planar=self.planar)
-            assert joints.piece_peaks is not None
-            with np.errstate(invalid="ignore"):
-                ratio = np.nan_to_num(joints.piece_peaks / self.limits.matrix(), nan=0.0)
-            per_interval = np.maximum(per_interval, ratio.max(axis=(1, 2)))
+            joints = self._joints(motion, per_interval)
             worst = joints.worst
             if worst is not None:
                 candidates.append((math.inf if joints.singular_time is not None else worst[2], worst[0] == "velocity"))

@@ -63,7 +63,8 @@ from arm_plan.dynamics.peaks import SAMPLES_PER_SEGMENT, JointLimits, JointProfi
 from arm_plan.dynamics.tip_peaks import TipLimits, TipProfile, tip_profile
 from arm_plan.errors import ArmPlanError, PlanningError, UnreachableError
 from arm_plan.planner import Plan, knot_derivatives
-from arm_plan.trajectory.polynomial import Trajectory
+from arm_plan.robot.motion import ArmMotion, FreeDirections
+from arm_plan.trajectory.polynomial import PiecewisePolynomial, Trajectory
 from arm_plan.types import FloatArray
 
 __all__ = ["RETIMES", "Retime", "RetimeError", "RetimeInputError", "Retimed", "describe", "retime"]
@@ -128,7 +129,7 @@ class _Problem:
     def __init__(self, plan: Plan, limits: JointLimits | None, tip: TipLimits):
         self.plan, self.arm, self.elbow, self.tip = plan, plan.arm, plan.elbow, tip
         self.limits = limits if limits is not None and limits.any else None
-        self.planar = None if plan.arm is None else PlanarModel.from_arm(plan.arm)
+        self.planar = None if plan.arm is None or plan.arm.dof > 2 else PlanarModel.from_arm(plan.arm)
         waypoints = iter(plan.scenario.waypoints)
         self.fixed = [() if via else next(waypoints).derivatives for via in np.asarray(plan.knot_is_via)]
         self.scenario_duration = math.fsum(plan.scenario.durations)
@@ -203,9 +204,11 @@ def _gravity_check(problem: _Problem) -> None:
     """RetimeError when holding the arm still somewhere on the path already needs too much torque."""
     if problem.arm is None or problem.elbow is None or problem.limits is None:
         return
+    motion = problem.plan.trajectory if problem.arm.dof == 2 else problem.plan.joint_motion
+    assert motion is not None
     static = joint_profile(
         problem.arm,
-        problem.plan.trajectory,
+        motion,
         problem.elbow,
         problem.plan.scenario.gravity,
         problem.limits,
@@ -213,7 +216,7 @@ def _gravity_check(problem: _Problem) -> None:
         static=True,
     )
     effort = problem.limits.effort
-    for j in range(2):
+    for j in range(problem.arm.dof):
         if math.isfinite(effort[j]) and static.peaks[2, j] >= effort[j]:
             raise RetimeError(
                 f"no timing meets the effort limit of {static.names[j]}: gravity alone needs {static.peaks[2, j]:.6g} N m "
@@ -253,13 +256,19 @@ def _smallest_feasible(ratio: Callable[[float], float], lo: float, r_lo: float, 
 
 def _uniform_scale(problem: _Problem, durations: FloatArray) -> float:
     """The smallest k at which every peak of the trajectory with durations k T is within its limit."""
-    first, first_tip = problem.ratios(problem.trajectory(durations)[0])
+    return _scale_search(lambda k: problem.ratios(problem.trajectory(k * durations)[0]))
+
+
+def _scale_search(profiles: Callable[[float], tuple[JointProfile | None, TipProfile | None]]) -> float:
+    """The smallest k at which every peak of the motion ``profiles(k)`` measures is within its limit
+    (module docstring, "Uniform"); ``profiles(1.0)`` is the motion as planned."""
+    first, first_tip = profiles(1.0)
     if first is not None and first.singular_time is not None:
         raise RetimeError(f"no timing helps: the arm is singular (stretched or folded) at t = {first.singular_time:.6g} s")
     guess = _scale_guess(first, first_tip)
 
     def ratio(k: float) -> float:
-        return problem.ratio(k * durations)
+        return _worst_ratio(*profiles(k))
 
     step = 1.0 + 1e-6
     r_guess = ratio(guess)
@@ -394,7 +403,7 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
 
     Raises:
         RetimeInputError: unknown method, no limit that applies (a point without tip limits, an
-            arm without joint or tip limits), not ``"none"`` for 3 or more joints (exit 2).
+            arm without joint or tip limits), ``"segments"`` for 3 or more joints (exit 2).
         RetimeError: no timing meets the limits: gravity alone exceeds an effort limit, the path
             is singular, or the retimed path can no longer be made clear (exit 3).
     """
@@ -406,7 +415,7 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
         if method == "none":
             return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
         raise RetimeInputError(f"--retime {method}: this plan is already retimed optimally (it has a time law); retime the original plan")
-    if plan.arm is not None and plan.arm.dof > 2:
+    if plan.arm is not None and plan.arm.dof > 2 and method in ("none", "segments"):
         return _chain_profiles(plan, method, tip)
     limits = None if plan.arm is None else resolve_limits(plan.arm, plan.scenario.limits)
     problem = _Problem(plan, limits, tip)
@@ -428,6 +437,8 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
     _gravity_check(problem)
     if method == "optimal":
         return _optimal(problem)
+    if plan.arm is not None and plan.arm.dof > 2:
+        return _chain_uniform(problem)
     base = np.asarray(plan.trajectory.durations, dtype=float)
     scale = _uniform_scale(problem, base)
     uniform = scale * base
@@ -440,27 +451,7 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
             )
         new = outcome
     else:
-        shrunk = _shrink_segments(problem, uniform)
-        outcome = _certified_plan(problem, shrunk)
-        if isinstance(outcome, str):
-            fallback = _certified_plan(problem, uniform)
-            if isinstance(fallback, str):
-                raise RetimeError(f"segment retiming: neither the segment nor the uniform durations stay clear: {fallback}")
-            lo, hi = 0.0, 1.0
-            for _ in range(BACKOFF_STEPS):
-                mid = (lo + hi) / 2
-                durations = uniform + mid * (shrunk - uniform)
-                if problem.ratio(durations) <= 1.0 and _clear(problem, durations):
-                    lo = mid
-                else:
-                    hi = mid
-            backoff = lo
-            new = fallback  # lambda = 0: the uniform durations, clear
-            if lo > 0:
-                final = _certified_plan(problem, uniform + lo * (shrunk - uniform))
-                new, backoff = (fallback, 0.0) if isinstance(final, str) else (final, lo)
-        else:
-            new = outcome
+        new, backoff = _segments_plan(problem, uniform)
         scale = new.trajectory.duration / plan.trajectory.duration
     profile = problem.profile(new.trajectory, samples=SAMPLES_PER_SEGMENT, joints=limits)
     if profile is not None:
@@ -468,14 +459,135 @@ def retime(plan: Plan, method: str = "uniform") -> Retimed:
     return Retimed(new, profile, method, scale, backoff, tip=problem.tip_profile(new.trajectory))
 
 
+def _segments_plan(problem: _Problem, uniform: FloatArray) -> tuple[Plan, float]:
+    """``--retime segments`` from the ``uniform`` durations: the plan, and the back-off lambda (module docstring)."""
+    backoff = 1.0
+    shrunk = _shrink_segments(problem, uniform)
+    outcome = _certified_plan(problem, shrunk)
+    if isinstance(outcome, str):
+        fallback = _certified_plan(problem, uniform)
+        if isinstance(fallback, str):
+            raise RetimeError(f"segment retiming: neither the segment nor the uniform durations stay clear: {fallback}")
+        lo, hi = 0.0, 1.0
+        for _ in range(BACKOFF_STEPS):
+            mid = (lo + hi) / 2
+            durations = uniform + mid * (shrunk - uniform)
+            if problem.ratio(durations) <= 1.0 and _clear(problem, durations):
+                lo = mid
+            else:
+                hi = mid
+        backoff = lo
+        new = fallback  # lambda = 0: the uniform durations, clear
+        if lo > 0:
+            final = _certified_plan(problem, uniform + lo * (shrunk - uniform))
+            new, backoff = (fallback, 0.0) if isinstance(final, str) else (final, lo)
+    else:
+        new = outcome
+    return new, backoff
+
+
 def _chain_profiles(plan: Plan, method: str, tip: TipLimits) -> Retimed:
-    """``--retime none`` of an arm of 3 or more joints (its profiles); any other method refuses."""
+    """``--retime none`` of an arm of 3 or more joints (its profiles); ``segments`` refuses."""
     assert plan.arm is not None
     if method == "none":
         return Retimed(plan, plan.joint_profile, method, 1.0, tip=tip_profile(plan.motion, tip) if tip.any else None)
-    raise RetimeInputError(
-        f"--retime {method} is for arms of two joints; this arm has {plan.arm.dof} (its plan keeps its timing: use --retime none)"
+    raise RetimeInputError(f"--retime {method} is for arms of two joints; this arm has {plan.arm.dof} (use --retime uniform or optimal)")
+
+
+def _scaled_polynomial(poly: PiecewisePolynomial, k: float) -> PiecewisePolynomial:
+    """The same curve ``k`` times slower: its knots k t (rounded once, :func:`_durations_to`; the
+    same knot of the tip and of the free directions stays the same number), coefficient i (of local
+    time^i) over k^i."""
+    return PiecewisePolynomial(_durations_to(k * poly.knots), poly.coefficients * k ** -np.arange(poly.coefficients.shape[1], dtype=float))
+
+
+def _durations_to(knots: FloatArray) -> FloatArray:
+    """Durations whose running sum (a piecewise polynomial's knots, ``np.cumsum``) is ``knots[1:]``
+    exactly (``knots[0] = 0``): each difference, moved by an ulp or a few where the sum rounds off.
+
+    Raises:
+        RetimeError: no duration reaches a knot exactly (not seen; a guard).
+    """
+    durations = np.diff(knots)
+    for i in range(durations.size):
+        d = durations[i]
+        for _ in range(64):
+            reached = knots[i] + d
+            if reached == knots[i + 1]:
+                break
+            d = np.nextafter(d, math.inf if reached < knots[i + 1] else -math.inf)
+        else:
+            raise RetimeError(f"uniform retiming: no duration reaches the knot at {float(knots[i + 1])!r} s exactly")
+        durations[i] = d
+    return durations
+
+
+class _ChainScaling:
+    """Uniform retiming of an arm of 3 or more joints (module docstring, "Arms of 3 or more joints"):
+    its tip and its free directions, each ``k`` times slower, and their peaks."""
+
+    def __init__(self, problem: _Problem):
+        plan = problem.plan
+        assert plan.arm is not None and plan.elbow is not None and plan.free is not None
+        self.problem, self.plan, self.arm, self.elbow, self.free = problem, plan, plan.arm, plan.elbow, plan.free
+
+    def motion(self, k: float) -> ArmMotion:
+        """The arm's motion ``k`` times slower: the same configurations, reached at k times the times."""
+        if k == 1.0:
+            return ArmMotion(self.arm, self.plan.trajectory, self.elbow, self.free)
+        tip = Trajectory(_scaled_polynomial(self.plan.trajectory.x, k), _scaled_polynomial(self.plan.trajectory.y, k))
+        free = FreeDirections(tuple(_scaled_polynomial(link, k) for link in self.free.links))
+        return ArmMotion(self.arm, tip, self.elbow, free)
+
+    def profiles(
+        self, k: float, samples: int = RETIME_SAMPLES, joints: JointLimits | None = None
+    ) -> tuple[JointProfile | None, TipProfile | None]:
+        """The joint peaks (against ``joints``, default those that bind) and the tip's of :meth:`motion`."""
+        motion = self.motion(k)
+        limits = joints or self.problem.limits
+        tip = motion.tip
+        assert isinstance(tip, Trajectory)
+        found = None
+        if limits is not None:
+            scale = tip.duration / self.problem.scenario_duration
+            found = joint_profile(self.arm, motion, gravity=self.plan.scenario.gravity, limits=limits, time_scale=scale, samples=samples)
+        return found, self.problem.tip_profile(tip)
+
+
+def _chain_uniform(problem: _Problem) -> Retimed:
+    """``--retime uniform`` of an arm of 3 or more joints: one factor k on the tip and the free
+    directions (the same path), re-certified (:func:`arm_plan.clearance.chain_certify.certify_motion`)."""
+    from arm_plan.clearance.chain_certify import certify_motion
+
+    plan, scaling = problem.plan, _ChainScaling(problem)
+    scale = _scale_search(scaling.profiles)
+    motion = scaling.motion(scale)
+    trajectory, free = motion.tip, motion.free
+    assert isinstance(trajectory, Trajectory)
+    try:
+        certification = certify_motion(
+            ClearanceEngine(plan.scenario.obstacles, plan.arm), motion, plan.margin, tightness=CERTIFIED_TIGHTNESS
+        )
+    except UnreachableError as exc:
+        raise RetimeError(f"uniform retiming by {scale:.6g}: the arm cannot follow the scaled motion: {exc}") from None
+    if not certification.is_clear:
+        raise RetimeError(f"uniform retiming by {scale:.6g}: the scaled motion is not certified clear ({certification.status})")
+    orders = np.arange(1, plan.derivatives.shape[0] + 1, dtype=float)[:, np.newaxis, np.newaxis]
+    new = dataclasses.replace(
+        plan,
+        trajectory=trajectory,
+        free=free,
+        derivatives=plan.derivatives * scale**-orders,
+        profile_dt=max(plan.profile_dt, trajectory.duration / MAX_PROFILE_SAMPLES),
+        check="certified",
+        certified_min_clearance=certification.lower_bound,
+        worst=certification.sampled,
     )
+    limits = resolve_limits(new.arm, new.scenario.limits) if new.arm is not None else None
+    profile, tip = scaling.profiles(scale, SAMPLES_PER_SEGMENT, limits)
+    if profile is not None:
+        new.keep_joint_profile(profile)
+    return Retimed(new, profile, "uniform", scale, tip=tip)
 
 
 def _jump_check(plan: Plan, limits: JointLimits | None, tip: TipLimits) -> None:
@@ -523,6 +635,7 @@ def _optimal(problem: _Problem) -> Retimed:
             (velocities[0], velocities[-1]),
             planar=problem.planar,
             tip=problem.tip,
+            free=plan.free,
         )
     except TimeLawError as exc:
         raise RetimeError(f"--retime optimal: {exc}") from None
