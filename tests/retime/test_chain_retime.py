@@ -33,7 +33,7 @@ from conftest import assert_one_line_error
 
 DT = 1e-4
 IN_PLANE = (0.0, -9.81, 0.0)
-HAND = Chain(lengths=(7.0, 6.0, 5.0), name="hand")
+HAND = Chain(lengths=(7.0, 6.0, 5.0), yaw=0.3, signs=(1, -1, 1), name="hand")
 #: The bundled arms as rods (base at the origin, yaw 0, every axis +z): checked against the arm below.
 BUNDLED = {"three_link": Chain(lengths=(7.0, 6.0, 5.0)), "four_link": Chain(lengths=(5.0, 5.0, 4.0, 4.0))}
 
@@ -234,3 +234,37 @@ def test_cli_retimes_three_link_and_writes_its_plan(cli, tmp_path):
     assert_one_line_error(
         cli("plan", "report-task3", "--robot", "three_link", "--retime", "segments"), "--retime segments is for arms of two joints"
     )
+
+
+@pytest.mark.parametrize("method", ["uniform", "optimal"])
+def test_tip_limits_with_joint_limits_of_three_joints(method):
+    """tip_speed and tip_acceleration with the joints' acceleration limits: all kept (sampled
+    every 1e-4 s, the tip's speed and acceleration from the retimed motion), one binds."""
+    original = _task3(Arm("three_link"), Limits(acceleration=(2.0, 2.0, 2.0), tip_speed=1.5, tip_acceleration=0.8))
+    retimed = retime(original, method)
+    new = retimed.plan
+    ratio, _ = oracle_ratio(new, BUNDLED["three_link"])
+    times = _sample_times(new)
+    speed = float(np.max(np.linalg.norm(new.motion.velocity(times), axis=1))) / 1.5
+    acceleration = float(np.max(np.linalg.norm(new.motion.acceleration(times), axis=1))) / 0.8
+    assert max(ratio, speed, acceleration) <= 1 + 1e-6, (ratio, speed, acceleration)
+    assert max(ratio, speed, acceleration) >= 0.999
+    assert retimed.tip is not None and retimed.tip.worst_ratio <= 1 + 1e-9
+
+
+def test_order_1_and_gravity_refuse_for_three_joints():
+    """Order 1 with an acceleration limit: the joint velocity jump named (exit 3, RetimeError);
+    an effort limit below gravity's own torque somewhere on the path: named too."""
+    from arm_plan.retime.scaling import RetimeError
+
+    arm = Arm("three_link")
+    jumpy = plan(dataclasses.replace(load_scenario("report-task3"), order=1, limits=Limits(acceleration=(2.0, 2.0, 2.0))), arm)
+    heavy = _task3(arm, Limits(effort=(50.0, 50.0, 50.0)), IN_PLANE)
+    state = heavy.joint_motion.state(heavy.trajectory.sample_times(1e-3))
+    static = oracle_torques(BUNDLED["three_link"], state.q, 0 * state.dq, 0 * state.ddq, IN_PLANE)
+    assert np.abs(static[:, 0]).max() > 50.0  # the oracle agrees gravity alone is too much
+    for method in ("uniform", "optimal"):
+        with pytest.raises(RetimeError, match=r"order 1: the joint velocities jump from \(0, 0, 0\) to \(.*\) rad/s at t = 0 s"):
+            retime(jumpy, method)
+        with pytest.raises(RetimeError, match="no timing meets the effort limit of joint1: gravity alone needs"):
+            retime(heavy, method)

@@ -17,6 +17,17 @@ each computed by :func:`arm_plan.dynamics.model.torques` (a = τ(q, 0, q') and b
 without gravity, c = τ(q, 0, 0)). Velocity limits bound :math:`q'^2 x`; acceleration and effort
 limits are linear in (u, x).
 
+**Path quantities** (:class:`PathQuantities`: the rows are built the same way whatever the arm).
+Two joints (:class:`TwoJointPath`): q, q', q'' by the closed forms above. Arms of 3 or more
+joints (:class:`ChainPath`): the path is the tip p(s) and the free directions f(s) of links 3..N
+(both in path seconds), and q(s), q'(s), q''(s) are exactly the plan's own joint motion and its
+speeds and accelerations at time s (:class:`~arm_plan.robot.motion.ArmMotion`, evaluated one-sided
+in its piece, :class:`~arm_plan.dynamics.chain.ChainMotion`); a, b, c by Pinocchio's RNEA
+(:func:`arm_plan.dynamics.model.torques_rnea`: a = rnea(q, 0, q'), b = rnea(q, q', q'') without
+gravity, c = rnea(q, 0, 0) with it). q'' jumps at the free directions' knots as well as the tip's,
+so the grid holds both (``path_grid``'s ``extra``), on ``CHAIN_GRID_POINTS`` intervals, and the
+executed peaks are those of the ArmMotion under the law (its pieces are the law's intervals).
+
 **Tip limits** (``tip_speed`` v, ``tip_acceleration`` A; any end-effector, a point too). With p', p''
 the tip path's derivatives in s, :math:`|\\dot{\\mathbf x}|^2 = |p'|^2 x \\le v^2` is first order like
 a joint velocity limit. The acceleration :math:`\\ddot{\\mathbf x} = p' u + p'' x` must stay in the

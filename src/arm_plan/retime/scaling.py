@@ -39,8 +39,16 @@ is never slower than uniform. The trajectory is re-planned through the same knot
 straight line towards the uniform ones, :math:`T(\\lambda) = T_u + \\lambda (T_s - T_u)`, to the
 largest :math:`\\lambda \\in [0, 1]` (bisection, 16 steps) that is clear and within the limits.
 
-**Arms of 3 or more joints**: only ``none`` (the profile); the other methods refuse (exit 2):
-re-planning and re-certifying a scaled motion of links 3..N is not done.
+**Arms of 3 or more joints** (their motion is the tip and the free directions of links 3..N,
+:class:`~arm_plan.robot.motion.ArmMotion`). ``uniform`` makes both k times slower, each segment's
+coefficient of local time^i divided by k^i (:func:`_scaled_polynomial`): the same configurations,
+so the same path, reached at k times the times, prescribed waypoint derivatives scaled with it (the
+path is not re-planned). The knots are k t rounded once, so a knot the tip and the free directions
+share stays one number (:func:`_durations_to`; the certificate needs it). The peaks searched are
+:func:`~arm_plan.dynamics.peaks.joint_profile`'s on the scaled ArmMotion, the same bisection on k;
+the result is certified again (:func:`arm_plan.clearance.chain_certify.certify_motion`, its bound
+the original's to rounding). ``optimal`` gets the free directions too
+(:mod:`arm_plan.retime.optimal`). ``segments`` refuses (exit 2).
 
 A retimed plan is always certified (``check = "certified"``); its clearance profile is sampled at
 the plan's sampling period (coarsened if it would exceed a million samples).
