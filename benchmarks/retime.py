@@ -7,7 +7,9 @@ modes, velocity, acceleration and effort limits in three combinations), it print
 wall time (best of 3, the whole ``retime(plan, "optimal")``: constraints, reachability, peak check)
 beside toppra's own time on the same path (its constraint evaluation and passes, the reference of
 ``tests/toppra_reference.py``), both durations, and the durations of ``uniform`` and ``segments``
-over ours. No assertions.
+over ours. No assertions. Arms of 3 and 4 joints (``three_link``, ``four_link`` on Task 3) come
+first, their toppra on the same grid size as ours (``CHAIN_GRID_POINTS``); ``chains`` as the only
+argument runs those rows alone (about 40 s).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from arm_plan.io.scenario_file import load_scenario
 from arm_plan.planner import Plan, plan
-from arm_plan.retime.optimal import GRID_POINTS
+from arm_plan.retime.optimal import CHAIN_GRID_POINTS, GRID_POINTS
 from arm_plan.retime.scaling import retime
 from arm_plan.robot.arm import Arm
 from arm_plan.scenario import Limits, Scenario, Waypoint
@@ -66,20 +68,32 @@ def _best_of(function, repeat: int = 3) -> tuple[float, object]:
 def _row(label: str, original: Plan, reference_grid: int, with_segments: bool) -> dict[str, float]:
     seconds, retimed = _best_of(lambda: retime(original, "optimal"))
     ours = retimed.plan.duration  # type: ignore[attr-defined]
-    same_grid = toppra_duration(original, GRID_POINTS)
+    grid = GRID_POINTS if original.free is None else CHAIN_GRID_POINTS
+    same_grid = toppra_duration(original, grid)
     fine = toppra_duration(original, reference_grid)
     uniform = retime(original, "uniform").plan.duration
     segments = retime(original, "segments").plan.duration if with_segments else math.nan
     print(
-        f"{label:<26} ours {ours:8.4f} s in {seconds:6.3f} s | toppra {GRID_POINTS} pts: {same_grid.duration:8.4f} s in "
+        f"{label:<26} ours {ours:8.4f} s in {seconds:6.3f} s | toppra {grid} pts: {same_grid.duration:8.4f} s in "
         f"{same_grid.seconds:6.3f} s; {reference_grid} pts: {fine.duration:8.4f} s | ours/toppra_fine {ours / fine.duration:7.4f} "
         f"| uniform/ours {uniform / ours:6.3f} | segments/ours {segments / ours:6.3f}"
     )
     return {"time_ratio": seconds / same_grid.seconds, "duration_ratio": ours / fine.duration, "uniform": uniform / ours}
 
 
+CHAIN_LIMITS = {
+    "three_link": Limits(velocity=(1.0, 1.0, 1.0), acceleration=(2.0, 2.0, 2.0)),
+    "four_link": Limits(velocity=(0.8, 1.0, 1.2, 1.5), acceleration=(2.0, 2.0, 3.0, 3.0), effort=(600.0, 200.0, 60.0, 20.0)),
+}
+
+
 def main() -> None:
     rows = []
+    for name, limits in CHAIN_LIMITS.items():
+        chain = dataclasses.replace(load_scenario("report-task3"), limits=limits)
+        rows.append(_row(f"Task 3, {name}", plan(chain, Arm(name)), 2000, False))
+    if sys.argv[1:] == ["chains"]:
+        return
     task3 = dataclasses.replace(load_scenario("report-task3"), limits=Limits(velocity=(2.0, 2.0), acceleration=(5.0, 5.0)))
     rows.append(_row("Task 3, two_link (100 N m)", plan(task3, Arm("two_link")), 2000, True))
     with tempfile.TemporaryDirectory() as folder:
