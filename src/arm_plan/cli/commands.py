@@ -251,9 +251,11 @@ def _subject(
 
     require_orientable(scenario, arm)
     if arm is not None and arm.dof >= 3:
+        from arm_plan.robot.planar import free_links
+
         raise UsageError(
             f"clearance of the waypoints as given is for a point or two joints; the {arm.dof}-joint arm needs the "
-            f"directions of links 3..{arm.dof}, which a plan chooses: arm-plan plan --out plan.json, then clearance --plan plan.json"
+            f"directions of {free_links(arm.dof)}, which a plan chooses: arm-plan plan --out plan.json, then clearance --plan plan.json"
         )
     trajectory, _ = given_trajectory(scenario)
     elbows = [None] if arm is None else (elbow_choice or [1, -1])

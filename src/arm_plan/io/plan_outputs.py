@@ -27,6 +27,7 @@ from arm_plan.io.joint_outputs import joints_to_dict, limits_lines, plan_tip_pro
 from arm_plan.planner import Plan, knot_velocities
 from arm_plan.robot.arm import Arm, bundled_urdfs, resolve_urdf
 from arm_plan.robot.motion import FreeDirections
+from arm_plan.robot.planar import free_links
 from arm_plan.scenario import DERIVATIVE_NAMES, Polygon, Rectangle, Scenario, Shape
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimeLaw
@@ -398,7 +399,8 @@ def plan_summary(plan: Plan) -> str:
     lines = [f"plan: {plan.scenario.name or plan.scenario.source or 'scenario'}"]
     if plan.arm is not None:
         lengths = ", ".join(f"L{k + 1} = {length:g} m" for k, length in enumerate(plan.arm.link_lengths))
-        chain = "" if plan.arm.dof == 2 else f" of links 1-2, links 3..{plan.arm.dof} along their planned directions"
+        along = "its planned direction" if plan.arm.dof == 3 else "their planned directions"
+        chain = "" if plan.arm.dof == 2 else f" of links 1-2, {free_links(plan.arm.dof)} along {along}"
         lines.append(f"  robot      {plan.arm.urdf_path.name} ({lengths}), elbow {plan.elbow:+d}{chain}")
     else:
         lines.append("  robot      none (point end-effector)")

@@ -45,6 +45,7 @@ from arm_plan.planner.redundancy import choose_free_directions
 from arm_plan.planner.result import Plan
 from arm_plan.planner.timing import Candidate
 from arm_plan.robot.motion import ArmMotion, FreeDirections
+from arm_plan.robot.planar import free_links
 from arm_plan.scenario import Scenario
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import ElbowSign
@@ -168,7 +169,8 @@ def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientatio
                 )
             else:
                 why.append(
-                    f"elbow {elbow:+d}]: no continuous choice of links 3..{context.arm.dof} on the search grid stays above the margin: "
+                    f"elbow {elbow:+d}]: no continuous choice of the directions of {free_links(context.arm.dof)} on the search grid "
+                    "stays above the margin: "
                     f"the best comes within {found.worst:.6g} m at t = {found.time:.6g} s"
                 )
             return None
@@ -181,6 +183,7 @@ def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientatio
         if fast is not None:
             why.append(f"elbow {elbow:+d}]: {fast}")
             return None
+        context.counter.evaluations += 1
         final = _judge(context, motion, times)
         if not isinstance(final, str):
             return _Motion(elbow, found.free, final, travel)

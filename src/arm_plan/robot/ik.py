@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from arm_plan.errors import RobotError, UnreachableError
-from arm_plan.robot.planar import Planar, unwrap
+from arm_plan.robot.planar import Planar, free_links, unwrap
 from arm_plan.types import FloatArray
 
 __all__ = ["SINGULAR_TOLERANCE", "InverseKinematics"]
@@ -112,7 +112,7 @@ class InverseKinematics:
                 raise RobotError("free directions are for arms of 3 or more joints; this arm has two")
             return None
         if free is None:
-            raise RobotError(f"an arm of {self.dof} joints needs the free directions of links 3..{self.dof} (radians)")
+            raise RobotError(f"an arm of {self.dof} joints needs the free directions of {free_links(self.dof)} (radians)")
         values = np.asarray(free, dtype=float)
         if values.size != n * (self.dof - 2):
             raise RobotError(f"free directions: need {n} x {self.dof - 2} values, got shape {values.shape}")

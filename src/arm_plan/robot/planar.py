@@ -41,7 +41,7 @@ import numpy as np
 
 from arm_plan.types import FloatArray
 
-__all__ = ["Planar", "joint_rates", "link_rates", "two_link", "unwrap"]
+__all__ = ["Planar", "free_links", "joint_rates", "link_rates", "two_link", "unwrap"]
 
 
 @dataclass(frozen=True)
@@ -113,6 +113,12 @@ class Planar:
         """``(..., N)`` joint rates :math:`\\dot q_k = s_k (\\dot a_k - \\dot a_{k-1})` from link rates
         (any derivative order: the map is linear)."""
         return np.asarray(np.diff(rates, axis=-1, prepend=0.0) * np.asarray(self.signs, dtype=float), dtype=float)
+
+
+def free_links(dof: int) -> str:
+    """The links whose directions are free in an arm of ``dof`` joints, for messages: ``"link 3"``
+    or ``"links 3..N"``."""
+    return "link 3" if dof == 3 else f"links 3..{dof}"
 
 
 def two_link(planar: Planar, w: FloatArray, elbow: int) -> tuple[FloatArray, FloatArray]:
