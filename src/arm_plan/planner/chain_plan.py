@@ -241,4 +241,7 @@ def _judge_search(context: Context, motion: ArmMotion) -> FinalCheck | str:
         fast, _ = _too_fast(motion, times)
     except UnreachableError as exc:
         return str(exc)
-    return fast if fast is not None else _judge(context, motion, times)
+    if fast is not None:
+        return fast
+    context.counter.evaluations += 1
+    return _judge(context, motion, times)
