@@ -14,8 +14,9 @@
    (``check="certified"``, the default: :func:`arm_plan.clearance.chain_certify.certify_motion`)
    or sampled every ``dt`` s. When it is not clear although every layer is, the layers are made
    2, then 4 times denser.
-4. **Choose.** Of the clear motions of the shortest route that has one, the one of least joint
-   motion wins (sum over joints of the integral of |dq_k/dt|).
+4. **Choose.** On the shortest route that has a clear motion, the elbows' motions are judged in
+   order of their joint travel (sum over joints of the integral of |dq_k/dt|): the first clear one
+   wins, the other is not judged.
 5. **Joint space.** When no tip route gives a clear motion (or tip routing fails without a
    proof), :func:`.chain_search.search_chain` searches the joint space (RRT-Connect with certified
    edges, a stated budget); its motion is judged as in step 3.
@@ -154,41 +155,90 @@ def _judge(context: Context, motion: ArmMotion, times: np.ndarray) -> FinalCheck
     return f"not certified clear ({certificate.status} between t = {lo:.6g} and {hi:.6g} s{where}, bound {certificate.lower_bound:.6g} m)"
 
 
-def _motion(context: Context, candidate: Candidate, elbow: ElbowSign, orientations: dict[float, float], why: list[str]) -> _Motion | None:
-    """The clear motion with ``elbow``, or None (the reason appended to ``why``)."""
+class _Draft(NamedTuple):
+    """A motion with its free directions chosen, not yet judged, and its joint travel (radians)."""
+
+    motion: ArmMotion
+    travel: float
+
+
+def _draft(
+    context: Context, candidate: Candidate, elbow: ElbowSign, orientations: dict[float, float], density: int, why: list[str]
+) -> _Draft | str | None:
+    """The free directions at ``density`` and the speed check: a draft; a str when the motion leaves
+    the reach between layers (denser layers may do); None when no density can (reason in ``why``)."""
     assert context.arm is not None
     trajectory = candidate.trajectory
-    times = trajectory.sample_times(context.options.dt)
-    failure = ""
+    found = choose_free_directions(context.engine, trajectory, elbow, orientations, context.margin, density)
+    if found.free is None:
+        if found.worst == -math.inf:
+            why.append(
+                f"elbow {elbow:+d}]: at t = {found.time:.6g} s no configuration on the search grid is reachable and within the limits"
+            )
+        else:
+            why.append(
+                f"elbow {elbow:+d}]: no continuous choice of the directions of {free_links(context.arm.dof)} on the search grid "
+                f"stays above the margin: the best comes within {found.worst:.6g} m at t = {found.time:.6g} s"
+            )
+        return None
+    motion = ArmMotion(context.arm, trajectory, elbow, found.free)
+    try:
+        fast, travel = _too_fast(motion, trajectory.sample_times(context.options.dt))
+    except UnreachableError as exc:  # between layers: denser layers follow the nodes more closely
+        return f"elbow {elbow:+d}]: {exc}"
+    if fast is not None:
+        why.append(f"elbow {elbow:+d}]: {fast}")
+        return None
+    return _Draft(motion, travel)
+
+
+def _motion(
+    context: Context, candidate: Candidate, elbow: ElbowSign, orientations: dict[float, float], why: list[str], first: _Draft | str
+) -> _Motion | None:
+    """The clear motion with ``elbow``, starting from its density-1 draft ``first``; or None (the
+    reason appended to ``why``)."""
+    times = candidate.trajectory.sample_times(context.options.dt)
+    draft: _Draft | str | None = first
     for density in DENSITIES:
-        found = choose_free_directions(context.engine, trajectory, elbow, orientations, context.margin, density)
-        if found.free is None:
-            if found.worst == -math.inf:
-                why.append(
-                    f"elbow {elbow:+d}]: at t = {found.time:.6g} s no configuration on the search grid is reachable and within the limits"
-                )
-            else:
-                why.append(
-                    f"elbow {elbow:+d}]: no continuous choice of the directions of {free_links(context.arm.dof)} on the search grid "
-                    "stays above the margin: "
-                    f"the best comes within {found.worst:.6g} m at t = {found.time:.6g} s"
-                )
+        if density != DENSITIES[0]:
+            draft = _draft(context, candidate, elbow, orientations, density, why)
+        if draft is None:
             return None
-        motion = ArmMotion(context.arm, trajectory, elbow, found.free)
-        try:
-            fast, travel = _too_fast(motion, times)
-        except UnreachableError as exc:  # between layers: denser layers follow the nodes more closely
-            failure = f"elbow {elbow:+d}]: {exc}"
+        if isinstance(draft, str):
+            failure = draft
             continue
-        if fast is not None:
-            why.append(f"elbow {elbow:+d}]: {fast}")
-            return None
         context.counter.evaluations += 1
-        final = _judge(context, motion, times)
+        final = _judge(context, draft.motion, times)
         if not isinstance(final, str):
-            return _Motion(elbow, found.free, final, travel)
+            free = draft.motion.free
+            assert free is not None
+            return _Motion(elbow, free, final, draft.travel)
         failure = f"elbow {elbow:+d}]: {final}"
     why.append(failure)
+    return None
+
+
+def _route(context: Context, candidate: Candidate, orientations: dict[float, float], label: str, why: list[str]) -> Plan | None:
+    """The plan along one tip route: each elbow's draft, the one of least joint travel judged first;
+    the first clear one wins (the other is not judged). None: no elbow (reasons in ``why``)."""
+    mine: list[str] = []
+    drafts: list[tuple[ElbowSign, _Draft | str]] = []
+    for elbow in ELBOWS:
+        first = _draft(context, candidate, elbow, orientations, DENSITIES[0], mine)
+        if first is not None:
+            drafts.append((elbow, first))
+    drafts.sort(key=lambda item: item[1].travel if isinstance(item[1], _Draft) else math.inf)
+    for k, (elbow, first) in enumerate(drafts):
+        motion = _motion(context, candidate, elbow, orientations, mine, first)
+        if motion is not None:
+            others = [
+                f"{label}; elbow {e:+d}]: not judged, more joint travel ({d.travel:.6f} rad)"
+                for e, d in drafts[k + 1 :]
+                if isinstance(d, _Draft)
+            ]
+            why += [f"{label}; {line}" for line in mine]
+            return Plan.build(context, candidate, motion.elbow, motion.final, rejected=(*why, *others), free=motion.free)
+    why += [f"{label}; {line}" for line in mine]
     return None
 
 
@@ -218,15 +268,10 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
         why.append(f"[tip routes]: {exc}")
         candidates = []
     for k, candidate in enumerate(candidates):
-        orientations = _orientations(scenario, candidate)
-        mine: list[str] = []
-        found = [m for elbow in ELBOWS if (m := _motion(context, candidate, elbow, orientations, mine)) is not None]
         label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
-        why += [f"{label}; {line}" for line in mine]
-        if found:
-            best, *rest = sorted(found, key=lambda m: m.joint_motion)
-            others = tuple(f"{label}; elbow {m.elbow:+d}]: clear but more joint motion ({m.joint_motion:.6f} rad)" for m in rest)
-            return Plan.build(context, candidate, best.elbow, best.final, rejected=(*why, *others), free=best.free)
+        found = _route(context, candidate, _orientations(scenario, candidate), label, why)
+        if found is not None:
+            return found
     searched = search_chain(context.engine, scenario, context.mode, context.margin, lambda motion: _judge_search(context, motion))
     if isinstance(searched, str):
         raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join([*why, searched]))
