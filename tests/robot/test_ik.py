@@ -39,7 +39,7 @@ def test_ik_round_trip_holds_the_tip_the_free_directions_and_the_elbow(tmp_path,
 
 def test_free_directions_are_required_for_three_joints_and_refused_for_two(tmp_path):
     three = Arm(Chain(lengths=(7.0, 6.0, 5.0)).write(tmp_path))
-    with pytest.raises(RobotError, match=r"needs the free directions of links 3\.\.3"):
+    with pytest.raises(RobotError, match=r"needs the free directions of link 3 "):
         three.inverse_kinematics([[10.0, 3.0]], 1)
     with pytest.raises(RobotError, match="need 1 x 1 values"):
         three.inverse_kinematics([[10.0, 3.0]], 1, free=[[0.1, 0.2]])
