@@ -11,31 +11,9 @@ from arm_plan.planner import redundancy
 
 
 def _brute(scores: np.ndarray) -> tuple[float, float]:
-    """Max-min, then least squared motion, by explicit neighbours (the module's rule, written again)."""
-    layers, directions, bends = scores.shape
-    steps = [(da, db) for da in range(-redundancy.STEP, redundancy.STEP + 1) for db in ((-1, 0, 1) if bends > 1 else (0,))]
-    best = scores[0].copy()
-    for i in range(1, layers):
-        new = np.full((directions, bends), -np.inf)
-        for a in range(directions):
-            for b in range(bends):
-                for da, db in steps:
-                    if 0 <= b - db < bends:
-                        new[a, b] = max(new[a, b], min(best[(a - da) % directions, b - db], scores[i, a, b]))
-        best = new
-    bottleneck = float(best.max())
-    cost = np.where(scores[0] >= bottleneck, 0.0, np.inf)
-    for i in range(1, layers):
-        new = np.full((directions, bends), np.inf)
-        for a in range(directions):
-            for b in range(bends):
-                if scores[i, a, b] < bottleneck:
-                    continue
-                for da, db in steps:
-                    if 0 <= b - db < bends:
-                        new[a, b] = min(new[a, b], cost[(a - da) % directions, b - db] + da * da + db * db)
-        cost = new
-    return bottleneck, float(cost.min())
+    """Max-min, then least squared motion, by explicit neighbours (the module's rule, written again):
+    :func:`_brute_seams` with one seam that never moves (no step is refused)."""
+    return _brute_seams(scores, np.zeros((*scores.shape, 1)))
 
 
 def test_the_dynamic_programme_finds_the_best_bottleneck_and_the_least_motion():

@@ -64,10 +64,11 @@ ROOM = 0.01
 
 
 class _Motion(NamedTuple):
+    """A clear motion: its elbow sign, free directions and final check."""
+
     elbow: ElbowSign
     free: FreeDirections
     final: FinalCheck
-    joint_motion: float
 
 
 def _check_reach(scenario: Scenario, arm: Arm) -> None:
@@ -163,10 +164,17 @@ class _Draft(NamedTuple):
 
 
 def _draft(
-    context: Context, candidate: Candidate, elbow: ElbowSign, orientations: dict[float, float], density: int, why: list[str]
+    context: Context,
+    candidate: Candidate,
+    elbow: ElbowSign,
+    orientations: dict[float, float],
+    density: int,
+    times: np.ndarray,
+    why: list[str],
 ) -> _Draft | str | None:
     """The free directions at ``density`` and the speed check: a draft; a str when the motion leaves
-    the reach between layers (denser layers may do); None when no density can (reason in ``why``)."""
+    the reach between layers (denser layers may do); None when no density can (reason in ``why``).
+    ``times``: the trajectory sampled every ``dt`` seconds (the speed check's samples)."""
     assert context.arm is not None
     trajectory = candidate.trajectory
     found = choose_free_directions(context.engine, trajectory, elbow, orientations, context.margin, density)
@@ -183,7 +191,7 @@ def _draft(
         return None
     motion = ArmMotion(context.arm, trajectory, elbow, found.free)
     try:
-        fast, travel = _too_fast(motion, trajectory.sample_times(context.options.dt))
+        fast, travel = _too_fast(motion, times)
     except UnreachableError as exc:  # between layers: denser layers follow the nodes more closely
         return f"elbow {elbow:+d}]: {exc}"
     if fast is not None:
@@ -193,15 +201,20 @@ def _draft(
 
 
 def _motion(
-    context: Context, candidate: Candidate, elbow: ElbowSign, orientations: dict[float, float], why: list[str], first: _Draft | str
+    context: Context,
+    candidate: Candidate,
+    elbow: ElbowSign,
+    orientations: dict[float, float],
+    times: np.ndarray,
+    why: list[str],
+    first: _Draft | str,
 ) -> _Motion | None:
     """The clear motion with ``elbow``, starting from its density-1 draft ``first``; or None (the
-    reason appended to ``why``)."""
-    times = candidate.trajectory.sample_times(context.options.dt)
+    reason appended to ``why``). ``times``: as :func:`_draft`'s."""
     draft: _Draft | str | None = first
     for density in DENSITIES:
         if density != DENSITIES[0]:
-            draft = _draft(context, candidate, elbow, orientations, density, why)
+            draft = _draft(context, candidate, elbow, orientations, density, times, why)
         if draft is None:
             return None
         if isinstance(draft, str):
@@ -212,7 +225,7 @@ def _motion(
         if not isinstance(final, str):
             free = draft.motion.free
             assert free is not None
-            return _Motion(elbow, free, final, draft.travel)
+            return _Motion(elbow, free, final)
         failure = f"elbow {elbow:+d}]: {final}"
     why.append(failure)
     return None
@@ -222,14 +235,15 @@ def _route(context: Context, candidate: Candidate, orientations: dict[float, flo
     """The plan along one tip route: each elbow's draft, the one of least joint travel judged first;
     the first clear one wins (the other is not judged). None: no elbow (reasons in ``why``)."""
     mine: list[str] = []
+    times = candidate.trajectory.sample_times(context.options.dt)
     drafts: list[tuple[ElbowSign, _Draft | str]] = []
     for elbow in ELBOWS:
-        first = _draft(context, candidate, elbow, orientations, DENSITIES[0], mine)
+        first = _draft(context, candidate, elbow, orientations, DENSITIES[0], times, mine)
         if first is not None:
             drafts.append((elbow, first))
     drafts.sort(key=lambda item: item[1].travel if isinstance(item[1], _Draft) else math.inf)
     for k, (elbow, first) in enumerate(drafts):
-        motion = _motion(context, candidate, elbow, orientations, mine, first)
+        motion = _motion(context, candidate, elbow, orientations, times, mine, first)
         if motion is not None:
             others = [
                 f"{label}; elbow {e:+d}]: not judged, more joint travel ({d.travel:.6f} rad)"

@@ -200,9 +200,7 @@ class _Moves:
         self.da = np.arange(-STEP, STEP + 1)
         self.db = np.arange(-self.bend_step, self.bend_step + 1)
         self.rows = (np.arange(directions)[None, :] - self.da[:, None]) % directions  # (2 STEP + 1, D): wraps
-        columns = np.arange(bends)[None, :] - self.db[:, None] + self.bend_step  # into a padded column axis
-        self.columns = columns
-        self.width = self.bend_step
+        self.columns = np.arange(bends)[None, :] - self.db[:, None] + self.bend_step  # into a padded column axis
 
     def along_a(self, values: FloatArray) -> FloatArray:
         """``(2 STEP + 1, D, B)``: entry d holds ``values[i - da_d]`` (a whole turn wraps)."""
@@ -211,9 +209,9 @@ class _Moves:
 
     def along_b(self, values: FloatArray, fill: float) -> FloatArray:
         """``(2 w + 1, D, B)``: entry e holds ``values[:, j - db_e]`` (``fill`` outside)."""
-        if not self.width:
+        if not self.bend_step:
             return values[np.newaxis]
-        edge = np.full((values.shape[0], self.width), fill, dtype=values.dtype)
+        edge = np.full((values.shape[0], self.bend_step), fill, dtype=values.dtype)
         padded = np.concatenate([edge, values, edge], axis=1)
         return np.moveaxis(padded[:, self.columns], 1, 0)
 

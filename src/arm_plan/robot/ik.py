@@ -53,32 +53,8 @@ class InverseKinematics:
         continuous: bool | None = None,
         free: ArrayLike | None = None,
     ) -> FloatArray:
-        """Joint angles ``(n, N)`` in radians putting the tip at ``points`` ``(n, 2)`` (metres).
-
-        One elbow sign (of links 1 and 2) is held for every point. For N >= 3 joints ``free``
-        gives the absolute directions of links 3..N at each point (radians, ``(n, N - 2)``);
-        links 1 and 2 then reach the wrist (:mod:`arm_plan.robot.planar`). Two ways to choose among the whole turns:
-
-        - a time series (``continuous=True``; the default when ``times`` are given): the angles
-          are unwrapped along the points in time order (``times`` sorted, or the given order), so
-          the joint path is continuous, then the whole path is shifted by the fewest whole turns
-          into the joint limits;
-        - unordered points (the default without ``times``): each point on its own, its angles in
-          [-pi, pi) if the limits allow, else shifted by the fewest whole turns into them.
-
-        Args:
-            points: tip positions in metres, ``(n, 2)`` or ``(2,)``.
-            elbow: +1 or -1, the sign of the relative elbow angle.
-            times: optional times in seconds of the points: the time order, and error messages.
-            continuous: whether the points are a time series; None = ``times is not None``.
-            free: ``(n, N - 2)`` free directions, radians; required for N >= 3, refused for 2.
-
-        Raises:
-            RobotError: ``free`` missing, given for two joints, or of the wrong shape.
-            UnreachableError: a point (for N >= 3: its wrist) out of reach, within 1e-9 m of the singular boundary
-                (fully stretched or folded), or whose angles leave the URDF's joint limits. The
-                message names the time (or index) and the point.
-        """
+        """Joint angles ``(n, N)``: :meth:`arm_plan.robot.arm.Arm.inverse_kinematics` (its arguments,
+        turns and refusals are documented there)."""
         if elbow not in (1, -1):
             raise RobotError(f"elbow must be +1 or -1, got {elbow!r}")
         p = np.atleast_2d(np.asarray(points, dtype=float))
