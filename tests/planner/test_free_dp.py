@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from arm_plan.planner import redundancy
+from arm_plan.planner import free_dp, free_grid
 
 
 def _brute(scores: np.ndarray) -> tuple[float, float]:
@@ -26,7 +26,7 @@ def test_the_dynamic_programme_finds_the_best_bottleneck_and_the_least_motion():
         if rng.uniform() < 0.15:  # a layer with no feasible node
             scores[int(rng.integers(0, scores.shape[0]))] = -np.inf
         bottleneck, cost = _brute(scores)
-        path, found, _ = redundancy._best_path(scores)
+        path, found, _ = free_dp.best_path(scores)
         if not math.isfinite(bottleneck):
             assert path == [] and found == -math.inf
             infeasible += 1
@@ -35,7 +35,7 @@ def test_the_dynamic_programme_finds_the_best_bottleneck_and_the_least_motion():
         motion = 0
         for (a0, b0), (a1, b1) in itertools.pairwise(path):
             da, db = (a1 - a0 + 6) % 12 - 6, b1 - b0
-            assert abs(da) <= redundancy.STEP and abs(db) <= (1 if bends > 1 else 0)
+            assert abs(da) <= free_dp.STEP and abs(db) <= (1 if bends > 1 else 0)
             motion += da * da + db * db
         assert min(scores[i, a, b] for i, (a, b) in enumerate(path)) >= bottleneck
         assert motion == cost
@@ -47,10 +47,10 @@ def test_offsets_put_a_grid_line_on_every_orientation_and_interpolate_between():
     times = np.linspace(0.0, 4.0, 9)
     fixed = {0: 0.3, 4: -2.0, 8: 3.0}
     for count in (1, 2, 4):
-        cell = 2 * math.pi / redundancy._directions(count)
-        offsets = redundancy._offsets(times, fixed, cell)
+        cell = 2 * math.pi / free_grid.grid_size(count)
+        offsets = free_grid.grid_offsets(times, fixed, cell)
         for i, angle in fixed.items():
-            grid = redundancy._grid(count, float(offsets[i]))[:, :, -1]  # a_N of every cell
+            grid = free_grid.grid(count, float(offsets[i]))[:, :, -1]  # a_N of every cell
             assert np.min(np.abs(np.angle(np.exp(1j * (grid - angle))))) < 1e-12
         assert np.all(np.abs(np.diff(offsets)) <= cell / 2 / 4 + 1e-12)  # a half cell over 4 layers at most
 
@@ -60,14 +60,14 @@ def test_no_path_names_the_first_layer_without_a_feasible_node():
     for dead in range(4):
         scores = np.zeros((4, 12, 5))
         scores[dead] = -np.inf
-        path, found, layer = redundancy._best_path(scores)
+        path, found, layer = free_dp.best_path(scores)
         assert path == [] and found == -math.inf and layer == dead
 
 
 def _brute_seams(scores: np.ndarray, seams: np.ndarray) -> tuple[float, float]:
     """:func:`_brute` where a step may not change a seam angle by more than pi."""
     layers, directions, bends = scores.shape
-    steps = [(da, db) for da in range(-redundancy.STEP, redundancy.STEP + 1) for db in ((-1, 0, 1) if bends > 1 else (0,))]
+    steps = [(da, db) for da in range(-free_dp.STEP, free_dp.STEP + 1) for db in ((-1, 0, 1) if bends > 1 else (0,))]
 
     def ok(i: int, a: int, b: int, da: int, db: int) -> bool:
         return bool(np.all(np.abs(seams[i, a, b] - seams[i - 1, (a - da) % directions, b - db]) <= math.pi))
@@ -102,15 +102,15 @@ def test_the_seam_aware_programme_never_steps_across_a_joint_limit():
         scores = rng.uniform(0, 1, (int(rng.integers(3, 6)), 10, bends))
         seams = rng.uniform(-math.pi, math.pi, (*scores.shape, 2))  # two limited joints, angles in [-pi, pi)
         bottleneck, cost = _brute_seams(scores, seams)
-        path, found, _ = redundancy._best_path(scores, -math.inf, seams)
+        path, found, _ = free_dp.best_path(scores, -math.inf, seams)
         if not math.isfinite(bottleneck):
             assert path == []
             continue
         assert found == bottleneck
         values = np.array([seams[i, a, b] for i, (a, b) in enumerate(path)])
-        assert np.all(np.abs(np.diff(values, axis=0)) <= math.pi) and not redundancy._crosses(path, seams)
+        assert np.all(np.abs(np.diff(values, axis=0)) <= math.pi) and not free_dp.crosses(path, seams)
         motion = sum(((a1 - a0 + 5) % 10 - 5) ** 2 + (b1 - b0) ** 2 for (a0, b0), (a1, b1) in itertools.pairwise(path))
         assert motion == cost
         checked += 1
-        differs += redundancy._crosses(redundancy._best_path(scores)[0], seams)
+        differs += free_dp.crosses(free_dp.best_path(scores)[0], seams)
     assert checked >= 20 and differs >= 5  # the plain programme would have crossed in these

@@ -1,0 +1,107 @@
+"""Closed-form clearances of an arm's disc and stadium bodies against circles, for many configurations.
+
+A disc or stadium shadow (:mod:`arm_plan.robot.shadows`) is a segment AB (A = B for a disc) swept
+by a disc of radius r, and a circular obstacle is a disc of radius R about c. Their planar signed
+distance, penetration included, is
+
+.. math::  d = |c - (A + t (B - A))| - r - R, \\qquad t = \\mathrm{clip}\\left(\\frac{(c - A) \\cdot (B - A)}{|B - A|^2}, 0, 1\\right),
+
+metres: the same value coal's sphere-capsule closed form gives (to rounding, about 1e-15 m), at a
+few numpy operations per pair instead of a Pinocchio call per configuration. A body moving with
+joint k is fixed in link k's frame: with :math:`j_k(q)` joint k's axis and :math:`a_k` the link's
+absolute direction (:mod:`arm_plan.robot.planar`), its points are :math:`j_k + R(a_k) x`, x in
+link k's frame. The tip is a point (r = 0).
+
+Only discs, stadiums and circles have this form: :attr:`PlanarBodies.covered` is False when the
+arm has a polygon shadow (a box) or an obstacle is a polygon, and the caller uses the
+:class:`~arm_plan.clearance.engine.ClearanceEngine` instead. The planner scores its search nodes
+with this (:mod:`arm_plan.planner.free_grid`); what it returns is always judged by the engine.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from arm_plan.geometry.obstacles import Obstacle, Shape
+from arm_plan.robot.arm import Arm
+from arm_plan.types import FloatArray
+
+__all__ = ["PlanarBodies"]
+
+
+class PlanarBodies:
+    """Every body of an arm (the base's, the links', the tip) as segments swept by discs.
+
+    Args:
+        arm: the arm.
+        obstacles: the scenario's obstacles.
+
+    Attributes:
+        covered: whether every body is a disc or stadium and every obstacle a circle (else the
+            closed form does not apply and :meth:`smallest` refuses).
+    """
+
+    def __init__(self, arm: Arm, obstacles: Sequence[Shape]) -> None:
+        self.covered = all(isinstance(o, Obstacle) for o in obstacles) and all(b.shadow.kind != "polygon" for b in arm.collision_bodies)
+        self._lengths = np.asarray(arm.planar.lengths, dtype=float)
+        self._base = np.asarray(arm.planar.base, dtype=float)
+        self._centres = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 2)
+        self._radii = np.array([getattr(o, "radius", 0.0) for o in obstacles], dtype=float)
+        axes, offsets = np.asarray(arm.planar.axes, dtype=float), arm.planar.offsets
+        ends: list[FloatArray] = []
+        joints, radii, fixed = [], [], []
+        for body in arm.collision_bodies if self.covered else ():
+            points = np.asarray(body.shadow.points, dtype=float)
+            segment = np.stack([points[0], points[-1]])  # a disc: its centre twice
+            if body.joint == 0:
+                fixed.append(_segment_distances(segment[None, None], body.shadow.radius, self._centres, self._radii)[0, 0])
+                continue
+            k = body.joint - 1
+            c, s = math.cos(offsets[k]), math.sin(offsets[k])
+            relative = segment - axes[k]
+            ends.append(np.stack([c * relative[:, 0] + s * relative[:, 1], -s * relative[:, 0] + c * relative[:, 1]], axis=-1))
+            joints.append(k)
+            radii.append(body.shadow.radius)
+        self._local = np.array(ends, dtype=float).reshape(-1, 2, 2)  # (bodies, ends, xy) in their links' frames
+        self._joint = np.array(joints, dtype=np.intp)
+        self._body_radii = np.array(radii, dtype=float)
+        self._fixed = float(np.min(fixed, initial=math.inf)) if self._centres.size else math.inf
+
+    def smallest(self, angles: FloatArray, points: FloatArray) -> FloatArray:
+        """``(n,)`` the smallest signed clearance (metres) of every body and the tip against every
+        obstacle, for the links' absolute directions ``angles`` ``(n, N)`` (radians) with the tip
+        at ``points`` ``(n, 2)`` (metres); ``inf`` without obstacles.
+
+        Raises:
+            ValueError: the closed form does not cover this arm or these obstacles (``covered``).
+        """
+        if not self.covered:
+            raise ValueError("the closed form covers disc and stadium bodies against circles only")
+        n = angles.shape[0]
+        if self._centres.size == 0:
+            return np.full(n, math.inf)
+        u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (n, N, 2)
+        joints = self._base + np.concatenate([np.zeros((n, 1, 2)), np.cumsum(self._lengths[None, :, None] * u, axis=1)[:, :-1]], axis=1)
+        link = u[:, self._joint]  # (n, bodies, 2)
+        c, s = link[:, :, None, 0], link[:, :, None, 1]  # (n, bodies, 1)
+        x, y = self._local[None, :, :, 0], self._local[None, :, :, 1]
+        world = joints[:, self._joint][:, :, None, :] + np.stack([c * x - s * y, s * x + c * y], axis=-1)  # (n, bodies, ends, 2)
+        moving = _segment_distances(world, self._body_radii, self._centres, self._radii).min(axis=(1, 2))
+        tip = (np.hypot(points[:, 0, None] - self._centres[:, 0], points[:, 1, None] - self._centres[:, 1]) - self._radii).min(axis=1)
+        out: FloatArray = np.minimum(np.minimum(moving, tip), self._fixed)
+        return out
+
+
+def _segment_distances(segments: FloatArray, radii: FloatArray | float, centres: FloatArray, obstacle_radii: FloatArray) -> FloatArray:
+    """``(n, bodies, obstacles)`` signed distances (metres) of segments ``(n, bodies, 2, 2)`` swept by
+    ``radii`` against circles (``centres`` ``(k, 2)``, ``obstacle_radii`` ``(k,)``)."""
+    a = segments[:, :, None, 0, :]  # (n, bodies, 1, 2)
+    d = segments[:, :, None, 1, :] - a
+    w = centres[None, None] - a  # (n, bodies, k, 2)
+    squared = d[..., 0] ** 2 + d[..., 1] ** 2
+    t = np.clip((w[..., 0] * d[..., 0] + w[..., 1] * d[..., 1]) / np.where(squared > 0, squared, 1.0), 0.0, 1.0)
+    out: FloatArray = np.hypot(w[..., 0] - t * d[..., 0], w[..., 1] - t * d[..., 1]) - np.reshape(radii, (1, -1, 1)) - obstacle_radii
+    return out
