@@ -35,7 +35,11 @@ def test_the_closed_form_is_the_oracle_and_the_engine(tmp_path, lengths, radius,
     angles = arm.planar.angles(q)
     tips = arm.joint_positions(q)[:, -1]
     mine = bodies.smallest(angles, tips)
-    oracle = oracle_clearances(chain, q, discs).reshape(q.shape[0], -1).min(axis=1)
+    per_link = oracle_clearances(chain, q, discs)  # (n, links + tip, discs)
+    oracle = per_link.reshape(q.shape[0], -1).min(axis=1)
+    wrist = arm.joint_positions(q)[:, 2]
+    np.testing.assert_allclose(bodies.near_base(angles[:, :2]), per_link[:, :2].min(axis=(1, 2)), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(bodies.beyond_wrist(wrist, angles[:, 2:], tips), per_link[:, 2:].min(axis=(1, 2)), rtol=0, atol=1e-12)
     engine = ClearanceEngine([Obstacle(c, r) for c, r in discs], arm).distances(q).reshape(q.shape[0], -1).min(axis=1)
     assert np.count_nonzero(mine < 0) >= 20 and np.count_nonzero(mine > 0) >= 20  # overlaps and clear ones both
     np.testing.assert_allclose(mine, oracle, rtol=0, atol=1e-12)

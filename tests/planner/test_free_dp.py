@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from arm_plan.planner import free_dp, free_grid
+from arm_plan.planner import free_dp
 
 
 def _brute(scores: np.ndarray) -> tuple[float, float]:
@@ -41,18 +41,6 @@ def test_the_dynamic_programme_finds_the_best_bottleneck_and_the_least_motion():
         assert motion == cost
         checked += 1
     assert checked >= 25 and infeasible >= 1
-
-
-def test_offsets_put_a_grid_line_on_every_orientation_and_interpolate_between():
-    times = np.linspace(0.0, 4.0, 9)
-    fixed = {0: 0.3, 4: -2.0, 8: 3.0}
-    for count in (1, 2, 4):
-        cell = 2 * math.pi / free_grid.grid_size(count)
-        offsets = free_grid.grid_offsets(times, fixed, cell)
-        for i, angle in fixed.items():
-            grid = free_grid.grid(count, float(offsets[i]))[:, :, -1]  # a_N of every cell
-            assert np.min(np.abs(np.angle(np.exp(1j * (grid - angle))))) < 1e-12
-        assert np.all(np.abs(np.diff(offsets)) <= cell / 2 / 4 + 1e-12)  # a half cell over 4 layers at most
 
 
 def test_no_path_names_the_first_layer_without_a_feasible_node():

@@ -78,20 +78,57 @@ class PlanarBodies:
         Raises:
             ValueError: the closed form does not cover this arm or these obstacles (``covered``).
         """
+        u = np.stack([np.cos(angles[:, :2]), np.sin(angles[:, :2])], axis=-1)
+        wrist = self._base + self._lengths[0] * u[:, 0] + self._lengths[1] * u[:, 1]
+        return np.minimum(self.near_base(angles[:, :2]), self.beyond_wrist(wrist, angles[:, 2:], points))
+
+    def near_base(self, angles: FloatArray) -> FloatArray:
+        """``(n,)`` the smallest signed clearance (metres) of the bodies of links 1 and 2, their
+        absolute directions ``angles`` ``(n, 2)`` (radians); ``inf`` without any.
+
+        Raises:
+            ValueError: the closed form does not cover this arm or these obstacles (``covered``).
+        """
+        u = self._directions(angles)
+        joints = np.stack([np.broadcast_to(self._base, u[:, 0].shape), self._base + self._lengths[0] * u[:, 0]], axis=1)
+        return self._links(joints, u, 0)
+
+    def beyond_wrist(self, wrist: FloatArray, free: FloatArray, points: FloatArray) -> FloatArray:
+        """``(n,)`` the smallest signed clearance (metres) of the bodies of links 3..N, the tip at
+        ``points`` ``(n, 2)`` and the base's bodies, with joint 3's axis at ``wrist`` ``(n, 2)``
+        (metres) and the free directions ``free`` ``(n, N - 2)`` (radians): none of it depends on
+        links 1 and 2. ``inf`` without obstacles.
+
+        Raises:
+            ValueError: the closed form does not cover this arm or these obstacles (``covered``).
+        """
+        u = self._directions(free)
+        steps = self._lengths[None, 2:, None] * u
+        joints = wrist[:, None, :] + np.concatenate([np.zeros_like(wrist)[:, None], np.cumsum(steps, axis=1)[:, :-1]], axis=1)
+        tip = np.hypot(points[:, 0, None] - self._centres[:, 0], points[:, 1, None] - self._centres[:, 1]) - self._radii
+        out: FloatArray = np.minimum(np.minimum(self._links(joints, u, 2), tip.min(axis=1, initial=math.inf)), self._fixed)
+        return out
+
+    def _directions(self, angles: FloatArray) -> FloatArray:
+        """``(n, k, 2)`` unit vectors of ``angles`` ``(n, k)``, after the coverage check."""
         if not self.covered:
             raise ValueError("the closed form covers disc and stadium bodies against circles only")
-        n = angles.shape[0]
-        if self._centres.size == 0:
+        return np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+
+    def _links(self, joints: FloatArray, u: FloatArray, first: int) -> FloatArray:
+        """``(n,)`` the smallest clearance of the bodies of links ``first + 1 .. first + k``, with
+        those links' axes ``joints`` and directions ``u``, both ``(n, k, 2)``."""
+        mine = (self._joint >= first) & (self._joint < first + u.shape[1])
+        n = joints.shape[0]
+        if not np.any(mine) or self._centres.size == 0:
             return np.full(n, math.inf)
-        u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (n, N, 2)
-        joints = self._base + np.concatenate([np.zeros((n, 1, 2)), np.cumsum(self._lengths[None, :, None] * u, axis=1)[:, :-1]], axis=1)
-        link = u[:, self._joint]  # (n, bodies, 2)
-        c, s = link[:, :, None, 0], link[:, :, None, 1]  # (n, bodies, 1)
-        x, y = self._local[None, :, :, 0], self._local[None, :, :, 1]
-        world = joints[:, self._joint][:, :, None, :] + np.stack([c * x - s * y, s * x + c * y], axis=-1)  # (n, bodies, ends, 2)
-        moving = _segment_distances(world, self._body_radii, self._centres, self._radii).min(axis=(1, 2))
-        tip = (np.hypot(points[:, 0, None] - self._centres[:, 0], points[:, 1, None] - self._centres[:, 1]) - self._radii).min(axis=1)
-        out: FloatArray = np.minimum(np.minimum(moving, tip), self._fixed)
+        k = self._joint[mine] - first
+        link = u[:, k]  # (n, bodies, 2)
+        c, s = link[:, :, None, 0], link[:, :, None, 1]
+        local = self._local[mine]
+        x, y = local[None, :, :, 0], local[None, :, :, 1]
+        world = joints[:, k][:, :, None, :] + np.stack([c * x - s * y, s * x + c * y], axis=-1)  # (n, bodies, ends, 2)
+        out: FloatArray = _segment_distances(world, self._body_radii[mine], self._centres, self._radii).min(axis=(1, 2))
         return out
 
 

@@ -42,7 +42,7 @@ from arm_plan.planner.context import Context
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.options import CERTIFIED_TIGHTNESS, PlanOptions
 from arm_plan.planner.orientation import check_orientations
-from arm_plan.planner.redundancy import choose_free_directions
+from arm_plan.planner.redundancy import FreeLayers, choose_free_directions
 from arm_plan.planner.result import Plan
 from arm_plan.planner.timing import Candidate
 from arm_plan.robot.motion import ArmMotion, FreeDirections
@@ -114,21 +114,20 @@ def _orientations(scenario: Scenario, candidate: Candidate) -> dict[float, float
     return out
 
 
-def _too_fast(motion: ArmMotion, times: np.ndarray) -> tuple[str | None, float]:
-    """The first joint whose speed (sampled at ``times``) exceeds its URDF velocity limit (or
-    None), and the motion's total joint travel in radians (sum over joints of sum |dq|)."""
+def _too_fast(motion: ArmMotion, times: np.ndarray) -> str | None:
+    """The first joint whose speed (sampled at ``times``) exceeds its URDF velocity limit, or None."""
     arm = motion.arm
-    state = motion.state(times)
-    speed = np.abs(state.dq)
-    travel = float(np.abs(np.diff(state.q, axis=0)).sum())
+    if not np.any(np.isfinite(arm.velocity_limit)):  # no limits given
+        return None
+    speed = np.abs(motion.state(times).dq)
     over = speed > arm.velocity_limit  # NaN limits (none given) compare False
     if not np.any(over):
-        return None, travel
+        return None
     i, j = (int(v[0]) for v in np.nonzero(over))
     return (
         f"joint {arm.joint_names[j]!r} would turn at {speed[i, j]:.6g} rad/s at t = {times[i]:.6g} s, above its limit "
         f"{arm.velocity_limit[j]:.6g} rad/s (give the segment more time)"
-    ), travel
+    )
 
 
 def _judge(context: Context, motion: ArmMotion, times: np.ndarray) -> FinalCheck | str:
@@ -167,17 +166,17 @@ def _draft(
     context: Context,
     candidate: Candidate,
     elbow: ElbowSign,
-    orientations: dict[float, float],
-    density: int,
+    layers: FreeLayers,
     times: np.ndarray,
     why: list[str],
 ) -> _Draft | str | None:
-    """The free directions at ``density`` and the speed check: a draft; a str when the motion leaves
+    """The free directions on ``layers`` and the joint travel: a draft; a str when the motion leaves
     the reach between layers (denser layers may do); None when no density can (reason in ``why``).
-    ``times``: the trajectory sampled every ``dt`` seconds (the speed check's samples)."""
+    ``times``: the trajectory sampled every ``dt`` seconds (the travel's and the speed check's
+    samples)."""
     assert context.arm is not None
     trajectory = candidate.trajectory
-    found = choose_free_directions(context.engine, trajectory, elbow, orientations, context.margin, density)
+    found = choose_free_directions(context.engine, layers, elbow, context.margin)
     if found.free is None:
         if found.worst == -math.inf:
             why.append(
@@ -191,35 +190,37 @@ def _draft(
         return None
     motion = ArmMotion(context.arm, trajectory, elbow, found.free)
     try:
-        fast, travel = _too_fast(motion, times)
+        q = motion.configurations(times)
     except UnreachableError as exc:  # between layers: denser layers follow the nodes more closely
         return f"elbow {elbow:+d}]: {exc}"
-    if fast is not None:
-        why.append(f"elbow {elbow:+d}]: {fast}")
-        return None
-    return _Draft(motion, travel)
+    return _Draft(motion, float(np.abs(np.diff(q, axis=0)).sum()))
 
 
 def _motion(
     context: Context,
     candidate: Candidate,
     elbow: ElbowSign,
-    orientations: dict[float, float],
+    layers: Callable[[int], FreeLayers],
     times: np.ndarray,
     why: list[str],
     first: _Draft | str,
 ) -> _Motion | None:
     """The clear motion with ``elbow``, starting from its density-1 draft ``first``; or None (the
-    reason appended to ``why``). ``times``: as :func:`_draft`'s."""
+    reason appended to ``why``). ``layers``: the route's layers at a density; ``times``: as
+    :func:`_draft`'s."""
     draft: _Draft | str | None = first
     for density in DENSITIES:
         if density != DENSITIES[0]:
-            draft = _draft(context, candidate, elbow, orientations, density, times, why)
+            draft = _draft(context, candidate, elbow, layers(density), times, why)
         if draft is None:
             return None
         if isinstance(draft, str):
             failure = draft
             continue
+        fast = _too_fast(draft.motion, times)
+        if fast is not None:
+            why.append(f"elbow {elbow:+d}]: {fast}")
+            return None
         context.counter.evaluations += 1
         final = _judge(context, draft.motion, times)
         if not isinstance(final, str):
@@ -236,14 +237,21 @@ def _route(context: Context, candidate: Candidate, orientations: dict[float, flo
     the first clear one wins (the other is not judged). None: no elbow (reasons in ``why``)."""
     mine: list[str] = []
     times = candidate.trajectory.sample_times(context.options.dt)
+    built: dict[int, FreeLayers] = {}  # per density, shared by both elbows
+
+    def layers(density: int) -> FreeLayers:
+        if density not in built:
+            built[density] = FreeLayers.build(context.engine, candidate.trajectory, orientations, density)
+        return built[density]
+
     drafts: list[tuple[ElbowSign, _Draft | str]] = []
     for elbow in ELBOWS:
-        first = _draft(context, candidate, elbow, orientations, DENSITIES[0], times, mine)
+        first = _draft(context, candidate, elbow, layers(DENSITIES[0]), times, mine)
         if first is not None:
             drafts.append((elbow, first))
     drafts.sort(key=lambda item: item[1].travel if isinstance(item[1], _Draft) else math.inf)
     for k, (elbow, first) in enumerate(drafts):
-        motion = _motion(context, candidate, elbow, orientations, times, mine, first)
+        motion = _motion(context, candidate, elbow, layers, times, mine, first)
         if motion is not None:
             others = [
                 f"{label}; elbow {e:+d}]: not judged, more joint travel ({d.travel:.6f} rad)"
@@ -297,7 +305,7 @@ def _judge_search(context: Context, motion: ArmMotion) -> FinalCheck | str:
     assert isinstance(motion.tip, Trajectory)
     times = motion.tip.sample_times(context.options.dt)
     try:
-        fast, _ = _too_fast(motion, times)
+        fast = _too_fast(motion, times)
     except UnreachableError as exc:
         return str(exc)
     if fast is not None:

@@ -20,28 +20,54 @@ __all__ = ["STEP", "best_path", "crosses"]
 STEP = 2
 
 
-class _Moves:
-    """Index arrays moving a layer's values (DIRECTIONS, bends) by every allowed step at once."""
+def _wrapped(values: FloatArray) -> FloatArray:
+    """``(D + 2 STEP, ...)``: entry j holds ``values[(j - STEP) % D]`` (a whole turn wraps)."""
+    return np.concatenate([values[-STEP:], values, values[:STEP]])
 
-    def __init__(self, directions: int, bends: int) -> None:
-        self.bend_step = 1 if bends > 1 else 0
-        self.da = np.arange(-STEP, STEP + 1)
-        self.db = np.arange(-self.bend_step, self.bend_step + 1)
-        self.rows = (np.arange(directions)[None, :] - self.da[:, None]) % directions  # (2 STEP + 1, D): wraps
-        self.columns = np.arange(bends)[None, :] - self.db[:, None] + self.bend_step  # into a padded column axis
 
-    def along_a(self, values: FloatArray) -> FloatArray:
-        """``(2 STEP + 1, D, B)``: entry d holds ``values[i - da_d]`` (a whole turn wraps)."""
-        out: FloatArray = values[self.rows]
+def _along_b(values: FloatArray, db: int, fill: float) -> FloatArray:
+    """``values`` (D, B) moved by ``db`` bends: entry (i, j) holds ``values[i, j - db]`` (``fill``
+    outside)."""
+    if db == 0:
+        return values
+    out = np.full_like(values, fill)
+    if db > 0:
+        out[:, db:] = values[:, :-db]
+    else:
+        out[:, :db] = values[:, -db:]
+    return out
+
+
+def _reach(best: FloatArray, bend_steps: tuple[int, ...]) -> FloatArray:
+    """``(D, B)`` the best value any allowed step reaches each cell from: the maximum of
+    ``best[i - da, j - db]`` over the steps."""
+    directions = best.shape[0]
+    wrapped = _wrapped(best)
+    out = wrapped[:directions].copy()
+    for k in range(1, 2 * STEP + 1):
+        np.maximum(out, wrapped[k : k + directions], out=out)
+    if len(bend_steps) == 1:
         return out
+    return np.maximum(np.maximum(_along_b(out, -1, -np.inf), out), _along_b(out, 1, -np.inf))
 
-    def along_b(self, values: FloatArray, fill: float) -> FloatArray:
-        """``(2 w + 1, D, B)``: entry e holds ``values[:, j - db_e]`` (``fill`` outside)."""
-        if not self.bend_step:
-            return values[np.newaxis]
-        edge = np.full((values.shape[0], self.bend_step), fill, dtype=values.dtype)
-        padded = np.concatenate([edge, values, edge], axis=1)
-        return np.moveaxis(padded[:, self.columns], 1, 0)
+
+def _cheapest(cost: FloatArray, bend_steps: tuple[int, ...]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(D, B)`` the least ``cost[i - da, j - db] + da^2 + db^2`` over the steps, and the ``da`` and
+    ``db`` of that step (the first in ascending order among equals)."""
+    directions = cost.shape[0]
+    wrapped = _wrapped(cost)
+    least, best_da = np.full(cost.shape, np.inf), np.zeros(cost.shape)
+    for da in range(-STEP, STEP + 1):
+        moved = wrapped[STEP - da : STEP - da + directions] + da * da
+        better = moved < least
+        least, best_da = np.where(better, moved, least), np.where(better, da, best_da)
+    out, out_da, out_db = np.full(cost.shape, np.inf), np.zeros(cost.shape), np.zeros(cost.shape)
+    for db in bend_steps:
+        moved = _along_b(least, db, np.inf) + db * db
+        better = moved < out
+        out, out_db = np.where(better, moved, out), np.where(better, db, out_db)
+        out_da = np.where(better, _along_b(best_da, db, 0.0), out_da)
+    return out, out_da, out_db
 
 
 def best_path(scores: FloatArray, margin: float = -math.inf, seams: FloatArray | None = None) -> tuple[list[tuple[int, int]], float, int]:
@@ -51,42 +77,34 @@ def best_path(scores: FloatArray, margin: float = -math.inf, seams: FloatArray |
 
     A step moves a_N by at most STEP cells (a whole turn wraps) and the bend by at most one; the
     neighbourhood is a rectangle and the motion cost ``da^2 + db^2`` separable, so both passes run
-    one axis at a time. With ``seams`` (:class:`arm_plan.planner.free_grid.Nodes`) a step must also keep every joint limited
-    to one turn from changing by more than pi (crossing its limit): then each step is its own pass
-    (slower: the caller asks for it only when the path without it crosses a limit)."""
+    one axis at a time. With ``seams`` (:class:`arm_plan.planner.free_grid.Nodes`) a step must also
+    keep every joint limited to one turn from changing by more than pi (crossing its limit): then
+    each step is its own pass (slower: the caller asks for it only when the path without it crosses
+    a limit)."""
     if seams is not None:
         return _best_path_seams(scores, margin, seams)
     layers, directions, bends = scores.shape
-    moves = _Moves(directions, bends)
+    bend_steps = (-1, 0, 1) if bends > 1 else (0,)
     best = scores[0].copy()
     if not best.max() > margin:  # the first layer itself: no path starts
         return [], float(best.max()), 0
     for i in range(1, layers):
-        best = np.minimum(moves.along_b(moves.along_a(best).max(axis=0), -np.inf).max(axis=0), scores[i])
+        best = np.minimum(_reach(best, bend_steps), scores[i])
         if not best.max() > margin:  # the max-min only decreases: no path can beat the margin
             return [], float(best.max()), i
     bottleneck = float(best.max())
     allowed = scores >= bottleneck
     cost = np.where(allowed[0], 0.0, np.inf)
-    da_cost = (moves.da**2)[:, None, None]
-    db_cost = (moves.db**2)[:, None, None]
-    back_a = np.zeros((layers, directions, bends), dtype=np.intp)
-    back_b = np.zeros((layers, directions, bends), dtype=np.intp)
-    rows, columns = np.arange(directions)[:, None], np.arange(bends)[None, :]
+    back_a = np.zeros((layers, directions, bends))
+    back_b = np.zeros((layers, directions, bends))
     for i in range(1, layers):
-        along_a = moves.along_a(cost) + da_cost
-        first = np.argmin(along_a, axis=0)
-        along_b = moves.along_b(np.min(along_a, axis=0), np.inf) + db_cost
-        back_b[i] = np.argmin(along_b, axis=0)
-        back_a[i] = moves.along_b(first, 0)[back_b[i], rows, columns]
-        cost = np.where(allowed[i], np.min(along_b, axis=0), np.inf)
+        least, back_a[i], back_b[i] = _cheapest(cost, bend_steps)
+        cost = np.where(allowed[i], least, np.inf)
     cell = np.unravel_index(int(np.argmin(cost)), cost.shape)
     path = [(int(cell[0]), int(cell[1]))]
     for i in range(layers - 1, 0, -1):
         a, b = path[-1]
-        db = int(moves.db[back_b[i, a, b]])
-        da = int(moves.da[back_a[i, a, b]])
-        path.append(((a - da) % directions, b - db))
+        path.append(((a - int(back_a[i, a, b])) % directions, b - int(back_b[i, a, b])))
     path.reverse()
     worst = int(np.argmin([scores[i, a, b] for i, (a, b) in enumerate(path)]))
     return path, bottleneck, worst

@@ -59,6 +59,9 @@ BENDS = 9
 MAX_BEND = 1.2
 #: Clearance in metres beyond which a node is as good as any.
 COMFORT = 1.0
+#: Node clearances are rounded down to a multiple of this (metres), so that rounding noise (about
+#: 1e-15 m between equivalent formulas) never decides between paths of equal worth.
+QUANTUM = 1e-6
 #: Per try, (|sin(a_2 - a_1)| below which links 1 and 2 count as singular, radians a joint keeps
 #: from its limits): the first is tried first (joint speeds stay within about |wrist speed| /
 #: (L 0.3), and a joint limited to one turn cannot cross its seam between layers), the second if
@@ -95,7 +98,7 @@ def grid(count: int, offset: float) -> FloatArray:
 class Nodes(NamedTuple):
     """Every node of one elbow sign: its capped clearance (-inf where links 1 and 2 cannot reach
     the wrist or some joint cannot be inside its limits), ``|sin(a_2 - a_1)|`` and the joints'
-    smallest room to their limits (radians), each ``(layers, directions, bends)``; ``seams``:
+    smallest room to their limits (radians, capped: :func:`joint_room`), each ``(layers, directions, bends)``; ``seams``:
     ``(layers, directions, bends, k)`` the angles of the k joints limited to one turn or less, in
     [lower, lower + 2 pi) (a step between layers may not change one by more than pi: it would cross
     the limit), or None when no joint is so limited."""
@@ -113,10 +116,15 @@ class Nodes(NamedTuple):
 
 def joint_room(arm: Arm, q: FloatArray) -> FloatArray:
     """``(n,)`` the smallest room (radians) any joint has to its limits, after the best whole turn
-    of each (negative: outside them); ``q`` wrapped into [-pi, pi)."""
-    room = np.full(q.shape[0], np.inf)
+    of each (negative: outside them), capped at the largest room a rule of :data:`TRIES` asks
+    (more decides nothing); ``q`` wrapped into [-pi, pi). A joint whose limits leave that much
+    room around all of [-pi, pi) is not looked at."""
+    cap = max(rule[1] for rule in TRIES)
+    room = np.full(q.shape[0], cap)
     for j in range(arm.dof):
         low, high = float(arm.lower[j]), float(arm.upper[j])
+        if min(-math.pi - low, high - math.pi) >= cap:
+            continue
         best = np.full(q.shape[0], -np.inf)
         for turns in (0, -1, 1, -2, 2):
             value = q[:, j] + 2 * math.pi * turns
@@ -125,16 +133,24 @@ def joint_room(arm: Arm, q: FloatArray) -> FloatArray:
     return room
 
 
-def score_nodes(
-    engine: ClearanceEngine, points: FloatArray, grids: FloatArray, elbow: ElbowSign, bodies: PlanarBodies | None = None
-) -> Nodes:
-    """:class:`Nodes` of the layers' tips ``points`` (layers, 2) and free directions ``grids``
-    (layers, directions, bends, N - 2): the distances only where the loosest rule of
-    :data:`TRIES` holds, in closed form by ``bodies`` when they cover the arm and the obstacles,
-    else by ``engine``."""
-    arm = engine.arm
-    assert arm is not None
-    layers, directions, bends, count = grids.shape
+class Wrists(NamedTuple):
+    """What the nodes of a set of layers have in common for both elbow signs, flat ``(n,)`` over
+    the nodes: the tips (metres, ``(n, 2)``), the free directions (radians, ``(n, N - 2)``), the
+    wrists (joint 3's axis, metres, ``(n, 2)``), ``|sin(a_2 - a_1)|`` (-1 where links 1 and 2
+    cannot reach the wrist), and the smallest clearance of links 3..N, the tip and the base
+    (metres, capped at :data:`COMFORT`; None when the closed form does not cover the arm)."""
+
+    tips: FloatArray
+    free: FloatArray
+    wrist: FloatArray
+    sine: FloatArray
+    beyond: FloatArray | None
+
+
+def wrists(arm: Arm, points: FloatArray, grids: FloatArray, bodies: PlanarBodies | None = None) -> Wrists:
+    """:class:`Wrists` of the layers' tips ``points`` (layers, 2) and free directions ``grids``
+    (layers, directions, bends, N - 2), with ``bodies`` for the clearances."""
+    _, directions, bends, count = grids.shape
     free = grids.reshape(-1, count)
     tips = np.repeat(points, directions * bends, axis=0)
     planar = arm.planar
@@ -142,24 +158,50 @@ def score_nodes(
     l1, l2 = planar.lengths[0], planar.lengths[1]
     cosine = ((w[:, 0] - planar.axes[0, 0]) ** 2 + (w[:, 1] - planar.axes[0, 1]) ** 2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     sine = np.where(np.abs(cosine) < 1.0, np.sqrt(np.clip(1.0 - cosine * cosine, 0.0, 1.0)), -1.0)
-    a1, a2 = two_link(planar, w, elbow)
-    angles = np.concatenate([a1[:, None], a2[:, None], free], axis=1)
-    q = planar.joints_from_angles(angles)
+    beyond = None
+    if bodies is not None and bodies.covered:
+        beyond = np.full(sine.shape, -np.inf)
+        reach = sine >= min(TRIES)[0]
+        beyond[reach] = np.minimum(bodies.beyond_wrist(w[reach], free[reach], tips[reach]), COMFORT)
+    return Wrists(tips, free, w, sine, beyond)
+
+
+def score_nodes(
+    engine: ClearanceEngine,
+    points: FloatArray,
+    grids: FloatArray,
+    elbow: ElbowSign,
+    bodies: PlanarBodies | None = None,
+    common: Wrists | None = None,
+) -> Nodes:
+    """:class:`Nodes` of the layers' tips ``points`` (layers, 2) and free directions ``grids``
+    (layers, directions, bends, N - 2): the distances only where the loosest rule of
+    :data:`TRIES` holds, in closed form by ``bodies`` when they cover the arm and the obstacles,
+    else by ``engine``. ``common``: their :func:`wrists`, when known (shared by both elbows)."""
+    arm = engine.arm
+    assert arm is not None
+    layers, directions, bends, _ = grids.shape
+    share = wrists(arm, points, grids, bodies) if common is None else common
+    a1, a2 = two_link(arm.planar, share.wrist, elbow)
+    angles = np.concatenate([a1[:, None], a2[:, None], share.free], axis=1)
+    q = arm.planar.joints_from_angles(angles)
     q = q - 2 * math.pi * np.floor((q + math.pi) / (2 * math.pi))
     room = joint_room(arm, q)
     loose = min(TRIES)
-    ok: NDArray[np.bool_] = (sine >= loose[0]) & (room >= loose[1])
+    ok: NDArray[np.bool_] = (share.sine >= loose[0]) & (room >= loose[1])
     clearance = np.where(ok, COMFORT, -np.inf)
     if np.any(ok) and engine.obstacles:  # without obstacles every feasible node is comfortable
-        if bodies is not None and bodies.covered:
-            clearance[ok] = np.minimum(bodies.smallest(angles[ok], tips[ok]), COMFORT)
+        if bodies is not None and share.beyond is not None:
+            clearance[ok] = np.minimum(bodies.near_base(angles[ok, :2]), share.beyond[ok])
+            clearance[ok] = np.minimum(clearance[ok], COMFORT)
         else:
-            distances = engine._distances(q[ok], tips[ok], exact_below=COMFORT)
+            distances = engine._distances(q[ok], share.tips[ok], exact_below=COMFORT)
             clearance[ok] = np.minimum(distances.reshape(int(ok.sum()), -1).min(axis=1), COMFORT)
+    clearance = np.floor(clearance / QUANTUM) * QUANTUM
     shape = (layers, directions, bends)
     limited = np.flatnonzero(arm.upper - arm.lower < 2 * math.pi + 1e-9)
     seams = None
     if limited.size:
         low = arm.lower[limited]
         seams = (low + np.mod(q[:, limited] - low, 2 * math.pi)).reshape(*shape, limited.size)
-    return Nodes(clearance.reshape(shape), sine.reshape(shape), room.reshape(shape), seams)
+    return Nodes(clearance.reshape(shape), share.sine.reshape(shape), room.reshape(shape), seams)

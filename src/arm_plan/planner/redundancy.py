@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -30,12 +31,12 @@ import numpy as np
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.clearance.planar_bodies import PlanarBodies
 from arm_plan.planner.free_dp import best_path, crosses
-from arm_plan.planner.free_grid import COMFORT, TRIES, grid, grid_offsets, grid_size, score_nodes
+from arm_plan.planner.free_grid import COMFORT, TRIES, Wrists, grid, grid_offsets, grid_size, score_nodes, wrists
 from arm_plan.robot.motion import FreeDirections
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import ElbowSign, FloatArray
 
-__all__ = ["COMFORT", "FreeSearch", "choose_free_directions", "layer_times"]
+__all__ = ["COMFORT", "FreeLayers", "FreeSearch", "choose_free_directions", "layer_times"]
 
 #: Passes of the smoothing filter over the grid path, and the share of its worst clearance the
 #: smoothed path must keep (else fewer passes).
@@ -86,42 +87,66 @@ def _interpolate(times: FloatArray, values: FloatArray, order: int) -> FreeDirec
     return FreeDirections.through(times, values, np.array(derivatives))
 
 
-def choose_free_directions(
-    engine: ClearanceEngine,
-    trajectory: Trajectory,
-    elbow: ElbowSign,
-    orientations: dict[float, float],
-    margin: float = 0.0,
-    density: int = 1,
-) -> FreeSearch:
-    """The free directions along ``trajectory`` (the tip's, seconds and metres) for ``elbow``.
+@dataclass(frozen=True)
+class FreeLayers:
+    """One tip trajectory's layers at one density, and what their nodes share for both elbows.
+
+    Attributes:
+        trajectory: the tip's trajectory (seconds, metres).
+        times: ``(layers,)`` the layers' times, seconds (:func:`layer_times`).
+        fixed: layer index -> the last link's direction there (radians), at the oriented waypoints.
+        offsets: ``(layers,)`` each layer's grid turn, radians (:func:`~.free_grid.grid_offsets`).
+        grids: ``(layers, directions, bends, N - 2)`` the free directions of every node, radians.
+        bodies: the arm's bodies in closed form.
+        common: the nodes' wrists, and the clearances beyond them (:func:`~.free_grid.wrists`).
+    """
+
+    trajectory: Trajectory
+    times: FloatArray
+    fixed: dict[int, float]
+    offsets: FloatArray
+    grids: FloatArray
+    bodies: PlanarBodies
+    common: Wrists
+
+    @classmethod
+    def build(cls, engine: ClearanceEngine, trajectory: Trajectory, orientations: dict[float, float], density: int = 1) -> FreeLayers:
+        """The layers of ``trajectory`` at ``density`` layers per :data:`LAYER_DT` seconds, with the
+        ``orientations`` (waypoint time in seconds, a knot -> the last link's direction, radians)."""
+        assert engine.arm is not None and engine.arm.dof >= 3
+        times = layer_times(trajectory, density)
+        fixed = {int(np.argmin(np.abs(times - t))): angle for t, angle in orientations.items()}
+        count = engine.arm.dof - 2
+        offsets = grid_offsets(times, fixed, 2 * math.pi / grid_size(count))
+        grids = np.stack([grid(count, float(offset)) for offset in offsets])
+        bodies = PlanarBodies(engine.arm, engine.obstacles)
+        return cls(trajectory, times, fixed, offsets, grids, bodies, wrists(engine.arm, trajectory.position(times), grids, bodies))
+
+    @property
+    def points(self) -> FloatArray:
+        """``(layers, 2)`` the tip at each layer, metres."""
+        return self.common.tips[:: self.grids.shape[1] * self.grids.shape[2]]
+
+
+def choose_free_directions(engine: ClearanceEngine, layers: FreeLayers, elbow: ElbowSign, margin: float = 0.0) -> FreeSearch:
+    """The free directions along ``layers.trajectory`` (the tip's, seconds and metres) for ``elbow``.
 
     Args:
         engine: the arm's clearance engine (its arm has 3 or more joints).
-        trajectory: the tip's trajectory.
+        layers: the trajectory's layers (:meth:`FreeLayers.build`; one for both elbows).
         elbow: the elbow sign of links 1 and 2.
-        orientations: waypoint time (seconds, a knot of the trajectory) -> the last link's direction
-            there (radians).
         margin: the clearance to exceed, metres: the first of :data:`TRIES` whose best path
             exceeds it is kept (else the best of them).
-        density: layers per :data:`LAYER_DT` seconds.
     """
-    assert engine.arm is not None and engine.arm.dof >= 3
-    times = layer_times(trajectory, density)
-    fixed = {int(np.argmin(np.abs(times - t))): angle for t, angle in orientations.items()}
-    count = engine.arm.dof - 2
-    directions = grid_size(count)
+    grids, fixed, points = layers.grids, layers.fixed, layers.points
+    directions = grids.shape[1]
     cell = 2 * math.pi / directions
-    offsets = grid_offsets(times, fixed, cell)
-    grids = np.stack([grid(count, float(offset)) for offset in offsets])
-    points = trajectory.position(times)
     tries = []
-    bodies = PlanarBodies(engine.arm, engine.obstacles)
-    nodes = score_nodes(engine, points, grids, elbow, bodies)
+    nodes = score_nodes(engine, points, grids, elbow, layers.bodies, layers.common)
     for rule in TRIES:
         scores = nodes.scores(rule)
         for i, angle in fixed.items():  # only the column on the orientation
-            column = round(float(angle + math.pi - offsets[i]) / cell) % directions
+            column = round(float(angle + math.pi - layers.offsets[i]) / cell) % directions
             keep = scores[i, column].copy()
             scores[i] = -np.inf
             scores[i, column] = keep
@@ -133,13 +158,13 @@ def choose_free_directions(
             break
     path, worst, layer, rule = max(tries, key=lambda t: t[1])
     if not path:
-        return FreeSearch(None, worst, float(times[layer]))
+        return FreeSearch(None, worst, float(layers.times[layer]))
     values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)])
     values = np.unwrap(values, axis=0)
     for i, angle in fixed.items():  # exactly the orientation (the grid line holds it to rounding)
         values[i, -1] = angle + 2 * math.pi * round((values[i, -1] - angle) / (2 * math.pi))
-    values = _smoothed(engine, bodies, points, values, elbow, set(fixed), rule, min(worst, COMFORT))
-    return FreeSearch(_interpolate(times, values, trajectory.order), worst, float(times[layer]))
+    values = _smoothed(engine, layers.bodies, points, values, elbow, set(fixed), rule, min(worst, COMFORT))
+    return FreeSearch(_interpolate(layers.times, values, layers.trajectory.order), worst, float(layers.times[layer]))
 
 
 def _smoothed(
