@@ -23,7 +23,7 @@ from arm_plan import Obstacle, PlanningError, Scenario, Waypoint, plan
 from arm_plan.planner import PlanOptions
 from arm_plan.planner.routing import routes
 
-from conftest import dense_times, oracle_point_clearance, oracle_point_segment
+from conftest import dense_times, oracle_point_clearance
 
 POLYGON = 96
 
@@ -164,38 +164,3 @@ def test_routes_over_many_segments_are_the_best_combinations_in_order():
         s = np.linspace(0, 1, 400)[:, None]
         for p, q in itertools.pairwise(np.asarray(points)):
             assert oracle_point_clearance(p + s * (q - p), obstacles).min() >= -1e-9
-
-
-def test_near_and_touching_measure_each_obstacle_as_alone():
-    from arm_plan.planner.routing import _Field, _gap, _touching
-    from arm_plan.scenario import Polygon
-
-    rng = np.random.default_rng(21)
-    discs = [
-        Obstacle((float(x), float(y)), float(r)) for x, y, r in zip(*rng.uniform(-10, 10, (2, 40)), rng.uniform(0.2, 1.5, 40), strict=True)
-    ]
-    square = Polygon(((2.0, 2.0), (3.0, 2.0), (3.0, 3.0), (2.0, 3.0)))
-    triangle = Polygon(((-4.0, -1.0), (-2.0, -1.0), (-3.0, 1.0)))
-    obstacles = [*discs[:20], square, *discs[20:], triangle]
-    inflation = rng.uniform(0.01, 0.5, len(obstacles))
-    field = _Field.of(obstacles, inflation)
-    a, b = rng.uniform(-12, 12, (300, 2)), rng.uniform(-12, 12, (300, 2))
-    tol = 1e-9
-    near = field.near(a, b, tol)
-    for k, o in enumerate(obstacles):  # independent oracle: the closest point of each segment, sampled finely and polished
-        if isinstance(o, Obstacle):
-            c = np.broadcast_to(np.array(o.center), a.shape)
-            gap, resolution = oracle_point_segment(c, a, b) - o.radius, 1e-9
-        else:
-            t = np.linspace(0.0, 1.0, 4001)
-            points = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
-            gap, resolution = np.maximum(o.signed_distance(points), 0.0).min(axis=1), 0.02  # samples every <= 9 mm
-        clear_cut = np.abs(gap - (inflation[k] - tol)) > resolution  # away from the threshold the oracle decides
-        assert np.array_equal(near[clear_cut, k], (gap < inflation[k] - tol)[clear_cut]), k
-    touching = _touching(field)
-    n = len(obstacles)
-    brute = np.array(
-        [[i == j or _gap(obstacles[min(i, j)], obstacles[max(i, j)]) <= inflation[i] + inflation[j] for j in range(n)] for i in range(n)]
-    )
-    assert np.array_equal(touching, brute)
-    assert 100 < near.sum() < near.size - 100 and 0 < (touching.sum() - len(obstacles)) < touching.size // 2

@@ -36,9 +36,10 @@ from numpy.typing import NDArray
 from arm_plan.errors import PlanningError
 from arm_plan.planner.graph import Arc, Polygons, segment_distances, segment_polygon_distances, shortest_paths
 from arm_plan.planner.messages import fmt, waypoint_names
+from arm_plan.planner.obstacle_field import ObstacleField, clusters_of
 from arm_plan.planner.options import TANGENT_TOLERANCE
 from arm_plan.planner.via import ViaPoint
-from arm_plan.scenario import Obstacle, Scenario, Shape, Vec2
+from arm_plan.scenario import Scenario, Vec2
 from arm_plan.types import FloatArray
 
 __all__ = ["Arc", "NoGap", "Route", "RouteVia", "SegmentRoute", "fmt", "recorner", "route_segment", "routes", "waypoint_names"]
@@ -199,133 +200,9 @@ def _to_route(
     return None
 
 
-@dataclass(frozen=True)
-class _Field:
-    """The scenario's obstacles as discs for the graph: circles, then every polygon's corners.
-
-    Attributes:
-        centers, radii: ``(n, 2)``, ``(n,)`` the discs, metres (radii inflated).
-        owner: ``(n,)`` the scenario obstacle of each disc.
-        polygons: what the polygons add (:class:`.graph.Polygons`), their shapes in the order of
-            ``shape_owner``.
-        shape_owner: ``(p,)`` the scenario obstacle of each polygon shape.
-        obstacles: the scenario's obstacles, and ``inflation`` per obstacle (metres).
-    """
-
-    centers: FloatArray
-    radii: FloatArray
-    owner: NDArray[np.intp]
-    polygons: Polygons
-    shape_owner: NDArray[np.intp]
-    obstacles: tuple[Shape, ...]
-    inflation: FloatArray
-
-    @staticmethod
-    def of(obstacles: Sequence[Shape], inflation: Sequence[float]) -> _Field:
-        inflated = np.asarray(inflation, dtype=float).reshape(-1)
-        centers, radii, owner, winding, cones = [], [], [], [], []
-        shapes: list[tuple[FloatArray, float]] = []
-        shape_owner: list[int] = []
-        for k, o in enumerate(obstacles):
-            if isinstance(o, Obstacle):
-                centers.append(np.asarray(o.center, dtype=float))
-                radii.append(o.radius + inflated[k])
-                owner.append(k)
-                winding.append(np.asarray(o.center, dtype=float))
-                cones.append((0.0, 4 * math.pi))
-        for k, o in enumerate(obstacles):
-            if isinstance(o, Obstacle):
-                continue
-            if not inflated[k] > 0:
-                raise PlanningError(f"obstacle {k} is a polygon: routing around it needs an inflation > 0 (got {inflated[k]:g} m)")
-            ccw = np.asarray(o.ccw, dtype=float)
-            edges = np.roll(ccw, -1, axis=0) - ccw
-            normal = np.arctan2(-edges[:, 0], edges[:, 1])  # outward normal of edge i (corner i -> i + 1)
-            for i, corner in enumerate(ccw):
-                centers.append(corner)
-                radii.append(float(inflated[k]))
-                owner.append(k)
-                winding.append(np.asarray(o.center, dtype=float))
-                cones.append((float(normal[i - 1]), float((normal[i] - normal[i - 1]) % (2 * math.pi))))
-            shapes.append((ccw, float(inflated[k])))
-            shape_owner.append(k)
-        c = np.array(centers, dtype=float).reshape(-1, 2)
-        polygons = Polygons(tuple(shapes), np.array(winding, dtype=float).reshape(-1, 2), np.array(cones, dtype=float).reshape(-1, 2))
-        return _Field(
-            c, np.array(radii, dtype=float), np.array(owner, dtype=np.intp), polygons,
-            np.array(shape_owner, dtype=np.intp), tuple(obstacles), inflated,
-        )  # fmt: skip
-
-    def near(self, a: FloatArray, b: FloatArray, tol: float) -> NDArray[np.bool_]:
-        """``(M, obstacles)`` True where segment ``a[m] -> b[m]`` comes closer than allowed to an obstacle.
-
-        The circles are measured in one vectorised call (each column's arithmetic is the one of
-        a call with that centre alone), the polygons one by one."""
-        out = np.zeros((a.shape[0], len(self.obstacles)), dtype=bool)
-        circles = self.circles
-        if circles.size:
-            centres = np.array([self.obstacles[k].center for k in circles], dtype=float).reshape(-1, 2)
-            radii = np.array([self.obstacles[k].scale for k in circles], dtype=float)
-            gap = segment_distances(a, b, centres) - radii
-            out[:, circles] = gap < self.inflation[circles] - tol
-        for k, o in enumerate(self.obstacles):
-            if not isinstance(o, Obstacle):
-                out[:, k] = segment_polygon_distances(a, b, np.asarray(o.ccw, dtype=float)) < self.inflation[k] - tol
-        return out
-
-    @property
-    def circles(self) -> NDArray[np.intp]:
-        """Indices of the circular obstacles."""
-        return np.array([k for k, o in enumerate(self.obstacles) if isinstance(o, Obstacle)], dtype=np.intp)
-
-
-def _gap(first: Shape, second: Shape) -> float:
-    """Planar distance in metres between two obstacles (<= 0 when they overlap)."""
-    if isinstance(first, Obstacle) and isinstance(second, Obstacle):
-        return float(np.hypot(first.center[0] - second.center[0], first.center[1] - second.center[1])) - first.radius - second.radius
-    if isinstance(first, Obstacle) or isinstance(second, Obstacle):
-        circle, other = (first, second) if isinstance(first, Obstacle) else (second, first)
-        assert isinstance(circle, Obstacle)
-        return float(other.signed_distance(circle.center)) - circle.radius
-    p, q = np.asarray(first.ccw, dtype=float), np.asarray(second.ccw, dtype=float)
-    return float(np.min(segment_polygon_distances(p, np.roll(p, -1, axis=0), q)))
-
-
-def _touching(field: _Field) -> NDArray[np.bool_]:
-    """``(k, k)`` True where two inflated obstacles touch or overlap (circle pairs vectorised,
-    with :func:`_gap`'s arithmetic; pairs with a polygon one by one)."""
-    n = len(field.obstacles)
-    out = np.eye(n, dtype=bool)
-    circles = field.circles
-    if circles.size > 1:
-        centres = np.array([field.obstacles[k].center for k in circles], dtype=float).reshape(-1, 2)
-        radii = np.array([field.obstacles[k].scale for k in circles], dtype=float)
-        first, second = np.triu_indices(circles.size, 1)
-        gap = np.hypot(centres[first, 0] - centres[second, 0], centres[first, 1] - centres[second, 1]) - radii[first] - radii[second]
-        hit = gap <= field.inflation[circles[first]] + field.inflation[circles[second]]
-        out[circles[first], circles[second]] = out[circles[second], circles[first]] = hit
-    polygons = [k for k, o in enumerate(field.obstacles) if not isinstance(o, Obstacle)]
-    for i in polygons:
-        for j in range(n):
-            if j != i and (j > i or j not in polygons):  # each pair once
-                out[i, j] = out[j, i] = _gap(field.obstacles[i], field.obstacles[j]) <= field.inflation[i] + field.inflation[j]
-    return out
-
-
-def _components(field: _Field) -> NDArray[np.intp]:
-    """Cluster label of every obstacle: inflated obstacles that touch or overlap share one."""
-    touching = _touching(field)
-    n = touching.shape[0]
-    label = np.arange(n)
-    changed = True
-    while changed:
-        merged = np.array([label[touching[i]].min() for i in range(n)]) if n else label
-        changed = bool(np.any(merged != label))
-        label = merged[merged]
-    return label
-
-
-def _route_locally(a: Vec2, b: Vec2, field: _Field, clusters: NDArray[np.intp], alternatives: int, wrap: float) -> list[SegmentRoute]:
+def _route_locally(
+    a: Vec2, b: Vec2, field: ObstacleField, clusters: NDArray[np.intp], alternatives: int, wrap: float
+) -> list[SegmentRoute]:
     """Route a -> b with only the clusters that matter: those the straight segment meets, then any
     cluster a route found so far meets, until no route meets a cluster left out. The routes' via
     points and arcs name discs of ``field``."""
@@ -360,7 +237,7 @@ def _scale(a: FloatArray, b: FloatArray, centers: FloatArray) -> float:
     return max(1.0, float(np.max(np.abs(np.concatenate([a, b, centers.ravel()])))))
 
 
-def _owned(route: SegmentRoute, field: _Field) -> SegmentRoute:
+def _owned(route: SegmentRoute, field: ObstacleField) -> SegmentRoute:
     """``route`` (via points naming discs) with via points naming scenario obstacles."""
     vias = tuple(RouteVia(v.position, int(field.owner[v.obstacle]), v.side) for v in route.vias)
     return SegmentRoute(vias, route.geodesic, route.polyline, route.key, route.arcs)
@@ -382,8 +259,8 @@ def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wr
         NoGap: a segment has no path at all ("the obstacles leave no gap").
         PlanningError: a segment has paths, but none whose via points clear the obstacles.
     """
-    field = _Field.of(scenario.obstacles, inflation)
-    clusters = _components(field)
+    field = ObstacleField.of(scenario.obstacles, inflation)
+    clusters = clusters_of(field)
     names = waypoint_names(len(scenario.waypoints))
     per_segment: list[list[SegmentRoute]] = []
     for k in range(len(scenario.waypoints) - 1):
@@ -395,7 +272,7 @@ def routes(scenario: Scenario, inflation: Sequence[float], alternatives: int, wr
     return [_combine(per_segment, choice) for choice in _best_combinations([[r.polyline for r in s] for s in per_segment], alternatives)]
 
 
-def _no_route(a: Vec2, b: Vec2, field: _Field, segment: str) -> NoReturn:
+def _no_route(a: Vec2, b: Vec2, field: ObstacleField, segment: str) -> NoReturn:
     """Why ``segment`` has no route: no path at all (:class:`NoGap`), or paths whose via points
     (corners of at most 1/16 of the usual arc) never clear the obstacles (a plain PlanningError: a
     gap narrower than the corners stick out is still a gap).
@@ -449,7 +326,7 @@ def _combine(per_segment: list[list[SegmentRoute]], choice: tuple[int, ...]) -> 
 def recorner(scenario: Scenario, route: Route, inflation: Sequence[float], wrap: float) -> Route | None:
     """``route`` with its arcs cut into corners of at most ``wrap`` radians (more via points, a
     polyline closer to the geodesic); None when that polyline is not clear."""
-    field = _Field.of(scenario.obstacles, inflation)
+    field = ObstacleField.of(scenario.obstacles, inflation)
     segments = []
     for k, part in enumerate(route.segments):
         if not part.arcs:
