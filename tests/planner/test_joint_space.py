@@ -19,6 +19,7 @@ from arm_plan.io.plan_file import load_plan
 from arm_plan.planner import search as search_module
 from arm_plan.planner.checks import allowed_elbows, certified_judge
 from arm_plan.planner.cspace_grid import BLOCKED, CLEAR, ElbowGrid, displacement_bound
+from arm_plan.planner.cspace_search import connect, segment_clear
 from arm_plan.planner.joint_space import search_joint_space
 from arm_plan.planner.timing import given_trajectory
 from arm_plan.robot.urdf_writer import make_two_link_urdf
@@ -126,7 +127,7 @@ def test_cells_are_classified_soundly(arms):
         grid = ElbowGrid(engine, elbow, 0.0)
         for _ in range(6):  # refine a few paths' worth of cells
             start, goal = (np.array([rng.uniform(-3, 3), elbow * rng.uniform(0.3, 2.8)]) for _ in range(2))
-            grid.connect(start, goal)
+            connect(grid, start, goal)
         for key, state in grid.status.items():
             if state not in counts or rng.random() > 0.3:
                 continue
@@ -152,7 +153,7 @@ def test_segment_clear_agrees_with_dense_samples(arms):
         b = a + rng.uniform(-1.5, 1.5, 2) * np.array([1.0, 0.5])
         s = np.linspace(0, 1, 20001)[:, None]
         dense = oracle_q_clearance(a + s * (b - a), obstacles, l1, l2)
-        if grid.segment_clear(a, b, 0.01):
+        if segment_clear(grid, a, b, 0.01):
             assert dense.min() > 0.01 - 1e-12
             proven += 1
         else:  # refusing is no claim (the bisection's budget may end first): only "clear" is

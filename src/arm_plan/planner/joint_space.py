@@ -10,7 +10,7 @@ shared by the segments of one elbow; nothing is kept between plans.
 From a joint path to a plan:
 
 1. the cell path is shortened (greedy shortcuts, each straight joint segment proven clear by
-   :meth:`ElbowGrid.segment_clear` with a slack above the margin, the larger of
+   :func:`.cspace_search.segment_clear` with a slack above the margin, the larger of
    :data:`SHORTCUT_SLACK` resolutions and a quarter of the grid's comfort clearance, so the
    tip-space curve has room to deviate from it);
 2. joint points along it, at most :data:`VIA_STEPS` ``[level]`` radians apart (no points but the
@@ -42,6 +42,7 @@ from arm_plan.errors import UnreachableError
 from arm_plan.planner.checks import NO_PLAN, JudgeFn, clear_elbows
 from arm_plan.planner.context import Counter
 from arm_plan.planner.cspace_grid import Connection, ElbowGrid, GridUnsupported
+from arm_plan.planner.cspace_search import connect, segment_clear
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.outcome import Placement
 from arm_plan.planner.result import ViaPoint
@@ -168,7 +169,7 @@ def _joint_paths(scenario: Scenario, engine: ClearanceEngine, grid: ElbowGrid, f
         if math.hypot(b[0] - a[0], b[1] - a[1]) <= 1e-12:
             paths.append(None)
             continue
-        found: Connection = grid.connect(q[k], q[k + 1])
+        found: Connection = connect(grid, q[k], q[k + 1])
         if found.path is None:
             where = f"from waypoint {names[k]} to {names[k + 1]} with elbow {elbow:+d}"
             if found.proof:
@@ -194,11 +195,11 @@ def _shortcut(grid: ElbowGrid, path: FloatArray, threshold: float) -> FloatArray
     i, last = 0, path.shape[0] - 1
     while i < last:
         lo, hi = i + 1, last  # lo: reachable (a piece of the certified cell path)
-        if grid.segment_clear(path[i], path[hi], threshold):
+        if segment_clear(grid, path[i], path[hi], threshold):
             lo = hi
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            if grid.segment_clear(path[i], path[mid], threshold):
+            if segment_clear(grid, path[i], path[mid], threshold):
                 lo = mid
             else:
                 hi = mid
