@@ -9,10 +9,21 @@ whatever heights and frames the URDF uses. Obstacles are the coal shapes of
 A call from Python costs more than the distances themselves, so a model may hold ``copies``
 independent copies of the chain and its bodies: one ``pin.computeDistances`` call then answers
 ``copies`` configurations (the configuration vector is theirs, concatenated).
+
+Reading the answers back costs as much again through the bindings (about 0.15 us per
+``DistanceResult.min_distance``, coal 3.0.3), and neither Pinocchio nor coal returns every distance
+at once. But ``GeometryData.distanceResults`` is one C++ vector, and coal hands out each result's
+``normal`` as a NumPy view into it: the model reads every ``min_distance`` through one strided view
+of that vector (:func:`_min_distance_view`), found and checked when the model is built (each
+result's own value written through the bindings is read back through the view, bit for bit).
+Where that check fails (another coal's layout) the model reads the results one by one, the same
+floats.
 """
 
 from __future__ import annotations
 
+import ctypes
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -32,6 +43,41 @@ def _pose(angle: float, x: float, y: float) -> Any:
 
     c, s = math.cos(angle), math.sin(angle)
     return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([x, y, 0.0]))
+
+
+def _min_distance_view(results: Sequence[Any]) -> FloatArray | None:
+    """A read-only view of every result's ``min_distance`` (metres) in place, or None.
+
+    coal 3.0 lays a ``DistanceResult`` out as ``..., min_distance, normal, ...`` (one double, then
+    the normal's three), and ``results`` are the elements of one ``std::vector``: the view starts
+    one double before the first result's normal and steps by the distance between two results'
+    normals. It is kept only if the results are evenly spaced and sentinel values written into each
+    ``min_distance`` through the bindings read back through the view exactly (every element's
+    address is checked, not assumed); the results' values are restored afterwards.
+    """
+    if len(results) < 2:
+        return None  # one result: no stride to check it by (reading it costs one call anyway)
+    normals = [result.normal for result in results]
+    if any(normal.flags.owndata for normal in normals):
+        return None  # copies, not views into the vector
+    addresses = [int(normal.__array_interface__["data"][0]) for normal in normals]
+    stride = addresses[1] - addresses[0]
+    if stride <= 0 or any(b - a != stride for a, b in itertools.pairwise(addresses)):
+        return None
+    size = ctypes.sizeof(ctypes.c_double)
+    memory = (ctypes.c_char * (stride * (len(results) - 1) + size)).from_address(addresses[0] - size)
+    view: FloatArray = np.ndarray((len(results),), dtype=float, buffer=memoryview(memory), strides=(stride,))
+    saved = [result.min_distance for result in results]
+    sentinels = 1.0 + np.arange(len(results)) / 3.0  # distinct values
+    for result, value in zip(results, sentinels, strict=True):
+        result.min_distance = float(value)
+    matches = bool(np.array_equal(view, sentinels))
+    for result, value in zip(results, saved, strict=True):
+        result.min_distance = value
+    if not matches:
+        return None
+    view.setflags(write=False)
+    return view
 
 
 class PairModel:
@@ -94,6 +140,9 @@ class PairModel:
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = gjk_tolerance
         self._results = list(self.geometry_data.distanceResults)  # keep references: iterating costs ~5 us
+        #: Every result's ``min_distance`` in place (None: read one by one); valid while
+        #: ``geometry_data`` lives, which this model holds.
+        self._view = _min_distance_view(self._results)
         self.pair_body = np.repeat(np.array([index for index, _ in bodies], dtype=np.intp), len(obstacles))
         self.pair_obstacle = np.tile(np.arange(len(obstacles), dtype=np.intp), len(bodies))
 
@@ -106,13 +155,22 @@ class PairModel:
         m = configurations.shape[0]
         if not results or m == 0:
             return np.empty((m, self.pair_body.size))
+        compute = pin.computeDistances
+        model, data, geometry, geometry_data = self.model, self.data, self.geometry_model, self.geometry_data
+        batches = np.ascontiguousarray(configurations).reshape(m // self.copies, self.dof * self.copies)
+        view = self._view
+        if view is not None:  # one copy of the vector's distances per call
+            out = np.empty((batches.shape[0], len(results)))
+            for row, batch in zip(out, batches, strict=True):
+                compute(model, data, geometry, geometry_data, batch)
+                row[:] = view
+            return out.reshape(m, self.pair_body.size)
         # Reading a DistanceResult through the bindings costs more than a sphere-capsule query:
         # one flat list for every call, bound names, one array at the end.
-        compute, read = pin.computeDistances, type(results[0]).min_distance.fget
-        model, data, geometry, geometry_data = self.model, self.data, self.geometry_model, self.geometry_data
+        read = type(results[0]).min_distance.fget
         flat: list[float] = []
         extend = flat.extend
-        for batch in np.ascontiguousarray(configurations).reshape(m // self.copies, self.dof * self.copies):
+        for batch in batches:
             compute(model, data, geometry, geometry_data, batch)
             extend(map(read, results))
         return np.array(flat, dtype=float).reshape(m, self.pair_body.size)
