@@ -90,16 +90,39 @@ def bare_loop(arm: Arm, obstacles: list[Obstacle]) -> Callable[[np.ndarray], Non
     return run
 
 
-def measure(functions: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
-    """Smallest CPU time of each function over ``repeats`` interleaved rounds, seconds (CPU time:
-    the machine is shared, and time spent waiting for a core is not the code's)."""
-    best = dict.fromkeys(functions, float("inf"))
-    for _ in range(repeats):
-        for name, function in functions.items():
-            start = time.process_time()
-            function()
-            best[name] = min(best[name], time.process_time() - start)
-    return best
+def timings(functions: dict[str, Callable[[], object]], rounds: int) -> dict[str, list[float]]:
+    """CPU seconds of each function in each of ``rounds`` interleaved rounds.
+
+    CPU time, as the machine is shared and time spent waiting for a core is not the code's. Each
+    function runs once first (a warm-up: lazily built models, caches); then every round runs each
+    function once, the order turned by one place every round (none always follows the same one),
+    with the garbage collector off.
+    """
+    import gc
+
+    names = list(functions)
+    for function in functions.values():
+        function()
+    out: dict[str, list[float]] = {name: [] for name in names}
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for r in range(rounds):
+            for name in names[r % len(names) :] + names[: r % len(names)]:
+                start = time.process_time()
+                functions[name]()
+                out[name].append(time.process_time() - start)
+    finally:
+        if enabled:
+            gc.enable()
+    return out
+
+
+def measure(functions: dict[str, Callable[[], object]], rounds: int) -> dict[str, float]:
+    """Smallest CPU time of each function over ``rounds`` interleaved rounds (:func:`timings`),
+    seconds: what each costs when the other core's load disturbs it least, so a ratio of two minima
+    over many short rounds is comparable run to run."""
+    return {name: min(values) for name, values in timings(functions, rounds).items()}
 
 
 def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory, repeats: int) -> None:
