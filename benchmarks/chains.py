@@ -31,7 +31,7 @@ from bodies import bare_loop, timings
 from arm_plan import Arm, ClearanceEngine, load_scenario, plan
 
 #: Interleaved rounds of the clearance timings (``--quick``, full): about 25 ms each per arm.
-ROUNDS = (25, 61)
+ROUNDS = (61, 151)
 
 
 def plan_times(names: tuple[str, ...], repeats: int) -> dict[str, list[float]]:

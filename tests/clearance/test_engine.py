@@ -271,3 +271,33 @@ def test_many_obstacles_skip_the_batched_model_and_keep_every_float():
         np.testing.assert_allclose(got[:, 0, k], oracle_point_segment(c, np.zeros_like(tip), elbow) - o.radius - radius, rtol=0, atol=1e-8)
         np.testing.assert_allclose(got[:, 1, k], oracle_point_segment(c, elbow, tip) - o.radius - radius, rtol=0, atol=1e-8)
         np.testing.assert_allclose(got[:, 2, k], np.hypot(*(tip - c).T) - o.radius, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("which", ["two_link", "gripper"])
+def test_minimum_is_the_argmin_of_distances_pair_and_all_on_both_paths(tmp_path, which):
+    """Both ways of :meth:`minimum` (every pair through the batched model; one call per
+    configuration reading the closest pair, for more than BATCH_OBSTACLES obstacles or fewer than
+    BATCH configurations) give distances()' argmin: value, body and obstacle, ties included (the
+    bundled arm's links have radius 0, so link2 and the tip tie whenever link2's closest point is
+    the tip; the gripper arm has a fixed base body)."""
+    from arm_plan.clearance.engine import BATCH, BATCH_OBSTACLES
+
+    arm = Arm("two_link") if which == "two_link" else Arm(write_family(tmp_path)["gripper"])
+    rng = np.random.default_rng(31)
+    centres, radii = rng.uniform(-12, 12, (BATCH_OBSTACLES + 4, 2)), rng.uniform(0.3, 2.0, BATCH_OBSTACLES + 4)
+    obstacles = [Obstacle((float(x), float(y)), float(r)) for (x, y), r in zip(centres, radii, strict=True)]
+    ties = paths = fixed = 0
+    for count in (3, BATCH_OBSTACLES + 4):  # the batched model, then one call per configuration
+        engine = ClearanceEngine(obstacles[:count], arm)
+        for n in (40 * BATCH + 5, BATCH - 1):
+            q = rng.uniform(-np.pi, np.pi, (n, 2))
+            flat = engine.distances(q).reshape(n, -1)
+            pair = np.argmin(flat, axis=1)  # the first of the smallest, body-major, the tip last
+            got = engine.minimum(q)
+            assert got.clearance.tolist() == flat[np.arange(n), pair].tolist()
+            assert got.body.tolist() == (pair // count).tolist() and got.obstacle.tolist() == (pair % count).tolist()
+            ties += int(np.sum(np.sum(flat == flat[np.arange(n), pair][:, None], axis=1) > 1))
+            fixed += int(np.sum(np.isin(got.body, engine._fixed)))
+            paths += 1
+    assert paths == 4 and ties >= (30 if which == "two_link" else 5), ties
+    assert fixed >= 100 if which == "gripper" else fixed == 0, fixed  # the fixed base body is often the closest

@@ -46,9 +46,6 @@ GJK_TOLERANCE = 1e-10
 TIP = "tip"
 #: Configurations per ``pin.computeDistances`` call in :meth:`ClearanceEngine.distances`.
 BATCH = 16
-#: Up to this many moving (body, obstacle) pairs, :meth:`ClearanceEngine.minimum` reads them all
-#: through the batched model (cheaper than one call per configuration).
-FEW_PAIRS = 4
 #: Up to this many obstacles, every obstacle's pairs are read through a batched model of
 #: :data:`BATCH` copies. It saves about 1.5 us of call overhead per configuration but costs about
 #: 0.35 ms per obstacle to build (coal 3.0.3, pin 4.1.0): with more obstacles each call has enough
@@ -339,31 +336,36 @@ class ClearanceEngine:
     def minimum(self, q: ArrayLike) -> Minimum:
         """The smallest clearance at each configuration ``q`` (n, 2) and its pair: equal to the
         minimum of :meth:`distances` at a fraction of its cost (``pin.computeDistances`` returns the
-        closest pair's index, and only that result is read). With few moving pairs, reading them all
-        through the batched model costs less than a call per configuration: that is done instead."""
+        closest pair's index, and only that result is read). Where :meth:`distances` goes through the
+        batched model (up to :data:`BATCH_OBSTACLES` obstacles), reading every pair there costs less
+        than a call per configuration (``PairModel`` reads a call's distances at once): that is done
+        instead."""
         configurations = np.atleast_2d(np.asarray(q, dtype=float))
         n, count = configurations.shape[0], len(self.obstacles)
         tip_body = len(self.bodies) - 1
         if count == 0:
             return Minimum(np.full(n, np.inf), np.full(n, tip_body, dtype=np.intp), np.zeros(n, dtype=np.intp))
-        if self._single is not None and self._single.pair_body.size <= FEW_PAIRS and n >= BATCH:
+        if self._single is not None and len(self._shapes) <= BATCH_OBSTACLES and n >= BATCH:
             flat = self.distances(configurations).reshape(n, -1)  # counts the queries
             pair = np.argmin(flat, axis=1)
             return Minimum(flat[np.arange(n), pair], (pair // count).astype(np.intp), (pair % count).astype(np.intp))
+        # Each part's first smallest pair, then the smallest of the parts, ties to the first pair in
+        # the order of distances() (body-major, the tip last): the same pair as its argmin.
         tip = self._tip_clearances(configurations if self.arm is None else self.arm.positions(configurations)[1])
         obstacle = np.argmin(tip, axis=1).astype(np.intp)
         best = tip[np.arange(n), obstacle]
         body = np.full(n, tip_body, dtype=np.intp)
+
+        def take(values: FloatArray, bodies: NDArray[np.intp], obstacles: NDArray[np.intp]) -> None:
+            better = (values < best) | ((values == best) & (bodies * count + obstacles < body * count + obstacle))
+            best[better], body[better], obstacle[better] = values[better], bodies[better], obstacles[better]
+
         if self._fixed.size:
             f = int(np.argmin(self._fixed_values))
-            better = self._fixed_values.flat[f] < best
-            best[better], body[better], obstacle[better] = self._fixed_values.flat[f], self._fixed[f // count], f % count
+            take(np.full(n, self._fixed_values.flat[f]), np.full(n, self._fixed[f // count]), np.full(n, f % count, dtype=np.intp))
         if self._single is not None:
             pairs, values = self._single.smallest(configurations * self._signs)
-            better = values < best
-            best[better] = values[better]
-            body[better] = self._single.pair_body[pairs[better]]
-            obstacle[better] = self._single.pair_obstacle[pairs[better]]
+            take(values, self._single.pair_body[pairs], self._single.pair_obstacle[pairs])
         self.queries += n * self.pair_count
         return Minimum(best, body, obstacle)
 
