@@ -12,7 +12,7 @@ The baseline is the **bare loop**: ``pin.computeDistances`` once per timestep ov
 holding every collision geometry of the URDF as Pinocchio loads it plus the tip, each paired with
 every obstacle, reading nothing back: the least a coal engine answering every pair can cost. Every
 ratio divides a CPU time by the baseline's, measured interleaved in the same process (the smallest
-of several repeats of each, as the machine is shared).
+of many short rounds of each, as the machine is shared: :func:`timings`).
 
 Measured against it: ``ClearanceEngine.profile`` (IK and every (body, obstacle) clearance, the
 full profile), ``ClearanceEngine.distances`` (the same, without IK) and
@@ -125,7 +125,7 @@ def measure(functions: dict[str, Callable[[], object]], rounds: int) -> dict[str
     return {name: min(values) for name, values in timings(functions, rounds).items()}
 
 
-def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory, repeats: int) -> None:
+def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory, rounds: int) -> None:
     engine = ClearanceEngine(obstacles, arm)
     times = trajectory.sample_times(1e-3)
     q = arm.inverse_kinematics(trajectory.position(times), 1, times)
@@ -138,7 +138,7 @@ def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory
         "profile": lambda: engine.profile(trajectory, 1e-3, 1),
         "distances": lambda: engine.distances(q),
         "minimum": lambda: engine.minimum(q),
-    }, repeats)
+    }, rounds)
     n = len(q)
     print(f"\n{label}: {n} timesteps, bodies {', '.join(engine.bodies)} x {len(obstacles)} obstacles "
           f"(bare loop: {bare.pairs} pairs)")  # type: ignore[attr-defined]
@@ -174,18 +174,18 @@ def epa_note() -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--quick", action="store_true", help="fewer rounds")
     args = parser.parse_args()
-    repeats = 3 if args.quick else 9
+    rounds = 25 if args.quick else 61
     scenario = load_scenario("report-task3")
     trajectory, _ = given_trajectory(scenario)
-    case("bundled two_link, report-task3 as given", Arm("two_link"), list(scenario.obstacles), trajectory, repeats)
+    case("bundled two_link, report-task3 as given", Arm("two_link"), list(scenario.obstacles), trajectory, rounds)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "gripper_arm.urdf"
         path.write_text(GRIPPER_URDF)
         gripper = Arm(path)
     obstacles = [Obstacle((10.0, 7.0), 1.5), Obstacle((4.0, 12.0), 1.0), Obstacle((-3.0, 6.0), 2.0)]
-    case("gripper arm with a base body, report-task3 as given", gripper, obstacles, trajectory, repeats)
+    case("gripper arm with a base body, report-task3 as given", gripper, obstacles, trajectory, rounds)
     epa_note()
 
 
