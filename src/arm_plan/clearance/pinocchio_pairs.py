@@ -141,7 +141,8 @@ class PairModel:
             request.gjk_tolerance = gjk_tolerance
         self._results = list(self.geometry_data.distanceResults)  # keep references: iterating costs ~5 us
         #: Every result's ``min_distance`` in place (None: read one by one); valid while
-        #: ``geometry_data`` lives, which this model holds.
+        #: ``geometry_data`` lives, which this model holds (and neither pickles nor deep-copies:
+        #: pin 4.1's GeometryData refuses both, so the view never comes apart from its vector).
         self._view = _min_distance_view(self._results)
         self.pair_body = np.repeat(np.array([index for index, _ in bodies], dtype=np.intp), len(obstacles))
         self.pair_obstacle = np.tile(np.arange(len(obstacles), dtype=np.intp), len(bodies))
