@@ -125,3 +125,19 @@ def test_the_view_is_kept_only_where_every_sentinel_reads_back(starts, in_memory
     if view is not None:
         memory[np.array(starts) - 1] = [-1.5, 2.25, 3.0, 0.125]
         assert view.tolist() == [-1.5, 2.25, 3.0, 0.125]
+
+
+def test_a_model_cannot_be_copied_away_from_its_vector():
+    """A pickled or deep-copied model would carry a view into the old vector (stale distances):
+    both are refused today (GeometryData); if a Pinocchio allows them, the view must be rebuilt."""
+    import copy
+    import pickle
+
+    model = PairModel(
+        Arm("three_link"), list(enumerate(Arm("three_link").collision_bodies)), [obstacle_shape(Obstacle((5.0, 3.0), 1.0))], GJK_TOLERANCE
+    )
+    assert model._view is not None
+    with pytest.raises(RuntimeError, match="Pickling"):
+        pickle.dumps(model)
+    with pytest.raises(RuntimeError, match="Pickling"):
+        copy.deepcopy(model)
