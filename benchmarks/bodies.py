@@ -12,7 +12,7 @@ The baseline is the **bare loop**: ``pin.computeDistances`` once per timestep ov
 holding every collision geometry of the URDF as Pinocchio loads it plus the tip, each paired with
 every obstacle, reading nothing back: the least a coal engine answering every pair can cost. Every
 ratio divides a CPU time by the baseline's, measured interleaved in the same process (the smallest
-of several repeats of each, as the machine is shared).
+of many short rounds of each, as the machine is shared: :func:`timings`).
 
 Measured against it: ``ClearanceEngine.profile`` (IK and every (body, obstacle) clearance, the
 full profile), ``ClearanceEngine.distances`` (the same, without IK) and
@@ -90,19 +90,42 @@ def bare_loop(arm: Arm, obstacles: list[Obstacle]) -> Callable[[np.ndarray], Non
     return run
 
 
-def measure(functions: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
-    """Smallest CPU time of each function over ``repeats`` interleaved rounds, seconds (CPU time:
-    the machine is shared, and time spent waiting for a core is not the code's)."""
-    best = dict.fromkeys(functions, float("inf"))
-    for _ in range(repeats):
-        for name, function in functions.items():
-            start = time.process_time()
-            function()
-            best[name] = min(best[name], time.process_time() - start)
-    return best
+def timings(functions: dict[str, Callable[[], object]], rounds: int) -> dict[str, list[float]]:
+    """CPU seconds of each function in each of ``rounds`` interleaved rounds.
+
+    CPU time, as the machine is shared and time spent waiting for a core is not the code's. Each
+    function runs once first (a warm-up: lazily built models, caches); then every round runs each
+    function once, the order turned by one place every round (none always follows the same one),
+    with the garbage collector off.
+    """
+    import gc
+
+    names = list(functions)
+    for function in functions.values():
+        function()
+    out: dict[str, list[float]] = {name: [] for name in names}
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for r in range(rounds):
+            for name in names[r % len(names) :] + names[: r % len(names)]:
+                start = time.process_time()
+                functions[name]()
+                out[name].append(time.process_time() - start)
+    finally:
+        if enabled:
+            gc.enable()
+    return out
 
 
-def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory, repeats: int) -> None:
+def measure(functions: dict[str, Callable[[], object]], rounds: int) -> dict[str, float]:
+    """Smallest CPU time of each function over ``rounds`` interleaved rounds (:func:`timings`),
+    seconds: what each costs when the other core's load disturbs it least, so a ratio of two minima
+    over many short rounds is comparable run to run."""
+    return {name: min(values) for name, values in timings(functions, rounds).items()}
+
+
+def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory, rounds: int) -> None:
     engine = ClearanceEngine(obstacles, arm)
     times = trajectory.sample_times(1e-3)
     q = arm.inverse_kinematics(trajectory.position(times), 1, times)
@@ -115,7 +138,7 @@ def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory
         "profile": lambda: engine.profile(trajectory, 1e-3, 1),
         "distances": lambda: engine.distances(q),
         "minimum": lambda: engine.minimum(q),
-    }, repeats)
+    }, rounds)
     n = len(q)
     print(f"\n{label}: {n} timesteps, bodies {', '.join(engine.bodies)} x {len(obstacles)} obstacles "
           f"(bare loop: {bare.pairs} pairs)")  # type: ignore[attr-defined]
@@ -151,18 +174,18 @@ def epa_note() -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--quick", action="store_true", help="fewer rounds")
     args = parser.parse_args()
-    repeats = 3 if args.quick else 9
+    rounds = 25 if args.quick else 61
     scenario = load_scenario("report-task3")
     trajectory, _ = given_trajectory(scenario)
-    case("bundled two_link, report-task3 as given", Arm("two_link"), list(scenario.obstacles), trajectory, repeats)
+    case("bundled two_link, report-task3 as given", Arm("two_link"), list(scenario.obstacles), trajectory, rounds)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "gripper_arm.urdf"
         path.write_text(GRIPPER_URDF)
         gripper = Arm(path)
     obstacles = [Obstacle((10.0, 7.0), 1.5), Obstacle((4.0, 12.0), 1.0), Obstacle((-3.0, 6.0), 2.0)]
-    case("gripper arm with a base body, report-task3 as given", gripper, obstacles, trajectory, repeats)
+    case("gripper arm with a base body, report-task3 as given", gripper, obstacles, trajectory, rounds)
     epa_note()
 
 
