@@ -1,5 +1,6 @@
 """The fixed parts of one retiming (:class:`Problem`), what it returns (:class:`Retimed`) and how it
-fails (:class:`RetimeError`, :class:`RetimeInputError`).
+fails (:class:`RetimeError`, :class:`RetimeInputError`; :class:`TimeLawError` for the optimal time
+law of :mod:`arm_plan.retime.optimal`).
 
 A :class:`Problem` holds a plan's knots, its prescribed waypoint derivatives, the arm's constants
 and the limits (joint limits in rad/s, rad/s^2 and N m; tip limits in m/s and m/s^2); it re-plans
@@ -36,6 +37,10 @@ class RetimeError(PlanningError):
 
 class RetimeInputError(ArmPlanError, ValueError):
     """Retiming was asked for a plan it cannot apply to (no limits that apply, unknown method)."""
+
+
+class TimeLawError(PlanningError):
+    """No time law along this path meets the limits (exit 3)."""
 
 
 @dataclass(frozen=True)
