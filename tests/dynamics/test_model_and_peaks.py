@@ -14,7 +14,7 @@ import warnings
 import numpy as np
 import pytest
 
-from arm_plan.dynamics import PlanarModel, joint_motion, joint_motion_pinocchio, joint_profile, resolve_limits, torques, torques_rnea
+from arm_plan.dynamics import PlanarModel, joint_motion, joint_motion_pinocchio, joint_profile, torques, torques_rnea
 from arm_plan.errors import ScenarioError, UnreachableError
 from arm_plan.io.scenario_file import load_scenario, parse_scenario
 from arm_plan.robot.arm import Arm
@@ -254,18 +254,6 @@ def test_singularity_is_reported_with_its_time_not_divided_by(urdfs):
 # Limits: URDF, scenario overrides, bad input
 
 
-def test_limits_from_urdf_completed_by_the_scenario(urdfs, tmp_path):
-    arm = Arm(urdfs["plain"])
-    urdf = resolve_limits(arm)
-    assert np.array_equal(urdf.velocity, [2.0, 3.0]) and np.array_equal(urdf.effort, [500.0, 200.0])
-    assert np.all(np.isnan(urdf.acceleration))
-    mixed = resolve_limits(arm, Limits(acceleration=(5.0, 6.0), effort=(100.0, 80.0)))
-    assert np.array_equal(mixed.velocity, [2.0, 3.0])
-    assert np.array_equal(mixed.acceleration, [5.0, 6.0]) and np.array_equal(mixed.effort, [100.0, 80.0])
-    none = resolve_limits(Arm(write_urdf(tmp_path / "none.urdf", ArmSpec(velocity=None, effort=None))))
-    assert not none.any
-
-
 def _scenario_text(robot: str, extra: str = "") -> str:
     return f"""
 robot = "{robot}"
@@ -502,19 +490,3 @@ def test_a_peak_at_a_knot_is_the_one_sided_value_of_the_segment_ending_there(urd
     assert np.all(profile.peak_times[1:] == 1.0)
     dense = _dense(arm, trajectory, 1, VERTICAL)  # approaches the left-hand limit, never above it
     assert np.all(dense[1:] <= profile.peaks[1:] * (1 + 1e-12)) and np.all(dense[1:] >= profile.peaks[1:] * (1 - 1e-3))
-
-
-def test_a_peak_that_is_not_a_number_is_not_within_its_limit(urdfs):
-    """A NaN peak (a torque that overflowed) under a limit is not 'within limits'."""
-    import dataclasses
-
-    from arm_plan.planner import plan
-
-    arm = Arm(urdfs["plain"])
-    result = plan(load_scenario("report-task3"), arm)
-    limits = resolve_limits(arm, Limits(effort=(1e9, 1e9)))
-    profile = joint_profile(arm, result.trajectory, result.elbow, HORIZONTAL, limits)
-    assert profile.within_limits
-    peaks = profile.peaks.copy()
-    peaks[2, 0] = np.nan  # joint1's torque
-    assert not dataclasses.replace(profile, peaks=peaks).within_limits

@@ -3,7 +3,10 @@
 - :mod:`.model`: q, q̇, q̈ from the tip's derivatives and inverse dynamics, closed forms and
   Pinocchio references (two joints; ``torques_rnea`` for any number).
 - :mod:`.chain`: arms of 3 or more joints: their motion's smooth pieces, q, q̇, q̈ and RNEA torques.
-- :mod:`.peaks`: peaks over the whole continuous trajectory; the limits in force.
+- :mod:`.peaks`: peaks over the whole continuous trajectory (``joint_profile``) and its velocity jumps;
+- :mod:`.joint_limits`: the limits in force (URDF and scenario) and the joint profile's types;
+- :mod:`.peak_search`: the piecewise sample-bracket-refine search for local maxima;
+- :mod:`.two_joint_peaks`: the two-joint closed forms as the search's kernel.
 - :mod:`.tip_peaks`: the tip's exact speed and acceleration peaks against the tip limits.
 - :mod:`.output`: a plan's joint profile, its JSON ``joints``, CSV columns and summary line.
 """
