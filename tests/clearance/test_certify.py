@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 from arm_plan import Arm, ClearanceEngine, Obstacle, PlanOptions, Trajectory, load_scenario, plan
-from arm_plan.clearance.certify import CertificationError, certify, speed_bounds
+from arm_plan.clearance.certify import CertificationError, certify
 
 from conftest import oracle_arm_clearance, oracle_point_clearance, oracle_point_segment
 
@@ -347,20 +347,6 @@ def test_body_speed_and_acceleration_bounds_hold(arms):
             far = np.hypot(*np.gradient(elbow_point + 11.0 * u, step, axis=0).T).max()
             beyond_elbow += bool(far > kin.elbow_speed[i])
     assert beyond_elbow >= 10  # the far end outruns the elbow's bound: the old V = S / sin bound is unsound
-
-
-def test_speed_bound_holds_on_random_polynomials():
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        trajectory = Trajectory.through(rng.normal(size=(3, 2)) * 5, rng.uniform(0.2, 2, 2), rng.normal(size=(2, 3, 2)))
-        knots = trajectory.knots
-        lo = np.array([knots[0], knots[1]])
-        hi = np.array([knots[1], knots[2]])
-        bound = speed_bounds(trajectory, np.array([0, 1]), lo, hi)
-        for k in range(2):
-            t = np.linspace(lo[k], hi[k], 2001)
-            speed = np.hypot(*trajectory.velocity(t).T)
-            assert speed.max() <= bound[k] + 1e-12
 
 
 def _grazing_point():

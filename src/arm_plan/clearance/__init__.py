@@ -5,7 +5,9 @@
   a Pinocchio geometry model;
 - :mod:`.broad_phase`: bounding balls, so pairs that cannot be near are not computed;
 - :mod:`.certify`, :mod:`.bounds`, :mod:`.tip_bounds`, :mod:`.polygon_bounds`: a lower bound on
-  the clearance over the whole continuous trajectory (docs/certification.md);
+  the clearance over the whole continuous trajectory (docs/certification.md); :mod:`.certify`
+  splits the intervals, :mod:`.interval_bounds` bounds each one, :mod:`.certification` is the
+  result and the assumptions checked;
 - :mod:`.chain_certify`: the same over an arm of N >= 3 joints' continuous motion
   (:func:`~.chain_certify.certify_motion`).
 
