@@ -3,7 +3,8 @@
 - :mod:`.scenario_file`: TOML in, a validated :class:`arm_plan.scenario.Scenario` out;
 - :mod:`.plan_outputs`: the plan JSON (lossless, versioned), the clearance CSV, summaries;
 - :mod:`.joint_outputs`: the joints' JSON, CSV columns and ``limits`` line;
-- :mod:`.plan_file`: :func:`load_plan`, checked against the schema and against itself.
+- :mod:`.plan_file`: :func:`load_plan`, the plan rebuilt from the file without planning again;
+- :mod:`.plan_validation`: the file checked against the schema and against itself first.
 
 Writing itself goes through :mod:`arm_plan.output_files` (checked first, all or nothing).
 """
