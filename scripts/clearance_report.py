@@ -13,7 +13,7 @@ import argparse
 import sys
 
 from arm_plan import Arm, ArmPlanError, ClearanceEngine, PlanOptions, load_scenario, plan
-from arm_plan.cli.commands import check_samples
+from arm_plan.cli.common import check_samples
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,7 +1,11 @@
 """The ``arm-plan`` command line: argument parsing, running each command, exit codes (design.md 4.4).
 
 - :mod:`.parser`: every subcommand, its options and their help texts (declarations only);
-- :mod:`.commands`: each command's run function and the error handling;
+- :mod:`.commands`: the parser wired to each command's run function, and the error handling;
+- :mod:`.common`: what the commands share (usage errors, the sample-count check, outputs);
+- :mod:`.plan_commands`: ``traj``, ``plan`` and ``clearance``;
+- :mod:`.view_commands`: ``plot``, ``animate`` and ``show``;
+- :mod:`.make_urdf`: ``make-urdf``;
 - :mod:`.sweep`: the ``sweep`` subcommand's options and what it runs.
 
 Only this package knows argv and exit codes.

@@ -1,0 +1,210 @@
+"""The ``arm-plan`` commands that work on a trajectory: ``traj`` (the waypoints' polynomial),
+``plan`` (plan, retime, write the plan JSON and the clearance CSV) and ``clearance`` (sampled and
+certified clearance of the waypoints as given or of a saved plan; exit 3 when no elbow is clear).
+Clearances in metres, times in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+from arm_plan.cli.common import (
+    UsageError,
+    arm_for,
+    check_command_outputs,
+    check_samples,
+    dt_given,
+    exclusive_with_plan,
+    info_stream,
+    load,
+    output,
+    say,
+    wrote,
+)
+
+if TYPE_CHECKING:
+    from arm_plan.output_files import Output
+    from arm_plan.robot.arm import Arm
+    from arm_plan.robot.motion import FreeDirections
+    from arm_plan.scenario import Scenario
+    from arm_plan.trajectory.polynomial import Trajectory
+
+
+def cmd_traj(args: argparse.Namespace) -> int:
+    from arm_plan.io.plan_outputs import coefficient_table, to_json, trajectory_to_dict
+    from arm_plan.output_files import write_outputs
+    from arm_plan.planner import given_trajectory
+
+    out = output("--out", args.out, stdout=True)
+    check_command_outputs(out, args=args)
+    info = info_stream(out)
+    scenario = load(args)
+    if scenario.oriented:  # an orientation needs an arm of 3 or more joints: the scenario's robot is checked
+        from arm_plan.planner.orientation import require_orientable
+
+        require_orientable(scenario, arm_for(scenario, None))
+    trajectory, derivatives = given_trajectory(scenario)
+    say(
+        info,
+        f"trajectory: {scenario.name or scenario.source} (order {trajectory.order}, {len(trajectory.durations)} segments, "
+        f"{trajectory.duration:g} s, mode {scenario.mode} for adjustable velocities)",
+    )
+    say(info, coefficient_table(trajectory))
+    if out is not None:
+        write_outputs([(out, to_json(trajectory_to_dict(scenario, trajectory, derivatives, scenario.mode)))])
+        wrote(info, out)
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from arm_plan.io.plan_outputs import plan_summary, plan_to_dict, profile_csv, to_json
+    from arm_plan.output_files import write_outputs
+    from arm_plan.planner import PlanOptions, plan
+
+    out, csv = output("--out", args.out, stdout=True), output("--csv", args.csv, stdout=True)
+    check_command_outputs(out, csv, args=args)
+    info = info_stream(out, csv)
+    scenario = load(args)
+    check_samples(sum(scenario.durations), args.dt, "--dt", dt_given(args))
+    arm = arm_for(scenario, args.robot)
+    if arm is not None:  # one [limits] number per joint of this arm: say so before planning (exit 2)
+        from arm_plan.dynamics.peaks import resolve_limits
+
+        resolve_limits(arm, scenario.limits)
+    result = plan(
+        scenario,
+        arm,
+        PlanOptions(mode=args.mode, margin=args.margin, shift=args.shift, check=args.check, dt=args.dt, objective=args.objective),
+    )
+    from arm_plan.retime.scaling import describe, retime  # dynamics hook: joint limits and retiming (design.md 6.1)
+
+    retimed = retime(result, args.retime)
+    result = retimed.plan
+    say(info, "\n".join([plan_summary(result), *describe(retimed)]))
+    items: list[tuple[Output, str | bytes]] = []
+    if out is not None:
+        items.append((out, to_json(plan_to_dict(result))))
+    if csv is not None:
+        from arm_plan.io.joint_outputs import plan_csv_columns
+
+        items.append((csv, profile_csv(result.profile, extra=plan_csv_columns(result))))
+    write_outputs(items)
+    wrote(info, out)
+    wrote(info, csv)
+    return 0
+
+
+def _subject(
+    args: argparse.Namespace,
+) -> tuple[str, Trajectory, Scenario, Arm | None, list[int | None], float, FreeDirections | None]:
+    """What ``clearance`` examines: (label, trajectory, scenario, arm, elbows, margin, the free
+    directions of links 3..N of a saved plan of an arm of 3 or more joints)."""
+    from arm_plan.planner import given_trajectory
+
+    elbow_choice: list[int | None] = [args.elbow] if args.elbow else []
+    if args.plan is not None:
+        from arm_plan.io.plan_file import load_plan
+
+        saved = load_plan(args.plan)
+        elbows = elbow_choice or [saved.elbow]
+        return f"the saved plan {args.plan} (no planning)", saved.trajectory, saved.scenario, saved.arm, elbows, saved.margin, saved.free
+    scenario = load(args)
+    arm = arm_for(scenario, args.robot)
+    from arm_plan.planner.orientation import require_orientable
+
+    require_orientable(scenario, arm)
+    if arm is not None and arm.dof >= 3:
+        from arm_plan.robot.planar import free_links
+
+        raise UsageError(
+            f"clearance of the waypoints as given is for a point or two joints; the {arm.dof}-joint arm needs the "
+            f"directions of {free_links(arm.dof)}, which a plan chooses: arm-plan plan --out plan.json, then clearance --plan plan.json"
+        )
+    trajectory, _ = given_trajectory(scenario)
+    elbows = [None] if arm is None else (elbow_choice or [1, -1])
+    return "the waypoints as given (no planning)", trajectory, scenario, arm, elbows, scenario.margin, None
+
+
+def cmd_clearance(args: argparse.Namespace) -> int:
+    from arm_plan.clearance.certify import Certification, certify
+    from arm_plan.clearance.chain_certify import certify_motion
+    from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile
+    from arm_plan.errors import UnreachableError
+    from arm_plan.io.plan_outputs import profile_csv, profile_summary
+    from arm_plan.output_files import write_outputs
+    from arm_plan.robot.motion import ArmMotion
+
+    exclusive_with_plan(args)
+    csv = output("--csv", args.csv, stdout=True)
+    check_command_outputs(csv, args=args)
+    info = info_stream(csv)
+    what, trajectory, scenario, arm, elbows, margin, free = _subject(args)
+    check_samples(trajectory.duration, args.dt, "--dt", dt_given(args))
+    engine = ClearanceEngine(scenario.obstacles, arm)
+    if arm is None:
+        elbows = [None]
+    profiles: dict[str, ClearanceProfile | str] = {}
+    certified: dict[str, Certification | str | None] = {}
+    failures: list[str] = []
+    for elbow in elbows:
+        label = "point end-effector" if elbow is None else f"elbow {elbow:+d}"
+        try:
+            if free is None:
+                profiles[label] = engine.profile(trajectory, args.dt, elbow)
+            else:  # the saved plan's free directions, in the trajectory's time
+                times = trajectory.sample_times(args.dt)
+                profiles[label] = engine.profile_at(times, trajectory.position(times), elbow, free.at(times))
+        except UnreachableError as exc:
+            profiles[label] = f"unreachable: {exc}"
+            failures.append(str(exc))
+            continue
+        if not scenario.obstacles:
+            certified[label] = None
+            continue
+        try:
+            if free is not None and arm is not None and elbow in (1, -1):
+                motion = ArmMotion(arm, trajectory, 1 if elbow == 1 else -1, free)
+                certified[label] = certify_motion(engine, motion, margin, tightness=1e-4)
+            else:
+                certified[label] = certify(engine, trajectory, elbow, margin, tightness=1e-4)
+        except UnreachableError as exc:
+            certified[label] = f"unreachable between samples: {exc}"
+    if len(failures) == len(elbows):
+        raise UnreachableError(failures[0])
+    say(info, f"clearance of {what}, sampled every {args.dt:g} s; certified over the whole continuous trajectory:")
+    say(info, profile_summary(profiles, margin, certified))
+    if csv is not None:
+        usable = {k: v for k, v in profiles.items() if isinstance(v, ClearanceProfile)}
+        label, chosen = max(usable.items(), key=lambda item: item[1].min_clearance)
+        write_outputs([(csv, profile_csv(chosen))])
+        wrote(info, csv, f" ({label})")
+    _clear_or_exit_3(profiles, certified, margin)
+    return 0
+
+
+def _clear_or_exit_3(profiles: Mapping[str, object], certified: Mapping[str, object], margin: float) -> None:
+    """``clearance`` exits 0 when some elbow (or the point) is clear - certified clear, or with no
+    obstacle at all - and 3 otherwise, the line saying each one's smallest clearance.
+
+    Raises:
+        InfeasibleError: no examined elbow is certified clear (exit code 3).
+    """
+    from arm_plan.clearance.certify import Certification
+    from arm_plan.clearance.engine import ClearanceProfile
+    from arm_plan.errors import InfeasibleError
+
+    reasons = []
+    for label, profile in profiles.items():
+        if not isinstance(profile, ClearanceProfile):
+            reasons.append(f"{label} unreachable")
+            continue
+        verdict = certified.get(label)
+        if verdict is None or (isinstance(verdict, Certification) and verdict.is_clear):
+            return
+        worst = profile.worst
+        smallest = "" if worst is None else f" (min {worst.clearance:+.6g} m, {worst.body}, t = {worst.time:.3f} s)"
+        state = verdict.status if isinstance(verdict, Certification) else "not certified"
+        reasons.append(f"{label} {'NOT clear' if state == 'collision' else state}{smallest}")
+    raise InfeasibleError(f"the trajectory is not clear at margin {margin:g} m: {'; '.join(reasons)}")
