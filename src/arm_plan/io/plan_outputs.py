@@ -1,4 +1,5 @@
-"""Plans and clearance profiles out: the plan JSON, the clearance CSV and text summaries.
+"""Plans out: the plan JSON (the clearance CSV is :mod:`arm_plan.io.clearance_csv`, the text
+summaries :mod:`arm_plan.io.summaries`).
 
 File contracts (design.md sections 4.2 and 4.3). Numbers are written **losslessly**: every float
 goes out as Python's shortest repr that round-trips (``float(repr(x)) == x``), so a plan file
@@ -6,9 +7,6 @@ reproduces the plan bit for bit (:func:`arm_plan.io.plan_file.load_plan`). Non-f
 infinite clearance when there is no obstacle) are JSON ``null``; in the CSV they are ``inf`` and
 ``nan``, which ``numpy.loadtxt`` reads. Plan files carry ``schema_version`` (:data:`SCHEMA_VERSION`);
 the shape is described by the JSON Schema ``arm_plan/data/schema/plan.schema.json``.
-
-Text summaries say how a clearance was obtained: "certified" for a bound valid over the whole
-continuous trajectory, "at samples every dt s, not certified" otherwise.
 """
 
 from __future__ import annotations
@@ -21,13 +19,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from arm_plan.clearance.certify import Certification
-from arm_plan.clearance.engine import ClearanceProfile
-from arm_plan.io.joint_outputs import joints_to_dict, limits_lines, plan_tip_profile, tip_to_dict
+from arm_plan.io.clearance_csv import profile_csv, write_csv
+from arm_plan.io.joint_outputs import joints_to_dict, plan_tip_profile, tip_to_dict
+from arm_plan.io.summaries import coefficient_table, metres, plan_summary, profile_summary
 from arm_plan.planner import Plan, knot_velocities
 from arm_plan.robot.arm import Arm, bundled_urdfs, resolve_urdf
 from arm_plan.robot.motion import FreeDirections
-from arm_plan.robot.planar import free_links
 from arm_plan.scenario import DERIVATIVE_NAMES, Polygon, Rectangle, Scenario, Shape
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimeLaw
@@ -77,18 +74,6 @@ def _vector(values: Iterable[float]) -> list[float]:
 
 def _matrix(values: Iterable[Iterable[float]]) -> list[list[float]]:
     return [_vector(row) for row in values]
-
-
-def metres(value: float | None, places: int = 9) -> str:
-    """A length for people: fixed point with ``places`` decimals, scientific when that would hide it.
-
-    ``metres(0.1575)`` is ``"0.157500000"``; ``metres(1.3e-13)`` is ``"1.3e-13"``, never ``"0.000000000"``.
-    """
-    if value is None:
-        return "none"
-    if value != 0 and math.isfinite(value) and abs(value) < 10.0 ** (2 - places):
-        return f"{value:.2g}"
-    return f"{value:.{places}f}"
 
 
 def _urdf_reference(arm: Arm) -> str:
@@ -335,163 +320,3 @@ def write_json(path: str | Path, data: dict[str, Any]) -> Path:
     from arm_plan.output_files import atomic_write
 
     return atomic_write(path, to_json(data), option="--out")
-
-
-def _cell(value: float) -> str:
-    """One CSV number at full precision; ``nan``/``inf``/``-inf`` for non-finite values."""
-    return repr(float(value)) if math.isfinite(value) else str(float(value))
-
-
-def profile_csv(profile: ClearanceProfile, extra: Mapping[str, ArrayLike] | None = None) -> str:
-    """The clearance CSV (design.md section 4.3) as text.
-
-    Columns ``t,x,y,q1..qN``, one ``clearance_<body>_<obstacle>`` per pair, ``min_clearance``, then
-    one column per ``extra`` entry (name -> ``(n,)`` values, in the mapping's order). A point
-    end-effector has ``nan`` joint angles ``q1,q2``; ``min_clearance`` is ``inf`` without obstacles.
-    """
-    n = profile.times.size
-    n_obstacles = profile.clearances.shape[2]
-    q = np.full((n, 2), np.nan) if profile.q is None else profile.q
-    header = ["t", "x", "y", *(f"q{j + 1}" for j in range(q.shape[1]))]
-    header += [f"clearance_{body}_{k}" for body in profile.bodies for k in range(n_obstacles)]
-    header.append("min_clearance")
-    columns = [profile.times[:, None], profile.points, q, profile.clearances.reshape(n, -1), profile.by_time[:, None]]
-    for name, values in (extra or {}).items():
-        column = np.asarray(values, dtype=float).reshape(-1)
-        if column.size != n:
-            raise ValueError(f"extra CSV column {name!r} has {column.size} values for {n} rows")
-        header.append(name)
-        columns.append(column[:, None])
-    table = np.hstack(columns)
-    lines = [",".join(header)]
-    lines += [",".join(map(_cell, row)) for row in table.tolist()]
-    return "\n".join(lines) + "\n"
-
-
-def write_csv(path: str | Path, profile: ClearanceProfile) -> Path:
-    """Write the clearance CSV by the output rules of :mod:`arm_plan.output_files`."""
-    from arm_plan.output_files import atomic_write
-
-    return atomic_write(path, profile_csv(profile), option="--csv")
-
-
-def coefficient_table(trajectory: Trajectory) -> str:
-    """xtCoeff and ytCoeff in the report's layout, (P+1) x k_max, 4 decimals (for reading only)."""
-    out = []
-    for name, matrix in zip(("xtCoeff", "ytCoeff"), trajectory.coefficient_matrices(), strict=True):
-        out.append(f"{name} =")
-        for row in matrix:
-            out.append("  " + " ".join(f"{v:10.4f}" for v in row))
-    return "\n".join(out)
-
-
-def _point(p: Iterable[float]) -> str:
-    x, y = p
-    return f"({x:.6f}, {y:.6f})"
-
-
-def _sample_dt(profile: ClearanceProfile) -> float | None:
-    return float(profile.times[1] - profile.times[0]) if profile.times.size > 1 else None
-
-
-def plan_summary(plan: Plan) -> str:
-    """A short human summary of a plan; it says whether "clear" is certified or only sampled."""
-    lines = [f"plan: {plan.scenario.name or plan.scenario.source or 'scenario'}"]
-    if plan.arm is not None:
-        lengths = ", ".join(f"L{k + 1} = {length:g} m" for k, length in enumerate(plan.arm.link_lengths))
-        along = "its planned direction" if plan.arm.dof == 3 else "their planned directions"
-        chain = "" if plan.arm.dof == 2 else f" of links 1-2, {free_links(plan.arm.dof)} along {along}"
-        lines.append(f"  robot      {plan.arm.urdf_path.name} ({lengths}), elbow {plan.elbow:+d}{chain}")
-    else:
-        lines.append("  robot      none (point end-effector)")
-    objective = "" if plan.objective == "path" else f", objective {plan.objective}"
-    lines.append(f"  order {plan.trajectory.order}, mode {plan.mode}, margin {plan.margin:g} m, shift {plan.shift_strategy}{objective}")
-    if plan.via_points:
-        for v in plan.via_points:
-            side = "left" if v.side > 0 else "right"
-            lines.append(f"  via point  {_point(v.position)} m, {side} of obstacle {v.obstacle} (tangent {_point(v.tangent)})")
-    else:
-        lines.append("  via point  none needed")
-    durations = "  durations  " + ", ".join(f"{d:.4f}" for d in plan.trajectory.durations) + " s"
-    if plan.time_law is not None:
-        durations += f" along the path, executed under a time law in {plan.duration:.6f} s (times below are executed)"
-    lines.append(durations)
-    checked = f"{plan.evaluations} {'trajectory' if plan.evaluations == 1 else 'trajectories'} checked"
-    lines.append(
-        f"  shift      {metres(plan.shift, 7)} m after {plan.shift_iterations} iterations ({checked}, {plan.queries} distance queries)"
-    )
-    if math.isfinite(plan.min_clearance):
-        where = (
-            f"min {metres(plan.min_clearance)} m at t = {plan.min_clearance_time:.6f} s, "
-            f"{plan.min_clearance_body} vs obstacle {plan.min_clearance_obstacle}"
-        )
-        if plan.certified_min_clearance is not None:
-            lines.append(f"  clearance  {where}")
-            verdict = "clear" if plan.is_clear else "NOT certified clear"
-            lines.append(
-                f"  certified  clearance >= {metres(plan.certified_min_clearance)} m over the whole continuous trajectory: {verdict}"
-            )
-        else:
-            dt = _sample_dt(plan.profile)
-            every = "" if dt is None else f" every {dt:g} s"
-            verdict = f"clear at samples{every} (local minima refined), not certified" if plan.is_clear else "NOT clear"
-            lines.append(f"  clearance  {where}: {verdict}")
-    else:
-        lines.append("  clearance  no obstacles")
-    lines.append(f"  path       {plan.path_length:.6f} m over {plan.duration:g} s")
-    lines.extend(limits_lines(plan))
-    return "\n".join(lines)
-
-
-def certification_line(result: Certification | str | None, margin: float) -> str:
-    """One line on a certification: certified clear with its bound, a collision, or undecided."""
-    if result is None:
-        return "certified  no obstacles"
-    if isinstance(result, str):
-        return f"certified  not checked: {result}"
-    if result.status == "clear":
-        return f"certified  clear: clearance >= {metres(result.lower_bound)} m over the whole continuous trajectory (margin {margin:g} m)"
-    if result.status == "collision":
-        return (
-            f"certified  NOT clear: {result.sampled_min_body} is {metres(result.sampled_min)} m from obstacle "
-            f"{result.sampled_min_obstacle} at t = {result.sampled_min_time:.6f} s (margin {margin:g} m)"
-        )
-    return (
-        f"certified  undecided: the bound could not be raised above the margin {margin:g} m "
-        f"(smallest sample {metres(result.sampled_min)} m at t = {result.sampled_min_time:.6f} s)"
-    )
-
-
-def profile_summary(
-    profiles: Mapping[str, ClearanceProfile | str], margin: float, certifications: Mapping[str, Certification | str | None] | None = None
-) -> str:
-    """Per-body minimum clearance table for one or more profiles (a string entry is an error).
-
-    The sampled verdict says it is only sampled; ``certifications`` (same labels) adds a line per
-    profile with the certified status over the whole continuous trajectory.
-    """
-    lines = []
-    for label, profile in profiles.items():
-        lines.append(f"{label}:")
-        if isinstance(profile, str):
-            lines.append(f"  {profile}")
-            continue
-        for body, worst in profile.worst_per_body().items():
-            if worst is None:
-                lines.append(f"  {body:<8} no obstacles")
-                continue
-            lines.append(
-                f"  {body:<8} min {worst.clearance:+.6g} m at t = {worst.time:.3f} s vs obstacle {worst.obstacle}, "
-                f"tip at {_point(worst.point)} m"
-            )
-        overall = profile.worst
-        if overall is not None:
-            dt = _sample_dt(profile)
-            every = "" if dt is None else f" every {dt:g} s"
-            verdict = f"clear at samples{every}, not certified" if overall.clearance > margin else "NOT clear"
-            lines.append(
-                f"  overall  min {overall.clearance:+.6g} m ({overall.body}, t = {overall.time:.3f} s): {verdict} (margin {margin:g} m)"
-            )
-        if certifications is not None and label in certifications:
-            lines.append("  " + certification_line(certifications[label], margin))
-    return "\n".join(lines)
