@@ -18,7 +18,8 @@ import pytest
 
 from arm_plan import Arm, ClearanceEngine
 from arm_plan.clearance.certify import CertificationError, certify
-from arm_plan.clearance.chain_certify import _ChainRun, certify_motion, rate_bounds
+from arm_plan.clearance.chain_bounds import ChainRun
+from arm_plan.clearance.chain_certify import certify_motion
 from arm_plan.errors import UnreachableError
 from arm_plan.geometry.obstacles import Obstacle, Polygon
 from arm_plan.robot.motion import ArmMotion, FreeDirections
@@ -232,7 +233,7 @@ def test_speed_bounds_hold_between_samples(arms):
         shape = ("disc", points[1000, 2] + rng.normal(0, 1.0, 2), 0.3)
         polygon = ("polygon", random_convex(rng, points[1000, 1] + rng.normal(0, 1.0, 2), 1.0))
         engine = _engine(arm, [shape, polygon])
-        run = _ChainRun(engine, motion, motion.tip, motion.free, 0.0)
+        run = ChainRun(engine, motion, motion.tip, motion.free, 0.0)
         lo, hi = np.array([start]), np.array([stop])
         ends = (run.evaluate(lo), run.evaluate(hi))
         segments = (motion.tip.x.segment_index(lo), motion.free.links[0].segment_index(lo))
@@ -255,21 +256,6 @@ def test_speed_bounds_hold_between_samples(arms):
         checked += 1
         polygons += int(apart.sum())
     assert checked >= 12 and polygons >= 20
-
-
-def test_rate_bounds_against_samples():
-    """The 1-D Taylor bound on |x'| is at or above the derivative sampled densely, and tight for a line."""
-    rng = np.random.default_rng(5)
-    for _ in range(30):
-        poly = PiecewisePolynomial(np.array([0.7, 0.4]), rng.normal(0, 2, (2, int(rng.integers(2, 10)))))
-        segment = np.array([int(rng.integers(0, 2))])
-        a = poly.knots[segment] + rng.uniform(0, 0.3)
-        b = a + rng.uniform(0.0, poly.knots[segment + 1] - a)
-        t = np.linspace(a[0], b[0], 4001)
-        bound = rate_bounds(poly, segment, a, b)[0]
-        assert np.abs(poly.in_segment(np.full(t.size, segment[0]), t, 1)).max() <= bound * (1 + 1e-12)
-    line = PiecewisePolynomial(np.array([1.0]), np.array([[1.0, -3.0]]))
-    assert rate_bounds(line, np.array([0]), np.array([0.2]), np.array([0.9]))[0] == 3.0
 
 
 def test_two_joint_motion_and_retimed_motion(arms, tmp_path):

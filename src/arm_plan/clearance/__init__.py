@@ -9,7 +9,7 @@
   splits the intervals, :mod:`.interval_bounds` bounds each one, :mod:`.certification` is the
   result and the assumptions checked;
 - :mod:`.chain_certify`: the same over an arm of N >= 3 joints' continuous motion
-  (:func:`~.chain_certify.certify_motion`).
+  (:func:`~.chain_certify.certify_motion`), its bounds per interval in :mod:`.chain_bounds`.
 
 Metres and seconds. Nothing here knows about scenario files or planning.
 """
