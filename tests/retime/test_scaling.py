@@ -273,7 +273,7 @@ def test_uniform_keeps_prescribed_waypoint_velocities(arm):
 
 def test_segments_that_cannot_back_off_at_all_fall_back_to_uniform(arm, monkeypatch):
     """When no fraction of the way from the uniform durations is clear, the result is the uniform plan."""
-    import arm_plan.retime.scaling as retime_module
+    import arm_plan.retime.segments as retime_module
 
     scenario = dataclasses.replace(
         load_scenario("report-task3"), margin=0.5, gravity=VERTICAL, limits=Limits(acceleration=(1.0, 1.5), effort=(700.0, 250.0))
