@@ -555,7 +555,7 @@ def test_clearance_of_a_saved_chain_plan_at_its_free_directions(tmp_path, cli, n
 
 
 def test_summary_of_a_chain_plan_names_every_link(tmp_path, no_joint_profile_for_chains, monkeypatch):
-    import arm_plan.io.plan_outputs as outputs
+    import arm_plan.io.summaries as outputs
 
     monkeypatch.setattr(outputs, "limits_lines", lambda result: [])  # the N-joint dynamics: not on this branch
     _, result = _chain_plan(tmp_path, (5.0, 5.0, 4.0, 4.0))
