@@ -347,9 +347,10 @@ class Arm:
         and whose free directions (links 3..N) have rates ``free_rate`` (rad/s) and
         ``free_acceleration`` (rad/s²), ``(n, N - 2)`` (:func:`arm_plan.robot.planar.joint_rates`)."""
         n = self.dof - 2
+        count = np.asarray(q, dtype=float).reshape(-1, self.dof).shape[0]
 
         def rows(value: ArrayLike, width: int) -> FloatArray:
-            return np.asarray(value, dtype=float).reshape(-1, width)
+            return np.asarray(value, dtype=float).reshape(count, width)  # (count: a width of 0 for two joints)
 
         return joint_rates(
             self._planar,

@@ -2,8 +2,9 @@
 
 The closed forms are in :mod:`arm_plan.robot.planar` (two links to the tip, or to the wrist for N >= 3
 joints given the free directions of links 3..N). This module chooses among the whole turns (a
-continuous path in time, or each point on its own) and refuses, with one line naming the time and
-the point, what the arm cannot do: out of reach, on the singular boundary, outside the joint limits.
+continuous path in time, each point on its own, or the turn nearest a reference path:
+:func:`nearest_turns`) and refuses, with one line naming the time and the point, what the arm
+cannot do: out of reach, on the singular boundary, outside the joint limits.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from arm_plan.errors import RobotError, UnreachableError
 from arm_plan.robot.planar import Planar, free_links, unwrap
 from arm_plan.types import FloatArray
 
-__all__ = ["SINGULAR_TOLERANCE", "InverseKinematics"]
+__all__ = ["SINGULAR_TOLERANCE", "InverseKinematics", "nearest_turns"]
 
 #: Points closer than this to the workspace boundary (metres) count as the singularity.
 SINGULAR_TOLERANCE = 1e-9
@@ -55,6 +56,21 @@ class InverseKinematics:
     ) -> FloatArray:
         """Joint angles ``(n, N)``: :meth:`arm_plan.robot.arm.Arm.inverse_kinematics` (its arguments,
         turns and refusals are documented there)."""
+        q = self.angles(points, elbow, times, continuous, free)
+        self.check_limits(q, points, elbow, times)
+        return q
+
+    def angles(
+        self,
+        points: ArrayLike,
+        elbow: int,
+        times: ArrayLike | None = None,
+        continuous: bool | None = None,
+        free: ArrayLike | None = None,
+    ) -> FloatArray:
+        """The joint angles of :meth:`solve` ``(n, N)`` (radians), their whole turns chosen the same
+        way, before the limit check (:meth:`check_limits`): reach and singularity are refused, the
+        limits are not checked."""
         if elbow not in (1, -1):
             raise RobotError(f"elbow must be +1 or -1, got {elbow!r}")
         p = np.atleast_2d(np.asarray(points, dtype=float))
@@ -69,17 +85,28 @@ class InverseKinematics:
                 q[order] = self._into_limits_along(unwrap(q[order]))
         else:
             q = self._into_limits_each(q)
+        return q
+
+    def check_limits(self, q: FloatArray, points: ArrayLike, elbow: int, times: ArrayLike | None = None) -> None:
+        """Refuse joint angles ``q`` ``(n, N)`` (radians) outside the joint limits (1e-12 rad of
+        slack), naming the first sample's tip point (metres) and time (seconds) as :meth:`solve` does.
+
+        Raises:
+            UnreachableError: a joint angle outside its limits.
+        """
+        if q.size == 0:
+            return
         inside = all(q[:, j].min() >= self.lower[j] - 1e-12 and q[:, j].max() <= self.upper[j] + 1e-12 for j in range(self.dof))
-        if q.size and not inside:  # (column by column: numpy reduces (n, N) along axis 0 slowly)
+        if not inside:  # (column by column: numpy reduces (n, N) along axis 0 slowly)
+            p = np.atleast_2d(np.asarray(points, dtype=float))
             bad = ~((q >= self.lower - 1e-12) & (q <= self.upper + 1e-12))
             i, j = (int(v[0]) for v in np.nonzero(bad))
             raise UnreachableError(
-                f"tip point ({p[i, 0]:.6g}, {p[i, 1]:.6g}) m{where(i)} needs joint {self.joint_names[j]!r} "
+                f"tip point ({p[i, 0]:.6g}, {p[i, 1]:.6g}) m{self._where(times)(i)} needs joint {self.joint_names[j]!r} "
                 f"at {q[i, j]:.6g} rad with elbow {elbow:+d}, outside its limits [{self.lower[j]:.6g}, {self.upper[j]:.6g}] rad",
                 time=self._time(times, i),
                 point=(float(p[i, 0]), float(p[i, 1])),
             )
-        return q
 
     def _free(self, free: ArrayLike | None, n: int) -> FloatArray | None:
         """``free`` checked against the number of joints: ``(n, N - 2)``, or None for two joints."""
@@ -180,3 +207,11 @@ class InverseKinematics:
             return lambda i: ""
         t = np.asarray(times, dtype=float).reshape(-1)
         return lambda i: f" at t = {t[i]:.6g} s"
+
+
+def nearest_turns(q: FloatArray, reference: FloatArray) -> FloatArray:
+    """``q`` ``(n, N)`` radians with whole turns added, each angle the one nearest its ``reference``
+    (radians, the same shape); an angle already nearest is kept bit for bit."""
+    turns = np.round((reference - q) / (2 * math.pi))
+    out: FloatArray = np.where(turns != 0.0, q + 2 * math.pi * turns, q)
+    return out

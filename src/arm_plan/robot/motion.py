@@ -11,17 +11,37 @@ the exact derivatives of p and f through :func:`arm_plan.robot.planar.joint_rate
 
 Under a time law s(t) (``--retime optimal``) both p and f are functions of the path parameter s:
 :math:`\\dot f = f'(s) \\dot s`, :math:`\\ddot f = f''(s) \\dot s^2 + f'(s) \\ddot s`.
+
+**Whole turns.** IK gives each joint angle up to whole turns (2 pi rad). The turns of q(t) are
+those of the motion's own continuous joint path, whichever times are asked (one time, a few
+unsorted ones, a dense series). An ArmMotion computes once, on first use, a table of *anchors*:
+the executed times ``0, ANCHOR_DT, 2 ANCHOR_DT, ..., duration`` (seconds; a coarser even step for
+motions longer than ``(MAX_ANCHORS - 1) ANCHOR_DT``), the joint path unwrapped along them and
+shifted by the fewest whole turns into the joint limits once (as
+:meth:`arm_plan.robot.arm.Arm.inverse_kinematics` does for a time series). Wherever a joint steps
+more than ``ANCHOR_STEP`` = pi/4 rad between neighbouring anchors, a midpoint is added, until no step
+does. An angle at a time t then takes the whole turn nearest the anchors' path interpolated
+linearly at t (:func:`arm_plan.robot.ik.nearest_turns`).
+
+The assumption (what samples cannot show): within one anchor step (at most ``ANCHOR_DT`` = 1 ms for
+motions up to 250 s) no joint turns by 3 pi/4 rad or more in total. Then q(t) is within
+pi/4 + 3 pi/4 = pi of the interpolated anchors, so the nearest turn is its own. A dense series
+starting at 0 s (the planner's and the profiles' samples) gets bit for bit the angles the IK gives
+that series on its own; the anchors correct only what a sparse or partial series unwraps wrongly.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from arm_plan.errors import TrajectoryError
+from arm_plan.errors import TrajectoryError, UnreachableError
+from arm_plan.robot.ik import InverseKinematics, nearest_turns
 from arm_plan.trajectory.polynomial import PiecewisePolynomial, traj_gen
 from arm_plan.trajectory.time_law import TimedPath
 from arm_plan.types import ElbowSign, FloatArray
@@ -30,7 +50,19 @@ if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
     from arm_plan.trajectory.polynomial import Trajectory
 
-__all__ = ["ArmMotion", "FreeDirections", "JointState"]
+__all__ = ["ANCHOR_DT", "ANCHOR_STEP", "MAX_ANCHORS", "ArmMotion", "FreeDirections", "JointState"]
+
+#: The anchors' step, seconds: the trajectory's own sample grid (the planner's and profiles' default ``dt``).
+ANCHOR_DT = 1e-3
+
+#: At most this many anchors before subdivision (a longer motion gets an even coarser step).
+MAX_ANCHORS = 250_001
+
+#: The largest step of any joint between neighbouring anchors, radians; a wider interval is halved.
+ANCHOR_STEP = math.pi / 4
+
+#: How many times an interval may be halved (1 ms / 2**32 ~ 2e-13 s) before the motion is refused.
+ANCHOR_HALVINGS = 32
 
 
 @dataclass(frozen=True)
@@ -91,6 +123,19 @@ class FreeDirections:
         """``(n, N - 2)`` directions (or their ``derivative``-th time derivative) at times ``t``."""
         times = np.asarray(t, dtype=float).reshape(-1)
         return np.stack([p(times, derivative) for p in self.links], axis=-1)
+
+
+class _Anchors(NamedTuple):
+    """The motion's continuous joint path at increasing executed ``times`` ``(m,)`` (seconds): ``q``
+    ``(m, N)`` radians; ``base``: the indices of the even grid in ``times`` (None: they are all of it)."""
+
+    times: FloatArray
+    q: FloatArray
+    base: NDArray[np.intp] | None
+
+    def at(self, t: FloatArray) -> FloatArray:
+        """``(n, N)`` the path interpolated linearly at times ``t`` (n,), seconds (the end values outside)."""
+        return np.stack([np.interp(t, self.times, self.q[:, j]) for j in range(self.q.shape[1])], axis=-1)
 
 
 class JointState(NamedTuple):
@@ -154,19 +199,80 @@ class ArmMotion:
         return None if self.free is None else self._free(np.asarray(t, dtype=float).reshape(-1), 0)[0]
 
     def configurations(self, t: ArrayLike) -> FloatArray:
-        """``(n, N)`` joint angles in radians at times ``t`` (seconds, a time series: continuous).
+        """``(n, N)`` joint angles in radians at times ``t`` (seconds, any order): the whole turns of
+        the motion's continuous joint path (the module's *Whole turns*), whichever times are asked.
 
         Raises:
-            UnreachableError: the arm cannot follow the motion (out of reach, singular, limits).
+            UnreachableError: the arm cannot follow the motion (out of reach, singular, limits) at
+                one of the times (named first), or elsewhere along it.
         """
         times = np.asarray(t, dtype=float).reshape(-1)
-        return self.arm.inverse_kinematics(self.tip.position(times), self.elbow, times, True, self.free_at(times))
+        return self._angles(times, self.tip.position(times), self.free_at(times))
 
     def state(self, t: ArrayLike) -> JointState:
-        """Joint angles, speeds and accelerations at times ``t`` (seconds), from the exact
-        derivatives of the tip and the free directions."""
+        """Joint angles (as :meth:`configurations`), speeds and accelerations at times ``t``
+        (seconds), from the exact derivatives of the tip and the free directions."""
         times = np.asarray(t, dtype=float).reshape(-1)
         f, df, ddf = self._free(times, 2)
-        q = self.arm.inverse_kinematics(self.tip.position(times), self.elbow, times, True, f if self.free is not None else None)
+        q = self._angles(times, self.tip.position(times), f if self.free is not None else None)
         dq, ddq = self.arm.joint_motion(q, self.tip.velocity(times), self.tip.acceleration(times), df, ddf)
         return JointState(q, dq, ddq)
+
+    @cached_property
+    def _ik(self) -> InverseKinematics:
+        """The arm's inverse kinematics (its angles and limit check apart)."""
+        return InverseKinematics(self.arm.planar, self.arm.lower, self.arm.upper, self.arm.joint_names)
+
+    @cached_property
+    def _grid(self) -> FloatArray:
+        """The anchors' even grid of executed times, seconds: every ``ANCHOR_DT``, at most ``MAX_ANCHORS``."""
+        return self.tip.sample_times(max(ANCHOR_DT, self.duration / (MAX_ANCHORS - 1)))
+
+    def _anchors(self, points: FloatArray | None = None, free: FloatArray | None = None) -> _Anchors:
+        """The anchor table (module docstring), computed on first use: the even grid, halved where
+        a joint steps more than ``ANCHOR_STEP``; ``points`` and ``free``: the tip and the free
+        directions at the grid, when the caller has them already.
+
+        Raises:
+            UnreachableError: the arm cannot follow the motion at an anchor, or a joint still steps
+                more than ``ANCHOR_STEP`` after ``ANCHOR_HALVINGS`` halvings.
+        """
+        cached: _Anchors | None = self.__dict__.get("_anchor_table")
+        if cached is not None:
+            return cached
+        times = grid = self._grid
+        if points is None:
+            points, free = self.tip.position(grid), self.free_at(grid)
+        halvings = 0
+        while True:
+            q = self._ik.angles(points, self.elbow, times, True, free)
+            step = q[1:] - q[:-1]
+            if max(step.max(initial=0.0), -step.min(initial=0.0)) <= ANCHOR_STEP:  # (whole-array reductions: fast)
+                table = _Anchors(times, q, None if times is grid else np.searchsorted(times, grid))
+                object.__setattr__(self, "_anchor_table", table)  # a cache: the motion itself is unchanged
+                return table
+            wide = np.flatnonzero((np.abs(step) > ANCHOR_STEP).any(axis=1))
+            if halvings == ANCHOR_HALVINGS:
+                i = int(wide[0])
+                j = int(np.argmax(np.abs(step[i])))
+                raise UnreachableError(
+                    f"joint {self.arm.joint_names[j]!r} turns {abs(step[i, j]):.6g} rad between t = {times[i]:.12g} and "
+                    f"{times[i + 1]:.12g} s: the arm cannot follow the motion continuously there",
+                    time=float(times[i]),
+                )
+            halvings += 1
+            times = np.sort(np.concatenate([times, (times[wide] + times[wide + 1]) / 2]))
+            points, free = self.tip.position(times), self.free_at(times)
+
+    def _angles(self, times: FloatArray, points: FloatArray, free: FloatArray | None) -> FloatArray:
+        """``(n, N)`` joint angles at ``times`` with the tip at ``points`` and the free directions
+        ``free``: the anchors' whole turns, the limits checked."""
+        if times.shape == self._grid.shape and np.array_equal(times, self._grid):
+            anchors = self._anchors(points, free)  # the grid's own continuous path: no second IK
+            q = anchors.q.copy() if anchors.base is None else anchors.q[anchors.base]
+        else:
+            q = self._ik.angles(points, self.elbow, times, True, free)  # these times' own refusals first
+            if times.size:
+                q = nearest_turns(q, self._anchors().at(times))
+        self._ik.check_limits(q, points, self.elbow, times)
+        return q
