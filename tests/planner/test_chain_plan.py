@@ -6,38 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from chain_oracle import check_plan
 
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario, plan
-from chain_family import Chain, oracle_clearances, oracle_joint_positions
-
-DT = 1e-4
-
-
-def _check(result, chain: Chain, discs) -> float:
-    """The plan is clear, follows its tip path, keeps its joint limits and moves continuously;
-    returns the true (dense) minimum clearance."""
-    arm = result.arm
-    t = np.arange(0.0, result.duration, DT)
-    t = np.append(t, result.duration)
-    q = result.joint_motion.configurations(t)
-    points = oracle_joint_positions(chain, q)
-    np.testing.assert_allclose(points[:, -1], result.trajectory.position(t), rtol=0, atol=1e-6)
-    assert np.all(q >= arm.lower - 1e-12) and np.all(q <= arm.upper + 1e-12)
-    steps = np.abs(np.diff(q, axis=0)).max(axis=0)
-    assert np.all(steps <= arm.velocity_limit * DT * (1 + 1e-9)), steps / DT
-    true = float(oracle_clearances(chain, q, discs).min())
-    assert true > result.margin
-    worst = result.worst  # an evaluated clearance: the oracle's at that time
-    at = oracle_clearances(chain, result.joint_motion.configurations([worst.time]), discs)
-    assert abs(float(at.min()) - worst.clearance) <= 1e-9
-    if result.check == "certified":  # a lower bound of the true minimum, so of the dense one
-        assert result.certified_min_clearance is not None and result.certified_min_clearance <= min(true, worst.clearance)
-    for w, time in zip(result.scenario.waypoints, np.concatenate([[0.0], np.cumsum(result.scenario.durations)]), strict=True):
-        at = result.joint_motion.configurations([time])
-        np.testing.assert_allclose(oracle_joint_positions(chain, at)[0, -1], w.position, rtol=0, atol=1e-9)
-        if w.orientation is not None:
-            assert abs(math.remainder(float(arm.link_angles(at)[0, -1]) - w.orientation, 2 * math.pi)) <= 1e-9
-    return true
+from chain_family import Chain, oracle_joint_positions
 
 
 @pytest.mark.parametrize(("name", "lengths"), [("three_link", (7.0, 6.0, 5.0)), ("four_link", (5.0, 5.0, 4.0, 4.0))])
@@ -45,7 +17,7 @@ def test_report_task3_plans_with_the_bundled_arms(name, lengths):
     scenario = load_scenario("report-task3")
     result = plan(scenario, Arm(name))
     assert result.arm is not None and result.arm.dof == len(lengths) and result.free is not None
-    _check(result, Chain(lengths=lengths, radius=0.05), [((10.0, 7.0), 1.5)])
+    check_plan(result, Chain(lengths=lengths, radius=0.05), [((10.0, 7.0), 1.5)])
 
 
 def test_an_orientation_is_met_at_its_waypoint(tmp_path):
@@ -57,7 +29,7 @@ def test_an_orientation_is_met_at_its_waypoint(tmp_path):
         obstacles=(Obstacle((9.0, 8.0), 1.0),),
     )
     result = plan(scenario, arm)
-    _check(result, chain, [((9.0, 8.0), 1.0)])
+    check_plan(result, chain, [((9.0, 8.0), 1.0)])
 
 
 def _blocked_elbows_scenario() -> tuple[Scenario, list]:
@@ -81,7 +53,7 @@ def test_a_waypoint_no_two_joint_arm_of_the_same_reach_can_take_is_planned_by_th
     with pytest.raises(PlanningError, match="no plan can exist"):
         plan(scenario, Arm("two_link"))
     result = plan(scenario, Arm("three_link"))
-    _check(result, Chain(lengths=(7.0, 6.0, 5.0), radius=0.05), discs)
+    check_plan(result, Chain(lengths=(7.0, 6.0, 5.0), radius=0.05), discs)
 
 
 def test_random_arms_and_discs_plan_soundly(tmp_path):
@@ -122,7 +94,7 @@ def test_random_arms_and_discs_plan_soundly(tmp_path):
             result = plan(scenario, arm)
         except PlanningError:
             continue
-        _check(result, chain, [disc])
+        check_plan(result, chain, [disc])
         planned += 1
     assert planned >= 7, planned  # of 9 (measured: 7; the search is a slice of the free directions for N >= 5)
 
@@ -163,4 +135,4 @@ def test_the_free_directions_never_step_across_a_joint_limit():
         mode="smooth",
     )
     result = plan(scenario, Arm("three_link"))
-    _check(result, Chain(lengths=(7.0, 6.0, 5.0), radius=0.05), [((3.0, 3.0), 0.8)])
+    check_plan(result, Chain(lengths=(7.0, 6.0, 5.0), radius=0.05), [((3.0, 3.0), 0.8)])

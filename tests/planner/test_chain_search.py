@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from chain_oracle import check_plan
 
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, plan
 from arm_plan.clearance.engine import ClearanceEngine
@@ -16,7 +17,6 @@ from arm_plan.planner.chain_search import _same_branch as same_branch
 from arm_plan.robot.motion import ArmMotion
 from chain_family import Chain, oracle_clearances, oracle_joint_positions
 
-DT = 1e-4
 GAP_CHAIN = Chain(lengths=(3.0, 2.5, 2.0), radius=0.05, name="gap")
 
 
@@ -75,29 +75,6 @@ def gap_plan(tmp_path_factory):
     return arm, plan(scenario, arm)
 
 
-def _check(result, chain: Chain, discs) -> float:
-    """Clear by the oracle every 1e-4 s, the tip on its planned path and through every waypoint at
-    its time, joint limits and speed limits kept; returns the true minimum clearance."""
-    arm = result.arm
-    t = np.append(np.arange(0.0, result.duration, DT), result.duration)
-    q = result.joint_motion.configurations(t)
-    points = oracle_joint_positions(chain, q)
-    np.testing.assert_allclose(points[:, -1], result.trajectory.position(t), rtol=0, atol=1e-6)
-    assert np.all(q >= arm.lower - 1e-12) and np.all(q <= arm.upper + 1e-12)
-    steps = np.abs(np.diff(q, axis=0)).max(axis=0)
-    assert np.all(steps <= arm.velocity_limit * DT * (1 + 1e-9)), steps / DT
-    true = float(_clearances(chain, q, discs).min())
-    assert true > result.margin
-    assert result.min_clearance >= true - 1e-9
-    times = np.concatenate([[0.0], np.cumsum(result.scenario.durations)])
-    for w, time in zip(result.scenario.waypoints, times, strict=True):
-        at = result.joint_motion.configurations([time])
-        np.testing.assert_allclose(oracle_joint_positions(chain, at)[0, -1], w.position, rtol=0, atol=1e-9)
-        if w.orientation is not None:
-            assert abs(math.remainder(float(arm.link_angles(at)[0, -1]) - w.orientation, 2 * math.pi)) <= 1e-9
-    return true
-
-
 def test_the_gap_scenario_has_a_clear_motion_by_construction(tmp_path):
     """The tip straight up through the gap with link 3 pointing up (a_3 = pi/2): clear for both elbows."""
     arm = Arm(GAP_CHAIN.write(tmp_path))
@@ -117,7 +94,7 @@ def test_every_tip_route_fails_but_the_joint_space_search_plans(gap_plan, monkey
     assert result.free is not None and result.elbow in (1, -1)
     assert len(result.via_points) >= 1 and all(v.segment == 0 for v in result.via_points)
     assert any("tip route" in line for line in result.rejected)
-    true = _check(result, GAP_CHAIN, discs)
+    true = check_plan(result, GAP_CHAIN, discs, _clearances)
     assert result.check == "certified" and result.certified_min_clearance is not None  # judged as a tip route's motion
     assert result.margin < result.certified_min_clearance <= true
     assert true < 0.07  # it went through the gap (0.07 m is the most link 3 can have there)
@@ -148,7 +125,7 @@ def test_a_four_joint_arm_threads_the_gap_with_an_orientation_and_a_hold(tmp_pat
     result = plan(scenario, arm)
     assert any("tip route" in line for line in result.rejected)
     assert {v.segment for v in result.via_points} == {0, 2}  # the hold gets none
-    _check(result, chain, discs)
+    check_plan(result, chain, discs, _clearances)
     held = result.joint_motion.configurations(np.linspace(4.0, 5.0, 101))
     np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape), rtol=0, atol=1e-12)
 
