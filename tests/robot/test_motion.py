@@ -13,6 +13,7 @@ from arm_plan.robot.motion import ArmMotion, FreeDirections
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimedPath, TimeLaw
 from chain_family import Chain, oracle_joint_positions
+from turns_oracle import DENSE, circling, oracle_q
 
 
 def test_free_directions_pass_their_knots_with_their_derivatives_as_scipys_bpoly_does():
@@ -57,62 +58,12 @@ def test_arm_motion_follows_the_tip_and_its_rates_are_the_derivatives_of_its_ang
 
 # -- whole turns: q(t) does not depend on which times are asked ----------------------------------
 
-DENSE = 100_001  # the oracle's samples over the whole motion
-
-
-def _oracle_q(chain: Chain, points: np.ndarray, free: np.ndarray | None, elbow: int) -> np.ndarray:
-    """``(n, N)`` the chain's joint angles along a dense time series, computed here: the wrist (the
-    tip minus links 3..N along ``free``), the two-link triangle by the law of cosines, relative
-    angles from the absolute ones; then numpy.unwrap along the series, the first sample's angles in
-    [-pi, pi), the whole path shifted by the fewest whole turns (0, -1, 1, -2, 2) into the limits."""
-    lengths, signs = chain.lengths, chain.axis_signs
-    wrist = points.copy()
-    for k in range(2, chain.dof):
-        assert free is not None
-        wrist -= lengths[k] * np.stack([np.cos(free[:, k - 2]), np.sin(free[:, k - 2])], axis=-1)
-    d = wrist - np.array(chain.base[:2])
-    cosine = (np.sum(d * d, axis=1) - lengths[0] ** 2 - lengths[1] ** 2) / (2 * lengths[0] * lengths[1])
-    assert np.all(np.abs(cosine) < 0.99)  # far from stretched or folded: arccos is accurate here
-    elbow_angle = elbow * np.arccos(cosine)
-    a1 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(lengths[1] * np.sin(elbow_angle), lengths[0] + lengths[1] * np.cos(elbow_angle))
-    absolute = np.column_stack([a1, a1 + elbow_angle, *([] if free is None else [free])])
-    relative = np.diff(np.column_stack([np.full(len(a1), chain.yaw), absolute]), axis=1) * np.array(signs, dtype=float)
-    q = np.unwrap(relative, axis=0)
-    q -= 2 * np.pi * np.floor((q[0] + np.pi) / (2 * np.pi))
-    for j in range(chain.dof):
-        for turns in (0, -1, 1, -2, 2):
-            if q[:, j].min() + 2 * np.pi * turns >= -chain.limit and q[:, j].max() + 2 * np.pi * turns <= chain.limit:
-                q[:, j] += 2 * np.pi * turns
-                break
-    return q
-
-
-def _circling(tmp_path, dof: int, turns: int, limit: float, elbow: int = 1) -> tuple[Chain, Arm, ArmMotion]:
-    """An arm of ``dof`` joints whose tip circles its base ``turns`` times at 5 m (a quarter turn
-    every 0.5 s, quintic through the circle's points, velocities and accelerations), links 3..N
-    pointing along the tip's polar angle (offsets 0.3, -0.2, ...): joint 1 turns 2 pi ``turns``."""
-    chain = Chain(lengths=(4.0, 3.0, *[1.0] * (dof - 2)), base=(0.5, -0.5, 0.0), yaw=0.3, signs=(1, -1, *[1] * (dof - 2)), limit=limit)
-    arm = Arm(chain.write(tmp_path))
-    phi = np.arange(4 * turns + 1) * np.pi / 2
-    w, r = np.pi, 5.0  # rad/s, metres
-    radial = np.stack([np.cos(phi), np.sin(phi)], axis=-1)
-    tangent = np.stack([-np.sin(phi), np.cos(phi)], axis=-1)
-    tip = Trajectory.through(np.array(chain.base[:2]) + r * radial, [0.5] * (4 * turns), np.stack([r * w * tangent, -r * w * w * radial]))
-    offsets = np.array([0.3, -0.2, 0.1, -0.1, 0.2, 0.0][: dof - 2])
-    free = None
-    if dof > 2:
-        knots = 0.5 * np.arange(phi.size)
-        free = FreeDirections.through(
-            knots, phi[:, None] + offsets, np.stack([np.full((phi.size, dof - 2), w), np.zeros((phi.size, dof - 2))])
-        )
-    return chain, arm, ArmMotion(arm, tip, elbow, free)
-
 
 def _dense(chain: Chain, motion: ArmMotion) -> tuple[np.ndarray, np.ndarray]:
     """The oracle's times (``DENSE`` from 0 to the end) and its joint path there."""
     t = np.linspace(0.0, motion.duration, DENSE)
     free = motion.free_at(t)
-    return t, _oracle_q(chain, motion.tip.position(t), free, motion.elbow)
+    return t, oracle_q(chain, motion.tip.position(t), free, motion.elbow)
 
 
 def _naive(motion: ArmMotion, t: np.ndarray) -> np.ndarray:
@@ -140,7 +91,7 @@ def _check_turns(motion: ArmMotion, t: np.ndarray, oracle: np.ndarray, singles: 
 
 @pytest.mark.parametrize("dof", [2, 3, 4])
 def test_a_joint_turning_twice_round_has_the_dense_paths_turns_at_single_sparse_unsorted_and_dense_times(tmp_path, dof):
-    chain, _, motion = _circling(tmp_path, dof, turns=2, limit=5 * np.pi)
+    chain, _, motion = circling(tmp_path, dof, turns=2, limit=5 * np.pi)
     t, oracle = _dense(chain, motion)
     assert oracle[:, 0].max() - oracle[:, 0].min() > 4 * np.pi - 0.5  # joint 1 really turns twice round
     singles = np.linspace(0, DENSE - 1, 13).astype(int)  # every 1/3 s, the ends included
@@ -153,14 +104,14 @@ def test_a_joint_turning_twice_round_has_the_dense_paths_turns_at_single_sparse_
 
 
 def test_a_retimed_motion_has_the_dense_paths_turns_in_executed_time(tmp_path):
-    chain, arm, planned = _circling(tmp_path, 3, turns=2, limit=5 * np.pi)
+    chain, arm, planned = circling(tmp_path, 3, turns=2, limit=5 * np.pi)
     s = np.linspace(0.0, planned.duration, 81)
     law = TimeLaw.from_grid(s, 0.3 + 1.2 * np.sin(np.pi * s / planned.duration) ** 2)  # slow at the ends
     motion = ArmMotion(arm, TimedPath.of(planned.tip, law), 1, planned.free)  # the free directions stay in path time
     assert abs(motion.duration - planned.duration) > 0.5
     t = np.linspace(0.0, motion.duration, DENSE)
     path_time = motion.tip.path_parameter(t)
-    oracle = _oracle_q(chain, planned.tip.position(path_time), planned.free.at(path_time), 1)
+    oracle = oracle_q(chain, planned.tip.position(path_time), planned.free.at(path_time), 1)
     singles = np.linspace(0, DENSE - 1, 13).astype(int)
     sparse = np.random.default_rng(5).permutation(np.arange(1234, DENSE, 24_000))
     assert np.abs(_naive(motion, t[sparse]) - oracle[sparse]).max() > 1.0
@@ -177,7 +128,7 @@ def test_where_a_joint_turns_more_than_pi_within_one_millisecond_the_anchors_are
     motion = ArmMotion(arm, tip, 1, free)
     grid = tip.sample_times(1e-3)
     t = np.union1d(np.linspace(0.0, 1.0, DENSE), grid)  # the oracle's samples, the grid's among them
-    oracle = _oracle_q(chain, tip.position(t), free.at(t), 1)
+    oracle = oracle_q(chain, tip.position(t), free.at(t), 1)
     on_grid = np.searchsorted(t, grid)
     after = grid > 0.5012
     naive = _naive(motion, grid)
@@ -198,7 +149,7 @@ def test_where_a_joint_turns_more_than_pi_within_one_millisecond_the_anchors_are
 
 def test_asked_alone_a_joint_past_its_limit_is_refused_where_the_ik_of_that_time_alone_shifted_it_inside(tmp_path):
     # joint 1 turns once round (from about -1.1 to 5.2 rad), its limits are +-3.5 rad: the motion leaves them
-    chain, _, motion = _circling(tmp_path, 3, turns=1, limit=3.5)
+    chain, _, motion = circling(tmp_path, 3, turns=1, limit=3.5)
     t, oracle = _dense(chain, motion)
     past = int(np.argmax(oracle[:, 0] > 4.0))  # the first sample where joint 1 is past 4 rad
     assert past > 0 and abs(oracle[past, 0] - 4.0) < 1e-3

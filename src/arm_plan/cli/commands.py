@@ -269,6 +269,7 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
     from arm_plan.errors import UnreachableError
     from arm_plan.io.plan_outputs import profile_csv, profile_summary
     from arm_plan.output_files import write_outputs
+    from arm_plan.planner.result import with_motion_turns
     from arm_plan.robot.motion import ArmMotion
 
     _exclusive_with_plan(args)
@@ -290,7 +291,10 @@ def _cmd_clearance(args: argparse.Namespace) -> int:
                 profiles[label] = engine.profile(trajectory, args.dt, elbow)
             else:  # the saved plan's free directions, in the trajectory's time
                 times = trajectory.sample_times(args.dt)
-                profiles[label] = engine.profile_at(times, trajectory.position(times), elbow, free.at(times))
+                profile = engine.profile_at(times, trajectory.position(times), elbow, free.at(times))
+                if arm is not None and elbow in (1, -1):  # the joint angles with the motion's own whole turns
+                    profile = with_motion_turns(profile, ArmMotion(arm, trajectory, 1 if elbow == 1 else -1, free))
+                profiles[label] = profile
         except UnreachableError as exc:
             profiles[label] = f"unreachable: {exc}"
             failures.append(str(exc))

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -29,7 +30,26 @@ if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
     from arm_plan.robot.motion import ArmMotion, FreeDirections
 
-__all__ = ["Plan", "ViaPoint", "knot_velocities"]
+__all__ = ["Plan", "ViaPoint", "knot_velocities", "with_motion_turns"]
+
+
+def with_motion_turns(profile: ClearanceProfile, motion: ArmMotion) -> ClearanceProfile:
+    """``profile`` (sampled along ``motion``) with the joint angles of ``motion`` at its times, radians:
+    the whole turns of the motion's own continuous joint path
+    (:meth:`arm_plan.robot.motion.ArmMotion.configurations`), which the IK of a profile's samples
+    alone takes only when they are dense enough. The same profile when nothing changes (a dense
+    profile from 0 s: always) or it has no joint angles.
+
+    Raises:
+        UnreachableError: an angle with the motion's turns is outside its joint limits.
+    """
+    if profile.q is None:
+        return profile
+    q = motion.configurations(profile.times)
+    if np.array_equal(q, profile.q):
+        return profile
+    q.setflags(write=False)
+    return dataclasses.replace(profile, q=q)
 
 
 def knot_velocities(derivatives: FloatArray) -> FloatArray:
@@ -169,7 +189,8 @@ class Plan:
 
     def keep_profile(self, profile: ClearanceProfile | None) -> None:
         """Use ``profile``, already computed on this trajectory every ``profile_dt`` seconds, as
-        :attr:`profile` (a cache: the plan is otherwise unchanged). None does nothing.
+        :attr:`profile` (a cache: the plan is otherwise unchanged), for 3 or more joints with the
+        whole turns of :attr:`joint_motion` (:func:`with_motion_turns`). None does nothing.
 
         Raises:
             ValueError: its times do not span this plan's trajectory.
@@ -178,7 +199,8 @@ class Plan:
             return
         if profile.times.size == 0 or profile.times[0] != 0.0 or profile.times[-1] != self.duration:
             raise ValueError(f"the profile spans {profile.times[:1]} .. {profile.times[-1:]} s, not this plan's 0 .. {self.duration!r} s")
-        self._computed.profile = profile
+        joints = self.joint_motion if self.free is not None else None
+        self._computed.profile = profile if joints is None else with_motion_turns(profile, joints)
 
     @classmethod
     def build(

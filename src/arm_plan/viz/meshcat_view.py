@@ -257,7 +257,8 @@ def scene_animation(viewer: Any, plan: Plan, fps: float) -> Any:
     visualizer = MeshcatVisualizer(arm.model, arm.collision_model, arm.visual_model)
     visualizer.initViewer(viewer=viewer)
     visualizer.loadViewerModel(rootNodeName="arm")
-    q = arm.inverse_kinematics(points, plan.elbow, times, free=joints.free_at(times))
+    # two joints: the frames' own IK, as always; more: the motion's q(t), its own whole turns
+    q = arm.inverse_kinematics(points, plan.elbow, times) if plan.free is None else joints.configurations(times)
     visualizer.display(q[0])
     nodes = [visualizer.getViewerNodeName(obj, pin.GeometryType.VISUAL) for obj in arm.visual_model.geometryObjects]
     placements = visual_placements(arm, q)
@@ -312,7 +313,7 @@ def scene_box(plan: Plan) -> tuple[FloatArray, FloatArray]:
     joints = plan.joint_motion
     if plan.arm is not None and plan.elbow is not None and joints is not None:
         points.append(plan.arm.base[np.newaxis])
-        q = plan.arm.inverse_kinematics(points[0], plan.elbow, t, free=joints.free_at(t))  # t: in time order
+        q = plan.arm.inverse_kinematics(points[0], plan.elbow, t) if plan.free is None else joints.configurations(t)  # t: in time order
         points.append(plan.arm.joint_positions(q)[:, 1:-1].reshape(-1, 2))  # every joint between the base and the tip
     box = np.vstack(points)
     return box.min(axis=0), box.max(axis=0)
