@@ -50,7 +50,7 @@ if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
     from arm_plan.trajectory.polynomial import Trajectory
 
-__all__ = ["ANCHOR_DT", "ANCHOR_STEP", "MAX_ANCHORS", "ArmMotion", "FreeDirections", "JointState"]
+__all__ = ["ANCHOR_DT", "ANCHOR_HALVINGS", "ANCHOR_STEP", "MAX_ANCHORS", "ArmMotion", "FreeDirections", "JointState"]
 
 #: The anchors' step, seconds: the trajectory's own sample grid (the planner's and profiles' default ``dt``).
 ANCHOR_DT = 1e-3
