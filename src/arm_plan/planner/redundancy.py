@@ -32,6 +32,7 @@ from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.clearance.planar_bodies import PlanarBodies
 from arm_plan.planner.free_dp import best_path, crosses
 from arm_plan.planner.free_grid import COMFORT, TRIES, Wrists, grid, grid_offsets, grid_size, score_nodes, wrists
+from arm_plan.planner.free_roadmap import search_roadmap
 from arm_plan.robot.motion import FreeDirections
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import ElbowSign, FloatArray
@@ -157,9 +158,13 @@ def choose_free_directions(engine: ClearanceEngine, layers: FreeLayers, elbow: E
         if tries[-1][0]:
             break
     path, worst, layer, rule = max(tries, key=lambda t: t[1])
-    if not path:
+    values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)]) if path else None
+    if values is None and grids.shape[-1] >= 2:  # N >= 4: the arc grid is not complete; the roadmap (free_roadmap.py)
+        road = search_roadmap(engine, layers.bodies, points, layers.offsets, fixed, elbow, margin, cell)
+        if road.values is not None or road.worst > worst:
+            values, worst, layer, rule = road
+    if values is None:
         return FreeSearch(None, worst, float(layers.times[layer]))
-    values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)])
     values = np.unwrap(values, axis=0)
     for i, angle in fixed.items():  # exactly the orientation (the grid line holds it to rounding)
         values[i, -1] = angle + 2 * math.pi * round((values[i, -1] - angle) / (2 * math.pi))

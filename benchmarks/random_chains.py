@@ -1,0 +1,97 @@
+"""Seeded random planar arms of 4 to 8 joints with a disc, planned one by one (issue 19, Task S).
+
+Run ``PYTHONPATH=src python benchmarks/random_chains.py [--count 40] [--seed 19] [--no-search]``
+from the repository root: one line per problem (joints, planned or the start of the failure, CPU
+seconds), then the totals per N. ``--no-search`` stops after the tip routes (the joint-space
+search of ``planner/chain_search.py`` is replaced by an immediate "not found"), which measures
+the free-direction search alone and fast. The family is that of
+``tests/planner/test_chain_plan.py``'s random test (lengths 1 to 3 m, radii 0.02 to 0.15 m, base
+moved and turned, axes mixed, three waypoints in a sector, a disc beside the first segment).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, plan
+from chain_family import Chain
+
+
+def problem(rng: np.random.Generator, dof: int, folder: str, name: str) -> tuple[Chain, Arm, Scenario]:
+    """One random arm of ``dof`` joints and its scenario (the random test's family)."""
+    lengths = tuple(float(v) for v in rng.uniform(1.0, 3.0, dof))
+    chain = Chain(
+        lengths=lengths,
+        radius=float(rng.choice([0.02, 0.05, 0.15])),
+        base=(float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2)), 0.0),
+        yaw=float(rng.uniform(-math.pi, math.pi)),
+        signs=tuple(int(s) for s in rng.choice([-1, 1], dof)),
+        name=name,
+    )
+    arm = Arm(chain.write(folder))
+    reach = sum(lengths)
+    heading = rng.uniform(-math.pi, math.pi)
+    angles = heading + np.array([-0.9, 0.0, 0.9]) + rng.uniform(-0.2, 0.2, 3)
+    radii = rng.uniform(0.4, 0.7, 3) * reach
+    points = [(chain.base[0] + r * math.cos(a), chain.base[1] + r * math.sin(a)) for a, r in zip(angles, radii, strict=True)]
+    side = rng.choice([-1.0, 1.0])
+    a, b = np.array(points[0]), np.array(points[1])
+    normal = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
+    radius = float(rng.uniform(0.04, 0.08) * reach)
+    centre = (a + b) / 2 + side * normal * radius * rng.uniform(0.0, 0.8)
+    segments = [math.dist(points[0], points[1]), math.dist(points[1], points[2])]
+    scenario = Scenario(
+        waypoints=tuple(Waypoint(p) for p in points),
+        durations=tuple(max(1.0, d) for d in segments),
+        obstacles=(Obstacle((float(centre[0]), float(centre[1])), radius),),
+    )
+    return chain, arm, scenario
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--count", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=19)
+    parser.add_argument("--no-search", action="store_true")
+    parser.add_argument("--only", type=int, nargs="*", help="plan only these problems (the others are drawn and skipped)")
+    args = parser.parse_args()
+    if args.no_search:
+        import arm_plan.planner.chain_plan as chain_plan
+
+        chain_plan.search_chain = lambda *a, **k: "joint-space search skipped"  # type: ignore[assignment]
+    rng = np.random.default_rng(args.seed)
+    folder = tempfile.mkdtemp()
+    totals: dict[int, list[float]] = {}
+    for k in range(args.count):
+        dof = 4 + k % 5
+        _, arm, scenario = problem(rng, dof, folder, f"random{k}")
+        if args.only and k not in args.only:
+            continue
+        start = time.process_time()
+        try:
+            result = plan(scenario, arm)
+            line = f"planned {result.min_clearance:.4f} m"
+            ok = 1.0
+        except PlanningError as exc:
+            text = str(exc)
+            line = "FAIL " + ("grid-unreachable " if "reachable and within" in text else "") + text[text.find("]:") : text.find("]:") + 90]
+            ok = 0.0
+        seconds = time.process_time() - start
+        totals.setdefault(dof, []).extend([ok, seconds])
+        print(f"{k:3d} N={dof} {seconds:7.2f} s {line}", flush=True)
+    for dof, values in sorted(totals.items()):
+        oks, secs = values[0::2], values[1::2]
+        print(f"N={dof}: planned {int(sum(oks))}/{len(oks)}, median {np.median(secs):.2f} s, max {max(secs):.2f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,332 @@
+"""A roadmap of an arm's free directions, searched when the grid of :mod:`.free_grid` has no path.
+
+The grid of :mod:`.free_grid` is complete for N = 3 only: for N >= 4 it is an arc family (links
+3..N bent by one constant angle). This module searches a *roadmap* instead: one set of K nodes,
+free-direction vectors f = (a_3, ..., a_N) in radians, the same at every layer, turned by the
+layer's grid offset like the grid (:func:`~.free_grid.grid_offsets`: node f sits at f + offset
+(1, ..., 1); the nodes whose a_N is on the grid's line for an orientation sit exactly on it), and
+a neighbour graph: an edge joins two nodes whose every component differs by at most a step, on
+the torus (a whole turn wraps).
+
+**Node sets.**
+
+- N = 4: the whole torus (a_3, a_4) on a lattice of :data:`TORUS_CELLS` x :data:`TORUS_CELLS`
+  (10 degrees apart), a step of :data:`TORUS_STEP` cells in each component. Complete at that
+  resolution: link 4 may fold back over link 3.
+- N >= 5: the arc family of :func:`~.free_grid.grid`, plus :data:`SAMPLES` seeded uniform samples
+  of the (N - 2)-torus kept only where links 1 and 2 reach the wrist
+  :math:`w = p - \\sum_{k \\ge 3} L_k u(a_k)` at one layer at least (most uniform samples put the
+  wrist out of their annulus), plus :data:`SLICE` such samples with a_N on each oriented layer's
+  grid line, reachable there. Edges within :data:`SAMPLE_STEP` rad per component, at most
+  :data:`DEGREE` nearest. Sampled: not complete.
+
+**Search.** :func:`graph_path` is :func:`.free_dp.best_path` on the graph: max-min over the
+layers, then, among the paths as good, the least squared motion (the sum over steps of the
+squared component changes, radians squared); a step may not change a joint limited to one turn
+by more than pi (``seams`` of :class:`~.free_grid.Nodes`). Both passes run over a padded
+``(K, degree)`` neighbour index array, one layer at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_plan.clearance.engine import ClearanceEngine
+from arm_plan.clearance.planar_bodies import PlanarBodies
+from arm_plan.planner.free_grid import TRIES, grid, score_nodes
+from arm_plan.robot.planar import Planar
+from arm_plan.types import ElbowSign, FloatArray
+
+__all__ = [
+    "SAMPLES",
+    "SAMPLE_STEP",
+    "SLICE",
+    "TORUS_CELLS",
+    "TORUS_STEP",
+    "Roadmap",
+    "RoadmapFound",
+    "components",
+    "graph_path",
+    "roadmap",
+    "search_roadmap",
+    "torus_roadmap",
+]
+
+IntArray = NDArray[np.intp]
+
+#: N = 4: the lattice of (a_3, a_4), this many values per component (10 degrees apart) ...
+TORUS_CELLS = 36
+#: ... and the largest step between layers, in cells per component.
+TORUS_STEP = 2
+#: N >= 5: the nodes of the grown tree at most, its seed, the uniform samples drawn for its roots
+#: and the roots kept of them, the targets drawn per round, the rounds at most, and how far a
+#: node moves towards its target (a share of SAMPLE_STEP).
+SAMPLES = 3000
+SEED = 19
+BATCH = 20000
+SEEDS = 20
+GROW = 100
+ROUNDS = 200
+GROW_STEP = 0.95
+#: N >= 5: samples per oriented layer with a_N on its orientation.
+SLICE = 300
+#: N >= 5: the largest step between layers per component, radians.
+SAMPLE_STEP = 0.35
+#: Layers on which a sample's reach is tested (evenly spread).
+REACH_LAYERS = 16
+
+
+class Roadmap(NamedTuple):
+    """Nodes and their neighbour graph.
+
+    Attributes:
+        nodes: ``(K, N - 2)`` free directions before the layer's offset, radians.
+        neighbours: ``(K, degree)`` the nodes a path may come from at the layer before (every node
+            is its own neighbour; rows are padded with the node itself).
+        costs: ``(K, degree)`` the squared motion of each such step, radians squared (on the torus).
+    """
+
+    nodes: FloatArray
+    neighbours: IntArray
+    costs: FloatArray
+
+
+class RoadmapFound(NamedTuple):
+    """The roadmap's best path: ``values`` (layers, N - 2) the free directions per layer (not
+    unwrapped; None without a path), ``worst`` and ``layer`` as :func:`graph_path`'s, and the
+    rule of :data:`~.free_grid.TRIES` it keeps."""
+
+    values: FloatArray | None
+    worst: float
+    layer: int
+    rule: tuple[float, float]
+
+
+def _wrapped(nodes: FloatArray) -> FloatArray:
+    """``nodes`` moved into [0, 2 pi) per component (the k-d tree's periodic box)."""
+    turn = 2 * math.pi
+    out = np.mod(nodes + math.pi, turn)
+    return np.where(out >= turn, 0.0, out)
+
+
+def _graph(nodes: FloatArray, step: float) -> Roadmap:
+    """The neighbour graph of ``nodes``: every pair within ``step`` rad in every component (on the
+    torus), both ways, and every node with itself; rows padded with the node itself."""
+    from scipy.spatial import cKDTree
+
+    size = nodes.shape[0]
+    tree = cKDTree(_wrapped(nodes), boxsize=2 * math.pi)
+    pairs = tree.query_pairs(step * (1 + 1e-9) + 1e-12, p=np.inf, output_type="ndarray")
+    own = np.arange(size)
+    rows = np.concatenate([own, pairs[:, 0], pairs[:, 1]])
+    columns = np.concatenate([own, pairs[:, 1], pairs[:, 0]])
+    order = np.argsort(rows, kind="stable")
+    rows, columns = rows[order], columns[order]
+    degree = np.bincount(rows, minlength=size)
+    starts = np.concatenate([[0], np.cumsum(degree)[:-1]])
+    neighbours = np.repeat(own[:, None], int(degree.max()), axis=1)
+    neighbours[rows, np.arange(rows.size) - starts[rows]] = columns
+    change = np.remainder(nodes[neighbours] - nodes[:, None, :] + math.pi, 2 * math.pi) - math.pi
+    return Roadmap(nodes, neighbours, np.sum(change * change, axis=-1))
+
+
+def components(road: Roadmap) -> IntArray:
+    """``(K,)`` the connected component of each node of ``road``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    size, degree = road.neighbours.shape
+    edges = coo_matrix((np.ones(size * degree), (np.repeat(np.arange(size), degree), road.neighbours.ravel())), shape=(size, size))
+    labels: IntArray = connected_components(edges, directed=False)[1].astype(np.intp)
+    return labels
+
+
+def _bridged(nodes: FloatArray, step: float) -> Roadmap:
+    """The graph of ``nodes`` made connected: each component but the largest is joined to the
+    nodes gathered so far by a straight chain on the torus (nodes at most ``GROW_STEP`` x ``step``
+    apart per component) from its node nearest them (Chebyshev)."""
+    from scipy.spatial import cKDTree
+
+    labels = components(_graph(nodes, step))
+    count = np.bincount(labels)
+    if count.size == 1:
+        return _graph(nodes, step)
+    main = int(np.argmax(count))
+    gathered = [nodes[labels == main]]
+    for label in np.argsort(-count, kind="stable")[1:]:
+        part = nodes[labels == label]
+        joined = np.concatenate(gathered)
+        distance, index = cKDTree(_wrapped(joined), boxsize=2 * math.pi).query(_wrapped(part), p=np.inf)
+        k = int(np.argmin(distance))
+        change = np.remainder(joined[index[k]] - part[k] + math.pi, 2 * math.pi) - math.pi
+        pieces = max(1, math.ceil(float(np.max(np.abs(change))) / (GROW_STEP * step)))
+        chain = part[k] + change * (np.arange(1, pieces) / pieces)[:, None]
+        gathered += [part, np.remainder(chain + math.pi, 2 * math.pi) - math.pi]
+    return _graph(np.concatenate(gathered), step)
+
+
+def torus_roadmap(cells: int = TORUS_CELLS, step: int = TORUS_STEP) -> Roadmap:
+    """N = 4: the lattice (a_3, a_4) = -pi + (i, j) 2 pi / ``cells``, edges ``step`` cells apart at
+    most per component (``(2 step + 1)^2`` neighbours each)."""
+    values = -math.pi + np.arange(cells) * (2 * math.pi / cells)
+    nodes = np.stack(np.meshgrid(values, values, indexing="ij"), axis=-1).reshape(-1, 2)
+    return _graph(nodes, step * 2 * math.pi / cells)
+
+
+def _reachable(planar: Planar, points: FloatArray, free: FloatArray) -> NDArray[np.bool_]:
+    """``(layers, n)`` where links 1 and 2 reach the wrist of each tip ``points`` (layers, 2) and
+    free directions ``free`` (layers, n, N - 2), with |sin(a_2 - a_1)| at least the loosest rule's."""
+    layers, n, count = free.shape
+    w = planar.wrist(np.repeat(points, n, axis=0), free.reshape(-1, count))
+    l1, l2 = planar.lengths[0], planar.lengths[1]
+    cosine = (np.sum((w - planar.axes[0]) ** 2, axis=1) - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    out: NDArray[np.bool_] = (1.0 - cosine * cosine >= min(TRIES)[0] ** 2).reshape(layers, n)
+    return out
+
+
+def _slices(
+    planar: Planar, points: FloatArray, offsets: FloatArray, fixed: dict[int, float], cell: float, rng: np.random.Generator
+) -> FloatArray:
+    """Up to :data:`SLICE` seeded samples per oriented layer, a_N on its orientation's grid line,
+    that links 1 and 2 reach at that layer."""
+    count = planar.dof - 2
+    kept = [np.zeros((0, count))]
+    for i, angle in sorted(fixed.items()):
+        column = round(float(angle + math.pi - offsets[i]) / cell) % round(2 * math.pi / cell)
+        batch = rng.uniform(-math.pi, math.pi, (BATCH, count))
+        batch[:, -1] = -math.pi + column * cell
+        ok = _reachable(planar, points[i : i + 1], batch[None] + offsets[i])[0]
+        kept.append(batch[ok][:SLICE])
+    return np.concatenate(kept)
+
+
+def _grown(planar: Planar, points: FloatArray, offsets: FloatArray, roots: FloatArray, rng: np.random.Generator) -> FloatArray:
+    """``roots`` and a tree grown from them (a batched RRT on the torus): each round draws
+    :data:`GROW` uniform targets, moves each target's nearest node :data:`GROW_STEP` x
+    :data:`SAMPLE_STEP` rad (Chebyshev) towards it, and keeps the new nodes that links 1 and 2
+    reach at one of :data:`REACH_LAYERS` layers; until :data:`SAMPLES` nodes or :data:`ROUNDS`."""
+    from scipy.spatial import cKDTree
+
+    count = planar.dof - 2
+    layers = np.unique(np.linspace(0, points.shape[0] - 1, REACH_LAYERS).round().astype(np.intp))
+    nodes = roots
+    turn = 2 * math.pi
+    for _ in range(ROUNDS):
+        if nodes.shape[0] >= SAMPLES or not nodes.shape[0]:
+            break
+        targets = rng.uniform(-math.pi, math.pi, (GROW, count))
+        tree = cKDTree(np.mod(nodes + math.pi, turn) % turn, boxsize=turn)
+        _, near = tree.query(np.mod(targets + math.pi, turn) % turn, p=np.inf)
+        change = np.remainder(targets - nodes[near] + math.pi, turn) - math.pi
+        longest = np.max(np.abs(change), axis=1, keepdims=True)
+        moved = nodes[near] + change * np.minimum(1.0, GROW_STEP * SAMPLE_STEP / np.maximum(longest, 1e-300))
+        moved = np.remainder(moved + math.pi, turn) - math.pi
+        ok = _reachable(planar, points[layers], moved[None] + offsets[layers, None, None]).any(axis=0)
+        nodes = np.concatenate([nodes, moved[ok]])
+    return nodes
+
+
+def _roots(planar: Planar, points: FloatArray, offsets: FloatArray, nodes: FloatArray) -> FloatArray:
+    """The ``nodes`` that links 1 and 2 reach at one of :data:`REACH_LAYERS` layers."""
+    layers = np.unique(np.linspace(0, points.shape[0] - 1, REACH_LAYERS).round().astype(np.intp))
+    ok = _reachable(planar, points[layers], nodes[None] + offsets[layers, None, None]).any(axis=0)
+    out: FloatArray = nodes[ok]
+    return out
+
+
+def roadmap(planar: Planar, points: FloatArray, offsets: FloatArray, fixed: dict[int, float], cell: float) -> Roadmap:
+    """The roadmap of an arm of ``planar.dof`` >= 4 joints for the layers' tips ``points``
+    (layers, 2), grid ``offsets`` (layers,) and orientations ``fixed`` (layer -> radians) on grid
+    lines ``cell`` rad apart (see the module docstring)."""
+    count = planar.dof - 2
+    if count == 2:
+        return torus_roadmap()
+    rng = np.random.default_rng(SEED)
+    arc = grid(count, 0.0).reshape(-1, count)
+    uniform = rng.uniform(-math.pi, math.pi, (BATCH, count))
+    roots = np.concatenate([_roots(planar, points, offsets, arc), _roots(planar, points, offsets, uniform)[:SEEDS]])
+    roots = np.concatenate([roots, _slices(planar, points, offsets, fixed, cell, rng)])
+    return _bridged(_grown(planar, points, offsets, roots, rng), SAMPLE_STEP)
+
+
+def graph_path(
+    scores: FloatArray, neighbours: IntArray, costs: FloatArray, margin: float = -math.inf, seams: FloatArray | None = None
+) -> tuple[list[int], float, int]:
+    """Max-min, then least squared motion among the paths as good, over ``scores`` (layers, K):
+    each layer's node, the worst node score, and its layer. A path at layer i may come from
+    ``neighbours[j]`` (K, degree) at layer i - 1 at the motion ``costs[j]``; with ``seams``
+    (layers, K, k) a step may not change any of them by more than pi. No path (when no path
+    reaches a layer above ``margin``): the best score reaching that layer (-inf: none) and the layer.
+    """
+    layers = scores.shape[0]
+
+    def mask(i: int) -> NDArray[np.bool_] | None:  # the steps from layer i - 1 to i that keep every seam
+        return None if seams is None else np.all(np.abs(seams[i][:, None, :] - seams[i - 1][neighbours]) <= math.pi, axis=-1)
+
+    best = scores[0].copy()
+    if not best.max() > margin:
+        return [], float(best.max()), 0
+    for i in range(1, layers):
+        reach = best[neighbours]
+        keep = mask(i)
+        if keep is not None:
+            reach = np.where(keep, reach, -np.inf)
+        best = np.minimum(reach.max(axis=1), scores[i])
+        if not best.max() > margin:
+            return [], float(best.max()), i
+    bottleneck = float(best.max())
+    allowed = scores >= bottleneck
+    cost = np.where(allowed[0], 0.0, np.inf)
+    back = np.zeros(scores.shape, dtype=np.intp)
+    rows = np.arange(scores.shape[1])
+    for i in range(1, layers):
+        total = cost[neighbours] + costs
+        keep = mask(i)
+        if keep is not None:
+            total = np.where(keep, total, np.inf)
+        back[i] = np.argmin(total, axis=1)
+        cost = np.where(allowed[i], total[rows, back[i]], np.inf)
+    path = [int(np.argmin(cost))]
+    for i in range(layers - 1, 0, -1):
+        path.append(int(neighbours[path[-1], back[i, path[-1]]]))
+    path.reverse()
+    worst = int(np.argmin([scores[i, j] for i, j in enumerate(path)]))
+    return path, bottleneck, worst
+
+
+def search_roadmap(
+    engine: ClearanceEngine,
+    bodies: PlanarBodies,
+    points: FloatArray,
+    offsets: FloatArray,
+    fixed: dict[int, float],
+    elbow: ElbowSign,
+    margin: float,
+    cell: float,
+) -> RoadmapFound:
+    """The roadmap's best path for the layers' tips ``points`` (layers, 2), grid ``offsets``,
+    orientations ``fixed`` (layer -> radians, on grid lines ``cell`` apart) and ``elbow``: the
+    first rule of :data:`~.free_grid.TRIES` whose path exceeds ``margin`` (else the best try)."""
+    assert engine.arm is not None
+    road = roadmap(engine.arm.planar, points, offsets, fixed, cell)
+    grids = road.nodes[None, :, :] + offsets[:, None, None]
+    nodes = score_nodes(engine, points, grids[:, :, None, :], elbow, bodies)
+    seams = None if nodes.seams is None else nodes.seams[:, :, 0, :]
+    tries = []
+    for rule in TRIES:
+        scores = nodes.scores(rule)[:, :, 0]
+        for i, angle in fixed.items():  # only the nodes on the orientation
+            off = np.abs(np.remainder(grids[i, :, -1] - angle + math.pi, 2 * math.pi) - math.pi) > 1e-6
+            scores[i, off] = -np.inf
+        path, worst, layer = graph_path(scores, road.neighbours, road.costs, margin, seams)
+        tries.append((path, worst, layer, rule))
+        if path:
+            break
+    path, worst, layer, rule = max(tries, key=lambda t: t[1])
+    if not path:
+        return RoadmapFound(None, worst, layer, rule)
+    return RoadmapFound(grids[np.arange(len(path)), path], worst, layer, rule)
