@@ -122,10 +122,11 @@ def test_the_sampled_roadmaps_are_connected_with_small_steps_and_reachable_nodes
         assert np.unique(free_roadmap.components(road)).size == 1
         assert np.all(_steps(road) <= free_roadmap.SAMPLE_STEP * (1 + 1e-9))
         rows = {tuple(v) for v in np.round(road.nodes, 9)}
-        inside = np.array([tuple(v) in rows for v in np.round(arc, 9)])
+        wrapped = np.remainder(arc + math.pi, 2 * math.pi) - math.pi  # the same directions in [-pi, pi)
+        inside = np.array([tuple(v) in rows for v in np.round(wrapped, 9)])
         always = _reaches(planar, points[:1], arc, every=True)  # at the first layer (one the module tests)
         assert always[40] and np.all(inside[always]), (always.sum(), inside[always].mean())  # the arc nodes reaching there kept
-        grown = road.nodes[~np.array([tuple(v) in {tuple(a) for a in np.round(arc, 9)} for v in np.round(road.nodes, 9)])]
+        grown = road.nodes[~np.array([tuple(v) in {tuple(a) for a in np.round(wrapped, 9)} for v in np.round(road.nodes, 9)])]
         assert np.mean(_reaches(planar, points, grown)) > 0.9  # all but the bridges reach at some layer
 
 

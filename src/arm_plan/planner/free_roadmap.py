@@ -76,8 +76,14 @@ GROW_STEP = 0.95
 SLICE = 300
 #: N >= 5: the largest step between layers per component, radians.
 SAMPLE_STEP = 0.35
+#: Rows per block of the pairwise distances.
+CHUNK = 256
 #: Layers on which a sample's reach is tested (evenly spread).
 REACH_LAYERS = 16
+
+
+#: The last sampled roadmap and what it was built for (both elbows of a layer set share it).
+_LAST: list[tuple[object, Roadmap]] = []
 
 
 class Roadmap(NamedTuple):
@@ -106,26 +112,38 @@ class RoadmapFound(NamedTuple):
     rule: tuple[float, float]
 
 
-def _wrapped(nodes: FloatArray) -> FloatArray:
-    """``nodes`` moved into [0, 2 pi) per component (the k-d tree's periodic box)."""
-    turn = 2 * math.pi
-    out = np.mod(nodes + math.pi, turn)
-    return np.where(out >= turn, 0.0, out)
+def _chebyshev(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``(len(a), len(b))`` the largest component difference between every pair, on the torus
+    (radians; the components are in [-pi, pi), so a difference d wraps to min(|d|, 2 pi - |d|))."""
+    out = np.zeros((a.shape[0], b.shape[0]))
+    for k in range(a.shape[1]):
+        change = np.abs(b[None, :, k] - a[:, None, k])
+        np.maximum(out, np.minimum(change, 2 * math.pi - change), out=out)
+    return out
+
+
+def _nearest(a: FloatArray, b: FloatArray) -> tuple[FloatArray, IntArray]:
+    """For each row of ``a``, the Chebyshev distance on the torus to its nearest row of ``b``, and that row."""
+    distance = np.empty(a.shape[0])
+    index = np.empty(a.shape[0], dtype=np.intp)
+    for start in range(0, a.shape[0], CHUNK):
+        block = _chebyshev(a[start : start + CHUNK], b)
+        index[start : start + CHUNK] = np.argmin(block, axis=1)
+        distance[start : start + CHUNK] = block[np.arange(block.shape[0]), index[start : start + CHUNK]]
+    return distance, index
 
 
 def _graph(nodes: FloatArray, step: float) -> Roadmap:
     """The neighbour graph of ``nodes``: every pair within ``step`` rad in every component (on the
     torus), both ways, and every node with itself; rows padded with the node itself."""
-    from scipy.spatial import cKDTree
-
     size = nodes.shape[0]
-    tree = cKDTree(_wrapped(nodes), boxsize=2 * math.pi)
-    pairs = tree.query_pairs(step * (1 + 1e-9) + 1e-12, p=np.inf, output_type="ndarray")
     own = np.arange(size)
-    rows = np.concatenate([own, pairs[:, 0], pairs[:, 1]])
-    columns = np.concatenate([own, pairs[:, 1], pairs[:, 0]])
-    order = np.argsort(rows, kind="stable")
-    rows, columns = rows[order], columns[order]
+    rows_list, columns_list = [], []
+    for start in range(0, size, CHUNK):
+        near = np.nonzero(_chebyshev(nodes[start : start + CHUNK], nodes) <= step * (1 + 1e-9) + 1e-12)
+        rows_list.append(near[0] + start)
+        columns_list.append(near[1])
+    rows, columns = np.concatenate(rows_list), np.concatenate(columns_list)  # sorted by row, itself included
     degree = np.bincount(rows, minlength=size)
     starts = np.concatenate([[0], np.cumsum(degree)[:-1]])
     neighbours = np.repeat(own[:, None], int(degree.max()), axis=1)
@@ -135,23 +153,23 @@ def _graph(nodes: FloatArray, step: float) -> Roadmap:
 
 
 def components(road: Roadmap) -> IntArray:
-    """``(K,)`` the connected component of each node of ``road``."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    size, degree = road.neighbours.shape
-    edges = coo_matrix((np.ones(size * degree), (np.repeat(np.arange(size), degree), road.neighbours.ravel())), shape=(size, size))
-    labels: IntArray = connected_components(edges, directed=False)[1].astype(np.intp)
-    return labels
+    """``(K,)`` the connected component of each node of ``road`` (its smallest node index), by
+    propagating the smallest label along the edges until nothing changes."""
+    labels = np.arange(road.neighbours.shape[0])
+    while True:
+        new = labels[road.neighbours].min(axis=1)
+        np.minimum.at(new, road.neighbours.ravel(), np.repeat(new, road.neighbours.shape[1]))  # both ways
+        new = new[new]
+        if np.array_equal(new, labels):
+            return labels
+        labels = new
 
 
 def _bridged(nodes: FloatArray, step: float) -> Roadmap:
     """The graph of ``nodes`` made connected: each component but the largest is joined to the
     nodes gathered so far by a straight chain on the torus (nodes at most ``GROW_STEP`` x ``step``
     apart per component) from its node nearest them (Chebyshev)."""
-    from scipy.spatial import cKDTree
-
-    labels = components(_graph(nodes, step))
+    labels = np.unique(components(_graph(nodes, step)), return_inverse=True)[1]
     count = np.bincount(labels)
     if count.size == 1:
         return _graph(nodes, step)
@@ -160,7 +178,7 @@ def _bridged(nodes: FloatArray, step: float) -> Roadmap:
     for label in np.argsort(-count, kind="stable")[1:]:
         part = nodes[labels == label]
         joined = np.concatenate(gathered)
-        distance, index = cKDTree(_wrapped(joined), boxsize=2 * math.pi).query(_wrapped(part), p=np.inf)
+        distance, index = _nearest(part, joined)
         k = int(np.argmin(distance))
         change = np.remainder(joined[index[k]] - part[k] + math.pi, 2 * math.pi) - math.pi
         pieces = max(1, math.ceil(float(np.max(np.abs(change))) / (GROW_STEP * step)))
@@ -209,8 +227,6 @@ def _grown(planar: Planar, points: FloatArray, offsets: FloatArray, roots: Float
     :data:`GROW` uniform targets, moves each target's nearest node :data:`GROW_STEP` x
     :data:`SAMPLE_STEP` rad (Chebyshev) towards it, and keeps the new nodes that links 1 and 2
     reach at one of :data:`REACH_LAYERS` layers; until :data:`SAMPLES` nodes or :data:`ROUNDS`."""
-    from scipy.spatial import cKDTree
-
     count = planar.dof - 2
     layers = np.unique(np.linspace(0, points.shape[0] - 1, REACH_LAYERS).round().astype(np.intp))
     nodes = roots
@@ -219,8 +235,7 @@ def _grown(planar: Planar, points: FloatArray, offsets: FloatArray, roots: Float
         if nodes.shape[0] >= SAMPLES or not nodes.shape[0]:
             break
         targets = rng.uniform(-math.pi, math.pi, (GROW, count))
-        tree = cKDTree(np.mod(nodes + math.pi, turn) % turn, boxsize=turn)
-        _, near = tree.query(np.mod(targets + math.pi, turn) % turn, p=np.inf)
+        _, near = _nearest(targets, nodes)
         change = np.remainder(targets - nodes[near] + math.pi, turn) - math.pi
         longest = np.max(np.abs(change), axis=1, keepdims=True)
         moved = nodes[near] + change * np.minimum(1.0, GROW_STEP * SAMPLE_STEP / np.maximum(longest, 1e-300))
@@ -245,12 +260,17 @@ def roadmap(planar: Planar, points: FloatArray, offsets: FloatArray, fixed: dict
     count = planar.dof - 2
     if count == 2:
         return torus_roadmap()
+    key = (planar.lengths, planar.axes.tobytes(), points.tobytes(), offsets.tobytes(), tuple(sorted(fixed.items())), cell)
+    if _LAST and _LAST[0][0] == key:  # the other elbow's call: the nodes do not depend on it
+        return _LAST[0][1]
     rng = np.random.default_rng(SEED)
-    arc = grid(count, 0.0).reshape(-1, count)
+    arc = np.remainder(grid(count, 0.0).reshape(-1, count) + math.pi, 2 * math.pi) - math.pi
     uniform = rng.uniform(-math.pi, math.pi, (BATCH, count))
     roots = np.concatenate([_roots(planar, points, offsets, arc), _roots(planar, points, offsets, uniform)[:SEEDS]])
     roots = np.concatenate([roots, _slices(planar, points, offsets, fixed, cell, rng)])
-    return _bridged(_grown(planar, points, offsets, roots, rng), SAMPLE_STEP)
+    road = _bridged(_grown(planar, points, offsets, roots, rng), SAMPLE_STEP)
+    _LAST[:] = [(key, road)]
+    return road
 
 
 def graph_path(
