@@ -318,6 +318,14 @@ def graph_path(
     return path, bottleneck, worst
 
 
+def _oriented(grid_nodes: FloatArray, angle: float | None) -> NDArray[np.bool_]:
+    """``(K,)`` the nodes ``grid_nodes`` (K, N - 2) whose a_N is ``angle`` (every node: None)."""
+    if angle is None:
+        return np.ones(grid_nodes.shape[0], dtype=bool)
+    out: NDArray[np.bool_] = np.abs(np.remainder(grid_nodes[:, -1] - angle + math.pi, 2 * math.pi) - math.pi) <= 1e-6
+    return out
+
+
 def search_roadmap(
     engine: ClearanceEngine,
     bodies: PlanarBodies,
@@ -327,21 +335,26 @@ def search_roadmap(
     elbow: ElbowSign,
     margin: float,
     cell: float,
+    first: int = 0,
 ) -> RoadmapFound:
     """The roadmap's best path for the layers' tips ``points`` (layers, 2), grid ``offsets``,
     orientations ``fixed`` (layer -> radians, on grid lines ``cell`` apart) and ``elbow``: the
-    first rule of :data:`~.free_grid.TRIES` whose path exceeds ``margin`` (else the best try)."""
+    first rule of :data:`~.free_grid.TRIES` whose path exceeds ``margin`` (else the best try).
+    Layer ``first`` (where the grid's paths fail) is scored first, alone: when no node there
+    exceeds the margin under the loosest rule no path can, and the answer is no path (worst -inf)."""
     assert engine.arm is not None
     road = roadmap(engine.arm.planar, points, offsets, fixed, cell)
     grids = road.nodes[None, :, :] + offsets[:, None, None]
+    alone = score_nodes(engine, points[first : first + 1], grids[first : first + 1, :, None, :], elbow, bodies).scores(TRIES[-1])
+    if not float(np.max(np.where(_oriented(grids[first], fixed.get(first)), alone[0, :, 0], -np.inf))) > margin:
+        return RoadmapFound(None, -math.inf, first, TRIES[-1])
     nodes = score_nodes(engine, points, grids[:, :, None, :], elbow, bodies)
     seams = None if nodes.seams is None else nodes.seams[:, :, 0, :]
     tries = []
     for rule in TRIES:
         scores = nodes.scores(rule)[:, :, 0]
         for i, angle in fixed.items():  # only the nodes on the orientation
-            off = np.abs(np.remainder(grids[i, :, -1] - angle + math.pi, 2 * math.pi) - math.pi) > 1e-6
-            scores[i, off] = -np.inf
+            scores[i, ~_oriented(grids[i], angle)] = -np.inf
         path, worst, layer = graph_path(scores, road.neighbours, road.costs, margin, seams)
         tries.append((path, worst, layer, rule))
         if path:

@@ -129,7 +129,9 @@ class FreeLayers:
         return self.common.tips[:: self.grids.shape[1] * self.grids.shape[2]]
 
 
-def choose_free_directions(engine: ClearanceEngine, layers: FreeLayers, elbow: ElbowSign, margin: float = 0.0) -> FreeSearch:
+def choose_free_directions(
+    engine: ClearanceEngine, layers: FreeLayers, elbow: ElbowSign, margin: float = 0.0, fallback: bool = True
+) -> FreeSearch:
     """The free directions along ``layers.trajectory`` (the tip's, seconds and metres) for ``elbow``.
 
     Args:
@@ -138,6 +140,8 @@ def choose_free_directions(engine: ClearanceEngine, layers: FreeLayers, elbow: E
         elbow: the elbow sign of links 1 and 2.
         margin: the clearance to exceed, metres: the first of :data:`TRIES` whose best path
             exceeds it is kept (else the best of them).
+        fallback: for N >= 4, when the grid has no path, search the roadmap of
+            :mod:`.free_roadmap` (slower; False: the grid alone).
     """
     grids, fixed, points = layers.grids, layers.fixed, layers.points
     directions = grids.shape[1]
@@ -159,8 +163,8 @@ def choose_free_directions(engine: ClearanceEngine, layers: FreeLayers, elbow: E
             break
     path, worst, layer, rule = max(tries, key=lambda t: t[1])
     values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)]) if path else None
-    if values is None and grids.shape[-1] >= 2:  # N >= 4: the arc grid is not complete; the roadmap (free_roadmap.py)
-        road = search_roadmap(engine, layers.bodies, points, layers.offsets, fixed, elbow, margin, cell)
+    if values is None and grids.shape[-1] >= 2 and fallback:  # N >= 4: the arc grid is not complete; the roadmap (free_roadmap.py)
+        road = search_roadmap(engine, layers.bodies, points, layers.offsets, fixed, elbow, margin, cell, layer)
         if road.values is not None or road.worst > worst:
             values, worst, layer, rule = road
     if values is None:
