@@ -29,6 +29,7 @@ by more than pi (``seams`` of :class:`~.free_grid.Nodes`). Both passes run over 
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -37,7 +38,7 @@ from numpy.typing import NDArray
 
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.clearance.planar_bodies import PlanarBodies
-from arm_plan.planner.free_grid import TRIES, grid, score_nodes
+from arm_plan.planner.free_grid import TRIES, Wrists, grid, score_nodes, wrists
 from arm_plan.robot.planar import Planar
 from arm_plan.types import ElbowSign, FloatArray
 
@@ -76,6 +77,8 @@ GROW_STEP = 0.95
 SLICE = 300
 #: N >= 5: the largest step between layers per component, radians.
 SAMPLE_STEP = 0.35
+#: Layers before the grid's failing one searched first (:func:`search_roadmap`).
+WINDOW = 12
 #: Rows per block of the pairwise distances.
 CHUNK = 256
 #: Layers on which a sample's reach is tested (evenly spread).
@@ -84,6 +87,9 @@ REACH_LAYERS = 16
 
 #: The last sampled roadmap and what it was built for (both elbows of a layer set share it).
 _LAST: list[tuple[object, Roadmap]] = []
+#: The last roadmap's wrists (:func:`~.free_grid.wrists`), with the roadmap, bodies and tips they
+#: are for (held, so that they are compared by identity).
+_WRISTS: list[tuple[Roadmap, PlanarBodies, FloatArray, Wrists]] = []
 
 
 class Roadmap(NamedTuple):
@@ -187,6 +193,7 @@ def _bridged(nodes: FloatArray, step: float) -> Roadmap:
     return _graph(np.concatenate(gathered), step)
 
 
+@functools.cache
 def torus_roadmap(cells: int = TORUS_CELLS, step: int = TORUS_STEP) -> Roadmap:
     """N = 4: the lattice (a_3, a_4) = -pi + (i, j) 2 pi / ``cells``, edges ``step`` cells apart at
     most per component (``(2 step + 1)^2`` neighbours each)."""
@@ -283,9 +290,13 @@ def graph_path(
     reaches a layer above ``margin``): the best score reaching that layer (-inf: none) and the layer.
     """
     layers = scores.shape[0]
+    masks = [
+        None if seams is None else np.all(np.abs(seams[i][:, None, :] - seams[i - 1][neighbours]) <= math.pi, axis=-1)
+        for i in range(1, layers)
+    ]
 
     def mask(i: int) -> NDArray[np.bool_] | None:  # the steps from layer i - 1 to i that keep every seam
-        return None if seams is None else np.all(np.abs(seams[i][:, None, :] - seams[i - 1][neighbours]) <= math.pi, axis=-1)
+        return masks[i - 1]
 
     best = scores[0].copy()
     if not best.max() > margin:
@@ -318,6 +329,14 @@ def graph_path(
     return path, bottleneck, worst
 
 
+def _crosses(path: list[int], seams: FloatArray | None) -> bool:
+    """Whether a step of ``path`` changes a joint limited to one turn by more than pi."""
+    if seams is None or len(path) < 2:
+        return False
+    values = seams[np.arange(len(path)), path]
+    return bool(np.any(np.abs(np.diff(values, axis=0)) > math.pi))
+
+
 def _oriented(grid_nodes: FloatArray, angle: float | None) -> NDArray[np.bool_]:
     """``(K,)`` the nodes ``grid_nodes`` (K, N - 2) whose a_N is ``angle`` (every node: None)."""
     if angle is None:
@@ -340,22 +359,33 @@ def search_roadmap(
     """The roadmap's best path for the layers' tips ``points`` (layers, 2), grid ``offsets``,
     orientations ``fixed`` (layer -> radians, on grid lines ``cell`` apart) and ``elbow``: the
     first rule of :data:`~.free_grid.TRIES` whose path exceeds ``margin`` (else the best try).
-    Layer ``first`` (where the grid's paths fail) is scored first, alone: when no node there
-    exceeds the margin under the loosest rule no path can, and the answer is no path (worst -inf)."""
-    assert engine.arm is not None
-    road = roadmap(engine.arm.planar, points, offsets, fixed, cell)
+    The layers from :data:`WINDOW` before ``first`` (where the grid's paths fail) to 2 after it
+    are searched first, alone, under the loosest rule and without the seams: the part of any path
+    over them is a path of theirs as good, so when they have none above the margin there is none,
+    and the answer is no path (worst -inf)."""
+    arm = engine.arm
+    assert arm is not None
+    road = roadmap(arm.planar, points, offsets, fixed, cell)
     grids = road.nodes[None, :, :] + offsets[:, None, None]
-    alone = score_nodes(engine, points[first : first + 1], grids[first : first + 1, :, None, :], elbow, bodies).scores(TRIES[-1])
-    if not float(np.max(np.where(_oriented(grids[first], fixed.get(first)), alone[0, :, 0], -np.inf))) > margin:
+    low, high = max(0, first - WINDOW), min(points.shape[0], first + 3)
+    window = score_nodes(engine, points[low:high], grids[low:high, :, None, :], elbow, bodies).scores(TRIES[-1])[:, :, 0]
+    for i, angle in fixed.items():
+        if low <= i < high:
+            window[i - low, ~_oriented(grids[i], angle)] = -np.inf
+    if not graph_path(window, road.neighbours, road.costs, margin)[0]:  # a path's part would be one
         return RoadmapFound(None, -math.inf, first, TRIES[-1])
-    nodes = score_nodes(engine, points, grids[:, :, None, :], elbow, bodies)
+    if not (_WRISTS and _WRISTS[0][0] is road and _WRISTS[0][1] is bodies and _WRISTS[0][2] is points):
+        _WRISTS[:] = [(road, bodies, points, wrists(arm, points, grids[:, :, None, :], bodies))]
+    nodes = score_nodes(engine, points, grids[:, :, None, :], elbow, bodies, _WRISTS[0][3])
     seams = None if nodes.seams is None else nodes.seams[:, :, 0, :]
     tries = []
     for rule in TRIES:
         scores = nodes.scores(rule)[:, :, 0]
         for i, angle in fixed.items():  # only the nodes on the orientation
             scores[i, ~_oriented(grids[i], angle)] = -np.inf
-        path, worst, layer = graph_path(scores, road.neighbours, road.costs, margin, seams)
+        path, worst, layer = graph_path(scores, road.neighbours, road.costs, margin)
+        if path and _crosses(path, seams):  # only then the seam-aware pass
+            path, worst, layer = graph_path(scores, road.neighbours, road.costs, margin, seams)
         tries.append((path, worst, layer, rule))
         if path:
             break
