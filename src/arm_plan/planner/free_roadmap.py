@@ -13,18 +13,26 @@ the torus (a whole turn wraps).
 - N = 4: the whole torus (a_3, a_4) on a lattice of :data:`TORUS_CELLS` x :data:`TORUS_CELLS`
   (10 degrees apart), a step of :data:`TORUS_STEP` cells in each component. Complete at that
   resolution: link 4 may fold back over link 3.
-- N >= 5: the arc family of :func:`~.free_grid.grid`, plus :data:`SAMPLES` seeded uniform samples
-  of the (N - 2)-torus kept only where links 1 and 2 reach the wrist
-  :math:`w = p - \\sum_{k \\ge 3} L_k u(a_k)` at one layer at least (most uniform samples put the
-  wrist out of their annulus), plus :data:`SLICE` such samples with a_N on each oriented layer's
-  grid line, reachable there. Edges within :data:`SAMPLE_STEP` rad per component, at most
-  :data:`DEGREE` nearest. Sampled: not complete.
+- N >= 5: a tree grown from roots (a batched RRT on the (N - 2)-torus, seeded): the nodes of the
+  arc family of :func:`~.free_grid.grid` and :data:`SEEDS` uniform samples, each where links 1 and
+  2 reach the wrist :math:`w = p - \\sum_{k \\ge 3} L_k u(a_k)` at one of :data:`REACH_LAYERS`
+  layers at least, plus :data:`SLICE` such samples with a_N on each oriented layer's grid line,
+  reachable there. Each round moves the nearest node of each of :data:`GROW` uniform targets
+  towards it and keeps the moves that reach (uniform samples alone are wasted: most put the wrist
+  out of links 1-2's annulus, and in 3 to 6 dimensions they are too sparse to have neighbours
+  within a step). The components left are then bridged: a straight chain of nodes joins each to
+  the rest, so the graph is connected. Edges within :data:`SAMPLE_STEP` rad per component.
+  Sampled: not complete.
 
 **Search.** :func:`graph_path` is :func:`.free_dp.best_path` on the graph: max-min over the
 layers, then, among the paths as good, the least squared motion (the sum over steps of the
-squared component changes, radians squared); a step may not change a joint limited to one turn
-by more than pi (``seams`` of :class:`~.free_grid.Nodes`). Both passes run over a padded
-``(K, degree)`` neighbour index array, one layer at a time.
+squared component changes, radians squared; the offsets' own change between layers, the same
+for every node, is left out as in the grid); a step may not change a joint limited to one turn
+by more than pi (``seams`` of :class:`~.free_grid.Nodes`; that pass runs only when the plain
+path crosses one). Both passes run over a padded ``(K, degree)`` neighbour index array, one
+layer at a time. :func:`search_roadmap` first searches the layers just before the grid's failing
+one alone (a necessary condition, cheap), so a problem that no path can do costs little more
+than the grid.
 """
 
 from __future__ import annotations

@@ -15,6 +15,8 @@ is small and never crosses a joint limited to one turn. The path's corners are r
 smoothing filter when the smoothed path keeps the rule and most of its clearance. Its values
 become the knots of :class:`arm_plan.robot.motion.FreeDirections`, with the trajectory's order,
 velocities by central differences (zero at the ends) and, for order >= 5, accelerations likewise.
+For N >= 4, when the grid has no path, the roadmap of :mod:`.free_roadmap` is searched the same
+way (its path then goes on as the grid's would).
 The caller checks the whole motion: a node's clearance says nothing about what happens between
 layers.
 """
