@@ -1,8 +1,8 @@
 """Seeded random planar arms of 4 to 8 joints with a disc, planned one by one (issue 19, Task S).
 
 Run ``PYTHONPATH=src python benchmarks/random_chains.py [--count 40] [--seed 19] [--no-search]``
-from the repository root: one line per problem (joints, CPU seconds, planned (its clearance, by a
-tip route or the joint-space search, the largest joint move in any 0.15 s) or the start of the
+from the repository root: one line per problem (joints, CPU seconds, planned (its clearance, the
+largest joint move in any 0.15 s) or the start of the
 failure), then the totals per N. ``--no-search`` stops after the tip routes (the joint-space
 search of ``planner/chain_search.py`` is replaced by an immediate "not found"), which measures
 the free-direction search alone and fast. The family is that of
@@ -84,8 +84,7 @@ def main() -> None:
             q = result.joint_motion.configurations(t)
             lag = max(1, round(0.15 / (t[1] - t[0])))
             move = float(np.degrees(np.abs(q[lag:] - q[:-lag]).max())) if q.shape[0] > lag else 0.0
-            free = "tip route" if result.free is not None else "joint space"
-            line = f"planned {result.min_clearance:.4f} m, {free}, largest joint move per 0.15 s {move:.1f} deg"
+            line = f"planned {result.min_clearance:.4f} m, largest joint move per 0.15 s {move:.1f} deg"
             ok = 1.0
         except PlanningError as exc:
             text = str(exc)

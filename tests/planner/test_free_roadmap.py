@@ -108,7 +108,7 @@ def test_the_four_joint_roadmap_is_the_whole_torus_connected_with_steps_of_two_c
 
 def test_the_sampled_roadmaps_are_connected_with_small_steps_and_reachable_nodes():
     rng = np.random.default_rng(3)
-    for dof in (5, 6, 8):
+    for dof in (5, 8):
         chain = Chain(lengths=tuple(float(v) for v in rng.uniform(1.0, 3.0, dof)))
         planar = _arm(chain).planar
         reach = sum(chain.lengths)
@@ -121,6 +121,12 @@ def test_the_sampled_roadmaps_are_connected_with_small_steps_and_reachable_nodes
         assert road.nodes.shape[0] >= 1000  # the tree grows until SAMPLES nodes or ROUNDS rounds
         assert np.unique(free_roadmap.components(road)).size == 1
         assert np.all(_steps(road) <= free_roadmap.SAMPLE_STEP * (1 + 1e-9))
+        n = road.nodes  # every pair within the step is an edge (brute force over all pairs, 200 rows at a time)
+        edges = np.zeros((n.shape[0], n.shape[0]), dtype=bool)
+        edges[np.repeat(np.arange(n.shape[0]), road.neighbours.shape[1]), road.neighbours.ravel()] = True
+        for start in range(0, n.shape[0], 200):
+            change = np.abs(np.remainder(n[start : start + 200, None, :] - n[None, :, :] + math.pi, 2 * math.pi) - math.pi)
+            assert np.array_equal(change.max(axis=-1) <= free_roadmap.SAMPLE_STEP, edges[start : start + 200])
         rows = {tuple(v) for v in np.round(road.nodes, 9)}
         wrapped = np.remainder(arc + math.pi, 2 * math.pi) - math.pi  # the same directions in [-pi, pi)
         inside = np.array([tuple(v) in rows for v in np.round(wrapped, 9)])

@@ -152,12 +152,21 @@ def _graph(nodes: FloatArray, step: float) -> Roadmap:
     torus), both ways, and every node with itself; rows padded with the node itself."""
     size = nodes.shape[0]
     own = np.arange(size)
+    reach = step * (1 + 1e-9) + 1e-12
+    order = np.argsort(nodes[:, 0], kind="stable")  # by the first component: a block's neighbours are a band
+    first = nodes[order, 0]
     rows_list, columns_list = [], []
     for start in range(0, size, CHUNK):
-        near = np.nonzero(_chebyshev(nodes[start : start + CHUNK], nodes) <= step * (1 + 1e-9) + 1e-12)
-        rows_list.append(near[0] + start)
-        columns_list.append(near[1])
-    rows, columns = np.concatenate(rows_list), np.concatenate(columns_list)  # sorted by row, itself included
+        low, high = first[start] - reach, first[min(start + CHUNK, size) - 1] + reach
+        bands = [(low, high), (low + 2 * math.pi, math.inf), (-math.inf, high - 2 * math.pi)]  # and across the seam
+        band = np.unique(np.concatenate([np.arange(*np.searchsorted(first, (a, b), side="left")) for a, b in bands]))
+        block = order[start : start + CHUNK]
+        near = np.nonzero(_chebyshev(nodes[block], nodes[order[band]]) <= reach)
+        rows_list.append(block[near[0]])
+        columns_list.append(order[band[near[1]]])
+    rows, columns = np.concatenate(rows_list), np.concatenate(columns_list)
+    by_row = np.argsort(rows, kind="stable")
+    rows, columns = rows[by_row], columns[by_row]  # itself included
     degree = np.bincount(rows, minlength=size)
     starts = np.concatenate([[0], np.cumsum(degree)[:-1]])
     neighbours = np.repeat(own[:, None], int(degree.max()), axis=1)
