@@ -96,7 +96,7 @@ def test_random_arms_and_discs_plan_soundly(tmp_path):
             continue
         check_plan(result, chain, [disc])
         planned += 1
-    assert planned >= 7, planned  # of 9 (measured: 7; the search is a slice of the free directions for N >= 5)
+    assert planned == 9, planned  # of 9 (measured: 7 on the arc grid alone, 9 with the roadmap of free_roadmap.py)
 
 
 def test_a_scenario_without_obstacles_plans_every_arm():
