@@ -136,6 +136,19 @@ def test_the_sampled_roadmaps_are_connected_with_small_steps_and_reachable_nodes
         assert np.mean(_reaches(planar, points, grown)) > 0.9  # all but the bridges reach at some layer
 
 
+#: Problem 2 of benchmarks/random_chains.py --seed 21, as drawn there: 6 joints.
+SIX = dict(
+    lengths=(1.0284364377940365, 1.3852679339532237, 2.842401489918955, 2.423414068308544, 2.160519010109727, 1.8032567412416496),
+    radius=0.02,
+    base=(1.2716938975438121, -0.9472599458974185, 0.0),
+    yaw=0.8361113971170302,
+    signs=(-1, -1, -1, 1, 1, 1),
+    name="random2",
+)
+WAY6 = ((8.91595863064842, 0.9233148126465889), (2.3244244949879116, 3.654435788373257), (-1.2449663021937698, 3.0207596152840663))
+DUR6 = (7.13493826501897, 3.6252029122997023)
+DISC6 = ((5.451643585448148, 1.882086382624145), 0.6237547212303457)
+
 #: Problem 29 of benchmarks/random_chains.py (seed 19), as drawn there: 8 joints.
 EIGHT = dict(
     lengths=(
@@ -229,3 +242,14 @@ def test_an_eight_joint_arm_that_exited_3_is_planned(tmp_path):
     result = plan(scenario, Arm(chain.write(tmp_path)))
     assert result.free is not None  # a tip route with chosen free directions, not the joint-space search
     _check(result, chain, [DISC8])
+
+
+def test_a_six_joint_arm_that_exited_3_is_planned(tmp_path):
+    """Problem 2 of benchmarks/random_chains.py --seed 21: before the roadmap no configuration on
+    the arc grid was reachable at t = 2.68 s for any route and elbow, and the joint-space search
+    found nothing (exit 3)."""
+    chain = Chain(**SIX)
+    scenario = Scenario(waypoints=tuple(Waypoint(p) for p in WAY6), durations=DUR6, obstacles=(Obstacle(*DISC6),))
+    result = plan(scenario, Arm(chain.write(tmp_path)))
+    assert result.free is not None
+    _check(result, chain, [DISC6])
