@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from arm_plan import Arm, Obstacle, Scenario, Waypoint, plan
-from arm_plan.planner import free_roadmap
+from arm_plan.planner import chain_plan, free_roadmap
 from arm_plan.planner.free_grid import grid
 from chain_family import Chain, oracle_clearances, oracle_joint_positions
 
@@ -211,7 +211,17 @@ def _check(result, chain: Chain, discs) -> np.ndarray:
     return q
 
 
-def test_a_four_joint_arm_whose_tip_is_near_its_base_folds_link_four_back_over_link_three(tmp_path):
+def _no_joint_space_search(monkeypatch) -> None:
+    """Fail the test if the planner falls back to the joint-space search (the plan must come from
+    a tip route, its free directions chosen by the grid or the roadmap)."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the joint-space search ran")
+
+    monkeypatch.setattr(chain_plan, "search_chain", refuse)
+
+
+def test_a_four_joint_arm_whose_tip_is_near_its_base_folds_link_four_back_over_link_three(tmp_path, monkeypatch):
     """Links 1-2 reach 0..3 m, links 3-4 are 4 m each and the tip stays within 1.3 m of the base:
     the wrist needs |4 u(a_3) + 4 u(a_4)| <= 4.3 m, so |a_3 - a_4| >= 2 acos(4.3 / 8) > 1.2 rad,
     outside the arc grid (|a_3 - a_4| <= 1.2 rad)."""
@@ -225,6 +235,7 @@ def test_a_four_joint_arm_whose_tip_is_near_its_base_folds_link_four_back_over_l
     arc = grid(2, 0.0).reshape(-1, 2)
     tips = np.array([w.position for w in scenario.waypoints])
     assert not np.any(_reaches(_arm(chain).planar, tips, arc))  # no arc node reaches any waypoint
+    _no_joint_space_search(monkeypatch)  # (main planned it so, by RRT-Connect)
     result = plan(scenario, Arm(chain.write(tmp_path)))
     q = _check(result, chain, [disc])
     points = oracle_joint_positions(chain, q)
@@ -233,23 +244,23 @@ def test_a_four_joint_arm_whose_tip_is_near_its_base_folds_link_four_back_over_l
     assert float(fold.min()) > 2 * math.acos(4.3 / 8) - 1e-9 > 1.2
 
 
-def test_an_eight_joint_arm_that_exited_3_is_planned(tmp_path):
+def test_an_eight_joint_arm_that_exited_3_is_planned(tmp_path, monkeypatch):
     """Problem 29 of benchmarks/random_chains.py (seed 19): before the roadmap every route and
     elbow failed on the arc grid ("no continuous choice ... stays above the margin") and the
     joint-space search found nothing (exit 3)."""
     chain = Chain(**EIGHT)
     scenario = Scenario(waypoints=tuple(Waypoint(p) for p in WAY8), durations=DUR8, obstacles=(Obstacle(*DISC8),))
+    _no_joint_space_search(monkeypatch)
     result = plan(scenario, Arm(chain.write(tmp_path)))
-    assert result.free is not None  # a tip route with chosen free directions, not the joint-space search
     _check(result, chain, [DISC8])
 
 
-def test_a_six_joint_arm_that_exited_3_is_planned(tmp_path):
+def test_a_six_joint_arm_that_exited_3_is_planned(tmp_path, monkeypatch):
     """Problem 2 of benchmarks/random_chains.py --seed 21: before the roadmap no configuration on
     the arc grid was reachable at t = 2.68 s for any route and elbow, and the joint-space search
     found nothing (exit 3)."""
     chain = Chain(**SIX)
     scenario = Scenario(waypoints=tuple(Waypoint(p) for p in WAY6), durations=DUR6, obstacles=(Obstacle(*DISC6),))
+    _no_joint_space_search(monkeypatch)
     result = plan(scenario, Arm(chain.write(tmp_path)))
-    assert result.free is not None
     _check(result, chain, [DISC6])
