@@ -264,3 +264,14 @@ def test_a_six_joint_arm_that_exited_3_is_planned(tmp_path, monkeypatch):
     _no_joint_space_search(monkeypatch)
     result = plan(scenario, Arm(chain.write(tmp_path)))
     _check(result, chain, [DISC6])
+
+
+def test_a_sampled_roadmap_where_nothing_reaches_is_the_arc_family():
+    chain = Chain(lengths=(1.0, 1.0, 1.0, 1.0, 1.0))
+    planar = _arm(chain).planar
+    points = np.array([[40.0, 0.0], [41.0, 0.0]])  # 8 times the reach away: no wrist in reach
+    road = free_roadmap.roadmap(planar, points, np.zeros(2), {}, 2 * math.pi / 36)
+    arc = np.remainder(grid(3, 0.0).reshape(-1, 3) + math.pi, 2 * math.pi) - math.pi
+    assert not np.any(_reaches(planar, points, road.nodes))
+    np.testing.assert_array_equal(road.nodes[: arc.shape[0]], arc)
+    assert np.unique(free_roadmap.components(road)).size == 1

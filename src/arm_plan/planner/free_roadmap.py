@@ -159,7 +159,9 @@ def _graph(nodes: FloatArray, step: float) -> Roadmap:
     for start in range(0, size, CHUNK):
         low, high = first[start] - reach, first[min(start + CHUNK, size) - 1] + reach
         bands = [(low, high), (low + 2 * math.pi, math.inf), (-math.inf, high - 2 * math.pi)]  # and across the seam
-        band = np.unique(np.concatenate([np.arange(*np.searchsorted(first, (a, b), side="left")) for a, b in bands]))
+        band = np.unique(
+            np.concatenate([np.arange(np.searchsorted(first, a, "left"), np.searchsorted(first, b, "right")) for a, b in bands])
+        )
         block = order[start : start + CHUNK]
         near = np.nonzero(_chebyshev(nodes[block], nodes[order[band]]) <= reach)
         rows_list.append(block[near[0]])
@@ -292,6 +294,8 @@ def roadmap(planar: Planar, points: FloatArray, offsets: FloatArray, fixed: dict
     uniform = rng.uniform(-math.pi, math.pi, (BATCH, count))
     roots = np.concatenate([_roots(planar, points, offsets, arc), _roots(planar, points, offsets, uniform)[:SEEDS]])
     roots = np.concatenate([roots, _slices(planar, points, offsets, fixed, cell, rng)])
+    if not roots.shape[0]:  # nothing reaches: the arc family, scored -inf, says so
+        roots = arc
     road = _bridged(_grown(planar, points, offsets, roots, rng), SAMPLE_STEP)
     _LAST[:] = [(key, road)]
     return road
@@ -307,20 +311,17 @@ def graph_path(
     reaches a layer above ``margin``): the best score reaching that layer (-inf: none) and the layer.
     """
     layers = scores.shape[0]
+    # per layer i >= 1, the steps from layer i - 1 that keep every seam (None: every step)
     masks = [
         None if seams is None else np.all(np.abs(seams[i][:, None, :] - seams[i - 1][neighbours]) <= math.pi, axis=-1)
         for i in range(1, layers)
     ]
-
-    def mask(i: int) -> NDArray[np.bool_] | None:  # the steps from layer i - 1 to i that keep every seam
-        return masks[i - 1]
-
     best = scores[0].copy()
     if not best.max() > margin:
         return [], float(best.max()), 0
     for i in range(1, layers):
         reach = best[neighbours]
-        keep = mask(i)
+        keep = masks[i - 1]
         if keep is not None:
             reach = np.where(keep, reach, -np.inf)
         best = np.minimum(reach.max(axis=1), scores[i])
@@ -333,7 +334,7 @@ def graph_path(
     rows = np.arange(scores.shape[1])
     for i in range(1, layers):
         total = cost[neighbours] + costs
-        keep = mask(i)
+        keep = masks[i - 1]
         if keep is not None:
             total = np.where(keep, total, np.inf)
         back[i] = np.argmin(total, axis=1)
