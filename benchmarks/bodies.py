@@ -74,8 +74,12 @@ def bare_loop(arm: Arm, obstacles: list[Obstacle]) -> Callable[[np.ndarray], Non
     frame = arm.model.frames[arm.tip_frame_id]
     geometry.addGeometryObject(pin.GeometryObject("tip", frame.parentJoint, frame.placement, coal.Sphere(0.0)))
     bodies = geometry.ngeoms
-    ids = [geometry.addGeometryObject(pin.GeometryObject(f"obstacle_{k}", 0, pin.SE3(np.eye(3), np.array([*o.center, 0.0])),
-                                                         coal.Sphere(o.radius))) for k, o in enumerate(obstacles)]
+    ids = [
+        geometry.addGeometryObject(
+            pin.GeometryObject(f"obstacle_{k}", 0, pin.SE3(np.eye(3), np.array([*o.center, 0.0])), coal.Sphere(o.radius))
+        )
+        for k, o in enumerate(obstacles)
+    ]
     for g in range(bodies):
         for o in ids:
             geometry.addCollisionPair(pin.CollisionPair(g, o))
@@ -133,19 +137,25 @@ def case(label: str, arm: Arm, obstacles: list[Obstacle], trajectory: Trajectory
     full = engine.distances(q)
     smallest = engine.minimum(q)
     assert np.array_equal(smallest.clearance, full.reshape(len(q), -1).min(axis=1))  # the fast path is the same minimum
-    best = measure({
-        "bare": lambda: bare(q),
-        "profile": lambda: engine.profile(trajectory, 1e-3, 1),
-        "distances": lambda: engine.distances(q),
-        "minimum": lambda: engine.minimum(q),
-    }, rounds)
+    best = measure(
+        {
+            "bare": lambda: bare(q),
+            "profile": lambda: engine.profile(trajectory, 1e-3, 1),
+            "distances": lambda: engine.distances(q),
+            "minimum": lambda: engine.minimum(q),
+        },
+        rounds,
+    )
     n = len(q)
-    print(f"\n{label}: {n} timesteps, bodies {', '.join(engine.bodies)} x {len(obstacles)} obstacles "
-          f"(bare loop: {bare.pairs} pairs)")  # type: ignore[attr-defined]
+    print(f"\n{label}: {n} timesteps, bodies {', '.join(engine.bodies)} x {len(obstacles)} obstacles (bare loop: {bare.pairs} pairs)")  # type: ignore[attr-defined]
     print(f"| {'method':<52} | us / timestep | x bare loop |")
     print(f"|{'-' * 54}|---------------|-------------|")
-    rows = (("bare pin.computeDistances loop (baseline)", "bare"), ("engine.profile: IK + every (body, obstacle) clearance", "profile"),
-            ("engine.distances: every clearance, no IK", "distances"), ("engine.minimum: the per-timestep minimum only", "minimum"))
+    rows = (
+        ("bare pin.computeDistances loop (baseline)", "bare"),
+        ("engine.profile: IK + every (body, obstacle) clearance", "profile"),
+        ("engine.distances: every clearance, no IK", "distances"),
+        ("engine.minimum: the per-timestep minimum only", "minimum"),
+    )
     for text, key in rows:
         print(f"| {text:<52} | {best[key] / n * 1e6:13.3f} | {best[key] / best['bare']:10.2f}x |")
 

@@ -25,9 +25,16 @@ from arm_plan.clearance.certify import Certification, certify, speed_bounds
 from arm_plan.clearance.engine import Worst
 
 
-def old_certify(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None = None, margin: float = 0.0,
-                intervals_per_segment: int = 20, min_interval: float = 1e-9, max_rounds: int = 200,
-                tightness: float | None = None) -> Certification:
+def old_certify(
+    engine: ClearanceEngine,
+    trajectory: Trajectory,
+    elbow: int | None = None,
+    margin: float = 0.0,
+    intervals_per_segment: int = 20,
+    min_interval: float = 1e-9,
+    max_rounds: int = 200,
+    tightness: float | None = None,
+) -> Certification:
     """The old bound: c >= (c_i + c_{i+1} - V dt) / 2, V = S / min|sin θ2| for every link."""
     knots = trajectory.knots
     before = engine.queries
@@ -92,9 +99,16 @@ def old_certify(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | No
     worst = int(np.argmin(all_bound))
     clearance, t, pair = min(sampled)
     point = trajectory.position(np.array([t]))[0]
-    return Certification(status, float(all_bound[worst]),  # type: ignore[arg-type]
-                         Worst(t, engine.bodies[pair // k_count], pair % k_count, clearance, (float(point[0]), float(point[1]))),
-                         engine.queries - before, all_lo, all_hi, all_bound, (float(all_lo[worst]), float(all_hi[worst])))
+    return Certification(
+        status,
+        float(all_bound[worst]),  # type: ignore[arg-type]
+        Worst(t, engine.bodies[pair // k_count], pair % k_count, clearance, (float(point[0]), float(point[1]))),
+        engine.queries - before,
+        all_lo,
+        all_hi,
+        all_bound,
+        (float(all_lo[worst]), float(all_hi[worst])),
+    )
 
 
 def median_time(function: Callable[[], Any], repeats: int) -> float:
@@ -110,8 +124,12 @@ def graze_radius(trajectory: Trajectory, distance: Callable[[np.ndarray], np.nda
     t = np.linspace(0, trajectory.duration, 200_001)
     d = distance(t)
     i = int(np.argmin(d))
-    found = minimize_scalar(lambda s: float(distance(np.array([s]))[0]), bounds=(t[max(i - 2, 0)], t[min(i + 2, t.size - 1)]),
-                            method="bounded", options={"xatol": 1e-13})
+    found = minimize_scalar(
+        lambda s: float(distance(np.array([s]))[0]),
+        bounds=(t[max(i - 2, 0)], t[min(i + 2, t.size - 1)]),
+        method="bounded",
+        options={"xatol": 1e-13},
+    )
     return float(min(found.fun, d.min())) - gap
 
 
@@ -150,8 +168,10 @@ def main() -> None:
         new = certify(engine, trajectory, elbow)
         t_old = median_time(lambda: old_certify(engine, trajectory, elbow), 3)  # noqa: B023
         t_new = median_time(lambda: certify(engine, trajectory, elbow), 3)  # noqa: B023
-        print(f"| {name} | {old.queries} | {new.queries} | {new.queries / old.queries:.4f} | {t_old * 1e3:.1f} | "
-              f"{t_new * 1e3:.1f} | {t_new / t_old:.3f} | {new.status} (old {old.status}) |")
+        print(
+            f"| {name} | {old.queries} | {new.queries} | {new.queries / old.queries:.4f} | {t_old * 1e3:.1f} | "
+            f"{t_new * 1e3:.1f} | {t_new / t_old:.3f} | {new.status} (old {old.status}) |"
+        )
     scenario = load_scenario("report-task3")
     options = PlanOptions(mode="straight", shift="bisect")
     results = {}
@@ -161,8 +181,10 @@ def main() -> None:
         results[label] = (result.queries, median_time(lambda: plan(scenario, arm, options), 3), result.certified_min_clearance)
     checks.certify = certify
     (q_old, t_old, b_old), (q_new, t_new, b_new) = results["old"], results["new"]
-    print(f"| Task 3 straight + bisect (plan) | {q_old} | {q_new} | {q_new / q_old:.4f} | {t_old * 1e3:.1f} | {t_new * 1e3:.1f} | "
-          f"{t_new / t_old:.3f} | certified >= {b_new:.3e} m (old {b_old:.3e}) |")
+    print(
+        f"| Task 3 straight + bisect (plan) | {q_old} | {q_new} | {q_new / q_old:.4f} | {t_old * 1e3:.1f} | {t_new * 1e3:.1f} | "
+        f"{t_new / t_old:.3f} | certified >= {b_new:.3e} m (old {b_old:.3e}) |"
+    )
     print("\nTargets (issue 12): near miss <= 8,000 queries; Task 3 straight + bisect <= 50 ms.")
 
 

@@ -22,8 +22,10 @@ from arm_plan.planner import plan
 from arm_plan.retime.scaling import retime
 from arm_plan.robot.arm import Arm, resolve_urdf
 
-ROD = ('<inertial><origin xyz="4.5 0 0" rpy="0 0 0"/><mass value="10.0"/>'
-       '<inertia ixx="0.01" ixy="0" ixz="0" iyy="67.5" iyz="0" izz="67.5"/></inertial>')
+ROD = (
+    '<inertial><origin xyz="4.5 0 0" rpy="0 0 0"/><mass value="10.0"/>'
+    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="67.5" iyz="0" izz="67.5"/></inertial>'
+)
 
 
 def _urdf_with_rods(folder: Path) -> Path:
@@ -78,12 +80,16 @@ def main() -> None:
     t_reference = _best(reference, 2) / 2000
     print(f"per timestep ({n} timesteps, vectorised): closed-form q̇, q̈, τ {t_closed * 1e6:.3f} µs")
     print(f"per timestep: pin.rnea alone {t_rnea * 1e6:.3f} µs  -> closed-form profile / rnea alone = {t_closed / t_rnea:.3f}")
-    print(f"per timestep: Pinocchio reference (Jacobian, J̇, rnea) {t_reference * 1e6:.3f} µs "
-          f"-> reference / rnea alone = {t_reference / t_rnea:.2f}")
+    print(
+        f"per timestep: Pinocchio reference (Jacobian, J̇, rnea) {t_reference * 1e6:.3f} µs "
+        f"-> reference / rnea alone = {t_reference / t_rnea:.2f}"
+    )
 
     t_peaks = _best(lambda: joint_profile(arm, trajectory, elbow, gravity), 3)
-    print(f"continuous peaks of Task 3 (512 samples/segment + parabolic refinement): {t_peaks * 1e3:.1f} ms "
-          f"= {t_peaks / t_rnea:.0f} rnea calls")
+    print(
+        f"continuous peaks of Task 3 (512 samples/segment + parabolic refinement): {t_peaks * 1e3:.1f} ms "
+        f"= {t_peaks / t_rnea:.0f} rnea calls"
+    )
 
     import dataclasses
 
@@ -95,8 +101,10 @@ def main() -> None:
         start = time.perf_counter()
         out = retime(base, method)
         elapsed = time.perf_counter() - start
-        print(f"--retime {method:<8} Task 3 (vertical gravity): {elapsed:.2f} s wall, duration {base.trajectory.duration:g} s "
-              f"-> {out.plan.trajectory.duration:.4f} s, worst ratio {out.joints.worst_ratio if out.joints else float('nan'):.9f}")
+        print(
+            f"--retime {method:<8} Task 3 (vertical gravity): {elapsed:.2f} s wall, duration {base.trajectory.duration:g} s "
+            f"-> {out.plan.trajectory.duration:.4f} s, worst ratio {out.joints.worst_ratio if out.joints else float('nan'):.9f}"
+        )
 
 
 if __name__ == "__main__":

@@ -135,7 +135,11 @@ def wall_family(rng: np.random.Generator, count: int, l1: float, l2: float) -> l
             side = (q1 - angles[0]) % (2 * math.pi) > (angles[1] - angles[0]) % (2 * math.pi)
             ok &= bool(side[0] != side[1]) and arm_clearance(np.stack([q1, q2], axis=1), obstacles, l1, l2).min() > 0.01
         if ok:
-            out.append(Scenario(waypoints=tuple(Waypoint((float(p[0]), float(p[1]))) for p in points), durations=(3.0,), obstacles=tuple(obstacles)))
+            out.append(
+                Scenario(
+                    waypoints=tuple(Waypoint((float(p[0]), float(p[1]))) for p in points), durations=(3.0,), obstacles=tuple(obstacles)
+                )
+            )
     return out
 
 
@@ -228,7 +232,12 @@ def main() -> None:
     needed = [k for k, o in enumerate(outcomes) if o == "search"]
     print(row("random, a clear motion by construction, tip-space failed: whole plan()", [total[k] for k in needed]))
     print(row("random, a clear motion by construction, tip-space failed: the search alone", [alone[k] for k in needed]))
-    print(row("random, a clear motion by construction, planned in tip space (no search)", [t for t, o in zip(total, outcomes, strict=True) if o == "tip-space"]))
+    print(
+        row(
+            "random, a clear motion by construction, planned in tip space (no search)",
+            [t for t, o in zip(total, outcomes, strict=True) if o == "tip-space"],
+        )
+    )
     if any(o not in ("search", "tip-space") for o in outcomes):
         print(f"| NOT PLANNED | {sum(o not in ('search', 'tip-space') for o in outcomes)} | | |")
     total, alone, outcomes = timed_plans(walls)

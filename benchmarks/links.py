@@ -67,8 +67,10 @@ def main() -> None:
     for cause, n in causes.most_common():
         print(f"  {n:4d}  {cause}")
     for b, a in rescued:
-        print(f"  centre ({a.values[0]:.4g}, {a.values[1]:.4g}): {b.status} -> {a.status}; path {a.path_length:.4f} m, "
-              f"certified >= {a.certified_min_clearance:.3g} m, elbow {a.elbow:+d}, {a.seconds:.3f} s; before: {_cause(b.error)}")
+        print(
+            f"  centre ({a.values[0]:.4g}, {a.values[1]:.4g}): {b.status} -> {a.status}; path {a.path_length:.4f} m, "
+            f"certified >= {a.certified_min_clearance:.3g} m, elbow {a.elbow:+d}, {a.seconds:.3f} s; before: {_cause(b.error)}"
+        )
     if rescued:
         times = [a.seconds for _, a in rescued]
         print(f"rescued plans: median {1e3 * statistics.median(times):.0f} ms, worst {1e3 * max(times):.0f} ms")
@@ -89,8 +91,11 @@ def main() -> None:
             elapsed = time.perf_counter() - start
             with_, without = (with_ + elapsed, without) if moves else (with_, without + elapsed)
     LinkDetour.propose = shipped
-    print(f"{len(sample)} centres of unchanged status, planned alternately: {without:.2f} s without, {with_:.2f} s with "
-          f"link moves (x {with_ / without:.2f})")
+    print(
+        f"{len(sample)} centres of unchanged status, planned alternately: {without:.2f} s without, {with_:.2f} s with "
+        f"link moves (x {with_ / without:.2f})"
+    )
+
 
 def _cause(error: str | None) -> str:
     """The error's kind, without its numbers."""

@@ -50,8 +50,15 @@ class Baseline:
 
     def run(self, section: str, payload: Any) -> Any:
         env = dict(os.environ, PYTHONPATH=str(self.root / "src"))
-        done = subprocess.run([sys.executable, "-c", _DRIVER, section], input=json.dumps(payload), capture_output=True,
-                              text=True, check=True, env=env, cwd=self.root)
+        done = subprocess.run(
+            [sys.executable, "-c", _DRIVER, section],
+            input=json.dumps(payload),
+            capture_output=True,
+            text=True,
+            check=True,
+            env=env,
+            cwd=self.root,
+        )
         return json.loads(done.stdout)
 
 
@@ -104,9 +111,13 @@ print(json.dumps(out))
 
 def _spec(scenario: Scenario) -> dict[str, Any]:
     """A point-and-disc scenario as plain numbers for the baseline's child process."""
-    return {"waypoints": [list(w.position) for w in scenario.waypoints], "durations": list(scenario.durations),
-            "obstacles": [[list(o.center), o.radius] for o in scenario.obstacles if isinstance(o, Obstacle)],
-            "mode": scenario.mode, "margin": scenario.margin}
+    return {
+        "waypoints": [list(w.position) for w in scenario.waypoints],
+        "durations": list(scenario.durations),
+        "obstacles": [[list(o.center), o.radius] for o in scenario.obstacles if isinstance(o, Obstacle)],
+        "mode": scenario.mode,
+        "margin": scenario.margin,
+    }
 
 
 def cluster_family(count: int, seed: int = 2026) -> list[Scenario]:
@@ -114,11 +125,19 @@ def cluster_family(count: int, seed: int = 2026) -> list[Scenario]:
     out = []
     for k in range(count):
         n = int(rng.integers(2, 7))
-        obstacles = tuple(Obstacle((float(rng.uniform(3, 9)), float(rng.uniform(-2.5, 2.5))), float(rng.uniform(0.5, 2.0)))
-                          for _ in range(n))
+        obstacles = tuple(
+            Obstacle((float(rng.uniform(3, 9)), float(rng.uniform(-2.5, 2.5))), float(rng.uniform(0.5, 2.0))) for _ in range(n)
+        )
         a, b = (0.0, float(rng.uniform(-1.5, 1.5))), (12.0, float(rng.uniform(-1.5, 1.5)))
-        out.append(Scenario(waypoints=(Waypoint(a), Waypoint(b)), durations=(float(rng.uniform(4, 12)),), obstacles=obstacles,
-                            mode="straight" if k % 2 == 0 else "smooth", margin=0.0 if (k // 2) % 2 == 0 else 0.05))
+        out.append(
+            Scenario(
+                waypoints=(Waypoint(a), Waypoint(b)),
+                durations=(float(rng.uniform(4, 12)),),
+                obstacles=obstacles,
+                mode="straight" if k % 2 == 0 else "smooth",
+                margin=0.0 if (k // 2) % 2 == 0 else 0.05,
+            )
+        )
     return out
 
 
@@ -184,11 +203,15 @@ def clusters(count: int, old: Baseline | None) -> None:
     print("|---|---|---|---|---|---|")
     for name in ("new", "old") if old else ("new",):
         t, r = rows[name]["t"], rows[name]["ratio"]
-        print(f"| {name} | {success[name]}/{len(routable)} | {1e3 * statistics.median(t):.1f} | {1e3 * max(t):.1f} | "
-              f"{statistics.median(r):.4f} | {max(r):.4f} |")
+        print(
+            f"| {name} | {success[name]}/{len(routable)} | {1e3 * statistics.median(t):.1f} | {1e3 * max(t):.1f} | "
+            f"{statistics.median(r):.4f} | {max(r):.4f} |"
+        )
     if old:
-        print(f"\nnew / old: median time {statistics.median(rows['new']['t']) / statistics.median(rows['old']['t']):.2f}x, "
-              f"worst time {max(rows['new']['t']) / max(rows['old']['t']):.2f}x")
+        print(
+            f"\nnew / old: median time {statistics.median(rows['new']['t']) / statistics.median(rows['old']['t']):.2f}x, "
+            f"worst time {max(rows['new']['t']) / max(rows['old']['t']):.2f}x"
+        )
     print("\nTargets: median <= 50 ms, worst <= 500 ms per plan; median path <= 1.02x, worst <= 1.10x the geodesic.\n")
 
 
@@ -202,8 +225,9 @@ def task3(old: Baseline | None) -> None:
         runs = [timed(plan, scenario, arm, PlanOptions(mode="straight", shift=shift)) for _ in range(7)]
         seconds, result = statistics.median(r[0] for r in runs), runs[-1][1]
         medians[shift] = seconds
-        print(f"| new | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | "
-              f"{result.certified_min_clearance:.3e} |")
+        print(
+            f"| new | {shift} | {seconds * 1e3:.1f} | {result.queries} | {result.path_length:.6f} | {result.certified_min_clearance:.3e} |"
+        )
     if old:
         seconds, queries, path, certified = old.run("task3", None)
         print(f"| old | bisect | {seconds * 1e3:.1f} | {queries} | {path:.6f} | {certified:.3e} |")
@@ -219,8 +243,11 @@ def segments_scenario(count: int, seed: int = 7) -> Scenario:
         (ax, ay), (bx, by) = waypoints[k].position, waypoints[k + 1].position
         for _ in range(5):
             s = rng.uniform(0.3, 0.7)
-            obstacles.append(Obstacle((ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)),
-                                      float(rng.uniform(0.5, 1.2))))
+            obstacles.append(
+                Obstacle(
+                    (ax + s * (bx - ax) + rng.uniform(-1, 1), ay + s * (by - ay) + rng.uniform(-1.5, 1.5)), float(rng.uniform(0.5, 1.2))
+                )
+            )
     return Scenario(waypoints=tuple(waypoints), durations=(5.0,) * count, obstacles=tuple(obstacles))
 
 
@@ -242,8 +269,10 @@ def routing(old: Baseline | None) -> None:
         cells = [f"{v:.1f}" for v in old_ms] + ["-"] * (len(counts) - len(old_ms))
         print("| old ms | " + " | ".join(cells) + " | (product over segments) |")
         print(f"\nnew / old at {len(old_ms)} segments: {new_ms[len(old_ms) - 1] / old_ms[-1]:.3f}x")
-    print(f"\nRouting time grows like segments^{exponent:.2f} (linear: each segment is routed alone, combinations are "
-          "enumerated lazily by total length).\n")
+    print(
+        f"\nRouting time grows like segments^{exponent:.2f} (linear: each segment is routed alone, combinations are "
+        "enumerated lazily by total length).\n"
+    )
 
 
 def main() -> None:

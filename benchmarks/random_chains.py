@@ -1,12 +1,12 @@
 """Seeded random planar arms of 4 to 8 joints with a disc, planned one by one (issue 19, Task S).
 
-Run ``PYTHONPATH=src python benchmarks/random_chains.py [--count 40] [--seed 19] [--no-search]``
+Run ``PYTHONPATH=src python benchmarks/random_chains.py [--count 40] [--seed 19] [--no-search] [--only K ...]``
 from the repository root: one line per problem (joints, CPU seconds, planned (its clearance, the
 largest joint move in any 0.15 s) or the start of the
 failure), then the totals per N. ``--no-search`` stops after the tip routes (the joint-space
 search of ``planner/chain_search.py`` is replaced by an immediate "not found"), which measures
-the free-direction search alone and fast. ``--two-pass`` emulates a planner that tries every route
-and elbow on the grid before any roadmap (``choose_free_directions(..., fallback=False)``). The family is that of
+the free-direction search alone and fast. (The planner tries every route and elbow on the grid
+before any roadmap: ``--two-pass``, which emulated that, is gone.) The family is that of
 ``tests/planner/test_chain_plan.py``'s random test (lengths 1 to 3 m, radii 0.02 to 0.15 m, base
 moved and turned, axes mixed, three waypoints in a sector, a disc beside the first segment).
 """
@@ -59,54 +59,17 @@ def problem(rng: np.random.Generator, dof: int, folder: str, name: str) -> tuple
     return chain, arm, scenario
 
 
-def _two_pass() -> None:
-    """Emulate a chain planner that tries every tip route and elbow on the grid first and only then
-    the roadmap: ``plan`` runs with ``fallback=False`` and no joint-space search; if that fails,
-    again with the roadmap and the search (the grid's work repeated)."""
-    import arm_plan
-    import arm_plan.planner.chain_plan as chain_plan
-
-    choose, search, whole = chain_plan.choose_free_directions, chain_plan.search_chain, arm_plan.plan
-    state = {"fallback": True}
-
-    def chosen(*args: object, **kwargs: object) -> object:
-        return choose(*args, **kwargs, fallback=state["fallback"])  # type: ignore[arg-type]
-
-    def searched(*args: object, **kwargs: object) -> object:
-        return search(*args, **kwargs) if state["fallback"] else "the grid pass only"  # type: ignore[arg-type]
-
-    def planned(*args: object, **kwargs: object) -> object:
-        state["fallback"] = False
-        try:
-            return whole(*args, **kwargs)  # type: ignore[arg-type]
-        except PlanningError:
-            state["fallback"] = True
-            return whole(*args, **kwargs)  # type: ignore[arg-type]
-        finally:
-            state["fallback"] = True
-
-    chain_plan.choose_free_directions, chain_plan.search_chain = chosen, searched  # type: ignore[assignment]
-    globals()["plan"] = planned
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--count", type=int, default=40)
     parser.add_argument("--seed", type=int, default=19)
     parser.add_argument("--no-search", action="store_true")
-    parser.add_argument(
-        "--two-pass",
-        action="store_true",
-        help="emulate a planner trying every route on the grid before any roadmap (see the module docstring)",
-    )
     parser.add_argument("--only", type=int, nargs="*", help="plan only these problems (the others are drawn and skipped)")
     args = parser.parse_args()
     if args.no_search:
         import arm_plan.planner.chain_plan as chain_plan
 
         chain_plan.search_chain = lambda *a, **k: "joint-space search skipped"  # type: ignore[assignment]
-    if args.two_pass:
-        _two_pass()
     rng = np.random.default_rng(args.seed)
     folder = tempfile.mkdtemp()
     totals: dict[int, list[float]] = {}

@@ -44,6 +44,7 @@ def median_time(function: Callable[[], object], repeats: int) -> float:
 
 # ----- the methods compared -------------------------------------------------------------------
 
+
 def beam_points(l1: float, l2: float, step: float) -> tuple[np.ndarray, np.ndarray]:
     """The report's robot beams: points every ``step`` metres along each link."""
     s1 = np.arange(0.0, l1 + step / 2, step)
@@ -114,18 +115,22 @@ def bare_compute_distances(engine: ClearanceEngine, q: np.ndarray) -> None:
 
 # ----- sections -------------------------------------------------------------------------------
 
+
 def machine() -> None:
     cpu = "unknown"
     try:
-        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                   if line.startswith("model name"))
+        cpu = next(
+            line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")
+        )
     except (OSError, StopIteration):
         pass
     import coal
     import pinocchio
 
-    say(f"- CPU: {cpu}, {os.cpu_count()} cores; Python {platform.python_version()}; "
-        f"load average {os.getloadavg()[0]:.1f} at the start (times are wall time on a shared machine)")
+    say(
+        f"- CPU: {cpu}, {os.cpu_count()} cores; Python {platform.python_version()}; "
+        f"load average {os.getloadavg()[0]:.1f} at the start (times are wall time on a shared machine)"
+    )
     say(f"- arm_plan {arm_plan.__version__}, pin {pinocchio.__version__}, coal {coal.__version__}, numpy {np.__version__}")
 
 
@@ -168,14 +173,18 @@ def per_timestep(repeats: int) -> None:
     ]
     for name, seconds, answer, err, miss in rows:
         say(f"| {name} | {seconds / n * 1e6:.2f} | {seconds / floor:.2f}x | {answer} | {err} | {miss} |")
-    say(f"\nTargets: profile <= 1.5x the floor: **{ours / floor:.2f}x**; >= 3x faster than the vectorised beam check: "
-        f"**{vectorised / ours:.1f}x**; >= 40x faster than its Python loop: **{loop / ours:.0f}x**.")
+    say(
+        f"\nTargets: profile <= 1.5x the floor: **{ours / floor:.2f}x**; >= 3x faster than the vectorised beam check: "
+        f"**{vectorised / ours:.1f}x**; >= 40x faster than its Python loop: **{loop / ours:.0f}x**."
+    )
     if ours > 1.5 * floor:  # the explanation holds only when the target is missed
-        say("\nWhy the profile is not within 1.5x of the floor: the floor loop reads nothing back. Reading the "
+        say(
+            "\nWhy the profile is not within 1.5x of the floor: the floor loop reads nothing back. Reading the "
             f"{engine.pair_count} `DistanceResult.min_distance` values of a timestep through the Python bindings costs about "
             f"{(distances_only - floor) / n * 1e6:.2f} us, more than the sphere-capsule queries themselves. Reaching 1.5x needs a "
             "batch distance call that fills an array on the C++ side (Pinocchio has computeCollisionsInParallel for booleans, "
-            "nothing for distances), or the vectorised analytic distance, which is exact here but is not coal.")
+            "nothing for distances), or the vectorised analytic distance, which is exact here but is not coal."
+        )
 
 
 def planning(repeats: int) -> None:
@@ -191,8 +200,10 @@ def planning(repeats: int) -> None:
                 result = plan(scenario, arm, options)
                 seconds = median_time(lambda: plan(scenario, arm, options), repeats)
                 certified = "-" if result.certified_min_clearance is None else f"{result.certified_min_clearance:.3e}"
-                say(f"| {mode} | {shift} | {check} | {seconds * 1e3:.1f} | {result.queries} | {result.evaluations} | "
-                    f"{result.shift_iterations} | {result.path_length:.6f} | {result.min_clearance:.3e} | {certified} |")
+                say(
+                    f"| {mode} | {shift} | {check} | {seconds * 1e3:.1f} | {result.queries} | {result.evaluations} | "
+                    f"{result.shift_iterations} | {result.path_length:.6f} | {result.min_clearance:.3e} | {certified} |"
+                )
     say("\nTarget: the default (smooth, bisect, certified) at most 50 ms.")
 
 
@@ -212,12 +223,17 @@ def certification(repeats: int) -> None:
     profile = median_time(lambda: engine.profile(result.trajectory, 1e-3, result.elbow), repeats)
     beam = median_time(lambda: beam_check_vectorised(q, *arm.link_lengths, scenario.obstacles[0]), repeats)
     say("\n## 3. Certifying the report-task3 plan (the whole continuous trajectory)\n")
-    say(f"- certified clear with {queries} distance queries against {sampled_queries} for 1 kHz sampling: "
-        f"**{queries / sampled_queries:.4f}** of them (target <= 0.1); lower bound {outcome.lower_bound:.3e} m")
-    say(f"- time {seconds * 1e3:.2f} ms; the report's beam check at 1 kHz (vectorised) {beam * 1e3:.2f} ms: "
-        f"**{beam / seconds:.1f}x** faster, and a guarantee between samples instead of yes/no at samples")
-    say(f"- with the bound tightened to 1e-4 m of the sampled minimum: {tight * 1e3:.2f} ms; "
-        f"the 1 kHz coal profile: {profile * 1e3:.2f} ms")
+    say(
+        f"- certified clear with {queries} distance queries against {sampled_queries} for 1 kHz sampling: "
+        f"**{queries / sampled_queries:.4f}** of them (target <= 0.1); lower bound {outcome.lower_bound:.3e} m"
+    )
+    say(
+        f"- time {seconds * 1e3:.2f} ms; the report's beam check at 1 kHz (vectorised) {beam * 1e3:.2f} ms: "
+        f"**{beam / seconds:.1f}x** faster, and a guarantee between samples instead of yes/no at samples"
+    )
+    say(
+        f"- with the bound tightened to 1e-4 m of the sampled minimum: {tight * 1e3:.2f} ms; the 1 kHz coal profile: {profile * 1e3:.2f} ms"
+    )
 
 
 def scaling(repeats: int, quick: bool) -> None:
@@ -261,11 +277,14 @@ def command_line(repeats: int) -> None:
         subprocess.run(command + ["plan"], capture_output=True, check=True, cwd="/tmp")
         walls.append(time.perf_counter() - start)
     python = median_time(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), repeats)
-    probe = ("import sys; from arm_plan.cli.commands import main; main(['plan']); "
-             "print(int('matplotlib' in sys.modules), int('meshcat' in sys.modules), int('numpy.ma' in sys.modules))")
+    probe = (
+        "import sys; from arm_plan.cli.commands import main; main(['plan']); "
+        "print(int('matplotlib' in sys.modules), int('meshcat' in sys.modules), int('numpy.ma' in sys.modules))"
+    )
     flags = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd="/tmp").stdout.split()[-3:]
-    importtime = subprocess.run([sys.executable, "-X", "importtime", "-c", "import arm_plan.cli.commands, arm_plan.planner"],
-                                capture_output=True, text=True).stderr.splitlines()
+    importtime = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", "import arm_plan.cli.commands, arm_plan.planner"], capture_output=True, text=True
+    ).stderr.splitlines()
     total = {}
     for line in importtime:
         parts = line.split("|")
@@ -273,21 +292,27 @@ def command_line(repeats: int) -> None:
             total[parts[2].strip()] = int(parts[1].strip())
     top = sorted(((v, k) for k, v in total.items() if not k.startswith(" ")), reverse=True)[:4]
     say("\n## 5. The command line\n")
-    say(f"- `arm-plan plan` (report-task3), process start to exit: **{statistics.median(walls):.2f} s** median of "
-        f"{repeats} (target <= 1.5 s); a bare `python -c pass` takes {python:.2f} s")
-    say(f"- `plan` imports matplotlib: {'yes' if flags[0] == '1' else 'no'}; meshcat: {'yes' if flags[1] == '1' else 'no'}; "
-        f"numpy.ma: {'yes' if flags[2] == '1' else 'no'}")
-    say("- heaviest imports (cumulative, `python -X importtime`): "
-        + ", ".join(f"{name} {us / 1e3:.0f} ms" for us, name in top))
+    say(
+        f"- `arm-plan plan` (report-task3), process start to exit: **{statistics.median(walls):.2f} s** median of "
+        f"{repeats} (target <= 1.5 s); a bare `python -c pass` takes {python:.2f} s"
+    )
+    say(
+        f"- `plan` imports matplotlib: {'yes' if flags[0] == '1' else 'no'}; meshcat: {'yes' if flags[1] == '1' else 'no'}; "
+        f"numpy.ma: {'yes' if flags[2] == '1' else 'no'}"
+    )
+    say("- heaviest imports (cumulative, `python -X importtime`): " + ", ".join(f"{name} {us / 1e3:.0f} ms" for us, name in top))
 
 
 def ratios(repeats: int) -> None:
     """The two ratios of issue 18 (items 7 and 8), each by its own script in a child process."""
     say("\n## 6. Far obstacles and the main job (ratios within one run)\n")
-    for script, title in (("broad_phase.py", "Task 3 with 64 far discs against Task 3 alone, in process"),
-                          ("main_job.py", "`arm-plan plan` against the import floor, fresh processes")):
-        out = subprocess.run([sys.executable, str(HERE / script), "--repeats", str(repeats)], capture_output=True, text=True,
-                             check=True).stdout.splitlines()
+    for script, title in (
+        ("broad_phase.py", "Task 3 with 64 far discs against Task 3 alone, in process"),
+        ("main_job.py", "`arm-plan plan` against the import floor, fresh processes"),
+    ):
+        out = subprocess.run(
+            [sys.executable, str(HERE / script), "--repeats", str(repeats)], capture_output=True, text=True, check=True
+        ).stdout.splitlines()
         say(f"- {title} (`benchmarks/{script} --repeats {repeats}`):")
         for line in out:
             say(f"  - {' '.join(line.split())}")
@@ -309,8 +334,10 @@ def main() -> None:
     args = parser.parse_args()
     repeats = 3 if args.quick else 7
     say("# Benchmarks\n")
-    say(f"Measured by `python benchmarks/run.py{' --quick' if args.quick else ''}` on {time.strftime('%Y-%m-%d')}; "
-        "medians of repeats, ratios within one run.\n")
+    say(
+        f"Measured by `python benchmarks/run.py{' --quick' if args.quick else ''}` on {time.strftime('%Y-%m-%d')}; "
+        "medians of repeats, ratios within one run.\n"
+    )
     machine()
     per_timestep(repeats)
     planning(repeats)

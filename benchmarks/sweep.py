@@ -86,8 +86,10 @@ def main() -> None:
     cluster_start = math.nan
     if distributed is not None:
         start = time.perf_counter()
-        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-                distributed.Client(cluster) as client:
+        with (
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+            distributed.Client(cluster) as client,
+        ):
             cluster_start = time.perf_counter() - start
 
             def workers_cpu() -> float:
@@ -97,17 +99,23 @@ def main() -> None:
 
     serial = runs["serial (workers=1)"]
     reference = [row.outcome() for row in serial.result.rows]
-    print(f"Task 3, obstacle centre grid {args.size} x {args.size} = {points} plans, {chunk} points per task; "
-          f"{serial.result.counts()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"{'executor':<30} {'wall s':>7} {'plans/s':>8} {'x serial':>9} {'CPU s':>7} {'cores got':>9} "
-          f"{'x serial on 2 idle cores':>24} {'overhead/task ms':>17}  rows = serial")
+    print(
+        f"Task 3, obstacle centre grid {args.size} x {args.size} = {points} plans, {chunk} points per task; "
+        f"{serial.result.counts()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )
+    print(
+        f"{'executor':<30} {'wall s':>7} {'plans/s':>8} {'x serial':>9} {'CPU s':>7} {'cores got':>9} "
+        f"{'x serial on 2 idle cores':>24} {'overhead/task ms':>17}  rows = serial"
+    )
     for label, run in runs.items():
         tasks = math.ceil(points / chunk)
         overhead = (run.wall * run.slots - sum(row.seconds for row in run.result.rows)) / tasks
         projected = run.slots * serial.cpu / run.cpu if run.slots > 1 else 1.0
         same = [row.outcome() for row in run.result.rows] == reference
-        print(f"{label:<30} {run.wall:7.2f} {points / run.wall:8.2f} {serial.wall / run.wall:9.2f} {run.cpu:7.2f} "
-              f"{run.cpu / run.wall:9.2f} {projected:24.2f} {1e3 * overhead:17.1f}  {same}")
+        print(
+            f"{label:<30} {run.wall:7.2f} {points / run.wall:8.2f} {serial.wall / run.wall:9.2f} {run.cpu:7.2f} "
+            f"{run.cpu / run.wall:9.2f} {projected:24.2f} {1e3 * overhead:17.1f}  {same}"
+        )
     if distributed is not None:
         print(f"LocalCluster start-up, not in the times above: {cluster_start:.2f} s")
 
@@ -128,8 +136,10 @@ def main() -> None:
             pass
         bare += time.perf_counter() - start
     outside = (serial.wall - sum(row.seconds for row in serial.result.rows)) / points
-    print(f"{len(sample)} points, alternately: bare plan() {bare:.2f} s, through the sweep's evaluate() {inside:.2f} s "
-          f"(x {inside / bare:.3f}); the serial sweep spends {1e3 * outside:.2f} ms per point outside evaluate()")
+    print(
+        f"{len(sample)} points, alternately: bare plan() {bare:.2f} s, through the sweep's evaluate() {inside:.2f} s "
+        f"(x {inside / bare:.3f}); the serial sweep spends {1e3 * outside:.2f} ms per point outside evaluate()"
+    )
     print("target: 2 local workers >= 1.7 x serial (wall time; the machine is shared: noisy)")
 
 

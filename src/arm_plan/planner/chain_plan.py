@@ -16,7 +16,9 @@
    2, then 4 times denser.
 4. **Choose.** On the shortest route that has a clear motion, the elbows' motions are judged in
    order of their joint travel (sum over joints of the integral of |dq_k/dt|): the first clear one
-   wins, the other is not judged.
+   wins, the other is not judged. For N >= 4 every route is first tried on the grid alone, and
+   only when none gives a motion again with the roadmap (:mod:`.free_roadmap`, about a second to
+   build for N >= 5) where the grid has no path.
 5. **Joint space.** When no tip route gives a clear motion (or tip routing fails without a
    proof), :func:`.chain_search.search_chain` searches the joint space (RRT-Connect with certified
    edges, a stated budget); its motion is judged as in step 3.
@@ -169,14 +171,15 @@ def _draft(
     layers: FreeLayers,
     times: np.ndarray,
     why: list[str],
+    fallback: bool,
 ) -> _Draft | str | None:
-    """The free directions on ``layers`` and the joint travel: a draft; a str when the motion leaves
-    the reach between layers (denser layers may do); None when no density can (reason in ``why``).
-    ``times``: the trajectory sampled every ``dt`` seconds (the travel's and the speed check's
-    samples)."""
+    """The free directions on ``layers`` (the grid, then with ``fallback`` the roadmap) and the
+    joint travel: a draft; a str when the motion leaves the reach between layers (denser layers may
+    do); None when no density can (reason in ``why``). ``times``: the trajectory sampled every
+    ``dt`` seconds (the travel's and the speed check's samples)."""
     assert context.arm is not None
     trajectory = candidate.trajectory
-    found = choose_free_directions(context.engine, layers, elbow, context.margin)
+    found = choose_free_directions(context.engine, layers, elbow, context.margin, fallback)
     if found.free is None:
         if found.worst == -math.inf:
             why.append(
@@ -204,6 +207,7 @@ def _motion(
     times: np.ndarray,
     why: list[str],
     first: _Draft | str,
+    fallback: bool,
 ) -> _Motion | None:
     """The clear motion with ``elbow``, starting from its density-1 draft ``first``; or None (the
     reason appended to ``why``). ``layers``: the route's layers at a density; ``times``: as
@@ -211,7 +215,7 @@ def _motion(
     draft: _Draft | str | None = first
     for density in DENSITIES:
         if density != DENSITIES[0]:
-            draft = _draft(context, candidate, elbow, layers(density), times, why)
+            draft = _draft(context, candidate, elbow, layers(density), times, why, fallback)
         if draft is None:
             return None
         if isinstance(draft, str):
@@ -232,7 +236,9 @@ def _motion(
     return None
 
 
-def _route(context: Context, candidate: Candidate, orientations: dict[float, float], label: str, why: list[str]) -> Plan | None:
+def _route(
+    context: Context, candidate: Candidate, orientations: dict[float, float], label: str, why: list[str], fallback: bool
+) -> Plan | None:
     """The plan along one tip route: each elbow's draft, the one of least joint travel judged first;
     the first clear one wins (the other is not judged). None: no elbow (reasons in ``why``)."""
     mine: list[str] = []
@@ -246,12 +252,12 @@ def _route(context: Context, candidate: Candidate, orientations: dict[float, flo
 
     drafts: list[tuple[ElbowSign, _Draft | str]] = []
     for elbow in ELBOWS:
-        first = _draft(context, candidate, elbow, layers(DENSITIES[0]), times, mine)
+        first = _draft(context, candidate, elbow, layers(DENSITIES[0]), times, mine, fallback)
         if first is not None:
             drafts.append((elbow, first))
     drafts.sort(key=lambda item: item[1].travel if isinstance(item[1], _Draft) else math.inf)
     for k, (elbow, first) in enumerate(drafts):
-        motion = _motion(context, candidate, elbow, layers, times, mine, first)
+        motion = _motion(context, candidate, elbow, layers, times, mine, first, fallback)
         if motion is not None:
             others = [
                 f"{label}; elbow {e:+d}]: not judged, more joint travel ({d.travel:.6f} rad)"
@@ -289,11 +295,14 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
             raise
         why.append(f"[tip routes]: {exc}")
         candidates = []
-    for k, candidate in enumerate(candidates):
-        label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
-        found = _route(context, candidate, _orientations(scenario, candidate), label, why)
-        if found is not None:
-            return found
+    tried = why
+    for fallback in (False, True) if arm.dof >= 4 else (False,):  # every route on the grid first, then with the roadmap
+        why = list(tried)
+        for k, candidate in enumerate(candidates):
+            label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
+            found = _route(context, candidate, _orientations(scenario, candidate), label, why, fallback)
+            if found is not None:
+                return found
     searched = search_chain(context.engine, scenario, context.mode, context.margin, lambda motion: _judge_search(context, motion))
     if isinstance(searched, str):
         raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join([*why, searched]))

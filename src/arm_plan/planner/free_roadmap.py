@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -46,7 +47,7 @@ from numpy.typing import NDArray
 
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.clearance.planar_bodies import PlanarBodies
-from arm_plan.planner.free_grid import TRIES, Wrists, grid, score_nodes, wrists
+from arm_plan.planner.free_grid import TRIES, Wrists, grid, score_nodes
 from arm_plan.robot.planar import Planar
 from arm_plan.types import ElbowSign, FloatArray
 
@@ -91,13 +92,6 @@ WINDOW = 12
 CHUNK = 256
 #: Layers on which a sample's reach is tested (evenly spread).
 REACH_LAYERS = 16
-
-
-#: The last sampled roadmap and what it was built for (both elbows of a layer set share it).
-_LAST: list[tuple[object, Roadmap]] = []
-#: The last roadmap's wrists (:func:`~.free_grid.wrists`), with the roadmap, bodies and tips they
-#: are for (held, so that they are compared by identity).
-_WRISTS: list[tuple[Roadmap, PlanarBodies, FloatArray, Wrists]] = []
 
 
 class Roadmap(NamedTuple):
@@ -218,7 +212,10 @@ def torus_roadmap(cells: int = TORUS_CELLS, step: int = TORUS_STEP) -> Roadmap:
     most per component (``(2 step + 1)^2`` neighbours each)."""
     values = -math.pi + np.arange(cells) * (2 * math.pi / cells)
     nodes = np.stack(np.meshgrid(values, values, indexing="ij"), axis=-1).reshape(-1, 2)
-    return _graph(nodes, step * 2 * math.pi / cells)
+    road = _graph(nodes, step * 2 * math.pi / cells)
+    for array in road:  # shared by every plan (cached): nobody may write to it
+        array.setflags(write=False)
+    return road
 
 
 def _reachable(planar: Planar, points: FloatArray, free: FloatArray) -> NDArray[np.bool_]:
@@ -286,9 +283,6 @@ def roadmap(planar: Planar, points: FloatArray, offsets: FloatArray, fixed: dict
     count = planar.dof - 2
     if count == 2:
         return torus_roadmap()
-    key = (planar.lengths, planar.axes.tobytes(), points.tobytes(), offsets.tobytes(), tuple(sorted(fixed.items())), cell)
-    if _LAST and _LAST[0][0] == key:  # the other elbow's call: the nodes do not depend on it
-        return _LAST[0][1]
     rng = np.random.default_rng(SEED)
     arc = np.remainder(grid(count, 0.0).reshape(-1, count) + math.pi, 2 * math.pi) - math.pi
     uniform = rng.uniform(-math.pi, math.pi, (BATCH, count))
@@ -296,9 +290,7 @@ def roadmap(planar: Planar, points: FloatArray, offsets: FloatArray, fixed: dict
     roots = np.concatenate([roots, _slices(planar, points, offsets, fixed, cell, rng)])
     if not roots.shape[0]:  # nothing reaches: the arc family, scored -inf, says so
         roots = arc
-    road = _bridged(_grown(planar, points, offsets, roots, rng), SAMPLE_STEP)
-    _LAST[:] = [(key, road)]
-    return road
+    return _bridged(_grown(planar, points, offsets, roots, rng), SAMPLE_STEP)
 
 
 def graph_path(
@@ -371,19 +363,19 @@ def search_roadmap(
     fixed: dict[int, float],
     elbow: ElbowSign,
     margin: float,
-    cell: float,
-    first: int = 0,
+    first: int,
+    road: Roadmap,
+    road_wrists: Callable[[], Wrists],
 ) -> RoadmapFound:
-    """The roadmap's best path for the layers' tips ``points`` (layers, 2), grid ``offsets``,
-    orientations ``fixed`` (layer -> radians, on grid lines ``cell`` apart) and ``elbow``: the
+    """The best path on ``road`` (:func:`roadmap`, built for these layers) for the layers' tips
+    ``points`` (layers, 2), grid ``offsets``, orientations ``fixed`` (layer -> radians) and
+    ``elbow``; ``road_wrists()`` gives the road's :func:`~.free_grid.wrists` at every layer
+    (shared by both elbows, computed only when needed): the
     first rule of :data:`~.free_grid.TRIES` whose path exceeds ``margin`` (else the best try).
     The layers from :data:`WINDOW` before ``first`` (where the grid's paths fail) to 2 after it
     are searched first, alone, under the loosest rule and without the seams: the part of any path
     over them is a path of theirs as good, so when they have none above the margin there is none,
     and the answer is no path (worst -inf)."""
-    arm = engine.arm
-    assert arm is not None
-    road = roadmap(arm.planar, points, offsets, fixed, cell)
     grids = road.nodes[None, :, :] + offsets[:, None, None]
     low, high = max(0, first - WINDOW), min(points.shape[0], first + 3)
     window = score_nodes(engine, points[low:high], grids[low:high, :, None, :], elbow, bodies).scores(TRIES[-1])[:, :, 0]
@@ -392,9 +384,7 @@ def search_roadmap(
             window[i - low, ~_oriented(grids[i], angle)] = -np.inf
     if not graph_path(window, road.neighbours, road.costs, margin)[0]:  # a path's part would be one
         return RoadmapFound(None, -math.inf, first, TRIES[-1])
-    if not (_WRISTS and _WRISTS[0][0] is road and _WRISTS[0][1] is bodies and _WRISTS[0][2] is points):
-        _WRISTS[:] = [(road, bodies, points, wrists(arm, points, grids[:, :, None, :], bodies))]
-    nodes = score_nodes(engine, points, grids[:, :, None, :], elbow, bodies, _WRISTS[0][3])
+    nodes = score_nodes(engine, points, grids[:, :, None, :], elbow, bodies, road_wrists())
     seams = None if nodes.seams is None else nodes.seams[:, :, 0, :]
     tries = []
     for rule in TRIES:

@@ -23,6 +23,7 @@ layers.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -34,7 +35,8 @@ from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.clearance.planar_bodies import PlanarBodies
 from arm_plan.planner.free_dp import best_path, crosses
 from arm_plan.planner.free_grid import COMFORT, TRIES, Wrists, grid, grid_offsets, grid_size, score_nodes, wrists
-from arm_plan.planner.free_roadmap import search_roadmap
+from arm_plan.planner.free_roadmap import Roadmap, roadmap, search_roadmap
+from arm_plan.robot.arm import Arm
 from arm_plan.robot.motion import FreeDirections
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import ElbowSign, FloatArray
@@ -102,6 +104,7 @@ class FreeLayers:
         grids: ``(layers, directions, bends, N - 2)`` the free directions of every node, radians.
         bodies: the arm's bodies in closed form.
         common: the nodes' wrists, and the clearances beyond them (:func:`~.free_grid.wrists`).
+        arm: the arm.
     """
 
     trajectory: Trajectory
@@ -111,6 +114,7 @@ class FreeLayers:
     grids: FloatArray
     bodies: PlanarBodies
     common: Wrists
+    arm: Arm
 
     @classmethod
     def build(cls, engine: ClearanceEngine, trajectory: Trajectory, orientations: dict[float, float], density: int = 1) -> FreeLayers:
@@ -123,12 +127,28 @@ class FreeLayers:
         offsets = grid_offsets(times, fixed, 2 * math.pi / grid_size(count))
         grids = np.stack([grid(count, float(offset)) for offset in offsets])
         bodies = PlanarBodies(engine.arm, engine.obstacles)
-        return cls(trajectory, times, fixed, offsets, grids, bodies, wrists(engine.arm, trajectory.position(times), grids, bodies))
+        common = wrists(engine.arm, trajectory.position(times), grids, bodies)
+        return cls(trajectory, times, fixed, offsets, grids, bodies, common, engine.arm)
 
     @property
     def points(self) -> FloatArray:
         """``(layers, 2)`` the tip at each layer, metres."""
         return self.common.tips[:: self.grids.shape[1] * self.grids.shape[2]]
+
+    @functools.cached_property
+    def road(self) -> Roadmap:
+        """The roadmap of these layers (N >= 4, :func:`~.free_roadmap.roadmap`), built once for
+        both elbows."""
+        return roadmap(self.arm.planar, self.points, self.offsets, self.fixed, 2 * math.pi / self.grids.shape[1])
+
+    def road_wrists(self) -> Wrists:
+        """The roadmap's nodes' :func:`~.free_grid.wrists` at every layer, computed once for both elbows."""
+        return self._road_wrists
+
+    @functools.cached_property
+    def _road_wrists(self) -> Wrists:
+        grids = self.road.nodes[None, :, :] + self.offsets[:, None, None]
+        return wrists(self.arm, self.points, grids[:, :, None, :], self.bodies)
 
 
 def choose_free_directions(
@@ -166,7 +186,7 @@ def choose_free_directions(
     path, worst, layer, rule = max(tries, key=lambda t: t[1])
     values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)]) if path else None
     if values is None and grids.shape[-1] >= 2 and fallback:  # N >= 4: the arc grid is not complete; the roadmap (free_roadmap.py)
-        road = search_roadmap(engine, layers.bodies, points, layers.offsets, fixed, elbow, margin, cell, layer)
+        road = search_roadmap(engine, layers.bodies, points, layers.offsets, fixed, elbow, margin, layer, layers.road, layers.road_wrists)
         if road.values is not None or road.worst > worst:
             values, worst, layer, rule = road
     if values is None:
