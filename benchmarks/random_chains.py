@@ -14,7 +14,6 @@ moved and turned, axes mixed, three waypoints in a sector, a disc beside the fir
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import tempfile
 import time
@@ -24,39 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, plan
-from chain_family import Chain
-
-
-def problem(rng: np.random.Generator, dof: int, folder: str, name: str) -> tuple[Chain, Arm, Scenario]:
-    """One random arm of ``dof`` joints and its scenario (the random test's family)."""
-    lengths = tuple(float(v) for v in rng.uniform(1.0, 3.0, dof))
-    chain = Chain(
-        lengths=lengths,
-        radius=float(rng.choice([0.02, 0.05, 0.15])),
-        base=(float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2)), 0.0),
-        yaw=float(rng.uniform(-math.pi, math.pi)),
-        signs=tuple(int(s) for s in rng.choice([-1, 1], dof)),
-        name=name,
-    )
-    arm = Arm(chain.write(folder))
-    reach = sum(lengths)
-    heading = rng.uniform(-math.pi, math.pi)
-    angles = heading + np.array([-0.9, 0.0, 0.9]) + rng.uniform(-0.2, 0.2, 3)
-    radii = rng.uniform(0.4, 0.7, 3) * reach
-    points = [(chain.base[0] + r * math.cos(a), chain.base[1] + r * math.sin(a)) for a, r in zip(angles, radii, strict=True)]
-    side = rng.choice([-1.0, 1.0])
-    a, b = np.array(points[0]), np.array(points[1])
-    normal = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
-    radius = float(rng.uniform(0.04, 0.08) * reach)
-    centre = (a + b) / 2 + side * normal * radius * rng.uniform(0.0, 0.8)
-    segments = [math.dist(points[0], points[1]), math.dist(points[1], points[2])]
-    scenario = Scenario(
-        waypoints=tuple(Waypoint(p) for p in points),
-        durations=tuple(max(1.0, d) for d in segments),
-        obstacles=(Obstacle((float(centre[0]), float(centre[1])), radius),),
-    )
-    return chain, arm, scenario
+from arm_plan import PlanningError, plan
+from chain_problems import random_problem
 
 
 def main() -> None:
@@ -75,7 +43,7 @@ def main() -> None:
     totals: dict[int, list[float]] = {}
     for k in range(args.count):
         dof = 4 + k % 5
-        _, arm, scenario = problem(rng, dof, folder, f"random{k}")
+        _, arm, scenario = random_problem(rng, dof, folder, f"random{k}")
         if args.only and k not in args.only:
             continue
         start = time.process_time()

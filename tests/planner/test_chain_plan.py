@@ -10,6 +10,7 @@ from chain_oracle import check_plan
 
 from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, load_scenario, plan
 from chain_family import Chain, oracle_joint_positions
+from chain_problems import random_problem
 
 
 @pytest.mark.parametrize(("name", "lengths"), [("three_link", (7.0, 6.0, 5.0)), ("four_link", (5.0, 5.0, 4.0, 4.0))])
@@ -62,34 +63,8 @@ def test_random_arms_and_discs_plan_soundly(tmp_path):
     rng = np.random.default_rng(19)
     planned = 0
     for k in range(9):
-        dof = (3, 4, 6)[k % 3]
-        lengths = tuple(float(v) for v in rng.uniform(1.0, 3.0, dof))
-        chain = Chain(
-            lengths=lengths,
-            radius=float(rng.choice([0.02, 0.05, 0.15])),
-            base=(float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2)), 0.0),
-            yaw=float(rng.uniform(-math.pi, math.pi)),
-            signs=tuple(int(s) for s in rng.choice([-1, 1], dof)),
-            name=f"random{k}",
-        )
-        arm = Arm(chain.write(tmp_path))
-        reach = sum(lengths)
-        heading = rng.uniform(-math.pi, math.pi)
-        angles = heading + np.array([-0.9, 0.0, 0.9]) + rng.uniform(-0.2, 0.2, 3)
-        radii = rng.uniform(0.4, 0.7, 3) * reach
-        points = [(chain.base[0] + r * math.cos(a), chain.base[1] + r * math.sin(a)) for a, r in zip(angles, radii, strict=True)]
-        side = rng.choice([-1.0, 1.0])
-        a, b = np.array(points[0]), np.array(points[1])
-        normal = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
-        radius = float(rng.uniform(0.04, 0.08) * reach)
-        centre = (a + b) / 2 + side * normal * radius * rng.uniform(0.0, 0.8)
-        disc = ((float(centre[0]), float(centre[1])), radius)
-        lengths_of_segments = [math.dist(points[0], points[1]), math.dist(points[1], points[2])]
-        scenario = Scenario(
-            waypoints=tuple(Waypoint(p) for p in points),
-            durations=tuple(max(1.0, d / 1.0) for d in lengths_of_segments),
-            obstacles=(Obstacle(*disc),),
-        )
+        chain, arm, scenario = random_problem(rng, (3, 4, 6)[k % 3], str(tmp_path), f"random{k}")
+        disc = (scenario.obstacles[0].center, scenario.obstacles[0].radius)
         try:
             result = plan(scenario, arm)
         except PlanningError:
