@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -157,6 +158,15 @@ def _judge(context: Context, motion: ArmMotion, times: np.ndarray) -> FinalCheck
     return f"not certified clear ({certificate.status} between t = {lo:.6g} and {hi:.6g} s{where}, bound {certificate.lower_bound:.6g} m)"
 
 
+@dataclass
+class _Pass:
+    """One pass over the tip routes: whether the roadmap may be searched where the grid has no path
+    (``roadmap``), and whether the grid had none somewhere (``grid_failed``, set by the pass)."""
+
+    roadmap: bool
+    grid_failed: bool = False
+
+
 class _Draft(NamedTuple):
     """A motion with its free directions chosen, not yet judged, and its joint travel (radians)."""
 
@@ -171,16 +181,17 @@ def _draft(
     layers: FreeLayers,
     times: np.ndarray,
     why: list[str],
-    fallback: bool,
+    sweep: _Pass,
 ) -> _Draft | str | None:
-    """The free directions on ``layers`` (the grid, then with ``fallback`` the roadmap) and the
+    """The free directions on ``layers`` (the grid, then in a roadmap ``sweep`` the roadmap) and the
     joint travel: a draft; a str when the motion leaves the reach between layers (denser layers may
     do); None when no density can (reason in ``why``). ``times``: the trajectory sampled every
     ``dt`` seconds (the travel's and the speed check's samples)."""
     assert context.arm is not None
     trajectory = candidate.trajectory
-    found = choose_free_directions(context.engine, layers, elbow, context.margin, fallback)
+    found = choose_free_directions(context.engine, layers, elbow, context.margin, sweep.roadmap)
     if found.free is None:
+        sweep.grid_failed = True
         if found.worst == -math.inf:
             why.append(
                 f"elbow {elbow:+d}]: at t = {found.time:.6g} s no configuration on the search grid is reachable and within the limits"
@@ -207,7 +218,7 @@ def _motion(
     times: np.ndarray,
     why: list[str],
     first: _Draft | str,
-    fallback: bool,
+    sweep: _Pass,
 ) -> _Motion | None:
     """The clear motion with ``elbow``, starting from its density-1 draft ``first``; or None (the
     reason appended to ``why``). ``layers``: the route's layers at a density; ``times``: as
@@ -215,7 +226,7 @@ def _motion(
     draft: _Draft | str | None = first
     for density in DENSITIES:
         if density != DENSITIES[0]:
-            draft = _draft(context, candidate, elbow, layers(density), times, why, fallback)
+            draft = _draft(context, candidate, elbow, layers(density), times, why, sweep)
         if draft is None:
             return None
         if isinstance(draft, str):
@@ -237,7 +248,7 @@ def _motion(
 
 
 def _route(
-    context: Context, candidate: Candidate, orientations: dict[float, float], label: str, why: list[str], fallback: bool
+    context: Context, candidate: Candidate, orientations: dict[float, float], label: str, why: list[str], sweep: _Pass
 ) -> Plan | None:
     """The plan along one tip route: each elbow's draft, the one of least joint travel judged first;
     the first clear one wins (the other is not judged). None: no elbow (reasons in ``why``)."""
@@ -252,12 +263,12 @@ def _route(
 
     drafts: list[tuple[ElbowSign, _Draft | str]] = []
     for elbow in ELBOWS:
-        first = _draft(context, candidate, elbow, layers(DENSITIES[0]), times, mine, fallback)
+        first = _draft(context, candidate, elbow, layers(DENSITIES[0]), times, mine, sweep)
         if first is not None:
             drafts.append((elbow, first))
     drafts.sort(key=lambda item: item[1].travel if isinstance(item[1], _Draft) else math.inf)
     for k, (elbow, first) in enumerate(drafts):
-        motion = _motion(context, candidate, elbow, layers, times, mine, first, fallback)
+        motion = _motion(context, candidate, elbow, layers, times, mine, first, sweep)
         if motion is not None:
             others = [
                 f"{label}; elbow {e:+d}]: not judged, more joint travel ({d.travel:.6f} rad)"
@@ -295,14 +306,17 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
             raise
         why.append(f"[tip routes]: {exc}")
         candidates = []
-    tried = why
-    for fallback in (False, True) if arm.dof >= 4 else (False,):  # every route on the grid first, then with the roadmap
+    tried, sweep = why, _Pass(roadmap=False)
+    while True:  # every route on the grid first; then (N >= 4, where the grid had no path) with the roadmap
         why = list(tried)
         for k, candidate in enumerate(candidates):
             label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
-            found = _route(context, candidate, _orientations(scenario, candidate), label, why, fallback)
+            found = _route(context, candidate, _orientations(scenario, candidate), label, why, sweep)
             if found is not None:
                 return found
+        if sweep.roadmap or not sweep.grid_failed or arm.dof < 4:
+            break
+        sweep = _Pass(roadmap=True)
     searched = search_chain(context.engine, scenario, context.mode, context.margin, lambda motion: _judge_search(context, motion))
     if isinstance(searched, str):
         raise PlanningError(f"no plan found with --shift {options.shift} for the {arm.dof}-joint arm: " + "; ".join([*why, searched]))
