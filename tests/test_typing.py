@@ -144,3 +144,29 @@ def test_unique_sorted_is_numpys_unique_without_numpy_ma():
             assert got.dtype == expected.dtype and np.array_equal(got, expected)
             checked += int(expected.size < np.asarray(values).size)  # there were repeats to drop
     assert checked >= 12
+
+
+def test_every_module_defines_every_name_of_its_all():
+    """``from arm_plan.X import *`` works for every module: each name of a module's ``__all__`` is
+    bound in it (arm_plan.dynamics listed four functions that had moved to arm_plan.io.joint_outputs,
+    so its star import raised AttributeError). Checked in a fresh interpreter, each module star-imported
+    into its own namespace."""
+    code = (
+        "import importlib, pkgutil, arm_plan\n"
+        "checked = 0\n"
+        "names = ['arm_plan', *(info.name for info in pkgutil.walk_packages(arm_plan.__path__, 'arm_plan.'))]\n"
+        "for name in names:\n"
+        "    if name.endswith('__main__'):\n"
+        "        continue\n"
+        "    module = importlib.import_module(name)\n"
+        "    missing = [n for n in getattr(module, '__all__', ()) if not hasattr(module, n)]\n"
+        "    assert not missing, (name, missing)\n"
+        "    exec(f'from {name} import *', {})\n"
+        "    checked += bool(getattr(module, '__all__', ()))\n"
+        "print(checked)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    package = Path(arm_plan.__file__).resolve().parent
+    declared = [f for f in package.rglob("*.py") if f.name != "__main__.py" and "\n__all__ = [" in "\n" + f.read_text()]
+    assert len(declared) >= 90 and int(result.stdout) == len(declared)  # every module declaring an __all__ was checked

@@ -8,7 +8,9 @@
 - :mod:`.peak_search`: the piecewise sample-bracket-refine search for local maxima;
 - :mod:`.two_joint_peaks`: the two-joint closed forms as the search's kernel.
 - :mod:`.tip_peaks`: the tip's exact speed and acceleration peaks against the tip limits.
-- :mod:`.output`: a plan's joint profile, its JSON ``joints``, CSV columns and summary line.
+
+A plan's joint profile, its JSON ``joints``, CSV columns and summary lines are a higher layer's:
+:mod:`arm_plan.io.joint_outputs`.
 """
 
 from __future__ import annotations
@@ -28,10 +30,6 @@ __all__ = [
     "joint_motion",
     "joint_motion_pinocchio",
     "joint_profile",
-    "joints_to_dict",
-    "limits_lines",
-    "peak_velocity_ratio",
-    "plan_joint_profile",
     "resolve_limits",
     "tip_profile",
     "torques",
