@@ -247,9 +247,9 @@ class ClearanceEngine:
         return out
 
     def distances(self, q: ArrayLike) -> FloatArray:
-        """Signed distances ``(n, len(bodies), n_obstacles)`` in metres for configurations ``q`` (n, 2).
+        """Signed distances ``(n, len(bodies), n_obstacles)`` in metres for configurations ``q`` (n, N).
 
-        For an arm, ``q`` holds joint angles in radians; for a point, tip positions in metres.
+        For an arm of N joints, ``q`` holds joint angles in radians; for a point (N = 2), tip positions in metres.
         """
         configurations = np.atleast_2d(np.asarray(q, dtype=float))
         return self._distances(configurations, configurations if self.arm is None else self.arm.positions(configurations)[1])
@@ -334,7 +334,7 @@ class ClearanceEngine:
         return out
 
     def minimum(self, q: ArrayLike) -> Minimum:
-        """The smallest clearance at each configuration ``q`` (n, 2) and its pair: equal to the
+        """The smallest clearance at each configuration ``q`` (n, N) and its pair: equal to the
         minimum of :meth:`distances` at a fraction of its cost (``pin.computeDistances`` returns the
         closest pair's index, and only that result is read). Where :meth:`distances` goes through the
         batched model (up to :data:`BATCH_OBSTACLES` obstacles), reading every pair there costs less
