@@ -42,6 +42,7 @@ __all__ = [
     "COMFORT",
     "DIRECTIONS",
     "MAX_BEND",
+    "QUANTUM",
     "TRIES",
     "Nodes",
     "grid",
@@ -60,7 +61,9 @@ MAX_BEND = 1.2
 #: Clearance in metres beyond which a node is as good as any.
 COMFORT = 1.0
 #: Node clearances are rounded down to a multiple of this (metres), so that rounding noise (about
-#: 1e-15 m between equivalent formulas) never decides between paths of equal worth.
+#: 1e-15 m between equivalent formulas) decides between paths of equal worth only where a node's
+#: clearance lies within that noise of a multiple of QUANTUM (then the two formulas round it to
+#: neighbouring multiples).
 QUANTUM = 1e-6
 #: Per try, (|sin(a_2 - a_1)| below which links 1 and 2 count as singular, radians a joint keeps
 #: from its limits): the first is tried first (joint speeds stay within about |wrist speed| /
