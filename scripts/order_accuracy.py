@@ -21,7 +21,7 @@ import numpy as np
 from numpy.polynomial import chebyshev, polynomial
 from scipy.interpolate import BPoly
 
-from arm_plan import polynomial as poly
+from arm_plan.trajectory import polynomial as poly
 
 DURATIONS = np.logspace(-3, 3, 13)
 

@@ -62,3 +62,28 @@ def test_every_imported_distribution_is_declared():
         if not ok:
             problems.append(f"{name} (imported by {', '.join(sorted(files))})")
     assert not problems, "not a runtime dependency in pyproject.toml: " + "; ".join(problems)
+
+
+def test_the_scripts_and_benchmarks_import_what_arm_plan_has():
+    """Every ``arm_plan`` import of scripts/ and benchmarks/ (anywhere in the file) names a module
+    or attribute that exists: scripts/order_accuracy.py still imported ``arm_plan.polynomial`` after
+    the restructure moved it to ``arm_plan.trajectory.polynomial`` (no test runs that script)."""
+    import importlib
+
+    checked, problems = 0, []
+    for path in sorted([*(ROOT / "scripts").glob("*.py"), *(ROOT / "benchmarks").glob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            wanted: list[tuple[str, str | None]] = []
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").split(".")[0] == "arm_plan":
+                wanted = [(str(node.module), alias.name) for alias in node.names]
+            elif isinstance(node, ast.Import):
+                wanted = [(alias.name, None) for alias in node.names if alias.name.split(".")[0] == "arm_plan"]
+            for module, name in wanted:
+                checked += 1
+                try:
+                    found = importlib.import_module(module)
+                    if name is not None and name != "*" and not hasattr(found, name):
+                        importlib.import_module(f"{module}.{name}")  # a submodule
+                except ImportError as exc:
+                    problems.append(f"{path.relative_to(ROOT)}:{node.lineno}: {exc}")
+    assert checked >= 50 and not problems, problems
