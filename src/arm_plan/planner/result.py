@@ -194,6 +194,8 @@ class Plan:
 
         Raises:
             ValueError: its times do not span this plan's trajectory.
+            UnreachableError: an angle with the motion's whole turns is outside its joint limits
+                (:func:`with_motion_turns`).
         """
         if profile is None:
             return
