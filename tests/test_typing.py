@@ -170,3 +170,43 @@ def test_every_module_defines_every_name_of_its_all():
     package = Path(arm_plan.__file__).resolve().parent
     declared = [f for f in package.rglob("*.py") if f.name != "__main__.py" and "\n__all__ = [" in "\n" + f.read_text()]
     assert len(declared) >= 90 and int(result.stdout) == len(declared)  # every module declaring an __all__ was checked
+
+
+def test_every_cross_reference_of_a_docstring_names_something_that_exists():
+    """Each ``:mod:``/``:func:``/``:class:``/``:meth:``/``:data:``/``:attr:``/``:exc:`` target that is
+    written relative (``.module``) or absolute (``arm_plan...``) resolves to a module, an attribute
+    or a dataclass/NamedTuple field (arm_plan.dynamics named a ``.output`` module and arm_plan.sweeps
+    a ``.command`` module, both gone in the restructure)."""
+    import importlib
+    import re
+
+    package = Path(arm_plan.__file__).resolve().parent
+    checked, missing = 0, []
+    for path in sorted(package.rglob("*.py")):
+        if path.name == "__main__.py":
+            continue
+        parts = ("arm_plan", *path.relative_to(package).with_suffix("").parts)
+        home = ".".join(parts[:-1])  # the package: of the module, or the package of an __init__
+        text = path.read_text(encoding="utf-8")
+        for match in re.finditer(r":(?:mod|func|class|meth|data|attr|exc):`~?(\.[\w.]+|arm_plan[\w.]*)`", text):
+            target = match.group(1)
+            names = (home + target if target.startswith(".") else target).split(".")
+            checked += 1
+            for split in range(len(names), 0, -1):  # the longest importable module, then attributes
+                try:
+                    found: object = importlib.import_module(".".join(names[:split]))
+                except ImportError:
+                    continue
+                for name in names[split:]:
+                    fields = getattr(found, "__dataclass_fields__", None) or getattr(found, "_fields", ())
+                    if hasattr(found, name):
+                        found = getattr(found, name)
+                    elif name in fields:
+                        break
+                    else:
+                        missing.append(f"{path.relative_to(package)}:{text[: match.start()].count(chr(10)) + 1}: {target}")
+                        break
+                break
+            else:
+                missing.append(f"{path.relative_to(package)}: {target}")
+    assert checked >= 200 and not missing, missing

@@ -5,7 +5,7 @@ waypoint coordinates, durations, the margin and the arm's link lengths (any numb
 and radius (:mod:`.grid`). Every grid point is planned independently, in chunks on local processes or a Dask
 cluster (:mod:`.run`, :mod:`.executors`); finished rows go to a journal at once (:mod:`.journal`), so an interrupted
 sweep resumes without recomputing them; the result is one :class:`SweepRow` per point in grid
-order (:mod:`.result`), written as CSV. The ``arm-plan sweep`` command is in :mod:`.command`.
+order (:mod:`.result`), written as CSV. The ``arm-plan sweep`` command is in :mod:`arm_plan.cli.sweep`.
 
 Example::
 
