@@ -31,6 +31,8 @@ from arm_plan.robot.link_shadows import Shadow, nearest, shadows_of, world_ends
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import FloatArray
 
+__all__ = ["SHADOW_AGREEMENT", "Run", "Samples", "speed_bounds", "tip_minima"]
+
 #: A shadow is used only if its analytic clearance matches the engine's within this, metres; the
 #: largest disagreement seen (per obstacle: far obstacles change no near bound) is also taken off
 #: its second-order bounds.

@@ -17,6 +17,21 @@ if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
     from arm_plan.scenario import Scenario
 
+__all__ = [
+    "UsageError",
+    "arm_for",
+    "check_command_outputs",
+    "check_samples",
+    "dt_given",
+    "exclusive_with_plan",
+    "info_stream",
+    "load",
+    "max_samples",
+    "output",
+    "say",
+    "wrote",
+]
+
 
 class UsageError(ArmPlanError, ValueError):
     """Options that do not go together, or a value out of bounds (exit code 2)."""

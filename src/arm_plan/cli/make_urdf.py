@@ -8,6 +8,8 @@ import argparse
 
 from arm_plan.cli.common import UsageError, check_command_outputs, output
 
+__all__ = ["cmd_make_urdf"]
+
 
 def _make_urdf_lengths(args: argparse.Namespace) -> tuple[float, ...] | None:
     """The link lengths of ``make-urdf`` (metres) from ``--lengths``, or None for ``--l1``/``--l2``.

@@ -31,6 +31,8 @@ if TYPE_CHECKING:
     from arm_plan.scenario import Scenario
     from arm_plan.trajectory.polynomial import Trajectory
 
+__all__ = ["cmd_clearance", "cmd_plan", "cmd_traj"]
+
 
 def cmd_traj(args: argparse.Namespace) -> int:
     from arm_plan.io.plan_outputs import coefficient_table, to_json, trajectory_to_dict

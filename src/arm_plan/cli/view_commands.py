@@ -15,6 +15,8 @@ from arm_plan.cli.parser import DEFAULT_DT
 if TYPE_CHECKING:
     from arm_plan.planner import Plan
 
+__all__ = ["cmd_animate", "cmd_plot", "cmd_show"]
+
 
 def _plan_for_view(args: argparse.Namespace) -> Plan:
     """The plan a viewer shows: the saved one (--plan), or planned now."""

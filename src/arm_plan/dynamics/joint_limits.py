@@ -20,6 +20,8 @@ from arm_plan.robot.arm import Arm
 from arm_plan.scenario import Limits
 from arm_plan.types import FloatArray
 
+__all__ = ["LIMIT_TOLERANCE", "QUANTITIES", "UNITS", "JointLimits", "JointProfile", "VelocityJump", "resolve_limits"]
+
 QUANTITIES: tuple[str, str, str] = ("velocity", "acceleration", "effort")
 UNITS: dict[str, str] = {"velocity": "rad/s", "acceleration": "rad/s^2", "effort": "N m"}
 #: A peak this little (relative) above its limit still counts as within it: the peaks themselves are

@@ -26,6 +26,8 @@ from numpy.typing import NDArray
 
 from arm_plan.types import FloatArray
 
+__all__ = ["MAX_REFINE_STEPS", "REFINE_TOLERANCE", "Kernel", "Pieces", "Search", "refine"]
+
 #: Golden-section brackets stop at this fraction of their segment's duration.
 REFINE_TOLERANCE = 1e-6
 #: Most refinement steps per bracket (parabolic steps converge in far fewer).

@@ -21,6 +21,8 @@ from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.trajectory.time_law import TimedPath
 from arm_plan.types import FloatArray
 
+__all__ = ["TwoJoint", "evaluate", "two_joint_pieces"]
+
 
 class _TipPolynomials:
     """Ascending local-time coefficients of the tip's position, velocity and acceleration per segment."""

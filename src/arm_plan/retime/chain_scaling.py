@@ -28,6 +28,8 @@ from arm_plan.robot.motion import ArmMotion, FreeDirections
 from arm_plan.trajectory.polynomial import PiecewisePolynomial, Trajectory
 from arm_plan.types import FloatArray
 
+__all__ = ["chain_uniform"]
+
 
 def _scaled_polynomial(poly: PiecewisePolynomial, k: float) -> PiecewisePolynomial:
     """The same curve ``k`` times slower: its knots k t (rounded once, :func:`_durations_to`; the

@@ -62,6 +62,21 @@ from arm_plan.robot.motion import ArmMotion, FreeDirections
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import FloatArray
 
+__all__ = [
+    "CHAIN_GRID_POINTS",
+    "GRID_POINTS",
+    "KNOT_MERGE",
+    "LAMBDAS",
+    "MIN_PER_SEGMENT",
+    "TIP_POLYGON_SIDES",
+    "ChainPath",
+    "PathQuantities",
+    "Rows",
+    "TwoJointPath",
+    "path_grid",
+    "tip_polygon",
+]
+
 #: Grid intervals over the whole path (split among segments by duration).
 GRID_POINTS = 400
 #: Grid intervals over the path of an arm of 3 or more joints: its free directions' knots (every

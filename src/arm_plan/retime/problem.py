@@ -24,6 +24,18 @@ from arm_plan.planner import Plan, knot_derivatives
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import FloatArray
 
+__all__ = [
+    "CERTIFIED_TIGHTNESS",
+    "MAX_PROFILE_SAMPLES",
+    "RETIME_SAMPLES",
+    "Problem",
+    "RetimeError",
+    "RetimeInputError",
+    "Retimed",
+    "TimeLawError",
+    "worst_ratio",
+]
+
 #: Samples per segment of the peak searches while retiming (the final profile uses the default).
 RETIME_SAMPLES = 128
 MAX_PROFILE_SAMPLES = 1_000_000

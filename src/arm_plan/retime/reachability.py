@@ -25,6 +25,8 @@ from arm_plan.retime.path_constraints import Rows
 from arm_plan.retime.problem import TimeLawError
 from arm_plan.types import FloatArray
 
+__all__ = ["STAGE_CHUNK", "TINY_ALPHA", "TINY_ROW", "Stages", "solve"]
+
 #: Stages whose LP tables are built at once (bounds the memory of the pair tables).
 STAGE_CHUNK = 64
 #: A row's u coefficient this small relative to its x coefficient times the interval counts as 0

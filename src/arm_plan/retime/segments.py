@@ -27,6 +27,8 @@ from arm_plan.retime.uniform import certified_plan, scale_guess, smallest_feasib
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import FloatArray
 
+__all__ = ["BACKOFF_STEPS", "MAX_SWEEPS", "SEGMENT_TOLERANCE", "segments_plan"]
+
 #: Relative width at which each segment's bisection stops.
 SEGMENT_TOLERANCE = 1e-9
 MAX_SWEEPS = 12

@@ -32,6 +32,8 @@ from arm_plan.planner import Plan
 from arm_plan.retime.problem import CERTIFIED_TIGHTNESS, MAX_PROFILE_SAMPLES, Problem, RetimeError, RetimeInputError, worst_ratio
 from arm_plan.types import FloatArray
 
+__all__ = ["UNIFORM_TOLERANCE", "certified_plan", "scale_guess", "scale_search", "smallest_feasible", "uniform_scale"]
+
 #: Relative width at which the uniform bisection stops.
 UNIFORM_TOLERANCE = 1e-10
 
