@@ -45,10 +45,13 @@ __all__ = [
     "QUANTUM",
     "TRIES",
     "Nodes",
+    "Wrists",
     "grid",
     "grid_offsets",
     "grid_size",
+    "joint_room",
     "score_nodes",
+    "wrists",
 ]
 
 #: Grid of a_N: this many directions over a whole turn (5 degrees apart) for N = 3 ...
