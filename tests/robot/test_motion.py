@@ -162,3 +162,13 @@ def test_asked_alone_a_joint_past_its_limit_is_refused_where_the_ik_of_that_time
     within = int(np.argmax(oracle[:, 0] > 3.3))  # joint 1 past pi but inside its limits: given as it is
     assert abs(_naive(motion, t[within : within + 1])[0, 0] - oracle[within, 0]) > 6.0
     np.testing.assert_allclose(motion.configurations(t[within])[0], oracle[within], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_a_time_that_is_not_a_number_is_refused_as_such(tmp_path, bad):
+    """Review: a NaN time was refused as a joint 'outside its limits' at nan rad."""
+    _, _, motion = circling(tmp_path, 3, turns=1, limit=5 * np.pi)
+    for ask in (motion.configurations, motion.state, motion.free_at):
+        with pytest.raises(TrajectoryError, match="finite numbers of seconds"):
+            ask([0.5, bad])
+    assert motion.configurations([0.5]).shape == (1, 3)  # a finite time still answers

@@ -196,7 +196,7 @@ class ArmMotion:
 
     def free_at(self, t: ArrayLike) -> FloatArray | None:
         """``(n, N - 2)`` the free directions at executed times ``t`` (radians); None for two joints."""
-        return None if self.free is None else self._free(np.asarray(t, dtype=float).reshape(-1), 0)[0]
+        return None if self.free is None else self._free(_times(t), 0)[0]
 
     def configurations(self, t: ArrayLike) -> FloatArray:
         """``(n, N)`` joint angles in radians at times ``t`` (seconds, any order): the whole turns of
@@ -205,14 +205,15 @@ class ArmMotion:
         Raises:
             UnreachableError: the arm cannot follow the motion (out of reach, singular, limits) at
                 one of the times (named first), or elsewhere along it.
+            TrajectoryError: a time is not a finite number.
         """
-        times = np.asarray(t, dtype=float).reshape(-1)
+        times = _times(t)
         return self._angles(times, self.tip.position(times), self.free_at(times))
 
     def state(self, t: ArrayLike) -> JointState:
         """Joint angles (as :meth:`configurations`), speeds and accelerations at times ``t``
         (seconds), from the exact derivatives of the tip and the free directions."""
-        times = np.asarray(t, dtype=float).reshape(-1)
+        times = _times(t)
         f, df, ddf = self._free(times, 2)
         q = self._angles(times, self.tip.position(times), f if self.free is not None else None)
         dq, ddq = self.arm.joint_motion(q, self.tip.velocity(times), self.tip.acceleration(times), df, ddf)
@@ -276,3 +277,12 @@ class ArmMotion:
                 q = nearest_turns(q, self._anchors().at(times))
         self._ik.check_limits(q, points, self.elbow, times)
         return q
+
+
+def _times(t: ArrayLike) -> FloatArray:
+    """``t`` as a flat array of seconds, refused (:class:`TrajectoryError`) when a time is not finite."""
+    times = np.asarray(t, dtype=float).reshape(-1)
+    if not np.all(np.isfinite(times)):
+        bad = times[~np.isfinite(times)][0]
+        raise TrajectoryError(f"a motion's times must be finite numbers of seconds, got {bad!r}")
+    return times
