@@ -26,6 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from arm_plan.geometry.obstacles import Obstacle, Shape
+from arm_plan.geometry.tangents import point_segment_distance
 from arm_plan.robot.arm import Arm
 from arm_plan.types import FloatArray
 
@@ -135,10 +136,6 @@ class PlanarBodies:
 def _segment_distances(segments: FloatArray, radii: FloatArray | float, centres: FloatArray, obstacle_radii: FloatArray) -> FloatArray:
     """``(n, bodies, obstacles)`` signed distances (metres) of segments ``(n, bodies, 2, 2)`` swept by
     ``radii`` against circles (``centres`` ``(k, 2)``, ``obstacle_radii`` ``(k,)``)."""
-    a = segments[:, :, None, 0, :]  # (n, bodies, 1, 2)
-    d = segments[:, :, None, 1, :] - a
-    w = centres[None, None] - a  # (n, bodies, k, 2)
-    squared = d[..., 0] ** 2 + d[..., 1] ** 2
-    t = np.clip((w[..., 0] * d[..., 0] + w[..., 1] * d[..., 1]) / np.where(squared > 0, squared, 1.0), 0.0, 1.0)
-    out: FloatArray = np.hypot(w[..., 0] - t * d[..., 0], w[..., 1] - t * d[..., 1]) - np.reshape(radii, (1, -1, 1)) - obstacle_radii
+    gap = point_segment_distance(centres[None, None], segments[:, :, None, 0, :], segments[:, :, None, 1, :])
+    out: FloatArray = gap - np.reshape(radii, (1, -1, 1)) - obstacle_radii
     return out

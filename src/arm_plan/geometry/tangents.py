@@ -98,14 +98,13 @@ def via_candidates(start: ArrayLike, end: ArrayLike, center: ArrayLike, radius: 
 def point_segment_distance(point: ArrayLike, a: ArrayLike, b: ArrayLike) -> FloatArray:
     """Distance in metres from points to segments a→b, broadcast over leading axes (..., 2)."""
     p, a, b = (np.asarray(v, dtype=float) for v in (point, a, b))
-    ab = b - a
-    denominator = np.sum(ab * ab, axis=-1)
+    ax, ay, px, py = a[..., 0], a[..., 1], p[..., 0], p[..., 1]
+    abx, aby = b[..., 0] - ax, b[..., 1] - ay
+    denominator = abx * abx + aby * aby  # by components: the same floats as summing over the last axis, without the reduction
     safe = np.where(denominator > 0, denominator, 1.0)
-    t = np.clip(np.sum((p - a) * ab, axis=-1) / safe, 0.0, 1.0)
+    t = np.clip(((px - ax) * abx + (py - ay) * aby) / safe, 0.0, 1.0)
     t = np.where(denominator > 0, t, 0.0)
-    closest = a + t[..., np.newaxis] * ab
-    gap = p - closest
-    out: FloatArray = np.hypot(gap[..., 0], gap[..., 1])
+    out: FloatArray = np.hypot(px - (ax + t * abx), py - (ay + t * aby))
     return out
 
 

@@ -248,13 +248,19 @@ def _motion(
 
 
 def _route(
-    context: Context, candidate: Candidate, orientations: dict[float, float], label: str, why: list[str], sweep: _Pass
+    context: Context,
+    candidate: Candidate,
+    orientations: dict[float, float],
+    label: str,
+    why: list[str],
+    sweep: _Pass,
+    built: dict[int, FreeLayers],
 ) -> Plan | None:
     """The plan along one tip route: each elbow's draft, the one of least joint travel judged first;
-    the first clear one wins (the other is not judged). None: no elbow (reasons in ``why``)."""
+    the first clear one wins (the other is not judged). None: no elbow (reasons in ``why``).
+    ``built``: the route's layers per density so far (shared by both elbows and both passes)."""
     mine: list[str] = []
     times = candidate.trajectory.sample_times(context.options.dt)
-    built: dict[int, FreeLayers] = {}  # per density, shared by both elbows
 
     def layers(density: int) -> FreeLayers:
         if density not in built:
@@ -307,11 +313,12 @@ def plan_chain(scenario: Scenario, arm: Arm, options: PlanOptions, tip_candidate
         why.append(f"[tip routes]: {exc}")
         candidates = []
     tried, sweep = why, _Pass(roadmap=False)
+    built: list[dict[int, FreeLayers]] = [{} for _ in candidates]  # per route and density, for both passes
     while True:  # every route on the grid first; then (N >= 4, where the grid had no path) with the roadmap
         why = list(tried)
         for k, candidate in enumerate(candidates):
             label = f"[tip route {k + 1}, {candidate.trajectory.arc_length():.6f} m"
-            found = _route(context, candidate, _orientations(scenario, candidate), label, why, sweep)
+            found = _route(context, candidate, _orientations(scenario, candidate), label, why, sweep, built[k])
             if found is not None:
                 return found
         if sweep.roadmap or not sweep.grid_failed or arm.dof < 4:

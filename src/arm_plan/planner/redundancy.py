@@ -141,12 +141,9 @@ class FreeLayers:
         both elbows."""
         return roadmap(self.arm.planar, self.points, self.offsets, self.fixed, 2 * math.pi / self.grids.shape[1])
 
+    @functools.cached_property
     def road_wrists(self) -> Wrists:
         """The roadmap's nodes' :func:`~.free_grid.wrists` at every layer, computed once for both elbows."""
-        return self._road_wrists
-
-    @functools.cached_property
-    def _road_wrists(self) -> Wrists:
         grids = self.road.nodes[None, :, :] + self.offsets[:, None, None]
         return wrists(self.arm, self.points, grids[:, :, None, :], self.bodies)
 
@@ -186,7 +183,8 @@ def choose_free_directions(
     path, worst, layer, rule = max(tries, key=lambda t: t[1])
     values = np.array([grids[i, a, b] for i, (a, b) in enumerate(path)]) if path else None
     if values is None and grids.shape[-1] >= 2 and fallback:  # N >= 4: the arc grid is not complete; the roadmap (free_roadmap.py)
-        road = search_roadmap(engine, layers.bodies, points, layers.offsets, fixed, elbow, margin, layer, layers.road, layers.road_wrists)
+        shared = layers.road, lambda: layers.road_wrists  # both built once per layers, for both elbows
+        road = search_roadmap(engine, layers.bodies, points, layers.offsets, fixed, elbow, margin, layer, *shared)
         if road.values is not None or road.worst > worst:
             values, worst, layer, rule = road
     if values is None:
