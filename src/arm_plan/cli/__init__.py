@@ -6,7 +6,8 @@
 - :mod:`.plan_commands`: ``traj``, ``plan`` and ``clearance``;
 - :mod:`.view_commands`: ``plot``, ``animate`` and ``show``;
 - :mod:`.make_urdf`: ``make-urdf``;
-- :mod:`.sweep`: the ``sweep`` subcommand's options and what it runs.
+- :mod:`.sweep`: the ``sweep`` subcommand's options and what it runs;
+- :mod:`.interrupts`: Ctrl-C and SIGTERM as an interrupt that is never lost.
 
 Only this package knows argv and exit codes.
 """
@@ -14,10 +15,8 @@ Only this package knows argv and exit codes.
 from __future__ import annotations
 
 import os
-import signal
 import sys
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 __all__ = ["main"]
 
@@ -25,35 +24,21 @@ __all__ = ["main"]
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``arm-plan`` (:func:`arm_plan.cli.commands.main`); returns the exit code.
 
-    The command's modules are imported here, inside the handler of Ctrl-C: one that arrives while
-    they load is ``error: interrupted`` and exit 130, not a traceback.
+    The command's modules are imported here, inside the handler of Ctrl-C and SIGTERM
+    (:func:`arm_plan.cli.interrupts.interrupts_raise`): one that arrives while they load is
+    ``error: interrupted`` and exit 130, not a traceback, and never lost.
     """
-    _reopen_closed_standard_streams()
-    previous = _terminate_as_interrupt()
-    try:
-        from arm_plan.cli.commands import main as run
+    from arm_plan.cli.interrupts import interrupts_raise
 
-        return run(argv)
-    except KeyboardInterrupt:  # between the import and run's own handler
+    _reopen_closed_standard_streams()
+    try:
+        with interrupts_raise():
+            from arm_plan.cli.commands import main as run
+
+            return run(argv)
+    except KeyboardInterrupt:  # between the import and run's own handler, or raised again at the end
         sys.stderr.write("error: interrupted\n")
         return 130
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
-def _terminate_as_interrupt() -> signal.Handlers | Callable[..., object] | int | None:
-    """SIGTERM raises KeyboardInterrupt, as Ctrl-C does, in every command (README: 130 for Ctrl-C
-    or SIGTERM): its ``error: interrupted`` line, exit 130, and staged files removed by the
-    ``finally`` blocks (the default action killed ``animate`` or ``plan`` with 143, no line).
-    Returns the previous handler (None when not in the main thread: then nothing changes)."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-    return signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 def _reopen_closed_standard_streams() -> None:

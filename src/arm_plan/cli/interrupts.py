@@ -1,0 +1,104 @@
+"""Ctrl-C and SIGTERM as a ``KeyboardInterrupt`` that is never lost (README: exit 130 for either).
+
+Python runs a signal's handler in whatever code the main thread is executing. When that code is
+a weak-reference callback or a ``__del__`` method (importlib runs one at the end of every import;
+the garbage collector runs them at any moment), the ``KeyboardInterrupt`` raised there cannot
+propagate: Python reports it to :data:`sys.unraisablehook` and goes on, and a command interrupted
+while its modules loaded ran to its end and exited 0 (CI, stop 26).
+
+:func:`interrupts_raise` installs a hook that, for a swallowed interrupt, arms a one-shot timer
+(``SIGALRM`` after :data:`RETRY` s) whose handler raises the interrupt again, in the code running
+then. Raising it inside the hook itself would lose it a second time, so the handler never raises
+while the hook is on the stack: it arms the timer once more. An interrupt still pending when the
+block ends is raised there. Only the main thread can change handlers; anywhere else
+:func:`interrupts_raise` changes nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from types import FrameType
+from typing import Any
+
+__all__ = ["RETRY", "interrupts_raise"]
+
+#: Delay (s) after which a swallowed interrupt is raised again.
+RETRY = 1e-3
+
+
+class _Pending:
+    """Whether a swallowed interrupt waits for the timer."""
+
+    again: bool = False
+
+
+def _in_hook(frame: FrameType | None) -> bool:
+    while frame is not None:
+        if frame.f_code is _hook.__code__:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
+    """The handler of SIGTERM, of SIGINT (where Python's default was in force) and of the timer."""
+    if _in_hook(frame):
+        signal.setitimer(signal.ITIMER_REAL, RETRY)
+        _Pending.again = True
+        return
+    _Pending.again = False
+    raise KeyboardInterrupt
+
+
+def _hook(unraisable: Any) -> None:
+    """The unraisable hook: a swallowed ``KeyboardInterrupt`` is raised again :data:`RETRY` s
+    later; anything else goes to the hook that was in force."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        _Pending.again = True
+        signal.setitimer(signal.ITIMER_REAL, RETRY)
+        return
+    _Previous.hook(unraisable)
+
+
+class _Previous:
+    hook: Any = sys.__unraisablehook__
+
+
+@contextlib.contextmanager
+def interrupts_raise() -> Iterator[None]:
+    """Within: SIGTERM raises ``KeyboardInterrupt`` as Ctrl-C does, and an interrupt raised where
+    Python cannot propagate it is raised again soon after (module docstring).
+
+    SIGINT keeps its handler when it is not Python's default one (a background job's SIGINT
+    stays ignored). Handlers, the hook and the timer are restored on leaving.
+
+    Raises:
+        KeyboardInterrupt: on leaving, when a swallowed interrupt had not been raised again yet.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGALRM)}
+    ours = [signal.SIGTERM, signal.SIGALRM]
+    if previous[signal.SIGINT] is signal.default_int_handler:
+        ours.append(signal.SIGINT)
+    _Previous.hook, sys.unraisablehook = sys.unraisablehook, _hook
+    _Pending.again = False
+    for signum in ours:
+        signal.signal(signum, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        sys.unraisablehook = _Previous.hook
+        for signum in ours:
+            handler = previous[signum]
+            if handler is not None:  # None: a handler not installed from Python, left alone
+                signal.signal(signum, handler)
+    if _Pending.again:
+        _Pending.again = False
+        raise KeyboardInterrupt
