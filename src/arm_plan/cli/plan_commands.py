@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 from arm_plan.cli.common import (
     UsageError,
@@ -25,11 +25,14 @@ from arm_plan.cli.common import (
 )
 
 if TYPE_CHECKING:
+    from arm_plan.clearance.certify import Certification
+    from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile
     from arm_plan.output_files import Output
     from arm_plan.robot.arm import Arm
     from arm_plan.robot.motion import FreeDirections
     from arm_plan.scenario import Scenario
     from arm_plan.trajectory.polynomial import Trajectory
+    from arm_plan.trajectory.time_law import TimedPath
 
 __all__ = ["cmd_clearance", "cmd_plan", "cmd_traj"]
 
@@ -98,11 +101,24 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _subject(
-    args: argparse.Namespace,
-) -> tuple[str, Trajectory, Scenario, Arm | None, list[int | None], float, FreeDirections | None]:
-    """What ``clearance`` examines: (label, trajectory, scenario, arm, elbows, margin, the free
-    directions of links 3..N of a saved plan of an arm of 3 or more joints)."""
+class _Subject(NamedTuple):
+    """What ``clearance`` examines."""
+
+    label: str
+    #: the executed tip motion, sampled for the profile (a saved plan's path under its time law)
+    motion: Trajectory | TimedPath
+    #: the path itself, certified (a time law changes when, not where: the same bound)
+    path: Trajectory
+    scenario: Scenario
+    arm: Arm | None
+    elbows: list[int | None]
+    margin: float
+    #: the free directions of links 3..N of a saved plan of an arm of 3 or more joints
+    free: FreeDirections | None
+
+
+def _subject(args: argparse.Namespace) -> _Subject:
+    """What ``clearance`` examines: a saved plan (``--plan``) or the waypoints as given."""
     from arm_plan.planner import given_trajectory
 
     elbow_choice: list[int | None] = [args.elbow] if args.elbow else []
@@ -111,7 +127,8 @@ def _subject(
 
         saved = load_plan(args.plan)
         elbows = elbow_choice or [saved.elbow]
-        return f"the saved plan {args.plan} (no planning)", saved.trajectory, saved.scenario, saved.arm, elbows, saved.margin, saved.free
+        label = f"the saved plan {args.plan} (no planning)"
+        return _Subject(label, saved.motion, saved.trajectory, saved.scenario, saved.arm, elbows, saved.margin, saved.free)
     scenario = load(args)
     arm = arm_for(scenario, args.robot)
     from arm_plan.planner.orientation import require_orientable
@@ -126,67 +143,77 @@ def _subject(
         )
     trajectory, _ = given_trajectory(scenario)
     elbows = [None] if arm is None else (elbow_choice or [1, -1])
-    return "the waypoints as given (no planning)", trajectory, scenario, arm, elbows, scenario.margin, None
+    return _Subject("the waypoints as given (no planning)", trajectory, trajectory, scenario, arm, elbows, scenario.margin, None)
+
+
+def _examine(
+    engine: ClearanceEngine, subject: _Subject, elbow: int | None, dt: float
+) -> tuple[ClearanceProfile | str, Certification | str | None]:
+    """The profile every ``dt`` s of executed time and the certificate of one elbow (or the point);
+    a string says why one is missing (unreachable)."""
+    from arm_plan.clearance.certify import certify
+    from arm_plan.clearance.chain_certify import certify_motion
+    from arm_plan.errors import UnreachableError
+    from arm_plan.planner.result import with_motion_turns
+    from arm_plan.robot.motion import ArmMotion
+
+    chain = subject.free is not None and subject.arm is not None and elbow in (1, -1)
+    try:
+        times = subject.motion.sample_times(dt)
+        if not chain:
+            profile = engine.profile_at(times, subject.motion.position(times), elbow)
+        else:  # the saved plan's free directions, in executed time, and the motion's own whole turns
+            assert subject.arm is not None
+            joints = ArmMotion(subject.arm, subject.motion, 1 if elbow == 1 else -1, subject.free)
+            profile = engine.profile_at(times, subject.motion.position(times), elbow, joints.free_at(times))
+            profile = with_motion_turns(profile, joints)
+    except UnreachableError as exc:
+        return f"unreachable: {exc}", None
+    if not subject.scenario.obstacles:
+        return profile, None
+    try:
+        if chain:
+            assert subject.arm is not None
+            on_path = ArmMotion(subject.arm, subject.path, 1 if elbow == 1 else -1, subject.free)
+            return profile, certify_motion(engine, on_path, subject.margin, tightness=1e-4)
+        return profile, certify(engine, subject.path, elbow, subject.margin, tightness=1e-4)
+    except UnreachableError as exc:
+        return profile, f"unreachable between samples: {exc}"
 
 
 def cmd_clearance(args: argparse.Namespace) -> int:
-    from arm_plan.clearance.certify import Certification, certify
-    from arm_plan.clearance.chain_certify import certify_motion
-    from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile
+    from arm_plan.clearance.engine import ClearanceEngine
     from arm_plan.errors import UnreachableError
     from arm_plan.io.plan_outputs import profile_csv, profile_summary
     from arm_plan.output_files import write_outputs
-    from arm_plan.planner.result import with_motion_turns
-    from arm_plan.robot.motion import ArmMotion
 
     exclusive_with_plan(args)
     csv = output("--csv", args.csv, stdout=True)
     check_command_outputs(csv, args=args)
     info = info_stream(csv)
-    what, trajectory, scenario, arm, elbows, margin, free = _subject(args)
-    check_samples(trajectory.duration, args.dt, "--dt", dt_given(args))
-    engine = ClearanceEngine(scenario.obstacles, arm)
-    if arm is None:
-        elbows = [None]
+    subject = _subject(args)
+    check_samples(subject.motion.duration, args.dt, "--dt", dt_given(args))
+    engine = ClearanceEngine(subject.scenario.obstacles, subject.arm)
+    elbows = [None] if subject.arm is None else subject.elbows
     profiles: dict[str, ClearanceProfile | str] = {}
     certified: dict[str, Certification | str | None] = {}
-    failures: list[str] = []
     for elbow in elbows:
         label = "point end-effector" if elbow is None else f"elbow {elbow:+d}"
-        try:
-            if free is None:
-                profiles[label] = engine.profile(trajectory, args.dt, elbow)
-            else:  # the saved plan's free directions, in the trajectory's time
-                times = trajectory.sample_times(args.dt)
-                profile = engine.profile_at(times, trajectory.position(times), elbow, free.at(times))
-                if arm is not None and elbow in (1, -1):  # the joint angles with the motion's own whole turns
-                    profile = with_motion_turns(profile, ArmMotion(arm, trajectory, 1 if elbow == 1 else -1, free))
-                profiles[label] = profile
-        except UnreachableError as exc:
-            profiles[label] = f"unreachable: {exc}"
-            failures.append(str(exc))
-            continue
-        if not scenario.obstacles:
-            certified[label] = None
-            continue
-        try:
-            if free is not None and arm is not None and elbow in (1, -1):
-                motion = ArmMotion(arm, trajectory, 1 if elbow == 1 else -1, free)
-                certified[label] = certify_motion(engine, motion, margin, tightness=1e-4)
-            else:
-                certified[label] = certify(engine, trajectory, elbow, margin, tightness=1e-4)
-        except UnreachableError as exc:
-            certified[label] = f"unreachable between samples: {exc}"
+        profile, certificate = _examine(engine, subject, elbow, args.dt)
+        profiles[label] = profile
+        if not isinstance(profile, str):
+            certified[label] = certificate
+    failures = [p.removeprefix("unreachable: ") for p in profiles.values() if isinstance(p, str)]
     if len(failures) == len(elbows):
         raise UnreachableError(failures[0])
-    say(info, f"clearance of {what}, sampled every {args.dt:g} s; certified over the whole continuous trajectory:")
-    say(info, profile_summary(profiles, margin, certified))
+    say(info, f"clearance of {subject.label}, sampled every {args.dt:g} s; certified over the whole continuous trajectory:")
+    say(info, profile_summary(profiles, subject.margin, certified))
     if csv is not None:
-        usable = {k: v for k, v in profiles.items() if isinstance(v, ClearanceProfile)}
+        usable = {k: v for k, v in profiles.items() if not isinstance(v, str)}
         label, chosen = max(usable.items(), key=lambda item: item[1].min_clearance)
         write_outputs([(csv, profile_csv(chosen))])
         wrote(info, csv, f" ({label})")
-    _clear_or_exit_3(profiles, certified, margin)
+    _clear_or_exit_3(profiles, certified, subject.margin)
     return 0
 
 

@@ -1,0 +1,35 @@
+"""arm_plan.cli.plan_commands: ``clearance --plan`` examines what the saved plan executes."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+
+def _rows(path) -> list[list[str]]:
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.reader(handle))
+
+
+@pytest.mark.parametrize("robot", ["two_link", "three_link"])
+def test_clearance_of_a_retimed_plan_is_in_executed_time(cli, tmp_path, robot):
+    """A plan retimed by ``--retime optimal`` executes its path under a time law (3.4 s, not the
+    8 s of the path): ``clearance --plan`` samples that executed motion, so its CSV is the plan's
+    own CSV (its clearance columns) row for row, text for text, and the worst time is the
+    plan's. It used to sample the path's own time (the worst at 6.014 s of 8 s)."""
+    plan, plan_csv, again = tmp_path / "p.json", tmp_path / "plan.csv", tmp_path / "clearance.csv"
+    planned = cli("plan", "--robot", robot, "--retime", "optimal", "--out", str(plan), "--csv", str(plan_csv))
+    assert planned.code == 0, planned.err
+    checked = cli("clearance", "--plan", str(plan), "--csv", str(again))
+    assert checked.code == 0, checked.err
+    ours, theirs = _rows(again), _rows(plan_csv)
+    width = len(ours[0])
+    assert ours[0] == theirs[0][:width] and "min_clearance" in ours[0]
+    assert len(ours) == len(theirs) > 1000
+    assert [row[:width] for row in theirs] == ours
+    duration = float(theirs[-1][0])
+    assert duration < 4.0  # executed, well under the path's 8 s: the test can tell the two apart
+    column = ours[0].index("min_clearance")
+    worst = min(ours[1:], key=lambda row: float(row[column]))
+    assert f"t = {float(worst[0]):.3f} s" in checked.out
