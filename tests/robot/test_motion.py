@@ -172,3 +172,21 @@ def test_a_time_that_is_not_a_number_is_refused_as_such(tmp_path, bad):
         with pytest.raises(TrajectoryError, match="finite numbers of seconds"):
             ask([0.5, bad])
     assert motion.configurations([0.5]).shape == (1, 3)  # a finite time still answers
+
+
+def test_a_time_outside_the_motion_is_refused_and_rounding_at_its_ends_is_not(tmp_path):
+    """The motion exists on [0, duration]: a time further out than TIME_TOLERANCE is refused as
+    such (it used to extrapolate the polynomials and usually end as 'out of reach'); the ends
+    themselves, and a rounding error past them, still answer."""
+    from arm_plan.robot.motion import TIME_TOLERANCE
+
+    _, _, motion = circling(tmp_path, 3, turns=1, limit=5 * np.pi)
+    T = motion.duration
+    slack = TIME_TOLERANCE * max(1.0, T)
+    for bad in (-1e-3, -2 * slack, T + 2 * slack, T + 1.0):
+        for ask in (motion.configurations, motion.state, motion.free_at):
+            with pytest.raises(TrajectoryError, match=r"must lie in \[0, .*\] s, got"):
+                ask([0.5, bad])
+    inside = motion.configurations([0.0, T])
+    edges = motion.configurations([-slack / 2, T + slack / 2])
+    np.testing.assert_allclose(edges, inside, rtol=0, atol=1e-6)

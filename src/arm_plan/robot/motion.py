@@ -50,7 +50,7 @@ if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
     from arm_plan.trajectory.polynomial import Trajectory
 
-__all__ = ["ANCHOR_DT", "ANCHOR_HALVINGS", "ANCHOR_STEP", "MAX_ANCHORS", "ArmMotion", "FreeDirections", "JointState"]
+__all__ = ["ANCHOR_DT", "ANCHOR_HALVINGS", "ANCHOR_STEP", "MAX_ANCHORS", "TIME_TOLERANCE", "ArmMotion", "FreeDirections", "JointState"]
 
 #: The anchors' step, seconds: the trajectory's own sample grid (the planner's and profiles' default ``dt``).
 ANCHOR_DT = 1e-3
@@ -63,6 +63,10 @@ ANCHOR_STEP = math.pi / 4
 
 #: How many times an interval may be halved (1 ms / 2**32 ~ 2e-13 s) before the motion is refused.
 ANCHOR_HALVINGS = 32
+
+#: Times asked of a motion may stray outside ``[0, duration]`` by this much (relative to
+#: ``max(1 s, duration)``: rounding); further out is refused, the motion not existing there.
+TIME_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -196,7 +200,7 @@ class ArmMotion:
 
     def free_at(self, t: ArrayLike) -> FloatArray | None:
         """``(n, N - 2)`` the free directions at executed times ``t`` (radians); None for two joints."""
-        return None if self.free is None else self._free(_times(t), 0)[0]
+        return None if self.free is None else self._free(_times(t, self.duration), 0)[0]
 
     def configurations(self, t: ArrayLike) -> FloatArray:
         """``(n, N)`` joint angles in radians at times ``t`` (seconds, any order): the whole turns of
@@ -205,15 +209,16 @@ class ArmMotion:
         Raises:
             UnreachableError: the arm cannot follow the motion (out of reach, singular, limits) at
                 one of the times (named first), or elsewhere along it.
-            TrajectoryError: a time is not a finite number.
+            TrajectoryError: a time is not a finite number, or is outside ``[0, duration]``
+                (beyond ``TIME_TOLERANCE``).
         """
-        times = _times(t)
+        times = _times(t, self.duration)
         return self._angles(times, self.tip.position(times), self.free_at(times))
 
     def state(self, t: ArrayLike) -> JointState:
         """Joint angles (as :meth:`configurations`), speeds and accelerations at times ``t``
         (seconds), from the exact derivatives of the tip and the free directions."""
-        times = _times(t)
+        times = _times(t, self.duration)
         f, df, ddf = self._free(times, 2)
         q = self._angles(times, self.tip.position(times), f if self.free is not None else None)
         dq, ddq = self.arm.joint_motion(q, self.tip.velocity(times), self.tip.acceleration(times), df, ddf)
@@ -279,10 +284,16 @@ class ArmMotion:
         return q
 
 
-def _times(t: ArrayLike) -> FloatArray:
-    """``t`` as a flat array of seconds, refused (:class:`TrajectoryError`) when a time is not finite."""
+def _times(t: ArrayLike, duration: float) -> FloatArray:
+    """``t`` as a flat array of seconds, refused (:class:`TrajectoryError`) when a time is not
+    finite or lies outside ``[0, duration]`` by more than rounding (``TIME_TOLERANCE`` relative):
+    the motion (its anchors' whole turns) exists only there."""
     times = np.asarray(t, dtype=float).reshape(-1)
     if not np.all(np.isfinite(times)):
         bad = times[~np.isfinite(times)][0]
         raise TrajectoryError(f"a motion's times must be finite numbers of seconds, got {bad!r}")
+    slack = TIME_TOLERANCE * max(1.0, duration)
+    outside = (times < -slack) | (times > duration + slack)
+    if outside.any():
+        raise TrajectoryError(f"a motion's times must lie in [0, {duration!r}] s, got {times[outside][0]!r}")
     return times
