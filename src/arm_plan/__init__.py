@@ -36,9 +36,9 @@ _EXPORTS = {
     "make_serial_urdf": "robot.urdf_writer",
     "make_two_link_urdf": "robot.urdf_writer",
     "ClearanceEngine": "clearance.engine",
-    "ClearanceProfile": "clearance.engine",
-    "Worst": "clearance.engine",
-    "assert_clear": "clearance.engine",
+    "ClearanceProfile": "clearance.profile",
+    "Worst": "clearance.profile",
+    "assert_clear": "clearance.profile",
     "plan": "planner",
     "Plan": "planner",
     "PlanOptions": "planner",
@@ -123,7 +123,8 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile, Worst, assert_clear
+    from arm_plan.clearance.engine import ClearanceEngine
+    from arm_plan.clearance.profile import ClearanceProfile, Worst, assert_clear
     from arm_plan.dynamics import JointLimits, JointProfile, joint_profile
     from arm_plan.errors import (
         ArmPlanError,

@@ -1,6 +1,7 @@
 """Clearances: exact signed distances of every body to every obstacle, and bounds between samples.
 
-- :mod:`.engine`: :class:`ClearanceEngine` (coal distances per timestep, clearance profiles);
+- :mod:`.engine`: :class:`ClearanceEngine` (coal distances per timestep);
+- :mod:`.profile`: its results, clearance profiles (:class:`~.profile.ClearanceProfile`, :func:`~.profile.assert_clear`);
 - :mod:`.shapes`, :mod:`.pinocchio_pairs`: obstacles as coal shapes; the (body, obstacle) pairs as
   a Pinocchio geometry model;
 - :mod:`.broad_phase`: bounding balls, so pairs that cannot be near are not computed;

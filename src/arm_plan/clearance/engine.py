@@ -22,7 +22,6 @@ margin (default 0: touching counts as a collision, the report's "within or on" r
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -30,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from arm_plan.clearance.broad_phase import BodyBalls, box_lower
 from arm_plan.clearance.pinocchio_pairs import PairModel
+from arm_plan.clearance.profile import ClearanceProfile, Worst, assert_clear
 from arm_plan.clearance.shapes import obstacle_shape
 from arm_plan.errors import ArmPlanError
 from arm_plan.geometry.obstacles import Obstacle, Shape
@@ -51,91 +51,6 @@ BATCH = 16
 #: 0.35 ms per obstacle to build (coal 3.0.3, pin 4.1.0): with more obstacles each call has enough
 #: pairs to amortise its overhead, and the one-copy model answers alone (the same floats).
 BATCH_OBSTACLES = 8
-
-
-class Worst(NamedTuple):
-    """Where a clearance is smallest.
-
-    Attributes:
-        time: seconds.
-        body: a URDF link name or ``"tip"``.
-        obstacle: index of the obstacle in the scenario.
-        clearance: signed distance in metres.
-        point: tip position ``(x, y)`` in metres at that time.
-    """
-
-    time: float
-    body: str
-    obstacle: int
-    clearance: float
-    point: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class ClearanceProfile:
-    """Clearances of every body to every obstacle at sampled times.
-
-    Attributes:
-        times: ``(n,)`` seconds.
-        points: ``(n, 2)`` tip positions in metres.
-        q: ``(n, N)`` joint angles in radians, or None for a point end-effector.
-        bodies: body names, URDF links first, then ``"tip"``.
-        clearances: ``(n, len(bodies), n_obstacles)`` signed distances in metres.
-        elbow: the elbow sign held throughout, or None for a point.
-    """
-
-    times: FloatArray
-    points: FloatArray
-    q: FloatArray | None
-    bodies: tuple[str, ...]
-    clearances: FloatArray
-    elbow: int | None = None
-
-    @property
-    def by_time(self) -> FloatArray:
-        """``(n,)`` smallest clearance over all bodies and obstacles at each time, metres."""
-        if self.clearances.shape[2] == 0:
-            return np.full(self.times.shape, np.inf)
-        return np.asarray(self.clearances.min(axis=(1, 2)), dtype=float)
-
-    @property
-    def min_clearance(self) -> float:
-        """Smallest clearance over the whole profile in metres (``inf`` without obstacles)."""
-        return float(self.by_time.min())
-
-    def _worst_of(self, values: FloatArray, body_index: int | None = None) -> Worst | None:
-        if values.size == 0:
-            return None
-        i, b, o = np.unravel_index(int(np.argmin(values)), values.shape)
-        body = self.bodies[int(b) if body_index is None else int(body_index)]
-        return Worst(float(self.times[i]), body, int(o), float(values[i, b, o]), (float(self.points[i, 0]), float(self.points[i, 1])))
-
-    @property
-    def worst(self) -> Worst | None:
-        """The time, body and obstacle of the smallest clearance; None without obstacles."""
-        return self._worst_of(self.clearances)
-
-    def worst_per_body(self) -> dict[str, Worst | None]:
-        """The smallest clearance of each body, with its time and obstacle."""
-        return {name: self._worst_of(self.clearances[:, b : b + 1, :], b) for b, name in enumerate(self.bodies)}
-
-    def is_clear(self, margin: float = 0.0) -> bool:
-        """True when every clearance is greater than ``margin`` metres."""
-        return self.min_clearance > margin
-
-
-def assert_clear(profile: ClearanceProfile, margin: float = 0.0) -> None:
-    """Pytest-friendly check that a profile stays more than ``margin`` metres from every obstacle.
-
-    Raises:
-        AssertionError: naming the worst time, body, obstacle, clearance and tip point.
-    """
-    worst = profile.worst
-    if worst is not None and not worst.clearance > margin:
-        raise AssertionError(
-            f"clearance {worst.clearance:.9g} m is not above the margin {margin:g} m: body {worst.body!r} vs "
-            f"obstacle {worst.obstacle} at t = {worst.time:.6g} s (tip at ({worst.point[0]:.6g}, {worst.point[1]:.6g}) m)"
-        )
 
 
 class Minimum(NamedTuple):
