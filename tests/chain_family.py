@@ -114,3 +114,22 @@ def oracle_clearances(c: Chain, q: np.ndarray, obstacles: list[tuple[tuple[float
                 out[i, k, o] = segment_distance(centre_, points[i, k], points[i, k + 1]) - radius - c.radius
             out[i, c.dof, o] = float(np.hypot(*(points[i, -1] - centre_))) - radius
     return out
+
+
+def vector_clearances(chain: Chain, q: np.ndarray, discs) -> np.ndarray:
+    """``(n, N + 1, discs)`` as :func:`oracle_clearances`, vectorised (numpy): the
+    links' directions accumulated, capsule-disc and tip-disc distances in closed form."""
+    q = np.atleast_2d(q)
+    angles = chain.yaw + np.cumsum(q * np.asarray(chain.axis_signs, dtype=float), axis=1)
+    steps = np.asarray(chain.lengths) * np.stack([np.cos(angles), np.sin(angles)], axis=-1).transpose(2, 0, 1)  # (2, n, N)
+    joints = np.concatenate([np.zeros((2, q.shape[0], 1)), np.cumsum(steps, axis=2)], axis=2) + np.asarray(chain.base[:2])[:, None, None]
+    a, b = joints[:, :, :-1, None], joints[:, :, 1:, None]  # (2, n, N, 1)
+    out = np.empty((q.shape[0], chain.dof + 1, len(discs)))
+    for o, (centre, radius) in enumerate(discs):
+        c = np.asarray(centre, dtype=float)[:, None, None, None]
+        ab, ac = b - a, c - a
+        t = np.clip((ab * ac).sum(axis=0) / (ab * ab).sum(axis=0), 0.0, 1.0)
+        nearest = a + t * ab
+        out[:, : chain.dof, o] = np.hypot(*(nearest - c))[..., 0] - radius - chain.radius
+        out[:, chain.dof, o] = np.hypot(*(joints[:, :, -1] - c[:, :, 0, 0])) - radius
+    return out

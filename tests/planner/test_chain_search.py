@@ -12,31 +12,11 @@ from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, plan
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.planner import chain_plan
 from arm_plan.planner.chain_path import joint_path_motion
-from arm_plan.planner.chain_search import MIN_SINE, Budget, certify_edge, node_ok, sampled_judge, search_chain
-from arm_plan.planner.chain_search import _same_branch as same_branch
+from arm_plan.planner.chain_search import Budget, sampled_judge, search_chain
 from arm_plan.robot.motion import ArmMotion
-from chain_family import Chain, oracle_clearances, oracle_joint_positions
+from chain_family import Chain, oracle_clearances, oracle_joint_positions, vector_clearances
 
 GAP_CHAIN = Chain(lengths=(3.0, 2.5, 2.0), radius=0.05, name="gap")
-
-
-def _clearances(chain: Chain, q: np.ndarray, discs) -> np.ndarray:
-    """``(n, N + 1, discs)`` as :func:`chain_family.oracle_clearances`, vectorised (numpy): the
-    links' directions accumulated, capsule-disc and tip-disc distances in closed form."""
-    q = np.atleast_2d(q)
-    angles = chain.yaw + np.cumsum(q * np.asarray(chain.axis_signs, dtype=float), axis=1)
-    steps = np.asarray(chain.lengths) * np.stack([np.cos(angles), np.sin(angles)], axis=-1).transpose(2, 0, 1)  # (2, n, N)
-    joints = np.concatenate([np.zeros((2, q.shape[0], 1)), np.cumsum(steps, axis=2)], axis=2) + np.asarray(chain.base[:2])[:, None, None]
-    a, b = joints[:, :, :-1, None], joints[:, :, 1:, None]  # (2, n, N, 1)
-    out = np.empty((q.shape[0], chain.dof + 1, len(discs)))
-    for o, (centre, radius) in enumerate(discs):
-        c = np.asarray(centre, dtype=float)[:, None, None, None]
-        ab, ac = b - a, c - a
-        t = np.clip((ab * ac).sum(axis=0) / (ab * ab).sum(axis=0), 0.0, 1.0)
-        nearest = a + t * ab
-        out[:, : chain.dof, o] = np.hypot(*(nearest - c))[..., 0] - radius - chain.radius
-        out[:, chain.dof, o] = np.hypot(*(joints[:, :, -1] - c[:, :, 0, 0])) - radius
-    return out
 
 
 def test_the_vectorised_oracle_is_chain_familys(tmp_path):
@@ -44,7 +24,7 @@ def test_the_vectorised_oracle_is_chain_familys(tmp_path):
     chain = Chain(lengths=(2.0, 1.0, 1.5, 0.7), radius=0.1, base=(0.5, -0.3, 0.2), yaw=0.4, signs=(1, -1, -1, 1))
     q = rng.uniform(-3, 3, (50, 4))
     discs = [((1.0, 2.0), 0.5), ((-2.0, 0.5), 0.3)]
-    np.testing.assert_allclose(_clearances(chain, q, discs), oracle_clearances(chain, q, discs), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(vector_clearances(chain, q, discs), oracle_clearances(chain, q, discs), rtol=0, atol=1e-12)
 
 
 def _gap_discs(gap: float = 0.24) -> list[tuple[tuple[float, float], float]]:
@@ -82,7 +62,7 @@ def test_the_gap_scenario_has_a_clear_motion_by_construction(tmp_path):
     tips = np.stack([np.zeros(n), np.linspace(3.0, 6.5, n)], axis=1)
     for elbow in (1, -1):
         q = arm.inverse_kinematics(tips, elbow, np.linspace(0.0, 1.0, n), True, np.full((n, 1), math.pi / 2))
-        assert _clearances(GAP_CHAIN, q, _gap_discs()).min() > 0.069
+        assert vector_clearances(GAP_CHAIN, q, _gap_discs()).min() > 0.069
 
 
 def test_every_tip_route_fails_but_the_joint_space_search_plans(gap_plan, monkeypatch):
@@ -94,7 +74,7 @@ def test_every_tip_route_fails_but_the_joint_space_search_plans(gap_plan, monkey
     assert result.free is not None and result.elbow in (1, -1)
     assert len(result.via_points) >= 1 and all(v.segment == 0 for v in result.via_points)
     assert any("tip route" in line for line in result.rejected)
-    true = check_plan(result, GAP_CHAIN, discs, _clearances)
+    true = check_plan(result, GAP_CHAIN, discs, vector_clearances)
     assert result.check == "certified" and result.certified_min_clearance is not None  # judged as a tip route's motion
     assert result.margin < result.certified_min_clearance <= true
     assert true < 0.07  # it went through the gap (0.07 m is the most link 3 can have there)
@@ -125,7 +105,7 @@ def test_a_four_joint_arm_threads_the_gap_with_an_orientation_and_a_hold(tmp_pat
     result = plan(scenario, arm)
     assert any("tip route" in line for line in result.rejected)
     assert {v.segment for v in result.via_points} == {0, 2}  # the hold gets none
-    check_plan(result, chain, discs, _clearances)
+    check_plan(result, chain, discs, vector_clearances)
     held = result.joint_motion.configurations(np.linspace(4.0, 5.0, 101))
     np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape), rtol=0, atol=1e-12)
 
@@ -150,66 +130,6 @@ def test_a_joint_path_becomes_knots_at_times_split_by_its_length(tmp_path):
     np.testing.assert_allclose(free.at(times[:2], 1), 0.0, atol=0)  # at rest at the start and the hold
     q = ArmMotion(arm, candidate.trajectory, 1, free).configurations(times)
     np.testing.assert_allclose(q, np.array([q0, q0, q1, q2]), rtol=0, atol=1e-9)
-
-
-def test_a_certified_edge_bound_is_below_the_dense_minimum(tmp_path):
-    """Random 3- and 4-joint arms (base moved and turned, axes mixed), random discs, random edges:
-    a clear edge's bound is at or below the oracle's minimum over 4001 samples and above the margin;
-    a blocked edge's blocking sample is at or below the margin by the oracle."""
-    rng = np.random.default_rng(20)
-    clear = blocked = tight = 0
-    for k in range(12):
-        dof = 3 + k % 2
-        chain = Chain(
-            lengths=tuple(float(v) for v in rng.uniform(1.0, 3.0, dof)),
-            radius=float(rng.choice([0.02, 0.1])),
-            base=(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), 0.0),
-            yaw=float(rng.uniform(-math.pi, math.pi)),
-            signs=tuple(int(s) for s in rng.choice([-1, 1], dof)),
-            name=f"edge{k}",
-        )
-        arm = Arm(chain.write(tmp_path))
-        reach = sum(chain.lengths)
-        discs = [
-            ((float(x), float(y)), float(r)) for x, y, r in zip(*rng.uniform(-reach, reach, (2, 4)), rng.uniform(0.2, 1.0, 4), strict=True)
-        ]
-        engine = ClearanceEngine([Obstacle(c, r) for c, r in discs], arm)
-        margin = float(rng.choice([0.0, 0.1]))
-        for _ in range(10):
-            qa = rng.uniform(-math.pi, math.pi, dof)
-            qb = qa + rng.uniform(-0.6, 0.6, dof)
-            check = certify_edge(engine, qa, qb, margin)
-            s = np.linspace(0.0, 1.0, 4001)[:, None]
-            dense = _clearances(chain, qa + s * (qb - qa), discs)
-            if check.clear:
-                assert check.bound > margin
-                assert check.bound <= dense.min() + 1e-9
-                clear += 1
-                tight += check.bound < margin + 0.5
-            else:
-                at = float(_clearances(chain, qa + check.where * (qb - qa), discs).min())
-                if check.bound <= margin:  # a sample at or below the margin (else undecided at the resolution)
-                    assert at <= margin + 1e-9 and abs(at - check.bound) <= 1e-9
-                    blocked += 1
-    assert clear >= 30 and blocked >= 10 and tight >= 10, (clear, blocked, tight)
-
-
-def test_an_edge_between_nodes_of_one_branch_keeps_the_elbow_sign(tmp_path):
-    chain = Chain(lengths=(2.0, 1.5, 1.0), signs=(1, -1, 1), yaw=0.7, name="branch")
-    arm = Arm(chain.write(tmp_path))
-    rng = np.random.default_rng(3)
-    kept = 0
-    for _ in range(400):
-        qa, qb = rng.uniform(-3, 3, 3), rng.uniform(-3, 3, 3)
-        for elbow in (1, -1):
-            if node_ok(arm, qa, elbow) and node_ok(arm, qb, elbow) and same_branch(arm, qa, qb, elbow):
-                s = np.linspace(0.0, 1.0, 1001)[:, None]
-                p = oracle_joint_positions(chain, qa + s * (qb - qa))
-                u1, u2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 1]
-                sine = (u1[:, 0] * u2[:, 1] - u1[:, 1] * u2[:, 0]) / (2.0 * 1.5)
-                assert np.all(elbow * sine >= MIN_SINE - 1e-12)
-                kept += 1
-    assert kept >= 30, kept
 
 
 def test_the_budget_message_names_the_segment_and_what_blocked(tmp_path):

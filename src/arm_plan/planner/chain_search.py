@@ -8,20 +8,13 @@ plan as the plan's representation requires.
 1. **Waypoint configurations.** Per waypoint, :data:`SAMPLES` free-direction samples (for N = 3 the
    last link's direction evenly over a turn; for N >= 4 uniform random, seeded; a waypoint's
    ``orientation`` fixes the last link's), solved by inverse kinematics with the elbow sign; kept
-   when :func:`node_ok` (every joint :data:`KEEP` rad inside its limits, :math:`e \\sin(a_2 - a_1)
-   \\ge` :data:`MIN_SINE`) and clear by the margin plus the slack; at most :data:`ROOTS` of them,
+   when :func:`~.joint_edges.node_ok` (every joint :data:`~.joint_edges.KEEP` rad inside its limits, :math:`e \\sin(a_2 - a_1)
+   \\ge` :data:`~.joint_edges.MIN_SINE`) and clear by the margin plus the slack; at most :data:`ROOTS` of them,
    spread over the kept ones, are the trees' roots. The configuration reached at a waypoint starts
    the next segment (a segment between two equal waypoints holds that configuration).
-2. **Certified straight edges** (:func:`certify_edge`). Along :math:`q(s) = q_a + s (q_b - q_a)`,
-   :math:`s \\in [0, 1]`, link k turns at the constant rate :math:`|\\Delta a_k| = |\\sum_{i \\le k}
-   s_i \\Delta q_i|` per unit s, so every point of body b moves at most :math:`V_b = \\sum_k
-   \\mathrm{lever}_{b,k} |\\Delta a_k|` (:attr:`ClearanceEngine.levers`) and, on an interval of
-   half-width h about a sample c, every clearance of body b is at least :math:`d_b(c) - h V_b`.
-   Intervals are split in two until that bound exceeds the margin everywhere (clear), or a sample is
-   at or below it (blocked), or :math:`h \\max_b V_b` falls below :data:`RESOLUTION` m (blocked:
-   undecided). The elbow sign: :math:`a_2 - a_1` is linear in q, so :math:`e \\sin(a_2 - a_1) \\ge`
-   :data:`MIN_SINE` along the edge iff it holds at both ends in one branch; joint limits: the box is
-   convex, the ends suffice.
+2. **Certified straight edges** (:func:`~.joint_edges.certify_edge`, :mod:`.joint_edges`): the
+   bodies' speeds along a straight edge in q bound every clearance between samples; intervals are
+   split until clear or blocked. An edge between nodes of one branch keeps the elbow rule.
 3. **RRT-Connect** in q (Euclidean metric, steps of at most :data:`STEP` rad, samples uniform in the
    limit box, rejected where the elbow rule fails), every edge certified with the margin plus
    :data:`SLACK` of the reach (room for the trajectory between nodes). Budget: :class:`Budget`
@@ -47,12 +40,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.errors import UnreachableError
 from arm_plan.planner.chain_path import halved, joint_path_motion
 from arm_plan.planner.checks import ELBOWS, FinalCheck
+from arm_plan.planner.joint_edges import KEEP, certify_edge, node_ok, nodes_ok, same_branch
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.timing import Candidate
 from arm_plan.robot.motion import ArmMotion, FreeDirections
@@ -61,22 +54,14 @@ from arm_plan.trajectory.time_law import TimedPath
 from arm_plan.types import ElbowSign, FloatArray
 
 if TYPE_CHECKING:
-    from arm_plan.robot.arm import Arm
+    pass
 
-__all__ = ["Budget", "ChainSearch", "EdgeCheck", "Judge", "certify_edge", "node_ok", "sampled_judge", "search_chain"]
+__all__ = ["Budget", "ChainSearch", "Judge", "sampled_judge", "search_chain"]
 
-#: |sin(a_2 - a_1)| every node and edge keeps (links 1 and 2 away from stretched and folded).
-MIN_SINE = 0.1
-#: Radians every node keeps from each joint limit.
-KEEP = 0.05
 #: Largest edge of the trees, radians (Euclidean in q).
 STEP = 0.3
 #: Every tree edge and shortcut is certified above the margin plus this fraction of the reach, metres per metre.
 SLACK = 0.002
-#: First sampling of an edge: intervals whose bound moves a body by at most this fraction of the reach.
-FIRST_PASS = 0.04
-#: An interval still undecided when its bound moves a body by less than this (metres) counts as blocked.
-RESOLUTION = 1e-4
 #: Free-direction samples tried per waypoint and elbow, and roots kept among the clear ones.
 SAMPLES = 72
 ROOTS = 8
@@ -103,25 +88,6 @@ class Budget:
         return f"{self.nodes} nodes per segment and elbow, {self.seconds:g} s, {SAMPLES} free-direction samples per waypoint"
 
 
-class EdgeCheck(NamedTuple):
-    """A straight joint edge judged.
-
-    Attributes:
-        clear: every configuration of the edge is above the margin (certified).
-        bound: clear: a certified lower bound on every clearance along the edge, metres; blocked:
-            the smallest value found (a sample's clearance, or the bound left undecided).
-        samples: configurations whose distances were computed.
-        where: blocked: the edge parameter s in [0, 1] of the blocking sample; clear: NaN.
-        pair: blocked: (body index, obstacle index) of the blocking pair; clear: None.
-    """
-
-    clear: bool
-    bound: float
-    samples: int
-    where: float
-    pair: tuple[int, int] | None
-
-
 class ChainSearch(NamedTuple):
     """A clear motion found by the joint-space search: what :func:`.chain_plan.plan_chain` needs.
 
@@ -140,69 +106,6 @@ class ChainSearch(NamedTuple):
     nodes: int
 
 
-def certify_edge(engine: ClearanceEngine, qa: FloatArray, qb: FloatArray, margin: float) -> EdgeCheck:
-    """Judge the straight edge from ``qa`` to ``qb`` (joint angles, radians) against ``margin``
-    metres (see the module docstring, step 2)."""
-    arm = engine.arm
-    assert arm is not None
-    dq = np.asarray(qb, dtype=float) - np.asarray(qa, dtype=float)
-    if not engine.obstacles:
-        return EdgeCheck(True, math.inf, 0, math.nan, None)
-    turns = np.abs(np.cumsum(np.asarray(arm.axis_signs, dtype=float) * dq))
-    speed = engine.levers @ turns  # (bodies,) metres per unit s
-    top = float(speed.max())
-    count = max(1, math.ceil(top / (2 * FIRST_PASS * arm.reach)))
-    centres, half = (np.arange(count) + 0.5) / count, 0.5 / count
-    bound, samples = math.inf, 0
-    while True:
-        q = np.asarray(qa, dtype=float) + centres[:, None] * dq
-        d = engine.distances(q)
-        samples += centres.size
-        per_body = d.min(axis=2)  # (n, bodies)
-        low = per_body.min(axis=1)
-        if np.any(low <= margin):
-            i = int(np.flatnonzero(low <= margin)[0])
-            b, o = np.unravel_index(int(np.argmin(d[i])), d[i].shape)
-            return EdgeCheck(False, float(low[i]), samples, float(centres[i]), (int(b), int(o)))
-        lower = (per_body - half * speed).min(axis=1)
-        done = lower > margin
-        if np.any(done):
-            bound = min(bound, float(lower[done].min()))
-        if np.all(done):
-            return EdgeCheck(True, bound, samples, math.nan, None)
-        if half * top <= RESOLUTION:
-            i = int(np.flatnonzero(~done)[0])
-            b, o = np.unravel_index(int(np.argmin(d[i])), d[i].shape)
-            return EdgeCheck(False, float(lower[i]), samples, float(centres[i]), (int(b), int(o)))
-        rest = centres[~done]
-        half /= 2
-        centres = np.sort(np.concatenate([rest - half, rest + half]))
-
-
-def _elbow_angle(arm: Arm, q: FloatArray, elbow: ElbowSign) -> FloatArray:
-    """``elbow (a_2 - a_1) = elbow (phi_2 - phi_1 + s_2 q_2)``, radians, for ``q`` (..., N): linear in q."""
-    offsets, signs = arm.link_offsets, arm.axis_signs
-    return np.asarray(elbow * (offsets[1] - offsets[0] + signs[1] * np.asarray(q, dtype=float)[..., 1]), dtype=float)
-
-
-def _nodes_ok(arm: Arm, q: FloatArray, elbow: ElbowSign) -> NDArray[np.bool_]:
-    """:func:`node_ok` of each row of ``q`` (n, N)."""
-    inside = np.all((q >= arm.lower + KEEP) & (q <= arm.upper - KEEP), axis=-1)
-    out: NDArray[np.bool_] = inside & (np.sin(_elbow_angle(arm, q, elbow)) >= MIN_SINE)
-    return out
-
-
-def node_ok(arm: Arm, q: FloatArray, elbow: ElbowSign) -> bool:
-    """Every joint at least :data:`KEEP` rad inside its limits and ``elbow sin(a_2 - a_1) >= MIN_SINE``."""
-    return bool(_nodes_ok(arm, np.asarray(q, dtype=float)[np.newaxis], elbow)[0])
-
-
-def _same_branch(arm: Arm, qa: FloatArray, qb: FloatArray, elbow: ElbowSign) -> bool:
-    """Both ends (each :func:`node_ok`) in one branch of ``elbow sin(a_2 - a_1) >= MIN_SINE``: then so is the edge."""
-    ends = _elbow_angle(arm, np.stack([qa, qb]), elbow)
-    return bool(math.floor(ends[0] / (2 * math.pi)) == math.floor(ends[1] / (2 * math.pi)))
-
-
 class _Search:
     """One elbow's search: its engine, margins, budget and random generator, and what blocked."""
 
@@ -218,7 +121,7 @@ class _Search:
         self.queue: list[FloatArray] = []
 
     def edge_ok(self, qa: FloatArray, qb: FloatArray) -> bool:
-        if not (node_ok(self.arm, qb, self.elbow) and _same_branch(self.arm, qa, qb, self.elbow)):
+        if not (node_ok(self.arm, qb, self.elbow) and same_branch(self.arm, qa, qb, self.elbow)):
             return False
         check = certify_edge(self.engine, qa, qb, self.edge_margin)
         if check.pair is not None:
@@ -253,7 +156,7 @@ class _Search:
         """A random configuration inside the limits (less KEEP) with the elbow rule, drawn in batches."""
         while not self.queue:
             q = self.rng.uniform(self.arm.lower + KEEP, self.arm.upper - KEEP, (256, self.arm.dof))
-            self.queue = list(q[_nodes_ok(self.arm, q, self.elbow)])
+            self.queue = list(q[nodes_ok(self.arm, q, self.elbow)])
         return self.queue.pop()
 
     def out_of_budget(self) -> bool:

@@ -37,10 +37,11 @@ import numpy as np
 from arm_plan.errors import UnreachableError
 from arm_plan.planner.checks import Judges
 from arm_plan.planner.descent import Proposal, propose
+from arm_plan.planner.joint_travel import motion_or_inf
 from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION
 from arm_plan.planner.outcome import Placement, Rejection
 from arm_plan.planner.routing import Route
-from arm_plan.planner.surrogate import Model, motion_or_inf
+from arm_plan.planner.surrogate import Model
 from arm_plan.planner.timing import Candidate, build_candidate
 from arm_plan.planner.trial import Trial, moved
 from arm_plan.planner.verdict import Verdict

@@ -37,13 +37,13 @@ from arm_plan.errors import PlanningError
 from arm_plan.planner.checks import NO_PLAN, JudgeFn, allowed_elbows, check_base, check_reach, check_waypoints
 from arm_plan.planner.context import Context
 from arm_plan.planner.joint_space import search_joint_space
+from arm_plan.planner.joint_travel import motion_or_inf
 from arm_plan.planner.options import PlanOptions
 from arm_plan.planner.outcome import Attempt, Placement, Rejection
 from arm_plan.planner.refinements import Tactics, refine
 from arm_plan.planner.result import Plan
 from arm_plan.planner.routing import NoGap, Route, routes
 from arm_plan.planner.strategies import STRATEGIES
-from arm_plan.planner.surrogate import motion_or_inf
 from arm_plan.planner.timing import Candidate
 from arm_plan.scenario import Scenario
 from arm_plan.types import ElbowSign

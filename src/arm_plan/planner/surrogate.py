@@ -29,7 +29,7 @@ for :math:`j < n = (P + 1)/2`: one constant matrix per order, inverted once.
   :data:`CLEARANCE_SAMPLES` + 1 fractions, the smallest lowered to the vertex of the parabola
   through it and its neighbours;
 - with an arm and ``motion``, the joint motion :math:`\\sum |\\Delta q_1| + |\\Delta q_2|` in
-  radians between consecutive inverse-kinematics samples, :data:`MOTION_SAMPLES` per segment
+  radians between consecutive inverse-kinematics samples, :data:`~.joint_travel.MOTION_SAMPLES` per segment
   (each difference wrapped to :math:`(-\\pi, \\pi]`): the total variation of the joint path.
 
 Samples miss what happens between them, so the model only proposes; the checks decide.
@@ -47,26 +47,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.errors import UnreachableError
+from arm_plan.planner.joint_travel import MOTION_SAMPLES, wrapped_motion
 from arm_plan.planner.result import ViaPoint
 from arm_plan.planner.timing import HOLD_TOLERANCE
 from arm_plan.scenario import Mode, Obstacle, Polygon, Scenario
-from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import FloatArray
 
 if TYPE_CHECKING:
     from arm_plan.clearance.engine import ClearanceEngine
-    from arm_plan.robot.arm import Arm
 
 __all__ = [
     "CLEARANCE_SAMPLES",
     "LENGTH_PANELS",
-    "MOTION_SAMPLES",
     "POINT_SAMPLES",
     "POLYGON_NEWTON_STEPS",
     "REFINE_BAND",
     "Evaluation",
     "Model",
-    "joint_motion",
 ]
 
 BoolArray = NDArray[np.bool_]
@@ -82,8 +79,6 @@ REFINE_BAND = 0.25
 POLYGON_NEWTON_STEPS = 3
 #: Gauss-Legendre panels of 8 nodes per segment for the path length.
 LENGTH_PANELS = 4
-#: Inverse-kinematics samples per segment for the joint motion (one more with both ends).
-MOTION_SAMPLES = 400
 
 
 @lru_cache(maxsize=8)
@@ -108,37 +103,6 @@ def _gauss(panels: int) -> tuple[FloatArray, FloatArray]:
     nodes = ((edges[:-1, None] + edges[1:, None]) / 2 + np.diff(edges)[:, None] / 2 * x).ravel()
     weights = (np.diff(edges)[:, None] / 2 * w).ravel()
     return nodes, weights
-
-
-def _wrapped_motion(q: FloatArray) -> FloatArray:
-    """``sum |dq|`` along axis -2 of ``(..., samples, joints)`` radians, differences wrapped."""
-    dq = np.diff(q, axis=-2)
-    dq = (dq + math.pi) % (2 * math.pi) - math.pi
-    out: FloatArray = np.sum(np.abs(dq), axis=(-2, -1))
-    return out
-
-
-def joint_motion(arm: Arm, trajectory: Trajectory, elbow: int, samples: int = MOTION_SAMPLES) -> float:
-    """Total joint motion :math:`\\sum |\\Delta q_1| + |\\Delta q_2|` (radians) of ``arm`` following
-    ``trajectory`` with ``elbow``: inverse kinematics at ``samples`` + 1 times per segment.
-
-    Raises:
-        UnreachableError: a sample is out of reach.
-    """
-    knots = trajectory.knots
-    f = np.linspace(0.0, 1.0, samples + 1)
-    times = (knots[:-1, None] + f[None, :] * np.diff(knots)[:, None]).ravel()
-    q = arm.inverse_kinematics(trajectory.position(times), elbow, times)
-    return float(_wrapped_motion(q))
-
-
-def motion_or_inf(arm: Arm, trajectory: Trajectory, elbow: int) -> float:
-    """:func:`joint_motion` in radians, ``inf`` when a sample is out of reach (between a judge's
-    samples): such a trajectory never counts as less motion."""
-    try:
-        return joint_motion(arm, trajectory, elbow)
-    except UnreachableError:
-        return math.inf
 
 
 @dataclass(frozen=True)
@@ -389,7 +353,7 @@ class Model:
                 assert self.engine.arm is not None
                 fine = np.einsum("bsid,if->bsfd", b, self._vm).reshape(-1, 2)
                 q = self.engine.arm.inverse_kinematics(fine, self.elbow).reshape(batch, -1, 2)
-                motion = _wrapped_motion(q)
+                motion = wrapped_motion(q)
         except UnreachableError:
             if batch == 1:
                 pairs = segments * len(self.engine.bodies) * self._obstacle_count
