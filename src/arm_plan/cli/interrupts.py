@@ -93,7 +93,8 @@ def interrupts_raise() -> Iterator[None]:
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
+        if _Pending.again:  # our timer is armed: cancel it (a timer of the caller's is left alone)
+            signal.setitimer(signal.ITIMER_REAL, 0)
         sys.unraisablehook = _Previous.hook
         for signum in ours:
             handler = previous[signum]
