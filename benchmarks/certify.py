@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-import arm_plan.planner.checks as checks
+import arm_plan.planner.judges as judges
 from arm_plan import Arm, ClearanceEngine, Obstacle, PlanOptions, Trajectory, load_scenario, plan
 from arm_plan.clearance.certify import Certification, certify, speed_bounds
 from arm_plan.clearance.engine import Worst
@@ -176,10 +176,10 @@ def main() -> None:
     options = PlanOptions(mode="straight", shift="bisect")
     results = {}
     for label, function in (("old", old_certify), ("new", certify)):
-        checks.certify = function  # the planner's judges certify through this name
+        judges.certify = function  # the planner's judges certify through this name
         result = plan(scenario, arm, options)
         results[label] = (result.queries, median_time(lambda: plan(scenario, arm, options), 3), result.certified_min_clearance)
-    checks.certify = certify
+    judges.certify = certify
     (q_old, t_old, b_old), (q_new, t_new, b_new) = results["old"], results["new"]
     print(
         f"| Task 3 straight + bisect (plan) | {q_old} | {q_new} | {q_new / q_old:.4f} | {t_old * 1e3:.1f} | {t_new * 1e3:.1f} | "

@@ -17,10 +17,11 @@ from arm_plan import Arm, Obstacle, PlanningError, Scenario, Waypoint, plan
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.io.plan_file import load_plan
 from arm_plan.planner import search as search_module
-from arm_plan.planner.checks import allowed_elbows, certified_judge
+from arm_plan.planner.checks import allowed_elbows
 from arm_plan.planner.cspace_grid import BLOCKED, CLEAR, ElbowGrid, displacement_bound
 from arm_plan.planner.cspace_search import connect, segment_clear
 from arm_plan.planner.joint_space import search_joint_space
+from arm_plan.planner.judges import certified_judge
 from arm_plan.planner.timing import given_trajectory
 from arm_plan.robot.urdf_writer import make_two_link_urdf
 from urdf_family import family, oracle_clearances, write_family

@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-import arm_plan.planner.checks as checks
 import arm_plan.planner.common_shift as stepping
+import arm_plan.planner.judges as judges
 from arm_plan import Arm, ClearanceEngine, Obstacle, Scenario, Waypoint, load_scenario, plan
 from arm_plan.planner import PlanOptions
 from arm_plan.planner.screen import screen
@@ -91,17 +91,17 @@ def _point_scenarios() -> list[tuple[str, Scenario, Arm | None]]:
 def test_bisect_gives_the_plain_bisections_answer_with_one_certificate(label, scenario, arm, monkeypatch):
     options = PlanOptions(mode="straight", shift="bisect")
     calls = {"certify": 0}
-    certify = checks.certify
+    certify = judges.certify
 
     def counting(*args, **kwargs):
         calls["certify"] += 1
         return certify(*args, **kwargs)
 
-    monkeypatch.setattr(checks, "certify", counting)
+    monkeypatch.setattr(judges, "certify", counting)
     fast = plan(scenario, arm, options)
     fast_certificates = calls["certify"]
     # The plain bisection: every step (and every midpoint) certified, no root-finding.
-    monkeypatch.setattr(checks.CertifiedJudge, "screen", lambda self, elbow: self.search(elbow))
+    monkeypatch.setattr(judges.CertifiedJudge, "screen", lambda self, elbow: self.search(elbow))
     monkeypatch.setattr(stepping, "_root", lambda *args: None)
     calls["certify"] = 0
     plain = plan(scenario, arm, options)

@@ -110,7 +110,7 @@ def test_the_plans_minimum_is_never_above_its_profiles_with_a_moving_end():
 
 def test_a_verdict_certifies_only_its_own_trajectory_and_tightness():
     from arm_plan.clearance.certify import certify
-    from arm_plan.planner.checks import certified_judge, final_check
+    from arm_plan.planner.judges import certified_judge, final_check
     from arm_plan.planner.verdict import Verdict
 
     disc = Obstacle((10.0, 0.0), 1.0)

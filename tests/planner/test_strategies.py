@@ -17,8 +17,8 @@ import arm_plan.planner as planner
 from arm_plan import Arm, load_scenario
 from arm_plan.clearance.engine import Worst
 from arm_plan.planner import CHECKS, SHIFTS, PlanOptions
-from arm_plan.planner.checks import JUDGES, CertifiedJudge, SampledJudge
 from arm_plan.planner.context import Context
+from arm_plan.planner.judges import JUDGES, CertifiedJudge, SampledJudge
 from arm_plan.planner.outcome import Attempt, Rejection
 from arm_plan.planner.refinements import Refinement, refine
 from arm_plan.planner.routing import Route

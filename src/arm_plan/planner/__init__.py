@@ -10,7 +10,7 @@
 - :mod:`.timing`: time split, knot velocities (holds included), the trajectory through the knots;
 - :mod:`.outcome`: a clear :class:`~.outcome.Placement` or a :class:`~.outcome.Rejection`, and the
   :class:`~.outcome.Attempt` pairing one with its route and elbow;
-- :mod:`.screen`, :mod:`.checks`: the screen; waypoint, base and elbow checks; the judges
+- :mod:`.screen`, :mod:`.checks`, :mod:`.judges`: the screen; waypoint, base and elbow checks; the judges
   (certified, sampled) and the final check;
 - :mod:`.context`: :class:`~.context.Context`, what every step of one plan needs (scenario,
   engine, margin, mode, options, judge, strategy, counters);

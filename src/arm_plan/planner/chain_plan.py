@@ -40,8 +40,9 @@ import numpy as np
 
 from arm_plan.errors import PlanningError, UnreachableError
 from arm_plan.planner.chain_search import search_chain
-from arm_plan.planner.checks import ELBOWS, NO_PLAN, FinalCheck, check_waypoints
+from arm_plan.planner.checks import ELBOWS, NO_PLAN, check_waypoints
 from arm_plan.planner.context import Context
+from arm_plan.planner.judges import FinalCheck
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.options import CERTIFIED_TIGHTNESS, PlanOptions
 from arm_plan.planner.orientation import check_orientations

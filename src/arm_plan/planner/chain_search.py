@@ -44,8 +44,9 @@ import numpy as np
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.errors import UnreachableError
 from arm_plan.planner.chain_path import halved, joint_path_motion
-from arm_plan.planner.checks import ELBOWS, FinalCheck
+from arm_plan.planner.checks import ELBOWS
 from arm_plan.planner.joint_edges import KEEP, certify_edge, node_ok, nodes_ok, same_branch
+from arm_plan.planner.judges import FinalCheck
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.timing import Candidate
 from arm_plan.robot.motion import ArmMotion, FreeDirections

@@ -1,4 +1,4 @@
-"""Checks: waypoints and the arm's base against obstacles, elbow signs, and whether a trajectory is clear.
+"""Checks: waypoints and the arm's base against obstacles, elbow signs, and a trajectory's sampled clearance.
 
 - A waypoint inside or on an obstacle inflated by the margin, or out of the arm's reach, has no
   plan. With an arm, the engine's clearances of every body at the waypoints decide the rest: a
@@ -8,32 +8,23 @@
 - **Sampled check** (:func:`check_trajectory`): clearances every ``dt`` seconds, and every local
   minimum that could be the worst refined by a golden-section search between its neighbouring
   samples, so a tangent that touches an obstacle between two samples is still seen.
-- **Certified check**: :func:`arm_plan.clearance.certify.certify`, a lower bound valid between samples,
-  after a screen (:mod:`.screen`) that rejects at once what a sample already shows blocked.
-- **Judges** (the :class:`Judge` protocol): the two ways of deciding "clear", chosen once per plan
-  from ``PlanOptions.check`` (:data:`JUDGES`): :class:`CertifiedJudge` and :class:`SampledJudge`.
-  Each gives, per elbow sign, the function that decides during the search, a cheap screen for the
-  report's shift steps, an optional finer verification (:class:`Judges`), and the final check of
-  the winner (:class:`FinalCheck`).
+
+The certified check and the judges that decide "clear" with one or the other are in :mod:`.judges`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from arm_plan.clearance.certify import certify
 from arm_plan.clearance.engine import ClearanceEngine, ClearanceProfile, Worst
 from arm_plan.errors import PlanningError, UnreachableError
 from arm_plan.planner.messages import fmt, waypoint_names
-from arm_plan.planner.options import CERTIFIED_TIGHTNESS, COARSE_FACTOR, SEARCH_MIN_INTERVAL, Check
 from arm_plan.planner.outcome import Rejection
-from arm_plan.planner.screen import Screener, screen
-from arm_plan.planner.verdict import Verdict
 from arm_plan.scenario import Scenario
 from arm_plan.trajectory.polynomial import Trajectory
 from arm_plan.types import ElbowSign, FloatArray
@@ -43,31 +34,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ELBOWS",
-    "JUDGES",
     "NO_PLAN",
-    "CertifiedJudge",
-    "FinalCheck",
-    "Judge",
-    "JudgeFn",
-    "Judges",
-    "SampledJudge",
     "allowed_elbows",
-    "certified_judge",
     "check_base",
     "check_reach",
     "check_trajectory",
     "check_waypoints",
     "clear_elbows",
-    "final_check",
-    "make_judge",
-    "sampled_judge",
-    "screen_judge",
 ]
 
 #: Both elbow signs, +1 first.
 ELBOWS: tuple[ElbowSign, ElbowSign] = (1, -1)
-#: Decides whether one trajectory is clear.
-JudgeFn = Callable[[Trajectory], Verdict]
 #: What every proof that no plan exists says first.
 NO_PLAN = "no plan can exist"
 
@@ -251,168 +228,3 @@ def _golden_minima(
         f2 = np.where(left, new_f2, f_probe)
     take_first = f1 <= f2
     return np.where(take_first, f1, f2), np.where(take_first, x1, x2)
-
-
-def sampled_judge(engine: ClearanceEngine, elbow: ElbowSign | None, dt: float, margin: float) -> JudgeFn:
-    """Clear when the refined sampled minimum (samples every ``dt`` seconds) exceeds ``margin`` metres."""
-
-    def judge(trajectory: Trajectory) -> Verdict:
-        worst = check_trajectory(engine, trajectory, elbow, dt)[1]
-        return Verdict(worst is None or worst.clearance > margin, worst)
-
-    return judge
-
-
-def screen_judge(engine: ClearanceEngine, elbow: ElbowSign | None, margin: float, screener: Screener | None = None) -> JudgeFn:
-    """Clear when a screen (:func:`.screen.screen`: samples and refined local minima) stays above
-    ``margin``: not a proof of "clear", but a value at or below the margin proves "blocked"."""
-    screened = screener or Screener(engine)
-
-    def judge(trajectory: Trajectory) -> Verdict:
-        worst = screened(trajectory, elbow)
-        return Verdict(worst is None or worst.clearance > margin, worst)
-
-    return judge
-
-
-def certified_judge(engine: ClearanceEngine, elbow: ElbowSign | None, margin: float, screener: Screener | None = None) -> JudgeFn:
-    """Clear when certification proves the clearance exceeds ``margin`` everywhere; an interval
-    still undecided at ``SEARCH_MIN_INTERVAL`` counts as not clear. A screen runs first: when it
-    finds a clearance at or below the margin the trajectory is blocked and no certificate is
-    computed. The certificate is tight (``CERTIFIED_TIGHTNESS``), so the winner's serves as the
-    final check; the verdict keeps the smallest clearance evaluated by either."""
-    screened = screener or Screener(engine)
-
-    def judge(trajectory: Trajectory) -> Verdict:
-        first = screened(trajectory, elbow)
-        if first is not None and first.clearance <= margin:
-            return Verdict(False, first, sampled=first)
-        result = certify(engine, trajectory, elbow, margin, min_interval=SEARCH_MIN_INTERVAL, tightness=CERTIFIED_TIGHTNESS)
-        worst = _smaller(result.sampled, first)
-        if result.is_clear:
-            deciding = None if worst is None else worst._replace(clearance=float(result.lower_bound))
-            return Verdict(True, deciding, result, worst, trajectory)
-        return Verdict(False, worst, result, worst, trajectory)
-
-    return judge
-
-
-def _smaller(first: Worst | None, second: Worst | None) -> Worst | None:
-    if first is None or (second is not None and second.clearance < first.clearance):
-        return second
-    return first
-
-
-def final_check(
-    engine: ClearanceEngine,
-    trajectory: Trajectory,
-    elbow: ElbowSign | None,
-    margin: float,
-    verdict: Verdict | None = None,
-    screener: Screener | None = None,
-) -> tuple[Worst | None, float]:
-    """The smallest clearance found (the smaller of the certification's own samples, dense where
-    the clearance is smallest, and a screen's refined minima) and the tight certified bound in
-    metres. ``verdict``: a certified judge's verdict on ``trajectory``, whose certificate (when
-    computed with ``tightness=CERTIFIED_TIGHTNESS``) and samples are used instead of new ones.
-    ``screener``: the plan's screener (its last answer is reused), else a plain screen."""
-    certified = None if verdict is None or verdict.trajectory is not trajectory else verdict.certification
-    if verdict is not None and certified is not None and certified.tightness == CERTIFIED_TIGHTNESS:
-        return verdict.sampled, float(certified.lower_bound)
-    certified = certify(engine, trajectory, elbow, margin, tightness=CERTIFIED_TIGHTNESS)
-    screened = screener(trajectory, elbow) if screener is not None else screen(engine, trajectory, elbow)
-    return _smaller(certified.sampled, screened), float(certified.lower_bound)
-
-
-class FinalCheck(NamedTuple):
-    """The winner's final check: the smallest clearance found and where (None without obstacles),
-    the certified lower bound in metres (None for the sampled check), and the clearance profile
-    when the check sampled it anyway (the sampled check), else None (computed on first use)."""
-
-    worst: Worst | None
-    bound: float | None
-    profile: ClearanceProfile | None
-
-
-class Judges(NamedTuple):
-    """One elbow's judges: ``search`` decides "clear" while placing, ``screen`` tries the report's
-    shift steps cheaply first (None: ``search`` itself), ``verify`` re-judges a placement found
-    (None: no second look)."""
-
-    search: JudgeFn
-    screen: JudgeFn | None
-    verify: JudgeFn | None
-
-
-class Judge(Protocol):
-    """How "clear" is decided, chosen once per plan (``PlanOptions.check``)."""
-
-    check: Check
-
-    def judges(self, elbow: ElbowSign | None) -> Judges:
-        """The judges of one elbow sign (None: a point end-effector)."""
-        ...
-
-    def final(self, trajectory: Trajectory, elbow: ElbowSign | None, verdict: Verdict | None) -> FinalCheck:
-        """The final check of the chosen trajectory; ``verdict``: its search verdict, if any."""
-        ...
-
-
-class CertifiedJudge:
-    """Certification (:func:`certified_judge`) decides; a screen first (:func:`screen_judge`),
-    sharing the plan's :class:`~.screen.Screener` so a trajectory screened is not screened again."""
-
-    check: Check = "certified"
-
-    def __init__(self, engine: ClearanceEngine, margin: float, screener: Screener) -> None:
-        self.engine, self.margin, self.screener = engine, margin, screener
-
-    def search(self, elbow: ElbowSign | None) -> JudgeFn:
-        """The certifying judge."""
-        return certified_judge(self.engine, elbow, self.margin, self.screener)
-
-    def screen(self, elbow: ElbowSign | None) -> JudgeFn | None:
-        """The screen that the report's shift steps try first."""
-        return screen_judge(self.engine, elbow, self.margin, self.screener)
-
-    def judges(self, elbow: ElbowSign | None) -> Judges:
-        """Certify while placing, screen the shift steps first, no second look."""
-        return Judges(self.search(elbow), self.screen(elbow), None)
-
-    def final(self, trajectory: Trajectory, elbow: ElbowSign | None, verdict: Verdict | None) -> FinalCheck:
-        """:func:`final_check`, reusing the winner's certificate."""
-        worst, bound = final_check(self.engine, trajectory, elbow, self.margin, verdict=verdict, screener=self.screener)
-        return FinalCheck(worst, bound, None)
-
-
-class SampledJudge:
-    """Samples decide (:func:`sampled_judge`): the search samples :data:`COARSE_FACTOR` times more
-    coarsely than ``dt`` seconds, a placement found is verified at ``dt``."""
-
-    check: Check = "sampled"
-
-    def __init__(self, engine: ClearanceEngine, margin: float, dt: float) -> None:
-        self.engine, self.margin, self.dt = engine, margin, dt
-
-    def judges(self, elbow: ElbowSign | None) -> Judges:
-        """The coarse judge, no separate screen, the fine verification."""
-        coarse = sampled_judge(self.engine, elbow, COARSE_FACTOR * self.dt, self.margin)
-        return Judges(coarse, None, sampled_judge(self.engine, elbow, self.dt, self.margin))
-
-    def final(self, trajectory: Trajectory, elbow: ElbowSign | None, verdict: Verdict | None) -> FinalCheck:
-        """The profile every ``dt`` and its refined minimum (:func:`check_trajectory`)."""
-        profile, worst = check_trajectory(self.engine, trajectory, elbow, self.dt)
-        return FinalCheck(worst, None, profile)
-
-
-#: The judge of every ``PlanOptions.check``, from the engine, the margin (metres), the sampling
-#: period ``dt`` (seconds) and the plan's screener.
-JUDGES: dict[Check, Callable[[ClearanceEngine, float, float, Screener], Judge]] = {
-    "certified": lambda engine, margin, dt, screener: CertifiedJudge(engine, margin, screener),
-    "sampled": lambda engine, margin, dt, screener: SampledJudge(engine, margin, dt),
-}
-
-
-def make_judge(check: Check, engine: ClearanceEngine, margin: float, dt: float, screener: Screener) -> Judge:
-    """The judge for ``check`` (``"certified"`` or ``"sampled"``, :data:`JUDGES`)."""
-    return JUDGES[check](engine, margin, dt, screener)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from arm_plan.planner.checks import JudgeFn
+from arm_plan.planner.judges import JudgeFn
 from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION
 from arm_plan.planner.outcome import Placement, Rejection
 from arm_plan.planner.timing import Candidate

@@ -2,7 +2,7 @@
 
 A :class:`Context` carries the scenario and the arm, the options in force (mode and margin
 resolved against the scenario's), the clearance engine, the judge chosen once from
-``PlanOptions.check`` (:mod:`.checks`), the placement strategy chosen once from
+``PlanOptions.check`` (:mod:`.judges`), the placement strategy chosen once from
 ``PlanOptions.shift`` (a :class:`Placer`, :mod:`.strategies`), the obstacles' inflation and the
 widest arc per via point that strategy routes with, and the counters. It owns the plan's only
 state: the trajectories built so far (:class:`Counter`), the engine's query count, and the
@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.errors import ScenarioError, UnreachableError
-from arm_plan.planner.checks import Judge, Judges, make_judge
+from arm_plan.planner.judges import Judge, Judges, make_judge
 from arm_plan.planner.options import PlanOptions
 from arm_plan.planner.orientation import require_orientable
 from arm_plan.planner.outcome import Attempt, Placement, Rejection

@@ -39,10 +39,11 @@ import numpy as np
 
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.errors import UnreachableError
-from arm_plan.planner.checks import NO_PLAN, JudgeFn, clear_elbows
+from arm_plan.planner.checks import NO_PLAN, clear_elbows
 from arm_plan.planner.context import Counter
 from arm_plan.planner.cspace_grid import Connection, ElbowGrid, GridUnsupported
 from arm_plan.planner.cspace_search import connect, segment_clear
+from arm_plan.planner.judges import JudgeFn
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.outcome import Placement
 from arm_plan.planner.result import ViaPoint

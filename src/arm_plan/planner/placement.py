@@ -35,9 +35,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from arm_plan.errors import UnreachableError
-from arm_plan.planner.checks import Judges
 from arm_plan.planner.descent import Proposal, propose
 from arm_plan.planner.joint_travel import motion_or_inf
+from arm_plan.planner.judges import Judges
 from arm_plan.planner.options import BISECT_TOLERANCE, SEED_FRACTION
 from arm_plan.planner.outcome import Placement, Rejection
 from arm_plan.planner.routing import Route

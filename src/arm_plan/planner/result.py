@@ -15,8 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_plan.clearance.engine import ClearanceProfile, Worst
-from arm_plan.planner.checks import FinalCheck
 from arm_plan.planner.context import Context
+from arm_plan.planner.judges import FinalCheck
 from arm_plan.planner.options import Check, Objective, Shift
 from arm_plan.planner.timing import Candidate
 from arm_plan.planner.via import ViaPoint

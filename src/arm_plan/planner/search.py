@@ -10,7 +10,7 @@ shortest clear trajectory. It reads as checks -> routes -> place -> refine -> ch
 3. **Place** each route with each elbow: the strategy chosen once from ``PlanOptions.shift``
    (:mod:`.strategies`) starts the via points (with an arm, pushed out where the elbow is not
    clear, ``"optimal"``, or the route rejected, ``"seed"``, ``"bisect"``) and places them, judged
-   by the judge chosen once from ``PlanOptions.check`` (:mod:`.checks`).
+   by the judge chosen once from ``PlanOptions.check`` (:mod:`.judges`).
 4. **Refine** a failed placement with the strategy's retry tactics (:mod:`.refinements`): each
    maps the failed attempt to a new route, which is placed in turn. The last resort (link
    detours, :mod:`.link_detours`) runs once every route and elbow has been tried, for each
@@ -34,10 +34,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from arm_plan.errors import PlanningError
-from arm_plan.planner.checks import NO_PLAN, JudgeFn, allowed_elbows, check_base, check_reach, check_waypoints
+from arm_plan.planner.checks import NO_PLAN, allowed_elbows, check_base, check_reach, check_waypoints
 from arm_plan.planner.context import Context
 from arm_plan.planner.joint_space import search_joint_space
 from arm_plan.planner.joint_travel import motion_or_inf
+from arm_plan.planner.judges import JudgeFn
 from arm_plan.planner.options import PlanOptions
 from arm_plan.planner.outcome import Attempt, Placement, Rejection
 from arm_plan.planner.refinements import Tactics, refine

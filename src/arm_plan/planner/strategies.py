@@ -23,9 +23,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from arm_plan.planner.checks import Judges, clear_elbows
+from arm_plan.planner.checks import clear_elbows
 from arm_plan.planner.common_shift import stepped
 from arm_plan.planner.context import Context
+from arm_plan.planner.judges import Judges
 from arm_plan.planner.link_detours import LinkDetour
 from arm_plan.planner.messages import fmt
 from arm_plan.planner.options import LEGACY_WRAP, OPTIMAL_WRAP, PLACEMENT_SLACK, PlanOptions, Shift

@@ -9,7 +9,7 @@ import numpy as np
 
 from arm_plan.clearance.engine import Worst
 from arm_plan.errors import UnreachableError
-from arm_plan.planner.checks import JudgeFn
+from arm_plan.planner.judges import JudgeFn
 from arm_plan.planner.outcome import Rejection
 from arm_plan.planner.routing import Route
 from arm_plan.planner.timing import Candidate, build_candidate
