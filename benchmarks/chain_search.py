@@ -25,7 +25,7 @@ from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.planner.chain_search import Budget, sampled_judge, search_chain
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from chain_family import Chain  # noqa: E402
+from chain_family import Chain
 
 
 def gap_case(folder: Path) -> tuple[Arm, Scenario]:

@@ -198,7 +198,7 @@ def planning(repeats: int) -> None:
             for check in ("certified", "sampled"):
                 options = PlanOptions(mode=mode, shift=shift, check=check)
                 result = plan(scenario, arm, options)
-                seconds = median_time(lambda: plan(scenario, arm, options), repeats)
+                seconds = median_time(lambda o=options: plan(scenario, arm, o), repeats)
                 certified = "-" if result.certified_min_clearance is None else f"{result.certified_min_clearance:.3e}"
                 say(
                     f"| {mode} | {shift} | {check} | {seconds * 1e3:.1f} | {result.queries} | {result.evaluations} | "
@@ -247,7 +247,7 @@ def scaling(repeats: int, quick: bool) -> None:
     for n in counts:
         times = np.linspace(0, trajectory.duration, n)
         points = trajectory.position(times)
-        seconds.append(median_time(lambda: engine.profile_at(times, points, 1), max(1, repeats if n <= 10000 else 1)))
+        seconds.append(median_time(lambda t=times, p=points: engine.profile_at(t, p, 1), max(1, repeats if n <= 10000 else 1)))
     slope = np.polyfit(np.log(counts[1:]), np.log(seconds[1:]), 1)[0]
     say("| timesteps | " + " | ".join(str(n) for n in counts) + " | growth exponent |")
     say("|---|" + "---|" * len(counts) + "---|")
@@ -259,9 +259,9 @@ def scaling(repeats: int, quick: bool) -> None:
     points = trajectory.position(times)
     seconds = []
     for m in obstacle_counts:
-        obstacles = [Obstacle((float(x), float(y)), 0.2) for x, y in zip(rng.uniform(-20, 20, m), rng.uniform(-20, -10, m))]
+        obstacles = [Obstacle((float(x), float(y)), 0.2) for x, y in zip(rng.uniform(-20, 20, m), rng.uniform(-20, -10, m), strict=True)]
         engine = ClearanceEngine(obstacles, arm)
-        seconds.append(median_time(lambda: engine.profile_at(times, points, 1), repeats))
+        seconds.append(median_time(lambda e=engine: e.profile_at(times, points, 1), repeats))
     slope = np.polyfit(np.log(obstacle_counts[1:]), np.log(seconds[1:]), 1)[0]
     say("\n| obstacles (2001 timesteps) | " + " | ".join(str(m) for m in obstacle_counts) + " | growth exponent |")
     say("|---|" + "---|" * len(obstacle_counts) + "---|")
@@ -274,7 +274,7 @@ def command_line(repeats: int) -> None:
     walls = []
     for _ in range(repeats):
         start = time.perf_counter()
-        subprocess.run(command + ["plan"], capture_output=True, check=True, cwd="/tmp")
+        subprocess.run([*command, "plan"], capture_output=True, check=True, cwd="/tmp")
         walls.append(time.perf_counter() - start)
     python = median_time(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), repeats)
     probe = (

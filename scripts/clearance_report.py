@@ -36,15 +36,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     per_body = profile.clearances.min(axis=2)  # (n, bodies)
-    print("t [s]      x [m]     y [m]   " + ("q1 [rad]  q2 [rad]  " if profile.q is not None else "")
-          + "  ".join(f"{b:>9}" for b in profile.bodies))
+    print(
+        "t [s]      x [m]     y [m]   "
+        + ("q1 [rad]  q2 [rad]  " if profile.q is not None else "")
+        + "  ".join(f"{b:>9}" for b in profile.bodies)
+    )
     for start in range(0, profile.times.size, args.every):
         window = slice(start, start + args.every)
         i = start
         q = f"{profile.q[i, 0]:8.4f}  {profile.q[i, 1]:8.4f}  " if profile.q is not None else ""
         lows = per_body[window].min(axis=0)
-        print(f"{profile.times[i]:7.3f}  {profile.points[i, 0]:8.4f}  {profile.points[i, 1]:8.4f}  {q}"
-              + "  ".join(f"{v:9.5f}" for v in lows))
+        print(
+            f"{profile.times[i]:7.3f}  {profile.points[i, 0]:8.4f}  {profile.points[i, 1]:8.4f}  {q}" + "  ".join(f"{v:9.5f}" for v in lows)
+        )
     worst = profile.worst
     if worst is not None:
         print(f"minimum {worst.clearance:.9f} m: {worst.body} vs obstacle {worst.obstacle} at t = {worst.time:.3f} s")

@@ -31,8 +31,7 @@ def main(argv: list[str] | None = None) -> int:
         axes.append(f"robot.radius={args.radius!r}:{args.radius!r}:1")
     result = sweep(scenario, axes, workers=args.workers)
     l1_values, l2_values = (axis.values for axis in result.grid.axes[:2])
-    print(f"{scenario.name or 'scenario'}: minimum clearance in cm; * = at least {100 * args.clearance:g} cm, "
-          "x = infeasible, - = invalid")
+    print(f"{scenario.name or 'scenario'}: minimum clearance in cm; * = at least {100 * args.clearance:g} cm, x = infeasible, - = invalid")
     corner = "L1 \\ L2 (m)"
     print(f"{corner:>12}" + "".join(f"{l2:>9.3g}" for l2 in l2_values))
     good = []
@@ -50,8 +49,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{l1:>12.3g}" + "".join(f"{c:>9}" for c in cells))
     if good:
         l1, l2, clearance = min(good, key=lambda g: (g[0] + g[1], -g[2]))
-        print(f"{len(good)} of {len(result.rows)} arms clear by {100 * args.clearance:g} cm; the shortest: "
-              f"L1 = {l1:g} m, L2 = {l2:g} m ({100 * clearance:.2f} cm)")
+        print(
+            f"{len(good)} of {len(result.rows)} arms clear by {100 * args.clearance:g} cm; the shortest: "
+            f"L1 = {l1:g} m, L2 = {l2:g} m ({100 * clearance:.2f} cm)"
+        )
     else:
         print(f"no arm of the grid clears by {100 * args.clearance:g} cm")
     return 0

@@ -23,8 +23,7 @@ REPORT = {
     "task2_straight": {"D": (9.8898, 5.3118), "t": (3, 2.71, 2.29)},
     "task2_smooth": {"D": (10.1902, 8.5094), "t": (3, 2.80, 2.20), "vD": (1.6071, -0.1786)},
     "task3_straight": {"D": (9.8898, 5.3118), "t": (3, 2.71, 2.29), "iterations": 3},
-    "task3_smooth": {"D": (9.8938, 5.3731), "t": (3, 2.49, 2.51), "vB": (1.4564, 0.0688), "vD": (1.6605, -0.1845),
-                     "iterations": 1},
+    "task3_smooth": {"D": (9.8938, 5.3731), "t": (3, 2.49, 2.51), "vB": (1.4564, 0.0688), "vD": (1.6605, -0.1845), "iterations": 1},
 }
 B, C, O, R = np.array([5.0, 8.0]), np.array([14.0, 7.0]), np.array([10.0, 7.0]), 1.5  # noqa: E741 (the report's names)
 
@@ -35,6 +34,7 @@ def fmt(p) -> str:
 
 def report_construction() -> dict[int, np.ndarray]:
     """The report's 'tangent' lines: the obstacle circle cut by a circle about each end of radius |end - O|."""
+
     def points(p: np.ndarray) -> np.ndarray:
         d = np.hypot(*(p - O))
         # Intersections of |X - O| = R and |X - p| = d (the report's circle about p through O).
@@ -77,13 +77,18 @@ def main() -> None:
         length = np.hypot(*(ours[side] - B)) + np.hypot(*(ours[side] - C))
         print(f"| {label} | {fmt(theirs[side])} | {fmt(ours[side])} | {length:.6f} m |")
     for side, key in ((1, "task2_smooth"), (-1, "task3_smooth")):
-        print(f"\nThe report's construction gives {fmt(theirs[side])}; its published {key.replace('_', ' ')} D is "
-              f"{fmt(REPORT[key]['D'])}: the report's D values come from these non-tangent lines.", end="")
+        print(
+            f"\nThe report's construction gives {fmt(theirs[side])}; its published {key.replace('_', ' ')} D is "
+            f"{fmt(REPORT[key]['D'])}: the report's D values come from these non-tangent lines.",
+            end="",
+        )
     print()
     half_true = math.degrees(math.asin(R / np.hypot(*(B - O))))
     half_report = math.degrees(2 * math.asin(R / (2 * np.hypot(*(B - O)))))
-    print(f"\nThe report's lines through B make {half_report:.4f} deg with BO instead of asin(R/|BO|) = {half_true:.4f} deg:"
-          " they are not tangent, and a segment along them cuts into the disc.\n")
+    print(
+        f"\nThe report's lines through B make {half_report:.4f} deg with BO instead of asin(R/|BO|) = {half_true:.4f} deg:"
+        " they are not tangent, and a segment along them cuts into the disc.\n"
+    )
 
     task2 = load_scenario("report-task2")
     task3 = load_scenario("report-task3")
@@ -111,48 +116,65 @@ def main() -> None:
     for label, shift, theirs, result in rows:
         d = result.via_points[0].position
         t_b = result.trajectory.knots[1]
-        print(f"| {label} | {shift} | {fmt(theirs['D'])} | {fmt(d)} | {', '.join(f'{v:g}' for v in theirs['t'])} | "
-              f"{', '.join(f'{v:.4f}' for v in result.trajectory.durations)} | {result.elbow if result.elbow else '-'} | "
-              f"{result.min_clearance:.3e} m | {result.trajectory.arc_length(t_b):.6f} m |")
+        print(
+            f"| {label} | {shift} | {fmt(theirs['D'])} | {fmt(d)} | {', '.join(f'{v:g}' for v in theirs['t'])} | "
+            f"{', '.join(f'{v:.4f}' for v in result.trajectory.durations)} | {result.elbow if result.elbow else '-'} | "
+            f"{result.min_clearance:.3e} m | {result.trajectory.arc_length(t_b):.6f} m |"
+        )
 
-    print("\nThe default `--shift optimal` (not in the report): via points on the tangents of the circle grown by "
-          "1e-7 m, one per 30 degrees of wrap, moved in the plane in smooth mode to the shortest certified-clear path:\n")
+    print(
+        "\nThe default `--shift optimal` (not in the report): via points on the tangents of the circle grown by "
+        "1e-7 m, one per 30 degrees of wrap, moved in the plane in smooth mode to the shortest certified-clear path:\n"
+    )
     print("| case | our via points | our min clearance | our path B->C | bisect's path B->C |\n|---|---|---|---|---|")
     for label, scenario, robot, mode, _ in cases:
         result = plan(scenario, robot, PlanOptions(mode=mode, shift="optimal"))
         bisect = next(r for lab, s, _, r in rows if lab == label and s == "bisect")
         t_b, t_b_bisect = result.trajectory.knots[1], bisect.trajectory.knots[1]
-        print(f"| {label} | {', '.join(fmt(v.position) for v in result.via_points)} | {result.min_clearance:.3e} m | "
-              f"{result.trajectory.arc_length(t_b):.6f} m | {bisect.trajectory.arc_length(t_b_bisect):.6f} m |")
+        print(
+            f"| {label} | {', '.join(fmt(v.position) for v in result.via_points)} | {result.min_clearance:.3e} m | "
+            f"{result.trajectory.arc_length(t_b):.6f} m | {bisect.trajectory.arc_length(t_b_bisect):.6f} m |"
+        )
 
     smooth3 = next(r for label, s, _, r in rows if label == "Task 3 smooth" and s == "bisect")
     print("\n## Smooth-mode velocities\n")
     d, c = np.array(REPORT["task3_smooth"]["D"]), C
     stale = np.hypot(*(0.5 * ((d - B) + (c - d)))) / np.hypot(*REPORT["task3_smooth"]["vD"])
-    print(f"The report's Task 3 velocity at D, {fmt(REPORT['task3_smooth']['vD'])}, is the mean of (D-B)/t and (C-D)/t "
-          f"with one time t = {stale:.3f} s for both segments (the straight-mode BD time 2.71 s), although its own "
-          f"durations are 2.49 s and 2.51 s. arm_plan uses each segment's own duration: at D we get "
-          f"{fmt(smooth3.velocities[2])} m/s, at B {fmt(smooth3.velocities[1])} m/s.\n")
+    print(
+        f"The report's Task 3 velocity at D, {fmt(REPORT['task3_smooth']['vD'])}, is the mean of (D-B)/t and (C-D)/t "
+        f"with one time t = {stale:.3f} s for both segments (the straight-mode BD time 2.71 s), although its own "
+        f"durations are 2.49 s and 2.51 s. arm_plan uses each segment's own duration: at D we get "
+        f"{fmt(smooth3.velocities[2])} m/s, at B {fmt(smooth3.velocities[1])} m/s.\n"
+    )
 
     print("## Why the plans differ\n")
     print("1. The report's candidates come from non-tangent lines; ours are exact tangent intersections.")
-    print("2. In Task 2 straight mode the report kept the lower candidate although the upper is shorter "
-          "(9.324544 m against 9.994541 m from B to C); we keep the shorter clear one.")
-    print("3. The report's durations 2.71 / 2.29 and 2.49 / 2.51 follow from no rule in its text; ours split each "
-          "segment's time in proportion to |BD| and |DC| exactly.")
-    print("4. With exact tangents, smooth mode is already clear without any shift; straight mode touches the circle "
-          "and needs the smallest shift (bisect: about 1e-6 m; seed: one step of R/50 = 0.03 m).")
-    print("5. Task 3: only elbow +1 is clear at C, and only the candidate below the obstacle is clear with elbow +1 "
-          "(above it, link 2 crosses the disc), as the report found.")
+    print(
+        "2. In Task 2 straight mode the report kept the lower candidate although the upper is shorter "
+        "(9.324544 m against 9.994541 m from B to C); we keep the shorter clear one."
+    )
+    print(
+        "3. The report's durations 2.71 / 2.29 and 2.49 / 2.51 follow from no rule in its text; ours split each "
+        "segment's time in proportion to |BD| and |DC| exactly."
+    )
+    print(
+        "4. With exact tangents, smooth mode is already clear without any shift; straight mode touches the circle "
+        "and needs the smallest shift (bisect: about 1e-6 m; seed: one step of R/50 = 0.03 m)."
+    )
+    print(
+        "5. Task 3: only elbow +1 is clear at C, and only the candidate below the obstacle is clear with elbow +1 "
+        "(above it, link 2 crosses the disc), as the report found."
+    )
 
     print("\n## The report's extra cases (`--shift bisect`)\n")
     print("| case | via point | side | elbow | min clearance | rejected alternatives |\n|---|---|---|---|---|---|")
     for name in ("report-case2", "report-case3"):
         result = plan(load_scenario(name), arm, PlanOptions(shift="bisect"))
         v = result.via_points[0]
-        print(f"| {name} | {fmt(v.position)} | {'left' if v.side > 0 else 'right'} | {result.elbow:+d} | "
-              f"{result.min_clearance:.3e} m | {'; '.join(result.rejected)} |")
-
+        print(
+            f"| {name} | {fmt(v.position)} | {'left' if v.side > 0 else 'right'} | {result.elbow:+d} | "
+            f"{result.min_clearance:.3e} m | {'; '.join(result.rejected)} |"
+        )
 
     from arm_plan.clearance.engine import ClearanceEngine
     from arm_plan.planner import clear_elbows
@@ -162,10 +184,14 @@ def main() -> None:
     print("\nCase 3 is symmetric about x = 6, but the arm's base at the origin is not. Elbow sign per waypoint:\n")
     for name, w in zip("ABC", case3.waypoints, strict=True):
         status = clear_elbows(engine, w.position, case3.margin)
-        print(f"- {name} {fmt(w.position)}: " + ", ".join(f"elbow {e:+d} {'clear' if why is None else 'blocked: ' + why.reason}"
-                                                      for e, why in status.items()))
-    print("\nSo elbow +1 is held. With elbow +1 the left candidate drags link 2 across the disc on the way to C, "
-          "so the right candidate wins, after a shift.")
+        print(
+            f"- {name} {fmt(w.position)}: "
+            + ", ".join(f"elbow {e:+d} {'clear' if why is None else 'blocked: ' + why.reason}" for e, why in status.items())
+        )
+    print(
+        "\nSo elbow +1 is held. With elbow +1 the left candidate drags link 2 across the disc on the way to C, "
+        "so the right candidate wins, after a shift."
+    )
 
 
 if __name__ == "__main__":
