@@ -133,3 +133,77 @@ def test_an_interrupt_swallowed_just_before_the_end_is_raised_at_the_end():
         doomed = _SignalsOnDelete(signal.SIGINT)
         del doomed
     assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def test_an_interrupt_that_lands_first_disarms_the_retry():
+    """A swallowed interrupt arms the retry; a second signal within the 1 ms is raised at once.
+    The retry must not then raise a second KeyboardInterrupt into the code handling the first
+    (its ``except`` or ``finally``: the line 'error: interrupted', staged files removed)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    from arm_plan.cli import interrupts
+
+    armed_while_handling: list[float] = []
+    with interrupts_raise():
+        try:
+            doomed = _SignalsOnDelete(signal.SIGINT)
+            del doomed  # swallowed: the retry is armed
+            signal.raise_signal(signal.SIGINT)  # a second Ctrl-C, in ordinary code: raised here
+        except KeyboardInterrupt:
+            armed_while_handling.append(signal.getitimer(signal.ITIMER_REAL)[0])
+            pending = interrupts._Pending.again
+    assert armed_while_handling == [0.0]
+    assert not pending
+
+
+def test_a_retry_landing_while_an_interrupt_is_handled_is_dropped():
+    """An interrupt raised by another handler (the sweep's SIGTERM handler, the meshcat session's
+    ``check``) while the retry is armed: the retry lands in the code handling that interrupt,
+    which must finish; nor is a second interrupt raised when the block ends."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    handled = False
+    with interrupts_raise():
+        try:
+            doomed = _SignalsOnDelete(signal.SIGINT)
+            del doomed  # swallowed: the retry is armed
+            raise KeyboardInterrupt  # as another handler, or a check of a recorded signal, does
+        except KeyboardInterrupt:
+            _spin_until_the_timer_is_off()  # the retry fires here, while this interrupt is handled
+            handled = True
+    assert handled
+
+
+def _spin_until_the_timer_is_off() -> None:
+    """Ordinary Python code until ITIMER_REAL is disarmed (its one shot fired), 10 s at most."""
+    for _ in range(10_000):
+        if signal.getitimer(signal.ITIMER_REAL)[0] == 0:
+            break
+        time.sleep(1e-3)
+    assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def test_an_interrupt_while_the_handlers_are_restored_leaves_none_behind(monkeypatch):
+    """``signal.signal`` runs the handlers of pending signals before it changes one (CPython), so
+    an interrupt can be raised by the restoring itself: every handler is still restored, and the
+    interrupt is raised when the block ends. Simulated by a ``signal.signal`` whose first call
+    raises before changing anything, as CPython's does then."""
+    from arm_plan.cli import interrupts
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
+    hook = sys.unraisablehook
+    real = signal.signal
+    calls: list[int] = []
+
+    def pending_first(signum: int, handler: object) -> object:
+        calls.append(signum)
+        if len(calls) == 4:  # the first call on leaving (three on entering)
+            raise KeyboardInterrupt
+        return real(signum, handler)
+
+    monkeypatch.setattr(interrupts.signal, "signal", pending_first)
+    with pytest.raises(KeyboardInterrupt), interrupts_raise():
+        pass
+    monkeypatch.undo()
+    assert {s: signal.getsignal(s) for s in before} == before
+    assert sys.unraisablehook is hook
+    assert len(calls) == 7

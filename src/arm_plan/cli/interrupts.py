@@ -20,7 +20,7 @@ import contextlib
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from types import FrameType
 from typing import Any
 
@@ -45,12 +45,22 @@ def _in_hook(frame: FrameType | None) -> bool:
 
 
 def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
-    """The handler of SIGTERM, of SIGINT (where Python's default was in force) and of the timer."""
+    """The handler of SIGTERM, of SIGINT (where Python's default was in force) and of the timer.
+
+    The interrupt it raises is the pending one too: the timer, still armed when another signal
+    came first, is cancelled (else it raised a second interrupt into the code handling this one,
+    or, the block left, killed the process with SIGALRM). The timer's retry is dropped when it
+    lands where an interrupt is already being handled (raised by another handler, or a recorded
+    signal's check): that one is acted on."""
     if _in_hook(frame):
         signal.setitimer(signal.ITIMER_REAL, RETRY)
         _Pending.again = True
         return
-    _Pending.again = False
+    if _Pending.again:
+        _Pending.again = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        if signum == signal.SIGALRM and isinstance(sys.exc_info()[1], KeyboardInterrupt):
+            return
     raise KeyboardInterrupt
 
 
@@ -93,13 +103,26 @@ def interrupts_raise() -> Iterator[None]:
     try:
         yield
     finally:
-        if _Pending.again:  # our timer is armed: cancel it (a timer of the caller's is left alone)
-            signal.setitimer(signal.ITIMER_REAL, 0)
-        sys.unraisablehook = _Previous.hook
-        for signum in ours:
-            handler = previous[signum]
-            if handler is not None:  # None: a handler not installed from Python, left alone
-                signal.signal(signum, handler)
-    if _Pending.again:
+        interrupted = _leave(previous, ours)
+    if interrupted or _Pending.again:
         _Pending.again = False
         raise KeyboardInterrupt
+
+
+def _leave(previous: Mapping[signal.Signals, Any], ours: Sequence[signal.Signals]) -> bool:
+    """Cancel our timer (a timer of the caller's is left alone), restore the hook and every handler
+    in ``ours``; True when an interrupt was raised meanwhile (a signal pending as a handler is
+    changed runs then: every handler is still restored, and the interrupt raised after)."""
+    if _Pending.again:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+    sys.unraisablehook = _Previous.hook
+    interrupted = False
+    for signum in ours:
+        handler = previous[signum]
+        while handler is not None:  # None: a handler not installed from Python, left alone
+            try:
+                signal.signal(signum, handler)
+                break
+            except KeyboardInterrupt:
+                interrupted = True
+    return interrupted
