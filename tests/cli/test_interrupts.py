@@ -207,3 +207,26 @@ def test_an_interrupt_while_the_handlers_are_restored_leaves_none_behind(monkeyp
     assert {s: signal.getsignal(s) for s in before} == before
     assert sys.unraisablehook is hook
     assert len(calls) == 7
+
+
+def test_a_command_that_reported_its_interrupt_is_said_once(monkeypatch, capsys):
+    """A swallowed interrupt, then another one the command handles (its ``error: interrupted``
+    line, exit 130) before the retry fires: the end of the block raises the pending one, and
+    :func:`arm_plan.cli.main` wrote the line a second time."""
+    import arm_plan.cli.commands as commands
+    from arm_plan.cli import main
+
+    def interrupted_command(argv: object) -> int:
+        doomed = _SignalsOnDelete(signal.SIGINT)
+        del doomed  # swallowed: the retry is armed
+        try:
+            raise KeyboardInterrupt  # another handler's (the sweep's SIGTERM, meshcat's check)
+        except KeyboardInterrupt:
+            sys.stderr.write("error: interrupted\n")
+            return 130
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    monkeypatch.setattr(commands, "main", interrupted_command)
+    assert main([]) == 130
+    assert capsys.readouterr().err == "error: interrupted\n"
+    assert signal.getitimer(signal.ITIMER_REAL)[0] == 0

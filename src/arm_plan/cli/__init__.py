@@ -28,16 +28,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     (:func:`arm_plan.cli.interrupts.interrupts_raise`): one that arrives while they load is
     ``error: interrupted`` and exit 130, not a traceback, and never lost.
     """
-    from arm_plan.cli.interrupts import interrupts_raise
-
     _reopen_closed_standard_streams()
+    code: int | None = None
     try:
+        from arm_plan.cli.interrupts import interrupts_raise
+
         with interrupts_raise():
             from arm_plan.cli.commands import main as run
 
-            return run(argv)
+            code = run(argv)
+            return code
     except KeyboardInterrupt:  # between the import and run's own handler, or raised again at the end
-        sys.stderr.write("error: interrupted\n")
+        if code != 130:  # run said it already (it handled another interrupt): one line
+            sys.stderr.write("error: interrupted\n")
         return 130
 
 
