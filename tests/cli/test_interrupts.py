@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import subprocess
 import sys
 import time
 
@@ -107,6 +108,7 @@ def test_the_handler_never_raises_inside_the_hook_it_tries_again():
     outcomes: list[bool] = []
 
     def previous(unraisable) -> None:  # runs with interrupts._hook on the stack
+        interrupts._Pending.again = True  # our timer armed, firing now (else: a caller's alarm)
         interrupts._raise_interrupt(signal.SIGALRM, sys._getframe())
         outcomes.append(interrupts._Pending.again)
 
@@ -124,7 +126,9 @@ def test_the_handler_never_raises_inside_the_hook_it_tries_again():
         interrupts._Pending.again = False
     assert outcomes == [True]
     with pytest.raises(KeyboardInterrupt):  # outside the hook it raises
+        interrupts._Pending.again = True
         interrupts._raise_interrupt(signal.SIGALRM, sys._getframe())
+    assert not interrupts._Pending.again
 
 
 def test_an_interrupt_swallowed_just_before_the_end_is_raised_at_the_end():
@@ -230,3 +234,32 @@ def test_a_command_that_reported_its_interrupt_is_said_once(monkeypatch, capsys)
     assert main([]) == 130
     assert capsys.readouterr().err == "error: interrupted\n"
     assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def test_a_callers_alarm_is_not_an_interrupt():
+    """SIGALRM with our timer not armed is the caller's: its handler runs (it was a
+    KeyboardInterrupt, exit 130 for a run that was not interrupted), an ignored one is ignored."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    seen: list[int] = []
+    previous = signal.signal(signal.SIGALRM, lambda signum, frame: seen.append(signum))
+    try:
+        with interrupts_raise():
+            signal.raise_signal(signal.SIGALRM)
+        assert seen == [signal.SIGALRM]
+        signal.signal(signal.SIGALRM, signal.SIG_IGN)
+        with interrupts_raise():
+            signal.raise_signal(signal.SIGALRM)
+        assert signal.getsignal(signal.SIGALRM) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGALRM, previous)
+
+
+def test_a_stray_alarm_without_a_callers_handler_is_not_an_interrupt():
+    """No handler of the caller's: a SIGALRM with our timer not armed (ours, delivered as it was
+    cancelled) neither interrupts nor kills (in a new process: the default action would)."""
+    code = (
+        "import signal\nfrom arm_plan.cli.interrupts import interrupts_raise\n"
+        "with interrupts_raise():\n    signal.raise_signal(signal.SIGALRM)\n    print(sum(range(10)))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert (result.returncode, result.stdout, result.stderr) == (0, "45\n", "")

@@ -9,9 +9,12 @@ while its modules loaded ran to its end and exited 0 (CI, stop 26).
 :func:`interrupts_raise` installs a hook that, for a swallowed interrupt, arms a one-shot timer
 (``SIGALRM`` after :data:`RETRY` s) whose handler raises the interrupt again, in the code running
 then. Raising it inside the hook itself would lose it a second time, so the handler never raises
-while the hook is on the stack: it arms the timer once more. An interrupt still pending when the
-block ends is raised there. Only the main thread can change handlers; anywhere else
-:func:`interrupts_raise` changes nothing.
+while the hook is on the stack: it arms the timer once more. An interrupt raised first (another
+signal, another handler's) stands for the pending one: the timer is cancelled, or its retry dropped
+where that interrupt is being handled. An interrupt still pending when the block ends is raised
+there. A SIGALRM while our timer is not armed is the caller's (its handler runs), never an
+interrupt. Only the main thread can change handlers; anywhere else :func:`interrupts_raise`
+changes nothing.
 """
 
 from __future__ import annotations
@@ -51,7 +54,11 @@ def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
     came first, is cancelled (else it raised a second interrupt into the code handling this one,
     or, the block left, killed the process with SIGALRM). The timer's retry is dropped when it
     lands where an interrupt is already being handled (raised by another handler, or a recorded
-    signal's check): that one is acted on."""
+    signal's check): that one is acted on. A SIGALRM while our timer is not armed is not ours: it
+    goes to the handler in force before (:func:`_foreign_alarm`)."""
+    if signum == signal.SIGALRM and not _Pending.again:
+        _foreign_alarm(signum, frame)
+        return
     if _in_hook(frame):
         signal.setitimer(signal.ITIMER_REAL, RETRY)
         _Pending.again = True
@@ -76,6 +83,18 @@ def _hook(unraisable: Any) -> None:
 
 class _Previous:
     hook: Any = sys.__unraisablehook__
+    alarm: Any = signal.SIG_DFL
+
+
+def _foreign_alarm(signum: int, frame: FrameType | None) -> None:
+    """A SIGALRM while our timer is not armed: a caller's Python handler (its ``setitimer``, a
+    library's time-out) runs, as without us (it was an interrupt: exit 130 for a run nobody
+    interrupted). Otherwise it is ignored: with no handler of the caller's it is most likely ours,
+    delivered as it was cancelled (an interrupt handled first); the default action would end the
+    process by SIGALRM."""
+    handler = _Previous.alarm
+    if callable(handler):
+        handler(signum, frame)
 
 
 @contextlib.contextmanager
@@ -97,6 +116,7 @@ def interrupts_raise() -> Iterator[None]:
     if previous[signal.SIGINT] is signal.default_int_handler:
         ours.append(signal.SIGINT)
     _Previous.hook, sys.unraisablehook = sys.unraisablehook, _hook
+    _Previous.alarm = previous[signal.SIGALRM]
     _Pending.again = False
     for signum in ours:
         signal.signal(signum, _raise_interrupt)
