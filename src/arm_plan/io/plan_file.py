@@ -252,7 +252,7 @@ def _construct(
     fields: dict[str, Any], minimum: tuple[float, float | None, str | None, int | None], trajectory: Trajectory | TimedPath
 ) -> Plan:
     """``Plan(**fields)`` plus the minimum clearance in the shape Plan takes: one ``worst``
-    (:class:`arm_plan.clearance.engine.Worst`) or four ``min_clearance*`` fields."""
+    (:class:`arm_plan.clearance.profile.Worst`) or four ``min_clearance*`` fields."""
     from arm_plan.clearance.engine import Worst
 
     clearance, time, body, obstacle = minimum

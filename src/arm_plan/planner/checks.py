@@ -143,7 +143,7 @@ def check_base(scenario: Scenario, engine: ClearanceEngine, arm: Arm, margin: fl
 
 def clear_elbows(engine: ClearanceEngine, point: Sequence[float], margin: float) -> dict[ElbowSign, Rejection | None]:
     """For each elbow sign, None if the arm is clear with the tip at ``point`` (metres), else why not
-    (naming the body; no :class:`~arm_plan.clearance.engine.Worst`: a lone point has no time)."""
+    (naming the body; no :class:`~arm_plan.clearance.profile.Worst`: a lone point has no time)."""
     out: dict[ElbowSign, Rejection | None] = {}
     for elbow in ELBOWS:
         try:

@@ -1,6 +1,6 @@
 """What the planner returns: :class:`Plan` (and :class:`~.via.ViaPoint`, re-exported here).
 
-"A minimum clearance and where it is" has one type throughout: :class:`arm_plan.clearance.engine.Worst`
+"A minimum clearance and where it is" has one type throughout: :class:`arm_plan.clearance.profile.Worst`
 (time in seconds, body, obstacle index, clearance in metres, tip point in metres).
 """
 
