@@ -263,3 +263,25 @@ def test_a_stray_alarm_without_a_callers_handler_is_not_an_interrupt():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert (result.returncode, result.stdout, result.stderr) == (0, "45\n", "")
+
+
+def test_a_nested_block_leaves_the_outer_one_intact():
+    """``arm_plan.cli.main`` called inside a block (a script running commands in-process): the
+    inner block saved our own hook as 'the previous one', so on leaving the outer block our hook
+    stayed installed, and an unraisable error went round the hook until RecursionError."""
+    seen: list[type[BaseException]] = []
+    previous_hook = sys.unraisablehook
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
+    sys.unraisablehook = hook = lambda unraisable: seen.append(unraisable.exc_type)
+    try:
+        with interrupts_raise():
+            with interrupts_raise():
+                pass
+            doomed = _RaisesOnDelete()
+            del doomed
+        assert sys.unraisablehook is hook
+        assert seen == [ValueError]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        sys.unraisablehook = previous_hook
+        signal.signal(signal.SIGINT, previous_int)

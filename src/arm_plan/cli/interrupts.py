@@ -13,8 +13,8 @@ while the hook is on the stack: it arms the timer once more. An interrupt raised
 signal, another handler's) stands for the pending one: the timer is cancelled, or its retry dropped
 where that interrupt is being handled. An interrupt still pending when the block ends is raised
 there. A SIGALRM while our timer is not armed is the caller's (its handler runs), never an
-interrupt. Only the main thread can change handlers; anywhere else :func:`interrupts_raise`
-changes nothing.
+interrupt. Only the main thread can change handlers; anywhere else, and inside a block already,
+:func:`interrupts_raise` changes nothing.
 """
 
 from __future__ import annotations
@@ -108,8 +108,8 @@ def interrupts_raise() -> Iterator[None]:
     Raises:
         KeyboardInterrupt: on leaving, when a swallowed interrupt had not been raised again yet.
     """
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    if threading.current_thread() is not threading.main_thread() or sys.unraisablehook is _hook:
+        yield  # not the main thread; or within a block already (its handlers and hook stay)
         return
     previous = {signum: signal.getsignal(signum) for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGALRM)}
     ours = [signal.SIGTERM, signal.SIGALRM]
