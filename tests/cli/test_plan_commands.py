@@ -33,3 +33,31 @@ def test_clearance_of_a_retimed_plan_is_in_executed_time(cli, tmp_path, robot):
     column = ours[0].index("min_clearance")
     worst = min(ours[1:], key=lambda row: float(row[column]))
     assert f"t = {float(worst[0]):.3f} s" in checked.out
+
+
+def test_the_certificate_of_a_retimed_plan_speaks_executed_time(cli, tmp_path):
+    """The path is certified (the same configurations), but the certificate's times are the
+    path's own: ``--elbow -1`` of a two-joint plan retimed to 2.9 s read 'NOT clear: link2 ... at
+    t = 7.090222 s'. Its time is now executed time: where the executed motion is at that time is
+    where the path is at the certificate's own (path) time (an oracle through the API)."""
+    import re
+
+    import numpy as np
+
+    from arm_plan import ClearanceEngine, load_plan
+    from arm_plan.clearance.certify import certify
+
+    plan = tmp_path / "p.json"
+    assert cli("plan", "--retime", "optimal", "--out", str(plan)).code == 0
+    checked = cli("clearance", "--plan", str(plan), "--elbow", "-1")
+    assert checked.code == 3, checked.err
+    line = next(line for line in checked.out.splitlines() if line.strip().startswith("certified"))
+    found = re.search(r"at t = ([0-9.]+) s", line)
+    assert found is not None, line
+    executed = float(found.group(1))
+    saved = load_plan(plan)
+    on_path = certify(ClearanceEngine(saved.scenario.obstacles, saved.arm), saved.trajectory, -1, saved.margin, tightness=1e-4)
+    assert on_path.sampled is not None and on_path.sampled.time > saved.motion.duration  # the two times differ
+    assert 0.0 <= executed <= saved.motion.duration
+    where = saved.motion.position(np.array([executed]))[0]
+    np.testing.assert_allclose(where, saved.trajectory.position(np.array([on_path.sampled.time]))[0], atol=1e-4)

@@ -7,6 +7,7 @@ Clearances in metres, times in seconds.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -175,10 +176,30 @@ def _examine(
         if chain:
             assert subject.arm is not None
             on_path = ArmMotion(subject.arm, subject.path, 1 if elbow == 1 else -1, subject.free)
-            return profile, certify_motion(engine, on_path, subject.margin, tightness=1e-4)
-        return profile, certify(engine, subject.path, elbow, subject.margin, tightness=1e-4)
+            certificate = certify_motion(engine, on_path, subject.margin, tightness=1e-4)
+        else:
+            certificate = certify(engine, subject.path, elbow, subject.margin, tightness=1e-4)
     except UnreachableError as exc:
         return profile, f"unreachable between samples: {exc}"
+    return profile, _in_executed_time(certificate, subject.motion)
+
+
+def _in_executed_time(certificate: Certification, motion: Trajectory | TimedPath) -> Certification:
+    """``certificate`` of the path with its times (seconds of the path's own time) turned into the
+    executed times of ``motion`` (a path under a time law: its inverse; a trajectory: as is), as
+    the profile's are."""
+    from arm_plan.trajectory.time_law import TimedPath
+
+    if not isinstance(motion, TimedPath):
+        return certificate
+    at = motion.law.time_of
+    sampled = certificate.sampled
+    if sampled is not None:
+        sampled = sampled._replace(time=float(at(sampled.time)))
+    lo, hi = certificate.worst_interval
+    return dataclasses.replace(
+        certificate, sampled=sampled, lo=at(certificate.lo), hi=at(certificate.hi), worst_interval=(float(at(lo)), float(at(hi)))
+    )
 
 
 def cmd_clearance(args: argparse.Namespace) -> int:
