@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import subprocess
 import sys
 import time
 
@@ -107,6 +108,7 @@ def test_the_handler_never_raises_inside_the_hook_it_tries_again():
     outcomes: list[bool] = []
 
     def previous(unraisable) -> None:  # runs with interrupts._hook on the stack
+        interrupts._Pending.again = True  # our timer armed, firing now (else: a caller's alarm)
         interrupts._raise_interrupt(signal.SIGALRM, sys._getframe())
         outcomes.append(interrupts._Pending.again)
 
@@ -124,7 +126,9 @@ def test_the_handler_never_raises_inside_the_hook_it_tries_again():
         interrupts._Pending.again = False
     assert outcomes == [True]
     with pytest.raises(KeyboardInterrupt):  # outside the hook it raises
+        interrupts._Pending.again = True
         interrupts._raise_interrupt(signal.SIGALRM, sys._getframe())
+    assert not interrupts._Pending.again
 
 
 def test_an_interrupt_swallowed_just_before_the_end_is_raised_at_the_end():
@@ -133,3 +137,151 @@ def test_an_interrupt_swallowed_just_before_the_end_is_raised_at_the_end():
         doomed = _SignalsOnDelete(signal.SIGINT)
         del doomed
     assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def test_an_interrupt_that_lands_first_disarms_the_retry():
+    """A swallowed interrupt arms the retry; a second signal within the 1 ms is raised at once.
+    The retry must not then raise a second KeyboardInterrupt into the code handling the first
+    (its ``except`` or ``finally``: the line 'error: interrupted', staged files removed)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    from arm_plan.cli import interrupts
+
+    armed_while_handling: list[float] = []
+    with interrupts_raise():
+        try:
+            doomed = _SignalsOnDelete(signal.SIGINT)
+            del doomed  # swallowed: the retry is armed
+            signal.raise_signal(signal.SIGINT)  # a second Ctrl-C, in ordinary code: raised here
+        except KeyboardInterrupt:
+            armed_while_handling.append(signal.getitimer(signal.ITIMER_REAL)[0])
+            pending = interrupts._Pending.again
+    assert armed_while_handling == [0.0]
+    assert not pending
+
+
+def test_a_retry_landing_while_an_interrupt_is_handled_is_dropped():
+    """An interrupt raised by another handler (the sweep's SIGTERM handler, the meshcat session's
+    ``check``) while the retry is armed: the retry lands in the code handling that interrupt,
+    which must finish; nor is a second interrupt raised when the block ends."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    handled = False
+    with interrupts_raise():
+        try:
+            doomed = _SignalsOnDelete(signal.SIGINT)
+            del doomed  # swallowed: the retry is armed
+            raise KeyboardInterrupt  # as another handler, or a check of a recorded signal, does
+        except KeyboardInterrupt:
+            _spin_until_the_timer_is_off()  # the retry fires here, while this interrupt is handled
+            handled = True
+    assert handled
+
+
+def _spin_until_the_timer_is_off() -> None:
+    """Ordinary Python code until ITIMER_REAL is disarmed (its one shot fired), 10 s at most."""
+    for _ in range(10_000):
+        if signal.getitimer(signal.ITIMER_REAL)[0] == 0:
+            break
+        time.sleep(1e-3)
+    assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def test_an_interrupt_while_the_handlers_are_restored_leaves_none_behind(monkeypatch):
+    """``signal.signal`` runs the handlers of pending signals before it changes one (CPython), so
+    an interrupt can be raised by the restoring itself: every handler is still restored, and the
+    interrupt is raised when the block ends. Simulated by a ``signal.signal`` whose first call
+    raises before changing anything, as CPython's does then."""
+    from arm_plan.cli import interrupts
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)}
+    hook = sys.unraisablehook
+    real = signal.signal
+    calls: list[int] = []
+
+    def pending_first(signum: int, handler: object) -> object:
+        calls.append(signum)
+        if len(calls) == 4:  # the first call on leaving (three on entering)
+            raise KeyboardInterrupt
+        return real(signum, handler)
+
+    monkeypatch.setattr(interrupts.signal, "signal", pending_first)
+    with pytest.raises(KeyboardInterrupt), interrupts_raise():
+        pass
+    monkeypatch.undo()
+    assert {s: signal.getsignal(s) for s in before} == before
+    assert sys.unraisablehook is hook
+    assert len(calls) == 7
+
+
+def test_a_command_that_reported_its_interrupt_is_said_once(monkeypatch, capsys):
+    """A swallowed interrupt, then another one the command handles (its ``error: interrupted``
+    line, exit 130) before the retry fires: the end of the block raises the pending one, and
+    :func:`arm_plan.cli.main` wrote the line a second time."""
+    import arm_plan.cli.commands as commands
+    from arm_plan.cli import main
+
+    def interrupted_command(argv: object) -> int:
+        doomed = _SignalsOnDelete(signal.SIGINT)
+        del doomed  # swallowed: the retry is armed
+        try:
+            raise KeyboardInterrupt  # another handler's (the sweep's SIGTERM, meshcat's check)
+        except KeyboardInterrupt:
+            sys.stderr.write("error: interrupted\n")
+            return 130
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    monkeypatch.setattr(commands, "main", interrupted_command)
+    assert main([]) == 130
+    assert capsys.readouterr().err == "error: interrupted\n"
+    assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def test_a_callers_alarm_is_not_an_interrupt():
+    """SIGALRM with our timer not armed is the caller's: its handler runs (it was a
+    KeyboardInterrupt, exit 130 for a run that was not interrupted), an ignored one is ignored."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    seen: list[int] = []
+    previous = signal.signal(signal.SIGALRM, lambda signum, frame: seen.append(signum))
+    try:
+        with interrupts_raise():
+            signal.raise_signal(signal.SIGALRM)
+        assert seen == [signal.SIGALRM]
+        signal.signal(signal.SIGALRM, signal.SIG_IGN)
+        with interrupts_raise():
+            signal.raise_signal(signal.SIGALRM)
+        assert signal.getsignal(signal.SIGALRM) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGALRM, previous)
+
+
+def test_a_stray_alarm_without_a_callers_handler_is_not_an_interrupt():
+    """No handler of the caller's: a SIGALRM with our timer not armed (ours, delivered as it was
+    cancelled) neither interrupts nor kills (in a new process: the default action would)."""
+    code = (
+        "import signal\nfrom arm_plan.cli.interrupts import interrupts_raise\n"
+        "with interrupts_raise():\n    signal.raise_signal(signal.SIGALRM)\n    print(sum(range(10)))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert (result.returncode, result.stdout, result.stderr) == (0, "45\n", "")
+
+
+def test_a_nested_block_leaves_the_outer_one_intact():
+    """``arm_plan.cli.main`` called inside a block (a script running commands in-process): the
+    inner block saved our own hook as 'the previous one', so on leaving the outer block our hook
+    stayed installed, and an unraisable error went round the hook until RecursionError."""
+    seen: list[type[BaseException]] = []
+    previous_hook = sys.unraisablehook
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
+    sys.unraisablehook = hook = lambda unraisable: seen.append(unraisable.exc_type)
+    try:
+        with interrupts_raise():
+            with interrupts_raise():
+                pass
+            doomed = _RaisesOnDelete()
+            del doomed
+        assert sys.unraisablehook is hook
+        assert seen == [ValueError]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        sys.unraisablehook = previous_hook
+        signal.signal(signal.SIGINT, previous_int)
