@@ -40,10 +40,10 @@ def test_joint_motion_is_the_total_variation_of_the_joint_path(arm):
         durations=(2.0, 3.0, 4.0),
     )
     trajectory, _ = given_trajectory(scenario)
-    ours = sorted(joint_motion(arm, trajectory, e) for e in (1, -1))
-    theirs = sorted(_oracle(trajectory, e) for e in (1, -1))
+    ours = [joint_motion(arm, trajectory, e) for e in (1, -1)]
+    theirs = [_oracle(trajectory, e) for e in (1, -1)]  # elbow +1: q2 > 0, as the package's
     np.testing.assert_allclose(ours, theirs, rtol=1e-12)
-    assert theirs[1] - theirs[0] > 0.1  # the elbows differ: the pairing is meaningful
+    assert abs(theirs[1] - theirs[0]) > 0.1  # the elbows differ: a swapped sign would fail
 
 
 def test_out_of_reach_counts_as_infinite_motion(arm):

@@ -14,14 +14,11 @@ and computed again. Ctrl-C or SIGTERM stops the workers and exits 130, keeping t
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
-from types import FrameType
 from typing import TYPE_CHECKING
 
+from arm_plan.cli.interrupts import interrupts_raise
 from arm_plan.errors import ArmPlanError
 
 if TYPE_CHECKING:
@@ -97,24 +94,6 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     )
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep of the same command from its journal")
     p.set_defaults(run=_cmd_sweep)
-
-
-@contextmanager
-def _sigterm_interrupts() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt here, so the workers stop and the journal is closed."""
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def _journal(args: argparse.Namespace) -> Path:
@@ -195,7 +174,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sys.stderr.write(f"note: no journal {journal}: nothing to resume, starting from the beginning\n")
     workers = _workers(args, grid.size)
     try:
-        with _sigterm_interrupts():
+        with interrupts_raise():  # SIGTERM too: the workers stop, the journal is closed
             result = sweep(
                 scenario,
                 grid,
