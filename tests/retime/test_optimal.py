@@ -363,3 +363,26 @@ def test_order_1_massless_arm_with_an_effort_limit_is_retimed(tmp_path):
         retimed = retime(order1, method)
         assert retimed.joints is not None and retimed.joints.within_limits
         assert retimed.joints.peaks[0].max() == pytest.approx(0.5, rel=1e-6)  # the velocity limit binds
+
+
+def test_ten_segments_whose_durations_sum_apart_from_their_last_knot_are_retimed(tmp_path):
+    """Fuzzing (F2): ten 0.1 s segments end at knot 0.9999999999999999 s (a running sum) while
+    numpy's pairwise sum of the durations is 1.0 s; the law's grid ends at the last knot, so binding
+    it to the path compared it with the wrong end and a valid problem was refused (exit 2)."""
+    durations = [0.1] * 10
+    assert float(np.cumsum(durations)[-1]) != float(np.sum(durations))  # the premise
+    waypoints = tuple(Waypoint((10.0, 5.0 + 0.01 * i)) for i in range(11))
+    original = plan(Scenario(name="ten", waypoints=waypoints, durations=tuple(durations), robot="two_link"), Arm("two_link"))
+    assert original.trajectory.knots[-1] != original.trajectory.duration
+    retimed = retime(original, "optimal")
+    new = retimed.plan
+    assert new.time_law is not None and new.time_law.s[-1] == original.trajectory.knots[-1]
+    assert retimed.joints is not None and retimed.joints.within_limits
+    # the executed motion ends where the path ends, at rest
+    end = new.motion.position(np.array([new.duration]))[0]
+    assert np.array_equal(end, original.trajectory.position(np.array([original.trajectory.knots[-1]]))[0])
+    assert abs(end[1] - 5.1) < 1e-9
+    # it round-trips through the plan file
+    path = tmp_path / "plan.json"
+    path.write_text(to_json(plan_to_dict(new)), encoding="utf-8")
+    assert load_plan(path).duration == new.duration

@@ -183,11 +183,15 @@ class TimedPath:
         """Bind ``law`` to ``path``.
 
         Raises:
-            TrajectoryError: the law does not end at the path's duration, or a path knot is not a
+            TrajectoryError: the law does not end at the path's last knot, or a path knot is not a
                 grid point of the law.
         """
-        if law.s[-1] != path.duration:
-            raise TrajectoryError(f"the time law ends at s = {float(law.s[-1])!r} s but the path lasts {path.duration!r} s")
+        # the path's last knot, not ``path.duration``: the knots are a running sum of the
+        # durations, the duration numpy's pairwise sum, which differ by an ulp from 9 segments on
+        # (ten 0.1 s segments: 0.9999999999999999 and 1.0), and the law's grid ends at the knot
+        end = float(path.knots[-1])
+        if law.s[-1] != end:
+            raise TrajectoryError(f"the time law ends at s = {float(law.s[-1])!r} s but the path's last knot is at {end!r} s")
         missing = np.setdiff1d(path.knots, law.s)
         if missing.size:
             raise TrajectoryError(f"the path's knot at s = {float(missing[0])!r} s is not a grid point of the time law")
