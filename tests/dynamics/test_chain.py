@@ -452,3 +452,30 @@ def test_plan_of_three_link_writes_n_joint_csv_and_joints(cli, tmp_path):
     _, dense = _dense(reference.joint_motion, chain, DOWN)
     top = dense.max(axis=0)
     assert np.all(profile.peaks >= top * (1 - 1e-9)) and np.all(profile.peaks <= top * (1 + 1e-6) + 1e-9)
+
+
+@pytest.mark.parametrize("chain", [THREE, FOUR], ids=lambda c: c.name)
+def test_a_motion_at_rest_at_its_knots_has_no_velocity_jumps(arms, chain):
+    """Fuzzing (F2): a cubic motion that stops at its interior knots (straight mode: the tip and the
+    free directions at rest there) has joint speeds of 1e-16 rad/s on one side of a knot (rounding)
+    and exactly 0 on the other; a jump test relative to those speeds alone called that a velocity
+    jump, so its torques were infinite ("order 1: the joint velocities jump"), and retiming failed."""
+    arm = arms[chain.name]
+    base = np.asarray(chain.base[:2])
+    reach = sum(chain.lengths)
+    knots = base + reach * np.array([[0.55, 0.35], [0.5, 0.41], [0.45, 0.47], [0.4, 0.53]])
+    rest = np.zeros((1, 4, 2))
+    tip = Trajectory.through(knots, [0.1, 0.1, 0.1], rest)
+    count = chain.dof - 2
+    values = np.stack([0.3 + 0.05 * np.arange(4) + 0.6 * k for k in range(count)], axis=-1)
+    free = FreeDirections.through(tip.knots, values, np.zeros((1, *values.shape)))
+    motion = ArmMotion(arm, tip, 1, free)
+    ends = motion.state(np.array([0.1, 0.2])).dq
+    assert np.abs(ends).max() < 1e-12  # the premise: at rest at the knots (to rounding)
+    profile = joint_profile(arm, motion, None, IN_PLANE)
+    assert profile.jumps == ()
+    assert np.all(np.isfinite(profile.peaks))
+    _, dense = _dense(motion, chain, IN_PLANE)
+    top = dense.max(axis=0)
+    assert np.all(profile.peaks >= top * (1 - 1e-9))
+    assert np.all(profile.peaks <= top * (1 + 1e-6) + 1e-9)

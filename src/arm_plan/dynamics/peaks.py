@@ -80,9 +80,12 @@ SAMPLES_PER_SEGMENT = 512
 SAMPLES_PER_INTERVAL = 16
 
 
-def _velocity_jumps(search: Search, inner: bool, ends: bool) -> tuple[VelocityJump, ...]:
+def _velocity_jumps(search: Search, inner: bool, ends: bool, speed: float = 0.0) -> tuple[VelocityJump, ...]:
     """Where the joint velocities jump: at the boundaries between pieces (``inner``), and at both
-    ends (``ends``), where the arm is at rest outside the motion.
+    ends (``ends``), where the arm is at rest outside the motion. A jump is one larger than 1e-9
+    of the speeds either side or of ``speed`` (rad/s, the motion's peak joint speed), whichever is
+    larger: at a knot where the motion rests, one side's speeds are rounding (1e-16 rad/s) and
+    the other's exactly 0, which is no jump.
 
     Two joints look only at order 1 (its tip velocity is piecewise constant), both kinds. A jump of
     Δq̇ needs an unbounded acceleration and, with inertia, the impulse M(q)Δq̇ of torque (unbounded
@@ -105,7 +108,7 @@ def _velocity_jumps(search: Search, inner: bool, ends: bool) -> tuple[VelocityJu
         if not (ends if k in (0, count) else inner):
             continue
         delta = v_after[k] - v_before[k]
-        scale = max(float(np.abs(v_before[k]).max()), float(np.abs(v_after[k]).max()), 1e-300)
+        scale = max(float(np.abs(v_before[k]).max()), float(np.abs(v_after[k]).max()), speed, 1e-300)
         if float(np.abs(delta).max()) <= 1e-9 * scale:
             continue
         impulse = kernel.impulse(q_at[k : k + 1], delta[np.newaxis])[0]
@@ -202,7 +205,8 @@ def joint_profile(
     best = values.max(axis=1)  # (K, 3 N)
     best_time = np.take_along_axis(times, values.argmax(axis=1), axis=1)
     refine(search, chosen, times, values, best, best_time)
-    jumps = _velocity_jumps(search, inner, ends)
+    speed = float(np.nan_to_num(best[:, : search.kernel.dof], nan=0.0, posinf=0.0).max(initial=0.0))  # |q̇| channels come first
+    jumps = _velocity_jumps(search, inner, ends, speed)
     names = arm.joint_names
     return _assemble(names, search, chosen, best, best_time, jumps, limits, time_scale)
 
