@@ -100,3 +100,26 @@ def test_point_and_two_joints_refused_by_the_context(tmp_path):
     three = Arm(Chain((7.0, 6.0, 5.0)).write(tmp_path))
     require_orientable(scenario, three)  # accepted
     make_context(scenario, three, PlanOptions())
+
+
+@pytest.mark.parametrize("given", [7.0, -4.0, 1e9, -3e12, 1e17])
+def test_an_orientation_beyond_a_turn_is_its_direction(given):
+    """The fuzzing found 1e17 rad planned with the last link 1.24 rad off (1e9: 1.6e-8 rad): used
+    as given, the free directions' floats had no digits left below the turns. An orientation is a
+    direction: the plan equals the plan of atan2(sin o, cos o) (the C library reduces exactly), and
+    the last link points along (cos o, sin o) to 1e-9 rad."""
+    from arm_plan import plan
+
+    reduced = math.atan2(math.sin(given), math.cos(given))
+    assert -math.pi <= reduced <= math.pi and reduced != given
+    arm = Arm("three_link")
+    plans = [plan(_scenario([(6.0, 2.0), (3.0, 6.0)], [o, None]), arm) for o in (given, reduced)]
+    times = np.linspace(0.0, plans[0].duration, 201)
+    q = [p.joint_motion.configurations(times) for p in plans]
+    np.testing.assert_allclose(q[0], q[1], rtol=0, atol=1e-12)
+    last = arm.link_angles(q[0][:1])[0, -1]
+    off = math.atan2(
+        math.sin(last) * math.cos(given) - math.cos(last) * math.sin(given),
+        math.cos(last) * math.cos(given) + math.sin(last) * math.sin(given),
+    )
+    assert abs(off) <= 1e-9, off

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from arm_plan.planner.joint_space import _via
+from arm_plan.planner.orientation import direction
 from arm_plan.planner.timing import Candidate, knot_derivatives
 from arm_plan.planner.via import ViaPoint
 from arm_plan.robot.motion import FreeDirections
@@ -58,7 +59,7 @@ def joint_path_motion(scenario: Scenario, arm: Arm, mode: Mode, segments: list[l
     orientations: dict[int, float] = {}
     for k, w in enumerate(scenario.waypoints):
         if w.orientation is not None:
-            orientations[len(knots)] = w.orientation
+            orientations[len(knots)] = direction(w.orientation)
         knots.append(np.asarray(w.position, dtype=float))
         configurations.append(segments[k][0] if k < len(segments) else segments[-1][-1])
         fixed.append(w.derivatives)

@@ -45,7 +45,7 @@ from arm_plan.planner.context import Context
 from arm_plan.planner.judges import FinalCheck
 from arm_plan.planner.messages import waypoint_names
 from arm_plan.planner.options import CERTIFIED_TIGHTNESS, PlanOptions
-from arm_plan.planner.orientation import check_orientations
+from arm_plan.planner.orientation import check_orientations, direction
 from arm_plan.planner.redundancy import FreeLayers, choose_free_directions
 from arm_plan.planner.result import Plan
 from arm_plan.planner.timing import Candidate
@@ -114,7 +114,7 @@ def _orientations(scenario: Scenario, candidate: Candidate) -> dict[float, float
     out: dict[float, float] = {}
     for w, t in zip(scenario.waypoints, times, strict=True):
         if w.orientation is not None:
-            out[float(candidate.trajectory.knots[int(np.argmin(np.abs(candidate.trajectory.knots - t)))])] = float(w.orientation)
+            out[float(candidate.trajectory.knots[int(np.argmin(np.abs(candidate.trajectory.knots - t)))])] = direction(w.orientation)
     return out
 
 

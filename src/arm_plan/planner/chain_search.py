@@ -48,6 +48,7 @@ from arm_plan.planner.checks import ELBOWS
 from arm_plan.planner.joint_edges import KEEP, certify_edge, node_ok, nodes_ok, same_branch
 from arm_plan.planner.judges import FinalCheck
 from arm_plan.planner.messages import waypoint_names
+from arm_plan.planner.orientation import direction
 from arm_plan.planner.timing import Candidate
 from arm_plan.robot.motion import ArmMotion, FreeDirections
 from arm_plan.scenario import Mode, Scenario
@@ -132,6 +133,7 @@ class _Search:
     def roots(self, position: tuple[float, float], orientation: float | None) -> FloatArray:
         """``(k, N)`` clear configurations with the tip at ``position`` (step 1), k <= ROOTS."""
         arm, count = self.arm, self.arm.dof - 2
+        orientation = None if orientation is None else direction(orientation)
         if count == 1:
             free = np.linspace(-math.pi, math.pi, SAMPLES, endpoint=False)[:, None]
             if orientation is not None:

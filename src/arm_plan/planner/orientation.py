@@ -22,6 +22,9 @@ by links 1..N-1 from joint 1's axis b:
   than :math:`\\epsilon`) is refused. Joint limits are left to the planner (they depend on the
   free directions it chooses).
 
+The planner uses an orientation as the direction :func:`direction` gives (in
+:math:`[-\\pi, \\pi]`); the scenario and the plan file keep it as given.
+
 A valid problem the arm cannot do is exit 3: the planner raises the reason as
 :class:`~arm_plan.errors.InfeasibleError`.
 """
@@ -40,7 +43,16 @@ from arm_plan.scenario import Scenario
 if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
 
-__all__ = ["check_orientations", "require_orientable"]
+__all__ = ["check_orientations", "direction", "require_orientable"]
+
+
+def direction(orientation: float) -> float:
+    """``orientation`` (radians) as the same direction in :math:`[-\\pi, \\pi]`: unchanged there,
+    else :math:`\\operatorname{atan2}(\\sin o, \\cos o)`, exact to an ulp at any size (the C
+    library reduces sine and cosine exactly). An orientation of 1e17 rad used as given put the
+    last link 1.24 rad off, the free directions' floats having no digits left below the turns."""
+    o = float(orientation)
+    return o if -math.pi <= o <= math.pi else math.atan2(math.sin(o), math.cos(o))
 
 
 def _arm_name(arm: Arm) -> str:
@@ -81,7 +93,7 @@ def _waypoint_reason(arm: Arm, scenario: Scenario, k: int) -> str | None:
     waypoint = scenario.waypoints[k]
     assert waypoint.orientation is not None
     lengths = arm.link_lengths
-    angle = float(waypoint.orientation)
+    angle = direction(waypoint.orientation)
     p = np.array(waypoint.position, dtype=float)
     c = p - lengths[-1] * np.array([math.cos(angle), math.sin(angle)])
     distance = float(np.hypot(*(c - arm.base)))
