@@ -23,7 +23,11 @@ def test_link_length_keys_parse_for_any_link():
         assert is_arm_key(axis.key)
     assert all(is_arm_key(k) for k in ("robot.l1", "robot.l2", "robot.radius"))
     assert not any(is_arm_key(k) for k in ("margin", "durations[0]", "obstacles[0].radius", "robot.lengths"))
-    for bad in ("robot.lengths=1:2:2", "robot.lengths[-1]=1:2:2", "robot.lengths[a]=1:2:2", "robot.l3=1:2:2", "robot.length[0]=1:2:2"):
+    bad_keys = ("robot.lengths=1:2:2", "robot.lengths[-1]=1:2:2", "robot.lengths[a]=1:2:2", "robot.l3=1:2:2", "robot.length[0]=1:2:2")
+    # an index with a leading zero names its column otherwise than the CSV would (the fuzzing found
+    # robot.lengths[00] taken as link 1)
+    leading_zeros = ("robot.lengths[00]=1:2:2", "robot.lengths[01]=1:2:2", "obstacles[00].radius=1:2:2", "durations[010]=1:2:2")
+    for bad in (*bad_keys, *leading_zeros, "waypoints[01].position.x=1:2:2"):
         with pytest.raises(SweepError, match="unknown key"):
             parse_vary(bad)
 

@@ -64,11 +64,11 @@ MAX_POINTS = 1_000_000
 ARM_KEYS: tuple[str, ...] = ("robot.l1", "robot.l2", "robot.radius")
 
 _KEY = re.compile(
-    r"^(?:(?P<obstacle>obstacles)\[(?P<oi>\d+)\]\.(?P<of>center\.x|center\.y|radius|angle|size\[[01]\]|offset\.x|offset\.y)"
-    r"|(?P<waypoint>waypoints)\[(?P<wi>\d+)\]\.position\.(?P<wf>[xy])"
-    r"|(?P<duration>durations)\[(?P<di>\d+)\]"
+    r"^(?:(?P<obstacle>obstacles)\[(?P<oi>0|[1-9]\d*)\]\.(?P<of>center\.x|center\.y|radius|angle|size\[[01]\]|offset\.x|offset\.y)"
+    r"|(?P<waypoint>waypoints)\[(?P<wi>0|[1-9]\d*)\]\.position\.(?P<wf>[xy])"
+    r"|(?P<duration>durations)\[(?P<di>0|[1-9]\d*)\]"
     r"|(?P<margin>margin)"
-    r"|(?P<robot>robot)\.(?P<rf>l1|l2|radius|lengths\[(?P<li>\d+)\]))$"
+    r"|(?P<robot>robot)\.(?P<rf>l1|l2|radius|lengths\[(?P<li>0|[1-9]\d*)\]))$"
 )
 _TEMPLATES = (
     "obstacles[i].center.x",
