@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from arm_plan.io.scenario_file import load_scenario
-from arm_plan.sweeps.grid import Grid, SweepError, arm_values, base_values, check_grid, is_arm_key, parse_vary
+from arm_plan.sweeps.grid import Axis, Grid, SweepError, arm_values, base_values, check_grid, is_arm_key, parse_vary
 
 from conftest import assert_one_line_error
 
@@ -74,3 +74,17 @@ def test_the_command_refuses_a_link_the_arm_does_not_have(cli, tmp_path):
     result = cli("sweep", "--vary", "robot.l1=8:9:2", "--vary", "robot.lengths[0]=8:9:2", "--out", str(out))
     assert_one_line_error(result, "--vary robot.lengths[0]", "robot.l1", "given twice")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_key_is_ascii_digits_and_ends_at_its_end():
+    """Review: the index regex's ``\\d`` took other scripts' digits, which ``int()`` reads
+    (``durations[1\\u0660]`` varied durations[10] under another name: both keys passed, the same
+    number varied twice), and ``$`` took a key ending in a newline (a CSV header cut in two)."""
+    for key in ("durations[1\u0660]", "obstacles[1\uff10].radius", "waypoints[\u0663].position.x", "robot.lengths[1\u0660]", "margin\n"):
+        with pytest.raises(SweepError, match="unknown key"):
+            Axis(key, (1.0,))
+        assert not is_arm_key(key)
+    with pytest.raises(SweepError, match="unknown key"):
+        parse_vary("obstacles[1\u0660].radius=1:2:2")
+    # the ASCII spellings still parse (the oracle: the index written by hand)
+    assert parse_vary("durations[10]=1:2:2").key == "durations[10]" and is_arm_key("robot.lengths[10]")

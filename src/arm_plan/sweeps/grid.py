@@ -68,7 +68,10 @@ _KEY = re.compile(
     r"|(?P<waypoint>waypoints)\[(?P<wi>0|[1-9]\d*)\]\.position\.(?P<wf>[xy])"
     r"|(?P<duration>durations)\[(?P<di>0|[1-9]\d*)\]"
     r"|(?P<margin>margin)"
-    r"|(?P<robot>robot)\.(?P<rf>l1|l2|radius|lengths\[(?P<li>0|[1-9]\d*)\]))$"
+    r"|(?P<robot>robot)\.(?P<rf>l1|l2|radius|lengths\[(?P<li>0|[1-9]\d*)\]))\Z",
+    # ASCII: \d is 0-9 only (int() reads other scripts' digits: "durations[1\u0660]" was durations[10]
+    # under another name); \Z, not $, which matches before a final newline too ("margin\n")
+    re.ASCII,
 )
 _TEMPLATES = (
     "obstacles[i].center.x",
