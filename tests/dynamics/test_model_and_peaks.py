@@ -490,3 +490,35 @@ def test_a_peak_at_a_knot_is_the_one_sided_value_of_the_segment_ending_there(urd
     assert np.all(profile.peak_times[1:] == 1.0)
     dense = _dense(arm, trajectory, 1, VERTICAL)  # approaches the left-hand limit, never above it
     assert np.all(dense[1:] <= profile.peaks[1:] * (1 + 1e-12)) and np.all(dense[1:] >= profile.peaks[1:] * (1 - 1e-3))
+
+
+def test_an_order_1_motion_leaving_rest_slowly_jumps_at_every_knot(urdfs):
+    """Review: a velocity jump was judged against the whole motion's peak joint speed (1e-9 of it),
+    so the tip leaving rest at 1e-10 m/s and turning at t = 1 s before a fast last piece had its
+    jumps at 0 s and 1 s missed (first jump and the infinite acceleration reported at 2 s). Oracle:
+    the tip's velocity changes at every knot by a vector written by hand, and the closed-form
+    inverse of the two-link Jacobian turns it into joint velocities that differ on each side."""
+    arm = Arm(urdfs["plain"])
+    (l1, l2), base = arm.link_lengths, np.asarray(arm.base[:2], dtype=float)
+    p0 = base + np.array([8.0, 4.0])
+    steps = np.array([[1e-10, 0.0], [0.0, 1e-10], [1.0, 0.5]])  # m per 1 s piece: slow, slow, fast
+    knots = np.vstack([p0, p0 + np.cumsum(steps, axis=0)])
+    trajectory = Trajectory.through(knots, [1.0, 1.0, 1.0], np.zeros((0, 4, 2)))
+    assert trajectory.order == 1  # the premise: piecewise constant tip velocity
+
+    def rates(p: np.ndarray, v: np.ndarray) -> np.ndarray:  # elbow +1: q2 = +acos (its sign checked below)
+        x, y = p - base
+        q2 = math.acos((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2))
+        q1 = math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
+        s1, c1, s12, c12 = math.sin(q1), math.cos(q1), math.sin(q1 + q2), math.cos(q1 + q2)
+        jacobian = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+        return np.linalg.solve(jacobian, v)
+
+    velocity = np.vstack([np.zeros(2), steps, np.zeros(2)])  # before knot 0, pieces 0..2, after knot 3
+    profile = joint_profile(arm, trajectory, 1, VERTICAL)
+    assert [jump.time for jump in profile.jumps] == [0.0, 1.0, 2.0, 3.0]
+    for k, jump in enumerate(profile.jumps):
+        for side, v in ((jump.before, velocity[k]), (jump.after, velocity[k + 1])):
+            expected = rates(knots[k], v)
+            np.testing.assert_allclose(side, expected, rtol=1e-6, atol=1e-6 * float(np.abs(expected).max()) + 1e-300)
+    assert np.all(np.isinf(profile.peaks[1:])) and np.all(profile.peak_times[1:] == 0.0)  # from the start

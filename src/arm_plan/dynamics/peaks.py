@@ -80,12 +80,14 @@ SAMPLES_PER_SEGMENT = 512
 SAMPLES_PER_INTERVAL = 16
 
 
-def _velocity_jumps(search: Search, inner: bool, ends: bool, speed: float = 0.0) -> tuple[VelocityJump, ...]:
+def _velocity_jumps(search: Search, inner: bool, ends: bool, speeds: FloatArray | None = None) -> tuple[VelocityJump, ...]:
     """Where the joint velocities jump: at the boundaries between pieces (``inner``), and at both
     ends (``ends``), where the arm is at rest outside the motion. A jump is one larger than 1e-9
-    of the speeds either side or of ``speed`` (rad/s, the motion's peak joint speed), whichever is
-    larger: at a knot where the motion rests, one side's speeds are rounding (1e-16 rad/s) and
-    the other's exactly 0, which is no jump.
+    of the speeds either side or of ``speeds`` (rad/s, each piece's peak joint speed; 0 for a
+    piece not searched) of the pieces meeting there, whichever is larger: at a knot where the
+    motion rests, one side's speeds are rounding (1e-16 rad/s of the pieces' speeds) and the
+    other's exactly 0, which is no jump. The pieces' own peaks, not the motion's: a jump between
+    slow pieces (the arm leaving rest slowly, 1e-11 rad/s, before a fast piece) is a jump.
 
     Two joints look only at order 1 (its tip velocity is piecewise constant), both kinds. A jump of
     Δq̇ needs an unbounded acceleration and, with inertia, the impulse M(q)Δq̇ of torque (unbounded
@@ -108,7 +110,8 @@ def _velocity_jumps(search: Search, inner: bool, ends: bool, speed: float = 0.0)
         if not (ends if k in (0, count) else inner):
             continue
         delta = v_after[k] - v_before[k]
-        scale = max(float(np.abs(v_before[k]).max()), float(np.abs(v_after[k]).max()), speed, 1e-300)
+        near = float(speeds[max(k - 1, 0) : k + 1].max()) if speeds is not None else 0.0  # the pieces k - 1 and k
+        scale = max(float(np.abs(v_before[k]).max()), float(np.abs(v_after[k]).max()), near, 1e-300)
         if float(np.abs(delta).max()) <= 1e-9 * scale:
             continue
         impulse = kernel.impulse(q_at[k : k + 1], delta[np.newaxis])[0]
@@ -205,8 +208,9 @@ def joint_profile(
     best = values.max(axis=1)  # (K, 3 N)
     best_time = np.take_along_axis(times, values.argmax(axis=1), axis=1)
     refine(search, chosen, times, values, best, best_time)
-    speed = float(np.nan_to_num(best[:, : search.kernel.dof], nan=0.0, posinf=0.0).max(initial=0.0))  # |q̇| channels come first
-    jumps = _velocity_jumps(search, inner, ends, speed)
+    speeds = np.zeros(pieces.starts.size)  # each piece's peak |q̇| (the channels come first); 0 not searched
+    speeds[chosen] = np.nan_to_num(best[:, : search.kernel.dof], nan=0.0, posinf=0.0).max(axis=1, initial=0.0)
+    jumps = _velocity_jumps(search, inner, ends, speeds)
     names = arm.joint_names
     return _assemble(names, search, chosen, best, best_time, jumps, limits, time_scale)
 
