@@ -50,7 +50,10 @@ def check_plan(
         assert result.certified_min_clearance is not None and result.certified_min_clearance <= min(true, worst.clearance)
     for w, time in zip(result.scenario.waypoints, np.concatenate([[0.0], np.cumsum(result.scenario.durations)]), strict=True):
         at = result.joint_motion.configurations([time])
-        np.testing.assert_allclose(oracle_joint_positions(chain, at)[0, -1], w.position, rtol=0, atol=1e-9)
-        if w.orientation is not None:
-            assert abs(math.remainder(float(arm.link_angles(at)[0, -1]) - w.orientation, 2 * math.pi)) <= 1e-9
+        points = oracle_joint_positions(chain, at)[0]
+        np.testing.assert_allclose(points[-1], w.position, rtol=0, atol=1e-9)
+        if w.orientation is not None:  # the last link's vector against (cos o, sin o): exact for any o
+            link, want = points[-1] - points[-2], (math.cos(w.orientation), math.sin(w.orientation))
+            off = math.atan2(link[0] * want[1] - link[1] * want[0], link[0] * want[0] + link[1] * want[1])
+            assert abs(off) <= 1e-9, (w, off)
     return true

@@ -91,14 +91,18 @@ def test_the_search_is_deterministic(gap_plan):
         np.testing.assert_array_equal(a.coefficients, b.coefficients)
 
 
-def test_a_four_joint_arm_threads_the_gap_with_an_orientation_and_a_hold(tmp_path):
-    """Axes mixed, the last link's direction given at B, B held for 1 s, then back below the wall."""
+@pytest.mark.parametrize("turns", [0, 1, -1])
+def test_a_four_joint_arm_threads_the_gap_with_an_orientation_and_a_hold(tmp_path, turns):
+    """Axes mixed, the last link's direction given at B, B held for 1 s, then back below the wall.
+    The hold's end may spell the direction ``turns`` turns apart (review: pi/2 then pi/2 + 2 pi was
+    not taken as a hold, the search moved the arm 0.35 rad and back during it, with a via point)."""
     chain = Chain(lengths=(2.5, 2.0, 1.5, 1.5), radius=0.05, base=(0.0, 0.0, 0.1), signs=(1, -1, 1, 1), name="four")
     arm = Arm(chain.write(tmp_path))
     discs = _gap_discs()
     up = Waypoint((0.0, 6.0), orientation=math.pi / 2)
+    again = Waypoint((0.0, 6.0), orientation=math.pi / 2 + turns * 2.0 * math.pi)
     scenario = Scenario(
-        waypoints=(Waypoint((0.0, 3.0)), up, up, Waypoint((-1.0, 2.5))),
+        waypoints=(Waypoint((0.0, 3.0)), up, again, Waypoint((-1.0, 2.5))),
         durations=(4.0, 1.0, 4.0),
         obstacles=tuple(Obstacle(c, r) for c, r in discs),
     )

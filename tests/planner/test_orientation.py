@@ -123,3 +123,19 @@ def test_an_orientation_beyond_a_turn_is_its_direction(given):
         math.cos(last) * math.cos(given) + math.sin(last) * math.sin(given),
     )
     assert abs(off) <= 1e-9, off
+
+
+def test_same_direction_is_the_unit_vectors_agreeing():
+    """Review (a hold's end spelled a turn apart): the oracle is the angle between (cos a, sin a)
+    and (cos b, sin b), which the C library computes exactly for any size of a and b."""
+    from arm_plan.planner.orientation import same_direction
+
+    def apart(a: float, b: float) -> float:
+        return abs(math.atan2(math.sin(a) * math.cos(b) - math.cos(a) * math.sin(b), math.cos(a) * math.cos(b) + math.sin(a) * math.sin(b)))
+
+    huge = (1e17, math.atan2(math.sin(1e17), math.cos(1e17)))
+    pairs = [(math.pi / 2, math.pi / 2 + 2 * math.pi), (math.pi, -math.pi), (0.3, 0.3 - 4 * math.pi), huge]
+    pairs += [(0.3, 0.3 + 1e-12), (math.pi / 2, math.pi / 2 + 2 * math.pi * 1e6), (0.0, math.pi), (1.0, -1.0)]
+    same = [same_direction(a, b) for a, b in pairs]
+    assert same == [apart(a, b) <= 8 * math.ulp(math.pi) for a, b in pairs] == [True] * 4 + [False] * 4
+    assert same_direction(None, None) and not same_direction(None, 0.0) and not same_direction(0.0, None)

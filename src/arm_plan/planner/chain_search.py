@@ -48,7 +48,7 @@ from arm_plan.planner.checks import ELBOWS
 from arm_plan.planner.joint_edges import KEEP, certify_edge, node_ok, nodes_ok, same_branch
 from arm_plan.planner.judges import FinalCheck
 from arm_plan.planner.messages import waypoint_names
-from arm_plan.planner.orientation import direction
+from arm_plan.planner.orientation import direction, same_direction
 from arm_plan.planner.timing import Candidate
 from arm_plan.robot.motion import ArmMotion, FreeDirections
 from arm_plan.scenario import Mode, Scenario
@@ -268,7 +268,8 @@ def _joint_path(search: _Search, scenario: Scenario) -> list[list[FloatArray]] |
     segments: list[list[FloatArray]] = []
     for k in range(len(waypoints) - 1):
         here, there = waypoints[k], waypoints[k + 1]
-        if here.position == there.position and there.orientation in (None, here.orientation) and len(starts) == 1:
+        held = there.orientation is None or same_direction(there.orientation, here.orientation)  # pi/2 and pi/2 + 2 pi too
+        if here.position == there.position and held and len(starts) == 1:
             segments.append([starts[0]])  # a hold keeps its configuration
             continue
         goals = search.roots(there.position, there.orientation)

@@ -43,7 +43,7 @@ from arm_plan.scenario import Scenario
 if TYPE_CHECKING:
     from arm_plan.robot.arm import Arm
 
-__all__ = ["check_orientations", "direction", "require_orientable"]
+__all__ = ["check_orientations", "direction", "require_orientable", "same_direction"]
 
 
 def direction(orientation: float) -> float:
@@ -53,6 +53,15 @@ def direction(orientation: float) -> float:
     last link 1.24 rad off, the free directions' floats having no digits left below the turns."""
     o = float(orientation)
     return o if -math.pi <= o <= math.pi else math.atan2(math.sin(o), math.cos(o))
+
+
+def same_direction(a: float | None, b: float | None) -> bool:
+    """Whether two orientations (radians; None: free) are the same constraint: both free, or the
+    same direction to the rounding of :func:`direction` (a few ulps of pi: pi/2 and pi/2 + 2 pi are
+    one direction, though the floats differ)."""
+    if a is None or b is None:
+        return a is b
+    return abs(math.remainder(direction(a) - direction(b), 2.0 * math.pi)) <= 8.0 * math.ulp(math.pi)
 
 
 def _arm_name(arm: Arm) -> str:
