@@ -178,7 +178,7 @@ class CertifiedJudge:
 
 
 class SampledJudge:
-    """Samples decide (:func:`sampled_judge`): the search samples :data:`COARSE_FACTOR` times more
+    """Samples decide (:func:`sampled_judge`): the search samples :data:`~.options.COARSE_FACTOR` times more
     coarsely than ``dt`` seconds, a placement found is verified at ``dt``."""
 
     check: Check = "sampled"
@@ -192,7 +192,7 @@ class SampledJudge:
         return Judges(coarse, None, sampled_judge(self.engine, elbow, self.dt, self.margin))
 
     def final(self, trajectory: Trajectory, elbow: ElbowSign | None, verdict: Verdict | None) -> FinalCheck:
-        """The profile every ``dt`` and its refined minimum (:func:`check_trajectory`)."""
+        """The profile every ``dt`` and its refined minimum (:func:`.checks.check_trajectory`)."""
         profile, worst = check_trajectory(self.engine, trajectory, elbow, self.dt)
         return FinalCheck(worst, None, profile)
 
