@@ -522,3 +522,25 @@ def test_an_order_1_motion_leaving_rest_slowly_jumps_at_every_knot(urdfs):
             expected = rates(knots[k], v)
             np.testing.assert_allclose(side, expected, rtol=1e-6, atol=1e-6 * float(np.abs(expected).max()) + 1e-300)
     assert np.all(np.isinf(profile.peaks[1:])) and np.all(profile.peak_times[1:] == 0.0)  # from the start
+
+
+def test_a_joint_continuous_to_rounding_at_another_joints_jump_keeps_a_finite_acceleration():
+    """Review 2: at a knot where joint 1 jumps, joint 2's sides differing by an ulp made its
+    acceleration infinite; it moves only by more than 1e-9 of the jump's largest speed."""
+    from arm_plan.dynamics.joint_limits import VelocityJump
+    from arm_plan.dynamics.peaks import _apply_jumps
+
+    v = 0.5
+    jumps = (
+        VelocityJump(1.0, (0.0, v), (2.0, math.nextafter(v, 1.0)), (True, False)),  # joint 2: one ulp
+        VelocityJump(2.0, (2.0, v), (2.0, v + 1e-6), (False, True)),  # joint 2: a real jump (5e-7 of 2 rad/s)
+    )
+    peaks = np.array([[1.0, 1.0], [3.0, 4.0], [5.0, 6.0]])
+    times = np.zeros((3, 2))
+    _apply_jumps(jumps, peaks, times, has_inertia=True)
+    assert peaks[1, 0] == math.inf and times[1, 0] == 1.0  # joint 1 jumps at 1 s
+    assert peaks[1, 1] == math.inf and times[1, 1] == 2.0  # joint 2 first moves at 2 s, not at its ulp at 1 s
+    assert peaks[2, 0] == math.inf and peaks[2, 1] == math.inf and times[2, 1] == 2.0  # loaded as flagged
+    untouched = np.array([[1.0, 1.0], [3.0, 4.0], [5.0, 6.0]])
+    _apply_jumps(jumps[:1], untouched, np.zeros((3, 2)), has_inertia=False)
+    assert untouched[1, 1] == 4.0 and untouched[2, 1] == 6.0  # the ulp alone: finite, as before the jump

@@ -121,9 +121,17 @@ def _velocity_jumps(search: Search, inner: bool, ends: bool, speeds: FloatArray 
 
 
 def _apply_jumps(jumps: tuple[VelocityJump, ...], peaks: FloatArray, peak_times: FloatArray, has_inertia: bool) -> None:
-    """Infinite acceleration (and effort, with inertia) peaks at the first jump of each joint, in place."""
+    """Infinite acceleration (and effort, with inertia) peaks at the first jump of each joint, in place.
+
+    A joint moves at a jump when its own velocity changes by more than 1e-9 of the jump's largest
+    speed (the detection's rule): one whose two sides differ by rounding (an ulp) does not."""
+
+    def moves(jump: VelocityJump, j: int) -> bool:
+        scale = max(max(map(abs, jump.before)), max(map(abs, jump.after)))
+        return abs(jump.after[j] - jump.before[j]) > 1e-9 * scale
+
     for j in range(peaks.shape[1]):
-        moved = [jump for jump in jumps if jump.before[j] != jump.after[j]]
+        moved = [jump for jump in jumps if moves(jump, j)]
         loaded = [jump for jump in jumps if has_inertia and jump.loaded[j]]
         for c, found in ((1, moved), (2, loaded)):
             if found:
