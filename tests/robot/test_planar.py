@@ -76,3 +76,16 @@ def test_joint_motion_matches_finite_differences_of_the_ik(tmp_path, dof):
     np.testing.assert_allclose(ddq, (q(t + h) - 2 * q(t) + q(t - h)) / h**2, rtol=0, atol=2e-5)
     # and the tip's velocity through the Jacobian
     np.testing.assert_allclose(np.einsum("nij,nj->ni", arm.jacobians(q(t)), dq), velocity, rtol=0, atol=1e-6)
+
+
+def test_wrap_is_the_direction_the_short_way_round():
+    """Against atan2(sin, cos) (the C library's exact reduction), away from the +-pi cut."""
+    from arm_plan.robot.planar import wrap
+
+    rng = np.random.default_rng(11)
+    angles = rng.uniform(-40.0, 40.0, 10_000)
+    got = wrap(angles)
+    assert np.all((got >= -np.pi) & (got < np.pi))
+    np.testing.assert_allclose(got, np.arctan2(np.sin(angles), np.cos(angles)), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(np.cos(got), np.cos(angles), rtol=0, atol=1e-13)
+    assert wrap(np.array([np.pi]))[0] == -np.pi  # the cut: [-pi, pi)

@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 from arm_plan.clearance.engine import ClearanceEngine
 from arm_plan.clearance.planar_bodies import PlanarBodies
 from arm_plan.planner.free_grid import TRIES, Wrists, grid, score_nodes
-from arm_plan.robot.planar import Planar
+from arm_plan.robot.planar import Planar, wrap
 from arm_plan.types import ElbowSign, FloatArray
 
 __all__ = [
@@ -167,7 +167,7 @@ def _graph(nodes: FloatArray, step: float) -> Roadmap:
     starts = np.concatenate([[0], np.cumsum(degree)[:-1]])
     neighbours = np.repeat(own[:, None], int(degree.max()), axis=1)
     neighbours[rows, np.arange(rows.size) - starts[rows]] = columns
-    change = np.remainder(nodes[neighbours] - nodes[:, None, :] + math.pi, 2 * math.pi) - math.pi
+    change = wrap(nodes[neighbours] - nodes[:, None, :])
     return Roadmap(nodes, neighbours, np.sum(change * change, axis=-1))
 
 
@@ -199,10 +199,10 @@ def _bridged(nodes: FloatArray, step: float) -> Roadmap:
         joined = np.concatenate(gathered)
         distance, index = _nearest(part, joined)
         k = int(np.argmin(distance))
-        change = np.remainder(joined[index[k]] - part[k] + math.pi, 2 * math.pi) - math.pi
+        change = wrap(joined[index[k]] - part[k])
         pieces = max(1, math.ceil(float(np.max(np.abs(change))) / (GROW_STEP * step)))
         chain = part[k] + change * (np.arange(1, pieces) / pieces)[:, None]
-        gathered += [part, np.remainder(chain + math.pi, 2 * math.pi) - math.pi]
+        gathered += [part, wrap(chain)]
     return _graph(np.concatenate(gathered), step)
 
 
@@ -253,16 +253,15 @@ def _grown(planar: Planar, points: FloatArray, offsets: FloatArray, roots: Float
     count = planar.dof - 2
     layers = np.unique(np.linspace(0, points.shape[0] - 1, REACH_LAYERS).round().astype(np.intp))
     nodes = roots
-    turn = 2 * math.pi
     for _ in range(ROUNDS):
         if nodes.shape[0] >= SAMPLES or not nodes.shape[0]:
             break
         targets = rng.uniform(-math.pi, math.pi, (GROW, count))
         _, near = _nearest(targets, nodes)
-        change = np.remainder(targets - nodes[near] + math.pi, turn) - math.pi
+        change = wrap(targets - nodes[near])
         longest = np.max(np.abs(change), axis=1, keepdims=True)
         moved = nodes[near] + change * np.minimum(1.0, GROW_STEP * SAMPLE_STEP / np.maximum(longest, 1e-300))
-        moved = np.remainder(moved + math.pi, turn) - math.pi
+        moved = wrap(moved)
         ok = _reachable(planar, points[layers], moved[None] + offsets[layers, None, None]).any(axis=0)
         nodes = np.concatenate([nodes, moved[ok]])
     return nodes
@@ -284,7 +283,7 @@ def roadmap(planar: Planar, points: FloatArray, offsets: FloatArray, fixed: dict
     if count == 2:
         return torus_roadmap()
     rng = np.random.default_rng(SEED)
-    arc = np.remainder(grid(count, 0.0).reshape(-1, count) + math.pi, 2 * math.pi) - math.pi
+    arc = wrap(grid(count, 0.0).reshape(-1, count))
     uniform = rng.uniform(-math.pi, math.pi, (BATCH, count))
     roots = np.concatenate([_roots(planar, points, offsets, arc), _roots(planar, points, offsets, uniform)[:SEEDS]])
     roots = np.concatenate([roots, _slices(planar, points, offsets, fixed, cell, rng)])
@@ -351,7 +350,7 @@ def _oriented(grid_nodes: FloatArray, angle: float | None) -> NDArray[np.bool_]:
     """``(K,)`` the nodes ``grid_nodes`` (K, N - 2) whose a_N is ``angle`` (every node: None)."""
     if angle is None:
         return np.ones(grid_nodes.shape[0], dtype=bool)
-    out: NDArray[np.bool_] = np.abs(np.remainder(grid_nodes[:, -1] - angle + math.pi, 2 * math.pi) - math.pi) <= 1e-6
+    out: NDArray[np.bool_] = np.abs(wrap(grid_nodes[:, -1] - angle)) <= 1e-6
     return out
 
 

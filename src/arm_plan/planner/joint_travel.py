@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from arm_plan.errors import UnreachableError
+from arm_plan.robot.planar import wrap
 from arm_plan.types import FloatArray
 
 if TYPE_CHECKING:
@@ -30,7 +31,7 @@ MOTION_SAMPLES = 400
 def wrapped_motion(q: FloatArray) -> FloatArray:
     """``sum |dq|`` along axis -2 of ``(..., samples, joints)`` radians, differences wrapped."""
     dq = np.diff(q, axis=-2)
-    dq = (dq + math.pi) % (2 * math.pi) - math.pi
+    dq = wrap(dq)
     out: FloatArray = np.sum(np.abs(dq), axis=(-2, -1))
     return out
 

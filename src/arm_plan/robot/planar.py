@@ -41,7 +41,7 @@ import numpy as np
 
 from arm_plan.types import FloatArray
 
-__all__ = ["Planar", "free_links", "joint_rates", "link_rates", "two_link", "unwrap"]
+__all__ = ["Planar", "free_links", "joint_rates", "link_rates", "two_link", "unwrap", "wrap"]
 
 
 @dataclass(frozen=True)
@@ -188,6 +188,13 @@ def joint_rates(
         centripetal[:, 1] += squared * np.sin(a[:, k])
     accelerations = link_rates(planar, a, centripetal, free_acceleration)
     return planar.joint_rates_of(rates), planar.joint_rates_of(accelerations)
+
+
+def wrap(angles: FloatArray) -> FloatArray:
+    """``angles`` (radians, any shape) by whole turns into [-pi, pi): a change of direction the
+    short way round."""
+    out: FloatArray = np.remainder(angles + math.pi, 2 * math.pi) - math.pi
+    return out
 
 
 def unwrap(q: FloatArray) -> FloatArray:
