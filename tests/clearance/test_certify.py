@@ -565,3 +565,20 @@ def test_combine_finds_the_crossing_when_the_curvatures_nearly_agree():
     scale = 1 + np.abs(ca[:, 0]) + np.abs(cb[:, 0]) + (np.abs(ba[:, 0]) + np.abs(bb[:, 0])) * tau[:, 0] + np.abs(ka[:, 0]) * tau[:, 0] ** 2
     assert np.all(out <= grid + 1e-12 * scale), float(np.max(out - grid))
     assert np.count_nonzero(out < grid - 1e-3 * scale) < 0.01 * out.size  # and not loose: the grid's minimum, nearly
+
+
+def test_in_time_maps_every_time_and_keeps_the_bounds():
+    """Certification.in_time: the sample's time, the intervals and the worst one mapped by the
+    function given (here t -> 2 t + 1, by hand), the bounds and the status unchanged."""
+    from arm_plan.clearance.certification import Certification
+    from arm_plan.clearance.engine import Worst
+
+    lo, hi, bounds = np.array([0.0, 1.0, 2.5]), np.array([1.0, 2.5, 4.0]), np.array([0.3, 0.1, 0.2])
+    original = Certification("clear", 0.1, Worst(1.75, "link2", 0, 0.15, (1.0, 2.0)), 42, lo, hi, bounds, (1.0, 2.5), 1e-4)
+    mapped = original.in_time(lambda t: 2.0 * np.asarray(t) + 1.0)
+    assert mapped.sampled == Worst(4.5, "link2", 0, 0.15, (1.0, 2.0))
+    np.testing.assert_array_equal(mapped.lo, [1.0, 3.0, 6.0])
+    np.testing.assert_array_equal(mapped.hi, [3.0, 6.0, 9.0])
+    assert mapped.worst_interval == (3.0, 6.0)
+    assert mapped.status == "clear" and mapped.lower_bound == 0.1 and mapped.queries == 42 and mapped.tightness == 1e-4
+    assert np.array_equal(mapped.bounds, bounds)

@@ -6,7 +6,9 @@ coefficients, an elbow sign held at every sample, intervals inside one polynomia
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -80,6 +82,18 @@ class Certification:
     def sampled_min_obstacle(self) -> int | None:
         """Obstacle index of the smallest evaluated clearance."""
         return None if self.sampled is None else self.sampled.obstacle
+
+    def in_time(self, time_of: Callable[[FloatArray], FloatArray]) -> Certification:
+        """This certificate with every time (seconds) mapped by ``time_of``: a path's own times to
+        the executed times of a time law (:meth:`arm_plan.trajectory.time_law.TimeLaw.time_of`). A
+        time law changes when, not where: the bounds stay."""
+        sampled = self.sampled
+        if sampled is not None:
+            sampled = sampled._replace(time=float(time_of(np.array([sampled.time]))[0]))
+        worst = time_of(np.array(self.worst_interval, dtype=float))
+        return dataclasses.replace(
+            self, sampled=sampled, lo=time_of(self.lo), hi=time_of(self.hi), worst_interval=(float(worst[0]), float(worst[1]))
+        )
 
 
 def check_engine(engine: ClearanceEngine, trajectory: Trajectory, elbow: int | None) -> None:

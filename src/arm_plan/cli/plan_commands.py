@@ -7,7 +7,6 @@ Clearances in metres, times in seconds.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -157,8 +156,10 @@ def _examine(
     from arm_plan.errors import UnreachableError
     from arm_plan.planner.result import with_motion_turns
     from arm_plan.robot.motion import ArmMotion
+    from arm_plan.trajectory.time_law import TimedPath
 
     chain = subject.free is not None and subject.arm is not None and elbow in (1, -1)
+    joints: ArmMotion | None = None
     try:
         times = subject.motion.sample_times(dt)
         if not chain:
@@ -173,33 +174,17 @@ def _examine(
     if not subject.scenario.obstacles:
         return profile, None
     try:
-        if chain:
-            assert subject.arm is not None
-            on_path = ArmMotion(subject.arm, subject.path, 1 if elbow == 1 else -1, subject.free)
+        if joints is not None:
+            assert subject.arm is not None  # the path's own motion: the same one without a time law
+            on_path = joints if subject.motion is subject.path else ArmMotion(subject.arm, subject.path, joints.elbow, subject.free)
             certificate = certify_motion(engine, on_path, subject.margin, tightness=1e-4)
         else:
             certificate = certify(engine, subject.path, elbow, subject.margin, tightness=1e-4)
     except UnreachableError as exc:
         return profile, f"unreachable between samples: {exc}"
-    return profile, _in_executed_time(certificate, subject.motion)
-
-
-def _in_executed_time(certificate: Certification, motion: Trajectory | TimedPath) -> Certification:
-    """``certificate`` of the path with its times (seconds of the path's own time) turned into the
-    executed times of ``motion`` (a path under a time law: its inverse; a trajectory: as is), as
-    the profile's are."""
-    from arm_plan.trajectory.time_law import TimedPath
-
-    if not isinstance(motion, TimedPath):
-        return certificate
-    at = motion.law.time_of
-    sampled = certificate.sampled
-    if sampled is not None:
-        sampled = sampled._replace(time=float(at(sampled.time)))
-    lo, hi = certificate.worst_interval
-    return dataclasses.replace(
-        certificate, sampled=sampled, lo=at(certificate.lo), hi=at(certificate.hi), worst_interval=(float(at(lo)), float(at(hi)))
-    )
+    if isinstance(subject.motion, TimedPath):  # the path's times, as the profile's: executed
+        certificate = certificate.in_time(subject.motion.law.time_of)
+    return profile, certificate
 
 
 def cmd_clearance(args: argparse.Namespace) -> int:

@@ -126,12 +126,9 @@ def _apply_jumps(jumps: tuple[VelocityJump, ...], peaks: FloatArray, peak_times:
     A joint moves at a jump when its own velocity changes by more than 1e-9 of the jump's largest
     speed (the detection's rule): one whose two sides differ by rounding (an ulp) does not."""
 
-    def moves(jump: VelocityJump, j: int) -> bool:
-        scale = max(max(map(abs, jump.before)), max(map(abs, jump.after)))
-        return abs(jump.after[j] - jump.before[j]) > 1e-9 * scale
-
+    scales = [1e-9 * max(max(map(abs, jump.before)), max(map(abs, jump.after))) for jump in jumps]
     for j in range(peaks.shape[1]):
-        moved = [jump for jump in jumps if moves(jump, j)]
+        moved = [jump for jump, tiny in zip(jumps, scales, strict=True) if abs(jump.after[j] - jump.before[j]) > tiny]
         loaded = [jump for jump in jumps if has_inertia and jump.loaded[j]]
         for c, found in ((1, moved), (2, loaded)):
             if found:
