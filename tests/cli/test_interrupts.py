@@ -53,14 +53,15 @@ def test_without_the_hook_the_interrupt_is_lost():
     previous_hook = sys.unraisablehook
     previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     sys.unraisablehook = lambda unraisable: seen.append(unraisable.exc_type)
+    went_on = False
     try:
         doomed = _SignalsOnDelete(signal.SIGINT)
         del doomed
-        assert sum(range(1000)) == 499500
+        went_on = True  # reached: the interrupt raised in __del__ did not propagate
     finally:
         sys.unraisablehook = previous_hook
         signal.signal(signal.SIGINT, previous_int)
-    assert seen == [KeyboardInterrupt]
+    assert went_on and seen == [KeyboardInterrupt]
 
 
 class _RaisesOnDelete:
